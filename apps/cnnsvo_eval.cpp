@@ -1,0 +1,83 @@
+// cnnsvo-eval: judge a trajectory the way the field does (evo's ATE/RPE, the KITTI devkit's
+// segment errors), with a printed table, JSON on stdout (--json) and a top-view plot.
+#include <CLI/CLI.hpp>
+#include <iostream>
+
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/report.hpp"
+#include "cnnsvo/eval/trajectory_plot.hpp"
+
+using namespace cnnsvo;
+
+namespace {
+io::Trajectory load(const std::string& path, const std::string& format, const std::string& times) {
+  std::optional<io::TrajectoryFormat> f;
+  if (!format.empty()) f = io::parseTrajectoryFormat(format);
+  io::Trajectory t = io::readTrajectory(path, f);
+  if (!times.empty()) io::attachTimes(t, times);
+  return t;
+}
+
+std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
+  std::vector<geometry::Vec3> p;
+  p.reserve(poses.size());
+  for (const auto& T : poses) p.push_back(T.translation());
+  return p;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Evaluate a trajectory against a reference: ATE (Umeyama SE3/Sim3 alignment), "
+               "RPE and KITTI segment errors"};
+  std::string est_path, ref_path, ref_times, est_times, align = "sim3", plot, est_format,
+      ref_format, rpe_unit = "frames";
+  double max_diff = 0.01;
+  std::optional<double> rpe_delta;
+  bool segments = false, json = false;
+  app.add_option("ESTIMATE", est_path, "estimated trajectory file")->required();
+  app.add_option("REFERENCE", ref_path, "reference (ground-truth) trajectory file")->required();
+  app.add_option("--ref-times", ref_times, "times file for a KITTI reference (one per line)");
+  app.add_option("--est-times", est_times, "times file for a KITTI estimate (one per line)");
+  app.add_option("--max-diff", max_diff, "timestamp association tolerance [s]")
+      ->capture_default_str();
+  app.add_option("--align", align, "se3, sim3 (monocular; default) or none")
+      ->capture_default_str();
+  app.add_flag("--kitti-segments", segments, "KITTI devkit errors over 100..800 m segments");
+  app.add_option("--rpe-delta", rpe_delta, "relative pose error over this delta");
+  app.add_option("--rpe-unit", rpe_unit, "unit of --rpe-delta: frames or m")->capture_default_str();
+  app.add_flag("--json", json, "print one JSON object on stdout (the table goes to stderr)");
+  app.add_option("--plot", plot, "write a top view of estimate vs reference to this PNG");
+  const std::string formats = "kitti, kitti-index, kitti-time, tum or euroc (default: detected)";
+  app.add_option("--est-format", est_format, formats);
+  app.add_option("--ref-format", ref_format, formats);
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    eval::EvaluationOptions options;
+    options.max_diff = max_diff;
+    options.alignment = eval::parseAlignment(align);
+    options.kitti_segments = segments;
+    options.rpe_delta = rpe_delta;
+    options.rpe_unit = eval::parseDeltaUnit(rpe_unit);
+    if (!(max_diff >= 0)) throw InputError("--max-diff", std::to_string(max_diff), "a non-negative time");
+
+    const io::Trajectory est = load(est_path, est_format, est_times);
+    const io::Trajectory ref = load(ref_path, ref_format, ref_times);
+    const eval::Evaluation e = eval::evaluate(est, ref, options);
+
+    eval::printTable(json ? std::cerr : std::cout, e);
+    if (!plot.empty()) {
+      eval::plotTopView(plot,
+                        {{"reference", positions(ref.poses), 60, 60, 60},
+                         {"estimate (" + eval::alignmentName(options.alignment) + " aligned)",
+                          positions(e.pair.est), 200, 90, 20}},
+                        "ATE rmse " + std::to_string(e.ate.rmse) + " m");
+      (json ? std::cerr : std::cout) << "plot written to " << plot << '\n';
+    }
+    if (json) std::cout << eval::toJson(e).dump(2) << std::endl;
+  } catch (const std::exception& ex) {
+    std::cerr << "cnnsvo-eval: error: " << ex.what() << std::endl;
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,23 @@
+#pragma once
+// Typed error for bad input: every message names the file (or source), the field and what
+// was expected, so an app can print it on one line and exit non-zero (DESIGN.md, Conventions).
+#include <stdexcept>
+#include <string>
+
+namespace cnnsvo {
+
+class InputError : public std::runtime_error {
+ public:
+  // source: file path, optionally with ":line"; field: the key/column/value at fault;
+  // expected: what a valid input would have had there.
+  InputError(std::string source, std::string field, std::string expected);
+
+  const std::string& source() const { return source_; }
+  const std::string& field() const { return field_; }
+  const std::string& expected() const { return expected_; }
+
+ private:
+  std::string source_, field_, expected_;
+};
+
+}  // namespace cnnsvo

@@ -1,0 +1,31 @@
+#pragma once
+// The KITTI odometry devkit's segment errors (translation %, rotation deg/100 m over
+// 100..800 m), computed after the chosen alignment (Sim3 for monocular estimates).
+#include <vector>
+
+#include "cnnsvo/eval/metrics.hpp"
+
+namespace cnnsvo::eval {
+
+struct SegmentLengthError {
+  double length = 0;             // metres
+  size_t count = 0;
+  double translation_percent = 0;
+  double rotation_deg_per_100m = 0;
+};
+
+struct KittiSegmentResult {
+  size_t count = 0;
+  double translation_percent = 0;        // mean over all segments of t_err / length * 100
+  double rotation_deg_per_100m = 0;      // mean of r_err / length, in deg / 100 m
+  std::vector<SegmentLengthError> per_length;  // lengths with at least one segment
+};
+
+// KITTI devkit / kitti-odom-eval segments (100..800 m) on the full reference: start frames every
+// 10 reference poses, the end frame the first one more than `length` metres further along the
+// reference path; a segment counts when both ends have an aligned estimate pose. Error
+// inv(inv(P_a) P_b) inv(Q_a) Q_b in general 4x4 inverses; rotation error acos((trace - 1) / 2),
+// translation error its translation norm, both per metre (double precision, as kitti-odom-eval).
+KittiSegmentResult kittiSegmentErrors(const AlignedPair& pair, const io::Trajectory& ref);
+
+}  // namespace cnnsvo::eval

@@ -1,0 +1,32 @@
+#pragma once
+// Whitespace/comma separated numeric text files (trajectories, times, calibration), read with
+// file:line error messages. '#' starts a comment; blank lines are skipped.
+#include <string>
+#include <vector>
+
+namespace cnnsvo::io {
+
+struct TextRow {
+  int line = 0;                 // 1-based line number in the file
+  std::vector<double> values;   // parsed numbers, all finite
+  std::vector<std::string> tokens;  // the raw fields (to tell integers from reals)
+};
+
+struct TextTable {
+  std::string path;
+  std::vector<TextRow> rows;
+  std::vector<std::string> header;  // column names of a CSV header line, if present
+};
+
+// Reads every data row. Throws InputError("path:line", "column N", ...) on a field that is not
+// a finite number. With `csv_header` a first line that does not parse as numbers is taken as
+// the header. An empty file (no data row) is an error.
+TextTable readTextTable(const std::string& path, bool csv_header = false);
+
+// Checks that every row has `columns` values; throws InputError naming the first bad line.
+void requireColumns(const TextTable& table, size_t columns, const std::string& what);
+
+// Reads a one-column times file (KITTI times.txt).
+std::vector<double> readTimes(const std::string& path);
+
+}  // namespace cnnsvo::io

@@ -1,0 +1,125 @@
+#include "cnnsvo/eval/trajectory_plot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "cnnsvo/error.hpp"
+
+namespace cnnsvo::eval {
+
+namespace {
+constexpr int kWidth = 1000, kHeight = 860;
+constexpr int kLeft = 90, kRight = 30, kTop = 60, kBottom = 70;
+
+// Axes of largest spread of the first series, in index order (e.g. {0, 2} = x-z).
+std::pair<int, int> dominantAxes(const std::vector<geometry::Vec3>& p) {
+  geometry::Vec3 lo = geometry::Vec3::Constant(1e300), hi = -lo;
+  for (const auto& v : p) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const geometry::Vec3 extent = hi - lo;
+  int smallest = 0;
+  for (int a = 1; a < 3; ++a)
+    if (extent[a] < extent[smallest]) smallest = a;
+  const int a0 = smallest == 0 ? 1 : 0;
+  const int a1 = smallest == 2 ? 1 : 2;
+  return {a0, a1};
+}
+
+// A "nice" tick step (1, 2 or 5 times a power of ten) giving about 8 ticks over `range`.
+double tickStep(double range) {
+  const double raw = range / 8.0;
+  const double power = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0})
+    if (m * power >= raw) return m * power;
+  return 10.0 * power;
+}
+
+std::string formatTick(double v, double step) {
+  if (std::abs(v) < 1e-9 * step) v = 0.0;  // no "-0"
+  char buf[32];
+  std::snprintf(buf, sizeof buf, step >= 1 ? "%.0f" : step >= 0.1 ? "%.1f" : "%.2f", v);
+  return buf;
+}
+}  // namespace
+
+void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
+                 const std::string& title) {
+  if (series.empty() || series.front().positions.empty())
+    throw InputError(path, "plot", "at least one trajectory with poses");
+  const auto [ax, ay] = dominantAxes(series.front().positions);
+  const char* names = "xyz";
+
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (const auto& s : series)
+    for (const auto& p : s.positions) {
+      x0 = std::min(x0, p[ax]);
+      x1 = std::max(x1, p[ax]);
+      y0 = std::min(y0, p[ay]);
+      y1 = std::max(y1, p[ay]);
+    }
+  // Equal scale on both axes so shapes are not distorted; pad by 5 %.
+  const double plot_w = kWidth - kLeft - kRight, plot_h = kHeight - kTop - kBottom;
+  double span = std::max({(x1 - x0) / plot_w, (y1 - y0) / plot_h, 1e-9}) * 1.1;
+  const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
+  auto toPixel = [&](double x, double y) {
+    return cv::Point2d(kLeft + plot_w / 2 + (x - cx) / span, kTop + plot_h / 2 - (y - cy) / span);
+  };
+
+  cv::Mat img(kHeight, kWidth, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double step = tickStep(std::max(plot_w, plot_h) * span);
+  const cv::Scalar grid(225, 225, 225), ink(40, 40, 40);
+  const double xmin = cx - plot_w / 2 * span, xmax = cx + plot_w / 2 * span;
+  const double ymin = cy - plot_h / 2 * span, ymax = cy + plot_h / 2 * span;
+  for (double v = std::ceil(xmin / step) * step; v <= xmax; v += step) {
+    const auto p = toPixel(v, 0);
+    cv::line(img, {int(p.x), kTop}, {int(p.x), kHeight - kBottom}, grid, 1);
+    cv::putText(img, formatTick(v, step), {int(p.x) - 18, kHeight - kBottom + 22},
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, ink, 1, cv::LINE_AA);
+  }
+  for (double v = std::ceil(ymin / step) * step; v <= ymax; v += step) {
+    const auto p = toPixel(0, v);
+    cv::line(img, {kLeft, int(p.y)}, {kWidth - kRight, int(p.y)}, grid, 1);
+    cv::putText(img, formatTick(v, step), {8, int(p.y) + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.5, ink,
+                1, cv::LINE_AA);
+  }
+  cv::rectangle(img, {kLeft, kTop}, {kWidth - kRight, kHeight - kBottom}, ink, 1);
+  cv::putText(img, std::string(1, names[ax]) + " [m]", {kWidth / 2 - 20, kHeight - 20},
+              cv::FONT_HERSHEY_SIMPLEX, 0.7, ink, 1, cv::LINE_AA);
+  cv::putText(img, std::string(1, names[ay]) + " [m]", {8, kTop - 12}, cv::FONT_HERSHEY_SIMPLEX,
+              0.7, ink, 1, cv::LINE_AA);
+  cv::putText(img, title, {kLeft, 30}, cv::FONT_HERSHEY_SIMPLEX, 0.7, ink, 1, cv::LINE_AA);
+
+  int legend_y = kTop + 25;
+  int thickness = 4;  // the first series (the reference) is drawn widest, so overlaps show
+  for (const auto& s : series) {
+    const cv::Scalar colour(s.b, s.g, s.r);
+    std::vector<cv::Point> poly;
+    poly.reserve(s.positions.size());
+    for (const auto& p : s.positions) {
+      const auto q = toPixel(p[ax], p[ay]);
+      poly.emplace_back(int(std::lround(q.x)), int(std::lround(q.y)));
+    }
+    cv::polylines(img, poly, false, colour, thickness, cv::LINE_AA);
+    thickness = 2;
+    if (!poly.empty()) cv::circle(img, poly.front(), 5, colour, cv::FILLED, cv::LINE_AA);
+    cv::line(img, {kWidth - kRight - 230, legend_y - 5}, {kWidth - kRight - 200, legend_y - 5},
+             colour, 3);
+    cv::putText(img, s.label, {kWidth - kRight - 190, legend_y}, cv::FONT_HERSHEY_SIMPLEX, 0.55,
+                ink, 1, cv::LINE_AA);
+    legend_y += 24;
+  }
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path, img);
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  if (!ok) throw InputError(path, "plot", "a writable .png path");
+}
+
+}  // namespace cnnsvo::eval

@@ -1,0 +1,119 @@
+#include "cnnsvo/geometry/pinhole_camera.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace cnnsvo::geometry {
+
+namespace {
+void require(bool ok, const std::string& field, const std::string& expected) {
+  if (!ok) throw std::invalid_argument(field + ": expected " + expected);
+}
+}  // namespace
+
+PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double cx, double cy,
+                             Distortion d)
+    : width_(width), height_(height), fx_(fx), fy_(fy), cx_(cx), cy_(cy), distortion_(d) {
+  require(width > 0, "cam_width", "a positive integer");
+  require(height > 0, "cam_height", "a positive integer");
+  require(std::isfinite(fx) && fx > 0, "cam_fx", "a positive finite focal length");
+  require(std::isfinite(fy) && fy > 0, "cam_fy", "a positive finite focal length");
+  require(std::isfinite(cx), "cam_cx", "a finite number");
+  require(std::isfinite(cy), "cam_cy", "a finite number");
+  require(std::isfinite(d.k1) && std::isfinite(d.k2) && std::isfinite(d.p1) &&
+              std::isfinite(d.p2) && std::isfinite(d.k3),
+          "cam_d0..cam_d4", "finite distortion coefficients");
+}
+
+Vec2 PinholeCamera::distort(const Vec2& xy) const {
+  if (distortion_.isZero()) return xy;
+  const auto& d = distortion_;
+  const double x = xy.x(), y = xy.y();
+  const double r2 = x * x + y * y;
+  const double radial = 1.0 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+  return {x * radial + 2.0 * d.p1 * x * y + d.p2 * (r2 + 2.0 * x * x),
+          y * radial + d.p1 * (r2 + 2.0 * y * y) + 2.0 * d.p2 * x * y};
+}
+
+Eigen::Matrix2d PinholeCamera::distortionJacobian(const Vec2& xy) const {
+  const auto& d = distortion_;
+  const double x = xy.x(), y = xy.y();
+  const double r2 = x * x + y * y;
+  const double radial = 1.0 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+  // d(radial)/d(r2), and d(r2)/dx = 2x, d(r2)/dy = 2y.
+  const double dradial = d.k1 + r2 * (2.0 * d.k2 + 3.0 * r2 * d.k3);
+  Eigen::Matrix2d J;
+  J(0, 0) = radial + x * dradial * 2.0 * x + 2.0 * d.p1 * y + 6.0 * d.p2 * x;
+  J(0, 1) = x * dradial * 2.0 * y + 2.0 * d.p1 * x + 2.0 * d.p2 * y;
+  J(1, 0) = y * dradial * 2.0 * x + 2.0 * d.p1 * x + 2.0 * d.p2 * y;
+  J(1, 1) = radial + y * dradial * 2.0 * y + 6.0 * d.p1 * y + 2.0 * d.p2 * x;
+  return J;
+}
+
+Vec2 PinholeCamera::projectUnitPlane(const Vec2& xy) const {
+  const Vec2 xd = distort(xy);
+  return {fx_ * xd.x() + cx_, fy_ * xd.y() + cy_};
+}
+
+Vec2 PinholeCamera::project(const Vec3& p) const {
+  return projectUnitPlane(Vec2(p.x() / p.z(), p.y() / p.z()));
+}
+
+Vec2 PinholeCamera::unprojectToUnitPlane(const Vec2& px) const {
+  const Vec2 xd((px.x() - cx_) / fx_, (px.y() - cy_) / fy_);
+  if (distortion_.isZero()) return xd;
+  // Newton on distort(xy) = xd, started at the distorted point; converges in a few steps
+  // for the moderate distortion of real lenses.
+  Vec2 xy = xd;
+  for (int iter = 0; iter < 50; ++iter) {
+    const Vec2 residual = distort(xy) - xd;
+    const Vec2 step = distortionJacobian(xy).lu().solve(residual);
+    xy -= step;
+    if (step.norm() < 1e-14) break;
+  }
+  return xy;
+}
+
+Vec3 PinholeCamera::unproject(const Vec2& px) const {
+  const Vec2 xy = unprojectToUnitPlane(px);
+  return Vec3(xy.x(), xy.y(), 1.0).normalized();
+}
+
+Eigen::Matrix<double, 2, 3> PinholeCamera::projectJacobian(const Vec3& p) const {
+  const double z_inv = 1.0 / p.z();
+  const Vec2 xy(p.x() * z_inv, p.y() * z_inv);
+  Eigen::Matrix<double, 2, 3> d_xy_d_p;
+  d_xy_d_p << z_inv, 0, -xy.x() * z_inv,  //
+      0, z_inv, -xy.y() * z_inv;
+  const Eigen::Matrix2d focal = Eigen::Vector2d(fx_, fy_).asDiagonal();
+  return focal * distortionJacobian(xy) * d_xy_d_p;
+}
+
+bool PinholeCamera::isInFrame(const Vec2& px, int border, int level) const {
+  const int w = width_ >> level, h = height_ >> level;
+  return px.x() >= border && px.x() < w - border && px.y() >= border && px.y() < h - border;
+}
+
+std::string PinholeCamera::describe() const {
+  std::ostringstream s;
+  s << "pinhole " << width_ << "x" << height_ << " fx " << fx_ << " fy " << fy_ << " cx " << cx_
+    << " cy " << cy_;
+  if (!distortion_.isZero())
+    s << " k1 " << distortion_.k1 << " k2 " << distortion_.k2 << " p1 " << distortion_.p1
+      << " p2 " << distortion_.p2 << " k3 " << distortion_.k3;
+  return s.str();
+}
+
+Eigen::Matrix<double, 2, 6> unitPlaneJacobianWrtPose(const Vec3& p) {
+  const double z_inv = 1.0 / p.z();
+  Eigen::Matrix<double, 2, 3> d_xy_d_p;
+  d_xy_d_p << z_inv, 0, -p.x() * z_inv * z_inv,  //
+      0, z_inv, -p.y() * z_inv * z_inv;
+  // exp(xi) p ~ p + upsilon + omega x p  =>  d p / d xi = [I, -hat(p)].
+  Eigen::Matrix<double, 3, 6> d_p_d_xi;
+  d_p_d_xi << Mat3::Identity(), -hat(p);
+  return d_xy_d_p * d_p_d_xi;
+}
+
+}  // namespace cnnsvo::geometry

@@ -1,0 +1,100 @@
+#include "cnnsvo/io/camera_files.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "cnnsvo/error.hpp"
+
+namespace cnnsvo::io {
+
+namespace {
+template <typename T>
+T readKey(const YAML::Node& root, const std::string& path, const std::string& key,
+          const std::string& expected) {
+  const YAML::Node node = root[key];
+  if (!node) throw InputError(path, key, expected + " (key missing)");
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    throw InputError(path, key, expected + ", found '" + YAML::Dump(node) + "'");
+  }
+}
+
+double readOptional(const YAML::Node& root, const std::string& path, const std::string& key) {
+  return root[key] ? readKey<double>(root, path, key, "a number") : 0.0;
+}
+
+geometry::PinholeCamera makeCamera(const std::string& path, int w, int h, double fx, double fy,
+                                   double cx, double cy, geometry::Distortion d) {
+  try {
+    return geometry::PinholeCamera(w, h, fx, fy, cx, cy, d);
+  } catch (const std::invalid_argument& e) {
+    // The camera's message is "field: expected ..."; attach the file.
+    const std::string msg = e.what();
+    const auto colon = msg.find(": expected ");
+    throw InputError(path, msg.substr(0, colon), msg.substr(colon + 11));
+  }
+}
+}  // namespace
+
+geometry::PinholeCamera loadCameraYaml(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw InputError(path, "", "a readable camera YAML file");
+  } catch (const YAML::Exception& e) {
+    throw InputError(path + ":" + std::to_string(e.mark.line + 1), "YAML syntax",
+                     "valid YAML (" + e.msg + ")");
+  }
+  if (!root.IsMap()) throw InputError(path, "", "a YAML map with cam_* keys");
+  if (root["cam_model"]) {
+    const auto model = readKey<std::string>(root, path, "cam_model", "a camera model name");
+    if (model != "Pinhole")
+      throw InputError(path, "cam_model", "Pinhole, found '" + model + "'");
+  }
+  const int w = readKey<int>(root, path, "cam_width", "an integer width in pixels");
+  const int h = readKey<int>(root, path, "cam_height", "an integer height in pixels");
+  const double fx = readKey<double>(root, path, "cam_fx", "a number");
+  const double fy = readKey<double>(root, path, "cam_fy", "a number");
+  const double cx = readKey<double>(root, path, "cam_cx", "a number");
+  const double cy = readKey<double>(root, path, "cam_cy", "a number");
+  geometry::Distortion d;
+  d.k1 = readOptional(root, path, "cam_d0");
+  d.k2 = readOptional(root, path, "cam_d1");
+  d.p1 = readOptional(root, path, "cam_d2");
+  d.p2 = readOptional(root, path, "cam_d3");
+  d.k3 = readOptional(root, path, "cam_d4");
+  return makeCamera(path, w, h, fx, fy, cx, cy, d);
+}
+
+geometry::PinholeCamera loadKittiCalib(const std::string& path, int camera_index,
+                                       int image_width, int image_height) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "", "a readable KITTI calib.txt");
+  const std::string key = "P" + std::to_string(camera_index) + ":";
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    std::istringstream s(line);
+    std::string name;
+    s >> name;
+    if (name != key) continue;
+    std::vector<double> p;
+    double v;
+    while (s >> v) p.push_back(v);
+    if (p.size() != 12 || !s.eof())
+      throw InputError(path + ":" + std::to_string(line_no), key,
+                       "12 numbers of a 3x4 projection matrix");
+    const int width = image_width - image_width % 16;
+    return makeCamera(path, width, image_height, p[0], p[5], p[2], p[6], {});
+  }
+  throw InputError(path, key, "a line '" + key + " <12 numbers>'");
+}
+
+}  // namespace cnnsvo::io

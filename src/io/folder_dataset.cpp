@@ -1,0 +1,82 @@
+// A plain folder of images (*.png, *.jpg, *.jpeg, *.pgm, sorted by name) with a camera YAML;
+// timestamps from times.txt when present, else index * 0.1 s.
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/io/image_loading.hpp"
+#include "cnnsvo/io/text_table.hpp"
+#include "datasets_internal.hpp"
+
+namespace cnnsvo::io::detail {
+
+namespace {
+namespace fs = std::filesystem;
+
+constexpr double kDefaultFramePeriod = 0.1;  // seconds, when the folder has no times.txt
+
+bool isImageFile(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm";
+}
+
+// Grey files stay grey, colour files give BGR (and their grey version in the frame).
+class FolderDataset : public ListedDataset {
+ public:
+  using ListedDataset::ListedDataset;
+
+ protected:
+  cv::Mat loadImage(const FrameEntry& entry) const override {
+    const std::string& path = entry.image_path;
+    if (!isFile(path)) throw InputError(path, "image", "an existing image file");
+    cv::Mat image = cv::imread(path, cv::IMREAD_ANYCOLOR);
+    if (image.empty())
+      throw InputError(path, "image", "an image OpenCV can decode (file is corrupt)");
+    if (image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
+    return fitImageToCamera(image, camera(), path);
+  }
+};
+}  // namespace
+
+std::unique_ptr<Dataset> makeFolderDataset(const std::string& dir, const DatasetOptions& options) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec))
+    if (entry.is_regular_file(ec) && isImageFile(entry.path())) files.push_back(entry.path().string());
+  if (ec) throw InputError(dir, "image folder", "a readable folder");
+  if (files.empty())
+    throw InputError(dir, "images", "at least one *.png, *.jpg, *.jpeg or *.pgm file");
+  std::sort(files.begin(), files.end());
+  auto camera = requireCameraYaml(dir, options, "image folder");
+
+  std::vector<FrameEntry> frames(files.size());
+  const std::string times_path = joinPath(dir, "times.txt");
+  std::vector<double> times;
+  if (isFile(times_path)) {
+    times = readTimes(times_path);
+    if (times.size() != files.size())
+      throw InputError(times_path, "line count",
+                       std::to_string(files.size()) + " times (one per image), found " +
+                           std::to_string(times.size()));
+  }
+  for (size_t i = 0; i < files.size(); ++i) {
+    frames[i].file_number = static_cast<int>(i);
+    frames[i].image_path = files[i];
+    frames[i].timestamp = times.empty() ? static_cast<double>(i) * kDefaultFramePeriod : times[i];
+  }
+
+  std::string gt_source;
+  if (!options.ground_truth.empty()) gt_source = attachGroundTruthFile(frames, options.ground_truth);
+  skipFrames(frames, options.skip_frames, dir);
+  return std::make_unique<FolderDataset>("image folder " + dir, std::move(camera),
+                                         std::move(frames), depthDirectory(dir, options),
+                                         gt_source, true);
+}
+
+}  // namespace cnnsvo::io::detail

@@ -1,0 +1,93 @@
+#include "cnnsvo/io/text_table.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include "cnnsvo/error.hpp"
+
+namespace cnnsvo::io {
+
+namespace {
+std::vector<std::string> splitFields(const std::string& line) {
+  std::vector<std::string> fields;
+  std::string current;
+  for (char c : line) {
+    if (c == ' ' || c == '\t' || c == ',' || c == '\r') {
+      if (!current.empty()) fields.push_back(std::move(current));
+      current.clear();
+    } else {
+      current += c;
+    }
+  }
+  if (!current.empty()) fields.push_back(std::move(current));
+  return fields;
+}
+
+bool parseNumber(const std::string& token, double& value) {
+  errno = 0;
+  char* end = nullptr;
+  value = std::strtod(token.c_str(), &end);
+  return end == token.c_str() + token.size() && errno != ERANGE;
+}
+}  // namespace
+
+TextTable readTextTable(const std::string& path, bool csv_header) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "", "a readable file");
+  TextTable table;
+  table.path = path;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.erase(hash);
+    auto fields = splitFields(line);
+    if (fields.empty()) continue;
+    TextRow row;
+    row.line = line_no;
+    row.values.reserve(fields.size());
+    for (size_t c = 0; c < fields.size(); ++c) {
+      double v = 0;
+      if (!parseNumber(fields[c], v)) {
+        if (csv_header && table.rows.empty() && table.header.empty()) {
+          table.header = fields;
+          row.values.clear();
+          break;
+        }
+        throw InputError(path + ":" + std::to_string(line_no), "column " + std::to_string(c + 1),
+                         "a number, found '" + fields[c] + "'");
+      }
+      if (!std::isfinite(v))
+        throw InputError(path + ":" + std::to_string(line_no), "column " + std::to_string(c + 1),
+                         "a finite number, found '" + fields[c] + "'");
+      row.values.push_back(v);
+    }
+    if (row.values.empty()) continue;  // the header line
+    row.tokens = std::move(fields);
+    table.rows.push_back(std::move(row));
+  }
+  if (table.rows.empty()) throw InputError(path, "", "at least one data line (file is empty)");
+  return table;
+}
+
+void requireColumns(const TextTable& table, size_t columns, const std::string& what) {
+  for (const auto& row : table.rows)
+    if (row.values.size() != columns)
+      throw InputError(table.path + ":" + std::to_string(row.line), what,
+                       std::to_string(columns) + " numbers per line, found " +
+                           std::to_string(row.values.size()));
+}
+
+std::vector<double> readTimes(const std::string& path) {
+  const TextTable table = readTextTable(path);
+  requireColumns(table, 1, "timestamp");
+  std::vector<double> times;
+  times.reserve(table.rows.size());
+  for (const auto& row : table.rows) times.push_back(row.values[0]);
+  return times;
+}
+
+}  // namespace cnnsvo::io

@@ -1,0 +1,20 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# cnnsvo_test(NAME SOURCES ... DEPS ...): one GoogleTest executable per module suite.
+function(cnnsvo_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    CNNSVO_DATA_DIR="${CNNSVO_DATA_DIR}"
+    CNNSVO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+cnnsvo_test(test_geometry SOURCES test_geometry.cpp DEPS cnnsvo_geometry)
+cnnsvo_test(test_trajectory_io SOURCES test_trajectory_io.cpp DEPS cnnsvo_io)
+cnnsvo_test(test_io_datasets SOURCES test_io_datasets.cpp DEPS cnnsvo_io)
+cnnsvo_test(test_eval SOURCES test_eval.cpp DEPS cnnsvo_eval)
+cnnsvo_test(test_apps SOURCES test_apps.cpp DEPS cnnsvo_eval)

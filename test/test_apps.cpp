@@ -1,0 +1,174 @@
+// The command-line programs as a user runs them: cnnsvo-eval's JSON, table, plot and its
+// one-line errors with non-zero exit; the main program's built-in evaluation.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+const fs::path kBin = CNNSVO_BIN_DIR;
+const fs::path kData = CNNSVO_DATA_DIR;
+
+struct Result {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+// Runs a shell command, capturing stdout and stderr separately.
+Result runCommand(const std::string& cmd, const fs::path& dir) {
+  const fs::path err_file = dir / "stderr.txt";
+  Result r;
+  FILE* pipe = popen((cmd + " 2>" + err_file.string()).c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err_file);
+  r.err.assign(std::istreambuf_iterator<char>(e), {});
+  return r;
+}
+
+class Apps : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("cnnsvo_apps_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  Result eval(const std::string& args) {
+    return runCommand((kBin / "cnnsvo-eval").string() + " " + args, dir_);
+  }
+  fs::path write(const std::string& name, const std::string& content) {
+    std::ofstream(dir_ / name) << content;
+    return dir_ / name;
+  }
+  fs::path dir_;
+};
+
+int countLines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+const std::string kIdentityKitti = "1 0 0 0 0 1 0 0 0 0 1 0\n";
+}  // namespace
+
+TEST_F(Apps, EvalJsonOnStdoutTableOnStderr) {
+  if (!fs::exists(kData / "trajectories")) GTEST_SKIP() << "reference data not found at " << kData;
+  const auto r = eval((kData / "trajectories/kittiodomeval_example0_09.txt").string() + " " +
+                      (kData / "kitti_gt/09.txt").string() +
+                      " --align sim3 --kitti-segments --rpe-delta 1 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);  // stdout must be exactly one JSON object
+  for (const char* key : {"ate_rmse", "ate_mean", "ate_median", "ate_max", "scale", "rpe", "segments"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_NEAR(j["ate_rmse"].get<double>(), 8.386617408318923, 1e-5);
+  EXPECT_NEAR(j["scale"].get<double>(), 20.98505654270936, 1e-4);
+  EXPECT_NEAR(j["segments"]["translation_percent"].get<double>(), 2.8841128183314737, 1e-5);
+  EXPECT_EQ(j["segments"]["per_length"].size(), 8u);
+  EXPECT_NE(r.err.find("KITTI segments"), std::string::npos) << "table belongs on stderr";
+}
+
+TEST_F(Apps, EvalPlotIsAPngTopView) {
+  if (!fs::exists(kData / "trajectories")) GTEST_SKIP() << "reference data not found at " << kData;
+  const fs::path png = dir_ / "traj.png";
+  const auto r = eval((kData / "trajectories/evo_KITTI_00_ORB.txt").string() + " " +
+                      (kData / "kitti_gt/00.txt").string() + " --plot " + png.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("ATE [m]"), std::string::npos);
+  const cv::Mat img = cv::imread(png.string());
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, 1000);
+  // The trajectories are drawn: plenty of non-white, non-grey (coloured) pixels.
+  int coloured = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const auto p = img.at<cv::Vec3b>(y, x);
+      coloured += std::abs(int(p[0]) - int(p[2])) > 80;
+    }
+  EXPECT_GT(coloured, 2000);
+}
+
+TEST_F(Apps, EvalMalformedLineIsOneLineErrorWithFileAndLine) {
+  const auto est = write("est.txt", kIdentityKitti + kIdentityKitti + "1 0 0 x 0 1 0 0 0 0 1 0\n");
+  const auto ref = write("ref.txt", kIdentityKitti + kIdentityKitti + kIdentityKitti);
+  const auto r = eval(est.string() + " " + ref.string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(countLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(est.string() + ":3"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("'x'"), std::string::npos) << r.err;
+}
+
+TEST_F(Apps, EvalBadInputsFailCleanly) {
+  const auto good = write("good.txt", kIdentityKitti + kIdentityKitti + kIdentityKitti);
+  struct Case { std::string name, content, expect; };
+  const std::vector<Case> cases = {
+      {"columns.txt", "1 0 0 0 0 1 0 0 0 0 1\n", "found 11"},
+      {"nan.txt", "0 nan 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n2 0 0 0 0 0 0 1\n", "finite"},
+      {"empty.txt", "", "empty"},
+      {"rotation.txt", "2 0 0 0 0 2 0 0 0 0 2 0\n", "rotation"},
+  };
+  for (const auto& c : cases) {
+    const auto path = write(c.name, c.content);
+    const auto r = eval(path.string() + " " + good.string());
+    EXPECT_NE(r.exit_code, 0) << c.name;
+    EXPECT_EQ(countLines(r.err), 1) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(path.string()), std::string::npos) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.name << ": " << r.err;
+  }
+  const auto missing = eval((dir_ / "nope.txt").string() + " " + good.string());
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE(missing.err.find("nope.txt"), std::string::npos) << missing.err;
+}
+
+TEST_F(Apps, EvalNoOverlappingTimestampsIsAnError) {
+  const auto est = write("est_tum.txt", "100 0 0 0 0 0 0 1\n101 1 0 0 0 0 0 1\n102 2 1 0 0 0 0 1\n");
+  const auto ref = write("ref_tum.txt", "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2 1 0 0 0 0 1\n");
+  const auto r = eval(est.string() + " " + ref.string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(countLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("overlap"), std::string::npos) << r.err;
+}
+
+TEST_F(Apps, EvalCollinearTrajectoryCannotBeAligned) {
+  const auto est = write("line.txt", "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2 0 0 0 0 0 1\n3 3 0 0 0 0 0 1\n");
+  const auto r = eval(est.string() + " " + est.string() + " --align sim3");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("collinear"), std::string::npos) << r.err;
+  // Without alignment the same files evaluate to zero error.
+  const auto none = eval(est.string() + " " + est.string() + " --align none --json");
+  ASSERT_EQ(none.exit_code, 0) << none.err;
+  EXPECT_EQ(json::parse(none.out)["ate_max"].get<double>(), 0.0);
+}
+
+TEST_F(Apps, MainProgramBuiltInEvaluationRecoversScale) {
+  const auto r = runCommand((kBin / "cnnsvo").string() + " --out " + (dir_ / "out").string(), dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* f : {"frames_kitti.txt", "frames_tum.txt", "summary.json", "trajectory.png"})
+    EXPECT_TRUE(fs::exists(dir_ / "out" / f)) << f;
+  std::ifstream in(dir_ / "out" / "summary.json");
+  const json summary = json::parse(in);
+  // The estimate is the drive at scale 0.5 plus drift: Sim3 alignment must find about 2.
+  EXPECT_NEAR(summary["scale"].get<double>(), 2.0, 0.1);
+  EXPECT_LT(summary["ate_rmse"].get<double>(), 5.0);
+  EXPECT_GT(summary["ate_rmse"].get<double>(), 0.0);
+  // Its written estimate evaluates to the same numbers through cnnsvo-eval.
+  const auto again = eval((dir_ / "out" / "frames_kitti.txt").string() + " " +
+                          (dir_ / "out" / "reference_kitti.txt").string() + " --json");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NEAR(json::parse(again.out)["ate_rmse"].get<double>(), summary["ate_rmse"].get<double>(),
+              1e-6);
+}

@@ -1,0 +1,346 @@
+// Evaluation against independent oracles: exact Umeyama recovery on synthetic points, and the
+// numbers evo, kitti-odom-eval and the KITTI devkit compute for the reference trajectories in
+// ../shared/data, as recomputed by tools/reference/eval_reference.py (numpy; values copied from
+// tools/reference/eval_reference_values.txt).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/report.hpp"
+
+using namespace cnnsvo;
+using geometry::SE3;
+using geometry::SO3;
+using geometry::Vec3;
+namespace fs = std::filesystem;
+
+namespace {
+const fs::path kData = CNNSVO_DATA_DIR;
+
+#define REQUIRE_DATA()                                                                     \
+  if (!fs::exists(kData / "trajectories"))                                                \
+  GTEST_SKIP() << "reference data not found at " << kData << " (set -DCNNSVO_DATA_DIR)"
+
+// Relative agreement to 1e-6 (the bar), absolute floor for values near zero.
+void expectRel(double actual, double expected, const char* what, double rel = 1e-6) {
+  EXPECT_NEAR(actual, expected, rel * std::abs(expected) + 1e-12) << what;
+}
+
+io::Trajectory readData(const std::string& rel, const std::string& times = "") {
+  io::Trajectory t = io::readTrajectory((kData / rel).string());
+  if (!times.empty()) io::attachTimes(t, (kData / times).string());
+  return t;
+}
+
+eval::Evaluation run(const io::Trajectory& est, const io::Trajectory& ref, eval::AlignmentKind a,
+                     bool segments = false, std::optional<double> rpe = std::nullopt,
+                     eval::DeltaUnit unit = eval::DeltaUnit::Frames) {
+  eval::EvaluationOptions o;
+  o.alignment = a;
+  o.kitti_segments = segments;
+  o.rpe_delta = rpe;
+  o.rpe_unit = unit;
+  return eval::evaluate(est, ref, o);
+}
+
+std::vector<Vec3> randomPoints(std::mt19937& rng, int n) {
+  std::uniform_real_distribution<double> u(-20, 20);
+  std::vector<Vec3> p;
+  for (int i = 0; i < n; ++i) p.emplace_back(u(rng), u(rng), u(rng));
+  return p;
+}
+}  // namespace
+
+TEST(Umeyama, RecoversKnownSimilarityExactly) {
+  std::mt19937 rng(3);
+  const auto est = randomPoints(rng, 50);
+  const SO3 R = SO3::exp({0.3, -1.2, 2.0});
+  const Vec3 t(4, -7, 1.5);
+  const double s = 3.7;
+  std::vector<Vec3> ref;
+  for (const auto& p : est) ref.push_back(s * (R * p) + t);
+  const eval::Similarity sim = eval::umeyama(est, ref, true);
+  EXPECT_NEAR(sim.scale, s, 1e-12);
+  EXPECT_LT((sim.R - R.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((sim.t - t).norm(), 1e-10);
+}
+
+TEST(Umeyama, RigidAlignmentKeepsUnitScale) {
+  std::mt19937 rng(4);
+  const auto est = randomPoints(rng, 10);
+  const SO3 R = SO3::exp({-0.5, 0.1, 0.7});
+  std::vector<Vec3> ref;
+  for (const auto& p : est) ref.push_back(R * p + Vec3(1, 2, 3));
+  const eval::Similarity sim = eval::umeyama(est, ref, false);
+  EXPECT_EQ(sim.scale, 1.0);
+  for (size_t i = 0; i < est.size(); ++i) EXPECT_LT((sim.apply(est[i]) - ref[i]).norm(), 1e-10);
+}
+
+TEST(Umeyama, ReflectionIsNotReturned) {
+  // A mirrored point set: the best proper rotation, never a reflection (det +1).
+  std::mt19937 rng(5);
+  const auto est = randomPoints(rng, 20);
+  std::vector<Vec3> ref;
+  for (const auto& p : est) ref.emplace_back(-p.x(), p.y(), p.z());
+  EXPECT_NEAR(eval::umeyama(est, ref, true).R.determinant(), 1.0, 1e-12);
+}
+
+TEST(Umeyama, RejectsFewerThanThreePoints) {
+  EXPECT_THROW(eval::umeyama({{0, 0, 0}, {1, 0, 0}}, {{0, 0, 0}, {1, 0, 0}}, true),
+               std::invalid_argument);
+}
+
+TEST(Umeyama, RejectsCollinearPoints) {
+  std::vector<Vec3> line;
+  for (int i = 0; i < 10; ++i) line.emplace_back(i, 2.0 * i, -0.5 * i);
+  try {
+    eval::umeyama(line, line, true);
+    FAIL() << "collinear points accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("collinear"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Stats, MedianAndRmseKnownAnswers) {
+  const eval::ErrorStats odd = eval::computeStats({3, 1, 2});
+  EXPECT_DOUBLE_EQ(odd.median, 2);
+  EXPECT_DOUBLE_EQ(odd.mean, 2);
+  EXPECT_DOUBLE_EQ(odd.rmse, std::sqrt(14.0 / 3.0));
+  EXPECT_DOUBLE_EQ(odd.max, 3);
+  const eval::ErrorStats even = eval::computeStats({4, 1, 3, 2});
+  EXPECT_DOUBLE_EQ(even.median, 2.5);  // numpy: mean of the middle two
+}
+
+TEST(Association, NearestWithinToleranceOneToOne) {
+  io::Trajectory est, ref;
+  est.times = {0.0, 0.104, 0.2, 0.5};
+  ref.times = {0.0, 0.1, 0.2, 0.3, 0.4};
+  est.poses.resize(est.times.size());
+  ref.poses.resize(ref.times.size());
+  const eval::Association a = eval::associateByTime(est, ref, 0.01);
+  // 0.104 -> 0.1 (4 ms); 0.5 has no partner within 10 ms.
+  EXPECT_EQ(a.est, (std::vector<size_t>{0, 1, 2}));
+  EXPECT_EQ(a.ref, (std::vector<size_t>{0, 1, 2}));
+  EXPECT_EQ(eval::associateByTime(est, ref, 0.001).size(), 2u);
+}
+
+TEST(Association, NoOverlapIsAClearError) {
+  io::Trajectory est, ref;
+  est.source = "est.txt";
+  ref.source = "ref.txt";
+  est.times = {100.0, 101.0, 102.0};
+  ref.times = {0.0, 1.0, 2.0};
+  est.poses.resize(3);
+  ref.poses.resize(3);
+  try {
+    eval::associate(est, ref, 0.01);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("est.txt"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("overlap"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Association, MissingTimesNamesTheOption) {
+  io::Trajectory est, ref;
+  est.source = "keyframes_tum.txt";
+  ref.source = "00.txt";
+  est.times = {0.0, 1.0};
+  est.poses.resize(2);
+  ref.poses.resize(2);  // KITTI reference without times and estimate without frame indices
+  try {
+    eval::associate(est, ref, 0.01);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--ref-times"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Rpe, MetrePairsFollowEvoPathRule) {
+  // Poses 1 m apart on a line: with delta 2.5 m evo takes indices 3, 6, 9 (not 0).
+  std::vector<SE3> poses;
+  for (int i = 0; i < 10; ++i) poses.emplace_back(SO3(), Vec3(i, 0, 0));
+  const auto pairs = eval::rpePairs(poses, 2.5, eval::DeltaUnit::Metres);
+  ASSERT_EQ(pairs.size(), 2u);
+  EXPECT_EQ(pairs[0], (std::pair<size_t, size_t>{3, 6}));
+  EXPECT_EQ(pairs[1], (std::pair<size_t, size_t>{6, 9}));
+  const auto frames = eval::rpePairs(poses, 4, eval::DeltaUnit::Frames);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[1], (std::pair<size_t, size_t>{4, 8}));
+}
+
+TEST(Segments, ScaledCopyHasZeroErrorAfterSim3) {
+  // A 1.2 km drive; the estimate is the same drive at scale 0.3 in another world frame.
+  io::Trajectory ref, est;
+  for (int i = 0; i < 1200; ++i) {
+    const double yaw = 0.002 * i;
+    ref.poses.emplace_back(SO3::exp({0, yaw, 0}), Vec3(50 * std::sin(yaw), 0.1 * std::sin(0.05 * i), i));
+    ref.frame_indices.push_back(i);
+  }
+  const SE3 T_other(SO3::exp({0.2, 0.4, -0.1}), Vec3(3, 4, 5));
+  for (const auto& T : ref.poses) {
+    SE3 e = T_other * T;
+    e.translation() *= 0.3;
+    est.poses.push_back(e);
+  }
+  est.frame_indices = ref.frame_indices;
+  const auto e = run(est, ref, eval::AlignmentKind::Sim3, true, 1.0);
+  EXPECT_NEAR(e.pair.alignment.scale, 1 / 0.3, 1e-9);
+  EXPECT_LT(e.ate.max, 1e-8);
+  ASSERT_TRUE(e.segments);
+  EXPECT_GT(e.segments->count, 100u);
+  EXPECT_LT(e.segments->translation_percent, 1e-7);
+  EXPECT_LT(e.rpe->translation.max, 1e-8);
+}
+
+TEST(Segments, UnscaledStraightDriveHasKnownError) {
+  // A straight drive in 1 m steps, estimated at scale 0.3 with rigid alignment only: each
+  // segment starting at frame f with length L ends at f + L + 1 (the first pose *more* than L
+  // metres on), so its translation error is 0.7 (L + 1) / L.
+  io::Trajectory ref, est;
+  const int n = 1200;
+  for (int i = 0; i < n; ++i) {
+    ref.poses.emplace_back(SO3(), Vec3(0, 0, i));
+    est.poses.emplace_back(SO3(), Vec3(0, 0, 0.3 * i));
+    ref.frame_indices.push_back(i);
+  }
+  est.frame_indices = ref.frame_indices;
+  double sum = 0;
+  size_t count = 0;
+  for (int first = 0; first < n; first += 10)
+    for (int L = 100; L <= 800; L += 100)
+      if (first + L + 1 < n) {
+        sum += 0.7 * (L + 1.0) / L;
+        ++count;
+      }
+  const auto e = run(est, ref, eval::AlignmentKind::None, true);
+  EXPECT_EQ(e.segments->count, count);
+  EXPECT_NEAR(e.segments->translation_percent, 100.0 * sum / double(count), 1e-9);
+  EXPECT_NEAR(e.segments->rotation_deg_per_100m, 0.0, 1e-12);
+}
+
+// ---- the reference trajectories: numbers from tools/reference/eval_reference_values.txt ----
+
+TEST(ReferenceData, KittiOrbSe3MatchesEvoAndDevkit) {  // case A, se3
+  REQUIRE_DATA();
+  const auto e = run(readData("trajectories/evo_KITTI_00_ORB.txt"), readData("kitti_gt/00.txt"),
+                     eval::AlignmentKind::SE3, true);
+  EXPECT_EQ(e.pair.association.size(), 4541u);
+  expectRel(e.ate.rmse, 1.3034497145650565, "ate rmse");
+  expectRel(e.ate.mean, 1.1569971285390057, "ate mean");
+  expectRel(e.ate.median, 1.065624769555858, "ate median");
+  expectRel(e.ate.max, 3.587949120678979, "ate max");
+  EXPECT_EQ(e.segments->count, 3283u);
+  expectRel(e.segments->translation_percent, 0.6997286638583291, "t_err");
+  expectRel(e.segments->rotation_deg_per_100m, 0.25333023483301037, "r_err");
+  ASSERT_EQ(e.segments->per_length.size(), 8u);
+  EXPECT_EQ(e.segments->per_length[0].count, 445u);
+  expectRel(e.segments->per_length[0].translation_percent, 1.0090380946475632, "t_err 100");
+  expectRel(e.segments->per_length[7].rotation_deg_per_100m, 0.100035439407089, "r_err 800");
+}
+
+TEST(ReferenceData, KittiOrbSim3MatchesEvoAndDevkit) {  // case A, sim3
+  REQUIRE_DATA();
+  const auto est = readData("trajectories/evo_KITTI_00_ORB.txt");
+  const auto ref = readData("kitti_gt/00.txt");
+  const auto e = run(est, ref, eval::AlignmentKind::Sim3, true, 1.0);
+  expectRel(e.pair.alignment.scale, 1.0046980764526638, "scale");
+  expectRel(e.ate.rmse, 0.9377090736114028, "ate rmse");
+  expectRel(e.ate.median, 0.8446910134863775, "ate median");
+  expectRel(e.ate.max, 2.6934998636133893, "ate max");
+  expectRel(e.segments->translation_percent, 0.6277078582973652, "t_err");
+  expectRel(e.segments->rotation_deg_per_100m, 0.25333023483301037, "r_err");
+  expectRel(e.segments->per_length[3].translation_percent, 0.6338478830170048, "t_err 400");
+  // RPE as evo: R^T inverses, angle from the quaternion.
+  EXPECT_EQ(e.rpe->translation.count, 4540u);
+  expectRel(e.rpe->translation.rmse, 0.027822453343561652, "rpe t rmse");
+  expectRel(e.rpe->translation.mean, 0.018952973985336043, "rpe t mean");
+  expectRel(e.rpe->translation.max, 0.3043998466117784, "rpe t max");
+  expectRel(e.rpe->rotation_deg.rmse, 0.11497352089152521, "rpe r rmse");
+  expectRel(e.rpe->rotation_deg.mean, 0.059583453985938666, "rpe r mean");
+  expectRel(e.rpe->rotation_deg.median, 0.04107440667799128, "rpe r median");
+  const auto m = run(est, ref, eval::AlignmentKind::Sim3, false, 100.0, eval::DeltaUnit::Metres);
+  EXPECT_EQ(m.rpe->translation.count, 36u);
+  expectRel(m.rpe->translation.rmse, 1.1071813998773115, "rpe 100m t rmse");
+  expectRel(m.rpe->rotation_deg.mean, 0.6701713073625866, "rpe 100m r mean");
+}
+
+TEST(ReferenceData, TumDeskMatchesEvo) {  // case B
+  REQUIRE_DATA();
+  const auto est = readData("trajectories/evo_fr2_desk_ORB.txt");
+  const auto ref = readData("trajectories/evo_fr2_desk_groundtruth.txt");
+  const auto se3 = run(est, ref, eval::AlignmentKind::SE3, false, 1.0);
+  EXPECT_EQ(se3.pair.association.size(), 2174u);
+  expectRel(se3.ate.rmse, 0.008118977562044912, "ate rmse");
+  expectRel(se3.ate.mean, 0.007491776870216138, "ate mean");
+  expectRel(se3.ate.median, 0.0074146298293169075, "ate median");
+  expectRel(se3.ate.max, 0.024299593694384707, "ate max");
+  EXPECT_EQ(se3.rpe->translation.count, 2173u);
+  expectRel(se3.rpe->translation.rmse, 0.003490321374787287, "rpe t rmse");
+  expectRel(se3.rpe->rotation_deg.rmse, 0.28051922626732684, "rpe r rmse");
+  expectRel(se3.rpe->rotation_deg.max, 1.259403502708014, "rpe r max");
+  const auto sim3 = run(est, ref, eval::AlignmentKind::Sim3);
+  expectRel(sim3.pair.alignment.scale, 0.9969698308032565, "scale");
+  expectRel(sim3.ate.rmse, 0.006123163030157232, "sim3 ate rmse");
+  const auto none = run(est, ref, eval::AlignmentKind::None);
+  expectRel(none.ate.rmse, 3.17399354190223, "none ate rmse");
+  expectRel(none.ate.max, 5.066735062280106, "none ate max");
+}
+
+TEST(ReferenceData, MonocularXyzKeyframesMatchEvo) {  // case C
+  REQUIRE_DATA();
+  const auto e = run(readData("trajectories/evo_freiburg1_xyz-ORB_kf_mono.txt"),
+                     readData("trajectories/evo_freiburg1_xyz-groundtruth.txt"),
+                     eval::AlignmentKind::Sim3, false, 1.0);
+  EXPECT_EQ(e.pair.association.size(), 32u);
+  expectRel(e.pair.alignment.scale, 1.1056223637370342, "scale");
+  expectRel(e.ate.rmse, 0.009754581898685116, "ate rmse");
+  expectRel(e.ate.median, 0.007909070259951356, "ate median");
+  expectRel(e.rpe->translation.rmse, 0.013834917845974012, "rpe t rmse");
+  expectRel(e.rpe->rotation_deg.mean, 0.7877250571083407, "rpe r mean");
+}
+
+TEST(ReferenceData, KittiOdomEval09Matches) {  // case D (kitti-index)
+  REQUIRE_DATA();
+  const auto e = run(readData("trajectories/kittiodomeval_example0_09.txt"),
+                     readData("kitti_gt/09.txt"), eval::AlignmentKind::Sim3, true);
+  EXPECT_EQ(e.pair.association.size(), 1589u);
+  EXPECT_EQ(e.pair.association.method, "frame index");
+  expectRel(e.pair.alignment.scale, 20.98505654270936, "scale");
+  expectRel(e.ate.rmse, 8.386617408318923, "ate rmse");
+  EXPECT_EQ(e.segments->count, 950u);
+  expectRel(e.segments->translation_percent, 2.8841128183314737, "t_err");
+  expectRel(e.segments->rotation_deg_per_100m, 0.24905618674610244, "r_err");
+  expectRel(e.segments->per_length[0].translation_percent, 4.083580007044171, "t_err 100");
+  expectRel(e.segments->per_length[7].translation_percent, 1.9099602050664966, "t_err 800");
+}
+
+TEST(ReferenceData, KittiOdomEval10Matches) {  // case E
+  REQUIRE_DATA();
+  const auto e = run(readData("trajectories/kittiodomeval_example0_10.txt"),
+                     readData("kitti_gt/10.txt"), eval::AlignmentKind::Sim3, true);
+  EXPECT_EQ(e.pair.association.size(), 1197u);
+  expectRel(e.pair.alignment.scale, 22.177453376711306, "scale");
+  expectRel(e.ate.rmse, 6.6301569260129805, "ate rmse");
+  EXPECT_EQ(e.segments->count, 456u);
+  expectRel(e.segments->translation_percent, 3.2978396156236616, "t_err");
+  expectRel(e.segments->rotation_deg_per_100m, 0.304589951945314, "r_err");
+  EXPECT_EQ(e.segments->per_length[7].count, 15u);
+}
+
+TEST(ReferenceData, CnnSvoKeyframesOnKitti00) {  // case F: TUM keyframes vs KITTI + times
+  REQUIRE_DATA();
+  const auto e = run(readData("trajectories/cnnsvo_kitti00_keyframes_tum.txt"),
+                     readData("kitti_gt/00.txt", "kitti_gt/00_times.txt"),
+                     eval::AlignmentKind::Sim3, true);
+  EXPECT_EQ(e.pair.association.size(), 2126u);
+  EXPECT_EQ(e.pair.association.method, "timestamp");
+  expectRel(e.pair.alignment.scale, 1.02082293648012, "scale");
+  expectRel(e.ate.rmse, 16.24153005284515, "ate rmse");
+  expectRel(e.ate.max, 37.81525696012371, "ate max");
+  EXPECT_EQ(e.segments->count, 750u);
+  expectRel(e.segments->translation_percent, 2.4607237964858433, "t_err");
+  expectRel(e.segments->rotation_deg_per_100m, 0.9091633339386171, "r_err");
+}

@@ -1,0 +1,1031 @@
+// Dataset readers (KITTI, RobotCar, TUM, EuRoC, folder), image size rule and depth-map files.
+// Fixtures are written by the tests into a temporary folder; the real files of
+// CNNSVO_DATA_DIR are used where they apply (skipped with a message when absent).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/io/camera_files.hpp"
+#include "cnnsvo/io/dataset.hpp"
+#include "cnnsvo/io/depth_map_io.hpp"
+#include "cnnsvo/io/image_loading.hpp"
+
+namespace fs = std::filesystem;
+using cnnsvo::InputError;
+using cnnsvo::geometry::PinholeCamera;
+using namespace cnnsvo::io;
+
+namespace {
+
+#ifndef CNNSVO_DATA_DIR
+#define CNNSVO_DATA_DIR ""
+#endif
+const std::string kDataDir = CNNSVO_DATA_DIR;
+
+// A fresh folder under the system temp directory, removed with everything in it.
+class TempDir {
+ public:
+  TempDir() {
+    static std::atomic<int> counter{0};
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = fs::temp_directory_path() /
+            ("cnnsvo_io_" + std::string(info ? info->name() : "test") + "_" +
+             std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+
+  std::string operator/(const std::string& rel) const { return (path_ / rel).string(); }
+  std::string str() const { return path_.string(); }
+
+ private:
+  fs::path path_;
+};
+
+void writeText(const std::string& path, const std::string& text) {
+  fs::create_directories(fs::path(path).parent_path());
+  std::ofstream out(path);
+  out << text;
+  ASSERT_TRUE(out.good()) << path;
+}
+
+void writeImage(const std::string& path, const cv::Mat& image) {
+  fs::create_directories(fs::path(path).parent_path());
+  ASSERT_TRUE(cv::imwrite(path, image)) << path;
+}
+
+// Distinct, deterministic pixel values (frame k shifts them).
+cv::Mat greyPattern(int w, int h, int k = 0) {
+  cv::Mat m(h, w, CV_8UC1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) m.at<uint8_t>(y, x) = static_cast<uint8_t>((x * 7 + y * 13 + k * 31) % 256);
+  return m;
+}
+
+cv::Mat colourPattern(int w, int h, int k = 0) {
+  cv::Mat m(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      m.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uint8_t>((x * 3 + k) % 256),
+                                        static_cast<uint8_t>((y * 11 + k) % 256),
+                                        static_cast<uint8_t>((x + y * 2 + 40) % 256));
+  return m;
+}
+
+bool sameImage(const cv::Mat& a, const cv::Mat& b) {
+  return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0;
+}
+
+std::string cameraYaml(int w, int h, double fx, double cx, double cy, double k1 = 0) {
+  std::ostringstream s;
+  s << "cam_model: Pinhole\ncam_width: " << w << "\ncam_height: " << h << "\ncam_fx: " << fx
+    << "\ncam_fy: " << fx << "\ncam_cx: " << cx << "\ncam_cy: " << cy << "\ncam_d0: " << k1
+    << "\ncam_d1: 0.0\ncam_d2: 0.0\ncam_d3: 0.0\n";
+  return s.str();
+}
+
+// A KITTI pose line: identity rotation, translation (tx, ty, tz).
+std::string kittiPose(double tx, double ty, double tz) {
+  std::ostringstream s;
+  s << "1 0 0 " << tx << " 0 1 0 " << ty << " 0 0 1 " << tz << "\n";
+  return s.str();
+}
+
+const char* kCalib =
+    "P0: 100 0 30 0 0 101 10 0 0 0 1 0\n"
+    "P1: 100 0 30 -50 0 101 10 0 0 0 1 0\n"
+    "P2: 200 0 31 5 0 201 11 0 0 0 1 0\n"
+    "P3: 200 0 31 -45 0 201 11 0 0 0 1 0\n";
+
+// SEQ with image_0 (grey) and image_2 (colour), 3 frames of 70x20, calib.txt, times.txt.
+void makeKittiSequence(const std::string& seq, bool with_poses) {
+  for (int i = 0; i < 3; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.png", i);
+    writeImage(seq + "/image_0/" + name, greyPattern(70, 20, i));
+    writeImage(seq + "/image_2/" + name, colourPattern(70, 20, i));
+  }
+  writeText(seq + "/calib.txt", kCalib);
+  writeText(seq + "/times.txt", "0.000000e+00\n1.036602e-01\n2.073204e-01\n");
+  if (with_poses) writeText(seq + "/poses.txt", kittiPose(0, 0, 0) + kittiPose(0.1, 0, 1) + kittiPose(0.2, 0, 2));
+}
+
+template <typename F>
+std::string inputErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("wrong exception type: ") + e.what();
+  }
+  return "no exception";
+}
+
+#define EXPECT_INPUT_ERROR_MENTIONS(statement, text)                          \
+  do {                                                                        \
+    const std::string msg_ = inputErrorOf([&] { statement; });                \
+    EXPECT_NE(msg_.find(text), std::string::npos) << "message: " << msg_;     \
+    EXPECT_EQ(msg_.find("no exception"), std::string::npos);                  \
+    EXPECT_EQ(msg_.find("wrong exception type"), std::string::npos) << msg_;  \
+  } while (0)
+
+// Raw .npy writer for fixtures of any dtype/version (the library writes only float32 v1.0).
+void writeRawNpy(const std::string& path, const std::string& dict, const std::string& data,
+                 int major = 1) {
+  std::string header = dict;
+  const size_t prefix = major == 1 ? 10 : 12;
+  while ((prefix + header.size() + 1) % 64 != 0) header += ' ';
+  header += '\n';
+  std::ofstream out(path, std::ios::binary);
+  out.write("\x93NUMPY", 6);
+  out.put(static_cast<char>(major));
+  out.put(0);
+  const uint32_t len = static_cast<uint32_t>(header.size());
+  out.put(static_cast<char>(len & 0xff));
+  out.put(static_cast<char>((len >> 8) & 0xff));
+  if (major == 2) {
+    out.put(static_cast<char>((len >> 16) & 0xff));
+    out.put(static_cast<char>((len >> 24) & 0xff));
+  }
+  out << header << data;
+}
+
+template <typename T>
+std::string rawBytes(const std::vector<T>& values) {
+  return std::string(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
+}
+
+// GBRG mosaic of a BGR image: row 0 G B G B ..., row 1 R G R G ...
+cv::Mat gbrgMosaic(const cv::Mat& bgr) {
+  cv::Mat raw(bgr.rows, bgr.cols, CV_8UC1);
+  for (int y = 0; y < bgr.rows; ++y)
+    for (int x = 0; x < bgr.cols; ++x) {
+      const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
+      int channel;  // 0 = B, 1 = G, 2 = R
+      if (y % 2 == 0) channel = (x % 2 == 0) ? 1 : 0;
+      else channel = (x % 2 == 0) ? 2 : 1;
+      raw.at<uint8_t>(y, x) = p[channel];
+    }
+  return raw;
+}
+
+// Smooth colour image whose channels are linear in x and y (bilinear demosaicing is exact on it
+// away from the border).
+cv::Mat linearColour(int w, int h) {
+  cv::Mat m(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      m.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uint8_t>(2 * x + 10), static_cast<uint8_t>(3 * y + 20),
+                                        static_cast<uint8_t>(x + y + 60));
+  return m;
+}
+
+// RobotCar folder: stereo.timestamps with `n` frames 62.5 ms apart and stereo/centre images.
+std::vector<long long> makeRobotCar(const std::string& dir, int n, const cv::Mat& image) {
+  std::vector<long long> stamps;
+  std::string text;
+  for (int i = 0; i < n; ++i) {
+    const long long t = 1418381798076682LL + 62500LL * i;
+    stamps.push_back(t);
+    text += std::to_string(t) + " 1\n";
+    writeImage(dir + "/stereo/centre/" + std::to_string(t) + ".png", image);
+  }
+  writeText(dir + "/stereo.timestamps", text);
+  return stamps;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Format names and detection
+
+TEST(DatasetFormat, NamesRoundTripAndUnknownNameIsAnError) {
+  for (auto f : {DatasetFormat::Kitti, DatasetFormat::RobotCar, DatasetFormat::Tum,
+                 DatasetFormat::Euroc, DatasetFormat::Folder})
+    EXPECT_EQ(parseDatasetFormat(formatName(f)), f);
+  EXPECT_INPUT_ERROR_MENTIONS(parseDatasetFormat("kitty"), "kitty");
+}
+
+TEST(DatasetFormat, MissingFolderIsAnError) {
+  TempDir dir;
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir / "nope"), "nope");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Image size rule
+
+TEST(ImageLoading, WiderImageIsCroppedOnTheRight) {
+  const PinholeCamera camera(64, 20, 100, 100, 32, 10);
+  const cv::Mat image = greyPattern(70, 20);
+  const cv::Mat fitted = fitImageToCamera(image, camera, "x.png");
+  ASSERT_EQ(fitted.cols, 64);
+  ASSERT_EQ(fitted.rows, 20);
+  EXPECT_TRUE(sameImage(fitted, image(cv::Rect(0, 0, 64, 20))));
+  EXPECT_TRUE(sameImage(fitImageToCamera(image(cv::Rect(0, 0, 64, 20)), camera, "x.png"),
+                        image(cv::Rect(0, 0, 64, 20))));
+}
+
+TEST(ImageLoading, OtherSizeMismatchNamesFileAndSizes) {
+  const PinholeCamera camera(64, 20, 100, 100, 32, 10);
+  const std::string msg = inputErrorOf([&] { fitImageToCamera(greyPattern(70, 21), camera, "dir/f.png"); });
+  EXPECT_NE(msg.find("dir/f.png"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("image size"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("64x20"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("70x21"), std::string::npos) << msg;
+  EXPECT_INPUT_ERROR_MENTIONS(fitImageToCamera(greyPattern(60, 20), camera, "narrow.png"), "narrow.png");
+}
+
+TEST(ImageLoading, MissingOrUndecodableFileIsAnError) {
+  TempDir dir;
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "missing.png", false), "missing.png");
+  writeText(dir / "garbage.png", "this is not a png");
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "garbage.png", true), "garbage.png");
+}
+
+TEST(ImageLoading, ReadsGreyAndColour) {
+  TempDir dir;
+  const cv::Mat colour = colourPattern(9, 5);
+  writeImage(dir / "c.png", colour);
+  EXPECT_TRUE(sameImage(readImage(dir / "c.png", true), colour));
+  cv::Mat grey;
+  cv::cvtColor(colour, grey, cv::COLOR_BGR2GRAY);
+  const cv::Mat read_grey = readImage(dir / "c.png", false);
+  ASSERT_EQ(read_grey.type(), CV_8UC1);
+  EXPECT_LE(cv::norm(read_grey, grey, cv::NORM_INF), 1.0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// KITTI odometry
+
+TEST(KittiDataset, GreySequenceHasFramesTimesCalibCameraAndPoses) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, true);
+  const auto ds = openDataset(seq);  // detected from calib.txt + times.txt
+  EXPECT_EQ(ds->name().rfind("KITTI odometry", 0), 0u) << ds->name();
+  ASSERT_EQ(ds->size(), 3u);
+  // P0, width cut to a multiple of 16 (70 -> 64).
+  EXPECT_EQ(ds->camera().width(), 64);
+  EXPECT_EQ(ds->camera().height(), 20);
+  EXPECT_DOUBLE_EQ(ds->camera().fx(), 100);
+  EXPECT_DOUBLE_EQ(ds->camera().fy(), 101);
+  EXPECT_DOUBLE_EQ(ds->camera().cx(), 30);
+  EXPECT_DOUBLE_EQ(ds->camera().cy(), 10);
+  const DatasetFrame f = ds->frame(2);
+  EXPECT_EQ(f.index, 2);
+  EXPECT_EQ(f.file_number, 2);
+  EXPECT_DOUBLE_EQ(f.timestamp, 0.2073204);
+  EXPECT_TRUE(sameImage(f.image, greyPattern(70, 20, 2)(cv::Rect(0, 0, 64, 20))));
+  EXPECT_TRUE(f.color.empty());
+  EXPECT_TRUE(f.depth.empty());
+  ASSERT_TRUE(f.T_world_cam_gt.has_value());
+  EXPECT_NEAR((f.T_world_cam_gt->translation() - cnnsvo::geometry::Vec3(0.2, 0, 2)).norm(), 0, 1e-12);
+  const auto gt = ds->groundTruth();
+  ASSERT_TRUE(gt.has_value());
+  ASSERT_EQ(gt->size(), 3u);
+  EXPECT_DOUBLE_EQ(gt->times[1], 0.1036602);
+  EXPECT_EQ(gt->frame_indices[1], 1);
+  EXPECT_NEAR(gt->poses[1].translation().z(), 1.0, 1e-12);
+}
+
+TEST(KittiDataset, ColourOptionReadsImage2WithP2) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  DatasetOptions options;
+  options.color = true;
+  const auto ds = openDataset(seq, options);
+  EXPECT_DOUBLE_EQ(ds->camera().fx(), 200);
+  EXPECT_DOUBLE_EQ(ds->camera().cx(), 31);
+  const DatasetFrame f = ds->frame(1);
+  const cv::Mat expected = colourPattern(70, 20, 1)(cv::Rect(0, 0, 64, 20));
+  EXPECT_TRUE(sameImage(f.color, expected));
+  cv::Mat grey;
+  cv::cvtColor(expected, grey, cv::COLOR_BGR2GRAY);
+  EXPECT_TRUE(sameImage(f.image, grey));
+  EXPECT_FALSE(ds->groundTruth().has_value());
+  EXPECT_FALSE(f.T_world_cam_gt.has_value());
+}
+
+TEST(KittiDataset, CameraYamlOverridesCalib) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  writeText(dir / "cam.yaml", cameraYaml(48, 20, 55.5, 24, 10));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  const auto ds = openDataset(seq, options);
+  EXPECT_DOUBLE_EQ(ds->camera().fx(), 55.5);
+  EXPECT_EQ(ds->frame(0).image.cols, 48);
+}
+
+TEST(KittiDataset, BenchmarkLayoutFindsPosesFolder) {
+  TempDir dir;
+  const std::string seq = dir / "dataset/sequences/07";
+  makeKittiSequence(seq, false);
+  writeText(dir / "dataset/poses/07.txt", kittiPose(1, 2, 3) + kittiPose(4, 5, 6) + kittiPose(7, 8, 9));
+  for (const std::string& path : {seq, seq + "/"}) {
+    const auto ds = openDataset(path);
+    const auto gt = ds->groundTruth();
+    ASSERT_TRUE(gt.has_value()) << path;
+    ASSERT_EQ(gt->size(), 3u);
+    EXPECT_NEAR(gt->poses[2].translation().y(), 8.0, 1e-12);
+    EXPECT_NE(gt->source.find("07.txt"), std::string::npos);
+  }
+}
+
+TEST(KittiDataset, GroundTruthOptionOverridesPosesTxt) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, true);
+  writeText(dir / "other.txt", kittiPose(9, 0, 0) + kittiPose(9, 1, 0) + kittiPose(9, 2, 0));
+  DatasetOptions options;
+  options.ground_truth = dir / "other.txt";
+  const auto ds = openDataset(seq, options);
+  EXPECT_NEAR(ds->frame(1).T_world_cam_gt->translation().x(), 9.0, 1e-12);
+}
+
+TEST(KittiDataset, GroundTruthWithWrongPoseCountIsAnError) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  writeText(seq + "/poses.txt", kittiPose(0, 0, 0) + kittiPose(1, 0, 0));
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq), "poses.txt");
+}
+
+TEST(KittiDataset, MissingCalibIsAnErrorNamingTheFile) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  fs::remove(seq + "/calib.txt");
+  DatasetOptions options;
+  options.format = DatasetFormat::Kitti;
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq, options), "calib.txt");
+}
+
+TEST(KittiDataset, MissingTimesOrImageFolderIsAnErrorNamingTheFile) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  DatasetOptions options;
+  options.format = DatasetFormat::Kitti;
+  fs::remove_all(seq + "/image_0");
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq, options), "image_0");
+  fs::remove(seq + "/times.txt");
+  options.color = true;
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq, options), "times.txt");
+}
+
+TEST(KittiDataset, MissingImageOfATimeLineIsAnError) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  fs::remove(seq + "/image_0/000002.png");
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq), "000002.png");
+}
+
+TEST(KittiDataset, ImageOfWrongSizeIsAnErrorNamingTheFile) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  writeImage(seq + "/image_0/000001.png", greyPattern(70, 19));
+  const auto ds = openDataset(seq);
+  EXPECT_NO_THROW(ds->frame(0));
+  const std::string msg = inputErrorOf([&] { ds->frame(1); });
+  EXPECT_NE(msg.find("000001.png"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("image size"), std::string::npos) << msg;
+}
+
+TEST(KittiDataset, DepthMapsFromSeqDepthFolder) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  fs::create_directories(seq + "/depth");
+  cv::Mat d1(20, 64, CV_32FC1, cv::Scalar(5.5f));
+  writeNpy(seq + "/depth/depth_1.npy", d1);
+  cv::Mat d2(20, 70, CV_16UC1, cv::Scalar(512));  // 2 m, wider: cropped
+  writeImage(seq + "/depth/000002.png", d2);
+  const auto ds = openDataset(seq);
+  EXPECT_TRUE(ds->frame(0).depth.empty());
+  const cv::Mat got1 = ds->frame(1).depth;
+  ASSERT_EQ(got1.type(), CV_32FC1);
+  ASSERT_EQ(got1.size(), cv::Size(64, 20));
+  EXPECT_FLOAT_EQ(got1.at<float>(7, 30), 5.5f);
+  const cv::Mat got2 = ds->frame(2).depth;
+  ASSERT_EQ(got2.size(), cv::Size(64, 20));
+  EXPECT_FLOAT_EQ(got2.at<float>(19, 63), 2.0f);
+
+  // --depth-dir replaces SEQ/depth.
+  fs::create_directories(dir / "other");
+  writeNpy(dir / "other/depth_0.npy", cv::Mat(20, 64, CV_32FC1, cv::Scalar(9.0f)));
+  DatasetOptions options;
+  options.depth_dir = dir / "other";
+  const auto ds2 = openDataset(seq, options);
+  EXPECT_FLOAT_EQ(ds2->frame(0).depth.at<float>(0, 0), 9.0f);
+  EXPECT_TRUE(ds2->frame(1).depth.empty());
+}
+
+TEST(KittiDataset, SkipFramesKeepsFileNumbers) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, true);
+  DatasetOptions options;
+  options.skip_frames = 1;
+  const auto ds = openDataset(seq, options);
+  ASSERT_EQ(ds->size(), 2u);
+  const auto f = ds->frame(0);
+  EXPECT_EQ(f.index, 0);
+  EXPECT_EQ(f.file_number, 1);
+  EXPECT_TRUE(sameImage(f.image, greyPattern(70, 20, 1)(cv::Rect(0, 0, 64, 20))));
+  EXPECT_NEAR(f.T_world_cam_gt->translation().z(), 1.0, 1e-12);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Oxford RobotCar
+
+TEST(RobotCarBayer, GbrgIsOpenCvBayerGR) {
+  // The naming trap, pinned down: OpenCV's BayerGR (= BayerGBRG) decodes a GBRG mosaic.
+  const cv::Mat colour(8, 8, CV_8UC3, cv::Scalar(30, 120, 200));
+  cv::Mat out;
+  cv::cvtColor(gbrgMosaic(colour), out, cv::COLOR_BayerGR2BGR);
+  EXPECT_EQ(out.at<cv::Vec3b>(4, 4), cv::Vec3b(30, 120, 200));
+  cv::cvtColor(gbrgMosaic(colour), out, cv::COLOR_BayerGB2BGR);
+  EXPECT_NE(out.at<cv::Vec3b>(4, 4), cv::Vec3b(30, 120, 200));
+}
+
+TEST(RobotCarDataset, DemosaicsCropsSkipsAndTimesRelativeToFirstKeptFrame) {
+  TempDir dir;
+  const cv::Mat truth = linearColour(40, 24);
+  makeRobotCar(dir.str(), 5, gbrgMosaic(truth));
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  options.crop_width = 32;
+  options.crop_height = 16;
+  options.skip_frames = 2;
+  const auto ds = openDataset(dir.str(), options);  // detected from stereo/centre
+  EXPECT_EQ(ds->name().rfind("Oxford RobotCar", 0), 0u) << ds->name();
+  ASSERT_EQ(ds->size(), 3u);
+  const DatasetFrame f = ds->frame(0);
+  EXPECT_EQ(f.file_number, 2);
+  EXPECT_DOUBLE_EQ(f.timestamp, 0.0);
+  EXPECT_DOUBLE_EQ(ds->frame(1).timestamp, 0.0625);
+  EXPECT_DOUBLE_EQ(ds->frame(2).timestamp, 0.125);
+  ASSERT_EQ(f.color.type(), CV_8UC3);
+  ASSERT_EQ(f.color.size(), cv::Size(32, 16));
+  // Centre crop offset (40-32)/2 = 4, (24-16)/2 = 4; demosaicing is exact on linear colour.
+  const cv::Mat expected = truth(cv::Rect(4, 4, 32, 16));
+  EXPECT_LE(cv::norm(f.color, expected, cv::NORM_INF), 1.0);
+  EXPECT_EQ(f.color.at<cv::Vec3b>(5, 7), expected.at<cv::Vec3b>(5, 7));
+  cv::Mat grey;
+  cv::cvtColor(f.color, grey, cv::COLOR_BGR2GRAY);
+  EXPECT_TRUE(sameImage(f.image, grey));
+}
+
+TEST(RobotCarDataset, DefaultSkipIs200Frames) {
+  TempDir dir;
+  makeRobotCar(dir.str(), 203, gbrgMosaic(linearColour(40, 24)));
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  options.crop_width = 32;
+  options.crop_height = 16;
+  const auto ds = openDataset(dir.str(), options);
+  ASSERT_EQ(ds->size(), 3u);
+  EXPECT_EQ(ds->frame(0).file_number, 200);
+  EXPECT_DOUBLE_EQ(ds->frame(0).timestamp, 0.0);
+}
+
+TEST(RobotCarDataset, AcceptsAlreadyProcessedImages) {
+  TempDir dir;
+  const cv::Mat bgr = colourPattern(40, 24);
+  makeRobotCar(dir.str(), 2, bgr);
+  const cv::Mat grey = greyPattern(32, 16);
+  const std::string second = dir / ("stereo/centre/" + std::to_string(1418381798076682LL + 62500) + ".png");
+  writeImage(second, grey);
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  options.crop_width = 32;
+  options.crop_height = 16;
+  options.skip_frames = 0;
+  const auto ds = openDataset(dir.str(), options);
+  EXPECT_TRUE(sameImage(ds->frame(0).color, bgr(cv::Rect(4, 4, 32, 16))));  // only cropped
+  const DatasetFrame f1 = ds->frame(1);
+  EXPECT_TRUE(f1.color.empty());  // grey at the crop size: as is
+  EXPECT_TRUE(sameImage(f1.image, grey));
+}
+
+TEST(RobotCarDataset, UndistortionSamplesTheDistortedPixel) {
+  TempDir dir;
+  const cv::Mat truth = linearColour(40, 24);
+  makeRobotCar(dir.str(), 1, gbrgMosaic(truth));
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 40, 16, 8, -0.2));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  options.crop_width = 32;
+  options.crop_height = 16;
+  options.skip_frames = 0;
+  options.undistort = true;
+  const auto ds = openDataset(dir.str(), options);
+  EXPECT_TRUE(ds->camera().distortion().isZero());  // the images are undistorted now
+  const cv::Mat out = ds->frame(0).color;
+  const PinholeCamera distorted(32, 16, 40, 40, 16, 8, {-0.2, 0, 0, 0, 0});
+  // Output pixel (u, v) shows the raw image at the distorted position (+ crop offset 4, 4);
+  // the raw colour is linear, so its value there is known in closed form.
+  for (auto [u, v] : {std::pair{2, 2}, std::pair{29, 13}, std::pair{16, 8}, std::pair{5, 12}}) {
+    const auto px = distorted.projectUnitPlane({(u - 16.0) / 40.0, (v - 8.0) / 40.0});
+    const double x = px.x() + 4, y = px.y() + 4;
+    const cv::Vec3b got = out.at<cv::Vec3b>(v, u);
+    EXPECT_NEAR(got[0], 2 * x + 10, 1.01) << u << "," << v;
+    EXPECT_NEAR(got[1], 3 * y + 20, 1.01) << u << "," << v;
+    EXPECT_NEAR(got[2], x + y + 60, 1.01) << u << "," << v;
+  }
+  // The distortion is large at the corner: the pixel moved.
+  EXPECT_GT(std::abs(distorted.projectUnitPlane({-16.0 / 40, -8.0 / 40}).x() - 0.0), 0.5);
+}
+
+TEST(RobotCarDataset, GroundTruthByTimeAndByOrder) {
+  TempDir dir;
+  makeRobotCar(dir.str(), 4, gbrgMosaic(linearColour(40, 24)));
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+  // Timestamped KITTI, times relative to the first kept frame, with jitter; the third frame
+  // (0.125 s) has no pose within 0.02 s.
+  writeText(dir / "gt_time.txt", "0.001 1 0 0 10 0 1 0 0 0 0 1 0\n"
+                                 "0.070 1 0 0 11 0 1 0 0 0 0 1 0\n"
+                                 "0.160 1 0 0 12 0 1 0 0 0 0 1 0\n");
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  options.crop_width = 32;
+  options.crop_height = 16;
+  options.skip_frames = 1;
+  options.ground_truth = dir / "gt_time.txt";
+  auto ds = openDataset(dir.str(), options);
+  ASSERT_EQ(ds->size(), 3u);
+  EXPECT_NEAR(ds->frame(0).T_world_cam_gt->translation().x(), 10, 1e-12);
+  EXPECT_NEAR(ds->frame(1).T_world_cam_gt->translation().x(), 11, 1e-12);
+  EXPECT_FALSE(ds->frame(2).T_world_cam_gt.has_value());
+  ASSERT_EQ(ds->groundTruth()->size(), 2u);
+
+  writeText(dir / "gt_order.txt", kittiPose(20, 0, 0) + kittiPose(21, 0, 0) + kittiPose(22, 0, 0));
+  options.ground_truth = dir / "gt_order.txt";
+  ds = openDataset(dir.str(), options);
+  EXPECT_NEAR(ds->frame(2).T_world_cam_gt->translation().x(), 22, 1e-12);
+}
+
+TEST(RobotCarDataset, RealGroundTruthFileAssociatesByTime) {
+  const std::string gt = kDataDir + "/robotcar_gt/00.txt";
+  if (!fs::exists(gt)) GTEST_SKIP() << "reference data not found at " << kDataDir;
+  TempDir dir;
+  // The first three poses of 00.txt are at 0, 0.062491, 0.124983 s.
+  const cv::Mat raw = gbrgMosaic(linearColour(40, 24));
+  std::string text;
+  for (long long t : {1000000LL, 1062491LL, 1124983LL}) {
+    text += std::to_string(t) + " 0\n";
+    writeImage(dir / ("stereo/centre/" + std::to_string(t) + ".png"), raw);
+  }
+  writeText(dir / "stereo.timestamps", text);
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  options.crop_width = 32;
+  options.crop_height = 16;
+  options.skip_frames = 0;
+  options.ground_truth = gt;
+  const auto ds = openDataset(dir.str(), options);
+  const auto t1 = ds->frame(1).T_world_cam_gt;
+  ASSERT_TRUE(t1.has_value());
+  EXPECT_NEAR(t1->translation().x(), 0.001305981, 1e-12);
+  EXPECT_NEAR(t1->translation().y(), -0.003441863, 1e-12);
+  EXPECT_NEAR(t1->translation().z(), 0.02513343, 1e-12);
+  EXPECT_NEAR(ds->frame(2).T_world_cam_gt->translation().z(), 0.051660752536, 1e-12);
+}
+
+TEST(RobotCarDataset, CameraYamlIsRequiredAndMustHaveTheCropSize) {
+  TempDir dir;
+  makeRobotCar(dir.str(), 2, gbrgMosaic(linearColour(40, 24)));
+  DatasetOptions options;
+  options.skip_frames = 0;
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options), "camera_yaml");
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+  options.camera_yaml = dir / "cam.yaml";  // default crop 1248x376 differs
+  const std::string msg = inputErrorOf([&] { openDataset(dir.str(), options); });
+  EXPECT_NE(msg.find("cam.yaml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("1248x376"), std::string::npos) << msg;
+}
+
+TEST(RobotCarDataset, ImageSmallerThanCropIsAnError) {
+  TempDir dir;
+  makeRobotCar(dir.str(), 1, gbrgMosaic(linearColour(30, 24)));
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  options.crop_width = 32;
+  options.crop_height = 16;
+  options.skip_frames = 0;
+  const auto ds = openDataset(dir.str(), options);
+  EXPECT_INPUT_ERROR_MENTIONS(ds->frame(0), "1418381798076682.png");
+}
+
+// ---------------------------------------------------------------------------------------------
+// TUM RGB-D
+
+TEST(TumDataset, ReadsRgbListAndAssociatesGroundTruthByNearestTime) {
+  TempDir dir;
+  writeText(dir / "rgb.txt",
+            "# color images\n# file: 'rgbd_dataset_freiburg1_xyz.bag'\n# timestamp filename\n"
+            "1305031102.175304 rgb/1305031102.175304.png\n"
+            "1305031102.211214 rgb/1305031102.211214.png\n"
+            "1305031109.000000 rgb/1305031109.000000.png\n");
+  for (const char* n : {"1305031102.175304", "1305031102.211214", "1305031109.000000"})
+    writeImage(dir / ("rgb/" + std::string(n) + ".png"), colourPattern(40, 30));
+  writeText(dir / "groundtruth.txt",
+            "# ground truth trajectory\n# timestamp tx ty tz qx qy qz qw\n"
+            "1305031102.1650 1.0 2.0 3.0 0 0 0 1\n"
+            "1305031102.1750 1.1 2.0 3.0 0 0 0 1\n"
+            "1305031102.2050 1.2 2.0 3.0 0 0 0 1\n"
+            "1305031102.2150 1.3 2.0 3.0 0 0 0 1\n");
+  writeText(dir / "cam.yaml", cameraYaml(40, 30, 517.3, 20, 15));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  const auto ds = openDataset(dir.str(), options);
+  EXPECT_EQ(ds->name().rfind("TUM RGB-D", 0), 0u) << ds->name();
+  ASSERT_EQ(ds->size(), 3u);
+  const DatasetFrame f0 = ds->frame(0);
+  EXPECT_DOUBLE_EQ(f0.timestamp, 1305031102.175304);
+  EXPECT_TRUE(sameImage(f0.color, colourPattern(40, 30)));
+  EXPECT_NEAR(f0.T_world_cam_gt->translation().x(), 1.1, 1e-12);
+  EXPECT_NEAR(ds->frame(1).T_world_cam_gt->translation().x(), 1.3, 1e-12);  // 3.8 ms vs 6.2 ms
+  EXPECT_FALSE(ds->frame(2).T_world_cam_gt.has_value());  // 7 s from any pose
+  EXPECT_EQ(ds->groundTruth()->size(), 2u);
+}
+
+TEST(TumDataset, CameraYamlIsRequired) {
+  TempDir dir;
+  writeText(dir / "rgb.txt", "1.0 rgb/a.png\n");
+  writeImage(dir / "rgb/a.png", colourPattern(40, 30));
+  const std::string msg = inputErrorOf([&] { openDataset(dir.str()); });
+  EXPECT_NE(msg.find(dir.str()), std::string::npos) << msg;
+  EXPECT_NE(msg.find("camera_yaml"), std::string::npos) << msg;
+  DatasetOptions options;
+  options.camera_yaml = dir / "absent.yaml";
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options), "absent.yaml");
+}
+
+TEST(TumDataset, MalformedRgbLineNamesFileAndLine) {
+  TempDir dir;
+  writeText(dir / "rgb.txt", "# header\n1.0 rgb/a.png\nabc rgb/b.png\n");
+  writeImage(dir / "rgb/a.png", colourPattern(40, 30));
+  writeText(dir / "cam.yaml", cameraYaml(40, 30, 517.3, 20, 15));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options), "rgb.txt:3");
+}
+
+// ---------------------------------------------------------------------------------------------
+// EuRoC
+
+TEST(EurocDataset, ReadsSensorYamlImagesAndBodyGroundTruth) {
+  TempDir dir;
+  const std::string cam0 = dir / "mav0/cam0";
+  writeText(cam0 + "/sensor.yaml",
+            "%YAML:1.0\n---\n# General sensor definitions.\nsensor_type: camera\n"
+            "comment: VI-Sensor cam0 (MT9M034)\n\n# Sensor extrinsics wrt. the body-frame.\n"
+            "T_BS:\n  cols: 4\n  rows: 4\n  data: [0.0148655429818, -0.999880929698, 0.00414029679422, -0.0216401454975,\n"
+            "         0.999557249008, 0.0149672133247, 0.025715529948, -0.064676986768,\n"
+            "        -0.0257744366974, 0.00375618835797, 0.999660727178, 0.00981073058949,\n"
+            "         0.0, 0.0, 0.0, 1.0]\n\n# Camera specific definitions.\nrate_hz: 20\n"
+            "resolution: [40, 30]\ncamera_model: pinhole\n"
+            "intrinsics: [458.654, 457.296, 367.215, 248.375] #fu, fv, cu, cv\n"
+            "distortion_model: radial-tangential\n"
+            "distortion_coefficients: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]\n");
+  writeText(cam0 + "/data.csv",
+            "#timestamp [ns],filename\n"
+            "1403636579763555584,1403636579763555584.png\n"
+            "1403636579813555456,1403636579813555456.png\n");
+  writeImage(cam0 + "/data/1403636579763555584.png", greyPattern(40, 30, 0));
+  writeImage(cam0 + "/data/1403636579813555456.png", greyPattern(40, 30, 1));
+  writeText(dir / "mav0/state_groundtruth_estimate0/data.csv",
+            "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []\n"
+            "1403636579758555392,4.688319,-1.786938,0.783338,0.534108,-0.153029,-0.827383,-0.082152\n"
+            "1403636579813555456,4.688177,-1.786770,0.787350,0.534640,-0.153326,-0.826976,-0.082310\n");
+  const auto ds = openDataset(dir.str());
+  EXPECT_EQ(ds->name().rfind("EuRoC", 0), 0u) << ds->name();
+  ASSERT_EQ(ds->size(), 2u);
+  EXPECT_EQ(ds->camera().width(), 40);
+  EXPECT_EQ(ds->camera().height(), 30);
+  EXPECT_DOUBLE_EQ(ds->camera().fx(), 458.654);
+  EXPECT_DOUBLE_EQ(ds->camera().fy(), 457.296);
+  EXPECT_DOUBLE_EQ(ds->camera().cx(), 367.215);
+  EXPECT_DOUBLE_EQ(ds->camera().cy(), 248.375);
+  EXPECT_DOUBLE_EQ(ds->camera().distortion().k1, -0.28340811);
+  EXPECT_DOUBLE_EQ(ds->camera().distortion().p2, 1.76187114e-05);
+  const DatasetFrame f1 = ds->frame(1);
+  EXPECT_NEAR(f1.timestamp, 1403636579.813555456, 1e-6);
+  EXPECT_TRUE(sameImage(f1.image, greyPattern(40, 30, 1)));
+  EXPECT_TRUE(f1.color.empty());
+  EXPECT_NEAR(ds->frame(0).T_world_cam_gt->translation().z(), 0.783338, 1e-12);  // 5 ms off
+  EXPECT_NEAR(f1.T_world_cam_gt->translation().z(), 0.787350, 1e-12);
+}
+
+TEST(EurocDataset, BadSensorYamlNamesTheFileAndKey) {
+  TempDir dir;
+  const std::string cam0 = dir / "mav0/cam0";
+  writeText(cam0 + "/sensor.yaml", "%YAML:1.0\n---\nresolution: [40, 30]\ncamera_model: pinhole\n");
+  writeText(cam0 + "/data.csv", "#timestamp [ns],filename\n1,1.png\n");
+  writeImage(cam0 + "/data/1.png", greyPattern(40, 30));
+  const std::string msg = inputErrorOf([&] { openDataset(dir.str()); });
+  EXPECT_NE(msg.find("sensor.yaml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("intrinsics"), std::string::npos) << msg;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Image folder
+
+TEST(FolderDataset, SortsImagesByNameWithDefaultTimes) {
+  TempDir dir;
+  writeImage(dir / "img_002.png", greyPattern(40, 30, 2));
+  writeImage(dir / "img_001.pgm", greyPattern(40, 30, 1));
+  writeImage(dir / "img_003.PNG", colourPattern(40, 30, 3));
+  writeText(dir / "notes.txt", "not an image\n");
+  writeText(dir / "cam.yaml", cameraYaml(40, 30, 100, 20, 15));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  const auto ds = openDataset(dir.str(), options);
+  EXPECT_EQ(ds->name().rfind("image folder", 0), 0u) << ds->name();
+  ASSERT_EQ(ds->size(), 3u);
+  EXPECT_TRUE(sameImage(ds->frame(0).image, greyPattern(40, 30, 1)));
+  EXPECT_TRUE(sameImage(ds->frame(1).image, greyPattern(40, 30, 2)));
+  EXPECT_TRUE(ds->frame(1).color.empty());
+  EXPECT_TRUE(sameImage(ds->frame(2).color, colourPattern(40, 30, 3)));
+  EXPECT_DOUBLE_EQ(ds->frame(0).timestamp, 0.0);
+  EXPECT_DOUBLE_EQ(ds->frame(2).timestamp, 0.2);
+  EXPECT_FALSE(ds->groundTruth().has_value());
+
+  writeText(dir / "times.txt", "10.5\n10.75\n11.0\n");
+  const auto timed = openDataset(dir.str(), options);
+  EXPECT_DOUBLE_EQ(timed->frame(1).timestamp, 10.75);
+}
+
+TEST(FolderDataset, DepthDirAndGroundTruthOptions) {
+  TempDir dir;
+  writeImage(dir / "f0.png", greyPattern(40, 30, 0));
+  writeImage(dir / "f1.png", greyPattern(40, 30, 1));
+  writeText(dir / "cam.yaml", cameraYaml(40, 30, 100, 20, 15));
+  fs::create_directories(dir / "d");
+  writeNpy(dir / "d/depth_1.npy", cv::Mat(30, 40, CV_32FC1, cv::Scalar(3.25f)));
+  writeText(dir / "gt.txt", kittiPose(0, 0, 0) + kittiPose(0, 0, 1.5));
+  DatasetOptions options;
+  options.format = DatasetFormat::Folder;
+  options.camera_yaml = dir / "cam.yaml";
+  options.depth_dir = dir / "d";
+  options.ground_truth = dir / "gt.txt";
+  const auto ds = openDataset(dir.str(), options);
+  ASSERT_EQ(ds->size(), 2u);
+  EXPECT_TRUE(ds->frame(0).depth.empty());
+  EXPECT_FLOAT_EQ(ds->frame(1).depth.at<float>(29, 39), 3.25f);
+  EXPECT_NEAR(ds->frame(1).T_world_cam_gt->translation().z(), 1.5, 1e-12);
+}
+
+TEST(FolderDataset, CameraYamlIsRequired) {
+  TempDir dir;
+  writeImage(dir / "a.png", greyPattern(40, 30));
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str()), "camera_yaml");
+}
+
+TEST(FolderDataset, FolderWithoutImagesIsAnError) {
+  TempDir dir;
+  writeText(dir / "readme.md", "x");
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str()), dir.str());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Depth maps
+
+TEST(DepthMapIo, NpyFloat32RoundTripWithNoDepthAsNaN) {
+  TempDir dir;
+  cv::Mat depth(3, 4, CV_32FC1);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) depth.at<float>(r, c) = 1.0f + static_cast<float>(r * 4 + c) * 0.5f;
+  depth.at<float>(0, 1) = 0.0f;
+  depth.at<float>(1, 2) = -2.0f;
+  depth.at<float>(2, 3) = std::numeric_limits<float>::infinity();
+  depth.at<float>(2, 0) = std::numeric_limits<float>::quiet_NaN();
+  writeNpy(dir / "d.npy", depth);
+  // numpy's layout: the header (magic to '\n') is a multiple of 64 bytes.
+  EXPECT_EQ((fs::file_size(dir / "d.npy") - 3 * 4 * 4) % 64, 0u);
+  const cv::Mat got = readNpy(dir / "d.npy");
+  ASSERT_EQ(got.type(), CV_32FC1);
+  ASSERT_EQ(got.size(), cv::Size(4, 3));
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) {
+      const float v = depth.at<float>(r, c);
+      if (std::isfinite(v) && v > 0) EXPECT_FLOAT_EQ(got.at<float>(r, c), v);
+      else EXPECT_TRUE(std::isnan(got.at<float>(r, c))) << r << "," << c;
+    }
+}
+
+TEST(DepthMapIo, NpyFloat64AndVersion2AreRead) {
+  TempDir dir;
+  const std::vector<double> v = {1.25, 0.0, 3.5, std::numeric_limits<double>::quiet_NaN(), 7.0, 1e-3};
+  writeRawNpy(dir / "d8.npy", "{'descr': '<f8', 'fortran_order': False, 'shape': (2, 3), }", rawBytes(v));
+  cv::Mat got = readNpy(dir / "d8.npy");
+  ASSERT_EQ(got.type(), CV_32FC1);
+  ASSERT_EQ(got.size(), cv::Size(3, 2));
+  EXPECT_FLOAT_EQ(got.at<float>(0, 0), 1.25f);
+  EXPECT_TRUE(std::isnan(got.at<float>(0, 1)));
+  EXPECT_FLOAT_EQ(got.at<float>(0, 2), 3.5f);
+  EXPECT_TRUE(std::isnan(got.at<float>(1, 0)));
+  EXPECT_FLOAT_EQ(got.at<float>(1, 1), 7.0f);
+  EXPECT_FLOAT_EQ(got.at<float>(1, 2), 1e-3f);
+
+  const std::vector<float> f = {2.0f, 4.0f};
+  writeRawNpy(dir / "v2.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 2), }", rawBytes(f), 2);
+  got = readNpy(dir / "v2.npy");
+  ASSERT_EQ(got.size(), cv::Size(2, 1));
+  EXPECT_FLOAT_EQ(got.at<float>(0, 1), 4.0f);
+}
+
+TEST(DepthMapIo, TruncatedNpyIsAnError) {
+  TempDir dir;
+  writeNpy(dir / "t.npy", cv::Mat(10, 10, CV_32FC1, cv::Scalar(1.0f)));
+  fs::resize_file(dir / "t.npy", fs::file_size(dir / "t.npy") - 4);
+  const std::string msg = inputErrorOf([&] { readNpy(dir / "t.npy"); });
+  EXPECT_NE(msg.find("t.npy"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
+  fs::resize_file(dir / "t.npy", 30);  // inside the header
+  EXPECT_INPUT_ERROR_MENTIONS(readNpy(dir / "t.npy"), "t.npy");
+}
+
+TEST(DepthMapIo, WrongDtypeOrLayoutIsAnError) {
+  TempDir dir;
+  const std::vector<int32_t> ints = {1, 2, 3, 4};
+  writeRawNpy(dir / "i4.npy", "{'descr': '<i4', 'fortran_order': False, 'shape': (2, 2), }", rawBytes(ints));
+  std::string msg = inputErrorOf([&] { readNpy(dir / "i4.npy"); });
+  EXPECT_NE(msg.find("i4.npy"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("<i4"), std::string::npos) << msg;
+  const std::vector<float> f = {1, 2, 3, 4};
+  writeRawNpy(dir / "be.npy", "{'descr': '>f4', 'fortran_order': False, 'shape': (2, 2), }", rawBytes(f));
+  EXPECT_INPUT_ERROR_MENTIONS(readNpy(dir / "be.npy"), "be.npy");
+  writeRawNpy(dir / "fo.npy", "{'descr': '<f4', 'fortran_order': True, 'shape': (2, 2), }", rawBytes(f));
+  EXPECT_INPUT_ERROR_MENTIONS(readNpy(dir / "fo.npy"), "fortran_order");
+  writeRawNpy(dir / "3d.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 2, 2), }", rawBytes(f));
+  EXPECT_INPUT_ERROR_MENTIONS(readNpy(dir / "3d.npy"), "shape");
+  writeText(dir / "text.npy", "not numpy at all");
+  EXPECT_INPUT_ERROR_MENTIONS(readNpy(dir / "text.npy"), "text.npy");
+  EXPECT_INPUT_ERROR_MENTIONS(readNpy(dir / "absent.npy"), "absent.npy");
+}
+
+TEST(DepthMapIo, PngIsValueOver256WithZeroAsNaN) {
+  TempDir dir;
+  cv::Mat raw(2, 3, CV_16UC1);
+  raw.at<uint16_t>(0, 0) = 256;
+  raw.at<uint16_t>(0, 1) = 0;
+  raw.at<uint16_t>(0, 2) = 65535;
+  raw.at<uint16_t>(1, 0) = 1;
+  raw.at<uint16_t>(1, 1) = 2560;
+  raw.at<uint16_t>(1, 2) = 384;
+  writeImage(dir / "000004.png", raw);
+  const PinholeCamera camera(3, 2, 10, 10, 1.5, 1);
+  const auto depth = readDepthMap(dir.str(), 4, camera);
+  ASSERT_TRUE(depth.has_value());
+  ASSERT_EQ(depth->type(), CV_32FC1);
+  EXPECT_FLOAT_EQ(depth->at<float>(0, 0), 1.0f);
+  EXPECT_TRUE(std::isnan(depth->at<float>(0, 1)));
+  EXPECT_FLOAT_EQ(depth->at<float>(0, 2), 65535.0f / 256.0f);
+  EXPECT_FLOAT_EQ(depth->at<float>(1, 0), 1.0f / 256.0f);
+  EXPECT_FLOAT_EQ(depth->at<float>(1, 1), 10.0f);
+  EXPECT_FLOAT_EQ(depth->at<float>(1, 2), 1.5f);
+  EXPECT_FALSE(readDepthMap(dir.str(), 5, camera).has_value());
+  writeImage(dir / "000006.png", greyPattern(3, 2));  // 8-bit: not a depth PNG
+  EXPECT_INPUT_ERROR_MENTIONS(readDepthMap(dir.str(), 6, camera), "000006.png");
+}
+
+TEST(DepthMapIo, NpyIsPreferredOverPngAndNumberIsNotPadded) {
+  TempDir dir;
+  const PinholeCamera camera(3, 2, 10, 10, 1.5, 1);
+  writeNpy(dir / "depth_12.npy", cv::Mat(2, 3, CV_32FC1, cv::Scalar(4.0f)));
+  writeImage(dir / "000012.png", cv::Mat(2, 3, CV_16UC1, cv::Scalar(256)));
+  EXPECT_FLOAT_EQ(readDepthMap(dir.str(), 12, camera)->at<float>(1, 1), 4.0f);
+}
+
+TEST(DepthMapIo, WiderMapIsCroppedOtherSizesAreErrors) {
+  TempDir dir;
+  const PinholeCamera camera(64, 20, 100, 100, 32, 10);
+  cv::Mat wide(20, 70, CV_32FC1);
+  for (int c = 0; c < 70; ++c) wide.col(c).setTo(static_cast<float>(c + 1));
+  writeNpy(dir / "depth_0.npy", wide);
+  const auto cropped = readDepthMap(dir.str(), 0, camera);
+  ASSERT_EQ(cropped->size(), cv::Size(64, 20));
+  EXPECT_FLOAT_EQ(cropped->at<float>(3, 0), 1.0f);
+  EXPECT_FLOAT_EQ(cropped->at<float>(3, 63), 64.0f);
+  writeNpy(dir / "depth_1.npy", cv::Mat(19, 64, CV_32FC1, cv::Scalar(1.0f)));
+  const std::string msg = inputErrorOf([&] { readDepthMap(dir.str(), 1, camera); });
+  EXPECT_NE(msg.find("depth_1.npy"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("depth size"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("64x20"), std::string::npos) << msg;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Real files in CNNSVO_DATA_DIR
+
+TEST(ReferenceData, KittiImageIsCroppedToTheCameraWidth) {
+  const std::string image_path = kDataDir + "/images/kitti06-12.png";
+  const std::string yaml = kDataDir + "/calib/camera_kitti04-12.yaml";
+  if (!fs::exists(image_path) || !fs::exists(yaml))
+    GTEST_SKIP() << "reference data not found at " << kDataDir;
+  const PinholeCamera camera = loadCameraYaml(yaml);
+  const cv::Mat image = readImage(image_path, false);
+  ASSERT_EQ(image.cols, 1226);
+  ASSERT_EQ(image.rows, 370);
+  const cv::Mat fitted = fitImageToCamera(image, camera, image_path);
+  ASSERT_EQ(fitted.cols, 1216);
+  ASSERT_EQ(fitted.rows, 370);
+  EXPECT_TRUE(sameImage(fitted, image(cv::Rect(0, 0, 1216, 370))));
+}
+
+TEST(ReferenceData, CameraYamlsLoad) {
+  const std::string calib = kDataDir + "/calib";
+  if (!fs::exists(calib)) GTEST_SKIP() << "reference data not found at " << kDataDir;
+  struct Expected {
+    const char* file;
+    int w, h;
+    double fx, cx, cy;
+  };
+  for (const Expected& e : {Expected{"camera_kitti00-02.yaml", 1232, 376, 718.856, 607.1928, 185.2157},
+                            Expected{"camera_kitti03.yaml", 1232, 375, 721.5377, 609.5593, 172.854},
+                            Expected{"camera_kitti04-12.yaml", 1216, 370, 707.0912, 601.8873, 183.1104},
+                            Expected{"camera_oxford_robotcar.yaml", 1248, 376, 964.828979, 627.828979, 192.40799}}) {
+    const PinholeCamera cam = loadCameraYaml(calib + "/" + e.file);
+    EXPECT_EQ(cam.width(), e.w) << e.file;
+    EXPECT_EQ(cam.height(), e.h) << e.file;
+    EXPECT_DOUBLE_EQ(cam.fx(), e.fx) << e.file;
+    EXPECT_DOUBLE_EQ(cam.fy(), e.fx) << e.file;
+    EXPECT_DOUBLE_EQ(cam.cx(), e.cx) << e.file;
+    EXPECT_DOUBLE_EQ(cam.cy(), e.cy) << e.file;
+    EXPECT_TRUE(cam.distortion().isZero()) << e.file;
+  }
+}
+
+TEST(ReferenceData, KittiSequenceOfReferenceImagesAndPoses) {
+  // Frames 12-14 of KITTI 06 (colour) as a 3-frame sequence with the matching lines 13-15 of
+  // kitti_gt/06.txt and 06_times.txt; the camera from camera_kitti04-12.yaml (1216 px).
+  const std::string images = kDataDir + "/images";
+  const std::string gt = kDataDir + "/kitti_gt/06.txt";
+  if (!fs::exists(images) || !fs::exists(gt)) GTEST_SKIP() << "reference data not found at " << kDataDir;
+  TempDir dir;
+  const std::string seq = dir / "06";
+  fs::create_directories(seq + "/image_2");
+  for (int i = 0; i < 3; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.png", i);
+    fs::copy_file(images + "/kitti06-1" + std::to_string(2 + i) + "-color.png", seq + "/image_2/" + name);
+  }
+  auto lines = [](const std::string& path, int first, int count) {
+    std::ifstream in(path);
+    std::string line, out;
+    for (int n = 1; std::getline(in, line); ++n)
+      if (n >= first && n < first + count) out += line + "\n";
+    return out;
+  };
+  writeText(seq + "/times.txt", lines(kDataDir + "/kitti_gt/06_times.txt", 13, 3));
+  writeText(seq + "/poses.txt", lines(gt, 13, 3));
+  writeText(seq + "/calib.txt", kCalib);
+  DatasetOptions options;
+  options.color = true;
+  options.camera_yaml = kDataDir + "/calib/camera_kitti04-12.yaml";
+  const auto ds = openDataset(seq, options);
+  ASSERT_EQ(ds->size(), 3u);
+  EXPECT_DOUBLE_EQ(ds->camera().fx(), 707.0912);
+  const DatasetFrame f = ds->frame(1);
+  EXPECT_DOUBLE_EQ(f.timestamp, 1.350553);
+  ASSERT_EQ(f.color.size(), cv::Size(1216, 370));
+  const cv::Mat original = cv::imread(images + "/kitti06-13-color.png", cv::IMREAD_COLOR);
+  EXPECT_TRUE(sameImage(f.color, original(cv::Rect(0, 0, 1216, 370))));
+  ASSERT_TRUE(f.T_world_cam_gt.has_value());
+  EXPECT_NEAR(f.T_world_cam_gt->rotation().matrix()(0, 0), 9.999063e-01, 1e-6);
+  EXPECT_NEAR(f.T_world_cam_gt->translation().x(), -1.818140e-01, 1e-6);
+}
