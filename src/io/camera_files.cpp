@@ -8,24 +8,15 @@
 #include <vector>
 
 #include "cnnsvo/error.hpp"
+#include "yaml_fields.hpp"
 
 namespace cnnsvo::io {
 
 namespace {
-template <typename T>
-T readKey(const YAML::Node& root, const std::string& path, const std::string& key,
-          const std::string& expected) {
-  const YAML::Node node = root[key];
-  if (!node) throw InputError(path, key, expected + " (key missing)");
-  try {
-    return node.as<T>();
-  } catch (const YAML::Exception&) {
-    throw InputError(path, key, expected + ", found '" + YAML::Dump(node) + "'");
-  }
-}
+using detail::requireYamlKey;
 
 double readOptional(const YAML::Node& root, const std::string& path, const std::string& key) {
-  return root[key] ? readKey<double>(root, path, key, "a number") : 0.0;
+  return root[key] ? requireYamlKey<double>(root, path, key, "a number") : 0.0;
 }
 
 geometry::PinholeCamera makeCamera(const std::string& path, int w, int h, double fx, double fy,
@@ -53,16 +44,16 @@ geometry::PinholeCamera loadCameraYaml(const std::string& path) {
   }
   if (!root.IsMap()) throw InputError(path, "", "a YAML map with cam_* keys");
   if (root["cam_model"]) {
-    const auto model = readKey<std::string>(root, path, "cam_model", "a camera model name");
+    const auto model = requireYamlKey<std::string>(root, path, "cam_model", "a camera model name");
     if (model != "Pinhole")
       throw InputError(path, "cam_model", "Pinhole, found '" + model + "'");
   }
-  const int w = readKey<int>(root, path, "cam_width", "an integer width in pixels");
-  const int h = readKey<int>(root, path, "cam_height", "an integer height in pixels");
-  const double fx = readKey<double>(root, path, "cam_fx", "a number");
-  const double fy = readKey<double>(root, path, "cam_fy", "a number");
-  const double cx = readKey<double>(root, path, "cam_cx", "a number");
-  const double cy = readKey<double>(root, path, "cam_cy", "a number");
+  const int w = requireYamlKey<int>(root, path, "cam_width", "an integer width in pixels");
+  const int h = requireYamlKey<int>(root, path, "cam_height", "an integer height in pixels");
+  const double fx = requireYamlKey<double>(root, path, "cam_fx", "a number");
+  const double fy = requireYamlKey<double>(root, path, "cam_fy", "a number");
+  const double cx = requireYamlKey<double>(root, path, "cam_cx", "a number");
+  const double cy = requireYamlKey<double>(root, path, "cam_cy", "a number");
   geometry::Distortion d;
   d.k1 = readOptional(root, path, "cam_d0");
   d.k2 = readOptional(root, path, "cam_d1");

@@ -16,22 +16,11 @@
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/io/camera_files.hpp"
 #include "datasets_internal.hpp"
+#include "yaml_fields.hpp"
 
 namespace cnnsvo::io::detail {
 
 namespace {
-template <typename T>
-T yamlValue(const YAML::Node& root, const std::string& path, const std::string& key,
-            const std::string& expected) {
-  const YAML::Node node = root[key];
-  if (!node) throw InputError(path, key, expected + " (key missing)");
-  try {
-    return node.as<T>();
-  } catch (const YAML::Exception&) {
-    throw InputError(path, key, expected + ", found '" + YAML::Dump(node) + "'");
-  }
-}
-
 // EuRoC sensor.yaml: resolution [w, h], intrinsics [fu, fv, cu, cv], distortion_coefficients
 // [k1, k2, p1, p2], camera_model pinhole, distortion_model radial-tangential. The file starts
 // with an OpenCV-style '%YAML:1.0' directive that yaml-cpp rejects; it is dropped.
@@ -54,18 +43,18 @@ geometry::PinholeCamera loadEurocSensorYaml(const std::string& path) {
                      "valid YAML (" + e.msg + ")");
   }
   if (!root.IsMap()) throw InputError(path, "", "a YAML map with resolution, intrinsics, ...");
-  const auto model = yamlValue<std::string>(root, path, "camera_model", "pinhole");
+  const auto model = requireYamlKey<std::string>(root, path, "camera_model", "pinhole");
   if (model != "pinhole") throw InputError(path, "camera_model", "pinhole, found '" + model + "'");
-  const auto res = yamlValue<std::vector<int>>(root, path, "resolution", "[width, height]");
+  const auto res = requireYamlKey<std::vector<int>>(root, path, "resolution", "[width, height]");
   if (res.size() != 2) throw InputError(path, "resolution", "[width, height]");
-  const auto k = yamlValue<std::vector<double>>(root, path, "intrinsics", "[fu, fv, cu, cv]");
+  const auto k = requireYamlKey<std::vector<double>>(root, path, "intrinsics", "[fu, fv, cu, cv]");
   if (k.size() != 4) throw InputError(path, "intrinsics", "4 numbers [fu, fv, cu, cv]");
   geometry::Distortion d;
   if (root["distortion_model"]) {
-    const auto dm = yamlValue<std::string>(root, path, "distortion_model", "radial-tangential");
+    const auto dm = requireYamlKey<std::string>(root, path, "distortion_model", "radial-tangential");
     if (dm != "radial-tangential")
       throw InputError(path, "distortion_model", "radial-tangential, found '" + dm + "'");
-    const auto c = yamlValue<std::vector<double>>(root, path, "distortion_coefficients",
+    const auto c = requireYamlKey<std::vector<double>>(root, path, "distortion_coefficients",
                                                   "[k1, k2, p1, p2]");
     if (c.size() != 4 && c.size() != 5)
       throw InputError(path, "distortion_coefficients", "4 numbers [k1, k2, p1, p2]");
