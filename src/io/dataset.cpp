@@ -228,7 +228,8 @@ geometry::PinholeCamera requireCameraYaml(const std::string& dataset_dir,
                                           const std::string& format_name) {
   if (options.camera_yaml.empty())
     throw InputError(dataset_dir, "camera_yaml",
-                     "a camera YAML file (the " + format_name + " reader needs one)");
+                     "a camera YAML file (the " + format_name +
+                         " reader needs one; cnnsvo --camera FILE)");
   return loadCameraYaml(options.camera_yaml);
 }
 
