@@ -82,13 +82,8 @@ double rotationAngleFromQuaternion(const Mat3& R) {
 }
 
 Mat4 relativePoseError(const SE3& ref_i, const SE3& ref_j, const SE3& est_i, const SE3& est_j) {
-  const Mat4 rel_ref = (ref_i.inverse() * ref_j).matrix();
-  const Mat4 rel_est = (est_i.inverse() * est_j).matrix();
-  Mat4 rel_ref_inv = Mat4::Identity();
-  rel_ref_inv.topLeftCorner<3, 3>() = rel_ref.topLeftCorner<3, 3>().transpose();
-  rel_ref_inv.topRightCorner<3, 1>() =
-      -rel_ref.topLeftCorner<3, 3>().transpose() * rel_ref.topRightCorner<3, 1>();
-  return rel_ref_inv * rel_est;
+  // SE3::inverse uses R^T, as evo's se3_inverse.
+  return ((ref_i.inverse() * ref_j).inverse() * (est_i.inverse() * est_j)).matrix();
 }
 
 std::vector<std::pair<size_t, size_t>> rpePairs(const std::vector<SE3>& est, double delta,
