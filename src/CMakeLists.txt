@@ -16,3 +16,9 @@ cnnsvo_module(eval
 cnnsvo_module(synth
   SOURCES synth/parametric_path.cpp
   DEPS cnnsvo_geometry)
+
+# Depth predictors. The network core (gpu, kernels, graph, weights) stays free of OpenCV; the
+# predictor backends here may use it (resizing, the simulated network).
+cnnsvo_module(depth
+  SOURCES depth/depth_predictor.cpp depth/simulated_depth.cpp
+  DEPS cnnsvo_geometry ${OpenCV_LIBS})

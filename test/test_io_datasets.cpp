@@ -448,6 +448,26 @@ TEST(KittiDataset, DepthMapsFromSeqDepthFolder) {
   EXPECT_TRUE(ds2->frame(1).depth.empty());
 }
 
+TEST(KittiDataset, GroundTruthDepthFromSeqDepthGtKeepsSkyAsNaN) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  fs::create_directories(seq + "/depth_gt");
+  cv::Mat gt(20, 64, CV_32FC1, cv::Scalar(7.25f));
+  gt.rowRange(0, 5).setTo(std::numeric_limits<float>::infinity());  // sky
+  writeNpy(seq + "/depth_gt/depth_2.npy", gt);
+  const auto ds = openDataset(seq);
+  EXPECT_TRUE(ds->frame(0).depth_gt.empty());
+  EXPECT_TRUE(ds->frame(2).depth.empty()) << "ground truth is not the predicted depth";
+  const cv::Mat got = ds->frame(2).depth_gt;
+  ASSERT_EQ(got.size(), cv::Size(64, 20));
+  EXPECT_FLOAT_EQ(got.at<float>(10, 3), 7.25f);
+  EXPECT_TRUE(std::isnan(got.at<float>(2, 3)));
+  DatasetOptions missing;
+  missing.depth_gt_dir = dir / "nope";
+  EXPECT_THROW(openDataset(seq, missing), InputError);
+}
+
 TEST(KittiDataset, SkipFramesKeepsFileNumbers) {
   TempDir dir;
   const std::string seq = dir / "seq";

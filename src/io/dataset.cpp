@@ -90,12 +90,12 @@ bool isFile(const std::string& path) {
 }
 
 ListedDataset::ListedDataset(std::string name, geometry::PinholeCamera camera,
-                             std::vector<FrameEntry> frames, std::string depth_dir,
+                             std::vector<FrameEntry> frames, DepthFolders depth,
                              std::string ground_truth_source, bool color)
     : name_(std::move(name)),
       camera_(std::move(camera)),
       frames_(std::move(frames)),
-      depth_dir_(std::move(depth_dir)),
+      depth_(std::move(depth)),
       ground_truth_source_(std::move(ground_truth_source)),
       color_(color) {}
 
@@ -122,8 +122,12 @@ DatasetFrame ListedDataset::frame(size_t i) const {
   } else {
     f.image = image;
   }
-  if (!depth_dir_.empty()) {
-    if (auto depth = readDepthMap(depth_dir_, entry.file_number, camera_)) f.depth = *depth;
+  if (!depth_.predicted.empty()) {
+    if (auto depth = readDepthMap(depth_.predicted, entry.file_number, camera_)) f.depth = *depth;
+  }
+  if (!depth_.ground_truth.empty()) {
+    if (auto depth = readDepthMap(depth_.ground_truth, entry.file_number, camera_))
+      f.depth_gt = *depth;
   }
   return f;
 }
@@ -213,14 +217,22 @@ void skipFrames(std::vector<FrameEntry>& frames, int skip, const std::string& so
   frames.erase(frames.begin(), frames.begin() + skip);
 }
 
-std::string depthDirectory(const std::string& dataset_dir, const DatasetOptions& options) {
-  if (!options.depth_dir.empty()) {
-    if (!isDirectory(options.depth_dir))
-      throw InputError(options.depth_dir, "depth_dir", "an existing folder of depth maps");
-    return options.depth_dir;
+namespace {
+std::string depthFolder(const std::string& dataset_dir, const std::string& option,
+                        const std::string& option_name, const std::string& default_name) {
+  if (!option.empty()) {
+    if (!isDirectory(option))
+      throw InputError(option, option_name, "an existing folder of depth maps");
+    return option;
   }
-  const std::string own = joinPath(dataset_dir, "depth");
+  const std::string own = joinPath(dataset_dir, default_name);
   return isDirectory(own) ? own : std::string();
+}
+}  // namespace
+
+DepthFolders depthFolders(const std::string& dataset_dir, const DatasetOptions& options) {
+  return {depthFolder(dataset_dir, options.depth_dir, "depth_dir", "depth"),
+          depthFolder(dataset_dir, options.depth_gt_dir, "depth_gt_dir", "depth_gt")};
 }
 
 geometry::PinholeCamera requireCameraYaml(const std::string& dataset_dir,

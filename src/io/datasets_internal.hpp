@@ -21,12 +21,18 @@ struct FrameEntry {
   std::optional<geometry::SE3> T_world_cam_gt;
 };
 
+// Folders of per-frame depth maps; empty = none.
+struct DepthFolders {
+  std::string predicted;     // DIR/depth or options.depth_dir (e.g. offline CNN output)
+  std::string ground_truth;  // DIR/depth_gt or options.depth_gt_dir (synthetic drives)
+};
+
 // A dataset made of image files. frame() loads the image with loadImage(), splits it into grey
 // (and colour when the source is colour) and attaches the depth map of depth_dir, if any.
 class ListedDataset : public Dataset {
  public:
   ListedDataset(std::string name, geometry::PinholeCamera camera, std::vector<FrameEntry> frames,
-                std::string depth_dir, std::string ground_truth_source, bool color);
+                DepthFolders depth, std::string ground_truth_source, bool color);
 
   std::string name() const override { return name_; }
   const geometry::PinholeCamera& camera() const override { return camera_; }
@@ -44,7 +50,7 @@ class ListedDataset : public Dataset {
   std::string name_;
   geometry::PinholeCamera camera_;
   std::vector<FrameEntry> frames_;
-  std::string depth_dir_;
+  DepthFolders depth_;
   std::string ground_truth_source_;
   bool color_;
 };
@@ -61,8 +67,9 @@ std::string attachGroundTruthFile(std::vector<FrameEntry>& frames, const std::st
 // Drops the first `skip` frames; an error naming `source` when that leaves none.
 void skipFrames(std::vector<FrameEntry>& frames, int skip, const std::string& source);
 
-// options.depth_dir (must exist) or DIR/depth when it is a folder; empty = no depth.
-std::string depthDirectory(const std::string& dataset_dir, const DatasetOptions& options);
+// options.depth_dir / depth_gt_dir (must exist) or DIR/depth / DIR/depth_gt when they are
+// folders; empty = no such depth.
+DepthFolders depthFolders(const std::string& dataset_dir, const DatasetOptions& options);
 
 // The camera of options.camera_yaml; an error naming the dataset folder when it is not given.
 geometry::PinholeCamera requireCameraYaml(const std::string& dataset_dir,

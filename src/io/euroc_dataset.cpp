@@ -129,7 +129,7 @@ std::unique_ptr<Dataset> makeEurocDataset(const std::string& dir, const DatasetO
 
   skipFrames(frames, options.skip_frames, csv);
   return std::make_unique<ListedDataset>("EuRoC " + dir, std::move(camera), std::move(frames),
-                                         depthDirectory(dir, options), gt_source, false);
+                                         depthFolders(dir, options), gt_source, false);
 }
 
 }  // namespace cnnsvo::io::detail

@@ -75,7 +75,7 @@ std::unique_ptr<Dataset> makeFolderDataset(const std::string& dir, const Dataset
   if (!options.ground_truth.empty()) gt_source = attachGroundTruthFile(frames, options.ground_truth);
   skipFrames(frames, options.skip_frames, dir);
   return std::make_unique<FolderDataset>("image folder " + dir, std::move(camera),
-                                         std::move(frames), depthDirectory(dir, options),
+                                         std::move(frames), depthFolders(dir, options),
                                          gt_source, true);
 }
 

@@ -69,7 +69,7 @@ std::unique_ptr<Dataset> makeKittiDataset(const std::string& seq, const DatasetO
 
   skipFrames(frames, options.skip_frames, times_path);
   return std::make_unique<ListedDataset>("KITTI odometry " + seq, camera, std::move(frames),
-                                         depthDirectory(seq, options), gt_source, options.color);
+                                         depthFolders(seq, options), gt_source, options.color);
 }
 
 }  // namespace cnnsvo::io::detail

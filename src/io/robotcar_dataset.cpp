@@ -46,9 +46,9 @@ bool isIntegerToken(const std::string& token) {
 class RobotCarDataset : public ListedDataset {
  public:
   RobotCarDataset(std::string name, geometry::PinholeCamera camera, std::vector<FrameEntry> frames,
-                  std::string depth_dir, std::string gt_source, bool undistort,
+                  DepthFolders depth, std::string gt_source, bool undistort,
                   geometry::Distortion distortion)
-      : ListedDataset(std::move(name), std::move(camera), std::move(frames), std::move(depth_dir),
+      : ListedDataset(std::move(name), std::move(camera), std::move(frames), std::move(depth),
                       std::move(gt_source), true),
         undistort_(undistort) {
     if (!undistort_) return;
@@ -154,7 +154,7 @@ std::unique_ptr<Dataset> makeRobotCarDataset(const std::string& dir,
   std::string gt_source;
   if (!options.ground_truth.empty()) gt_source = attachGroundTruthFile(frames, options.ground_truth);
   return std::make_unique<RobotCarDataset>("Oxford RobotCar " + dir, camera, std::move(frames),
-                                           depthDirectory(dir, options), gt_source,
+                                           depthFolders(dir, options), gt_source,
                                            options.undistort, distortion);
 }
 

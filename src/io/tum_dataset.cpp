@@ -61,7 +61,7 @@ std::unique_ptr<Dataset> makeTumDataset(const std::string& dir, const DatasetOpt
 
   skipFrames(frames, options.skip_frames, list);
   return std::make_unique<ListedDataset>("TUM RGB-D " + dir, std::move(camera), std::move(frames),
-                                         depthDirectory(dir, options), gt_source, true);
+                                         depthFolders(dir, options), gt_source, true);
 }
 
 }  // namespace cnnsvo::io::detail

@@ -29,6 +29,8 @@ struct DatasetOptions {
                               // frame time within 0.02 s; kitti-index: by image number)
   std::string depth_dir;      // per-frame depth maps, looked up by file_number; default
                               // DIR/depth when it exists
+  std::string depth_gt_dir;   // ground-truth depth maps (synthetic drives), same format;
+                              // default DIR/depth_gt when it exists
   bool color = false;         // KITTI: read image_2 (colour) instead of image_0
   int skip_frames = -1;       // frames skipped at the start; -1 = dataset default (RobotCar 200,
                               // others 0)
@@ -46,6 +48,8 @@ struct DatasetFrame {
                                                 // no body-camera extrinsic applied
   cv::Mat depth;             // CV_32FC1 z-depth in metres at the camera size, NaN = none;
                              // empty when the dataset has no depth for this frame
+  cv::Mat depth_gt;          // ground-truth depth, same conventions (non-finite, e.g. sky,
+                             // reads as NaN); empty when there is none
   std::string image_path;
 };
 

@@ -1,0 +1,45 @@
+#pragma once
+// The single-image depth predictor behind the mapper's CNN prior (DESIGN.md, "The depth
+// predictor interface"). Backends: vulkan and cpu (the network, issue 4), files (offline maps,
+// SEQ/depth), simulated (ground truth degraded like a CNN) and gt (ground truth as is).
+#include <memory>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "cnnsvo/geometry/pinhole_camera.hpp"
+
+namespace cnnsvo::depth {
+
+// What a backend may need besides the image. The pipeline fills it from the dataset frame.
+struct FrameContext {
+  int frame_index = 0;
+  cv::Mat ground_truth_depth;  // CV_32FC1 z-depth [m], NaN = none (simulated, gt)
+  cv::Mat file_depth;          // CV_32FC1 z-depth [m] read from SEQ/depth (files)
+  std::string source;          // where the frame came from, for messages
+};
+
+enum class DepthBackend { Vulkan, Cpu, Files, Simulated, GroundTruth };
+// "vulkan", "cpu", "files", "simulated", "gt"; throws InputError otherwise.
+DepthBackend parseDepthBackend(const std::string& name);
+std::string backendName(DepthBackend backend);
+
+class DepthPredictor {
+ public:
+  virtual ~DepthPredictor() = default;
+  // One line for logs and reports; simulated and gt say so.
+  virtual std::string describe() const = 0;
+  // True for simulated and gt: results must be labelled as not coming from a network.
+  virtual bool fromGroundTruth() const = 0;
+  // z-depth in metres at the camera's size (CV_32FC1), NaN where there is none. Throws
+  // InputError when the frame lacks what the backend needs (e.g. no ground-truth depth).
+  virtual cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
+                          const FrameContext& frame) = 0;
+};
+
+// gt: the ground-truth depth map as is.
+std::unique_ptr<DepthPredictor> makeGroundTruthDepth();
+// files: the frame's depth map from SEQ/depth (or --depth-dir) as is.
+std::unique_ptr<DepthPredictor> makeFileDepth();
+
+}  // namespace cnnsvo::depth

@@ -1,0 +1,75 @@
+#include "cnnsvo/depth/depth_predictor.hpp"
+
+#include "cnnsvo/error.hpp"
+#include "frame_depth.hpp"
+
+namespace cnnsvo::depth {
+
+DepthBackend parseDepthBackend(const std::string& name) {
+  if (name == "vulkan") return DepthBackend::Vulkan;
+  if (name == "cpu") return DepthBackend::Cpu;
+  if (name == "files") return DepthBackend::Files;
+  if (name == "simulated") return DepthBackend::Simulated;
+  if (name == "gt") return DepthBackend::GroundTruth;
+  throw InputError("--depth", name, "one of vulkan, cpu, files, simulated, gt");
+}
+
+namespace detail {
+// Checks a depth map handed in by the pipeline against the camera.
+const cv::Mat& requireDepth(const cv::Mat& depth, const geometry::PinholeCamera& camera,
+                            const FrameContext& frame, const std::string& what,
+                            const std::string& where) {
+  if (depth.empty())
+    throw InputError(frame.source, what + " of frame " + std::to_string(frame.frame_index),
+                     "a depth map in " + where);
+  if (depth.type() != CV_32FC1 || depth.cols != camera.width() || depth.rows != camera.height())
+    throw InputError(frame.source, what + " of frame " + std::to_string(frame.frame_index),
+                     "a CV_32FC1 map of the camera size " + std::to_string(camera.width()) + "x" +
+                         std::to_string(camera.height()));
+  return depth;
+}
+
+}  // namespace detail
+
+std::string backendName(DepthBackend backend) {
+  switch (backend) {
+    case DepthBackend::Vulkan: return "vulkan";
+    case DepthBackend::Cpu: return "cpu";
+    case DepthBackend::Files: return "files";
+    case DepthBackend::Simulated: return "simulated";
+    case DepthBackend::GroundTruth: return "gt";
+  }
+  return "?";
+}
+
+namespace {
+using detail::requireDepth;
+
+class GroundTruthDepth : public DepthPredictor {
+ public:
+  std::string describe() const override { return "gt (ground-truth depth, not a network)"; }
+  bool fromGroundTruth() const override { return true; }
+  cv::Mat predict(const cv::Mat&, const geometry::PinholeCamera& camera,
+                  const FrameContext& frame) override {
+    return requireDepth(frame.ground_truth_depth, camera, frame, "ground-truth depth",
+                        "SEQ/depth_gt")
+        .clone();
+  }
+};
+
+class FileDepth : public DepthPredictor {
+ public:
+  std::string describe() const override { return "files (precomputed depth maps)"; }
+  bool fromGroundTruth() const override { return false; }
+  cv::Mat predict(const cv::Mat&, const geometry::PinholeCamera& camera,
+                  const FrameContext& frame) override {
+    return requireDepth(frame.file_depth, camera, frame, "depth map", "SEQ/depth or --depth-dir")
+        .clone();
+  }
+};
+}  // namespace
+
+std::unique_ptr<DepthPredictor> makeGroundTruthDepth() { return std::make_unique<GroundTruthDepth>(); }
+std::unique_ptr<DepthPredictor> makeFileDepth() { return std::make_unique<FileDepth>(); }
+
+}  // namespace cnnsvo::depth

@@ -1,0 +1,215 @@
+// Depth predictor backends that need no network: gt, files and the simulated CNN, whose
+// measured error statistics must match its configuration.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <opencv2/imgproc.hpp>
+
+#include "cnnsvo/depth/simulated_depth.hpp"
+#include "cnnsvo/error.hpp"
+
+using namespace cnnsvo;
+using depth::SimulatedDepthOptions;
+using depth::SimulatedDepthPredictor;
+
+namespace {
+const geometry::PinholeCamera kCamera(320, 96, 300, 300, 160, 48);
+
+// A street-like ground truth: a road plane below the horizon (depth growing towards it),
+// a facade at 12 m on the left, a box at 6 m, sky (+inf) above.
+cv::Mat streetDepth() {
+  cv::Mat d(kCamera.height(), kCamera.width(), CV_32FC1);
+  for (int y = 0; y < d.rows; ++y)
+    for (int x = 0; x < d.cols; ++x) {
+      float v = std::numeric_limits<float>::infinity();
+      if (y > 50) v = float(1.65 * 300 / (y - 48));  // road: z = h * fy / (v - cy)
+      if (x < 100) v = 12.0f;
+      if (x > 200 && x < 260 && y > 30) v = 6.0f;
+      d.at<float>(y, x) = v;
+    }
+  return d;
+}
+
+// Pixels at least `margin` px from any depth discontinuity and with finite depth.
+cv::Mat interiorMask(const cv::Mat& gt, int margin) {
+  cv::Mat finite = (gt == gt) & (gt < 1e6);
+  cv::Mat log_gt;
+  cv::log(cv::max(gt, 1e-3f), log_gt);
+  log_gt.setTo(0, ~finite);
+  cv::Mat gx, gy;
+  cv::Sobel(log_gt, gx, CV_32F, 1, 0);
+  cv::Sobel(log_gt, gy, CV_32F, 0, 1);
+  cv::Mat edge = (cv::abs(gx) + cv::abs(gy)) > 0.2f;
+  edge |= ~finite;
+  cv::dilate(edge, edge, cv::Mat(), cv::Point(-1, -1), margin);
+  return ~edge;
+}
+
+struct LogRatioStats {
+  double median_ratio = 0, stddev = 0, abs_rel = 0;
+};
+
+LogRatioStats measure(const cv::Mat& sim, const cv::Mat& gt, const cv::Mat& mask) {
+  std::vector<double> logs;
+  double abs_rel = 0;
+  for (int y = 0; y < gt.rows; ++y)
+    for (int x = 0; x < gt.cols; ++x)
+      if (mask.at<uchar>(y, x)) {
+        logs.push_back(std::log(sim.at<float>(y, x) / gt.at<float>(y, x)));
+        abs_rel += std::abs(sim.at<float>(y, x) - gt.at<float>(y, x)) / gt.at<float>(y, x);
+      }
+  LogRatioStats s;
+  double mean = 0;
+  for (double v : logs) mean += v;
+  mean /= double(logs.size());
+  for (double v : logs) s.stddev += (v - mean) * (v - mean);
+  s.stddev = std::sqrt(s.stddev / double(logs.size()));
+  std::nth_element(logs.begin(), logs.begin() + long(logs.size() / 2), logs.end());
+  s.median_ratio = std::exp(logs[logs.size() / 2]);
+  s.abs_rel = abs_rel / double(logs.size());
+  return s;
+}
+
+depth::FrameContext contextWith(const cv::Mat& gt, int index = 0) {
+  depth::FrameContext f;
+  f.frame_index = index;
+  f.ground_truth_depth = gt;
+  f.source = "test";
+  return f;
+}
+}  // namespace
+
+TEST(SimulatedDepth, ScaleAndSpreadMatchTheConfiguration) {
+  const cv::Mat gt = streetDepth();
+  const cv::Mat mask = interiorMask(gt, 4);
+  SimulatedDepthOptions o;
+  o.scale = 1.1;
+  o.lowfreq_sigma = 0.08;
+  o.noise_sigma = 0.04;
+  // Averaged over frames: each frame's field is one smooth draw, its spread is exact per frame.
+  double median = 0, stddev = 0;
+  const int frames = 8;
+  for (int f = 0; f < frames; ++f) {
+    const auto s = measure(SimulatedDepthPredictor(o).degrade(gt, f), gt, mask);
+    median += s.median_ratio / frames;
+    stddev += s.stddev / frames;
+  }
+  std::cout << "measured median ratio " << median << ", log-ratio std " << stddev << '\n';
+  EXPECT_NEAR(median, 1.1, 0.02);
+  EXPECT_NEAR(stddev, std::hypot(0.08, 0.04), 0.015);
+}
+
+TEST(SimulatedDepth, DefaultsGiveAboutTenPercentError) {
+  const cv::Mat gt = streetDepth();
+  const auto s = measure(SimulatedDepthPredictor().degrade(gt, 3), gt, interiorMask(gt, 4));
+  std::cout << "defaults: mean absolute relative error " << s.abs_rel << '\n';
+  EXPECT_GT(s.abs_rel, 0.07);
+  EXPECT_LT(s.abs_rel, 0.13);
+}
+
+TEST(SimulatedDepth, LowFrequencyErrorIsSmoothNoiseIsNot) {
+  const cv::Mat gt = cv::Mat(kCamera.height(), kCamera.width(), CV_32FC1, cv::Scalar(10.0f));
+  SimulatedDepthOptions smooth;
+  smooth.noise_sigma = 0;
+  smooth.edge_blur_px = 0;
+  smooth.lowfreq_sigma = 0.1;
+  const cv::Mat a = SimulatedDepthPredictor(smooth).degrade(gt, 0);
+  // Neighbouring pixels 3 px apart differ far less than the field's spread.
+  double step = 0;
+  int n = 0;
+  for (int y = 0; y < a.rows; ++y)
+    for (int x = 0; x + 3 < a.cols; ++x, ++n)
+      step += std::abs(std::log(a.at<float>(y, x + 3) / a.at<float>(y, x)));
+  EXPECT_LT(step / n, 0.1 * 0.25);
+  SimulatedDepthOptions noisy = smooth;
+  noisy.lowfreq_sigma = 0;
+  noisy.noise_sigma = 0.05;
+  const cv::Mat b = SimulatedDepthPredictor(noisy).degrade(gt, 0);
+  step = 0;
+  n = 0;
+  for (int y = 0; y < b.rows; ++y)
+    for (int x = 0; x + 1 < b.cols; ++x, ++n)
+      step += std::abs(std::log(b.at<float>(y, x + 1) / b.at<float>(y, x)));
+  // Independent N(0, s) pixels: E|a - b| = 2 s / sqrt(pi).
+  EXPECT_NEAR(step / n, 2 * 0.05 / std::sqrt(M_PI), 0.005);
+}
+
+TEST(SimulatedDepth, BlursAcrossDepthEdgesAndClampsFar) {
+  cv::Mat gt(kCamera.height(), kCamera.width(), CV_32FC1, cv::Scalar(5.0f));
+  gt.colRange(160, 320).setTo(200.0f);  // beyond the 80 m clamp
+  gt.at<float>(10, 300) = std::numeric_limits<float>::quiet_NaN();  // no depth: "far"
+  SimulatedDepthOptions o;
+  o.scale = 1;
+  o.lowfreq_sigma = 0;
+  o.noise_sigma = 0;
+  o.edge_blur_px = 2;
+  const cv::Mat d = SimulatedDepthPredictor(o).degrade(gt, 0);
+  EXPECT_NEAR(d.at<float>(40, 20), 5.0f, 1e-4);
+  EXPECT_NEAR(d.at<float>(40, 300), 80.0f, 1e-4);
+  EXPECT_NEAR(d.at<float>(10, 300), 80.0f, 1e-4);
+  // Next to the edge the depth lies between the two sides (smooth like a CNN's).
+  EXPECT_GT(d.at<float>(40, 159), 6.0f);
+  EXPECT_LT(d.at<float>(40, 160), 79.0f);
+}
+
+TEST(SimulatedDepth, DeterministicPerSeedAndFrame) {
+  const cv::Mat gt = streetDepth();
+  const SimulatedDepthPredictor a, b;
+  EXPECT_EQ(cv::norm(a.degrade(gt, 5), b.degrade(gt, 5), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(a.degrade(gt, 5), a.degrade(gt, 6), cv::NORM_INF), 0.0);
+  SimulatedDepthOptions other;
+  other.seed = 2;
+  EXPECT_GT(cv::norm(a.degrade(gt, 5), SimulatedDepthPredictor(other).degrade(gt, 5),
+                     cv::NORM_INF),
+            0.0);
+}
+
+TEST(SimulatedDepth, IsLabelledAndNeedsGroundTruth) {
+  SimulatedDepthPredictor p;
+  EXPECT_TRUE(p.fromGroundTruth());
+  EXPECT_NE(p.describe().find("simulated"), std::string::npos);
+  EXPECT_NE(p.describe().find("not a network"), std::string::npos);
+  try {
+    p.predict(cv::Mat(), kCamera, depth::FrameContext{});
+    FAIL() << "no error without ground truth";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("depth_gt"), std::string::npos) << e.what();
+  }
+  const cv::Mat wrong(10, 10, CV_32FC1, cv::Scalar(1.0f));
+  EXPECT_THROW(p.predict(cv::Mat(), kCamera, contextWith(wrong)), InputError);
+  SimulatedDepthOptions bad;
+  bad.scale = -1;
+  EXPECT_THROW(SimulatedDepthPredictor{bad}, InputError);
+}
+
+TEST(GroundTruthDepth, ReturnsTheMapAsIsAndIsLabelled) {
+  const cv::Mat gt = streetDepth();
+  auto p = depth::makeGroundTruthDepth();
+  EXPECT_TRUE(p->fromGroundTruth());
+  const cv::Mat d = p->predict(cv::Mat(), kCamera, contextWith(gt));
+  EXPECT_EQ(cv::norm(d, gt, cv::NORM_INF), 0.0);
+}
+
+TEST(FileDepth, ReturnsTheFileMapAndNamesTheFolderWhenMissing) {
+  auto p = depth::makeFileDepth();
+  EXPECT_FALSE(p->fromGroundTruth());
+  depth::FrameContext f;
+  f.frame_index = 7;
+  f.source = "seq";
+  try {
+    p->predict(cv::Mat(), kCamera, f);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 7"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("SEQ/depth"), std::string::npos) << e.what();
+  }
+  f.file_depth = streetDepth();
+  EXPECT_EQ(cv::norm(p->predict(cv::Mat(), kCamera, f), f.file_depth, cv::NORM_INF), 0.0);
+}
+
+TEST(DepthBackend, NamesRoundTrip) {
+  for (const char* n : {"vulkan", "cpu", "files", "simulated", "gt"})
+    EXPECT_EQ(depth::backendName(depth::parseDepthBackend(n)), n);
+  EXPECT_THROW(depth::parseDepthBackend("tensorrt"), InputError);
+}
