@@ -1,6 +1,9 @@
+# The typed input error every module throws (standard library only).
+cnnsvo_module(error SOURCES error.cpp)
+
 cnnsvo_module(geometry
-  SOURCES error.cpp geometry/so3.cpp geometry/se3.cpp geometry/pinhole_camera.cpp
-  DEPS Eigen3::Eigen)
+  SOURCES geometry/so3.cpp geometry/se3.cpp geometry/pinhole_camera.cpp
+  DEPS cnnsvo_error Eigen3::Eigen)
 
 cnnsvo_module(io
   SOURCES io/text_table.cpp io/camera_files.cpp io/trajectory_io.cpp io/image_loading.cpp
@@ -17,8 +20,14 @@ cnnsvo_module(synth
   SOURCES synth/parametric_path.cpp
   DEPS cnnsvo_geometry)
 
+# The network core's graph, weights and disparity conversion: standard library and
+# header-only JSON only, so the benchmark binary runs where nothing but Vulkan is installed.
+cnnsvo_module(depth_core
+  SOURCES depth/monodepth_graph.cpp depth/network_weights.cpp depth/disparity_to_depth.cpp
+  DEPS cnnsvo_error nlohmann_json::nlohmann_json)
+
 # Depth predictors. The network core (gpu, kernels, graph, weights) stays free of OpenCV; the
 # predictor backends here may use it (resizing, the simulated network).
 cnnsvo_module(depth
   SOURCES depth/depth_predictor.cpp depth/simulated_depth.cpp
-  DEPS cnnsvo_geometry ${OpenCV_LIBS})
+  DEPS cnnsvo_depth_core cnnsvo_geometry ${OpenCV_LIBS})

@@ -1,0 +1,20 @@
+#include "cnnsvo/depth/disparity_to_depth.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cnnsvo::depth {
+
+double depthFromDisparity(double disparity, double focal_current_px, const TrainingCamera& t,
+                          const DepthClamp& clamp) {
+  if (!std::isfinite(disparity) || disparity <= 0) return clamp.max_m;
+  const double depth = t.baseline_m * focal_current_px / (t.width_px * disparity);
+  return std::clamp(depth, clamp.min_m, clamp.max_m);
+}
+
+void disparityToDepth(std::vector<float>& values, double focal_current_px,
+                      const TrainingCamera& trained, const DepthClamp& clamp) {
+  for (float& v : values) v = float(depthFromDisparity(v, focal_current_px, trained, clamp));
+}
+
+}  // namespace cnnsvo::depth
