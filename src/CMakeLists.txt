@@ -17,8 +17,10 @@ cnnsvo_module(eval
   DEPS cnnsvo_geometry cnnsvo_io nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
 cnnsvo_module(synth
-  SOURCES synth/parametric_path.cpp
-  DEPS cnnsvo_geometry)
+  SOURCES synth/parametric_path.cpp synth/texture.cpp synth/street_scene.cpp synth/renderer.cpp
+          synth/image_formation.cpp synth/synthetic_drive.cpp synth/sequence_writer.cpp
+          synth/builtin_drive.cpp
+  DEPS cnnsvo_geometry cnnsvo_io nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
 # The network core's graph, weights and disparity conversion: standard library and
 # header-only JSON only, so the benchmark binary runs where nothing but Vulkan is installed.
@@ -29,5 +31,5 @@ cnnsvo_module(depth_core
 # Depth predictors. The network core (gpu, kernels, graph, weights) stays free of OpenCV; the
 # predictor backends here may use it (resizing, the simulated network).
 cnnsvo_module(depth
-  SOURCES depth/depth_predictor.cpp depth/simulated_depth.cpp
+  SOURCES depth/depth_predictor.cpp depth/simulated_depth.cpp depth/network_depth_predictor.cpp
   DEPS cnnsvo_depth_core cnnsvo_geometry ${OpenCV_LIBS})

@@ -18,5 +18,9 @@ cnnsvo_test(test_trajectory_io SOURCES test_trajectory_io.cpp DEPS cnnsvo_io)
 cnnsvo_test(test_io_datasets SOURCES test_io_datasets.cpp DEPS cnnsvo_io)
 cnnsvo_test(test_eval SOURCES test_eval.cpp DEPS cnnsvo_eval)
 cnnsvo_test(test_apps SOURCES test_apps.cpp DEPS cnnsvo_eval)
+# FAST (features2d) judges the texture; the project itself does not need that module (its
+# imported target comes with the top-level find_package(OpenCV)).
+cnnsvo_test(test_synth SOURCES test_synth.cpp DEPS cnnsvo_synth opencv_features2d)
+add_dependencies(test_synth cnnsvo-synth)
 cnnsvo_test(test_depth SOURCES test_depth.cpp DEPS cnnsvo_depth)
 cnnsvo_test(test_network_core SOURCES test_network_core.cpp DEPS cnnsvo_depth_core)

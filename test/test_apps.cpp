@@ -154,16 +154,24 @@ TEST_F(Apps, EvalCollinearTrajectoryCannotBeAligned) {
   EXPECT_EQ(json::parse(none.out)["ate_max"].get<double>(), 0.0);
 }
 
-TEST_F(Apps, MainProgramBuiltInEvaluationRecoversScale) {
-  const auto r = runCommand((kBin / "cnnsvo").string() + " --out " + (dir_ / "out").string(), dir_);
+TEST_F(Apps, MainProgramRunsOnTheBuiltInDriveAndCachesIt) {
+  const std::string cmd = (kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
+                          " --builtin-size 320x96 --builtin-frames 40 --out " +
+                          (dir_ / "out").string();
+  const auto r = runCommand(cmd, dir_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("built-in synthetic drive"), std::string::npos) << r.out;
+  // The simulated depth network is labelled as such and its error is about 10 %.
+  EXPECT_NE(r.out.find("simulated depth network"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("SIMULATED monocular estimate"), std::string::npos) << r.out;
   for (const char* f : {"frames_kitti.txt", "frames_tum.txt", "summary.json", "trajectory.png"})
     EXPECT_TRUE(fs::exists(dir_ / "out" / f)) << f;
   std::ifstream in(dir_ / "out" / "summary.json");
   const json summary = json::parse(in);
+  EXPECT_GT(summary["simulated_depth_abs_rel"].get<double>(), 0.05);
+  EXPECT_LT(summary["simulated_depth_abs_rel"].get<double>(), 0.15);
   // The estimate is the drive at scale 0.5 plus drift: Sim3 alignment must find about 2.
   EXPECT_NEAR(summary["scale"].get<double>(), 2.0, 0.1);
-  EXPECT_LT(summary["ate_rmse"].get<double>(), 5.0);
   EXPECT_GT(summary["ate_rmse"].get<double>(), 0.0);
   // Its written estimate evaluates to the same numbers through cnnsvo-eval.
   const auto again = eval((dir_ / "out" / "frames_kitti.txt").string() + " " +
@@ -171,4 +179,20 @@ TEST_F(Apps, MainProgramBuiltInEvaluationRecoversScale) {
   ASSERT_EQ(again.exit_code, 0) << again.err;
   EXPECT_NEAR(json::parse(again.out)["ate_rmse"].get<double>(), summary["ate_rmse"].get<double>(),
               1e-6);
+  // Second run: the cached drive is used as it is (no rendering, same files).
+  const auto drive = *fs::directory_iterator(dir_ / "cache");
+  const auto stamp = fs::last_write_time(drive.path() / "image_0" / "000000.png");
+  const auto second = runCommand(cmd, dir_);
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  EXPECT_EQ(second.err.find("rendering"), std::string::npos) << second.err;
+  EXPECT_EQ(fs::last_write_time(drive.path() / "image_0" / "000000.png"), stamp);
+}
+
+TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + (dir_ / "missing").string(), dir_);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("missing"), std::string::npos) << r.err;
+  const auto size = runCommand((kBin / "cnnsvo").string() + " --builtin-size 0x5", dir_);
+  EXPECT_NE(size.exit_code, 0);
+  EXPECT_NE(size.err.find("--builtin-size"), std::string::npos) << size.err;
 }

@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <opencv2/imgproc.hpp>
 
+#include "cnnsvo/depth/network_depth_predictor.hpp"
 #include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/error.hpp"
 
@@ -212,4 +214,110 @@ TEST(DepthBackend, NamesRoundTrip) {
   for (const char* n : {"vulkan", "cpu", "files", "simulated", "gt"})
     EXPECT_EQ(depth::backendName(depth::parseDepthBackend(n)), n);
   EXPECT_THROW(depth::parseDepthBackend("tensorrt"), InputError);
+}
+
+// ---- the network adaptor, with stand-in networks of known behaviour ----
+
+namespace {
+// Returns a fixed disparity map (a function of the column) and records the input it got.
+class StandInNetwork : public depth::DisparityNetwork {
+ public:
+  StandInNetwork(int w, int h, std::function<float(int x, int y, const std::vector<float>&)> f)
+      : w_(w), h_(h), f_(std::move(f)) {}
+  std::string describe() const override { return "stand-in"; }
+  int inputWidth() const override { return w_; }
+  int inputHeight() const override { return h_; }
+  std::vector<float> disparity(const std::vector<float>& rgb) override {
+    inputs.push_back(rgb);
+    std::vector<float> d(size_t(w_) * h_);
+    for (int y = 0; y < h_; ++y)
+      for (int x = 0; x < w_; ++x) d[size_t(y) * w_ + x] = f_(x, y, rgb);
+    return d;
+  }
+  std::vector<std::vector<float>> inputs;
+
+ private:
+  int w_, h_;
+  std::function<float(int, int, const std::vector<float>&)> f_;
+};
+}  // namespace
+
+TEST(NetworkDepthPredictor, KnownDisparityGivesKnownDepthAtCameraSize) {
+  auto net = std::make_unique<StandInNetwork>(512, 256, [](int, int, const auto&) { return 0.01f; });
+  depth::NetworkDepthPredictor p(std::move(net), {});
+  const geometry::PinholeCamera kitti(1241, 376, 718.856, 718.856, 607.19, 185.22);
+  const cv::Mat image(376, 1241, CV_8UC3, cv::Scalar(10, 20, 30));
+  const cv::Mat d = p.predict(image, kitti, {});
+  ASSERT_EQ(d.size(), cv::Size(1241, 376));
+  EXPECT_NEAR(d.at<float>(0, 0), 0.54 * 718.856 / (1241 * 0.01), 1e-3);  // 31.28 m
+  EXPECT_NEAR(d.at<float>(375, 1240), 31.28, 0.01);
+  // Another focal length: paper eq. 6, applied once.
+  const geometry::PinholeCamera longer(620, 188, 2 * 718.856, 2 * 718.856, 310, 94);
+  auto net2 = std::make_unique<StandInNetwork>(512, 256, [](int, int, const auto&) { return 0.01f; });
+  depth::NetworkDepthPredictor p2(std::move(net2), {});
+  EXPECT_NEAR(p2.predict(cv::Mat(188, 620, CV_8UC1, cv::Scalar(0)), longer, {}).at<float>(50, 50),
+              2 * 31.28, 0.02);
+}
+
+TEST(NetworkDepthPredictor, InputIsRgbInUnitRangeAtNetworkSize) {
+  auto owned = std::make_unique<StandInNetwork>(128, 64, [](int, int, const auto&) { return 0.1f; });
+  StandInNetwork* net = owned.get();
+  depth::NetworkDepthPredictor p(std::move(owned), {});
+  const cv::Mat blue(100, 300, CV_8UC3, cv::Scalar(255, 0, 51));  // BGR: B = 255, R = 51
+  p.predict(blue, geometry::PinholeCamera(300, 100, 200, 200, 150, 50), {});
+  ASSERT_EQ(net->inputs.size(), 1u);
+  const auto& in = net->inputs[0];
+  ASSERT_EQ(in.size(), 3u * 128 * 64);
+  EXPECT_NEAR(in[0], 0.2f, 1e-6);                 // R plane first
+  EXPECT_NEAR(in[128 * 64], 0.0f, 1e-6);          // G
+  EXPECT_NEAR(in[2 * 128 * 64 + 77], 1.0f, 1e-6); // B
+  // A grey image becomes three equal planes.
+  const auto grey = depth::prepareNetworkInput(cv::Mat(10, 10, CV_8UC1, cv::Scalar(128)), 64, 64,
+                                               depth::InputResize::Area);
+  EXPECT_NEAR(grey[5], 128 / 255.0f, 1e-6);
+  EXPECT_NEAR(grey[2 * 64 * 64 + 5], 128 / 255.0f, 1e-6);
+}
+
+TEST(NetworkDepthPredictor, FlipPostProcessingBlendsAsMonodepth) {
+  // The stand-in answers with the column position x / (w - 1) whatever it sees: for the
+  // mirrored image that is mirrored back to 1 - x / (w - 1). monodepth's blend then uses the
+  // mirrored prediction at the left border, the direct one at the right, the mean inside.
+  const int w = 101, h = 4;
+  const cv::Mat d0(h, w, CV_32FC1), d1m(h, w, CV_32FC1);
+  for (int x = 0; x < w; ++x) {
+    d0.col(x).setTo(float(x) / (w - 1));
+    d1m.col(x).setTo(float(x) / (w - 1));  // as returned for the mirrored input
+  }
+  const cv::Mat out = depth::postProcessDisparity(d0, d1m);
+  EXPECT_NEAR(out.at<float>(0, 0), 1.0f, 1e-6);     // l = 0: only d1 = 1 - 0
+  EXPECT_NEAR(out.at<float>(0, 100), 1.0f, 1e-6);   // l = 1: only d0 = 1
+  EXPECT_NEAR(out.at<float>(0, 50), 0.5f, 1e-6);    // the mean of 0.5 and 0.5
+  EXPECT_NEAR(out.at<float>(0, 30), 0.5f, 1e-6);    // mean of 0.3 and 0.7
+  // l = 0.075: l_mask = 0.5, so 0.5 d1 + 0.5 m with d1 = 0.925, m = 0.5.
+  const cv::Mat d0b(h, 201, CV_32FC1), d1b(h, 201, CV_32FC1);
+  for (int x = 0; x < 201; ++x) {
+    d0b.col(x).setTo(float(x) / 200);
+    d1b.col(x).setTo(float(x) / 200);
+  }
+  EXPECT_NEAR(depth::postProcessDisparity(d0b, d1b).at<float>(1, 15), 0.5 * 0.925 + 0.5 * 0.5,
+              1e-6);
+}
+
+TEST(NetworkDepthPredictor, FlipRunsTheMirroredImage) {
+  // A network whose disparity is the red channel: mirrored twice, the blend gives it back.
+  auto owned = std::make_unique<StandInNetwork>(64, 64, [](int x, int y, const auto& rgb) {
+    return 0.01f + 0.1f * rgb[size_t(y) * 64 + x];
+  });
+  StandInNetwork* net = owned.get();
+  depth::NetworkPredictorOptions o;
+  o.flip = true;
+  depth::NetworkDepthPredictor p(std::move(owned), o);
+  cv::Mat image(64, 64, CV_8UC3);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) image.at<cv::Vec3b>(y, x) = cv::Vec3b(0, 0, uchar(4 * x));
+  p.predict(image, geometry::PinholeCamera(64, 64, 50, 50, 32, 32), {});
+  EXPECT_EQ(net->inputs.size(), 2u);
+  const cv::Mat& disp = p.lastDisparity();
+  for (int x : {0, 5, 31, 60, 63})
+    EXPECT_NEAR(disp.at<float>(10, x), 0.01f + 0.1f * (4 * x) / 255.0f, 1e-5) << x;
 }

@@ -38,19 +38,6 @@ class TempFile {
   std::string path_;
 };
 
-// A small valid weight set for byte-level corruption tests.
-NetworkWeights tinyWeights() {
-  NetworkWeights w;
-  w["a"] = {{2, 3}, {1, 2, 3, 4, 5, 6}};
-  w["b"] = {{1}, {-7.5f}};
-  return w;
-}
-
-std::string readAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), {});
-}
-
 void writeAll(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary) << bytes;
 }
@@ -136,7 +123,9 @@ TEST(MonodepthGraph, ConcatOrderAndHeads) {
   ready[size_t(g.input)] = true;
   for (const auto& op : g.ops) {
     for (int t : op.inputs) EXPECT_TRUE(ready[size_t(t)]) << op.label;
-    if (op.residual >= 0) EXPECT_TRUE(ready[size_t(op.residual)]) << op.label;
+    if (op.residual >= 0) {
+      EXPECT_TRUE(ready[size_t(op.residual)]) << op.label;
+    }
     ready[size_t(op.output)] = true;
   }
 }

@@ -1,0 +1,140 @@
+// cnnsvo-synth: renders a synthetic drive (exact poses and per-pixel depth) into a KITTI
+// odometry folder, or with --bench measures the render speed.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/synth/parametric_path.hpp"
+#include "cnnsvo/synth/sequence_writer.hpp"
+#include "progress_bar.hpp"
+
+using namespace cnnsvo;
+
+namespace {
+std::string cpuName() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown CPU";
+}
+
+// Table on stdout, or with --json one JSON object on stdout and the table on stderr (DESIGN.md).
+void bench(const synth::SyntheticDrive& drive, int frames, bool json) {
+  std::vector<double> ms;
+  for (int i = 0; i < frames; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const synth::DriveFrame f = drive.render(i % int(drive.size()));
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::vector<double> sorted = ms;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  const auto& o = drive.options();
+  const std::string size =
+      std::to_string(o.camera.width()) + "x" + std::to_string(o.camera.height());
+  const std::string ssaa =
+      std::to_string(o.render.supersampling) + "x" + std::to_string(o.render.supersampling);
+  FILE* table = json ? stderr : stdout;
+  std::fprintf(table, "cnnsvo-synth --bench on %s, one thread\n", cpuName().c_str());
+  std::fprintf(table, "%-10s %-6s %-7s %-10s %-10s %-10s %-9s\n", "size", "ssaa", "frames",
+               "median_ms", "min_ms", "max_ms", "frames/s");
+  std::fprintf(table, "%-10s %-6s %-7d %-10.1f %-10.1f %-10.1f %-9.2f\n", size.c_str(),
+               ssaa.c_str(), frames, median, sorted.front(), sorted.back(), 1000.0 / median);
+  std::fprintf(table,
+               "(%zu surfaces in the scene; per frame: ray casting, texture, image formation)\n",
+               drive.scene().surfaces.size());
+  if (json)
+    std::cout << nlohmann::json{{"machine", cpuName()},
+                                {"threads", 1},
+                                {"size", size},
+                                {"supersampling", ssaa},
+                                {"frames", frames},
+                                {"median_ms", median},
+                                {"min_ms", sorted.front()},
+                                {"max_ms", sorted.back()},
+                                {"frames_per_s", 1000.0 / median}}
+                     .dump()
+              << std::endl;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Render a synthetic driving sequence with exact poses and depth (KITTI layout)"};
+  std::string out, trajectory, path = "curves", size = "1241x376", faults;
+  int first = 0, frames = 300, bench_frames = 10, ssaa = 2;
+  std::uint32_t seed = 1;
+  double noise = 2.0, vignetting = 0.3;
+  bool run_bench = false, json = false;
+  app.add_option("--out", out, "output folder (KITTI odometry sequence layout)");
+  auto* trajectory_option = app.add_option("--trajectory", trajectory,
+                                           "KITTI poses file to drive along (instead of --path)");
+  app.add_option("--first", first, "first frame taken from --trajectory (0-based)")
+      ->capture_default_str()
+      ->needs(trajectory_option);
+  app.add_option("--path", path, "parametric path: straight, curves or stop-and-go")
+      ->capture_default_str()
+      ->excludes(trajectory_option);
+  app.add_option("--frames", frames, "number of frames")->capture_default_str();
+  app.add_option("--seed", seed, "scene layout and noise seed")->capture_default_str();
+  app.add_option("--size", size, "image size WxH; camera fx = fy = 718.856, cx = W/2, cy = H/2")
+      ->capture_default_str();
+  app.add_option("--faults", faults,
+                 "exposure faults, e.g. blank:100-110,overexpose:150-170:gain=4,gamma:60-70:0.5");
+  app.add_option("--noise", noise, "sensor noise sigma [grey levels]")->capture_default_str();
+  app.add_option("--vignetting", vignetting, "vignetting strength (1 = full cos^4)")
+      ->capture_default_str();
+  app.add_option("--supersampling", ssaa, "rays per pixel side")->capture_default_str();
+  app.add_flag("--bench", run_bench, "measure the render speed instead of writing a sequence");
+  app.add_flag("--json", json, "with --bench: one JSON object on stdout, the table on stderr");
+  app.add_option("--bench-frames", bench_frames, "frames rendered by --bench")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    const cv::Size wh = synth::parseImageSize(size);
+    if (out.empty() && !run_bench) throw InputError("--out", "", "an output folder (or --bench)");
+    if (frames < 1) throw InputError("--frames", std::to_string(frames), "at least 1 frame");
+    if (!(noise >= 0)) throw InputError("--noise", std::to_string(noise), "a sigma >= 0");
+    if (!(vignetting >= 0 && vignetting <= 1))
+      throw InputError("--vignetting", std::to_string(vignetting), "0..1");
+    synth::DriveOptions o;
+    o.camera = synth::kittiLikeCamera(wh.width, wh.height);
+    o.seed = seed;
+    o.render.supersampling = ssaa;
+    o.formation.noise_sigma = noise;
+    o.formation.vignetting = vignetting;
+    o.formation.faults = synth::parseFaultSpec(faults);
+    if (!trajectory.empty()) {
+      o.poses = synth::trajectorySlice(trajectory, first, frames);
+      o.path_description = "kitti " + trajectory + " frames " + std::to_string(first) + "-" +
+                           std::to_string(first + frames - 1);
+    } else {
+      synth::PathOptions p;
+      p.kind = synth::parsePathKind(path);
+      p.frames = run_bench ? std::max(frames, bench_frames) : frames;
+      p.rate_hz = o.rate_hz;
+      o.poses = synth::makeParametricPath(p);
+      o.path_description = path;
+    }
+    const synth::SyntheticDrive drive(o);
+    if (run_bench) {
+      if (bench_frames < 1)
+        throw InputError("--bench-frames", std::to_string(bench_frames), "at least 1");
+      bench(drive, bench_frames, json);
+      return 0;
+    }
+    std::cerr << "cnnsvo-synth: " << drive.size() << " frames " << size << " into " << out << " ("
+              << drive.scene().surfaces.size() << " surfaces)\n";
+    apps::ProgressBar bar("rendering", drive.size());
+    synth::writeKittiSequence(out, drive, [&](size_t done, size_t) { bar.update(done); });
+  } catch (const std::exception& ex) {
+    std::cerr << "cnnsvo-synth: error: " << ex.what() << std::endl;
+    return 2;
+  }
+  return 0;
+}

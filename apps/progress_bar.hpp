@@ -1,0 +1,36 @@
+#pragma once
+// A one-line terminal progress bar with the rate in frames/s, redrawn in place on stderr
+// (at most a few times a second, so it costs nothing per frame).
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+namespace cnnsvo::apps {
+
+class ProgressBar {
+ public:
+  ProgressBar(std::string label, size_t total) : label_(std::move(label)), total_(total) {}
+
+  void update(size_t done) {
+    const auto now = std::chrono::steady_clock::now();
+    if (done < total_ && now - last_draw_ < std::chrono::milliseconds(200)) return;
+    last_draw_ = now;
+    const double seconds = std::chrono::duration<double>(now - start_).count();
+    const int width = 30;
+    const int filled = total_ ? int(double(width) * double(done) / double(total_)) : width;
+    std::fprintf(stderr, "\r%s [%s%s] %zu/%zu  %.1f frames/s", label_.c_str(),
+                 std::string(size_t(filled), '#').c_str(),
+                 std::string(size_t(width - filled), '.').c_str(), done, total_,
+                 seconds > 0 ? double(done) / seconds : 0.0);
+    if (done >= total_) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+
+ private:
+  std::string label_;
+  size_t total_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point last_draw_{};
+};
+
+}  // namespace cnnsvo::apps
