@@ -22,11 +22,28 @@ cnnsvo_module(synth
           synth/builtin_drive.cpp
   DEPS cnnsvo_geometry cnnsvo_io nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
+# Network core (DESIGN.md): Vulkan and the C++ standard library only. kernels/ holds the C++
+# twin of every shader in shaders/.
+add_library(cnnsvo_kernels STATIC
+  ${CMAKE_SOURCE_DIR}/kernels/conv2d.cpp ${CMAKE_SOURCE_DIR}/kernels/maxpool.cpp
+  ${CMAKE_SOURCE_DIR}/kernels/upsample.cpp)
+target_include_directories(cnnsvo_kernels PUBLIC ${CMAKE_SOURCE_DIR})
+
+include(${CMAKE_SOURCE_DIR}/cmake/EmbedShaders.cmake)
+cnnsvo_embed_shaders(CNNSVO_EMBEDDED_SHADERS
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/embedded_shaders.cpp
+  SHADERS ${CMAKE_SOURCE_DIR}/shaders/conv2d.comp ${CMAKE_SOURCE_DIR}/shaders/maxpool.comp
+          ${CMAKE_SOURCE_DIR}/shaders/upsample_nearest.comp)
+cnnsvo_module(gpu
+  SOURCES gpu/context.cpp gpu/buffer.cpp gpu/shaders.cpp gpu/pipeline.cpp gpu/command.cpp
+          gpu/ops.cpp ${CNNSVO_EMBEDDED_SHADERS}
+  DEPS cnnsvo_kernels Vulkan::Vulkan)
+
 # The network core's graph, weights and disparity conversion: standard library and
 # header-only JSON only, so the benchmark binary runs where nothing but Vulkan is installed.
 cnnsvo_module(depth_core
   SOURCES depth/monodepth_graph.cpp depth/network_weights.cpp depth/disparity_to_depth.cpp
-  DEPS cnnsvo_error nlohmann_json::nlohmann_json)
+  DEPS cnnsvo_error cnnsvo_kernels nlohmann_json::nlohmann_json)
 
 # Depth predictors. The network core (gpu, kernels, graph, weights) stays free of OpenCV; the
 # predictor backends here may use it (resizing, the simulated network).

@@ -24,3 +24,5 @@ cnnsvo_test(test_synth SOURCES test_synth.cpp DEPS cnnsvo_synth opencv_features2
 add_dependencies(test_synth cnnsvo-synth)
 cnnsvo_test(test_depth SOURCES test_depth.cpp DEPS cnnsvo_depth)
 cnnsvo_test(test_network_core SOURCES test_network_core.cpp DEPS cnnsvo_depth_core)
+cnnsvo_test(test_kernels SOURCES test_kernels.cpp DEPS cnnsvo_kernels)
+cnnsvo_test(test_gpu SOURCES test_gpu.cpp DEPS cnnsvo_gpu)

@@ -136,9 +136,6 @@ TEST(MonodepthGraph, AnyMultipleOf64AndNothingElse) {
   EXPECT_EQ(small.parameterCount(), 58452008);  // weights do not depend on the size
   EXPECT_THROW(buildMonodepthResnet50(500, 256), std::invalid_argument);
   EXPECT_THROW(buildMonodepthResnet50(512, 0), std::invalid_argument);
-  EXPECT_EQ(paddedOutputSize(7, 3, 2), 4);  // (7 + 2 - 3) / 2 + 1
-  EXPECT_EQ(paddedOutputSize(8, 7, 2), 4);
-  EXPECT_EQ(paddedOutputSize(5, 1, 2), 3);
 }
 
 TEST(NetworkWeights, RandomWeightsAreDeterministicValidAndHeScaled) {

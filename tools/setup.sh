@@ -9,6 +9,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev
+  glslang-tools libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers
 )
 
 SUDO=""

@@ -4,11 +4,6 @@
 
 namespace cnnsvo::depth {
 
-int paddedOutputSize(int size, int kernel, int stride) {
-  const int pad = (kernel - 1) / 2;
-  return (size + 2 * pad - kernel) / stride + 1;
-}
-
 std::vector<std::int64_t> Op::weightShape(const std::vector<TensorShape>& tensors) const {
   int in_channels = 0;
   for (int t : inputs) in_channels += tensors[size_t(t)].channels;
@@ -71,8 +66,8 @@ class GraphBuilder {
   int conv(const std::string& name, const std::string& label, std::vector<int> inputs,
            int channels, int kernel, int stride, Epilogue epilogue, int residual = -1) {
     const TensorShape& in = shape(inputs.front());
-    const int out = tensor(label, {channels, paddedOutputSize(in.height, kernel, stride),
-                                   paddedOutputSize(in.width, kernel, stride)});
+    const int out = tensor(label, {channels, kernels::convOutputSize(in.height, kernel, stride),
+                                   kernels::convOutputSize(in.width, kernel, stride)});
     graph.ops.push_back(
         {OpKind::Conv, name, label, std::move(inputs), out, residual, kernel, stride, epilogue});
     return out;
@@ -86,8 +81,8 @@ class GraphBuilder {
 
   int maxpool(const std::string& label, int input) {
     const TensorShape& in = shape(input);
-    const int out = tensor(label, {in.channels, paddedOutputSize(in.height, 3, 2),
-                                   paddedOutputSize(in.width, 3, 2)});
+    const int out = tensor(label, {in.channels, kernels::convOutputSize(in.height, 3, 2),
+                                   kernels::convOutputSize(in.width, 3, 2)});
     graph.ops.push_back({OpKind::MaxPool, "", label, {input}, out, -1, 3, 2, Epilogue::None});
     return out;
   }

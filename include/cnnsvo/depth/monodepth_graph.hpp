@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "kernels/conv2d.hpp"
+
 namespace cnnsvo::depth {
 
 // Tensors are single images, float32, laid out channels x height x width (NCHW, N = 1).
@@ -22,9 +24,9 @@ struct TensorShape {
 };
 
 enum class OpKind { Conv, MaxPool, UpsampleNearest, Concat };
-// What a convolution does after the bias: nothing, ELU, 0.3 * sigmoid (disparity heads), or
-// add a residual tensor then ELU (the end of a residual block).
-enum class Epilogue { None, Elu, Sigmoid03, ResidualElu };
+// What a convolution does after the bias (kernels/conv2d.hpp): nothing, ELU, 0.3 * sigmoid
+// (disparity heads), or add a residual tensor then ELU (the end of a residual block).
+using kernels::Epilogue;
 
 struct Op {
   OpKind kind = OpKind::Conv;
@@ -51,9 +53,6 @@ struct NetworkGraph {
   std::int64_t parameterCount() const;
   std::int64_t multiplyAccumulates() const;  // convolutions only, as the reference table
 };
-
-// Output size of a zero-padded (pad = (k - 1) / 2) VALID window of size k and stride s.
-int paddedOutputSize(int size, int kernel, int stride);
 
 // The graph for an input of width x height; both must be positive multiples of 64
 // (std::invalid_argument otherwise, naming the size).

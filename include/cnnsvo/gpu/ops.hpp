@@ -1,0 +1,70 @@
+#pragma once
+// Recording of the network operations (shaders/*.comp) into a CommandSequence. Each operation
+// is the GPU twin of a kernels/ function and takes the same shapes; see those headers for the
+// exact semantics (padding, output sizes, epilogues).
+//
+// Tensors are float32 NCHW ([channels][height][width], contiguous; kernels/tensor.hpp). Every
+// operation reads a channel slice of its input and writes a channel slice of its output, so a
+// concatenation [a, b] is one buffer into which the producer of a writes channels [0, Ca) and
+// the producer of b writes [Ca, Ca + Cb): no copy.
+#include <cstdint>
+#include <string>
+
+#include "cnnsvo/gpu/buffer.hpp"
+#include "cnnsvo/gpu/command.hpp"
+#include "cnnsvo/gpu/pipeline.hpp"
+#include "kernels/conv2d.hpp"
+
+namespace cnnsvo::gpu {
+
+// Channels [channel_offset, channel_offset + channels) of a channels_total x height x width
+// tensor stored at the start of `buffer`.
+struct TensorSlice {
+  Buffer buffer;
+  std::uint32_t channels_total = 0, height = 0, width = 0;
+  std::uint32_t channel_offset = 0;
+  std::uint32_t channels = 0;  // 0: all channels from channel_offset on
+
+  std::uint32_t count() const { return channels ? channels : channels_total - channel_offset; }
+  // The whole tensor c x h x w in `b`.
+  static TensorSlice whole(const Buffer& b, std::uint32_t c, std::uint32_t h, std::uint32_t w) {
+    return TensorSlice{b, c, h, w, 0, 0};
+  }
+};
+
+// A convolution's weights on the device, in the blocked layout of
+// kernels::packConvWeightsBlocked, with its fixed stride and epilogue.
+struct ConvLayer {
+  int kernel = 0, stride = 1, cin = 0, cout = 0;
+  kernels::Epilogue epilogue = kernels::Epilogue::None;
+  Buffer weights, bias;
+};
+ConvLayer uploadConvLayer(BufferAllocator& allocator, const kernels::ConvWeights& w, int stride,
+                          kernels::Epilogue epilogue,
+                          MemoryKind kind = MemoryKind::DeviceLocal);
+
+class Operations {
+ public:
+  // local_size: invocations per workgroup (specialization constant 0 of every shader).
+  explicit Operations(const Context& context, std::uint32_t local_size = 64);
+
+  // out = epilogue(conv(in) + bias [+ residual]); in.count() == cin, out.count() == cout,
+  // out is convOutputSize(...) of in; residual (ResidualElu only) has out's height/width and
+  // cout channels. Shapes are checked (std::invalid_argument).
+  void conv2d(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
+              const TensorSlice& out, const TensorSlice* residual, std::string name);
+  void maxpool3x3s2(CommandSequence& seq, const TensorSlice& in, const TensorSlice& out,
+                    std::string name);
+  void upsampleNearest2x(CommandSequence& seq, const TensorSlice& in, const TensorSlice& out,
+                         std::string name);
+
+  PipelineCache& pipelines() { return cache_; }
+  std::uint32_t localSize() const { return local_size_; }
+
+ private:
+  const Context& ctx_;
+  PipelineCache cache_;
+  std::uint32_t local_size_;
+};
+
+}  // namespace cnnsvo::gpu

@@ -1,0 +1,102 @@
+#version 450
+// 2-D convolution, monodepth style: explicit zero padding PAD = (K - 1) / 2 on every side, then
+// a VALID convolution with stride S; bias; fused epilogue. C++ twin: kernels/conv2d.cpp.
+//
+// Tensors are float32 NCHW ([channels][height][width], contiguous). Weights use the blocked
+// layout of kernels::packConvWeightsBlocked: [cout/8][K][K][cin][8] (two vec4 per (ky,kx,ci)).
+// Register blocking, no shared memory (barriers are expensive on lavapipe): one invocation
+// computes 8 output channels (one block) x 4 consecutive output pixels of one row. The block
+// index comes from gl_WorkGroupID.y so the weight loads are uniform (scalar + broadcast on
+// lavapipe); the zero padding is a clamped, always-valid load times a 0/1 mask (1.7x faster
+// on lavapipe than a conditional load), which assumes finite inputs.
+// Dispatch: x = ceil(ceil(out_w / 4) * out_h / local_size_x), y = ceil(cout / 8), z = 1.
+// The output is written at channel offset out_c_offset of a tensor with out_c_total channels
+// (free concatenation); the residual (EPILOGUE 3) is read at channel offset res_c_offset of a
+// tensor with the output's height and width.
+layout(local_size_x_id = 0, local_size_y = 1, local_size_z = 1) in;
+layout(constant_id = 1) const int K = 3;         // kernel size (1, 3, 7)
+layout(constant_id = 2) const int S = 1;         // stride (1, 2)
+layout(constant_id = 3) const int EPILOGUE = 0;  // 0 none, 1 elu, 2 0.3*sigmoid, 3 residual+elu
+const int PAD = (K - 1) / 2;
+const int PX = 4;  // output pixels per invocation (along x)
+
+layout(std430, set = 0, binding = 0) readonly buffer Input { float x[]; };
+layout(std430, set = 0, binding = 1) readonly buffer Weights { vec4 wt[]; };
+layout(std430, set = 0, binding = 2) readonly buffer Bias { vec4 bias[]; };
+layout(std430, set = 0, binding = 3) writeonly buffer Output { float y[]; };
+layout(std430, set = 0, binding = 4) readonly buffer Residual { float res[]; };
+
+layout(push_constant) uniform Params {
+  int in_w, in_h, cin, in_c_offset;
+  int out_w, out_h, cout, out_c_offset, out_c_total;
+  int res_c_offset;
+} p;
+
+void main() {
+  const int xgroups = (p.out_w + PX - 1) / PX;
+  const int idx = int(gl_GlobalInvocationID.x);
+  if (idx >= xgroups * p.out_h) return;
+  const int oy = idx / xgroups;
+  const int ox0 = (idx - oy * xgroups) * PX;
+  const int blk = int(gl_WorkGroupID.y);  // uniform per workgroup: weight loads are scalar
+  const int plane = p.in_w * p.in_h;
+  const int in_base = p.in_c_offset * plane;
+
+  vec4 acc0[PX];
+  vec4 acc1[PX];
+  for (int j = 0; j < PX; ++j) {
+    acc0[j] = vec4(0.0);
+    acc1[j] = vec4(0.0);
+  }
+
+  for (int ky = 0; ky < K; ++ky) {
+    const int iy = oy * S - PAD + ky;
+    if (iy < 0 || iy >= p.in_h) continue;  // zero padding row
+    const int row = in_base + iy * p.in_w;
+    for (int kx = 0; kx < K; ++kx) {
+      int off[PX];
+      float m[PX];  // 1 inside the image, 0 in the zero padding
+      for (int j = 0; j < PX; ++j) {
+        const int ix = (ox0 + j) * S - PAD + kx;
+        m[j] = (ix >= 0 && ix < p.in_w) ? 1.0 : 0.0;
+        off[j] = row + clamp(ix, 0, p.in_w - 1);  // always a valid address; masked below
+      }
+      int wi = ((blk * K + ky) * K + kx) * p.cin * 2;
+      for (int ci = 0; ci < p.cin; ++ci) {
+        const vec4 w0 = wt[wi];
+        const vec4 w1 = wt[wi + 1];
+        wi += 2;
+        for (int j = 0; j < PX; ++j) {
+          const float v = x[off[j]] * m[j];  // inputs are finite
+          off[j] += plane;
+          acc0[j] += v * w0;
+          acc1[j] += v * w1;
+        }
+      }
+    }
+  }
+
+  const vec4 b0 = bias[2 * blk];
+  const vec4 b1 = bias[2 * blk + 1];
+  const int out_plane = p.out_w * p.out_h;
+  for (int j = 0; j < PX; ++j) {
+    const int ox = ox0 + j;
+    if (ox >= p.out_w) break;
+    const vec4 v0 = acc0[j] + b0;
+    const vec4 v1 = acc1[j] + b1;
+    const float v[8] = float[8](v0.x, v0.y, v0.z, v0.w, v1.x, v1.y, v1.z, v1.w);
+    const int pix = oy * p.out_w + ox;
+    for (int c = 0; c < 8; ++c) {
+      const int co = blk * 8 + c;
+      if (co >= p.cout || p.out_c_offset + co >= p.out_c_total) break;
+      float r = v[c];
+      if (EPILOGUE == 3) r += res[(p.res_c_offset + co) * out_plane + pix];
+      if (EPILOGUE == 1 || EPILOGUE == 3) {
+        r = r > 0.0 ? r : exp(r) - 1.0;
+      } else if (EPILOGUE == 2) {
+        r = 0.3 / (1.0 + exp(-r));
+      }
+      y[(p.out_c_offset + co) * out_plane + pix] = r;
+    }
+  }
+}

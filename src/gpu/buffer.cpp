@@ -1,0 +1,210 @@
+#include "cnnsvo/gpu/buffer.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+namespace cnnsvo::gpu {
+
+namespace {
+constexpr VkBufferUsageFlags kUsage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
+                                      VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+                                      VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+VkDeviceSize alignUp(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * a; }
+
+// A standalone host-visible buffer for staging copies.
+struct Staging {
+  VkDevice device = VK_NULL_HANDLE;
+  VkBuffer buffer = VK_NULL_HANDLE;
+  VkDeviceMemory memory = VK_NULL_HANDLE;
+  void* mapped = nullptr;
+  Staging(const Context& ctx, VkDeviceSize size) : device(ctx.device()) {
+    VkBufferCreateInfo bci{};
+    bci.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
+    bci.size = size;
+    bci.usage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+    bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+    check(vkCreateBuffer(device, &bci, nullptr, &buffer), "vkCreateBuffer (staging)");
+    VkMemoryRequirements req{};
+    vkGetBufferMemoryRequirements(device, buffer, &req);
+    const auto type = ctx.findMemoryType(
+        req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
+        VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
+    if (!type) {
+      vkDestroyBuffer(device, buffer, nullptr);
+      throw VulkanError("staging buffer: the device has no host-visible coherent memory");
+    }
+    VkMemoryAllocateInfo mai{};
+    mai.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
+    mai.allocationSize = req.size;
+    mai.memoryTypeIndex = *type;
+    VkResult r = vkAllocateMemory(device, &mai, nullptr, &memory);
+    if (r == VK_SUCCESS) r = vkBindBufferMemory(device, buffer, memory, 0);
+    if (r == VK_SUCCESS) r = vkMapMemory(device, memory, 0, VK_WHOLE_SIZE, 0, &mapped);
+    if (r != VK_SUCCESS) {
+      release();
+      check(r, "staging buffer allocation");
+    }
+  }
+  void release() {
+    if (buffer) vkDestroyBuffer(device, buffer, nullptr);
+    if (memory) vkFreeMemory(device, memory, nullptr);
+    buffer = VK_NULL_HANDLE;
+    memory = VK_NULL_HANDLE;
+  }
+  ~Staging() { release(); }
+};
+}  // namespace
+
+BufferAllocator::BufferAllocator(const Context& context, const AllocatorOptions& options)
+    : ctx_(context), options_(options) {
+  alignment_ = std::max<VkDeviceSize>(16, context.limits().minStorageBufferOffsetAlignment);
+  if (options_.block_size < alignment_) options_.block_size = alignment_;
+}
+
+BufferAllocator::~BufferAllocator() { reset(); }
+
+void BufferAllocator::reset() {
+  for (auto& b : blocks_) destroyBlock(b);
+  blocks_.clear();
+}
+
+VkDeviceSize BufferAllocator::bytesAllocated() const {
+  VkDeviceSize s = 0;
+  for (const auto& b : blocks_) s += b.size;
+  return s;
+}
+
+void BufferAllocator::destroyBlock(Block& b) {
+  if (b.buffer) vkDestroyBuffer(ctx_.device(), b.buffer, nullptr);
+  if (b.memory) vkFreeMemory(ctx_.device(), b.memory, nullptr);  // unmaps implicitly
+  b = Block{};
+}
+
+BufferAllocator::Block BufferAllocator::createBlock(VkDeviceSize size, MemoryKind kind) {
+  Block b;
+  b.kind = kind;
+  b.size = size;
+  VkBufferCreateInfo bci{};
+  bci.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
+  bci.size = size;
+  bci.usage = kUsage;
+  bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  check(vkCreateBuffer(ctx_.device(), &bci, nullptr, &b.buffer), "vkCreateBuffer");
+  VkMemoryRequirements req{};
+  vkGetBufferMemoryRequirements(ctx_.device(), b.buffer, &req);
+
+  constexpr VkMemoryPropertyFlags host =
+      VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+  std::optional<std::uint32_t> type;
+  if (kind == MemoryKind::DeviceLocal)
+    type = ctx_.findMemoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT,
+                               options_.map_device_local ? host : 0);
+  else
+    type = ctx_.findMemoryType(req.memoryTypeBits, host, VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
+  if (!type) {
+    destroyBlock(b);
+    throw VulkanError(std::string("no suitable memory type for a ") +
+                      (kind == MemoryKind::DeviceLocal ? "device-local" : "host-visible") +
+                      " buffer");
+  }
+  VkMemoryAllocateInfo mai{};
+  mai.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
+  mai.allocationSize = req.size;
+  mai.memoryTypeIndex = *type;
+  VkResult r = vkAllocateMemory(ctx_.device(), &mai, nullptr, &b.memory);
+  if (r == VK_SUCCESS) r = vkBindBufferMemory(ctx_.device(), b.buffer, b.memory, 0);
+  const VkMemoryPropertyFlags flags = ctx_.memoryProperties().memoryTypes[*type].propertyFlags;
+  const bool map = (flags & host) == host &&
+                   (kind == MemoryKind::HostVisible || options_.map_device_local);
+  if (r == VK_SUCCESS && map) r = vkMapMemory(ctx_.device(), b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped);
+  if (r != VK_SUCCESS) {
+    destroyBlock(b);
+    check(r, ("allocating a " + std::to_string(size >> 20) + " MiB block").c_str());
+  }
+  return b;
+}
+
+Buffer BufferAllocator::allocate(VkDeviceSize bytes, MemoryKind kind) {
+  if (bytes == 0) throw std::invalid_argument("BufferAllocator::allocate: zero bytes");
+  const VkDeviceSize size = alignUp(bytes, 16);
+  Block* block = nullptr;
+  for (auto& b : blocks_)
+    if (b.kind == kind && alignUp(b.used, alignment_) + size <= b.size) {
+      block = &b;
+      break;
+    }
+  if (!block) {
+    blocks_.push_back(createBlock(std::max(options_.block_size, alignUp(size, alignment_)), kind));
+    block = &blocks_.back();
+  }
+  const VkDeviceSize offset = alignUp(block->used, alignment_);
+  block->used = offset + size;
+  Buffer out;
+  out.buffer = block->buffer;
+  out.offset = offset;
+  out.size = size;
+  out.kind = kind;
+  out.mapped = block->mapped ? static_cast<char*>(block->mapped) + offset : nullptr;
+  return out;
+}
+
+void BufferAllocator::upload(const Buffer& dst, const void* data, std::size_t bytes) const {
+  if (bytes > dst.size)
+    throw std::invalid_argument("BufferAllocator::upload: " + std::to_string(bytes) +
+                                " bytes into a buffer of " + std::to_string(dst.size));
+  if (dst.mapped) {
+    std::memcpy(dst.mapped, data, bytes);  // coherent; visible to the next queue submission
+    return;
+  }
+  copyViaStaging(dst, const_cast<void*>(data), bytes, true);
+}
+
+void BufferAllocator::download(const Buffer& src, void* data, std::size_t bytes) const {
+  if (bytes > src.size)
+    throw std::invalid_argument("BufferAllocator::download: " + std::to_string(bytes) +
+                                " bytes from a buffer of " + std::to_string(src.size));
+  if (src.mapped) {
+    std::memcpy(data, src.mapped, bytes);  // CommandSequence ends with a shader->host barrier
+    return;
+  }
+  copyViaStaging(src, data, bytes, false);
+}
+
+void BufferAllocator::copyViaStaging(const Buffer& device_buffer, void* host, std::size_t bytes,
+                                     bool to_device) const {
+  if (bytes == 0) return;
+  Staging staging(ctx_, bytes);
+  if (to_device) std::memcpy(staging.mapped, host, bytes);
+  ctx_.submitAndWait([&](VkCommandBuffer cmd) {
+    // Earlier compute work on the buffer (write-after-read / read-after-write) -> transfer.
+    VkMemoryBarrier before{};
+    before.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
+    before.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+    before.dstAccessMask = to_device ? VK_ACCESS_TRANSFER_WRITE_BIT : VK_ACCESS_TRANSFER_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         0, 1, &before, 0, nullptr, 0, nullptr);
+    VkBufferCopy region{};
+    region.size = bytes;
+    if (to_device) {
+      region.dstOffset = device_buffer.offset;
+      vkCmdCopyBuffer(cmd, staging.buffer, device_buffer.buffer, 1, &region);
+    } else {
+      region.srcOffset = device_buffer.offset;
+      vkCmdCopyBuffer(cmd, device_buffer.buffer, staging.buffer, 1, &region);
+    }
+    // Transfer -> later compute (uploads) or -> host (downloads).
+    VkMemoryBarrier after{};
+    after.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
+    after.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    after.dstAccessMask = to_device ? (VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT)
+                                    : VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         to_device ? VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT : VK_PIPELINE_STAGE_HOST_BIT,
+                         0, 1, &after, 0, nullptr, 0, nullptr);
+  });
+  if (!to_device) std::memcpy(host, staging.mapped, bytes);
+}
+
+}  // namespace cnnsvo::gpu

@@ -1,0 +1,162 @@
+#include "cnnsvo/gpu/ops.hpp"
+
+#include <array>
+#include <stdexcept>
+
+#include "kernels/maxpool.hpp"
+
+namespace cnnsvo::gpu {
+
+namespace {
+
+constexpr std::uint32_t kConvPixelsPerInvocation = 4;  // PX in conv2d.comp
+
+std::uint32_t ceilDiv(std::uint32_t a, std::uint32_t b) { return (a + b - 1) / b; }
+
+std::string shapeOf(const TensorSlice& t) {
+  return "channels [" + std::to_string(t.channel_offset) + ", " +
+         std::to_string(t.channel_offset + t.count()) + ") of " +
+         kernels::shapeString(static_cast<int>(t.channels_total), static_cast<int>(t.height),
+                              static_cast<int>(t.width));
+}
+
+void validateSlice(const TensorSlice& t, const std::string& op, const char* role) {
+  if (!t.buffer) throw std::invalid_argument(op + ": " + role + " has no buffer");
+  if (t.height == 0 || t.width == 0 || t.count() == 0 ||
+      t.channel_offset + t.count() > t.channels_total)
+    throw std::invalid_argument(op + ": " + role + " is " + shapeOf(t));
+  const VkDeviceSize need =
+      static_cast<VkDeviceSize>(t.channels_total) * t.height * t.width * sizeof(float);
+  if (t.buffer.size < need)
+    throw std::invalid_argument(op + ": " + role + " buffer has " + std::to_string(t.buffer.size) +
+                                " bytes, " + shapeOf(t) + " needs " + std::to_string(need));
+}
+
+}  // namespace
+
+ConvLayer uploadConvLayer(BufferAllocator& allocator, const kernels::ConvWeights& w, int stride,
+                          kernels::Epilogue epilogue, MemoryKind kind) {
+  if (w.kernel != 1 && w.kernel != 3 && w.kernel != 7)
+    throw std::invalid_argument("uploadConvLayer: kernel " + std::to_string(w.kernel) +
+                                " (supported: 1, 3, 7)");
+  if (stride != 1 && stride != 2)
+    throw std::invalid_argument("uploadConvLayer: stride " + std::to_string(stride) +
+                                " (supported: 1, 2)");
+  const auto packed = kernels::packConvWeightsBlocked(w);
+  const auto bias = kernels::packConvBiasBlocked(w);
+  ConvLayer l;
+  l.kernel = w.kernel;
+  l.stride = stride;
+  l.cin = w.cin;
+  l.cout = w.cout;
+  l.epilogue = epilogue;
+  l.weights = allocator.allocateFloats(packed.size(), kind);
+  l.bias = allocator.allocateFloats(bias.size(), kind);
+  allocator.upload(l.weights, packed);
+  allocator.upload(l.bias, bias);
+  return l;
+}
+
+Operations::Operations(const Context& context, std::uint32_t local_size)
+    : ctx_(context), cache_(context), local_size_(local_size) {
+  if (local_size == 0 || local_size > context.limits().maxComputeWorkGroupSize[0] ||
+      local_size > context.limits().maxComputeWorkGroupInvocations)
+    throw std::invalid_argument("Operations: local size " + std::to_string(local_size) +
+                                " outside the device's limits");
+}
+
+void Operations::conv2d(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
+                        const TensorSlice& out, const TensorSlice* residual, std::string name) {
+  const std::string op = "conv2d " + name;
+  validateSlice(in, op, "input");
+  validateSlice(out, op, "output");
+  if (static_cast<int>(in.count()) != layer.cin)
+    throw std::invalid_argument(op + ": input is " + shapeOf(in) + ", the layer expects " +
+                                std::to_string(layer.cin) + " channels");
+  const auto oh = static_cast<std::uint32_t>(
+      kernels::convOutputSize(static_cast<int>(in.height), layer.kernel, layer.stride));
+  const auto ow = static_cast<std::uint32_t>(
+      kernels::convOutputSize(static_cast<int>(in.width), layer.kernel, layer.stride));
+  if (out.height != oh || out.width != ow || static_cast<int>(out.count()) != layer.cout)
+    throw std::invalid_argument(op + ": output is " + shapeOf(out) + ", expected " +
+                                std::to_string(layer.cout) + " channels of " +
+                                std::to_string(oh) + "x" + std::to_string(ow));
+  const bool wants_residual = layer.epilogue == kernels::Epilogue::ResidualElu;
+  if (wants_residual != (residual != nullptr))
+    throw std::invalid_argument(op + ": a residual is given exactly with the residual+elu epilogue");
+  if (residual) {
+    validateSlice(*residual, op, "residual");
+    if (residual->height != oh || residual->width != ow ||
+        static_cast<int>(residual->count()) != layer.cout)
+      throw std::invalid_argument(op + ": residual is " + shapeOf(*residual) +
+                                  ", expected the output's shape");
+  }
+
+  const ComputePipeline& pipe = cache_.get(PipelineDesc{
+      "conv2d", 5, 10 * sizeof(std::int32_t),
+      {local_size_, static_cast<std::uint32_t>(layer.kernel), static_cast<std::uint32_t>(layer.stride),
+       static_cast<std::uint32_t>(layer.epilogue)}});
+  const std::array<std::int32_t, 10> push{
+      static_cast<std::int32_t>(in.width),          static_cast<std::int32_t>(in.height),
+      layer.cin,                                    static_cast<std::int32_t>(in.channel_offset),
+      static_cast<std::int32_t>(ow),                static_cast<std::int32_t>(oh),
+      layer.cout,                                   static_cast<std::int32_t>(out.channel_offset),
+      static_cast<std::int32_t>(out.channels_total),
+      residual ? static_cast<std::int32_t>(residual->channel_offset) : 0};
+  const std::array<Binding, 5> bindings{
+      Binding{in.buffer, Access::Read}, Binding{layer.weights, Access::Read},
+      Binding{layer.bias, Access::Read}, Binding{out.buffer, Access::Write},
+      // an unused residual binding still needs a buffer: the input, read-only
+      Binding{residual ? residual->buffer : in.buffer, Access::Read}};
+  const std::uint32_t invocations = ceilDiv(ow, kConvPixelsPerInvocation) * oh;
+  seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(invocations, local_size_),
+               static_cast<std::uint32_t>(kernels::convOutputBlocks(layer.cout)), 1,
+               std::move(name));
+}
+
+void Operations::maxpool3x3s2(CommandSequence& seq, const TensorSlice& in, const TensorSlice& out,
+                              std::string name) {
+  const std::string op = "maxpool " + name;
+  validateSlice(in, op, "input");
+  validateSlice(out, op, "output");
+  const auto oh = static_cast<std::uint32_t>(kernels::maxpoolOutputSize(static_cast<int>(in.height)));
+  const auto ow = static_cast<std::uint32_t>(kernels::maxpoolOutputSize(static_cast<int>(in.width)));
+  if (out.height != oh || out.width != ow || out.count() != in.count())
+    throw std::invalid_argument(op + ": output is " + shapeOf(out) + ", expected " +
+                                std::to_string(in.count()) + " channels of " +
+                                std::to_string(oh) + "x" + std::to_string(ow));
+  const ComputePipeline& pipe =
+      cache_.get(PipelineDesc{"maxpool", 2, 8 * sizeof(std::int32_t), {local_size_}});
+  const std::array<std::int32_t, 8> push{
+      static_cast<std::int32_t>(in.width),        static_cast<std::int32_t>(in.height),
+      static_cast<std::int32_t>(in.count()),      static_cast<std::int32_t>(in.channel_offset),
+      static_cast<std::int32_t>(ow),              static_cast<std::int32_t>(oh),
+      static_cast<std::int32_t>(out.channel_offset), static_cast<std::int32_t>(out.channels_total)};
+  const std::array<Binding, 2> bindings{Binding{in.buffer, Access::Read},
+                                        Binding{out.buffer, Access::Write}};
+  seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(ow * oh, local_size_),
+               in.count(), 1, std::move(name));
+}
+
+void Operations::upsampleNearest2x(CommandSequence& seq, const TensorSlice& in,
+                                   const TensorSlice& out, std::string name) {
+  const std::string op = "upsample " + name;
+  validateSlice(in, op, "input");
+  validateSlice(out, op, "output");
+  if (out.height != 2 * in.height || out.width != 2 * in.width || out.count() != in.count())
+    throw std::invalid_argument(op + ": output is " + shapeOf(out) + ", expected " +
+                                std::to_string(in.count()) + " channels of " +
+                                std::to_string(2 * in.height) + "x" + std::to_string(2 * in.width));
+  const ComputePipeline& pipe =
+      cache_.get(PipelineDesc{"upsample_nearest", 2, 6 * sizeof(std::int32_t), {local_size_}});
+  const std::array<std::int32_t, 6> push{
+      static_cast<std::int32_t>(in.width),          static_cast<std::int32_t>(in.height),
+      static_cast<std::int32_t>(in.count()),        static_cast<std::int32_t>(in.channel_offset),
+      static_cast<std::int32_t>(out.channel_offset), static_cast<std::int32_t>(out.channels_total)};
+  const std::array<Binding, 2> bindings{Binding{in.buffer, Access::Read},
+                                        Binding{out.buffer, Access::Write}};
+  seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(in.width * in.height, local_size_),
+               in.count(), 1, std::move(name));
+}
+
+}  // namespace cnnsvo::gpu

@@ -1,0 +1,595 @@
+// The Vulkan compute engine (gpu module) and every shader against its CPU twin (kernels/), on
+// whatever device the machine has (lavapipe in CI). The Khronos validation layer is enabled
+// when installed and any validation message fails the test. Without a Vulkan device the GPU
+// tests skip, saying why.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "cnnsvo/gpu/buffer.hpp"
+#include "cnnsvo/gpu/command.hpp"
+#include "cnnsvo/gpu/context.hpp"
+#include "cnnsvo/gpu/ops.hpp"
+#include "cnnsvo/gpu/shaders.hpp"
+#include "kernels/conv2d.hpp"
+#include "kernels/maxpool.hpp"
+#include "kernels/upsample.hpp"
+
+namespace gpu = cnnsvo::gpu;
+namespace k = cnnsvo::kernels;
+
+namespace {
+
+// A quiet NaN with a recognisable payload: unwritten outputs stay exactly this.
+constexpr std::uint32_t kPoisonBits = 0x7fc0dead;
+float poison() {
+  float f;
+  std::memcpy(&f, &kPoisonBits, sizeof f);
+  return f;
+}
+bool isPoison(float f) {
+  std::uint32_t b;
+  std::memcpy(&b, &f, sizeof b);
+  return b == kPoisonBits;
+}
+
+std::string g_skip_reason;
+
+// One context per process (ctest runs every test in its own process).
+gpu::Context* context() {
+  static std::unique_ptr<gpu::Context> ctx = [] {
+    try {
+      gpu::ContextOptions o;
+      o.validation = true;
+      return std::make_unique<gpu::Context>(o);
+    } catch (const gpu::NoDeviceError& e) {
+      g_skip_reason = e.what();
+      return std::unique_ptr<gpu::Context>();
+    }
+  }();
+  return ctx.get();
+}
+
+void fillUniform(std::vector<float>& v, std::uint32_t seed, float lo, float hi) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> d(lo, hi);
+  for (auto& x : v) x = d(rng);
+}
+
+k::ConvWeights randomWeights(int kernel, int cin, int cout, std::uint32_t seed) {
+  k::ConvWeights w(kernel, cin, cout);
+  const float a = std::sqrt(6.0f / static_cast<float>(kernel * kernel * cin));  // He-uniform
+  fillUniform(w.hwio, seed, -a, a);
+  fillUniform(w.bias, seed + 1, -0.1f, 0.1f);
+  return w;
+}
+
+// sqrt(sum (a - b)^2 / sum b^2); NaN when any value is NaN (so a poisoned element fails).
+double relL2(const float* a, const float* b, std::size_t n) {
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double d = static_cast<double>(a[i]) - b[i];
+    num += d * d;
+    den += static_cast<double>(b[i]) * b[i];
+  }
+  return den > 0 ? std::sqrt(num / den) : std::sqrt(num);
+}
+
+class GpuTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ctx_ = context();
+    if (!ctx_) GTEST_SKIP() << "no Vulkan device: " << g_skip_reason;
+    ctx_->clearValidationMessages();
+    alloc_ = std::make_unique<gpu::BufferAllocator>(*ctx_);
+    ops_ = std::make_unique<gpu::Operations>(*ctx_);
+  }
+  void TearDown() override {
+    if (!ctx_) return;
+    ops_.reset();
+    alloc_.reset();
+    const auto msgs = ctx_->validationMessages();
+    for (const auto& m : msgs) ADD_FAILURE() << m;
+    EXPECT_EQ(msgs.size(), 0u) << "validation messages";
+  }
+
+  gpu::Buffer upload(const std::vector<float>& v) {
+    auto b = alloc_->allocateFloats(v.size());
+    alloc_->upload(b, v);
+    return b;
+  }
+  gpu::Buffer poisoned(std::size_t n) { return upload(std::vector<float>(n, poison())); }
+
+  gpu::Context* ctx_ = nullptr;
+  std::unique_ptr<gpu::BufferAllocator> alloc_;
+  std::unique_ptr<gpu::Operations> ops_;
+};
+
+// ---------------------------------------------------------------- infrastructure
+
+TEST(GpuShaders, EmbeddedSpirvLookedUpByName) {
+  for (const char* name : {"conv2d", "maxpool", "upsample_nearest"}) {
+    const auto words = gpu::shaderSpirv(name);
+    ASSERT_GT(words.size(), 5u) << name;
+    EXPECT_EQ(words[0], 0x07230203u) << name << ": SPIR-V magic";
+  }
+  EXPECT_GE(gpu::shaderNames().size(), 3u);
+  EXPECT_THROW(gpu::shaderSpirv("no_such_shader"), std::out_of_range);
+}
+
+TEST(GpuErrors, ResultsMapToTypedExceptions) {
+  EXPECT_NO_THROW(gpu::check(VK_SUCCESS, "x"));
+  EXPECT_THROW(gpu::check(VK_ERROR_DEVICE_LOST, "x"), gpu::DeviceLostError);
+  EXPECT_THROW(gpu::check(VK_ERROR_OUT_OF_DEVICE_MEMORY, "x"), gpu::OutOfMemoryError);
+  EXPECT_THROW(gpu::check(VK_ERROR_OUT_OF_HOST_MEMORY, "x"), gpu::OutOfMemoryError);
+  EXPECT_THROW(gpu::check(VK_TIMEOUT, "x"), gpu::TimeoutError);
+  try {
+    gpu::check(VK_ERROR_INITIALIZATION_FAILED, "vkFoo");
+    FAIL();
+  } catch (const gpu::VulkanError& e) {
+    EXPECT_EQ(e.result(), VK_ERROR_INITIALIZATION_FAILED);
+    EXPECT_NE(std::string(e.what()).find("vkFoo"), std::string::npos);
+  }
+}
+
+TEST(GpuContext, NoDriverNamesTheFix) {
+  // Point the loader at no driver at all (read at instance creation).
+  const char* old_icd = std::getenv("VK_ICD_FILENAMES");
+  const std::string saved = old_icd ? old_icd : "";
+  setenv("VK_ICD_FILENAMES", "/nonexistent/cnnsvo_no_icd.json", 1);
+  bool threw = false;
+  std::string what;
+  try {
+    gpu::ContextOptions o;
+    o.print_device = false;
+    gpu::Context c(o);
+  } catch (const gpu::NoDeviceError& e) {
+    threw = true;
+    what = e.what();
+  }
+  if (old_icd) setenv("VK_ICD_FILENAMES", saved.c_str(), 1); else unsetenv("VK_ICD_FILENAMES");
+  EXPECT_TRUE(gpu::listDevices().size() > 0 || !context());
+  ASSERT_TRUE(threw);
+  EXPECT_NE(what.find(gpu::kNoDeviceFix), std::string::npos) << what;
+  EXPECT_EQ(what.find('\n'), std::string::npos) << "one line";
+}
+
+TEST_F(GpuTest, DeviceListingAndExplicitIndex) {
+  const auto devices = gpu::listDevices();
+  ASSERT_FALSE(devices.empty());
+  const auto& chosen = ctx_->deviceInfo();
+  ASSERT_LT(chosen.index, devices.size());
+  EXPECT_EQ(devices[chosen.index].name, chosen.name);
+  for (const auto& d : devices) std::cout << "  device " << gpu::describe(d) << "\n";
+  // No compute-capable device ranks better than the chosen one.
+  auto rank = [](VkPhysicalDeviceType t) {
+    return t == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU     ? 0
+           : t == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU ? 1
+           : t == VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU    ? 2
+           : t == VK_PHYSICAL_DEVICE_TYPE_CPU            ? 3
+                                                         : 4;
+  };
+  for (const auto& d : devices)
+    if (d.has_compute_queue) {
+      EXPECT_GE(rank(d.type), rank(chosen.type)) << gpu::describe(d);
+    }
+
+  gpu::ContextOptions o;
+  o.print_device = false;
+  o.device_index = chosen.index;
+  gpu::Context again(o);
+  EXPECT_EQ(again.deviceInfo().name, chosen.name);
+  o.device_index = static_cast<std::uint32_t>(devices.size()) + 5;
+  try {
+    gpu::Context bad(o);
+    FAIL() << "out-of-range --device accepted";
+  } catch (const gpu::NoDeviceError& e) {
+    EXPECT_NE(std::string(e.what()).find("--device"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(chosen.name), std::string::npos) << "lists the devices";
+  }
+}
+
+TEST_F(GpuTest, ValidationMessagesAreCounted) {
+  if (!ctx_->validationEnabled()) GTEST_SKIP() << "VK_LAYER_KHRONOS_validation not installed";
+  // An invalid flag bit in VkFenceCreateInfo: harmless to the driver, reported by the layer.
+  VkFenceCreateInfo fci{};
+  fci.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO;
+  fci.flags = 0x100;
+  VkFence f = VK_NULL_HANDLE;
+  vkCreateFence(ctx_->device(), &fci, nullptr, &f);
+  if (f) vkDestroyFence(ctx_->device(), f, nullptr);
+  EXPECT_GT(ctx_->validationMessageCount(), 0u);
+  ctx_->clearValidationMessages();
+  EXPECT_EQ(ctx_->validationMessageCount(), 0u);
+}
+
+TEST_F(GpuTest, SubAllocationIsAlignedAndDisjoint) {
+  const VkDeviceSize align = ctx_->limits().minStorageBufferOffsetAlignment;
+  std::vector<gpu::Buffer> bufs;
+  for (int i = 0; i < 50; ++i)
+    bufs.push_back(alloc_->allocate(static_cast<VkDeviceSize>(4 + 12 * i)));
+  EXPECT_EQ(alloc_->blockCount(), 1u) << "small buffers share one block";
+  for (std::size_t i = 0; i < bufs.size(); ++i) {
+    EXPECT_EQ(bufs[i].offset % align, 0u);
+    EXPECT_EQ(bufs[i].offset % 16, 0u);
+    EXPECT_GE(bufs[i].size, static_cast<VkDeviceSize>(4 + 12 * i));
+    if (i) {
+      EXPECT_EQ(bufs[i].buffer, bufs[0].buffer);
+      EXPECT_GE(bufs[i].offset, bufs[i - 1].offset + bufs[i - 1].size);
+    }
+  }
+  const auto big = alloc_->allocate(alloc_->bytesAllocated() + 1024);  // dedicated block
+  EXPECT_EQ(alloc_->blockCount(), 2u);
+  EXPECT_NE(big.buffer, bufs[0].buffer);
+  const auto host = alloc_->allocate(64, gpu::MemoryKind::HostVisible);
+  EXPECT_NE(host.mapped, nullptr);
+  EXPECT_THROW(alloc_->allocate(0), std::invalid_argument);
+}
+
+TEST_F(GpuTest, UploadDownloadRoundTripMappedAndStaged) {
+  std::vector<float> v(1000);
+  fillUniform(v, 7, -5, 5);
+  for (bool map : {true, false}) {
+    gpu::AllocatorOptions o;
+    o.map_device_local = map;
+    o.block_size = 1 << 20;
+    gpu::BufferAllocator a(*ctx_, o);
+    for (auto kind : {gpu::MemoryKind::DeviceLocal, gpu::MemoryKind::HostVisible}) {
+      const auto b = a.allocateFloats(v.size(), kind);
+      if (!map && kind == gpu::MemoryKind::DeviceLocal) {
+        EXPECT_EQ(b.mapped, nullptr);
+      }
+      a.upload(b, v);
+      const auto back = a.downloadFloats(b);
+      ASSERT_GE(back.size(), v.size());
+      EXPECT_EQ(0, std::memcmp(back.data(), v.data(), v.size() * sizeof(float)))
+          << "map_device_local " << map;
+    }
+  }
+}
+
+// ---------------------------------------------------------------- operations vs twins
+
+struct ConvCase {
+  int cin, cout, width, height, kernel, stride;
+  k::Epilogue epilogue;
+  int out_extra_before = 0, out_extra_after = 0;  // channels of the output buffer not written
+  int in_extra_before = 0;                        // input is a channel slice of a larger tensor
+};
+
+std::string caseName(const ConvCase& c) {
+  return std::to_string(c.cin) + "->" + std::to_string(c.cout) + " " + std::to_string(c.width) +
+         "x" + std::to_string(c.height) + " k" + std::to_string(c.kernel) + " s" +
+         std::to_string(c.stride) + " " + k::epilogueName(c.epilogue) + " out+" +
+         std::to_string(c.out_extra_before) + "/" + std::to_string(c.out_extra_after) + " in+" +
+         std::to_string(c.in_extra_before);
+}
+
+void PrintTo(const ConvCase& c, std::ostream* os) { *os << caseName(c); }
+
+class GpuConv : public GpuTest, public ::testing::WithParamInterface<ConvCase> {};
+
+TEST_P(GpuConv, MatchesCpuTwin) {
+  const ConvCase c = GetParam();
+  SCOPED_TRACE(caseName(c));
+  const std::uint32_t seed = static_cast<std::uint32_t>(c.cin * 131 + c.cout * 17 + c.kernel * 3 +
+                                                        c.stride + c.width * 7);
+  k::Tensor in(c.cin, c.height, c.width);
+  fillUniform(in.data, seed, -1, 1);
+  const auto w = randomWeights(c.kernel, c.cin, c.cout, seed + 10);
+  const int oh = k::convOutputSize(c.height, c.kernel, c.stride);
+  const int ow = k::convOutputSize(c.width, c.kernel, c.stride);
+  k::Tensor res;
+  const bool with_res = c.epilogue == k::Epilogue::ResidualElu;
+  if (with_res) {
+    res = k::Tensor(c.cout, oh, ow);
+    fillUniform(res.data, seed + 20, -1, 1);
+  }
+  const k::Tensor expect = k::conv2d(in, w, c.stride, c.epilogue, with_res ? &res : nullptr);
+
+  // Input: channels [in_extra_before, +cin) of a larger tensor (extra channels random).
+  const int in_total = c.in_extra_before + c.cin;
+  std::vector<float> in_big(static_cast<std::size_t>(in_total) * in.plane());
+  fillUniform(in_big, seed + 30, -9, 9);
+  std::copy(in.data.begin(), in.data.end(), in_big.begin() + static_cast<long>(c.in_extra_before * in.plane()));
+  const int out_total = c.out_extra_before + c.cout + c.out_extra_after;
+  const std::size_t out_plane = static_cast<std::size_t>(oh) * ow;
+
+  const auto layer = gpu::uploadConvLayer(*alloc_, w, c.stride, c.epilogue);
+  const auto in_buf = upload(in_big);
+  const auto out_buf = poisoned(static_cast<std::size_t>(out_total) * out_plane);
+  gpu::TensorSlice in_s{in_buf, static_cast<std::uint32_t>(in_total), static_cast<std::uint32_t>(c.height),
+                        static_cast<std::uint32_t>(c.width), static_cast<std::uint32_t>(c.in_extra_before),
+                        static_cast<std::uint32_t>(c.cin)};
+  gpu::TensorSlice out_s{out_buf, static_cast<std::uint32_t>(out_total), static_cast<std::uint32_t>(oh),
+                         static_cast<std::uint32_t>(ow), static_cast<std::uint32_t>(c.out_extra_before),
+                         static_cast<std::uint32_t>(c.cout)};
+  gpu::TensorSlice res_s;
+  if (with_res)
+    res_s = gpu::TensorSlice::whole(upload(res.data), static_cast<std::uint32_t>(c.cout),
+                                    static_cast<std::uint32_t>(oh), static_cast<std::uint32_t>(ow));
+
+  gpu::CommandSequence seq(*ctx_);
+  seq.begin();
+  ops_->conv2d(seq, layer, in_s, out_s, with_res ? &res_s : nullptr, "conv");
+  seq.end();
+  seq.submit();
+  const auto got = alloc_->downloadFloats(out_buf);
+
+  const float* written = got.data() + static_cast<std::size_t>(c.out_extra_before) * out_plane;
+  const double err = relL2(written, expect.data.data(), expect.size());
+  EXPECT_TRUE(err <= 1e-5) << "relative L2 error " << err;
+  std::size_t untouched = 0, outside = 0;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(out_total) * out_plane; ++i) {
+    const auto ch = static_cast<int>(i / out_plane);
+    if (ch >= c.out_extra_before && ch < c.out_extra_before + c.cout) continue;
+    ++outside;
+    untouched += isPoison(got[i]);
+  }
+  EXPECT_EQ(untouched, outside) << "bytes outside the written channel range changed";
+}
+
+using E = k::Epilogue;
+INSTANTIATE_TEST_SUITE_P(
+    Shapes, GpuConv,
+    ::testing::Values(
+        // cin, cout, width, height, kernel, stride, epilogue, out extra before/after, in extra
+        ConvCase{3, 5, 7, 5, 7, 2, E::Elu},
+        ConvCase{3, 17, 33, 17, 7, 1, E::None},
+        ConvCase{5, 17, 13, 9, 3, 1, E::None},
+        ConvCase{17, 64, 33, 17, 3, 2, E::Elu},
+        ConvCase{64, 17, 13, 9, 1, 1, E::ResidualElu},
+        ConvCase{17, 3, 7, 5, 1, 2, E::None},
+        ConvCase{5, 2, 33, 17, 3, 1, E::Sigmoid03},
+        ConvCase{64, 64, 16, 8, 3, 1, E::ResidualElu},
+        ConvCase{64, 5, 13, 9, 3, 2, E::ResidualElu},
+        ConvCase{17, 9, 7, 5, 7, 2, E::Sigmoid03},
+        ConvCase{8, 8, 1, 1, 3, 1, E::Elu},
+        ConvCase{8, 8, 2, 3, 7, 2, E::None},
+        // free concatenation: output written into channels of a larger tensor
+        ConvCase{5, 17, 13, 9, 3, 1, E::Elu, 4, 7},
+        ConvCase{17, 2, 33, 17, 3, 1, E::Sigmoid03, 64, 3},
+        ConvCase{5, 3, 7, 5, 1, 2, E::ResidualElu, 1, 0},
+        // input read from a channel slice
+        ConvCase{5, 9, 13, 9, 3, 2, E::Elu, 0, 0, 3}),
+    [](const ::testing::TestParamInfo<ConvCase>& i) { return "case" + std::to_string(i.index); });
+
+struct SpatialCase {
+  int channels, width, height;
+  int out_extra_before = 0, out_extra_after = 0, in_extra_before = 0;
+};
+
+enum class SpatialOp { MaxPool, Upsample };
+
+void runSpatialCase(GpuTest& t, gpu::BufferAllocator& alloc, gpu::Operations& ops,
+                    gpu::Context& ctx, SpatialOp op, const SpatialCase& c) {
+  const std::string what = std::string(op == SpatialOp::MaxPool ? "maxpool " : "upsample ") +
+                           std::to_string(c.channels) + " " + std::to_string(c.width) + "x" +
+                           std::to_string(c.height) + " out+" + std::to_string(c.out_extra_before) +
+                           "/" + std::to_string(c.out_extra_after) + " in+" +
+                           std::to_string(c.in_extra_before);
+  SCOPED_TRACE(what);
+  (void)t;
+  k::Tensor in(c.channels, c.height, c.width);
+  // Mostly negative, as after an ELU: the zero padding of the max-pool must show.
+  fillUniform(in.data, static_cast<std::uint32_t>(c.channels * 31 + c.width), -1.0f, 0.3f);
+  const k::Tensor expect = op == SpatialOp::MaxPool ? k::maxpool3x3s2(in) : k::upsampleNearest2x(in);
+  const int in_total = c.in_extra_before + c.channels;
+  std::vector<float> in_big(static_cast<std::size_t>(in_total) * in.plane(), 5.0f);
+  std::copy(in.data.begin(), in.data.end(), in_big.begin() + static_cast<long>(c.in_extra_before * in.plane()));
+  const int out_total = c.out_extra_before + c.channels + c.out_extra_after;
+  const std::size_t out_plane = expect.plane();
+
+  auto in_buf = alloc.allocateFloats(in_big.size());
+  alloc.upload(in_buf, in_big);
+  auto out_buf = alloc.allocateFloats(static_cast<std::size_t>(out_total) * out_plane);
+  alloc.upload(out_buf, std::vector<float>(static_cast<std::size_t>(out_total) * out_plane, poison()));
+  const gpu::TensorSlice in_s{in_buf, static_cast<std::uint32_t>(in_total),
+                              static_cast<std::uint32_t>(c.height), static_cast<std::uint32_t>(c.width),
+                              static_cast<std::uint32_t>(c.in_extra_before),
+                              static_cast<std::uint32_t>(c.channels)};
+  const gpu::TensorSlice out_s{out_buf, static_cast<std::uint32_t>(out_total),
+                               static_cast<std::uint32_t>(expect.height),
+                               static_cast<std::uint32_t>(expect.width),
+                               static_cast<std::uint32_t>(c.out_extra_before),
+                               static_cast<std::uint32_t>(c.channels)};
+  gpu::CommandSequence seq(ctx);
+  seq.begin();
+  if (op == SpatialOp::MaxPool) ops.maxpool3x3s2(seq, in_s, out_s, "pool");
+  else ops.upsampleNearest2x(seq, in_s, out_s, "up");
+  seq.end();
+  seq.submit();
+  const auto got = alloc.downloadFloats(out_buf);
+  const double err =
+      relL2(got.data() + static_cast<std::size_t>(c.out_extra_before) * out_plane, expect.data.data(),
+            expect.size());
+  EXPECT_TRUE(err <= 1e-5) << "relative L2 error " << err;
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(out_total) * out_plane; ++i) {
+    const auto ch = static_cast<int>(i / out_plane);
+    if (ch < c.out_extra_before || ch >= c.out_extra_before + c.channels) changed += !isPoison(got[i]);
+  }
+  EXPECT_EQ(changed, 0u) << "bytes outside the written channel range changed";
+}
+
+const SpatialCase kSpatialCases[] = {
+    {3, 7, 5}, {17, 13, 9}, {64, 33, 17}, {5, 1, 1}, {2, 2, 2}, {64, 16, 8},
+    {5, 13, 9, 3, 4}, {2, 33, 17, 64, 0}, {3, 7, 5, 0, 2, 2}};
+
+TEST_F(GpuTest, MaxPoolMatchesCpuTwin) {
+  for (const auto& c : kSpatialCases) runSpatialCase(*this, *alloc_, *ops_, *ctx_, SpatialOp::MaxPool, c);
+}
+
+TEST_F(GpuTest, UpsampleMatchesCpuTwin) {
+  for (const auto& c : kSpatialCases) runSpatialCase(*this, *alloc_, *ops_, *ctx_, SpatialOp::Upsample, c);
+}
+
+// ---------------------------------------------------------------- command sequences
+
+// conv(7x7/2, elu) -> maxpool -> conv(3x3) into a concat buffer whose other part is the
+// upsampled pool output -> conv: read-after-write chains in one command buffer.
+TEST_F(GpuTest, ChainedDispatchesWithBarriersMatchTwinsAndAreTimed) {
+  k::Tensor x(3, 17, 33);
+  fillUniform(x.data, 99, 0, 1);
+  const auto w1 = randomWeights(7, 3, 16, 1), w2 = randomWeights(3, 16, 8, 2),
+             w3 = randomWeights(3, 24, 5, 3);
+  // twins
+  const auto c1 = k::conv2d(x, w1, 2, E::Elu);                // 16 x 9 x 17
+  const auto p1 = k::maxpool3x3s2(c1);                        // 16 x 5 x 9
+  k::Tensor cat(24, 10, 18);                                  // [conv2(up(p1)) 8, up(p1) 16]
+  const auto up = k::upsampleNearest2x(p1);
+  k::upsampleNearest2x(p1, cat, 8);
+  k::conv2d(up, w2, 1, E::Elu, nullptr, cat, 0);
+  const auto expect = k::conv2d(cat, w3, 1, E::Sigmoid03);
+
+  auto U = [](int v) { return static_cast<std::uint32_t>(v); };
+  const auto L1 = gpu::uploadConvLayer(*alloc_, w1, 2, E::Elu);
+  const auto L2 = gpu::uploadConvLayer(*alloc_, w2, 1, E::Elu);
+  const auto L3 = gpu::uploadConvLayer(*alloc_, w3, 1, E::Sigmoid03);
+  const auto bx = upload(x.data);
+  const auto b1 = poisoned(c1.size()), bp = poisoned(p1.size()), bu = poisoned(up.size()),
+             bc = poisoned(cat.size()), bo = poisoned(expect.size());
+  const auto sx = gpu::TensorSlice::whole(bx, 3, 17, 33);
+  const auto s1 = gpu::TensorSlice::whole(b1, 16, U(c1.height), U(c1.width));
+  const auto sp = gpu::TensorSlice::whole(bp, 16, U(p1.height), U(p1.width));
+  const auto su = gpu::TensorSlice::whole(bu, 16, 10, 18);
+  const gpu::TensorSlice cat_a{bc, 24, 10, 18, 0, 8}, cat_b{bc, 24, 10, 18, 8, 16};
+  const auto scat = gpu::TensorSlice::whole(bc, 24, 10, 18);
+  const auto so = gpu::TensorSlice::whole(bo, 5, 10, 18);
+
+  gpu::CommandSequence seq(*ctx_);
+  seq.begin();
+  ops_->conv2d(seq, L1, sx, s1, nullptr, "conv1");
+  ops_->maxpool3x3s2(seq, s1, sp, "pool1");
+  ops_->upsampleNearest2x(seq, sp, cat_b, "up_into_concat");  // independent of the next one
+  ops_->upsampleNearest2x(seq, sp, su, "up");
+  ops_->conv2d(seq, L2, su, cat_a, nullptr, "conv2_into_concat");
+  ops_->conv2d(seq, L3, scat, so, nullptr, "conv3");
+  seq.end();
+  EXPECT_EQ(seq.dispatchCount(), 6u);
+  EXPECT_GE(seq.barrierCount(), 4u);
+  EXPECT_LT(seq.barrierCount(), 6u) << "two independent upsamplings need no barrier between them";
+  for (int run = 0; run < 2; ++run) {  // a recorded sequence can be resubmitted
+    seq.submit();
+    const auto got = alloc_->downloadFloats(bo);
+    const double err = relL2(got.data(), expect.data.data(), expect.size());
+    EXPECT_TRUE(err <= 1e-5) << "run " << run << " relative L2 error " << err;
+    if (seq.timestampsSupported()) {
+      ASSERT_EQ(seq.timings().size(), 6u);
+      EXPECT_EQ(seq.timings()[0].name, "conv1");
+      EXPECT_EQ(seq.timings()[5].name, "conv3");
+      for (const auto& t : seq.timings()) EXPECT_TRUE(t.ms >= 0.0 && t.ms < 60'000.0) << t.name;
+      EXPECT_GT(seq.totalMs(), 0.0);
+    }
+  }
+  if (!seq.timestampsSupported()) std::cout << "  (timestamps unsupported on this queue)\n";
+}
+
+TEST_F(GpuTest, StagedBuffersFeedShaders) {
+  // map_device_local = false: device-local buffers are reached only through staging copies.
+  gpu::AllocatorOptions o;
+  o.map_device_local = false;
+  gpu::BufferAllocator staged(*ctx_, o);
+  k::Tensor x(5, 9, 13);
+  fillUniform(x.data, 5, -1, 1);
+  const auto w = randomWeights(3, 5, 9, 6);
+  const auto expect = k::conv2d(x, w, 1, E::Elu);
+  const auto L = gpu::uploadConvLayer(staged, w, 1, E::Elu);
+  const auto bx = staged.allocateFloats(x.size());
+  staged.upload(bx, x.data);
+  const auto bo = staged.allocateFloats(expect.size());
+  staged.upload(bo, std::vector<float>(expect.size(), poison()));
+  if (bo.mapped) GTEST_SKIP() << "allocator mapped a device-local buffer despite the option";
+  gpu::CommandSequence seq(*ctx_);
+  seq.begin();
+  ops_->conv2d(seq, L, gpu::TensorSlice::whole(bx, 5, 9, 13), gpu::TensorSlice::whole(bo, 9, 9, 13),
+               nullptr, "conv");
+  seq.end();
+  seq.submit();
+  const auto got = staged.downloadFloats(bo);
+  const double err = relL2(got.data(), expect.data.data(), expect.size());
+  EXPECT_TRUE(err <= 1e-5) << err;
+}
+
+TEST_F(GpuTest, ShapeMismatchesAreRejectedBeforeRecording) {
+  const auto w = randomWeights(3, 4, 8, 1);
+  const auto L = gpu::uploadConvLayer(*alloc_, w, 2, E::None);
+  const auto b = alloc_->allocateFloats(4 * 9 * 9);
+  const auto o = alloc_->allocateFloats(8 * 5 * 5);
+  gpu::CommandSequence seq(*ctx_);
+  seq.begin();
+  const auto in = gpu::TensorSlice::whole(b, 4, 9, 9);
+  EXPECT_THROW(ops_->conv2d(seq, L, in, gpu::TensorSlice::whole(o, 8, 9, 9), nullptr, "x"),
+               std::invalid_argument);  // wrong output size for stride 2
+  EXPECT_THROW(ops_->conv2d(seq, L, gpu::TensorSlice::whole(b, 3, 9, 9),
+                            gpu::TensorSlice::whole(o, 8, 5, 5), nullptr, "x"),
+               std::invalid_argument);  // wrong cin
+  EXPECT_THROW(ops_->conv2d(seq, L, in, gpu::TensorSlice::whole(o, 8, 5, 5), &in, "x"),
+               std::invalid_argument);  // residual without the residual epilogue
+  EXPECT_THROW(ops_->conv2d(seq, L, gpu::TensorSlice::whole(b, 40, 9, 9),
+                            gpu::TensorSlice::whole(o, 8, 5, 5), nullptr, "x"),
+               std::invalid_argument);  // buffer too small for the stated shape
+  EXPECT_THROW(gpu::uploadConvLayer(*alloc_, randomWeights(5, 4, 8, 1), 1, E::None),
+               std::invalid_argument);  // kernel 5 unsupported
+  EXPECT_EQ(seq.dispatchCount(), 0u);
+  seq.end();
+}
+
+// ---------------------------------------------------------------- measurement (not a test)
+
+// Run with: test_gpu --gtest_also_run_disabled_tests --gtest_filter='*DISABLED_Conv3x3*'
+TEST(GpuBenchmark, DISABLED_Conv3x3_256to256_32x16) {
+  std::unique_ptr<gpu::Context> ctx;
+  try {
+    ctx = std::make_unique<gpu::Context>(gpu::ContextOptions{});
+  } catch (const gpu::NoDeviceError& e) {
+    GTEST_SKIP() << e.what();
+  }
+  gpu::BufferAllocator alloc(*ctx);
+  gpu::Operations ops(*ctx);
+  const int C = 256, W = 32, H = 16, runs = 5;
+  k::Tensor x(C, H, W);
+  fillUniform(x.data, 1, -1, 1);
+  const auto w = randomWeights(3, C, C, 2);
+  const auto L = gpu::uploadConvLayer(alloc, w, 1, E::Elu);
+  const auto bx = alloc.allocateFloats(x.size());
+  alloc.upload(bx, x.data);
+  const auto bo = alloc.allocateFloats(x.size());
+  gpu::CommandSequence seq(*ctx);
+  seq.begin();
+  ops.conv2d(seq, L, gpu::TensorSlice::whole(bx, C, H, W), gpu::TensorSlice::whole(bo, C, H, W),
+             nullptr, "conv3x3");
+  seq.end();
+  seq.submit();  // warm-up
+  std::vector<double> gpu_ms, wall_ms;
+  for (int r = 0; r < runs; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    seq.submit();
+    wall_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    if (seq.timestampsSupported()) gpu_ms.push_back(seq.timings()[0].ms);
+  }
+  std::sort(wall_ms.begin(), wall_ms.end());
+  std::sort(gpu_ms.begin(), gpu_ms.end());
+  const double flop = 2.0 * H * W * 9.0 * C * C;
+  const double ms = gpu_ms.empty() ? wall_ms[runs / 2] : gpu_ms[runs / 2];
+  std::cout << "conv 3x3 " << C << "->" << C << " at " << W << "x" << H << " on "
+            << ctx->deviceInfo().name << ": median of " << runs << " " << ms << " ms ("
+            << (gpu_ms.empty() ? "wall" : "timestamps") << "), wall median " << wall_ms[runs / 2]
+            << " ms, " << flop / (ms * 1e6) << " GFLOP/s\n";
+  // The result is right as well.
+  const auto expect = k::conv2d(x, w, 1, E::Elu);
+  const auto got = alloc.downloadFloats(bo);
+  EXPECT_TRUE(relL2(got.data(), expect.data.data(), expect.size()) <= 1e-5);
+}
+
+}  // namespace
