@@ -5,6 +5,10 @@ cnnsvo_module(geometry
   SOURCES geometry/so3.cpp geometry/se3.cpp geometry/pinhole_camera.cpp
   DEPS cnnsvo_error Eigen3::Eigen)
 
+cnnsvo_module(image
+  SOURCES image/image_pyramid.cpp image/feature_detection.cpp
+  DEPS cnnsvo_geometry ${OpenCV_LIBS})
+
 cnnsvo_module(io
   SOURCES io/text_table.cpp io/camera_files.cpp io/trajectory_io.cpp io/image_loading.cpp
           io/depth_map_io.cpp io/dataset.cpp io/kitti_dataset.cpp io/robotcar_dataset.cpp

@@ -18,11 +18,11 @@ cnnsvo_test(test_trajectory_io SOURCES test_trajectory_io.cpp DEPS cnnsvo_io)
 cnnsvo_test(test_io_datasets SOURCES test_io_datasets.cpp DEPS cnnsvo_io)
 cnnsvo_test(test_eval SOURCES test_eval.cpp DEPS cnnsvo_eval)
 cnnsvo_test(test_apps SOURCES test_apps.cpp DEPS cnnsvo_eval)
-# FAST (features2d) judges the texture; the project itself does not need that module (its
-# imported target comes with the top-level find_package(OpenCV)).
+# FAST (features2d) judges the rendered texture.
 cnnsvo_test(test_synth SOURCES test_synth.cpp DEPS cnnsvo_synth opencv_features2d)
 add_dependencies(test_synth cnnsvo-synth)
 cnnsvo_test(test_depth SOURCES test_depth.cpp DEPS cnnsvo_depth)
 cnnsvo_test(test_network_core SOURCES test_network_core.cpp DEPS cnnsvo_depth_core)
 cnnsvo_test(test_kernels SOURCES test_kernels.cpp DEPS cnnsvo_kernels)
 cnnsvo_test(test_gpu SOURCES test_gpu.cpp DEPS cnnsvo_gpu)
+cnnsvo_test(test_image SOURCES test_image.cpp DEPS cnnsvo_image)

@@ -1,0 +1,38 @@
+#pragma once
+// Image pyramid of 8-bit grey images by 2x2 box half-sampling (rpg_vikit halfSample: the mean
+// of each 2x2 block, truncated), and bilinear sampling of intensities and gradients.
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace cnnsvo::image {
+
+// Half-size image (floor(w / 2) x floor(h / 2)): each pixel is (a + b + c + d) / 4, truncated.
+cv::Mat halfSample(const cv::Mat& image);
+
+struct ImagePyramid {
+  std::vector<cv::Mat> levels;  // levels[0] is the input; level L is half of level L - 1
+  int size() const { return int(levels.size()); }
+  const cv::Mat& operator[](int level) const { return levels[size_t(level)]; }
+};
+
+// `n_levels` >= 1 levels of a CV_8UC1 image; throws std::invalid_argument for another type or
+// an image too small for the levels asked (every level at least 1x1).
+ImagePyramid buildPyramid(const cv::Mat& image, int n_levels);
+
+// Bilinear intensity at (x, y) in pixel coordinates (pixel centres at integers). The caller
+// keeps (x, y) inside [0, w - 1) x [0, h - 1).
+inline float interpolate(const cv::Mat& image, double x, double y) {
+  const int x0 = int(x), y0 = int(y);
+  const float ax = float(x - x0), ay = float(y - y0);
+  const uchar* row0 = image.ptr<uchar>(y0) + x0;
+  const uchar* row1 = image.ptr<uchar>(y0 + 1) + x0;
+  return (1 - ay) * ((1 - ax) * row0[0] + ax * row0[1]) + ay * ((1 - ax) * row1[0] + ax * row1[1]);
+}
+
+// Whether bilinear sampling at (x, y) stays inside the image with `border` pixels to spare.
+inline bool canInterpolate(const cv::Mat& image, double x, double y, int border = 0) {
+  return x >= border && y >= border && x < image.cols - 1 - border && y < image.rows - 1 - border;
+}
+
+}  // namespace cnnsvo::image
