@@ -6,3 +6,13 @@ target_link_libraries(cnnsvo PRIVATE cnnsvo_eval cnnsvo_synth cnnsvo_depth cnnsv
 
 add_executable(cnnsvo-synth cnnsvo_synth.cpp)
 target_link_libraries(cnnsvo-synth PRIVATE cnnsvo_synth CLI11::CLI11)
+
+add_executable(cnnsvo-depth cnnsvo_depth.cpp)
+target_link_libraries(cnnsvo-depth PRIVATE cnnsvo_depth cnnsvo_depth_vulkan cnnsvo_io CLI11::CLI11)
+
+# The benchmark must run on a GPU machine with nothing but a Vulkan loader installed: only the
+# network core (Vulkan + standard library), header-only CLI11/JSON, and the C++ runtime linked
+# statically. `ldd cnnsvo-bench-depth` shows libvulkan.so.1, libc, libm and the loader.
+add_executable(cnnsvo-bench-depth cnnsvo_bench_depth.cpp)
+target_link_libraries(cnnsvo-bench-depth PRIVATE cnnsvo_depth_vulkan CLI11::CLI11)
+target_link_options(cnnsvo-bench-depth PRIVATE -static-libstdc++ -static-libgcc)

@@ -47,7 +47,14 @@ cnnsvo_module(gpu
 # header-only JSON only, so the benchmark binary runs where nothing but Vulkan is installed.
 cnnsvo_module(depth_core
   SOURCES depth/monodepth_graph.cpp depth/network_weights.cpp depth/disparity_to_depth.cpp
+          depth/network_plan.cpp depth/cpu_network.cpp
   DEPS cnnsvo_error cnnsvo_kernels nlohmann_json::nlohmann_json)
+
+# The "vulkan" backend: the graph recorded into one command sequence (network core: Vulkan and
+# the C++ standard library only, like depth_core).
+cnnsvo_module(depth_vulkan
+  SOURCES depth/vulkan_network.cpp
+  DEPS cnnsvo_depth_core cnnsvo_gpu)
 
 # Depth predictors. The network core (gpu, kernels, graph, weights) stays free of OpenCV; the
 # predictor backends here may use it (resizing, the simulated network).

@@ -26,3 +26,6 @@ cnnsvo_test(test_network_core SOURCES test_network_core.cpp DEPS cnnsvo_depth_co
 cnnsvo_test(test_kernels SOURCES test_kernels.cpp DEPS cnnsvo_kernels)
 cnnsvo_test(test_gpu SOURCES test_gpu.cpp DEPS cnnsvo_gpu)
 cnnsvo_test(test_image SOURCES test_image.cpp DEPS cnnsvo_image)
+cnnsvo_test(test_network SOURCES test_network.cpp DEPS cnnsvo_depth_vulkan)
+cnnsvo_test(test_depth_apps SOURCES test_depth_apps.cpp DEPS cnnsvo_io cnnsvo_gpu nlohmann_json::nlohmann_json)
+add_dependencies(test_depth_apps cnnsvo-depth cnnsvo-bench-depth)

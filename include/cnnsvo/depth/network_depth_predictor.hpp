@@ -8,20 +8,10 @@
 #include <vector>
 
 #include "cnnsvo/depth/depth_predictor.hpp"
+#include "cnnsvo/depth/disparity_network.hpp"
 #include "cnnsvo/depth/disparity_to_depth.hpp"
 
 namespace cnnsvo::depth {
-
-// Runs the network on one prepared input. Implemented by the Vulkan executor and the CPU twin.
-class DisparityNetwork {
- public:
-  virtual ~DisparityNetwork() = default;
-  virtual std::string describe() const = 0;
-  virtual int inputWidth() const = 0;
-  virtual int inputHeight() const = 0;
-  // rgb: 3 x H x W planar (NCHW), values in [0, 1]. Returns disp1 channel 0, H x W row-major.
-  virtual std::vector<float> disparity(const std::vector<float>& rgb) = 0;
-};
 
 enum class InputResize { Bilinear, Area };
 

@@ -1,0 +1,179 @@
+// cnnsvo-bench-depth: times the monodepth ResNet50 on a Vulkan device (or, with --cpu, the
+// kernels twin) with random weights, layer by layer, against the 37 ms keyframe budget.
+// Links only Vulkan and the C++ standard library dynamically (static libstdc++/libgcc), so the
+// binary can be copied to a GPU machine that has nothing else installed.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "cnnsvo/depth/cpu_network.hpp"
+#include "cnnsvo/depth/vulkan_network.hpp"
+#include "cnnsvo/error.hpp"
+#include "size_option.hpp"
+
+using namespace cnnsvo;
+
+namespace {
+constexpr double kBudgetMs = 37.0;        // DESIGN.md: one 512x256 keyframe in a vehicle
+constexpr std::uint32_t kWeightSeed = 1;  // fixed: every run times the same network
+
+std::string cpuName() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown CPU";
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// A deterministic textured input (the timing does not depend on the values).
+std::vector<float> benchInput(int w, int h) {
+  std::vector<float> rgb(size_t(3) * w * h);
+  for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = 0.5f + 0.4f * std::sin(0.013f * float(i));
+  return rgb;
+}
+
+struct Measurement {
+  std::vector<double> run_ms;              // wall time of each timed run
+  std::vector<depth::LayerTiming> layers;  // per layer: median ms over the runs
+};
+
+// One warm-up, then `runs` timed runs; `timings` gives the per-layer times of the last run.
+template <class Network, class Timings>
+Measurement measure(Network& net, int runs, Timings timings) {
+  const auto rgb = benchInput(net.inputWidth(), net.inputHeight());
+  net.disparity(rgb);
+  Measurement m;
+  std::vector<std::vector<double>> per_layer;
+  for (int r = 0; r < runs; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    net.disparity(rgb);
+    m.run_ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    const std::vector<depth::LayerTiming> t = timings(net);
+    if (m.layers.empty()) m.layers = t;
+    per_layer.resize(t.size());
+    for (size_t i = 0; i < t.size(); ++i) per_layer[i].push_back(t[i].ms);
+  }
+  for (size_t i = 0; i < m.layers.size(); ++i) m.layers[i].ms = median(per_layer[i]);
+  return m;
+}
+
+double layerSum(const std::vector<depth::LayerTiming>& layers) {
+  double s = 0;
+  for (const auto& l : layers) s += l.ms;
+  return s;
+}
+
+double gflops(const depth::LayerTiming& l) { return l.ms > 0 ? l.flops / (l.ms * 1e6) : 0.0; }
+
+void printTable(FILE* out, const std::string& device, const std::string& size, int runs,
+                const Measurement& m) {
+  const double sum = layerSum(m.layers), med = median(m.run_ms);
+  std::fprintf(out,
+               "cnnsvo-bench-depth: monodepth ResNet50 %s, random weights (seed %u), %d run%s "
+               "after 1 warm-up\n",
+               size.c_str(), kWeightSeed, runs, runs == 1 ? "" : "s");
+  std::fprintf(out, "machine: %s\ndevice: %s\n", cpuName().c_str(), device.c_str());
+  std::fprintf(out, "%-4s %-24s %10s %9s %7s\n", "#", "layer", "ms", "GFLOP/s", "%");
+  for (size_t i = 0; i < m.layers.size(); ++i) {
+    const auto& l = m.layers[i];
+    std::fprintf(out, "%-4zu %-24s %10.2f %9.2f %7.2f\n", i, l.name.c_str(), l.ms, gflops(l),
+                 sum > 0 ? 100.0 * l.ms / sum : 0.0);
+  }
+  double flops = 0;
+  for (const auto& l : m.layers) flops += l.flops;
+  std::fprintf(out, "sum of layers: %.1f ms (%.1f GFLOP, %.2f GFLOP/s)\n", sum, flops * 1e-9,
+               sum > 0 ? flops / (sum * 1e6) : 0.0);
+  std::fprintf(out, "median of %d run%s (upload + network + download, wall): %.1f ms\n", runs,
+               runs == 1 ? "" : "s", med);
+  if (med <= kBudgetMs)
+    std::fprintf(out, "verdict: within the %.0f ms budget (%.1f ms to spare)\n", kBudgetMs,
+                 kBudgetMs - med);
+  else
+    std::fprintf(out, "verdict: over the %.0f ms budget, %.1fx too slow\n", kBudgetMs,
+                 med / kBudgetMs);
+}
+
+nlohmann::json toJson(const std::string& device, const std::string& size, int runs,
+                      const Measurement& m) {
+  const double sum = layerSum(m.layers);
+  nlohmann::json layers = nlohmann::json::array();
+  for (const auto& l : m.layers)
+    layers.push_back({{"name", l.name},
+                      {"ms", l.ms},
+                      {"gflops", gflops(l)},
+                      {"percent", sum > 0 ? 100.0 * l.ms / sum : 0.0}});
+  return {{"device", device}, {"machine", cpuName()},          {"size", size},
+          {"runs", runs},     {"median_ms", median(m.run_ms)}, {"budget_ms", kBudgetMs},
+          {"layers", layers}};
+}
+
+int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> device_index,
+          bool cpu, bool json) {
+  if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
+  const auto [w, h] = apps::parseSize(size_text, "--size");
+  const depth::NetworkGraph graph = depth::buildMonodepthResnet50(w, h);
+  const depth::NetworkWeights weights = depth::randomWeights(graph, kWeightSeed);
+  const std::string size = std::to_string(w) + "x" + std::to_string(h);
+  Measurement m;
+  std::string device;
+  if (cpu) {
+    depth::CpuDisparityNetwork net(graph, weights, "random weights");
+    device = "CPU twin (kernels/, one thread)";
+    m = measure(net, runs, [](const depth::CpuDisparityNetwork& n) { return n.timings(); });
+  } else {
+    gpu::ContextOptions options;
+    options.device_index = device_index;
+    options.print_device = false;  // named in the table header instead
+    gpu::Context context(options);
+    device = gpu::describe(context.deviceInfo());
+    depth::VulkanDisparityNetwork net(context, graph, weights, "random weights");
+    m = measure(net, runs, [](const depth::VulkanDisparityNetwork& n) { return n.timings(); });
+  }
+  printTable(json ? stderr : stdout, device, size, runs, m);
+  if (json) std::cout << toJson(device, size, runs, m).dump() << std::endl;
+  return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Time the monodepth ResNet50 layer by layer on a Vulkan device (random weights)"};
+  std::string size = "512x256";
+  int runs = 3;
+  std::optional<std::uint32_t> device;
+  bool cpu = false, json = false;
+  app.add_option("--size", size, "network input WIDTHxHEIGHT (multiples of 64)")
+      ->capture_default_str();
+  app.add_option("--runs", runs, "timed runs after one warm-up")->capture_default_str();
+  app.add_option("--device", device, "Vulkan device index (default: the fastest kind present)");
+  app.add_flag("--cpu", cpu, "time the CPU twin (kernels/) instead of Vulkan");
+  app.add_flag("--json", json, "one JSON object on stdout, the table on stderr");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return bench(size, runs, device, cpu, json);
+  } catch (const InputError& e) {
+    std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const gpu::NoDeviceError& e) {
+    std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const std::invalid_argument& e) {  // e.g. a size that is not a multiple of 64
+    std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
+    return 1;
+  }
+}

@@ -1,0 +1,159 @@
+// cnnsvo-depth: single-image metric depth with the monodepth ResNet50 (Vulkan, or the CPU twin
+// with --cpu) through the same adaptor the mapper uses (NetworkDepthPredictor).
+//
+// Camera: --camera YAML gives the camera (the depth map has its size; a wider image is cropped
+// on the right like a dataset frame). Without it the KITTI 00-02 camera is assumed
+// (1241x376, fx = fy = 718.856, the network's training camera); for an image of another size
+// that camera is scaled to the image (fx * W / 1241, fy * H / 376), i.e. the image is taken to
+// be a resized KITTI frame, and the depth map has the image's size.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+
+#include "cnnsvo/depth/cpu_network.hpp"
+#include "cnnsvo/depth/network_depth_predictor.hpp"
+#include "cnnsvo/depth/vulkan_network.hpp"
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/io/camera_files.hpp"
+#include "cnnsvo/io/depth_map_io.hpp"
+#include "cnnsvo/io/image_loading.hpp"
+#include "size_option.hpp"
+
+using namespace cnnsvo;
+
+namespace {
+struct Options {
+  std::string image, weights, camera, stem, net_size = "512x256";
+  std::optional<std::uint32_t> random_seed, device;
+  bool cpu = false, flip = false;
+};
+
+// KITTI 00-02 left grey camera (calib.txt P0), scaled to an image of w x h.
+geometry::PinholeCamera kittiCamera(int w, int h) {
+  const double sx = w / 1241.0, sy = h / 376.0;
+  return geometry::PinholeCamera(w, h, 718.856 * sx, 718.856 * sy, 607.1928 * sx, 185.2157 * sy);
+}
+
+depth::NetworkWeights networkWeights(const Options& o, const depth::NetworkGraph& graph) {
+  if (!o.weights.empty()) return depth::loadNetworkWeights(o.weights, graph);
+  return depth::randomWeights(graph, *o.random_seed);
+}
+
+// uint16 PNG, value = depth * 256 (KITTI's convention), 0 where there is no depth.
+cv::Mat depth16(const cv::Mat& depth) {
+  cv::Mat out(depth.size(), CV_16UC1);
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x) {
+      const float d = depth.at<float>(y, x);
+      out.at<std::uint16_t>(y, x) =
+          std::isfinite(d) && d > 0 ? std::uint16_t(std::min(65535.0, std::round(d * 256.0))) : 0;
+    }
+  return out;
+}
+
+// Inverse depth (what the network sees best: near is bright) normalized by its maximum.
+cv::Mat colorMap(const cv::Mat& depth) {
+  cv::Mat inv(depth.size(), CV_32FC1);
+  double max_inv = 0;
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x) {
+      const float d = depth.at<float>(y, x);
+      inv.at<float>(y, x) = std::isfinite(d) && d > 0 ? 1.0f / d : 0.0f;
+      max_inv = std::max(max_inv, double(inv.at<float>(y, x)));
+    }
+  cv::Mat gray, color;
+  inv.convertTo(gray, CV_8UC1, max_inv > 0 ? 255.0 / max_inv : 0.0);
+  cv::applyColorMap(gray, color, cv::COLORMAP_MAGMA);
+  return color;
+}
+
+void writePng(const std::string& path, const cv::Mat& image) {
+  if (!cv::imwrite(path, image)) throw InputError(path, "", "a writable PNG path");
+}
+
+std::unique_ptr<depth::DisparityNetwork> makeNetwork(const Options& o,
+                                                     std::unique_ptr<gpu::Context>& context) {
+  const auto [w, h] = apps::parseSize(o.net_size, "--net-size");
+  depth::NetworkGraph graph = depth::buildMonodepthResnet50(w, h);
+  const depth::NetworkWeights weights = networkWeights(o, graph);
+  const std::string source = o.weights.empty() ? "--random-weights" : o.weights;
+  if (o.cpu) return std::make_unique<depth::CpuDisparityNetwork>(std::move(graph), weights, source);
+  gpu::ContextOptions options;
+  options.device_index = o.device;  // the context prints the chosen device
+  context = std::make_unique<gpu::Context>(options);
+  return std::make_unique<depth::VulkanDisparityNetwork>(*context, std::move(graph), weights,
+                                                         source);
+}
+
+int run(const Options& o) {
+  cv::Mat image = io::readImage(o.image, true);
+  const geometry::PinholeCamera camera =
+      o.camera.empty() ? kittiCamera(image.cols, image.rows) : io::loadCameraYaml(o.camera);
+  if (!o.camera.empty()) image = io::fitImageToCamera(image, camera, o.image);
+
+  std::unique_ptr<gpu::Context> context;  // outlives the network (declared first)
+  depth::NetworkPredictorOptions options;
+  options.flip = o.flip;
+  depth::NetworkDepthPredictor predictor(makeNetwork(o, context), options);
+  std::cerr << "cnnsvo-depth: " << predictor.describe() << "\n";
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const cv::Mat depth = predictor.predict(image, camera, {});
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+
+  io::writeNpy(o.stem + ".npy", depth);
+  writePng(o.stem + "_depth16.png", depth16(depth));
+  writePng(o.stem + "_color.png", colorMap(depth));
+  io::writeNpy(o.stem + "_disp.npy", predictor.lastDisparity());
+  std::cout << "cnnsvo-depth: " << o.image << " -> " << o.stem << ".npy " << depth.cols << "x"
+            << depth.rows << " (camera fx " << camera.fx() << "), " << ms << " ms\n";
+  return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Metric depth of one image with the monodepth ResNet50 (Vulkan or --cpu)"};
+  Options o;
+  app.add_option("IMAGE", o.image, "input image (any size; grey or colour)")->required();
+  auto* weights = app.add_option("--weights", o.weights, "safetensors weights (TF names, HWIO)");
+  auto* random = app.add_option("--random-weights", o.random_seed,
+                                "deterministic He-scaled random weights from SEED");
+  weights->excludes(random);
+  app.add_flag("--cpu", o.cpu, "run the CPU twin (kernels/) instead of Vulkan");
+  app.add_option("--device", o.device, "Vulkan device index (default: the fastest kind present)");
+  app.add_flag("--flip", o.flip, "monodepth post-processing: also run the mirrored image");
+  app.add_option("--camera", o.camera,
+                 "camera YAML (rpg_svo keys); default: KITTI 00-02 (1241x376, fx 718.856) "
+                 "scaled to the image size");
+  app.add_option("-o,--out", o.stem,
+                 "output stem: STEM.npy, STEM_depth16.png, STEM_color.png, "
+                 "STEM_disp.npy")
+      ->required();
+  // For tests: a smaller network input (the weights do not depend on it).
+  app.add_option("--net-size", o.net_size, "network input WIDTHxHEIGHT")->group("");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (o.weights.empty() && !o.random_seed)
+      throw InputError("command line", "--weights / --random-weights",
+                       "one of --weights FILE or --random-weights SEED");
+    return run(o);
+  } catch (const InputError& e) {
+    std::cerr << "cnnsvo-depth: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const gpu::NoDeviceError& e) {
+    std::cerr << "cnnsvo-depth: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "cnnsvo-depth: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "cnnsvo-depth: error: " << e.what() << std::endl;
+    return 1;
+  }
+}

@@ -1,0 +1,71 @@
+#pragma once
+// The "vulkan" backend: the monodepth network as hand-written compute shaders (gpu module).
+//
+// Built once: the weights are uploaded in the shaders' blocked layout, every storage tensor
+// (network_plan.hpp: a concat and the tensors inside it share one buffer) is allocated, and the
+// WHOLE network is recorded into ONE CommandSequence, a timestamp pair per dispatch named by
+// the TF scope of a convolution ("model/encoder/Conv_3") or the label of another op ("pool1").
+// Each run only uploads the input, re-submits that recording and downloads disp1 channel 0.
+// Vulkan + standard library only (network core): cnnsvo-bench-depth links nothing else.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "cnnsvo/depth/disparity_network.hpp"
+#include "cnnsvo/depth/monodepth_graph.hpp"
+#include "cnnsvo/depth/network_plan.hpp"
+#include "cnnsvo/depth/network_weights.hpp"
+#include "cnnsvo/gpu/buffer.hpp"
+#include "cnnsvo/gpu/command.hpp"
+#include "cnnsvo/gpu/context.hpp"
+#include "cnnsvo/gpu/ops.hpp"
+
+namespace cnnsvo::depth {
+
+class VulkanDisparityNetwork : public DisparityNetwork {
+ public:
+  // Validates `weights` against `graph` (InputError naming `source` and the tensor) before
+  // touching the device. `context` must outlive this object.
+  VulkanDisparityNetwork(const gpu::Context& context, NetworkGraph graph,
+                         const NetworkWeights& weights, const std::string& source = "weights");
+
+  std::string describe() const override;
+  int inputWidth() const override;
+  int inputHeight() const override;
+  // Upload, one submission of the recorded network, download of disp1 channel 0.
+  std::vector<float> disparity(const std::vector<float>& rgb) override;
+
+  // Per dispatch of the last run (ms from timestamps; empty when the queue has none), in
+  // recording order, with each op's flops.
+  std::vector<LayerTiming> timings() const;
+  std::size_t dispatchCount() const { return sequence_.dispatchCount(); }
+
+  // For tests: a tensor of the last run (its channel slice, C x H x W), and filling every
+  // activation buffer with `value` (NaN poisoning: an element no shader writes stays NaN).
+  std::vector<float> downloadTensor(int id) const;
+  void fillActivations(float value);
+
+  const NetworkGraph& graph() const { return graph_; }
+  const gpu::Context& context() const { return ctx_; }
+  std::uint64_t deviceBytes() const { return allocator_.bytesAllocated(); }
+
+ private:
+  void uploadWeights(const NetworkWeights& weights);
+  void allocateTensors();
+  void record();
+  void recordOp(const Op& op, std::size_t index);
+  gpu::TensorSlice slice(int id) const;
+  gpu::Buffer channelRange(int id, int channel, int channels) const;
+
+  const gpu::Context& ctx_;
+  NetworkGraph graph_;
+  std::vector<TensorPlacement> placement_;
+  gpu::BufferAllocator allocator_;
+  gpu::Operations ops_;
+  gpu::CommandSequence sequence_;
+  std::vector<gpu::ConvLayer> layers_;  // indexed by op; default for non-convs
+  std::vector<gpu::Buffer> storage_;    // indexed by tensor id; unset unless a storage
+  std::vector<double> flops_;           // per recorded dispatch
+};
+
+}  // namespace cnnsvo::depth

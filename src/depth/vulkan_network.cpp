@@ -1,0 +1,152 @@
+#include "cnnsvo/depth/vulkan_network.hpp"
+
+#include <stdexcept>
+
+namespace cnnsvo::depth {
+
+namespace {
+std::uint32_t executedOpCount(const NetworkGraph& graph) {
+  return std::uint32_t(executedOps(graph).size());
+}
+
+// Validation runs before the member initializers that touch the device, so a bad file costs
+// nothing on the GPU: it is the first thing the constructor evaluates.
+NetworkGraph validated(NetworkGraph graph, const NetworkWeights& weights,
+                       const std::string& source) {
+  validateWeights(weights, graph, source);
+  return graph;
+}
+}  // namespace
+
+VulkanDisparityNetwork::VulkanDisparityNetwork(const gpu::Context& context, NetworkGraph graph,
+                                               const NetworkWeights& weights,
+                                               const std::string& source)
+    : ctx_(context),
+      graph_(validated(std::move(graph), weights, source)),
+      placement_(placeTensors(graph_)),
+      allocator_(context),
+      ops_(context),
+      sequence_(context, executedOpCount(graph_)) {
+  uploadWeights(weights);
+  allocateTensors();
+  record();
+}
+
+std::string VulkanDisparityNetwork::describe() const {
+  return "monodepth ResNet50 on Vulkan (" + ctx_.deviceInfo().name + ")";
+}
+int VulkanDisparityNetwork::inputWidth() const {
+  return graph_.tensors[size_t(graph_.input)].width;
+}
+int VulkanDisparityNetwork::inputHeight() const {
+  return graph_.tensors[size_t(graph_.input)].height;
+}
+
+void VulkanDisparityNetwork::uploadWeights(const NetworkWeights& weights) {
+  // One op at a time: the float copy in ConvWeights and the blocked packing are transient, so
+  // the host holds at most one layer twice (the largest is 28 MB) besides `weights`.
+  layers_.resize(graph_.ops.size());
+  for (size_t i = 0; i < graph_.ops.size(); ++i) {
+    const Op& op = graph_.ops[i];
+    if (op.kind != OpKind::Conv) continue;
+    layers_[i] = gpu::uploadConvLayer(allocator_, convolutionWeights(op, graph_, weights),
+                                      op.stride, op.epilogue);
+  }
+}
+
+void VulkanDisparityNetwork::allocateTensors() {
+  storage_.resize(graph_.tensors.size());
+  for (size_t t = 0; t < graph_.tensors.size(); ++t)
+    if (placement_[t].isStorage(int(t)))
+      storage_[t] = allocator_.allocateFloats(size_t(graph_.tensors[t].elements()));
+}
+
+gpu::TensorSlice VulkanDisparityNetwork::slice(int id) const {
+  const TensorPlacement& p = placement_[size_t(id)];
+  const TensorShape& storage = graph_.tensors[size_t(p.storage)];
+  return gpu::TensorSlice{
+      storage_[size_t(p.storage)],     std::uint32_t(storage.channels),
+      std::uint32_t(storage.height),   std::uint32_t(storage.width),
+      std::uint32_t(p.channel_offset), std::uint32_t(graph_.tensors[size_t(id)].channels)};
+}
+
+// Channels [channel, channel + channels) of tensor `id` as a Buffer range of its own (for the
+// host transfers, which start at a Buffer's first byte).
+gpu::Buffer VulkanDisparityNetwork::channelRange(int id, int channel, int channels) const {
+  const TensorPlacement& p = placement_[size_t(id)];
+  const TensorShape& s = graph_.tensors[size_t(id)];
+  const VkDeviceSize plane_bytes = VkDeviceSize(s.height) * s.width * sizeof(float);
+  gpu::Buffer b = storage_[size_t(p.storage)];
+  const VkDeviceSize skip = VkDeviceSize(p.channel_offset + channel) * plane_bytes;
+  b.offset += skip;
+  b.size = VkDeviceSize(channels) * plane_bytes;
+  if (b.mapped) b.mapped = static_cast<char*>(b.mapped) + skip;
+  return b;
+}
+
+void VulkanDisparityNetwork::record() {
+  sequence_.begin();
+  flops_.clear();
+  for (size_t i = 0; i < graph_.ops.size(); ++i) recordOp(graph_.ops[i], i);
+  sequence_.end();
+}
+
+void VulkanDisparityNetwork::recordOp(const Op& op, std::size_t index) {
+  const gpu::TensorSlice in = slice(op.inputs.front()), out = slice(op.output);
+  switch (op.kind) {
+    case OpKind::Conv: {
+      const gpu::TensorSlice residual = op.residual >= 0 ? slice(op.residual) : gpu::TensorSlice{};
+      ops_.conv2d(sequence_, layers_[index], in, out, op.residual >= 0 ? &residual : nullptr,
+                  timingName(op));
+      break;
+    }
+    case OpKind::MaxPool:
+      ops_.maxpool3x3s2(sequence_, in, out, timingName(op));
+      break;
+    case OpKind::UpsampleNearest:
+      ops_.upsampleNearest2x(sequence_, in, out, timingName(op));
+      break;
+    case OpKind::Concat:
+      return;  // free: its inputs' producers write into its slices
+  }
+  flops_.push_back(opFlops(op, graph_));
+}
+
+std::vector<float> VulkanDisparityNetwork::disparity(const std::vector<float>& rgb) {
+  const TensorShape& in = graph_.tensors[size_t(graph_.input)];
+  if (rgb.size() != size_t(in.elements()))
+    throw std::invalid_argument("VulkanDisparityNetwork: input has " + std::to_string(rgb.size()) +
+                                " values, expected 3 x " + std::to_string(in.height) + " x " +
+                                std::to_string(in.width));
+  allocator_.upload(storage_[size_t(graph_.input)], rgb);
+  sequence_.submit();
+  const gpu::Buffer disp1_channel0 = channelRange(graph_.disp1, 0, 1);
+  std::vector<float> disp(disp1_channel0.floats());
+  allocator_.download(disp1_channel0, disp.data(), disp.size() * sizeof(float));
+  return disp;
+}
+
+std::vector<LayerTiming> VulkanDisparityNetwork::timings() const {
+  std::vector<LayerTiming> out;
+  const auto& t = sequence_.timings();
+  for (size_t i = 0; i < t.size(); ++i) out.push_back({t[i].name, t[i].ms, flops_[i]});
+  return out;
+}
+
+std::vector<float> VulkanDisparityNetwork::downloadTensor(int id) const {
+  if (id < 0 || size_t(id) >= graph_.tensors.size())
+    throw std::out_of_range("VulkanDisparityNetwork::downloadTensor: no tensor " +
+                            std::to_string(id));
+  const gpu::Buffer range = channelRange(id, 0, graph_.tensors[size_t(id)].channels);
+  std::vector<float> values(range.floats());
+  allocator_.download(range, values.data(), values.size() * sizeof(float));
+  return values;
+}
+
+void VulkanDisparityNetwork::fillActivations(float value) {
+  for (size_t t = 0; t < storage_.size(); ++t)
+    if (storage_[t])
+      allocator_.upload(storage_[t], std::vector<float>(storage_[t].floats(), value));
+}
+
+}  // namespace cnnsvo::depth

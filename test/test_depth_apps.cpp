@@ -1,0 +1,190 @@
+// cnnsvo-depth and cnnsvo-bench-depth as a user runs them: the four output files with their
+// sizes and values, the Vulkan path agreeing with --cpu, the camera option, the one-line
+// errors (unreadable image, no Vulkan driver) and the benchmark's JSON. The network runs at a
+// small input size (hidden --net-size) to keep the suite fast on lavapipe.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cnnsvo/gpu/context.hpp"
+#include "cnnsvo/gpu/error.hpp"
+#include "cnnsvo/io/depth_map_io.hpp"
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+using namespace cnnsvo;
+
+namespace {
+const fs::path kBin = CNNSVO_BIN_DIR;
+
+struct Result {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+// Runs a shell command, capturing stdout and stderr separately.
+Result runCommand(const std::string& cmd, const fs::path& dir) {
+  const fs::path err_file = dir / "stderr.txt";
+  Result r;
+  FILE* pipe = popen((cmd + " 2>" + err_file.string()).c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err_file);
+  r.err.assign(std::istreambuf_iterator<char>(e), {});
+  return r;
+}
+
+int countLines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+bool haveVulkan() { return !gpu::listDevices().empty(); }
+
+class DepthApps : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("cnnsvo_depth_apps_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    image_ = (dir_ / "frame.png").string();
+    cv::Mat img(kImageH, kImageW, CV_8UC3);
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = 0; x < img.cols; ++x)
+        img.at<cv::Vec3b>(y, x) = {uchar((x * 7 + y * 3) % 256), uchar((x * x + y) % 256),
+                                   uchar((y * 11) % 256)};
+    cv::imwrite(image_, img);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  Result depth(const std::string& args) {
+    return runCommand((kBin / "cnnsvo-depth").string() + " " + args, dir_);
+  }
+  // The network at 128x64 with random weights on `image_`, outputs at dir/STEM.
+  Result depthSmall(const std::string& stem, const std::string& extra) {
+    return depth(image_ + " --random-weights 5 --net-size 128x64 -o " + (dir_ / stem).string() +
+                 " " + extra);
+  }
+
+  static constexpr int kImageW = 200, kImageH = 60;
+  fs::path dir_;
+  std::string image_;
+};
+
+// The four files of one run: sizes and values.
+void expectOutputs(const fs::path& stem, int w, int h) {
+  const cv::Mat depth = io::readNpy(stem.string() + ".npy");
+  ASSERT_EQ(depth.cols, w);
+  ASSERT_EQ(depth.rows, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float d = depth.at<float>(y, x);
+      ASSERT_TRUE(std::isfinite(d) && d > 0 && d <= 80.0f) << d << " at " << x << "," << y;
+    }
+  const cv::Mat d16 = cv::imread(stem.string() + "_depth16.png", cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(d16.type(), CV_16UC1);
+  ASSERT_EQ(d16.size(), depth.size());
+  EXPECT_NEAR(d16.at<std::uint16_t>(h / 2, w / 2), depth.at<float>(h / 2, w / 2) * 256.0f, 0.51f);
+  const cv::Mat color = cv::imread(stem.string() + "_color.png", cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(color.type(), CV_8UC3);
+  ASSERT_EQ(color.size(), depth.size());
+  const cv::Mat disp = io::readNpy(stem.string() + "_disp.npy");
+  ASSERT_EQ(disp.cols, 128);
+  ASSERT_EQ(disp.rows, 64);
+  double lo, hi;
+  cv::minMaxLoc(disp, &lo, &hi);
+  EXPECT_GT(lo, 0.0);
+  EXPECT_LT(hi, 0.3);
+}
+}  // namespace
+
+TEST_F(DepthApps, CpuWritesDepthPngsAndDisparityOfTheRightSizes) {
+  const auto r = depthSmall("cpu", "--cpu");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // No --camera: the KITTI camera scaled to the image, so the depth map has the image's size.
+  expectOutputs(dir_ / "cpu", kImageW, kImageH);
+}
+
+TEST_F(DepthApps, VulkanPathAgreesWithCpuAndNamesTheDevice) {
+  if (!haveVulkan()) GTEST_SKIP() << "no Vulkan device";
+  const auto cpu = depthSmall("cpu", "--cpu");
+  ASSERT_EQ(cpu.exit_code, 0) << cpu.err;
+  const auto vk = depthSmall("vk", "");
+  ASSERT_EQ(vk.exit_code, 0) << vk.err;
+  EXPECT_NE(vk.err.find("gpu: device"), std::string::npos) << vk.err;
+  expectOutputs(dir_ / "vk", kImageW, kImageH);
+  const cv::Mat a = io::readNpy((dir_ / "cpu.npy").string());
+  const cv::Mat b = io::readNpy((dir_ / "vk.npy").string());
+  EXPECT_LE(cv::norm(a, b, cv::NORM_L2) / cv::norm(a, cv::NORM_L2), 1e-4);
+}
+
+TEST_F(DepthApps, CameraFileSetsTheDepthMapSize) {
+  const fs::path yaml = dir_ / "cam.yaml";
+  std::ofstream(yaml) << "cam_model: Pinhole\ncam_width: 160\ncam_height: 60\n"
+                         "cam_fx: 300\ncam_fy: 300\ncam_cx: 80\ncam_cy: 30\n";
+  const auto r = depthSmall("cam", "--cpu --camera " + yaml.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expectOutputs(dir_ / "cam", 160, 60);  // the 200-wide image is cropped to the camera
+}
+
+TEST_F(DepthApps, UnreadableImageIsAOneLineErrorNamingTheFile) {
+  const std::string missing = (dir_ / "no_such_frame.png").string();
+  const auto r = depth(missing + " --random-weights 1 --cpu -o " + (dir_ / "x").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(countLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(missing), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "x.npy"));
+}
+
+TEST_F(DepthApps, WeightsAreRequired) {
+  const auto r = depth(image_ + " --cpu -o " + (dir_ / "x").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(countLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("--random-weights"), std::string::npos) << r.err;
+}
+
+TEST_F(DepthApps, NoVulkanDriverIsAOneLineErrorNamingTheFix) {
+  const auto r = runCommand("VK_ICD_FILENAMES=/nonexistent/cnnsvo_no_icd.json " +
+                                (kBin / "cnnsvo-depth").string() + " " + image_ +
+                                " --random-weights 1 --net-size 64x64 -o " + (dir_ / "x").string(),
+                            dir_);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(countLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(gpu::kNoDeviceFix), std::string::npos) << r.err;
+}
+
+TEST_F(DepthApps, BenchJsonOnStdoutWithEveryLayerByScope) {
+  if (!haveVulkan()) GTEST_SKIP() << "no Vulkan device";
+  const auto r =
+      runCommand((kBin / "cnnsvo-bench-depth").string() + " --size 128x64 --runs 1 --json", dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);  // stdout must be exactly one JSON object
+  for (const char* key : {"device", "size", "runs", "median_ms", "budget_ms", "layers"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["size"], "128x64");
+  EXPECT_EQ(j["budget_ms"], 37.0);
+  ASSERT_GE(j["layers"].size(), 81u);
+  EXPECT_EQ(j["layers"][0]["name"], "model/encoder/Conv");
+  EXPECT_EQ(j["layers"].back()["name"], "model/decoder/Conv_15");
+  double percent = 0;
+  for (const auto& l : j["layers"]) {
+    for (const char* key : {"name", "ms", "gflops", "percent"}) ASSERT_TRUE(l.contains(key)) << key;
+    percent += l["percent"].get<double>();
+  }
+  EXPECT_NEAR(percent, 100.0, 0.01);
+  EXPECT_NE(r.err.find("verdict"), std::string::npos) << "the table belongs on stderr";
+}

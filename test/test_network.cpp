@@ -1,0 +1,260 @@
+// The two network executors: the CPU twin (kernels/) walking the monodepth graph, and the
+// Vulkan executor (one recorded command sequence) against it on lavapipe with the same random
+// weights. The Khronos validation layer is enabled when installed and any message fails a GPU
+// test; without a Vulkan device the GPU tests skip, saying why.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cnnsvo/depth/cpu_network.hpp"
+#include "cnnsvo/depth/network_plan.hpp"
+#include "cnnsvo/depth/vulkan_network.hpp"
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/gpu/context.hpp"
+
+using namespace cnnsvo;
+using namespace cnnsvo::depth;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr std::uint32_t kSeed = 2024;
+
+// A smooth, textured RGB image in [0, 1] (3 x h x w planar), different per `phase`.
+std::vector<float> testImage(int w, int h, float phase = 0.0f) {
+  std::vector<float> rgb(size_t(3) * w * h);
+  for (int c = 0; c < 3; ++c)
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        rgb[(size_t(c) * h + y) * w + x] =
+            0.5f + 0.4f * std::sin(0.11f * float(x) * float(c + 1) + 0.07f * float(y) + phase) *
+                       std::cos(0.05f * float(y) - 0.3f * float(c));
+  return rgb;
+}
+
+// sqrt(sum (a - b)^2 / sum b^2); NaN when any value is NaN (so an unwritten element fails).
+double relL2(const std::vector<float>& a, const std::vector<float>& b) {
+  if (a.size() != b.size()) return std::numeric_limits<double>::infinity();
+  double num = 0, den = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const double d = double(a[i]) - b[i];
+    num += d * d;
+    den += double(b[i]) * b[i];
+  }
+  return std::sqrt(num / den);
+}
+
+double rms(const std::vector<float>& v) {
+  double s = 0;
+  for (float x : v) s += double(x) * x;
+  return std::sqrt(s / double(v.size()));
+}
+
+bool allFinite(const std::vector<float>& v) {
+  for (float x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
+std::string g_skip_reason;
+
+// One context per process (ctest runs every test in its own process).
+gpu::Context* context() {
+  static std::unique_ptr<gpu::Context> ctx = [] {
+    try {
+      gpu::ContextOptions o;
+      o.validation = true;
+      o.print_device = false;
+      return std::make_unique<gpu::Context>(o);
+    } catch (const gpu::NoDeviceError& e) {
+      g_skip_reason = e.what();
+      return std::unique_ptr<gpu::Context>();
+    }
+  }();
+  return ctx.get();
+}
+
+class VulkanNetworkTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ctx_ = context();
+    if (!ctx_) GTEST_SKIP() << "no Vulkan device: " << g_skip_reason;
+    ctx_->clearValidationMessages();
+  }
+  void TearDown() override {
+    if (!ctx_) return;
+    const auto msgs = ctx_->validationMessages();
+    for (const auto& m : msgs) ADD_FAILURE() << m;
+    EXPECT_EQ(msgs.size(), 0u) << "validation messages";
+  }
+  gpu::Context* ctx_ = nullptr;
+};
+
+// The Vulkan executor against the CPU twin on one input; returns the Vulkan disp1 channel 0.
+void expectVulkanMatchesCpu(const gpu::Context& ctx, int w, int h, bool all_heads) {
+  const NetworkGraph graph = buildMonodepthResnet50(w, h);
+  const NetworkWeights weights = randomWeights(graph, kSeed);
+  const std::vector<float> rgb = testImage(w, h);
+
+  CpuDisparityNetwork cpu(graph, weights, "randomWeights");
+  const std::vector<float> cpu_disp = cpu.disparity(rgb);
+
+  VulkanDisparityNetwork gpu(ctx, graph, weights, "randomWeights");
+  gpu.fillActivations(std::numeric_limits<float>::quiet_NaN());
+  const std::vector<float> gpu_disp = gpu.disparity(rgb);
+
+  ASSERT_EQ(gpu_disp.size(), size_t(w) * h);
+  EXPECT_LE(relL2(gpu_disp, cpu_disp), 1e-4) << "disp1 at " << w << "x" << h;
+  ASSERT_TRUE(allFinite(gpu_disp));
+  for (float d : gpu_disp) {
+    ASSERT_GT(d, 0.0f);
+    ASSERT_LT(d, 0.3f);
+  }
+  if (!all_heads) return;
+  for (int head : {graph.disp1, graph.disp2, graph.disp3, graph.disp4})
+    EXPECT_LE(relL2(gpu.downloadTensor(head), cpu.tensor(head).data), 1e-4)
+        << graph.tensor_names[size_t(head)];
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- plan (no GPU)
+
+TEST(NetworkPlan, ConcatInputsLiveInTheirConcatAtTheirOffsets) {
+  const NetworkGraph g = buildMonodepthResnet50(128, 64);
+  const auto placement = placeTensors(g);
+  int concats = 0, concat_inputs = 0;
+  for (const Op& op : g.ops) {
+    if (op.kind != OpKind::Concat) continue;
+    ++concats;
+    int offset = 0;
+    for (int t : op.inputs) {
+      EXPECT_EQ(placement[size_t(t)].storage, op.output) << g.tensor_names[size_t(t)];
+      EXPECT_EQ(placement[size_t(t)].channel_offset, offset) << g.tensor_names[size_t(t)];
+      offset += g.tensors[size_t(t)].channels;
+      ++concat_inputs;
+    }
+    EXPECT_EQ(offset, g.tensors[size_t(op.output)].channels) << op.label << ": slices tile it";
+  }
+  EXPECT_EQ(concats, 6);
+  int storages = 0;
+  for (size_t t = 0; t < g.tensors.size(); ++t) storages += placement[t].isStorage(int(t));
+  EXPECT_EQ(storages, int(g.tensors.size()) - concat_inputs);
+  // The encoder outputs that skip to the decoder are written straight into the concats.
+  EXPECT_EQ(placement[size_t(g.disp1)].storage, g.disp1);
+  EXPECT_EQ(executedOps(g).size(), 81u + 1u + 9u) << "convs, pool1, 6 upconv + 3 udisp upsamplings";
+}
+
+TEST(NetworkPlan, TimingNamesAreTheTensorFlowScopes) {
+  const NetworkGraph g = buildMonodepthResnet50(64, 64);
+  const auto ops = executedOps(g);
+  EXPECT_EQ(timingName(*ops.front()), "model/encoder/Conv");
+  EXPECT_EQ(timingName(*ops[1]), "pool1");
+  EXPECT_EQ(timingName(*ops.back()), "model/decoder/Conv_15");
+  double flops = 0;
+  for (const Op* op : ops) flops += opFlops(*op, g);
+  EXPECT_DOUBLE_EQ(flops, 2.0 * double(g.multiplyAccumulates()));
+}
+
+// ---------------------------------------------------------------- CPU executor
+
+TEST(CpuNetwork, ActivationsStayOfOrderOneWithRandomWeights) {
+  // randomWeights promises He scaling that keeps activations of order 1 through 81 layers; a
+  // wrong gain (or a wrong graph) makes conv5 explode or vanish and the heads saturate at 0/0.3.
+  const NetworkGraph g = buildMonodepthResnet50(128, 64);
+  CpuDisparityNetwork net(g, randomWeights(g, kSeed));
+  net.run(testImage(128, 64));
+  for (size_t t = 0; t < g.tensors.size(); ++t)
+    ASSERT_TRUE(allFinite(net.tensor(int(t)).data)) << g.tensor_names[t] << " (NaN-poisoned)";
+  const double conv5 = rms(net.tensor("conv5.b3.conv3").data);
+  EXPECT_GT(conv5, 0.1);  // 0.34 with kSeed at 128x64
+  EXPECT_LT(conv5, 3.0);
+  for (int head : {g.disp1, g.disp2, g.disp3, g.disp4}) {
+    std::vector<float> logits = net.tensor(head).data;
+    for (float& d : logits) d = std::log(d / (0.3f - d));  // inverse of 0.3 * sigmoid
+    const double r = rms(logits);                          // 0.37 .. 0.63 with kSeed at 128x64
+    EXPECT_GT(r, 0.1) << g.tensor_names[size_t(head)] << " logits RMS";
+    EXPECT_LT(r, 3.0) << g.tensor_names[size_t(head)] << " logits RMS";
+  }
+  EXPECT_EQ(net.timings().size(), executedOps(g).size());
+}
+
+TEST(CpuNetwork, WeightsFromASafetensorsFileGiveTheSameDisparity) {
+  const NetworkGraph g = buildMonodepthResnet50(64, 64);
+  const NetworkWeights weights = randomWeights(g, kSeed);
+  const fs::path file = fs::temp_directory_path() / "cnnsvo_network_weights.safetensors";
+  writeSafetensors(file.string(), weights, {{"origin", "test_network"}});
+  const NetworkWeights loaded = loadNetworkWeights(file.string(), g);
+  fs::remove(file);
+  const auto rgb = testImage(64, 64);
+  const auto from_memory = CpuDisparityNetwork(g, weights).disparity(rgb);
+  const auto from_file = CpuDisparityNetwork(g, loaded, file.string()).disparity(rgb);
+  EXPECT_EQ(from_file, from_memory) << "F32 round trip is exact";
+}
+
+TEST(CpuNetwork, MisShapedOrMissingWeightsAndWrongInputsAreRejected) {
+  const NetworkGraph g = buildMonodepthResnet50(64, 64);
+  NetworkWeights w = randomWeights(g, kSeed);
+  auto& t = w.at("model/decoder/Conv_3/weights");
+  t.shape[2] += 1;
+  t.values.resize(size_t(t.shape[0] * t.shape[1] * t.shape[2] * t.shape[3]));
+  try {
+    CpuDisparityNetwork net(g, w, "bad.safetensors");
+    FAIL() << "accepted mis-shaped weights";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.safetensors"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("model/decoder/Conv_3/weights"), std::string::npos)
+        << e.what();
+  }
+  // A file with the same fault is rejected when loaded, naming the file.
+  const fs::path file = fs::temp_directory_path() / "cnnsvo_network_bad.safetensors";
+  writeSafetensors(file.string(), w);
+  EXPECT_THROW(loadNetworkWeights(file.string(), g), InputError);
+  fs::remove(file);
+  w.erase("model/encoder/Conv_64/biases");
+  EXPECT_THROW(CpuDisparityNetwork(g, w), InputError);
+  // The input must have the network's size.
+  CpuDisparityNetwork net(g, randomWeights(g, kSeed));
+  EXPECT_THROW(net.disparity(std::vector<float>(10)), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------- Vulkan executor
+
+TEST_F(VulkanNetworkTest, MatchesCpuAt128x64OnAllFourHeads) {
+  expectVulkanMatchesCpu(*ctx_, 128, 64, true);
+}
+
+TEST_F(VulkanNetworkTest, MatchesCpuAt256x128) { expectVulkanMatchesCpu(*ctx_, 256, 128, false); }
+
+TEST_F(VulkanNetworkTest, OneRecordingReSubmittedPerInputWithTimingsPerLayer) {
+  const NetworkGraph g = buildMonodepthResnet50(128, 64);
+  VulkanDisparityNetwork net(*ctx_, g, randomWeights(g, kSeed));
+  EXPECT_EQ(net.dispatchCount(), executedOps(g).size()) << "the whole network in one sequence";
+  const auto a = testImage(128, 64, 0.0f), b = testImage(128, 64, 1.5f);
+  const auto disp_a = net.disparity(a);
+  const auto disp_b = net.disparity(b);
+  EXPECT_EQ(net.disparity(a), disp_a) << "a re-run of the same input is bit-identical";
+  EXPECT_GT(relL2(disp_b, disp_a), 1e-3) << "the second input was uploaded and used";
+  if (!ctx_->timestampsSupported()) GTEST_SKIP() << "no timestamps on this queue";
+  const auto timings = net.timings();
+  const auto ops = executedOps(g);
+  ASSERT_EQ(timings.size(), ops.size());
+  for (size_t i = 0; i < ops.size(); ++i) {
+    EXPECT_EQ(timings[i].name, timingName(*ops[i]));
+    EXPECT_GE(timings[i].ms, 0.0);
+    EXPECT_DOUBLE_EQ(timings[i].flops, opFlops(*ops[i], g));
+  }
+}
+
+TEST_F(VulkanNetworkTest, MisShapedWeightsAreRejectedBeforeTheDeviceIsUsed) {
+  const NetworkGraph g = buildMonodepthResnet50(64, 64);
+  NetworkWeights w = randomWeights(g, kSeed);
+  w.at("model/encoder/Conv/biases").shape = {63};
+  EXPECT_THROW(VulkanDisparityNetwork(*ctx_, g, w, "bad.safetensors"), InputError);
+}
