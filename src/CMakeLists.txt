@@ -9,6 +9,15 @@ cnnsvo_module(image
   SOURCES image/image_pyramid.cpp image/feature_detection.cpp
   DEPS cnnsvo_geometry ${OpenCV_LIBS})
 
+cnnsvo_module(map
+  SOURCES map/frame.cpp
+  DEPS cnnsvo_image cnnsvo_geometry)
+
+cnnsvo_module(tracking
+  SOURCES tracking/sparse_image_alignment.cpp tracking/feature_alignment.cpp
+          tracking/affine_warp.cpp tracking/pose_optimizer.cpp
+  DEPS cnnsvo_map)
+
 cnnsvo_module(io
   SOURCES io/text_table.cpp io/camera_files.cpp io/trajectory_io.cpp io/image_loading.cpp
           io/depth_map_io.cpp io/dataset.cpp io/kitti_dataset.cpp io/robotcar_dataset.cpp

@@ -117,8 +117,9 @@ TEST(FeatureDetection, GridKeepsTheBestCornerOfEveryCell) {
     ++per_cell[cell];
     ASSERT_TRUE(best.count(cell));
     EXPECT_EQ(f.score, best[cell]) << "cell " << cell;
-    // Level-0 coordinates of a level-L corner are multiples of 2^L.
-    EXPECT_EQ(std::fmod(f.px.x(), double(1 << f.level)), 0.0);
+    // A level-L corner sits on a level-L pixel centre.
+    const double x_level = levelFromBase(f.px.x(), f.level);
+    EXPECT_EQ(x_level, std::round(x_level));
   }
   for (const auto& [cell, n] : per_cell) EXPECT_EQ(n, 1) << "cell " << cell;
   size_t cells_with_positive = 0;

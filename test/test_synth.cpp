@@ -11,10 +11,11 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <thread>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <thread>
 
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/io/dataset.hpp"
@@ -139,11 +140,13 @@ TEST(SynthExactness, GroundTruthMovesPixelsOntoTheSameSurfaceAndTexture) {
     rel.push_back(e);
     agree += e < 0.01;
   }
-  EXPECT_GT(double(agree) / double(pairs.size()), 0.97) << "of " << pairs.size();
+  // The rest are occluded in k+1 (at k = 30, a strip at x ~ 562 whose point at 32 m is hidden
+  // behind a surface at 12.6 m): about 240 pixels, 3 % of the pairs now that band-limited
+  // textures leave fewer pixels with a strong gradient (7669, 13770 point-sampled).
+  EXPECT_GT(double(agree) / double(pairs.size()), 0.96) << "of " << pairs.size();
   EXPECT_LT(median(rel), 1e-4);
 
-  // Intensity: median |I_k(x) - I_k+1(x')| under 6 grey levels (supersampled box filter vs
-  // bilinear interpolation on strong texture is all that separates them).
+  // Intensity: median |I_k(x) - I_k+1(x')| under 2 grey levels.
   const auto mad = [&](Vec2 shift) {
     std::vector<double> diff;
     for (const auto& c : pairs) {
@@ -154,7 +157,44 @@ TEST(SynthExactness, GroundTruthMovesPixelsOntoTheSameSurfaceAndTexture) {
     return median(diff);
   };
   const double at_truth = mad(Vec2::Zero());
-  EXPECT_LT(at_truth, 6.0);
+  // Textures are box-filtered over each pixel's footprint (synth/texture.hpp) and the optics blur
+  // a little, so the image is band-limited and the same signal in both frames: only bilinear
+  // interpolation and quantisation separate them (1.66; 4.76 with point-sampled textures).
+  EXPECT_LT(at_truth, 2.0);
+
+  // Patches of direct methods: 4x4 pixels around FAST corners of frame k, warped into k+1.
+  std::vector<cv::KeyPoint> corners;
+  cv::FAST(a.image, corners, 20, true);
+  const geometry::SE3 T_next_k = o.poses[size_t(k + 1)].inverse() * o.poses[size_t(k)];
+  double sq = 0;
+  int patches = 0, pixels = 0;
+  for (const cv::KeyPoint& kp : corners) {
+    const int x0 = int(std::lround(kp.pt.x)), y0 = int(std::lround(kp.pt.y));
+    if (x0 < 6 || y0 < 6 || x0 > o.camera.width() - 7 || y0 > o.camera.height() - 7) continue;
+    std::vector<double> diff;
+    const double centre = a.depth.at<float>(y0, x0);
+    for (int y = y0 - 2; y < y0 + 2; ++y)
+      for (int x = x0 - 2; x < x0 + 2; ++x) {
+        const double d = a.depth.at<float>(y, x);
+        if (!std::isfinite(d) || std::abs(d - centre) > 0.02 * centre) break;
+        const Vec3 p = T_next_k * Vec3(d * (x - o.camera.cx()) / o.camera.fx(),
+                                       d * (y - o.camera.cy()) / o.camera.fy(), d);
+        const Vec2 q = o.camera.project(p);
+        if (p.z() < 0.1 || q.x() < 1 || q.y() < 1 || q.x() > o.camera.width() - 2 ||
+            q.y() > o.camera.height() - 2 ||
+            std::abs(bilinear<float>(inv_depth_next, q.x(), q.y()) * p.z() - 1) > 0.01)
+          break;  // occluded, or moved off the image
+        diff.push_back(a.image.at<uchar>(y, x) - bilinear<uchar>(b.image, q.x(), q.y()));
+      }
+    if (diff.size() != 16) continue;
+    ++patches;
+    for (double e : diff) sq += e * e, ++pixels;
+  }
+  ASSERT_GT(patches, 100);
+  const double patch_rms = std::sqrt(sq / pixels);
+  std::cout << "exactness: median |dI| " << at_truth << " over " << pairs.size() << " pixels, rms "
+            << patch_rms << " over " << patches << " 4x4 corner patches\n";
+  EXPECT_LT(patch_rms, 5.0);  // 4.3 with the prefiltered textures; 10.4 point-sampled
   // Position: no global sub-pixel shift of the prediction within +-1 px (0.25 px steps) matches
   // the rendered content better than the prediction itself.
   for (double sx = -1; sx <= 1; sx += 0.25)
@@ -241,10 +281,13 @@ TEST(SynthTexture, FastFindsHundredsOfCorners) {
     synth::DriveOptions o = smallDrive(w, h, 1);
     std::vector<cv::KeyPoint> kp;
     cv::FAST(synth::SyntheticDrive(o).render(0).image, kp, 20, true);
+    std::cout << "FAST corners at " << w << "x" << h << ": " << kp.size() << "\n";
     return kp.size();
   };
-  EXPECT_GT(corners(1241, 376), 800u);  // 1307 at the time of writing
-  EXPECT_GT(corners(620, 188), 400u);   // 718
+  // 771 and 434 at the time of writing. Point-sampled textures gave 1259 and 686, many of them
+  // on the staircase of aliased edges and on sub-pixel noise, which no real camera shows.
+  EXPECT_GT(corners(1241, 376), 600u);
+  EXPECT_GT(corners(620, 188), 350u);
 }
 
 TEST(SynthReadBack, KittiReaderGetsTheRenderedImagesPosesAndDepth) {

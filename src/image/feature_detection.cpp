@@ -52,10 +52,9 @@ std::vector<Corner> levelCorners(const cv::Mat& level_image, int level, int fast
   cv::FAST(level_image, keypoints, fast_threshold, true, cv::FastFeatureDetector::TYPE_9_16);
   std::vector<Corner> corners;
   corners.reserve(keypoints.size());
-  const double scale = double(1 << level);
   for (const auto& kp : keypoints) {
     const int u = int(std::lround(kp.pt.x)), v = int(std::lround(kp.pt.y));
-    corners.push_back({geometry::Vec2(u * scale, v * scale), level,
+    corners.push_back({baseFromLevel(geometry::Vec2(u, v), level), level,
                        shiTomasiScore(level_image, u, v)});
   }
   return corners;

@@ -31,4 +31,30 @@ ImagePyramid buildPyramid(const cv::Mat& image, int n_levels) {
   return p;
 }
 
+namespace {
+// Keys' cubic convolution weights for the four taps at offsets -1, 0, 1, 2 from floor(x).
+void cubicWeights(double t, double w[4]) {
+  constexpr double a = -0.5;
+  const auto near = [](double d) { return ((a + 2) * d - (a + 3)) * d * d + 1; };    // |d| <= 1
+  const auto far = [](double d) { return ((a * d - 5 * a) * d + 8 * a) * d - 4 * a; };  // 1 < |d| < 2
+  w[0] = far(1 + t);
+  w[1] = near(t);
+  w[2] = near(1 - t);
+  w[3] = far(2 - t);
+}
+}  // namespace
+
+float interpolateCubic(const cv::Mat& image, double x, double y) {
+  const int x0 = int(x), y0 = int(y);
+  double wx[4], wy[4];
+  cubicWeights(x - x0, wx);
+  cubicWeights(y - y0, wy);
+  double sum = 0;
+  for (int j = 0; j < 4; ++j) {
+    const uchar* row = image.ptr<uchar>(y0 - 1 + j) + (x0 - 1);
+    sum += wy[j] * (wx[0] * row[0] + wx[1] * row[1] + wx[2] * row[2] + wx[3] * row[3]);
+  }
+  return float(sum);
+}
+
 }  // namespace cnnsvo::image

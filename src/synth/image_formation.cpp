@@ -1,6 +1,7 @@
 #include "cnnsvo/synth/image_formation.hpp"
 
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <sstream>
 
@@ -125,6 +126,10 @@ std::vector<ExposureFault> parseFaultSpec(const std::string& spec) {
 cv::Mat formImage(const cv::Mat& radiance, const geometry::PinholeCamera& camera, int frame,
                   std::uint32_t seed, const ImageFormationOptions& o) {
   CV_Assert(radiance.type() == CV_32FC1);
+  cv::Mat blurred = radiance;
+  if (o.blur_sigma_px > 0)
+    cv::GaussianBlur(radiance, blurred, cv::Size(), o.blur_sigma_px, o.blur_sigma_px,
+                     cv::BORDER_REPLICATE);
   std::vector<const ExposureFault*> active;
   for (const ExposureFault& f : o.faults)
     if (f.covers(frame)) active.push_back(&f);
@@ -132,7 +137,7 @@ cv::Mat formImage(const cv::Mat& radiance, const geometry::PinholeCamera& camera
   GaussianSource noise(seed * 2654435761u ^ (std::uint32_t(frame) + 0x5bd1e995u));
   cv::Mat image(radiance.size(), CV_8UC1);
   for (int y = 0; y < radiance.rows; ++y) {
-    const float* in = radiance.ptr<float>(y);
+    const float* in = blurred.ptr<float>(y);
     uchar* out = image.ptr<uchar>(y);
     const double dy = (y - camera.cy()) / camera.fy();
     for (int x = 0; x < radiance.cols; ++x) {

@@ -22,6 +22,7 @@ constexpr int kTile = 16;
 
 struct CameraSurface {
   Vec3 origin, axis_s, axis_t, normal;
+  Vec3 tex_s, tex_t;  // directions of the texture's s and t axes (world x and z for the ground)
   double length_s, length_t, normal_dot_origin, min_depth;
   float lighting;  // Lambert factor for a fixed sun, view independent
   const Surface* surface;
@@ -78,6 +79,8 @@ class FrameCaster {
       c.length_s = s.length_s;
       c.length_t = s.length_t;
       c.normal_dot_origin = c.normal.dot(c.origin);
+      c.tex_s = isGround(s.material) ? Vec3(T_cam_world.rotation() * Vec3(1, 0, 0)) : c.axis_s;
+      c.tex_t = isGround(s.material) ? Vec3(T_cam_world.rotation() * Vec3(0, 0, 1)) : c.axis_t;
       c.lighting = float(0.55 + 0.45 * std::abs(s.axis_s.cross(s.axis_t).dot(kSun)));
       c.surface = &s;
       const std::array<Vec3, 4> corners = {c.origin, c.origin + c.length_s * c.axis_s,
@@ -131,22 +134,45 @@ class FrameCaster {
     return best;
   }
 
-  float shade(double u, double v, const std::vector<int>& tile) const {
-    const CameraSurface* hit = nullptr;
-    double s = 0, t = 0;
-    const double depth = cast(u, v, tile, &hit, &s, &t);
-    const Vec3 d((u - cam_.cx()) / cam_.fx(), (v - cam_.cy()) / cam_.fy(), 1.0);
-    if (!hit) {
-      // Sky at infinity: a function of the world direction only, brighter towards the zenith.
-      const Vec3 w = (T_world_cam_.rotation() * d).normalized();
-      return float(175.0 + 60.0 * std::clamp(-w.y(), 0.0, 1.0));
-    }
-    const Surface& surface = *hit->surface;
+  // Sky at infinity: a function of the world direction only, brighter towards the zenith.
+  float sky(double u, double v) const {
+    const Vec3 w = (T_world_cam_.rotation() * ray(u, v)).normalized();
+    return float(175.0 + 60.0 * std::clamp(-w.y(), 0.0, 1.0));
+  }
+
+  // Radiance of surface c seen along the ray through (u, v) (on c's plane, also a little past
+  // its edges), its texture box-filtered over the pixel's footprint.
+  float shade(double u, double v, const CameraSurface& c) const {
+    const Vec3 d = ray(u, v);
+    const double depth = c.normal_dot_origin / c.normal.dot(d);
+    const Vec3 q = depth * d - c.origin;
+    double s = q.dot(c.axis_s), t = q.dot(c.axis_t);
+    const Surface& surface = *c.surface;
     if (isGround(surface.material)) {
       const Vec3 p = T_world_cam_ * Vec3(depth * d);
       s = p.x(), t = p.z();
     }
-    return hit->lighting * detail::albedo(surface.material, surface.texture_seed, s, t);
+    return c.lighting *
+           detail::albedo(surface.material, surface.texture_seed, s, t, footprint(c, d, depth));
+  }
+
+  // Extent along the texture axes of the surface area a pixel (times texture_filter_px) covers
+  // around the hit of ray d at depth z. The hit is P = z d with z = (n.o) / (n.d), so moving the
+  // pixel by one along u changes it by dP/du = z (d_u - d (n.d_u) / (n.d)), d_u = (1/fx, 0, 0)
+  // (likewise v), i.e. distance / (focal |cos|) across the surface's tilt. The pixel's square
+  // maps to a parallelogram whose extent along an axis a is |dP/du . a| + |dP/dv . a|.
+  detail::Footprint footprint(const CameraSurface& c, const Vec3& d, double z) const {
+    // dP/du . a = z / fx (a_x - (d . a) n_x / (n . d)), and likewise for v with y.
+    const double ku = o_.texture_filter_px * z / cam_.fx(),
+                 kv = o_.texture_filter_px * z / cam_.fy();
+    const double nx = c.normal.x() / c.normal.dot(d), ny = c.normal.y() / c.normal.dot(d);
+    const double ds = d.dot(c.tex_s), dt = d.dot(c.tex_t);
+    return {std::abs(ku * (c.tex_s.x() - ds * nx)) + std::abs(kv * (c.tex_s.y() - ds * ny)),
+            std::abs(ku * (c.tex_t.x() - dt * nx)) + std::abs(kv * (c.tex_t.y() - dt * ny))};
+  }
+
+  Vec3 ray(double u, double v) const {
+    return Vec3((u - cam_.cx()) / cam_.fx(), (v - cam_.cy()) / cam_.fy(), 1.0);
   }
 
   const std::vector<int>& tile(int x, int y) const {
@@ -176,19 +202,52 @@ RenderedView renderView(const StreetScene& scene, const geometry::PinholeCamera&
   RenderedView view;
   view.radiance.create(camera.height(), camera.width(), CV_32FC1);
   view.depth.create(camera.height(), camera.width(), CV_32FC1);
+  std::vector<const CameraSurface*> hits(size_t(n * n));
   for (int y = 0; y < camera.height(); ++y) {
     float* radiance = view.radiance.ptr<float>(y);
     float* depth = view.depth.ptr<float>(y);
     for (int x = 0; x < camera.width(); ++x) {
       const std::vector<int>& tile = caster.tile(x, y);
-      const CameraSurface* hit = nullptr;
+      const CameraSurface* centre = nullptr;
       double s, t;
-      depth[x] = float(caster.cast(x, y, tile, &hit, &s, &t));
-      float sum = 0;
+      depth[x] = float(caster.cast(x, y, tile, &centre, &s, &t));
+      // The n x n rays find what the pixel covers. The texture is box-filtered over the whole
+      // pixel's footprint, so a surface covering the pixel is shaded once, at its centre; at
+      // silhouettes each surface is shaded at the mean position of its rays, weighted by their
+      // share, and the sky ray by ray.
+      bool uniform = centre != nullptr;
       for (int j = 0; j < n; ++j)
-        for (int i = 0; i < n; ++i)
-          sum += caster.shade(x + (i + 0.5) / n - 0.5, y + (j + 0.5) / n - 0.5, tile);
-      radiance[x] = sum * weight;
+        for (int i = 0; i < n; ++i) {
+          const CameraSurface*& hit = hits[size_t(j * n + i)];
+          hit = nullptr;
+          caster.cast(x + (i + 0.5) / n - 0.5, y + (j + 0.5) / n - 0.5, tile, &hit, &s, &t);
+          uniform = uniform && hit == centre;
+        }
+      if (uniform) {
+        radiance[x] = caster.shade(x, y, *centre);
+        continue;
+      }
+      float sum = 0;
+      for (size_t k = 0; k < hits.size(); ++k) {
+        const double u = x + (double(k % size_t(n)) + 0.5) / n - 0.5;
+        const double v = y + (double(k / size_t(n)) + 0.5) / n - 0.5;
+        if (!hits[k]) {
+          sum += caster.sky(u, v) * weight;
+          continue;
+        }
+        if (std::find(hits.begin(), hits.begin() + long(k), hits[k]) != hits.begin() + long(k))
+          continue;  // this surface is done
+        double su = 0, sv = 0;
+        int count = 0;
+        for (size_t m = k; m < hits.size(); ++m)
+          if (hits[m] == hits[k]) {
+            su += x + (double(m % size_t(n)) + 0.5) / n - 0.5;
+            sv += y + (double(m / size_t(n)) + 0.5) / n - 0.5;
+            ++count;
+          }
+        sum += caster.shade(su / count, sv / count, *hits[k]) * weight * float(count);
+      }
+      radiance[x] = sum;
     }
   }
   return view;

@@ -20,6 +20,24 @@ struct ImagePyramid {
 // an image too small for the levels asked (every level at least 1x1).
 ImagePyramid buildPyramid(const cv::Mat& image, int n_levels);
 
+// Pixel coordinates between levels. A level-L pixel averages a 2^L x 2^L block of level-0
+// pixels, so its centre lies at level-0 coordinate (x_L + 0.5) 2^L - 0.5, not at x_L 2^L
+// (rpg_svo's shortcut, off by up to half a level-0 pixel per level).
+inline double levelFromBase(double x0, int level) {
+  return (x0 + 0.5) / double(1 << level) - 0.5;
+}
+inline double baseFromLevel(double x_level, int level) {
+  return (x_level + 0.5) * double(1 << level) - 0.5;
+}
+template <typename Vec>
+Vec levelFromBase(const Vec& p0, int level) {
+  return Vec(levelFromBase(p0.x(), level), levelFromBase(p0.y(), level));
+}
+template <typename Vec>
+Vec baseFromLevel(const Vec& p, int level) {
+  return Vec(baseFromLevel(p.x(), level), baseFromLevel(p.y(), level));
+}
+
 // Bilinear intensity at (x, y) in pixel coordinates (pixel centres at integers). The caller
 // keeps (x, y) inside [0, w - 1) x [0, h - 1).
 inline float interpolate(const cv::Mat& image, double x, double y) {
@@ -29,6 +47,11 @@ inline float interpolate(const cv::Mat& image, double x, double y) {
   const uchar* row1 = image.ptr<uchar>(y0 + 1) + x0;
   return (1 - ay) * ((1 - ax) * row0[0] + ax * row0[1]) + ay * ((1 - ax) * row1[0] + ax * row1[1]);
 }
+
+// Bicubic intensity (Keys' cubic convolution, a = -0.5) at (x, y). Unlike bilinear sampling it
+// does not blur between pixel centres, so sub-pixel alignment is not biased towards them. The
+// caller keeps (x, y) inside [1, w - 2) x [1, h - 2): canInterpolate(image, x, y, 1).
+float interpolateCubic(const cv::Mat& image, double x, double y);
 
 // Whether bilinear sampling at (x, y) stays inside the image with `border` pixels to spare.
 inline bool canInterpolate(const cv::Mat& image, double x, double y, int border = 0) {

@@ -12,7 +12,7 @@
 namespace cnnsvo::synth {
 
 // Bump when the renderer's output changes, so stale caches are not reused.
-constexpr int kBuiltinDriveVersion = 1;
+constexpr int kBuiltinDriveVersion = 2;
 
 struct BuiltinDriveSpec {
   int width = 1241, height = 376;  // KITTI-like camera (synthetic_drive.hpp)
@@ -25,7 +25,7 @@ struct BuiltinDriveSpec {
 // <temp>/cnnsvo-cache.
 std::string defaultCacheRoot();
 
-// The folder name for a spec, e.g. "builtin-drive-v1-curves-1241x376-300f-seed1".
+// The folder name for a spec, e.g. "builtin-drive-v2-curves-1241x376-300f-seed1".
 std::string builtinDriveName(const BuiltinDriveSpec& spec);
 
 // The KITTI-layout folder of the drive (with depth_gt/), rendered first if the cache lacks a

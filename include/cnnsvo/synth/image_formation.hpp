@@ -1,5 +1,6 @@
 #pragma once
-// From rendered radiance to the 8-bit image a camera would deliver: vignetting, exposure faults
+// From rendered radiance to the 8-bit image a camera would deliver: a mild optical blur,
+// vignetting, exposure faults
 // on chosen frame ranges (gain, gamma, over-exposure with clipping, blank frames) and Gaussian
 // sensor noise seeded per frame.
 #include <cstdint>
@@ -32,6 +33,9 @@ std::vector<ExposureFault> parseFaultSpec(const std::string& spec);
 std::string faultKindName(FaultKind kind);
 
 struct ImageFormationOptions {
+  // Optics: Gaussian point spread [px] applied to the radiance first (the lens and the pixel's
+  // own area beyond the renderer's box filter); 0 = none.
+  double blur_sigma_px = 0.5;
   double noise_sigma = 2.0;  // grey levels, Gaussian, per pixel; 0 = none
   double vignetting = 0.3;   // brightness at angle a: 1 - vignetting * (1 - cos^4 a)
   std::vector<ExposureFault> faults;

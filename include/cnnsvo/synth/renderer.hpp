@@ -1,6 +1,7 @@
 #pragma once
-// Ray casting of a StreetScene through an undistorted pinhole camera: supersampled radiance for
-// the image and the exact z-depth of each pixel-centre ray for the ground truth.
+// Ray casting of a StreetScene through an undistorted pinhole camera: band-limited radiance for
+// the image (supersampled coverage, prefiltered textures) and the exact z-depth of each
+// pixel-centre ray for the ground truth.
 #include <opencv2/core.hpp>
 
 #include "cnnsvo/geometry/pinhole_camera.hpp"
@@ -9,9 +10,16 @@
 namespace cnnsvo::synth {
 
 struct RenderOptions {
-  int supersampling = 2;      // n x n rays per pixel on a regular grid (anti-aliasing)
+  // n x n rays per pixel on a regular grid: the share of each surface (and the sky) in the
+  // pixel, i.e. anti-aliased silhouettes. Textures need no rays of their own: each surface in
+  // the pixel is shaded once, its texture box-filtered over the pixel's footprint.
+  int supersampling = 2;
   double max_range_m = 80.0;  // surfaces entirely farther than this are culled (read as sky)
   double near_m = 0.05;       // hits closer than this are ignored
+  // Texture prefilter: each ray's texture lookup is box-filtered over the surface footprint of
+  // this many pixels (see synth/texture.hpp), so the image is band-limited like a camera's
+  // integration over its pixel and the same in every frame; 0 = point sampling (aliased).
+  double texture_filter_px = 1.0;
 };
 
 struct RenderedView {

@@ -1,0 +1,68 @@
+#pragma once
+// Frames, their features and the 3-D points those observe (rpg_svo frame.h / feature.h /
+// point.h). A Frame owns its image pyramid and features; points are shared between the
+// frames that observe them.
+#include <memory>
+#include <vector>
+
+#include "cnnsvo/geometry/pinhole_camera.hpp"
+#include "cnnsvo/geometry/se3.hpp"
+#include "cnnsvo/image/image_pyramid.hpp"
+
+namespace cnnsvo::map {
+
+struct MapPoint {
+  int id = 0;
+  geometry::Vec3 position_world = geometry::Vec3::Zero();
+};
+
+enum class FeatureType { Corner, Edgelet };
+
+struct Feature {
+  FeatureType type = FeatureType::Corner;
+  geometry::Vec2 px = geometry::Vec2::Zero();  // level-0 pixel
+  geometry::Vec3 bearing = geometry::Vec3::UnitZ();  // unit vector through px
+  int level = 0;                                // pyramid level it was detected on
+  double score = 0;
+  geometry::Vec2 gradient = geometry::Vec2::Zero();  // edgelets: unit gradient direction
+  std::shared_ptr<MapPoint> point;              // null until triangulated / seeded
+};
+
+class Frame {
+ public:
+  // Builds the pyramid of a CV_8UC1 image of the camera's size; throws std::invalid_argument
+  // for another size or type.
+  Frame(int id, double timestamp, std::shared_ptr<const geometry::PinholeCamera> camera,
+        const cv::Mat& image, int pyramid_levels);
+
+  int id() const { return id_; }
+  double timestamp() const { return timestamp_; }
+  const geometry::PinholeCamera& camera() const { return *camera_; }
+  const image::ImagePyramid& pyramid() const { return pyramid_; }
+  const cv::Mat& image(int level = 0) const { return pyramid_[level]; }
+
+  // Pose: T_cam_world maps world points into this camera (SVO's T_f_w).
+  const geometry::SE3& T_cam_world() const { return T_cam_world_; }
+  geometry::SE3 T_world_cam() const { return T_cam_world_.inverse(); }
+  void setPose(const geometry::SE3& T_cam_world) { T_cam_world_ = T_cam_world; }
+  geometry::Vec3 cameraCentreWorld() const { return T_world_cam().translation(); }
+
+  std::vector<Feature>& features() { return features_; }
+  const std::vector<Feature>& features() const { return features_; }
+  // A feature at px with its bearing computed from the camera.
+  Feature& addFeature(const geometry::Vec2& px, int level, double score);
+
+  bool isKeyframe() const { return is_keyframe_; }
+  void setKeyframe(bool k) { is_keyframe_ = k; }
+
+ private:
+  int id_;
+  double timestamp_;
+  std::shared_ptr<const geometry::PinholeCamera> camera_;
+  image::ImagePyramid pyramid_;
+  geometry::SE3 T_cam_world_;
+  std::vector<Feature> features_;
+  bool is_keyframe_ = false;
+};
+
+}  // namespace cnnsvo::map

@@ -1,0 +1,43 @@
+#pragma once
+// Sparse image alignment (SVO, Forster et al. 2014, section IV.A; rpg_svo sparse_img_align.cpp):
+// the relative pose between the reference frame and the current frame that minimises the
+// photometric error of small patches around the reference features with known 3-D points.
+// Inverse compositional Gauss-Newton: the Jacobians are computed once on the reference image,
+// the update is applied inversely, T_cur_ref <- T_cur_ref * exp(-delta); coarse to fine over
+// pyramid levels; an iteration that raises the cost is rolled back and ends the level.
+#include "cnnsvo/map/frame.hpp"
+
+namespace cnnsvo::tracking {
+
+struct SparseAlignmentOptions {
+  int max_level = 4;       // klt_max_level: coarsest level
+  int min_level = 2;       // klt_min_level: finest level
+  int max_iterations = 10; // sparse_img_align_iter (CNN-SVO; SVO 1.0: 30)
+  double eps = 1e-10;      // stop when the largest update component is below this
+  // Tukey weights on the residuals, scale from their median absolute deviation (per level):
+  // patches across occlusion boundaries or specular spots stop pulling the pose.
+  bool robust_weights = true;
+};
+
+struct SparseAlignmentResult {
+  geometry::SE3 T_cur_ref;
+  int features_used = 0;        // reference features with a point and a full patch
+  int iterations = 0;           // summed over levels
+  double final_rms = 0;         // grey levels, at the finest level
+  bool converged = false;       // the finest level ended on a small update or a rollback
+};
+
+class SparseImageAligner {
+ public:
+  explicit SparseImageAligner(SparseAlignmentOptions options = {}) : options_(options) {}
+  // Refines T_cur_ref (initial guess, e.g. the previous pose or the motion model) for `cur`
+  // against the features of `ref` that have a point. Both frames need pyramids reaching
+  // max_level.
+  SparseAlignmentResult align(const map::Frame& ref, const map::Frame& cur,
+                              const geometry::SE3& T_cur_ref_initial) const;
+
+ private:
+  SparseAlignmentOptions options_;
+};
+
+}  // namespace cnnsvo::tracking

@@ -1,0 +1,73 @@
+#include "cnnsvo/tracking/feature_alignment.hpp"
+
+#include <Eigen/Cholesky>
+
+#include "cnnsvo/image/image_pyramid.hpp"
+
+namespace cnnsvo::tracking {
+
+namespace {
+// Gauss-Newton over the parameters (motion along the `dof` basis vectors, intensity offset).
+// The Jacobian of the patch with respect to the position is the reference patch's gradient
+// (inverse compositional: computed once).
+template <int Dof>
+bool alignPatch(const cv::Mat& image, const WarpedPatch& patch,
+                const Eigen::Matrix<double, 2, Dof>& basis, geometry::Vec2& px,
+                const AlignmentOptions& options) {
+  using Vec = Eigen::Matrix<double, Dof + 1, 1>;
+  using Mat = Eigen::Matrix<double, Dof + 1, Dof + 1>;
+  Vec jacobian[kAlignPatchSize * kAlignPatchSize];
+  Mat H = Mat::Zero();
+  for (int y = 0; y < kAlignPatchSize; ++y)
+    for (int x = 0; x < kAlignPatchSize; ++x) {
+      const geometry::Vec2 g(0.5 * (patch.at(x + 1, y) - patch.at(x - 1, y)),
+                             0.5 * (patch.at(x, y + 1) - patch.at(x, y - 1)));
+      Vec& J = jacobian[y * kAlignPatchSize + x];
+      J.template head<Dof>() = basis.transpose() * g;
+      J(Dof) = 1.0;  // intensity offset
+      H += J * J.transpose();
+    }
+  const auto H_ldlt = H.ldlt();
+  double offset = 0.0;  // current image minus patch, estimated
+  geometry::Vec2 estimate = px;
+  for (int iter = 0; iter < options.max_iterations; ++iter) {
+    const double x0 = estimate.x() - kAlignPatchHalf, y0 = estimate.y() - kAlignPatchHalf;
+    if (!image::canInterpolate(image, x0, y0, 1) ||
+        !image::canInterpolate(image, x0 + kAlignPatchSize - 1, y0 + kAlignPatchSize - 1, 1))
+      return false;
+    Vec b = Vec::Zero();
+    for (int y = 0; y < kAlignPatchSize; ++y)
+      for (int x = 0; x < kAlignPatchSize; ++x) {
+        // Bicubic: bilinear sampling blurs between pixel centres and biases the sub-pixel
+        // position by up to 0.1 px on smooth texture.
+        const double r = image::interpolateCubic(image, x0 + x, y0 + y) - patch.at(x, y) - offset;
+        b += jacobian[y * kAlignPatchSize + x] * r;
+      }
+    const Vec delta = H_ldlt.solve(b);
+    if (!delta.allFinite()) return false;
+    // r + J theta = 0 linearises I(px + d) - P - offset with the patch gradient standing in for
+    // the image's (inverse compositional): theta = -H^-1 J^T r = -delta, i.e. the position
+    // moves by -delta and the offset, which enters r with a minus sign, by +delta.
+    const geometry::Vec2 step = basis * delta.template head<Dof>();
+    estimate -= step;
+    offset += delta(Dof);
+    if (step.squaredNorm() < options.min_update_px * options.min_update_px) {
+      px = estimate;
+      return true;
+    }
+  }
+  return false;
+}
+}  // namespace
+
+bool align2D(const cv::Mat& image, const WarpedPatch& patch, geometry::Vec2& px,
+             const AlignmentOptions& options) {
+  return alignPatch<2>(image, patch, Eigen::Matrix2d::Identity(), px, options);
+}
+
+bool align1D(const cv::Mat& image, const WarpedPatch& patch, const geometry::Vec2& direction,
+             geometry::Vec2& px, const AlignmentOptions& options) {
+  return alignPatch<1>(image, patch, direction.normalized(), px, options);
+}
+
+}  // namespace cnnsvo::tracking

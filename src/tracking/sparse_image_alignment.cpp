@@ -1,0 +1,165 @@
+#include "cnnsvo/tracking/sparse_image_alignment.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <limits>
+
+namespace cnnsvo::tracking {
+
+namespace {
+using geometry::Mat3;
+using geometry::SE3;
+using geometry::Vec2;
+using geometry::Vec3;
+using geometry::Vec6;
+using Mat6 = geometry::Mat6;
+
+constexpr int kPatchHalf = 2;  // 4x4 patches, as SVO
+constexpr int kPatchSize = 2 * kPatchHalf;
+constexpr int kPatchArea = kPatchSize * kPatchSize;
+
+// The reference side of one feature on one level: its 3-D point in the reference camera, the
+// patch intensities and, per pixel, the Jacobian of the intensity with respect to the pose.
+struct ReferencePatch {
+  Vec3 xyz_ref;
+  float intensity[kPatchArea];
+  Eigen::Matrix<double, 6, 1> jacobian[kPatchArea];
+};
+
+std::vector<ReferencePatch> referencePatches(const map::Frame& ref, int level) {
+  const cv::Mat& img = ref.image(level);
+  const double scale = 1.0 / double(1 << level);
+  std::vector<ReferencePatch> patches;
+  for (const map::Feature& f : ref.features()) {
+    if (!f.point) continue;
+    const Vec2 centre = image::levelFromBase(f.px, level);
+    const double x0 = centre.x() - kPatchHalf, y0 = centre.y() - kPatchHalf;
+    // Gradients reach one pixel beyond the patch.
+    if (!image::canInterpolate(img, x0 - 1, y0 - 1) ||
+        !image::canInterpolate(img, x0 + kPatchSize, y0 + kPatchSize))
+      continue;
+    ReferencePatch p;
+    p.xyz_ref = ref.T_cam_world() * f.point->position_world;
+    if (p.xyz_ref.z() <= 0) continue;
+    // d(level pixel)/d(pose perturbation) = scale * d(pixel)/d(point) * [I, -hat(p)].
+    Eigen::Matrix<double, 3, 6> d_point_d_pose;
+    d_point_d_pose << Mat3::Identity(), -geometry::hat(p.xyz_ref);
+    const Eigen::Matrix<double, 2, 6> d_px_d_pose =
+        scale * ref.camera().projectJacobian(p.xyz_ref) * d_point_d_pose;
+    for (int j = 0; j < kPatchSize; ++j)
+      for (int i = 0; i < kPatchSize; ++i) {
+        const double x = x0 + i, y = y0 + j;
+        const int k = j * kPatchSize + i;
+        p.intensity[k] = image::interpolate(img, x, y);
+        const double gx = 0.5 * (image::interpolate(img, x + 1, y) - image::interpolate(img, x - 1, y));
+        const double gy = 0.5 * (image::interpolate(img, x, y + 1) - image::interpolate(img, x, y - 1));
+        p.jacobian[k] = (gx * d_px_d_pose.row(0) + gy * d_px_d_pose.row(1)).transpose();
+      }
+    patches.push_back(p);
+  }
+  return patches;
+}
+
+struct NormalEquations {
+  Mat6 H = Mat6::Zero();
+  Vec6 b = Vec6::Zero();
+  double chi2 = 0;
+  int measurements = 0;
+};
+
+// Tukey's biweight for a residual scaled by 4.685 sigma (95 % efficiency for Gaussian noise).
+double tukeyWeight(double r, double sigma) {
+  const double u = r / (4.6851 * sigma);
+  return std::abs(u) >= 1.0 ? 0.0 : (1.0 - u * u) * (1.0 - u * u);
+}
+
+// Residuals I_cur(warp) - I_ref at the current estimate, accumulated into G^T W G and G^T W r
+// (W = 1, or Tukey weights of scale `sigma` when it is positive). `residuals`, if given,
+// receives the raw residuals.
+NormalEquations linearize(const std::vector<ReferencePatch>& patches, const map::Frame& cur,
+                          int level, const SE3& T_cur_ref, double sigma,
+                          std::vector<double>* residuals) {
+  const cv::Mat& img = cur.image(level);
+  NormalEquations ne;
+  for (const ReferencePatch& p : patches) {
+    const Vec3 xyz_cur = T_cur_ref * p.xyz_ref;
+    if (xyz_cur.z() <= 0) continue;
+    const Vec2 centre = image::levelFromBase(cur.camera().project(xyz_cur), level);
+    const double x0 = centre.x() - kPatchHalf, y0 = centre.y() - kPatchHalf;
+    if (!image::canInterpolate(img, x0, y0) ||
+        !image::canInterpolate(img, x0 + kPatchSize - 1, y0 + kPatchSize - 1))
+      continue;
+    for (int j = 0; j < kPatchSize; ++j)
+      for (int i = 0; i < kPatchSize; ++i) {
+        const int k = j * kPatchSize + i;
+        const double r = image::interpolate(img, x0 + i, y0 + j) - p.intensity[k];
+        const double w = sigma > 0 ? tukeyWeight(r, sigma) : 1.0;
+        ne.H.noalias() += w * p.jacobian[k] * p.jacobian[k].transpose();
+        ne.b.noalias() += w * p.jacobian[k] * r;
+        ne.chi2 += w * r * r;
+        ++ne.measurements;
+        if (residuals) residuals->push_back(r);
+      }
+  }
+  return ne;
+}
+// Robust scale of residuals: 1.4826 * median(|r|) (their median is ~0 at a good pose).
+double madScale(std::vector<double> r) {
+  if (r.empty()) return 0.0;
+  for (double& v : r) v = std::abs(v);
+  std::nth_element(r.begin(), r.begin() + long(r.size() / 2), r.end());
+  return 1.4826 * r[r.size() / 2];
+}
+}  // namespace
+
+SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map::Frame& cur,
+                                                const SE3& T_cur_ref_initial) const {
+  SparseAlignmentResult result;
+  result.T_cur_ref = T_cur_ref_initial;
+  const int top = std::min({options_.max_level, ref.pyramid().size() - 1, cur.pyramid().size() - 1});
+  for (int level = top; level >= options_.min_level; --level) {
+    const std::vector<ReferencePatch> patches = referencePatches(ref, level);
+    if (level == options_.min_level) result.features_used = int(patches.size());
+    if (patches.empty()) continue;
+    SE3 T = result.T_cur_ref, T_before = T;
+    double previous = std::numeric_limits<double>::infinity();
+    bool converged = false;
+    // The weights' scale is fixed per level from the residuals at its starting pose, so that
+    // the weighted cost of successive iterations stays comparable for the rollback test.
+    double sigma = 0.0;
+    if (options_.robust_weights) {
+      std::vector<double> residuals;
+      linearize(patches, cur, level, T, 0.0, &residuals);
+      sigma = std::max(madScale(residuals), 1.0);  // at least one grey level
+    }
+    for (int iter = 0; iter < options_.max_iterations; ++iter) {
+      const NormalEquations ne = linearize(patches, cur, level, T, sigma, nullptr);
+      if (ne.measurements == 0) break;
+      const double mean_chi2 = ne.chi2 / ne.measurements;
+      if (mean_chi2 > previous) {  // the last step made it worse: undo it and stop
+        T = T_before;
+        converged = true;
+        break;
+      }
+      previous = mean_chi2;
+      const Vec6 delta = ne.H.ldlt().solve(ne.b);
+      if (!delta.allFinite()) break;
+      T_before = T;
+      T = T * SE3::exp(-delta);  // inverse compositional update
+      T = SE3(T.rotation().normalized(), T.translation());
+      ++result.iterations;
+      if (delta.cwiseAbs().maxCoeff() < options_.eps) {
+        converged = true;
+        break;
+      }
+    }
+    result.T_cur_ref = T;
+    if (level == options_.min_level) {
+      result.final_rms = std::isfinite(previous) ? std::sqrt(previous) : 0.0;
+      result.converged = converged;
+    }
+  }
+  return result;
+}
+
+}  // namespace cnnsvo::tracking

@@ -1,0 +1,176 @@
+// Feature alignment and the affine patch warp on images with known sub-pixel shifts and warps.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+#include <array>
+#include <random>
+
+#include "cnnsvo/image/feature_detection.hpp"
+#include "cnnsvo/tracking/affine_warp.hpp"
+
+using namespace cnnsvo;
+using geometry::Vec2;
+using tracking::WarpedPatch;
+
+namespace {
+// A continuous texture: a sum of plane waves of random direction and wavelength (12-40 px), so
+// that shifted and affinely warped images are exact samples of the warped function (no
+// resampling in the test itself). Content at p appears at A p + b.
+class WaveTexture {
+ public:
+  explicit WaveTexture(unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> angle(0, 2 * M_PI), wavelength(12, 40), phase(0, 6.3);
+    for (int i = 0; i < 6; ++i) {
+      const double a = angle(rng), k = 2 * M_PI / wavelength(rng);
+      waves_.push_back({k * std::cos(a), k * std::sin(a), phase(rng)});
+    }
+  }
+  double at(const Vec2& p) const {
+    double v = 128;
+    for (const auto& w : waves_) v += 40.0 * std::sin(w[0] * p.x() + w[1] * p.y() + w[2]);
+    return v;
+  }
+  cv::Mat render(int w, int h, const Eigen::Matrix2d& A = Eigen::Matrix2d::Identity(),
+                 const Vec2& b = Vec2::Zero()) const {
+    const Eigen::Matrix2d Ai = A.inverse();
+    cv::Mat img(h, w, CV_8UC1);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        img.at<uchar>(y, x) = cv::saturate_cast<uchar>(at(Ai * (Vec2(x, y) - b)));
+    return img;
+  }
+
+ private:
+  std::vector<std::array<double, 3>> waves_;
+};
+
+cv::Mat smoothTexture(int w, int h, unsigned seed) { return WaveTexture(seed).render(w, h); }
+
+cv::Mat warpImage(unsigned seed, int w, int h, const Eigen::Matrix2d& A, const Vec2& b) {
+  return WaveTexture(seed).render(w, h, A, b);
+}
+
+WarpedPatch patchAt(const cv::Mat& ref, const Vec2& px, const Eigen::Matrix2d& A) {
+  WarpedPatch p;
+  EXPECT_TRUE(tracking::warpPatch(ref, A, px, 0, 0, p));
+  return p;
+}
+}  // namespace
+
+// Features are aligned where the detector puts them: on corners, where both directions are
+// constrained (elsewhere 8-bit quantisation alone moves the optimum along the weak direction).
+std::vector<Vec2> cornersOf(const cv::Mat& image, size_t count) {
+  // The strongest Shi-Tomasi scores at least 15 px apart (smooth waves give FAST no corners).
+  std::vector<std::pair<double, Vec2>> scored;
+  for (int y = 20; y < image.rows - 20; y += 2)
+    for (int x = 20; x < image.cols - 20; x += 2)
+      scored.push_back({image::shiTomasiScore(image, x, y), Vec2(x, y)});
+  std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<Vec2> px;
+  for (const auto& [score, p] : scored) {
+    bool far = true;
+    for (const auto& q : px) far = far && (p - q).norm() >= 15;
+    if (far && px.size() < count) px.push_back(p);
+  }
+  return px;
+}
+
+TEST(FeatureAlignment, Align2DRecoversSubPixelShifts) {
+  const cv::Mat ref = smoothTexture(160, 120, 1);
+  const auto corners = cornersOf(ref, 8);
+  ASSERT_GE(corners.size(), 5u);
+  for (const Vec2& shift : {Vec2(0.37, -0.21), Vec2(-0.73, 0.5), Vec2(2.25, 1.1)}) {
+    const cv::Mat cur = warpImage(1, 160, 120, Eigen::Matrix2d::Identity(), shift);
+    for (const Vec2& px : corners) {
+      const WarpedPatch patch = patchAt(ref, px, Eigen::Matrix2d::Identity());
+      Vec2 estimate = px + shift + Vec2(1.2, -0.9);  // start more than a pixel off
+      ASSERT_TRUE(tracking::align2D(cur, patch, estimate)) << px.transpose();
+      EXPECT_LT((estimate - (px + shift)).norm(), 0.05) << px.transpose();
+    }
+  }
+}
+
+TEST(FeatureAlignment, Align2DWithAKnownAffineWarpAndIntensityOffset) {
+  const cv::Mat ref = smoothTexture(200, 150, 2);
+  Eigen::Matrix2d A;
+  A << 1.12, 0.08, -0.05, 0.93;  // scale, shear, a little rotation
+  const Vec2 b(4.3, -2.6);
+  cv::Mat cur = warpImage(2, 200, 150, A, b);
+  cur += cv::Scalar(9);  // the current exposure is brighter
+  const Vec2 px(95.3, 70.8);
+  const WarpedPatch patch = patchAt(ref, px, A);
+  const Vec2 truth = A * px + b;
+  Vec2 estimate = truth + Vec2(0.8, 0.7);
+  ASSERT_TRUE(tracking::align2D(cur, patch, estimate));
+  EXPECT_LT((estimate - truth).norm(), 0.05) << (estimate - truth).transpose();
+}
+
+TEST(FeatureAlignment, Align1DMovesOnlyAlongTheDirection) {
+  const cv::Mat ref = smoothTexture(160, 120, 3);
+  const Vec2 dir = Vec2(0.6, 0.8);
+  const Vec2 shift = 0.43 * dir;
+  const cv::Mat cur = warpImage(3, 160, 120, Eigen::Matrix2d::Identity(), shift);
+  const Vec2 px(80, 60);
+  const WarpedPatch patch = patchAt(ref, px, Eigen::Matrix2d::Identity());
+  Vec2 estimate = px + shift + 1.5 * dir;
+  ASSERT_TRUE(tracking::align1D(cur, patch, dir, estimate));
+  EXPECT_LT((estimate - (px + shift)).norm(), 0.05);
+  // Started off the line, it stays off by the same perpendicular amount.
+  const Vec2 normal(-dir.y(), dir.x());
+  Vec2 off = px + shift + 0.3 * normal + 1.0 * dir;
+  tracking::align1D(cur, patch, dir, off);
+  EXPECT_NEAR((off - (px + shift)).dot(normal), 0.3, 1e-9);
+}
+
+TEST(FeatureAlignment, FailsOutsideTheImage) {
+  const cv::Mat ref = smoothTexture(100, 80, 4);
+  const WarpedPatch patch = patchAt(ref, Vec2(50, 40), Eigen::Matrix2d::Identity());
+  Vec2 near_border(2.0, 40.0);
+  EXPECT_FALSE(tracking::align2D(ref, patch, near_border));
+  Vec2 outside(-30.0, 200.0);
+  EXPECT_FALSE(tracking::align2D(ref, patch, outside));
+  WarpedPatch unused;
+  EXPECT_FALSE(tracking::warpPatch(ref, Eigen::Matrix2d::Identity(), Vec2(1, 1), 0, 0, unused));
+}
+
+TEST(AffineWarp, ForwardMotionTowardsAPlaneScalesThePatch) {
+  const geometry::PinholeCamera cam(640, 480, 500, 500, 320, 240);
+  const Vec2 px(400, 300);
+  const geometry::Vec3 f = cam.unproject(px);
+  const double z = 10.0;
+  // 1 m forward towards a fronto-parallel plane at 10 m: everything scales by 10 / 9.
+  const geometry::SE3 T_cur_ref(geometry::SO3(), geometry::Vec3(0, 0, -1));
+  const Eigen::Matrix2d A = tracking::affineWarp(cam, cam, px, f, z / f.z(), T_cur_ref, 0);
+  EXPECT_NEAR(A(0, 0), 10.0 / 9.0, 1e-9);
+  EXPECT_NEAR(A(1, 1), 10.0 / 9.0, 1e-9);
+  EXPECT_NEAR(A(0, 1), 0.0, 1e-9);
+  EXPECT_NEAR(A(1, 0), 0.0, 1e-9);
+}
+
+TEST(AffineWarp, SearchLevelFollowsTheWarpArea) {
+  EXPECT_EQ(tracking::bestSearchLevel(Eigen::Matrix2d::Identity(), 4), 0);
+  EXPECT_EQ(tracking::bestSearchLevel(2.0 * Eigen::Matrix2d::Identity(), 4), 1);   // area 4
+  EXPECT_EQ(tracking::bestSearchLevel(4.0 * Eigen::Matrix2d::Identity(), 4), 2);   // 16 -> 4 -> 1
+  EXPECT_EQ(tracking::bestSearchLevel(100.0 * Eigen::Matrix2d::Identity(), 3), 3); // capped
+}
+
+TEST(AffineWarp, WarpedPatchOnACoarserSearchLevelMatchesThatLevel) {
+  // A patch seen twice as large in the current image is searched on level 1, where it has its
+  // reference size again: the warped patch equals the current level-1 image around the feature.
+  const cv::Mat ref = smoothTexture(200, 160, 5);
+  const Eigen::Matrix2d A = 2.0 * Eigen::Matrix2d::Identity();
+  const Vec2 b(-60, -50);
+  const cv::Mat cur = warpImage(5, 200, 160, A, b);
+  cv::Mat cur_level1;
+  cv::resize(cur, cur_level1, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  const Vec2 px(70, 60);
+  const int level = tracking::bestSearchLevel(A, 3);
+  ASSERT_EQ(level, 1);
+  WarpedPatch patch;
+  ASSERT_TRUE(tracking::warpPatch(ref, A, px, 0, level, patch));
+  const Vec2 truth = image::levelFromBase(Vec2(A * px + b), level);
+  Vec2 estimate = truth + Vec2(0.6, -0.4);
+  ASSERT_TRUE(tracking::align2D(cur_level1, patch, estimate));
+  EXPECT_LT((estimate - truth).norm(), 0.05);
+}
