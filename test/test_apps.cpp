@@ -1,42 +1,25 @@
 // The command-line programs as a user runs them: cnnsvo-eval's JSON, table, plot and its
 // one-line errors with non-zero exit; the main program's built-in evaluation.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "run_command.hpp"
+
 using json = nlohmann::json;
 namespace fs = std::filesystem;
 
 namespace {
+using cnnsvo::test::countLines;
+using cnnsvo::test::runCommand;
+using Result = cnnsvo::test::CommandResult;
+
 const fs::path kBin = CNNSVO_BIN_DIR;
 const fs::path kData = CNNSVO_DATA_DIR;
-
-struct Result {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-// Runs a shell command, capturing stdout and stderr separately.
-Result runCommand(const std::string& cmd, const fs::path& dir) {
-  const fs::path err_file = dir / "stderr.txt";
-  Result r;
-  FILE* pipe = popen((cmd + " 2>" + err_file.string()).c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err_file);
-  r.err.assign(std::istreambuf_iterator<char>(e), {});
-  return r;
-}
 
 class Apps : public ::testing::Test {
  protected:
@@ -56,12 +39,6 @@ class Apps : public ::testing::Test {
   }
   fs::path dir_;
 };
-
-int countLines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
 
 const std::string kIdentityKitti = "1 0 0 0 0 1 0 0 0 0 1 0\n";
 }  // namespace

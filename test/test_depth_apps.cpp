@@ -3,9 +3,7 @@
 // errors (unreadable image, no Vulkan driver) and the benchmark's JSON. The network runs at a
 // small input size (hidden --net-size) to keep the suite fast on lavapipe.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -17,39 +15,18 @@
 #include "cnnsvo/gpu/error.hpp"
 #include "cnnsvo/io/depth_map_io.hpp"
 
+#include "run_command.hpp"
+
 using json = nlohmann::json;
 namespace fs = std::filesystem;
 using namespace cnnsvo;
 
 namespace {
+using cnnsvo::test::countLines;
+using cnnsvo::test::runCommand;
+using Result = cnnsvo::test::CommandResult;
+
 const fs::path kBin = CNNSVO_BIN_DIR;
-
-struct Result {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-// Runs a shell command, capturing stdout and stderr separately.
-Result runCommand(const std::string& cmd, const fs::path& dir) {
-  const fs::path err_file = dir / "stderr.txt";
-  Result r;
-  FILE* pipe = popen((cmd + " 2>" + err_file.string()).c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err_file);
-  r.err.assign(std::istreambuf_iterator<char>(e), {});
-  return r;
-}
-
-int countLines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
 
 bool haveVulkan() { return !gpu::listDevices().empty(); }
 
