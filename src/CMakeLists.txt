@@ -15,7 +15,7 @@ cnnsvo_module(map
 
 cnnsvo_module(tracking
   SOURCES tracking/sparse_image_alignment.cpp tracking/feature_alignment.cpp
-          tracking/affine_warp.cpp tracking/pose_optimizer.cpp
+          tracking/affine_warp.cpp tracking/pose_optimizer.cpp tracking/keyframe_selection.cpp
   DEPS cnnsvo_map)
 
 cnnsvo_module(io

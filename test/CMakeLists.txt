@@ -32,3 +32,4 @@ cnnsvo_test(test_depth_apps SOURCES test_depth_apps.cpp DEPS cnnsvo_io cnnsvo_gp
 add_dependencies(test_depth_apps cnnsvo-depth cnnsvo-bench-depth)
 cnnsvo_test(test_feature_alignment SOURCES test_feature_alignment.cpp DEPS cnnsvo_tracking cnnsvo_image)
 cnnsvo_test(test_pose_optimizer SOURCES test_pose_optimizer.cpp DEPS cnnsvo_tracking)
+cnnsvo_test(test_motion_and_keyframes SOURCES test_motion_and_keyframes.cpp DEPS cnnsvo_tracking)
