@@ -4,6 +4,8 @@
 // tests skip, saying why.
 #include <gtest/gtest.h>
 
+#include "vulkan_test_context.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -43,23 +45,6 @@ bool isPoison(float f) {
   return b == kPoisonBits;
 }
 
-std::string g_skip_reason;
-
-// One context per process (ctest runs every test in its own process).
-gpu::Context* context() {
-  static std::unique_ptr<gpu::Context> ctx = [] {
-    try {
-      gpu::ContextOptions o;
-      o.validation = true;
-      return std::make_unique<gpu::Context>(o);
-    } catch (const gpu::NoDeviceError& e) {
-      g_skip_reason = e.what();
-      return std::unique_ptr<gpu::Context>();
-    }
-  }();
-  return ctx.get();
-}
-
 void fillUniform(std::vector<float>& v, std::uint32_t seed, float lo, float hi) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> d(lo, hi);
@@ -85,22 +70,18 @@ double relL2(const float* a, const float* b, std::size_t n) {
   return den > 0 ? std::sqrt(num / den) : std::sqrt(num);
 }
 
-class GpuTest : public ::testing::Test {
+class GpuTest : public cnnsvo::test::ValidatedVulkanTest {
  protected:
   void SetUp() override {
-    ctx_ = context();
-    if (!ctx_) GTEST_SKIP() << "no Vulkan device: " << g_skip_reason;
-    ctx_->clearValidationMessages();
+    ValidatedVulkanTest::SetUp();
+    if (!ctx_) return;
     alloc_ = std::make_unique<gpu::BufferAllocator>(*ctx_);
     ops_ = std::make_unique<gpu::Operations>(*ctx_);
   }
   void TearDown() override {
-    if (!ctx_) return;
     ops_.reset();
     alloc_.reset();
-    const auto msgs = ctx_->validationMessages();
-    for (const auto& m : msgs) ADD_FAILURE() << m;
-    EXPECT_EQ(msgs.size(), 0u) << "validation messages";
+    ValidatedVulkanTest::TearDown();
   }
 
   gpu::Buffer upload(const std::vector<float>& v) {
@@ -110,7 +91,6 @@ class GpuTest : public ::testing::Test {
   }
   gpu::Buffer poisoned(std::size_t n) { return upload(std::vector<float>(n, poison())); }
 
-  gpu::Context* ctx_ = nullptr;
   std::unique_ptr<gpu::BufferAllocator> alloc_;
   std::unique_ptr<gpu::Operations> ops_;
 };
@@ -158,7 +138,7 @@ TEST(GpuContext, NoDriverNamesTheFix) {
     what = e.what();
   }
   if (old_icd) setenv("VK_ICD_FILENAMES", saved.c_str(), 1); else unsetenv("VK_ICD_FILENAMES");
-  EXPECT_TRUE(gpu::listDevices().size() > 0 || !context());
+  EXPECT_TRUE(gpu::listDevices().size() > 0 || !cnnsvo::test::sharedVulkanContext().context);
   ASSERT_TRUE(threw);
   EXPECT_NE(what.find(gpu::kNoDeviceFix), std::string::npos) << what;
   EXPECT_EQ(what.find('\n'), std::string::npos) << "one line";

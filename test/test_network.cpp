@@ -4,6 +4,8 @@
 // test; without a Vulkan device the GPU tests skip, saying why.
 #include <gtest/gtest.h>
 
+#include "vulkan_test_context.hpp"
+
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -62,39 +64,7 @@ bool allFinite(const std::vector<float>& v) {
   return true;
 }
 
-std::string g_skip_reason;
-
-// One context per process (ctest runs every test in its own process).
-gpu::Context* context() {
-  static std::unique_ptr<gpu::Context> ctx = [] {
-    try {
-      gpu::ContextOptions o;
-      o.validation = true;
-      o.print_device = false;
-      return std::make_unique<gpu::Context>(o);
-    } catch (const gpu::NoDeviceError& e) {
-      g_skip_reason = e.what();
-      return std::unique_ptr<gpu::Context>();
-    }
-  }();
-  return ctx.get();
-}
-
-class VulkanNetworkTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    ctx_ = context();
-    if (!ctx_) GTEST_SKIP() << "no Vulkan device: " << g_skip_reason;
-    ctx_->clearValidationMessages();
-  }
-  void TearDown() override {
-    if (!ctx_) return;
-    const auto msgs = ctx_->validationMessages();
-    for (const auto& m : msgs) ADD_FAILURE() << m;
-    EXPECT_EQ(msgs.size(), 0u) << "validation messages";
-  }
-  gpu::Context* ctx_ = nullptr;
-};
+class VulkanNetworkTest : public cnnsvo::test::ValidatedVulkanTest {};
 
 // The Vulkan executor against the CPU twin on one input; returns the Vulkan disp1 channel 0.
 void expectVulkanMatchesCpu(const gpu::Context& ctx, int w, int h, bool all_heads) {
