@@ -3,6 +3,8 @@
 // bad input that must fail with an InputError naming the file (and line).
 #include <gtest/gtest.h>
 
+#include "temp_dir.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -30,35 +32,7 @@ using cnnsvo::geometry::Vec6;
 using cnnsvo::io::Trajectory;
 using cnnsvo::io::TrajectoryFormat;
 
-// A unique folder under the system temp directory, removed with everything in it.
-class TempDir {
- public:
-  TempDir() {
-    std::random_device rd;
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() /
-            ("cnnsvo_test_trajectory_io_" + std::to_string(stamp) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-  std::string write(const std::string& name, const std::string& content) const {
-    const std::string p = file(name);
-    std::ofstream out(p);
-    out << content;
-    return p;
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using cnnsvo::test::TempDir;
 
 class TrajectoryIoTest : public ::testing::Test {
  protected:
