@@ -37,11 +37,19 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-// A deterministic textured input (the timing does not depend on the values).
-std::vector<float> benchInput(int w, int h) {
-  std::vector<float> rgb(size_t(3) * w * h);
-  for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = 0.5f + 0.4f * std::sin(0.013f * float(i));
-  return rgb;
+// What a keyframe hands the network: a KITTI-sized 8-bit BGR camera image, deterministic and
+// textured (the timing does not depend on the values). The input preparation (resize to the
+// network size, RGB float) is part of every timed run.
+constexpr int kCameraWidth = 1241, kCameraHeight = 376;
+std::string inputDescription() {
+  return std::to_string(kCameraWidth) + "x" + std::to_string(kCameraHeight) +
+         " 8-bit BGR camera image, bilinear resize (input preparation is the first layer)";
+}
+std::vector<std::uint8_t> benchImage() {
+  std::vector<std::uint8_t> bgr(size_t(3) * kCameraWidth * kCameraHeight);
+  for (size_t i = 0; i < bgr.size(); ++i)
+    bgr[i] = std::uint8_t(128.0f + 100.0f * std::sin(0.013f * float(i)));
+  return bgr;
 }
 
 struct Measurement {
@@ -52,13 +60,15 @@ struct Measurement {
 // One warm-up, then `runs` timed runs; `timings` gives the per-layer times of the last run.
 template <class Network, class Timings>
 Measurement measure(Network& net, int runs, Timings timings) {
-  const auto rgb = benchInput(net.inputWidth(), net.inputHeight());
-  net.disparity(rgb);
+  const auto bgr = benchImage();
+  const kernels::ImageU8View image{bgr.data(), kCameraWidth, kCameraHeight,
+                                   size_t(3) * kCameraWidth, kernels::PixelOrder::Bgr};
+  net.disparityFromImage(image, kernels::ResizeFilter::Bilinear);
   Measurement m;
   std::vector<std::vector<double>> per_layer;
   for (int r = 0; r < runs; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
-    net.disparity(rgb);
+    net.disparityFromImage(image, kernels::ResizeFilter::Bilinear);
     m.run_ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     const std::vector<depth::LayerTiming> t = timings(net);
@@ -85,7 +95,8 @@ void printTable(FILE* out, const std::string& device, const std::string& size, i
                "cnnsvo-bench-depth: monodepth ResNet50 %s, random weights (seed %u), %d run%s "
                "after 1 warm-up\n",
                size.c_str(), kWeightSeed, runs, runs == 1 ? "" : "s");
-  std::fprintf(out, "machine: %s\ndevice: %s\n", cpuName().c_str(), device.c_str());
+  std::fprintf(out, "machine: %s\ndevice: %s\ninput: %s\n", cpuName().c_str(), device.c_str(),
+               inputDescription().c_str());
   std::fprintf(out, "%-4s %-24s %10s %9s %7s\n", "#", "layer", "ms", "GFLOP/s", "%");
   for (size_t i = 0; i < m.layers.size(); ++i) {
     const auto& l = m.layers[i];
@@ -96,7 +107,7 @@ void printTable(FILE* out, const std::string& device, const std::string& size, i
   for (const auto& l : m.layers) flops += l.flops;
   std::fprintf(out, "sum of layers: %.1f ms (%.1f GFLOP, %.2f GFLOP/s)\n", sum, flops * 1e-9,
                sum > 0 ? flops / (sum * 1e6) : 0.0);
-  std::fprintf(out, "median of %d run%s (upload + network + download, wall): %.1f ms\n", runs,
+  std::fprintf(out, "median of %d run%s (image upload + network + download, wall): %.1f ms\n", runs,
                runs == 1 ? "" : "s", med);
   if (med <= kBudgetMs)
     std::fprintf(out, "verdict: within the %.0f ms budget (%.1f ms to spare)\n", kBudgetMs,
@@ -117,7 +128,7 @@ nlohmann::json toJson(const std::string& device, const std::string& size, int ru
                       {"percent", sum > 0 ? 100.0 * l.ms / sum : 0.0}});
   return {{"device", device}, {"machine", cpuName()},          {"size", size},
           {"runs", runs},     {"median_ms", median(m.run_ms)}, {"budget_ms", kBudgetMs},
-          {"layers", layers}};
+          {"input", inputDescription()}, {"layers", layers}};
 }
 
 int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> device_index,

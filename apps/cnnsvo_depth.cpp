@@ -28,7 +28,7 @@ using namespace cnnsvo;
 
 namespace {
 struct Options {
-  std::string image, weights, camera, stem, net_size = "512x256";
+  std::string image, weights, camera, stem, net_size = "512x256", resize = "bilinear";
   std::optional<std::uint32_t> random_seed, device;
   bool cpu = false, flip = false;
 };
@@ -99,6 +99,7 @@ int run(const Options& o) {
   std::unique_ptr<gpu::Context> context;  // outlives the network (declared first)
   depth::NetworkPredictorOptions options;
   options.flip = o.flip;
+  options.resize = o.resize == "area" ? kernels::ResizeFilter::Area : kernels::ResizeFilter::Bilinear;
   depth::NetworkDepthPredictor predictor(makeNetwork(o, context), options);
   std::cerr << "cnnsvo-depth: " << predictor.describe() << "\n";
 
@@ -128,6 +129,9 @@ int main(int argc, char** argv) {
   app.add_flag("--cpu", o.cpu, "run the CPU twin (kernels/) instead of Vulkan");
   app.add_option("--device", o.device, "Vulkan device index (default: the fastest kind present)");
   app.add_flag("--flip", o.flip, "monodepth post-processing: also run the mirrored image");
+  app.add_option("--resize", o.resize, "resize of the image to the network input")
+      ->check(CLI::IsMember({"bilinear", "area"}))
+      ->capture_default_str();
   app.add_option("--camera", o.camera,
                  "camera YAML (rpg_svo keys); default: KITTI 00-02 (1241x376, fx 718.856) "
                  "scaled to the image size");

@@ -272,10 +272,15 @@ TEST(NetworkDepthPredictor, InputIsRgbInUnitRangeAtNetworkSize) {
   EXPECT_NEAR(in[128 * 64], 0.0f, 1e-6);          // G
   EXPECT_NEAR(in[2 * 128 * 64 + 77], 1.0f, 1e-6); // B
   // A grey image becomes three equal planes.
-  const auto grey = depth::prepareNetworkInput(cv::Mat(10, 10, CV_8UC1, cv::Scalar(128)), 64, 64,
-                                               depth::InputResize::Area);
-  EXPECT_NEAR(grey[5], 128 / 255.0f, 1e-6);
-  EXPECT_NEAR(grey[2 * 64 * 64 + 5], 128 / 255.0f, 1e-6);
+  p.predict(cv::Mat(10, 10, CV_8UC1, cv::Scalar(128)), geometry::PinholeCamera(10, 10, 9, 9, 5, 5),
+            {});
+  ASSERT_EQ(net->inputs.size(), 2u);
+  EXPECT_NEAR(net->inputs[1][5], 128 / 255.0f, 1e-6);
+  EXPECT_NEAR(net->inputs[1][2 * 128 * 64 + 5], 128 / 255.0f, 1e-6);
+  // Other image types are refused with the field named.
+  EXPECT_THROW(p.predict(cv::Mat(10, 10, CV_32FC1, cv::Scalar(0)),
+                         geometry::PinholeCamera(10, 10, 9, 9, 5, 5), {}),
+               InputError);
 }
 
 TEST(NetworkDepthPredictor, FlipPostProcessingBlendsAsMonodepth) {

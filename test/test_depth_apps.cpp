@@ -154,8 +154,9 @@ TEST_F(DepthApps, BenchJsonOnStdoutWithEveryLayerByScope) {
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["size"], "128x64");
   EXPECT_EQ(j["budget_ms"], 37.0);
-  ASSERT_GE(j["layers"].size(), 81u);
-  EXPECT_EQ(j["layers"][0]["name"], "model/encoder/Conv");
+  ASSERT_GE(j["layers"].size(), 82u);
+  EXPECT_EQ(j["layers"][0]["name"], "prepare_input") << "the camera image is prepared on the device";
+  EXPECT_EQ(j["layers"][1]["name"], "model/encoder/Conv");
   EXPECT_EQ(j["layers"].back()["name"], "model/decoder/Conv_15");
   double percent = 0;
   for (const auto& l : j["layers"]) {

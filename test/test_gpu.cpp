@@ -26,6 +26,7 @@
 #include "kernels/conv2d.hpp"
 #include "kernels/maxpool.hpp"
 #include "kernels/upsample.hpp"
+#include "kernels/input_prep.hpp"
 
 namespace gpu = cnnsvo::gpu;
 namespace k = cnnsvo::kernels;
@@ -214,6 +215,24 @@ TEST_F(GpuTest, SubAllocationIsAlignedAndDisjoint) {
   const auto host = alloc_->allocate(64, gpu::MemoryKind::HostVisible);
   EXPECT_NE(host.mapped, nullptr);
   EXPECT_THROW(alloc_->allocate(0), std::invalid_argument);
+}
+
+TEST_F(GpuTest, AnAllocationBeyondTheDeviceIsAnOutOfMemoryErrorAndTheAllocatorLivesOn) {
+  VkDeviceSize largest = 0;
+  const auto& mp = ctx_->memoryProperties();
+  for (std::uint32_t i = 0; i < mp.memoryHeapCount; ++i)
+    largest = std::max(largest, mp.memoryHeaps[i].size);
+  try {
+    alloc_->allocate(largest + (1u << 20));
+    ADD_FAILURE() << "allocated more than the largest heap";
+  } catch (const gpu::OutOfMemoryError& e) {
+    EXPECT_NE(std::string(e.what()).find("MiB"), std::string::npos) << e.what();
+  }
+  const std::vector<float> v{1.0f, 2.0f, 3.0f};
+  const auto b = upload(v);
+  const auto back = alloc_->downloadFloats(b);  // the size is rounded up to 16 bytes
+  ASSERT_GE(back.size(), v.size());
+  EXPECT_EQ(std::vector<float>(back.begin(), back.begin() + 3), v);
 }
 
 TEST_F(GpuTest, UploadDownloadRoundTripMappedAndStaged) {
@@ -412,6 +431,74 @@ TEST_F(GpuTest, MaxPoolMatchesCpuTwin) {
 
 TEST_F(GpuTest, UpsampleMatchesCpuTwin) {
   for (const auto& c : kSpatialCases) runSpatialCase(*this, *alloc_, *ops_, *ctx_, SpatialOp::Upsample, c);
+}
+
+// ---------------------------------------------------------------- input preparation
+
+struct PrepCase {
+  int width, height, out_w, out_h;
+  k::PixelOrder order;
+  k::ResizeFilter filter;
+  int row_padding = 0;  // extra bytes per row (a stride longer than the row)
+  int out_c_offset = 0, out_c_total = 3;
+};
+
+TEST_F(GpuTest, InputPreparationMatchesCpuTwin) {
+  using O = k::PixelOrder;
+  using F = k::ResizeFilter;
+  const PrepCase cases[] = {
+      {1241, 376, 512, 256, O::Bgr, F::Bilinear}, {1241, 376, 512, 256, O::Bgr, F::Area},
+      {301, 97, 128, 64, O::Grey, F::Area, 3},    {301, 97, 128, 64, O::Rgb, F::Bilinear, 1},
+      {50, 30, 128, 64, O::Bgr, F::Area, 0, 2, 7}, {64, 64, 64, 64, O::Grey, F::Bilinear},
+      {13, 7, 5, 3, O::Rgb, F::Area, 2, 1, 4}};
+  for (const PrepCase& c : cases) {
+    SCOPED_TRACE(std::to_string(c.width) + "x" + std::to_string(c.height) + " -> " +
+                 std::to_string(c.out_w) + "x" + std::to_string(c.out_h) + " order " +
+                 std::to_string(int(c.order)) + " filter " + std::to_string(int(c.filter)));
+    const int channels = c.order == O::Grey ? 1 : 3;
+    const std::size_t stride = std::size_t(c.width) * channels + std::size_t(c.row_padding);
+    std::vector<std::uint8_t> bytes(stride * c.height);
+    std::uint32_t state = 12345u + std::uint32_t(c.width);
+    for (auto& b : bytes) b = std::uint8_t((state = state * 1664525u + 1013904223u) >> 24);
+    const k::ImageU8View image{bytes.data(), c.width, c.height, stride, c.order};
+    k::Tensor expect(c.out_c_total, c.out_h, c.out_w, poison());
+    k::prepareInput(image, c.filter, expect, c.out_c_offset);
+
+    auto src = alloc_->allocate(bytes.size(), gpu::MemoryKind::HostVisible);
+    alloc_->upload(src, bytes.data(), bytes.size());
+    auto out_buf = alloc_->allocateFloats(expect.size());
+    alloc_->upload(out_buf, std::vector<float>(expect.size(), poison()));
+    const gpu::TensorSlice out{out_buf, std::uint32_t(c.out_c_total), std::uint32_t(c.out_h),
+                               std::uint32_t(c.out_w), std::uint32_t(c.out_c_offset), 3};
+    gpu::CommandSequence seq(*ctx_);
+    seq.begin();
+    ops_->prepareInput(seq, src, c.width, c.height, stride, c.order, c.filter, out, "prep");
+    seq.end();
+    seq.submit();
+    const auto got = alloc_->downloadFloats(out_buf);
+    const std::size_t plane = expect.plane(), first = std::size_t(c.out_c_offset) * plane;
+    EXPECT_LE(relL2(got.data() + first, expect.data.data() + first, 3 * plane), 1e-5);
+    std::size_t outside_written = 0;
+    for (std::size_t i = 0; i < got.size(); ++i)
+      if (i < first || i >= first + 3 * plane) outside_written += !isPoison(got[i]);
+    EXPECT_EQ(outside_written, 0u) << "channels outside the slice were written";
+  }
+}
+
+TEST_F(GpuTest, InputPreparationRejectsShortBuffersAndHugeShrinks) {
+  auto src = alloc_->allocate(64, gpu::MemoryKind::HostVisible);
+  auto out_buf = alloc_->allocateFloats(3 * 4 * 4);
+  const auto out = gpu::TensorSlice::whole(out_buf, 3, 4, 4);
+  gpu::CommandSequence seq(*ctx_);
+  seq.begin();
+  EXPECT_THROW(ops_->prepareInput(seq, src, 10, 10, 30, k::PixelOrder::Rgb,
+                                  k::ResizeFilter::Bilinear, out, "short"),
+               std::invalid_argument);
+  auto big = alloc_->allocate(300 * 300, gpu::MemoryKind::HostVisible);
+  EXPECT_THROW(ops_->prepareInput(seq, big, 300, 300, 300, k::PixelOrder::Grey,
+                                  k::ResizeFilter::Area, out, "75x shrink"),
+               std::invalid_argument);
+  seq.end();
 }
 
 // ---------------------------------------------------------------- command sequences

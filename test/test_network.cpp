@@ -222,6 +222,31 @@ TEST_F(VulkanNetworkTest, OneRecordingReSubmittedPerInputWithTimingsPerLayer) {
   }
 }
 
+TEST_F(VulkanNetworkTest, CameraImagePathRunsInputPreparationOnTheDevice) {
+  // disparityFromImage records input_prep.comp in front of the network; its disparity must be
+  // the network's on the twin-prepared input, and switching paths re-records correctly.
+  const NetworkGraph g = buildMonodepthResnet50(128, 64);
+  VulkanDisparityNetwork net(*ctx_, g, randomWeights(g, kSeed));
+  std::vector<std::uint8_t> bgr(size_t(3) * 301 * 97);
+  for (size_t i = 0; i < bgr.size(); ++i) bgr[i] = std::uint8_t((i * 2654435761u) >> 24);
+  const kernels::ImageU8View image{bgr.data(), 301, 97, 3 * 301, kernels::PixelOrder::Bgr};
+  for (auto filter : {kernels::ResizeFilter::Area, kernels::ResizeFilter::Bilinear}) {
+    const auto prepared = kernels::prepareInput(image, 128, 64, filter).data;
+    net.fillActivations(std::numeric_limits<float>::quiet_NaN());
+    const auto from_image = net.disparityFromImage(image, filter);
+    EXPECT_EQ(net.dispatchCount(), executedOps(g).size() + 1);
+    EXPECT_LE(relL2(net.downloadTensor(g.input), prepared), 1e-6) << "prepared on the device";
+    const auto from_floats = net.disparity(prepared);
+    EXPECT_EQ(net.dispatchCount(), executedOps(g).size()) << "re-recorded without preparation";
+    EXPECT_LE(relL2(from_image, from_floats), 1e-5);
+  }
+  if (ctx_->timestampsSupported()) {
+    net.disparityFromImage(image, kernels::ResizeFilter::Bilinear);
+    ASSERT_FALSE(net.timings().empty());
+    EXPECT_EQ(net.timings().front().name, "prepare_input");
+  }
+}
+
 TEST_F(VulkanNetworkTest, MisShapedWeightsAreRejectedBeforeTheDeviceIsUsed) {
   const NetworkGraph g = buildMonodepthResnet50(64, 64);
   NetworkWeights w = randomWeights(g, kSeed);

@@ -1,29 +1,18 @@
 #include "cnnsvo/depth/network_depth_predictor.hpp"
 
+#include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "cnnsvo/error.hpp"
 
 namespace cnnsvo::depth {
 
-std::vector<float> prepareNetworkInput(const cv::Mat& image, int w, int h, InputResize resize) {
+kernels::ImageU8View imageView(const cv::Mat& image) {
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw InputError("network input", "image", "an 8-bit grey or BGR image");
-  cv::Mat rgb;
-  if (image.channels() == 1)
-    cv::cvtColor(image, rgb, cv::COLOR_GRAY2RGB);
-  else
-    cv::cvtColor(image, rgb, cv::COLOR_BGR2RGB);  // the network was trained on RGB
-  cv::Mat resized;
-  cv::resize(rgb, resized, cv::Size(w, h), 0, 0,
-             resize == InputResize::Area ? cv::INTER_AREA : cv::INTER_LINEAR);
-  std::vector<float> planar(size_t(3) * w * h);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const cv::Vec3b p = resized.at<cv::Vec3b>(y, x);
-      for (int c = 0; c < 3; ++c) planar[(size_t(c) * h + y) * w + x] = p[c] / 255.0f;
-    }
-  return planar;
+  return kernels::ImageU8View{image.data, image.cols, image.rows, image.step[0],
+                              image.channels() == 1 ? kernels::PixelOrder::Grey
+                                                    : kernels::PixelOrder::Bgr};
 }
 
 cv::Mat postProcessDisparity(const cv::Mat& d0, const cv::Mat& d1_mirrored) {
@@ -54,13 +43,13 @@ NetworkDepthPredictor::NetworkDepthPredictor(std::unique_ptr<DisparityNetwork> n
 std::string NetworkDepthPredictor::describe() const {
   return network_->describe() + ", input " + std::to_string(network_->inputWidth()) + "x" +
          std::to_string(network_->inputHeight()) +
-         (options_.resize == InputResize::Area ? " (area resize)" : " (bilinear resize)") +
+         (options_.resize == kernels::ResizeFilter::Area ? " (area resize)" : " (bilinear resize)") +
          (options_.flip ? ", flip post-processing" : "");
 }
 
 cv::Mat NetworkDepthPredictor::runOnce(const cv::Mat& image) {
   const int w = network_->inputWidth(), h = network_->inputHeight();
-  std::vector<float> disp = network_->disparity(prepareNetworkInput(image, w, h, options_.resize));
+  std::vector<float> disp = network_->disparityFromImage(imageView(image), options_.resize);
   if (disp.size() != size_t(w) * h)
     throw std::runtime_error("depth network returned " + std::to_string(disp.size()) +
                              " disparities for a " + std::to_string(w) + "x" +

@@ -5,8 +5,9 @@
 namespace cnnsvo::depth {
 
 namespace {
-std::uint32_t executedOpCount(const NetworkGraph& graph) {
-  return std::uint32_t(executedOps(graph).size());
+// Every executed op plus the input preparation.
+std::uint32_t dispatchesNeeded(const NetworkGraph& graph) {
+  return std::uint32_t(executedOps(graph).size()) + 1;
 }
 
 // Validation runs before the member initializers that touch the device, so a bad file costs
@@ -26,10 +27,10 @@ VulkanDisparityNetwork::VulkanDisparityNetwork(const gpu::Context& context, Netw
       placement_(placeTensors(graph_)),
       allocator_(context),
       ops_(context),
-      sequence_(context, executedOpCount(graph_)) {
+      sequence_(context, dispatchesNeeded(graph_)) {
   uploadWeights(weights);
   allocateTensors();
-  record();
+  record(std::nullopt);
 }
 
 std::string VulkanDisparityNetwork::describe() const {
@@ -84,9 +85,15 @@ gpu::Buffer VulkanDisparityNetwork::channelRange(int id, int channel, int channe
   return b;
 }
 
-void VulkanDisparityNetwork::record() {
+void VulkanDisparityNetwork::record(const std::optional<ImageLayout>& image) {
   sequence_.begin();
   flops_.clear();
+  if (image) {
+    ops_.prepareInput(sequence_, image_bytes_, image->width, image->height, image->stride,
+                      image->order, image->filter, slice(graph_.input), "prepare_input");
+    flops_.push_back(0.0);
+  }
+  recorded_image_ = image;
   for (size_t i = 0; i < graph_.ops.size(); ++i) recordOp(graph_.ops[i], i);
   sequence_.end();
 }
@@ -118,8 +125,30 @@ std::vector<float> VulkanDisparityNetwork::disparity(const std::vector<float>& r
     throw std::invalid_argument("VulkanDisparityNetwork: input has " + std::to_string(rgb.size()) +
                                 " values, expected 3 x " + std::to_string(in.height) + " x " +
                                 std::to_string(in.width));
+  if (recorded_image_) record(std::nullopt);
   allocator_.upload(storage_[size_t(graph_.input)], rgb);
   sequence_.submit();
+  return downloadDisparity();
+}
+
+std::vector<float> VulkanDisparityNetwork::disparityFromImage(const kernels::ImageU8View& image,
+                                                              kernels::ResizeFilter filter) {
+  kernels::validateImage(image);
+  const std::size_t bytes = (std::size_t(image.height) - 1) * image.stride +
+                            std::size_t(image.width) * std::size_t(image.channels());
+  const ImageLayout layout{image.width, image.height, image.stride, image.order, filter};
+  if (recorded_image_ != layout) {
+    // The bump allocator frees nothing before destruction: grow only (a camera keeps its size).
+    if (image_bytes_.size < bytes)
+      image_bytes_ = allocator_.allocate(bytes, gpu::MemoryKind::HostVisible);
+    record(layout);
+  }
+  allocator_.upload(image_bytes_, image.data, bytes);
+  sequence_.submit();
+  return downloadDisparity();
+}
+
+std::vector<float> VulkanDisparityNetwork::downloadDisparity() const {
   const gpu::Buffer disp1_channel0 = channelRange(graph_.disp1, 0, 1);
   std::vector<float> disp(disp1_channel0.floats());
   allocator_.download(disp1_channel0, disp.data(), disp.size() * sizeof(float));

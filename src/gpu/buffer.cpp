@@ -82,7 +82,22 @@ void BufferAllocator::destroyBlock(Block& b) {
   b = Block{};
 }
 
+// The largest heap of the device: a block beyond it can never be allocated, and asking the
+// driver for one is at best an error and at worst (some drivers, validation) undefined.
+VkDeviceSize largestHeap(const Context& ctx) {
+  VkDeviceSize most = 0;
+  const auto& mp = ctx.memoryProperties();
+  for (std::uint32_t i = 0; i < mp.memoryHeapCount; ++i)
+    most = std::max(most, mp.memoryHeaps[i].size);
+  return most;
+}
+
 BufferAllocator::Block BufferAllocator::createBlock(VkDeviceSize size, MemoryKind kind) {
+  if (size > largestHeap(ctx_))
+    throw OutOfMemoryError("allocating a " + std::to_string(size >> 20) + " MiB block: the device's "
+                           "largest memory heap has " + std::to_string(largestHeap(ctx_) >> 20) +
+                           " MiB",
+                           VK_ERROR_OUT_OF_DEVICE_MEMORY);
   Block b;
   b.kind = kind;
   b.size = size;

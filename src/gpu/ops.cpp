@@ -159,4 +159,42 @@ void Operations::upsampleNearest2x(CommandSequence& seq, const TensorSlice& in,
                in.count(), 1, std::move(name));
 }
 
+void Operations::prepareInput(CommandSequence& seq, const Buffer& image_bytes, int width,
+                              int height, std::size_t stride, kernels::PixelOrder order,
+                              kernels::ResizeFilter filter, const TensorSlice& out,
+                              std::string name) {
+  const std::string op = "input preparation " + name;
+  // The shader reads the bytes through the same view the twin takes; a null data pointer only
+  // stands for "somewhere in the buffer" here.
+  static const std::uint8_t kAny = 0;
+  kernels::validateImage(kernels::ImageU8View{&kAny, width, height, stride, order});
+  validateSlice(out, op, "output");
+  if (out.count() != 3)
+    throw std::invalid_argument(op + ": output is " + shapeOf(out) + ", expected 3 channels");
+  const std::size_t channels = order == kernels::PixelOrder::Grey ? 1 : 3;
+  const std::size_t need = (static_cast<std::size_t>(height) - 1) * stride +
+                           static_cast<std::size_t>(width) * channels;
+  if (!image_bytes || image_bytes.size < need)
+    throw std::invalid_argument(op + ": image buffer has " + std::to_string(image_bytes.size) +
+                                " bytes, a " + std::to_string(width) + "x" +
+                                std::to_string(height) + " image needs " + std::to_string(need));
+  constexpr int kMaxTaps = 64;  // kMaxTaps in input_prep.comp
+  if (kernels::resizeTaps(width, static_cast<int>(out.width), filter) > kMaxTaps ||
+      kernels::resizeTaps(height, static_cast<int>(out.height), filter) > kMaxTaps)
+    throw std::invalid_argument(op + ": shrinking " + std::to_string(width) + "x" +
+                                std::to_string(height) + " to " + std::to_string(out.width) + "x" +
+                                std::to_string(out.height) + " needs more than 64 taps per axis");
+  const ComputePipeline& pipe =
+      cache_.get(PipelineDesc{"input_prep", 2, 9 * sizeof(std::int32_t), {local_size_}});
+  const std::array<std::int32_t, 9> push{
+      width, height, static_cast<std::int32_t>(stride), static_cast<std::int32_t>(order),
+      static_cast<std::int32_t>(out.width), static_cast<std::int32_t>(out.height),
+      static_cast<std::int32_t>(out.channel_offset), static_cast<std::int32_t>(out.channels_total),
+      static_cast<std::int32_t>(filter)};
+  const std::array<Binding, 2> bindings{Binding{image_bytes, Access::Read},
+                                        Binding{out.buffer, Access::Write}};
+  seq.dispatch(pipe, bindings, push.data(), sizeof(push),
+               ceilDiv(out.width * out.height, local_size_), 1, 1, std::move(name));
+}
+
 }  // namespace cnnsvo::gpu

@@ -13,17 +13,16 @@
 
 namespace cnnsvo::depth {
 
-enum class InputResize { Bilinear, Area };
-
 struct NetworkPredictorOptions {
-  InputResize resize = InputResize::Bilinear;
+  kernels::ResizeFilter resize = kernels::ResizeFilter::Bilinear;
   bool flip = false;  // monodepth's post_process_disparity: also run the mirrored image
   TrainingCamera trained;
   DepthClamp clamp;
 };
 
-// 8-bit grey or BGR (OpenCV's colour order) image -> planar RGB float in [0, 1] at w x h.
-std::vector<float> prepareNetworkInput(const cv::Mat& image, int w, int h, InputResize resize);
+// An 8-bit grey or BGR (OpenCV's colour order) image as the network's input preparation reads
+// it (kernels/input_prep.hpp). InputError for any other type.
+kernels::ImageU8View imageView(const cv::Mat& image);
 
 // monodepth's post_process_disparity: d0 from the image, d1_mirrored from the mirrored image
 // (as the network returned it, i.e. still mirrored); blends the two with ramps over the outer

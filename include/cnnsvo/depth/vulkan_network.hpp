@@ -8,6 +8,7 @@
 // Each run only uploads the input, re-submits that recording and downloads disp1 channel 0.
 // Vulkan + standard library only (network core): cnnsvo-bench-depth links nothing else.
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,10 @@ class VulkanDisparityNetwork : public DisparityNetwork {
   int inputHeight() const override;
   // Upload, one submission of the recorded network, download of disp1 channel 0.
   std::vector<float> disparity(const std::vector<float>& rgb) override;
+  // Uploads the 8-bit image as it is and runs input_prep.comp as the first dispatch of the
+  // recording (re-recorded only when the image's size, layout or the filter change).
+  std::vector<float> disparityFromImage(const kernels::ImageU8View& image,
+                                        kernels::ResizeFilter filter) override;
 
   // Per dispatch of the last run (ms from timestamps; empty when the queue has none), in
   // recording order, with each op's flops.
@@ -52,7 +57,17 @@ class VulkanDisparityNetwork : public DisparityNetwork {
  private:
   void uploadWeights(const NetworkWeights& weights);
   void allocateTensors();
-  void record();
+  // The source image layout a recording prepares its input from; none: the input tensor is
+  // uploaded as floats.
+  struct ImageLayout {
+    int width = 0, height = 0;
+    std::size_t stride = 0;
+    kernels::PixelOrder order = kernels::PixelOrder::Grey;
+    kernels::ResizeFilter filter = kernels::ResizeFilter::Bilinear;
+    bool operator==(const ImageLayout&) const = default;
+  };
+  void record(const std::optional<ImageLayout>& image);
+  std::vector<float> downloadDisparity() const;
   void recordOp(const Op& op, std::size_t index);
   gpu::TensorSlice slice(int id) const;
   gpu::Buffer channelRange(int id, int channel, int channels) const;
@@ -66,6 +81,8 @@ class VulkanDisparityNetwork : public DisparityNetwork {
   std::vector<gpu::ConvLayer> layers_;  // indexed by op; default for non-convs
   std::vector<gpu::Buffer> storage_;    // indexed by tensor id; unset unless a storage
   std::vector<double> flops_;           // per recorded dispatch
+  gpu::Buffer image_bytes_;             // host-visible upload of the 8-bit camera image
+  std::optional<ImageLayout> recorded_image_;  // what the current recording prepares from
 };
 
 }  // namespace cnnsvo::depth

@@ -14,6 +14,7 @@
 #include "cnnsvo/gpu/command.hpp"
 #include "cnnsvo/gpu/pipeline.hpp"
 #include "kernels/conv2d.hpp"
+#include "kernels/input_prep.hpp"
 
 namespace cnnsvo::gpu {
 
@@ -57,6 +58,12 @@ class Operations {
                     std::string name);
   void upsampleNearest2x(CommandSequence& seq, const TensorSlice& in, const TensorSlice& out,
                          std::string name);
+  // out (3 channels) = kernels::prepareInput of the 8-bit image held in `image_bytes` (rows of
+  // `stride` bytes from the buffer's first byte, see kernels/input_prep.hpp). A shrink whose
+  // area box needs more than the shader's 64 taps per axis is rejected.
+  void prepareInput(CommandSequence& seq, const Buffer& image_bytes, int width, int height,
+                    std::size_t stride, kernels::PixelOrder order, kernels::ResizeFilter filter,
+                    const TensorSlice& out, std::string name);
 
   PipelineCache& pipelines() { return cache_; }
   std::uint32_t localSize() const { return local_size_; }
