@@ -16,3 +16,7 @@ target_link_libraries(cnnsvo-depth PRIVATE cnnsvo_depth cnnsvo_depth_vulkan cnns
 add_executable(cnnsvo-bench-depth cnnsvo_bench_depth.cpp)
 target_link_libraries(cnnsvo-bench-depth PRIVATE cnnsvo_depth_vulkan CLI11::CLI11)
 target_link_options(cnnsvo-bench-depth PRIVATE -static-libstdc++ -static-libgcc)
+
+add_executable(cnnsvo-bench-tracking cnnsvo_bench_tracking.cpp)
+target_link_libraries(cnnsvo-bench-tracking PRIVATE cnnsvo_tracking cnnsvo_synth CLI11::CLI11
+                      nlohmann_json::nlohmann_json)

@@ -10,13 +10,19 @@ cnnsvo_module(image
   DEPS cnnsvo_geometry ${OpenCV_LIBS})
 
 cnnsvo_module(map
-  SOURCES map/frame.cpp
+  SOURCES map/frame.cpp map/point.cpp map/map.cpp
   DEPS cnnsvo_image cnnsvo_geometry)
+
+cnnsvo_module(config
+  SOURCES config/vo_parameters.cpp
+  DEPS cnnsvo_error yaml-cpp)
 
 cnnsvo_module(tracking
   SOURCES tracking/sparse_image_alignment.cpp tracking/feature_alignment.cpp
           tracking/affine_warp.cpp tracking/pose_optimizer.cpp tracking/keyframe_selection.cpp
-  DEPS cnnsvo_map)
+          tracking/matcher.cpp tracking/reprojector.cpp tracking/structure_optimizer.cpp
+          tracking/tracking_quality.cpp tracking/frame_handler.cpp tracking/tracking_only.cpp
+  DEPS cnnsvo_map cnnsvo_config)
 
 cnnsvo_module(io
   SOURCES io/text_table.cpp io/camera_files.cpp io/trajectory_io.cpp io/image_loading.cpp

@@ -3,18 +3,16 @@
 // point.h). A Frame owns its image pyramid and features; points are shared between the
 // frames that observe them.
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "cnnsvo/geometry/pinhole_camera.hpp"
 #include "cnnsvo/geometry/se3.hpp"
 #include "cnnsvo/image/image_pyramid.hpp"
+#include "cnnsvo/map/point.hpp"
 
 namespace cnnsvo::map {
 
-struct MapPoint {
-  int id = 0;
-  geometry::Vec3 position_world = geometry::Vec3::Zero();
-};
 
 enum class FeatureType { Corner, Edgelet };
 
@@ -55,6 +53,20 @@ class Frame {
   bool isKeyframe() const { return is_keyframe_; }
   void setKeyframe(bool k) { is_keyframe_ = k; }
 
+  // Up to five features with points that span the image (the one closest to the centre and
+  // the outermost one of each quadrant, SVO's key points): a keyframe overlaps a view when one
+  // of them is visible in it. Computed by updateKeyPoints() (when the frame becomes a keyframe).
+  void updateKeyPoints();
+  const std::vector<int>& keyPoints() const { return key_points_; }
+
+  // Features with a point that is not deleted.
+  int pointCount() const;
+  // Median and minimum z of those points in this camera (SVO getSceneDepth); nullopt without.
+  struct SceneDepth {
+    double median = 0, min = 0;
+  };
+  std::optional<SceneDepth> sceneDepth() const;
+
  private:
   int id_;
   double timestamp_;
@@ -62,6 +74,7 @@ class Frame {
   image::ImagePyramid pyramid_;
   geometry::SE3 T_cam_world_;
   std::vector<Feature> features_;
+  std::vector<int> key_points_;
   bool is_keyframe_ = false;
 };
 

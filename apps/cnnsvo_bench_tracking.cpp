@@ -1,0 +1,170 @@
+// cnnsvo-bench-tracking: the tracking front end alone (tracking-only mode: keyframe points from
+// exact depth) on a synthetic drive rendered in memory. Prints the per-frame error, keyframe
+// count and time per frame (median over frames of each run, median over runs), as a table and,
+// with --json, one JSON object on stdout.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "progress_bar.hpp"
+#include "cnnsvo/config/vo_parameters.hpp"
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/synth/parametric_path.hpp"
+#include "cnnsvo/synth/synthetic_drive.hpp"
+#include "cnnsvo/tracking/tracking_only.hpp"
+
+using namespace cnnsvo;
+
+namespace {
+
+struct Options {
+  int frames = 100, runs = 1, first = 0;
+  std::string size = "1241x376", path = "curves", trajectory, params = "cnnsvo", config, faults;
+  std::uint32_t seed = 1;
+  double speed = 10.0;
+  bool json = false;
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+synth::DriveOptions driveOptions(const Options& o) {
+  synth::DriveOptions d;
+  const cv::Size size = synth::parseImageSize(o.size);
+  d.camera = synth::kittiLikeCamera(size.width, size.height);
+  if (!o.trajectory.empty()) {
+    d.poses = synth::trajectorySlice(o.trajectory, o.first, o.frames);
+  } else {
+    synth::PathOptions p;
+    p.kind = synth::parsePathKind(o.path);
+    p.frames = o.frames;
+    p.speed_mps = o.speed;
+    d.poses = synth::makeParametricPath(p);
+  }
+  d.seed = o.seed;
+  d.formation.faults = synth::parseFaultSpec(o.faults);
+  return d;
+}
+
+int run(const Options& o) {
+  config::VoParameters params = config::namedParameters(o.params);
+  if (!o.config.empty()) {
+    std::vector<std::string> warnings;
+    params = config::loadVoParameters(o.config, params, warnings);
+    for (const auto& w : warnings) std::cerr << "cnnsvo-bench-tracking: warning: " << w << "\n";
+  }
+  if (o.runs < 1) throw InputError("--runs", std::to_string(o.runs), "at least 1");
+  const synth::SyntheticDrive drive(driveOptions(o));
+  const auto camera = std::make_shared<geometry::PinholeCamera>(drive.options().camera);
+
+  // Rendering is not what is measured: every frame is rendered once, before the runs.
+  std::vector<synth::DriveFrame> frames(drive.size());
+  apps::ProgressBar render_bar("rendering", frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    frames[i] = drive.render(int(i));
+    render_bar.update(i + 1);
+  }
+  tracking::SequenceAccess sequence;
+  sequence.count = int(frames.size());
+  sequence.read = [&](int i, cv::Mat& image, cv::Mat& depth, geometry::SE3& T) {
+    image = frames[size_t(i)].image;
+    depth = frames[size_t(i)].depth;
+    T = drive.options().poses[size_t(i)];
+  };
+
+  std::vector<double> run_medians;
+  tracking::TrackingRun last;
+  for (int r = 0; r < o.runs; ++r) {
+    apps::ProgressBar bar("tracking run " + std::to_string(r + 1), frames.size());
+    size_t done = 0;
+    last = tracking::runTrackingOnly(camera, params, sequence,
+                                     [&](const tracking::TrackedFrame&) { bar.update(++done); });
+    std::vector<double> ms;
+    for (const auto& f : last.frames) ms.push_back(f.ms);
+    run_medians.push_back(median(ms));
+  }
+
+  std::vector<double> errors;
+  for (const auto& f : last.frames)
+    if (f.report.result != tracking::FrameResult::Failure) errors.push_back(f.translation_error_m);
+  const double final_error = last.frames.empty() ? 0 : last.frames.back().translation_error_m;
+  FILE* out = o.json ? stderr : stdout;
+  std::fprintf(out, "cnnsvo-bench-tracking: %d frames %s, parameters %s%s%s\n", sequence.count,
+               o.size.c_str(), o.params.c_str(), o.config.empty() ? "" : " + ", o.config.c_str());
+  std::fprintf(out, "%-6s %-13s %-9s %7s %7s %9s %9s %8s\n", "frame", "stage", "result", "sparse",
+               "matches", "err [mm]", "rot [deg]", "ms");
+  for (const auto& f : last.frames)
+    std::fprintf(out, "%-6d %-13s %-9s %7d %7d %9.1f %9.3f %8.1f%s%s\n", f.report.frame_id,
+                 tracking::stageName(f.report.stage), tracking::resultName(f.report.result),
+                 f.report.sparse_alignment_features, f.report.reprojected_matches,
+                 f.translation_error_m * 1000, f.rotation_error_deg, f.ms,
+                 f.report.failure.empty() ? "" : "  ", f.report.failure.c_str());
+  std::fprintf(out,
+               "path %.1f m, keyframes %d (%.0f %%), failures %d, translation error median "
+               "%.1f mm, max %.1f mm, final %.1f mm (%.2f %% of the path)\n",
+               last.path_length_m, last.keyframes, 100.0 * last.keyframes / std::max(1, sequence.count),
+               last.failures, median(errors) * 1000, last.max_translation_error_m * 1000,
+               final_error * 1000, last.path_length_m > 0 ? 100 * final_error / last.path_length_m : 0.0);
+  std::fprintf(out, "tracking time per frame: median %.1f ms (median over %d run%s)\n",
+               median(run_medians), o.runs, o.runs == 1 ? "" : "s");
+  if (o.json) {
+    nlohmann::json frames_json = nlohmann::json::array();
+    for (const auto& f : last.frames)
+      frames_json.push_back({{"frame", f.report.frame_id},
+                             {"stage", tracking::stageName(f.report.stage)},
+                             {"result", tracking::resultName(f.report.result)},
+                             {"matches", f.report.reprojected_matches},
+                             {"translation_error_m", f.translation_error_m},
+                             {"rotation_error_deg", f.rotation_error_deg},
+                             {"ms", f.ms}});
+    std::cout << nlohmann::json{{"frames", sequence.count},
+                                {"size", o.size},
+                                {"parameters", o.params},
+                                {"keyframes", last.keyframes},
+                                {"failures", last.failures},
+                                {"path_length_m", last.path_length_m},
+                                {"median_translation_error_m", median(errors)},
+                                {"max_translation_error_m", last.max_translation_error_m},
+                                {"final_translation_error_m", final_error},
+                                {"median_ms_per_frame", median(run_medians)},
+                                {"runs", o.runs},
+                                {"per_frame", frames_json}}
+                     .dump()
+              << std::endl;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Time and judge the tracking front end alone on a synthetic drive"};
+  Options o;
+  app.add_option("--frames", o.frames, "frames of the drive")->capture_default_str();
+  app.add_option("--size", o.size, "image WIDTHxHEIGHT (KITTI-like camera, fx 718.856)")
+      ->capture_default_str();
+  app.add_option("--path", o.path, "parametric path: straight, curves or stop-and-go")
+      ->capture_default_str();
+  app.add_option("--speed", o.speed, "cruising speed of the parametric path [m/s]")
+      ->capture_default_str();
+  app.add_option("--trajectory", o.trajectory, "KITTI poses file to drive along (instead of --path)");
+  app.add_option("--first", o.first, "first frame taken from --trajectory");
+  app.add_option("--params", o.params, "parameter set: cnnsvo or svo")->capture_default_str();
+  app.add_option("--config", o.config, "YAML file of parameters (vo_kitti.yaml names)");
+  app.add_option("--faults", o.faults, "exposure faults, e.g. blank:40-45,overexpose:46-48");
+  app.add_option("--seed", o.seed, "scene and noise seed")->capture_default_str();
+  app.add_option("--runs", o.runs, "timed runs (the median is reported)")->capture_default_str();
+  app.add_flag("--json", o.json, "one JSON object on stdout, the table on stderr");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return run(o);
+  } catch (const std::exception& e) {
+    std::cerr << "cnnsvo-bench-tracking: " << e.what() << "\n";
+    return 2;
+  }
+}

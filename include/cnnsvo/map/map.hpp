@@ -1,0 +1,48 @@
+#pragma once
+// The map: keyframes (each with its features and their points) and the candidate points
+// (converged seeds not yet observed by a keyframe) (rpg_svo map.h). Single-threaded here; the
+// system issue puts it behind the mapping thread's lock.
+#include <memory>
+#include <vector>
+
+#include "cnnsvo/map/frame.hpp"
+
+namespace cnnsvo::map {
+
+class Map {
+ public:
+  // Adds a keyframe: marks it, computes its key points and makes its features observations of
+  // their points.
+  void addKeyframe(std::shared_ptr<Frame> keyframe);
+  // Removes a keyframe and its observations; points left with fewer than two observations
+  // (and not candidates) are deleted (SVO removePtFrameRef).
+  void removeKeyframe(const Frame* keyframe);
+  // Removes the keyframe farthest from `position_world` (SVO's map size limit).
+  void removeFarthestKeyframe(const geometry::Vec3& position_world);
+
+  const std::vector<std::shared_ptr<Frame>>& keyframes() const { return keyframes_; }
+  std::size_t size() const { return keyframes_.size(); }
+  bool empty() const { return keyframes_.empty(); }
+
+  // Keyframes with a key point in front of `frame` and inside its image, closest (camera
+  // centre distance) first, at most `max_keyframes`.
+  std::vector<std::shared_ptr<Frame>> overlappingKeyframes(const Frame& frame,
+                                                           int max_keyframes) const;
+  // The closest overlapping keyframe other than `frame` itself; null when none overlaps.
+  std::shared_ptr<Frame> closestKeyframe(const Frame& frame) const;
+
+  std::vector<std::shared_ptr<MapPoint>>& candidates() { return candidates_; }
+  // Removes deleted candidates.
+  void pruneCandidates();
+
+  int newPointId() { return next_point_id_++; }
+  // Points of all keyframes (each once), for output.
+  std::vector<std::shared_ptr<MapPoint>> points() const;
+
+ private:
+  std::vector<std::shared_ptr<Frame>> keyframes_;
+  std::vector<std::shared_ptr<MapPoint>> candidates_;
+  int next_point_id_ = 0;
+};
+
+}  // namespace cnnsvo::map

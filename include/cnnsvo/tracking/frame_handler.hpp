@@ -1,0 +1,124 @@
+#pragma once
+// The tracking front end for one camera (rpg_svo FrameHandlerMono with CNN-SVO's changes,
+// reference sections 1.6, 1.7, 1.9 and 2.14): every image goes through the stage it is in.
+//
+//   FirstFrame    features of the first image get 3-D points from its depth prior (the
+//                 CNN-SVO initialisation); it becomes keyframe 1 with pose identity (world =
+//                 first camera).
+//   SecondFrame   each next image is aligned to keyframe 1 by sparse image alignment; once at
+//                 least init_min_tracked points stay in view and their median displacement is
+//                 init_min_disparity px, the map points are matched into it and it becomes
+//                 keyframe 2.
+//   Default       prior (constant velocity or last pose) -> sparse image alignment against the
+//                 last frame -> map reprojection with feature alignment -> pose optimisation
+//                 -> structure optimisation -> tracking quality -> keyframe decision.
+//   Relocalizing  after a failure: the pose is extrapolated with constant velocity; SVO's
+//                 relocalisation (align the closest keyframe, then track) is tried, then
+//                 CNN-SVO's recovery (the last frame gets new points from its depth prior and
+//                 becomes a keyframe, then the frame is tracked against it).
+//
+// Points of new keyframes come either from the mapping side (the depth filter, issue 6, through
+// the keyframe callback) or, in tracking-only mode, from the depth source directly, so tracking
+// can be judged alone with exact depth.
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "cnnsvo/config/vo_parameters.hpp"
+#include "cnnsvo/map/map.hpp"
+#include "cnnsvo/tracking/motion_model.hpp"
+#include "cnnsvo/tracking/reprojector.hpp"
+#include "cnnsvo/tracking/sparse_image_alignment.hpp"
+
+namespace cnnsvo::tracking {
+
+enum class Stage { FirstFrame, SecondFrame, Default, Relocalizing };
+const char* stageName(Stage s);
+
+enum class FrameResult {
+  Keyframe,    // tracked and made a keyframe
+  NoKeyframe,  // tracked (or, in the first stages, waiting for enough points or motion)
+  Failure,     // not tracked: the pose is the constant-velocity extrapolation
+};
+const char* resultName(FrameResult r);
+
+struct FrameReport {
+  int frame_id = 0;
+  Stage stage = Stage::FirstFrame;  // the stage the frame was processed in
+  FrameResult result = FrameResult::Failure;
+  geometry::SE3 T_world_cam;
+  int sparse_alignment_features = 0;
+  int reprojected_matches = 0;      // after pose optimisation removed the outliers
+  int outliers = 0;
+  int new_points = 0;               // points created from the depth prior
+  bool relocalized = false;         // recovered from Relocalizing in this frame
+  std::string failure;              // why, when result == Failure
+};
+
+// The depth prior of a frame: CV_32FC1 z-depth [m] of the camera's size (non-finite or <= 0:
+// unknown), or an empty Mat when there is none for this frame.
+using DepthSource = std::function<cv::Mat(const map::Frame& frame)>;
+
+struct FrameHandlerOptions {
+  config::VoParameters parameters;
+  // New keyframes get points from the depth source (features in free cells), instead of from
+  // the depth filter: tracking judged alone.
+  bool tracking_only = false;
+  int first_frame_min_features = 100;  // SVO / CNN-SVO: at least 100 features with points
+  int detector_max_features = 200;     // new features per detection (max_fts caps matches)
+  int relocalization_min_tracked = 30; // SVO: sparse alignment must keep more than 30
+  int pose_min_observations = 20;      // pose optimisation must keep at least 20
+};
+
+class FrameHandler {
+ public:
+  FrameHandler(std::shared_ptr<const geometry::PinholeCamera> camera, FrameHandlerOptions options,
+               DepthSource depth);
+
+  // Processes the next image (CV_8UC1 of the camera's size).
+  FrameReport addImage(const cv::Mat& image, double timestamp);
+
+  Stage stage() const { return stage_; }
+  const map::Map& map() const { return map_; }
+  map::Map& map() { return map_; }
+  std::shared_ptr<const map::Frame> lastFrame() const { return last_frame_; }
+  const FrameHandlerOptions& options() const { return options_; }
+
+  // Called with every new keyframe after it joined the map (the mapping side seeds it).
+  std::function<void(const std::shared_ptr<map::Frame>&)> on_keyframe;
+
+ private:
+  FrameReport processFirstFrame(const std::shared_ptr<map::Frame>& frame);
+  FrameReport processSecondFrame(const std::shared_ptr<map::Frame>& frame);
+  FrameReport processFrame(const std::shared_ptr<map::Frame>& frame);
+  FrameReport relocalize(const std::shared_ptr<map::Frame>& frame);
+  // The common tracking steps after the pose prior: optional sparse alignment against `ref`,
+  // reprojection, pose and structure optimisation, quality and the keyframe decision.
+  // `keyframe`: force the decision (initialisation) instead of the keyframe selection.
+  FrameReport track(const std::shared_ptr<map::Frame>& frame, const geometry::SE3& T_prior,
+                    const map::Frame* alignment_ref, std::optional<bool> keyframe = {});
+  void makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameReport& report);
+  // Features in the free cells of `frame` with points from its depth prior; returns how many.
+  int addPointsFromDepth(map::Frame& frame);
+  int removeOutliersAfterPoseOptimization(map::Frame& frame, FrameReport& report);
+  bool needKeyframe(const map::Frame& frame, int matches) const;
+
+  std::shared_ptr<const geometry::PinholeCamera> camera_;
+  FrameHandlerOptions options_;
+  DepthSource depth_;
+  map::Map map_;
+  Reprojector reprojector_;
+  SparseImageAligner aligner_, relocalization_aligner_;
+  ConstantVelocityModel motion_;
+  Stage stage_ = Stage::FirstFrame;
+  std::shared_ptr<map::Frame> last_frame_;
+  std::shared_ptr<map::Frame> first_keyframe_;
+  int last_matches_ = 0;
+  bool use_sparse_alignment_ = true;
+  int next_frame_id_ = 0;
+};
+
+}  // namespace cnnsvo::tracking

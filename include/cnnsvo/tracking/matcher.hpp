@@ -1,0 +1,29 @@
+#pragma once
+// Direct matching of a map point in a new frame (rpg_svo Matcher::findMatchDirect, reference
+// section 2.7): take the keyframe observation with the closest viewing direction, warp its
+// patch into the new view (affine warp at the point's depth), pick the pyramid level where the
+// warped patch has its reference size, and refine the projected position with align2D
+// (corners) or align1D along the warped gradient (edgelets).
+#include "cnnsvo/map/frame.hpp"
+#include "cnnsvo/tracking/feature_alignment.hpp"
+
+namespace cnnsvo::tracking {
+
+struct MatchResult {
+  geometry::Vec2 px;  // level-0 pixel in the current frame
+  int level = 0;      // search level the alignment ran on
+};
+
+struct MatcherOptions {
+  int max_search_level = 3;  // n_pyr_levels - 1
+  AlignmentOptions alignment;
+};
+
+// `px_predicted`: the point projected with the current pose estimate (level-0 pixel). Empty
+// when the point has no usable observation, its patch leaves the reference or the current
+// image, or the alignment does not converge.
+std::optional<MatchResult> findMatchDirect(const map::MapPoint& point, const map::Frame& cur,
+                                           const geometry::Vec2& px_predicted,
+                                           const MatcherOptions& options = {});
+
+}  // namespace cnnsvo::tracking

@@ -1,0 +1,164 @@
+#include "cnnsvo/config/vo_parameters.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <functional>
+#include <map>
+#include <set>
+
+#include "cnnsvo/error.hpp"
+
+namespace cnnsvo::config {
+
+namespace {
+
+// One setter per YAML key, reading the node as the field's type.
+using Setter = std::function<void(VoParameters&, const YAML::Node&)>;
+
+template <typename T>
+Setter field(T VoParameters::*member) {
+  return [member](VoParameters& p, const YAML::Node& n) { p.*member = n.as<T>(); };
+}
+
+const std::map<std::string, Setter>& setters() {
+  static const std::map<std::string, Setter> s = {
+      {"grid_size", field(&VoParameters::grid_size)},
+      {"n_pyr_levels", field(&VoParameters::n_pyr_levels)},
+      {"fast_threshold", field(&VoParameters::fast_threshold)},
+      {"triang_min_corner_score", field(&VoParameters::triang_min_corner_score)},
+      {"max_fts", field(&VoParameters::max_fts)},
+      {"klt_max_level", field(&VoParameters::klt_max_level)},
+      {"klt_min_level", field(&VoParameters::klt_min_level)},
+      {"sparse_img_align_iter", field(&VoParameters::sparse_img_align_iter)},
+      {"reproj_max_n_kfs", field(&VoParameters::reproj_max_n_kfs)},
+      {"reproj_thresh", field(&VoParameters::reproj_thresh)},
+      {"subpix_n_iter", field(&VoParameters::subpix_n_iter)},
+      {"poseoptim_thresh", field(&VoParameters::poseoptim_thresh)},
+      {"poseoptim_num_iter", field(&VoParameters::poseoptim_num_iter)},
+      {"structureoptim_max_pts", field(&VoParameters::structureoptim_max_pts)},
+      {"structureoptim_num_iter", field(&VoParameters::structureoptim_num_iter)},
+      {"quality_min_fts", field(&VoParameters::quality_min_fts)},
+      {"quality_max_drop_fts", field(&VoParameters::quality_max_drop_fts)},
+      {"min_num_features_kf", field(&VoParameters::min_num_features_kf)},
+      {"kfselect_mindist", field(&VoParameters::kfselect_mindist)},
+      {"use_motion_model", field(&VoParameters::use_motion_model)},
+      {"max_n_kfs", field(&VoParameters::max_n_kfs)},
+      {"core_n_kfs", field(&VoParameters::core_n_kfs)},
+      {"core_n_kfs_df", field(&VoParameters::core_n_kfs_df)},
+      {"loba_num_iter", field(&VoParameters::loba_num_iter)},
+      {"loba_thresh", field(&VoParameters::loba_thresh)},
+      {"loba_robust_huber_width", field(&VoParameters::loba_robust_huber_width)},
+      {"init_min_disparity", field(&VoParameters::init_min_disparity)},
+      {"init_min_tracked", field(&VoParameters::init_min_tracked)},
+      {"seed_convergence_sigma2_thresh", field(&VoParameters::seed_convergence_sigma2_thresh)},
+      {"seed_max_n_kfs", field(&VoParameters::seed_max_n_kfs)},
+  };
+  return s;
+}
+
+// Keys of rpg_svo / CNN-SVO param files that configure the ROS node, not the odometry.
+const std::set<std::string>& ignoredKeys() {
+  static const std::set<std::string> s = {
+      "sequence_path", "image_folder", "depth_folder", "trace_dir", "trace_name",
+      "point_marker_scale", "camera_marker_scale", "frame_marker_scale", "cnn_model",
+      "use_imu", "img_imu_delay", "map_scale", "init_min_inliers", "triang_half_patch_size"};
+  return s;
+}
+
+}  // namespace
+
+VoParameters cnnSvoParameters() { return VoParameters{}; }
+
+VoParameters svoParameters() {
+  VoParameters p;
+  p.n_pyr_levels = 3;
+  p.triang_min_corner_score = 20;
+  p.max_fts = 120;
+  p.sparse_img_align_iter = 30;
+  p.reproj_max_n_kfs = 10;
+  p.structureoptim_num_iter = 5;
+  p.quality_max_drop_fts = 40;
+  p.min_num_features_kf = 0;
+  p.kfselect_mindist = 0.12;
+  p.use_motion_model = false;
+  p.max_n_kfs = 10;
+  p.core_n_kfs = 3;
+  p.loba_num_iter = 0;
+  p.init_min_disparity = 50;
+  p.init_min_tracked = 50;
+  p.seed_convergence_sigma2_thresh = 200;
+  return p;
+}
+
+VoParameters namedParameters(const std::string& name) {
+  if (name == "cnnsvo") return cnnSvoParameters();
+  if (name == "svo") return svoParameters();
+  throw InputError("parameter set", name, "cnnsvo or svo");
+}
+
+VoParameters loadVoParameters(const std::string& path, const VoParameters& base,
+                              std::vector<std::string>& warnings) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw InputError(path, "file", "a readable YAML file");
+  } catch (const YAML::Exception& e) {
+    throw InputError(path, "YAML", std::string("valid YAML (") + e.what() + ")");
+  }
+  if (!root.IsMap()) throw InputError(path, "top level", "a map of parameter names to values");
+  VoParameters p = base;
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    const auto it = setters().find(key);
+    if (it == setters().end()) {
+      warnings.push_back(path + ": " + key +
+                         (ignoredKeys().count(key) ? " is not used by cnnsvo (ignored)"
+                                                   : " is not a known parameter (ignored)"));
+      continue;
+    }
+    try {
+      it->second(p, kv.second);
+    } catch (const YAML::Exception&) {
+      throw InputError(path, key, "a value of the parameter's type, found '" +
+                                      YAML::Dump(kv.second) + "'");
+    }
+  }
+  validate(p, path);
+  return p;
+}
+
+void validate(const VoParameters& p, const std::string& source) {
+  const auto require = [&](bool ok, const char* key, const char* expected) {
+    if (!ok) throw InputError(source, key, expected);
+  };
+  require(p.grid_size >= 4, "grid_size", "at least 4 px");
+  require(p.n_pyr_levels >= 1 && p.n_pyr_levels <= 8, "n_pyr_levels", "1 to 8");
+  require(p.fast_threshold > 0, "fast_threshold", "positive");
+  require(p.max_fts > 0, "max_fts", "positive");
+  require(p.klt_min_level >= 0 && p.klt_max_level >= p.klt_min_level && p.klt_max_level <= 8,
+          "klt_max_level", "klt_min_level <= klt_max_level <= 8");
+  require(p.sparse_img_align_iter > 0, "sparse_img_align_iter", "positive");
+  require(p.reproj_max_n_kfs > 0, "reproj_max_n_kfs", "positive");
+  require(p.subpix_n_iter > 0, "subpix_n_iter", "positive");
+  require(p.poseoptim_thresh > 0, "poseoptim_thresh", "positive");
+  require(p.poseoptim_num_iter > 0, "poseoptim_num_iter", "positive");
+  require(p.structureoptim_max_pts >= 0, "structureoptim_max_pts", "0 or more");
+  require(p.structureoptim_num_iter >= 0, "structureoptim_num_iter", "0 or more");
+  require(p.quality_min_fts >= 0, "quality_min_fts", "0 or more");
+  require(p.quality_max_drop_fts >= 0, "quality_max_drop_fts", "0 or more");
+  require(p.min_num_features_kf >= 0, "min_num_features_kf", "0 or more");
+  require(p.kfselect_mindist > 0, "kfselect_mindist", "positive");
+  require(p.max_n_kfs == 0 || p.max_n_kfs > 2, "max_n_kfs", "0 (unlimited) or more than 2");
+  require(p.core_n_kfs > 0, "core_n_kfs", "positive");
+  require(p.core_n_kfs_df >= 0, "core_n_kfs_df", "0 or more");
+  require(p.loba_num_iter >= 0, "loba_num_iter", "0 or more");
+  require(p.loba_thresh > 0, "loba_thresh", "positive");
+  require(p.loba_robust_huber_width > 0, "loba_robust_huber_width", "positive");
+  require(p.init_min_disparity >= 0, "init_min_disparity", "0 or more");
+  require(p.init_min_tracked > 0, "init_min_tracked", "positive");
+  require(p.seed_convergence_sigma2_thresh > 0, "seed_convergence_sigma2_thresh", "positive");
+  require(p.seed_max_n_kfs > 0, "seed_max_n_kfs", "positive");
+}
+
+}  // namespace cnnsvo::config

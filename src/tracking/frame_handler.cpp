@@ -1,0 +1,347 @@
+#include "cnnsvo/tracking/frame_handler.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/image/feature_detection.hpp"
+#include "cnnsvo/tracking/keyframe_selection.hpp"
+#include "cnnsvo/tracking/pose_optimizer.hpp"
+#include "cnnsvo/tracking/structure_optimizer.hpp"
+#include "cnnsvo/tracking/tracking_quality.hpp"
+
+namespace cnnsvo::tracking {
+
+using geometry::SE3;
+
+const char* stageName(Stage s) {
+  switch (s) {
+    case Stage::FirstFrame: return "first frame";
+    case Stage::SecondFrame: return "second frame";
+    case Stage::Default: return "default";
+    case Stage::Relocalizing: return "relocalizing";
+  }
+  return "?";
+}
+
+const char* resultName(FrameResult r) {
+  switch (r) {
+    case FrameResult::Keyframe: return "keyframe";
+    case FrameResult::NoKeyframe: return "frame";
+    case FrameResult::Failure: return "failure";
+  }
+  return "?";
+}
+
+namespace {
+
+SparseAlignmentOptions alignmentOptions(const config::VoParameters& p, int iterations) {
+  SparseAlignmentOptions o;
+  o.max_level = p.klt_max_level;
+  o.min_level = p.klt_min_level;
+  o.max_iterations = iterations;
+  return o;
+}
+
+ReprojectorOptions reprojectorOptions(const config::VoParameters& p) {
+  ReprojectorOptions o;
+  o.cell_size = p.grid_size;
+  o.max_features = p.max_fts;
+  o.max_keyframes = p.reproj_max_n_kfs;
+  o.matcher.max_search_level = p.n_pyr_levels - 1;
+  o.matcher.alignment.max_iterations = p.subpix_n_iter;
+  return o;
+}
+
+image::DetectorOptions detectorOptions(const config::VoParameters& p, int max_features) {
+  image::DetectorOptions o;
+  o.cell_size = p.grid_size;
+  o.levels = p.n_pyr_levels;
+  o.fast_threshold = p.fast_threshold;
+  o.min_score = p.triang_min_corner_score;
+  o.max_features = max_features;
+  return o;
+}
+
+FrameReport failure(FrameReport r, std::string why) {
+  r.result = FrameResult::Failure;
+  r.failure = std::move(why);
+  return r;
+}
+
+}  // namespace
+
+FrameHandler::FrameHandler(std::shared_ptr<const geometry::PinholeCamera> camera,
+                           FrameHandlerOptions options, DepthSource depth)
+    : camera_(std::move(camera)),
+      options_(std::move(options)),
+      depth_(std::move(depth)),
+      reprojector_(camera_->width(), camera_->height(), reprojectorOptions(options_.parameters)),
+      aligner_(alignmentOptions(options_.parameters, options_.parameters.sparse_img_align_iter)),
+      // Initialisation and relocalisation align across larger baselines: SVO's 30 iterations.
+      relocalization_aligner_(alignmentOptions(options_.parameters, 30)) {
+  config::validate(options_.parameters, "VO parameters");
+}
+
+FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
+  const config::VoParameters& p = options_.parameters;
+  const int levels = std::max(p.n_pyr_levels, p.klt_max_level + 1);
+  auto frame = std::make_shared<map::Frame>(next_frame_id_++, timestamp, camera_, image, levels);
+  FrameReport report;
+  switch (stage_) {
+    case Stage::FirstFrame: report = processFirstFrame(frame); break;
+    case Stage::SecondFrame: report = processSecondFrame(frame); break;
+    case Stage::Default: report = processFrame(frame); break;
+    case Stage::Relocalizing: report = relocalize(frame); break;
+  }
+  if (report.result == FrameResult::Failure) frame->features().clear();  // nothing to align to
+  report.frame_id = frame->id();
+  report.T_world_cam = frame->T_world_cam();
+  motion_.update(frame->T_cam_world());
+  last_frame_ = frame;
+  return report;
+}
+
+FrameReport FrameHandler::processFirstFrame(const std::shared_ptr<map::Frame>& frame) {
+  FrameReport report;
+  report.stage = Stage::FirstFrame;
+  // World = this camera; a frame before it (blank, no depth) keeps the identity too.
+  frame->setPose(last_frame_ ? last_frame_->T_cam_world() : SE3());
+  const int n = addPointsFromDepth(*frame);
+  report.new_points = n;
+  if (n < options_.first_frame_min_features)
+    return failure(report, "first frame: " + std::to_string(n) + " features with depth, need " +
+                               std::to_string(options_.first_frame_min_features));
+  map_.addKeyframe(frame);
+  first_keyframe_ = frame;
+  stage_ = Stage::SecondFrame;
+  report.result = FrameResult::Keyframe;
+  if (on_keyframe) on_keyframe(frame);
+  return report;
+}
+
+FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& frame) {
+  const config::VoParameters& p = options_.parameters;
+  FrameReport report;
+  report.stage = Stage::SecondFrame;
+  const map::Frame& kf = *first_keyframe_;
+  // The motion since the first keyframe grows frame by frame: the constant-velocity prior
+  // keeps the alignment within its basin.
+  const SE3 T_prior = motion_.predict();
+  const auto aligned = relocalization_aligner_.align(kf, *frame, T_prior * kf.T_world_cam());
+  report.sparse_alignment_features = aligned.features_used;
+  frame->setPose(aligned.T_cur_ref * kf.T_cam_world());
+
+  // CNN-SVO's acceptance: points still in view with a 10 px margin, and their displacement.
+  std::vector<double> disparity;
+  for (const map::Feature& f : kf.features()) {
+    if (!f.point) continue;
+    const geometry::Vec3 c = frame->T_cam_world() * f.point->position_world;
+    if (c.z() <= 0) continue;
+    const geometry::Vec2 px = camera_->project(c);
+    if (camera_->isInFrame(px, 10)) disparity.push_back((px - f.px).norm());
+  }
+  if (int(disparity.size()) < p.init_min_tracked) {
+    // The first keyframe is out of reach: start again from this frame at its estimated pose
+    // (the world stays the first camera).
+    map_ = map::Map();
+    stage_ = Stage::FirstFrame;
+    last_frame_ = frame;  // processFirstFrame keeps the last pose: this frame's own
+    FrameReport restarted = processFirstFrame(frame);
+    if (restarted.result == FrameResult::Failure)
+      restarted.failure = "initialisation: " + std::to_string(disparity.size()) +
+                          " points in view, need " + std::to_string(p.init_min_tracked) + "; " +
+                          restarted.failure;
+    return restarted;
+  }
+  std::nth_element(disparity.begin(), disparity.begin() + long(disparity.size() / 2), disparity.end());
+  const bool enough_motion = disparity[disparity.size() / 2] >= p.init_min_disparity;
+  // Refined like any tracked frame (feature alignment, pose optimisation); it becomes keyframe
+  // 2 once the points moved far enough.
+  FrameReport tracked = track(frame, frame->T_cam_world(), nullptr, enough_motion);
+  tracked.stage = Stage::SecondFrame;
+  tracked.sparse_alignment_features = aligned.features_used;
+  if (tracked.result == FrameResult::Failure) {
+    frame->setPose(aligned.T_cur_ref * kf.T_cam_world());  // the alignment is all there is
+    return tracked;
+  }
+  if (enough_motion) stage_ = Stage::Default;
+  return tracked;
+}
+
+FrameReport FrameHandler::processFrame(const std::shared_ptr<map::Frame>& frame) {
+  const SE3 T_prior =
+      options_.parameters.use_motion_model ? motion_.predict() : last_frame_->T_cam_world();
+  FrameReport report =
+      track(frame, T_prior, use_sparse_alignment_ ? last_frame_.get() : nullptr);
+  if (report.result == FrameResult::Failure) {
+    frame->setPose(motion_.predict());  // CNN-SVO: constant velocity while lost
+    stage_ = Stage::Relocalizing;
+  }
+  return report;
+}
+
+FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
+  const SE3 T_prior = motion_.predict();
+  frame->setPose(T_prior);
+  FrameReport report;
+  report.stage = Stage::Relocalizing;
+  const auto recovered = [&](FrameReport r) {
+    r.stage = Stage::Relocalizing;
+    r.relocalized = true;
+    stage_ = Stage::Default;
+    return r;
+  };
+
+  // SVO: align the closest keyframe to the frame, then track it as usual.
+  if (const auto ref = map_.closestKeyframe(*frame)) {
+    const auto aligned = relocalization_aligner_.align(*ref, *frame, T_prior * ref->T_world_cam());
+    report.sparse_alignment_features = aligned.features_used;
+    if (aligned.features_used > options_.relocalization_min_tracked) {
+      FrameReport r = track(frame, aligned.T_cur_ref * ref->T_cam_world(), nullptr);
+      if (r.result != FrameResult::Failure) return recovered(r);
+      frame->features().clear();
+    }
+  }
+  // CNN-SVO: once features can be seen again, the last frame (at its extrapolated pose) gets
+  // points from its depth prior, becomes a keyframe, and the frame is tracked against it.
+  if (last_frame_ && !last_frame_->isKeyframe()) {
+    last_frame_->features().clear();
+    const int n = addPointsFromDepth(*last_frame_);
+    report.new_points = n;
+    if (n >= options_.parameters.init_min_tracked) {
+      map_.addKeyframe(last_frame_);
+      if (on_keyframe) on_keyframe(last_frame_);
+      last_matches_ = n;
+      FrameReport r = track(frame, T_prior, last_frame_.get());
+      r.new_points += n;
+      if (r.result != FrameResult::Failure) return recovered(r);
+    } else {
+      last_frame_->features().clear();
+    }
+  }
+  frame->setPose(T_prior);
+  return failure(report, "lost: pose extrapolated with constant velocity");
+}
+
+FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const SE3& T_prior,
+                                const map::Frame* alignment_ref, std::optional<bool> keyframe) {
+  const config::VoParameters& p = options_.parameters;
+  FrameReport report;
+  report.stage = stage_;
+  frame->setPose(T_prior);
+  if (alignment_ref) {
+    const auto aligned = aligner_.align(*alignment_ref, *frame, T_prior * alignment_ref->T_world_cam());
+    report.sparse_alignment_features = aligned.features_used;
+    if (aligned.features_used < p.quality_min_fts)
+      return failure(report, "sparse image alignment used " +
+                                 std::to_string(aligned.features_used) + " features");
+    frame->setPose(aligned.T_cur_ref * alignment_ref->T_cam_world());
+  }
+
+  const ReprojectionResult reprojected = reprojector_.reprojectMap(*frame, map_);
+  if (reprojected.matches < p.quality_min_fts) {
+    use_sparse_alignment_ = false;
+    report.reprojected_matches = reprojected.matches;
+    return failure(report, "reprojection matched " + std::to_string(reprojected.matches) +
+                               " points, need " + std::to_string(p.quality_min_fts));
+  }
+
+  const int remaining = removeOutliersAfterPoseOptimization(*frame, report);
+  report.reprojected_matches = remaining;
+  if (remaining < options_.pose_min_observations)
+    return failure(report, "pose optimisation kept " + std::to_string(remaining) + " points");
+
+  StructureOptimizationOptions so;
+  so.max_points = p.structureoptim_max_pts;
+  so.max_iterations = p.structureoptim_num_iter;
+  optimizeStructure(*frame, so);
+
+  const TrackingQualityOptions q{p.quality_min_fts, p.quality_max_drop_fts, p.max_fts};
+  if (trackingQuality(remaining, last_matches_, q) == TrackingQuality::Insufficient)
+    return failure(report, "tracking quality: " + std::to_string(remaining) + " matches after " +
+                               std::to_string(last_matches_));
+  use_sparse_alignment_ = true;
+  last_matches_ = remaining;
+
+  report.result = FrameResult::NoKeyframe;
+  if (keyframe.value_or(needKeyframe(*frame, remaining))) makeKeyframe(frame, report);
+  return report;
+}
+
+int FrameHandler::removeOutliersAfterPoseOptimization(map::Frame& frame, FrameReport& report) {
+  const config::VoParameters& p = options_.parameters;
+  std::vector<PoseObservation> observations;
+  std::vector<size_t> index;
+  auto& features = frame.features();
+  for (size_t i = 0; i < features.size(); ++i) {
+    if (!features[i].point) continue;
+    const geometry::Vec3& b = features[i].bearing;
+    observations.push_back({features[i].point->position_world, b.head<2>() / b.z()});
+    index.push_back(i);
+  }
+  PoseOptimizationOptions po;
+  po.max_iterations = p.poseoptim_num_iter;
+  po.outlier_threshold_px = p.poseoptim_thresh;
+  const auto result = optimizePose(frame.T_cam_world(), observations, camera_->fx(), po);
+  frame.setPose(result.T_cam_world);
+  report.outliers = result.outliers;
+  // An outlier's feature is dropped from this frame only (SVO: its point reference is reset).
+  std::vector<map::Feature> kept;
+  kept.reserve(features.size());
+  for (size_t k = 0; k < index.size(); ++k)
+    if (result.inlier[k]) kept.push_back(std::move(features[index[k]]));
+  features = std::move(kept);
+  return int(features.size());
+}
+
+bool FrameHandler::needKeyframe(const map::Frame& frame, int matches) const {
+  const config::VoParameters& p = options_.parameters;
+  const auto depth = frame.sceneDepth();
+  if (!depth) return true;
+  std::vector<geometry::Vec3> centres;
+  for (const auto& kf : map_.overlappingKeyframes(frame, p.reproj_max_n_kfs))
+    centres.push_back(kf->cameraCentreWorld());
+  KeyframeSelectionOptions o;
+  o.min_distance = p.kfselect_mindist;
+  o.min_matches = p.min_num_features_kf;
+  return needNewKeyframe(frame.T_cam_world(), centres, depth->median, matches, o);
+}
+
+void FrameHandler::makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameReport& report) {
+  if (options_.tracking_only) report.new_points += addPointsFromDepth(*frame);
+  map_.addKeyframe(frame);
+  const int max_kfs = options_.parameters.max_n_kfs;
+  if (max_kfs > 2 && int(map_.size()) > max_kfs) map_.removeFarthestKeyframe(frame->cameraCentreWorld());
+  report.result = FrameResult::Keyframe;
+  if (on_keyframe) on_keyframe(frame);
+}
+
+int FrameHandler::addPointsFromDepth(map::Frame& frame) {
+  if (!depth_) return 0;
+  const cv::Mat depth = depth_(frame);
+  if (depth.empty()) return 0;
+  if (depth.type() != CV_32FC1 || depth.cols != camera_->width() || depth.rows != camera_->height())
+    throw InputError("depth prior of frame " + std::to_string(frame.id()), "depth map",
+                     "CV_32FC1 of " + std::to_string(camera_->width()) + "x" +
+                         std::to_string(camera_->height()));
+  image::FeatureGrid grid(camera_->width(), camera_->height(), options_.parameters.grid_size);
+  for (const map::Feature& f : frame.features())
+    if (f.point) grid.occupy(f.px);
+  int n = 0;
+  for (const image::Corner& c : image::detectFeatures(frame.pyramid(), detectorOptions(options_.parameters, options_.detector_max_features), grid)) {
+    const int u = std::clamp(int(std::lround(c.px.x())), 0, depth.cols - 1);
+    const int v = std::clamp(int(std::lround(c.px.y())), 0, depth.rows - 1);
+    const float z = depth.at<float>(v, u);
+    if (!std::isfinite(z) || z <= 0.0f) continue;  // sky, unknown
+    map::Feature& f = frame.addFeature(c.px, c.level, c.score);
+    auto point = std::make_shared<map::MapPoint>();
+    point->id = map_.newPointId();
+    point->position_world = frame.T_world_cam() * (f.bearing * (double(z) / f.bearing.z()));
+    f.point = std::move(point);
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace cnnsvo::tracking

@@ -1,0 +1,44 @@
+#include "cnnsvo/tracking/matcher.hpp"
+
+#include "cnnsvo/image/image_pyramid.hpp"
+#include "cnnsvo/tracking/affine_warp.hpp"
+
+namespace cnnsvo::tracking {
+
+namespace {
+// The reference patch (8x8 plus the 1-px border and one more pixel for the warp) must fit at
+// the observation's level: SVO's border of halfpatch + 2.
+constexpr int kReferenceBorder = kAlignPatchHalf + 2;
+}  // namespace
+
+std::optional<MatchResult> findMatchDirect(const map::MapPoint& point, const map::Frame& cur,
+                                           const geometry::Vec2& px_predicted,
+                                           const MatcherOptions& options) {
+  const auto obs = point.closestViewObservation(cur.cameraCentreWorld());
+  if (!obs) return std::nullopt;
+  const map::Frame& ref = *obs->keyframe;
+  const map::Feature& ref_ftr = ref.features()[size_t(obs->feature)];
+  if (!ref.camera().isInFrame(ref_ftr.px, kReferenceBorder << ref_ftr.level, 0)) return std::nullopt;
+
+  const geometry::SE3 T_cur_ref = cur.T_cam_world() * ref.T_world_cam();
+  const double depth = (ref.cameraCentreWorld() - point.position_world).norm();
+  const Eigen::Matrix2d A = affineWarp(ref.camera(), cur.camera(), ref_ftr.px, ref_ftr.bearing,
+                                       depth, T_cur_ref, ref_ftr.level);
+  const int level = bestSearchLevel(A, std::min(options.max_search_level, cur.pyramid().size() - 1));
+  WarpedPatch patch;
+  if (!warpPatch(ref.image(ref_ftr.level), A, ref_ftr.px, ref_ftr.level, level, patch))
+    return std::nullopt;
+
+  geometry::Vec2 px = image::levelFromBase(px_predicted, level);
+  bool ok = false;
+  if (ref_ftr.type == map::FeatureType::Edgelet) {
+    const geometry::Vec2 dir = (A * ref_ftr.gradient).normalized();
+    ok = align1D(cur.image(level), patch, dir, px, options.alignment);
+  } else {
+    ok = align2D(cur.image(level), patch, px, options.alignment);
+  }
+  if (!ok) return std::nullopt;
+  return MatchResult{image::baseFromLevel(px, level), level};
+}
+
+}  // namespace cnnsvo::tracking

@@ -1,0 +1,325 @@
+// The tracking front end as a whole: map bookkeeping, structure optimisation, parameters, and
+// tracking-only runs over rendered drives with exact depth (keyframe points from depth_gt).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "cnnsvo/config/vo_parameters.hpp"
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/map/map.hpp"
+#include "cnnsvo/synth/parametric_path.hpp"
+#include "cnnsvo/synth/synthetic_drive.hpp"
+#include "cnnsvo/tracking/structure_optimizer.hpp"
+#include "cnnsvo/tracking/tracking_only.hpp"
+#include "cnnsvo/tracking/tracking_quality.hpp"
+#include "temp_dir.hpp"
+
+using namespace cnnsvo;
+using geometry::SE3;
+using geometry::SO3;
+using geometry::Vec2;
+using geometry::Vec3;
+
+namespace {
+
+std::shared_ptr<geometry::PinholeCamera> smallCamera() {
+  return std::make_shared<geometry::PinholeCamera>(320, 240, 300, 300, 160, 120);
+}
+
+// A keyframe at `T_world_cam` observing `point` exactly.
+std::shared_ptr<map::Frame> observingFrame(int id, const SE3& T_world_cam,
+                                           const std::shared_ptr<map::MapPoint>& point,
+                                           const std::shared_ptr<geometry::PinholeCamera>& cam) {
+  auto f = std::make_shared<map::Frame>(id, id, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  f->setPose(T_world_cam.inverse());
+  map::Feature& ftr = f->addFeature(cam->project(f->T_cam_world() * point->position_world), 0, 1);
+  ftr.point = point;
+  return f;
+}
+
+// Renders a drive once; frames are handed out by index.
+struct RenderedDrive {
+  synth::DriveOptions options;
+  std::vector<synth::DriveFrame> frames;
+  tracking::SequenceAccess access() const {
+    tracking::SequenceAccess a;
+    a.count = int(frames.size());
+    a.read = [this](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+      image = frames[size_t(i)].image;
+      depth = frames[size_t(i)].depth;
+      T = options.poses[size_t(i)];
+    };
+    return a;
+  }
+};
+
+RenderedDrive renderDrive(int frames, double speed, const std::string& faults = "") {
+  RenderedDrive d;
+  synth::PathOptions path;
+  path.frames = frames;
+  path.speed_mps = speed;
+  d.options.poses = synth::makeParametricPath(path);
+  d.options.formation.faults = synth::parseFaultSpec(faults);
+  const synth::SyntheticDrive drive(d.options);
+  for (int i = 0; i < frames; ++i) d.frames.push_back(drive.render(i));
+  return d;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- map
+
+TEST(Map, ClosestViewObservationPrefersTheSmallestAngleAndRejectsBeyond60Degrees) {
+  const auto cam = smallCamera();
+  auto p = std::make_shared<map::MapPoint>();
+  p->position_world = Vec3(0, 0, 10);
+  // Keyframes looking at the point from 0, 30 and 50 degrees to the side.
+  std::vector<std::shared_ptr<map::Frame>> kfs;
+  map::Map m;
+  for (int i = 0; i < 3; ++i) {
+    const double a = std::vector<double>{0, 30, 50}[size_t(i)] * M_PI / 180;
+    const Vec3 c = p->position_world - 10 * Vec3(std::sin(a), 0, std::cos(a));
+    const SE3 T_world_cam(SO3::exp(Vec3(0, a, 0)), c);
+    kfs.push_back(observingFrame(i, T_world_cam, p, cam));
+    m.addKeyframe(kfs.back());
+  }
+  ASSERT_EQ(p->observations.size(), 3u);
+  const auto view = [&](double deg) -> Vec3 {
+    const double a = deg * M_PI / 180;
+    return p->position_world - 10 * Vec3(std::sin(a), 0, std::cos(a));
+  };
+  EXPECT_EQ(p->closestViewObservation(view(-5))->keyframe, kfs[0].get());
+  EXPECT_EQ(p->closestViewObservation(view(33))->keyframe, kfs[1].get());
+  EXPECT_EQ(p->closestViewObservation(view(105))->keyframe, kfs[2].get());  // 55 degrees off
+  EXPECT_FALSE(p->closestViewObservation(view(115)).has_value());           // 65 degrees off
+}
+
+TEST(Map, RemovingAKeyframeDeletesPointsLeftWithOneObservation) {
+  const auto cam = smallCamera();
+  auto p = std::make_shared<map::MapPoint>();
+  p->position_world = Vec3(0.5, 0.2, 8);
+  map::Map m;
+  auto a = observingFrame(0, SE3(), p, cam);
+  auto b = observingFrame(1, SE3(SO3(), Vec3(1, 0, 0)), p, cam);
+  auto c = observingFrame(2, SE3(SO3(), Vec3(2, 0, 0)), p, cam);
+  m.addKeyframe(a);
+  m.addKeyframe(b);
+  m.addKeyframe(c);
+  m.removeKeyframe(b.get());
+  EXPECT_EQ(p->type, map::PointType::Unknown) << "two observations remain";
+  m.removeFarthestKeyframe(Vec3(0, 0, 0));  // c is farther from the origin than a
+  EXPECT_EQ(m.size(), 1u);
+  EXPECT_EQ(m.keyframes().front().get(), a.get());
+  EXPECT_EQ(p->type, map::PointType::Deleted);
+}
+
+TEST(Map, OverlappingKeyframesAreThoseWithAVisibleKeyPointClosestFirst) {
+  const auto cam = smallCamera();
+  map::Map m;
+  for (int i = 0; i < 4; ++i) {
+    auto p = std::make_shared<map::MapPoint>();
+    p->position_world = Vec3(0, 0, 10 + 5.0 * i);
+    m.addKeyframe(observingFrame(i, SE3(SO3(), Vec3(0, 0, 3.0 * i)), p, cam));
+  }
+  // A view at z = 7 looking forward sees every point (z 10..25): all four keyframes overlap,
+  // the three closest are kept, nearest first.
+  auto view = std::make_shared<map::Frame>(9, 9, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  view->setPose(SE3(SO3(), Vec3(0, 0, 7)).inverse());
+  const auto close = m.overlappingKeyframes(*view, 3);
+  ASSERT_EQ(close.size(), 3u);
+  EXPECT_EQ(close[0]->id(), 2);  // centre z 6: 1 m away
+  EXPECT_EQ(close[1]->id(), 3);  // centre z 9: 2 m away
+  EXPECT_EQ(close[2]->id(), 1);
+  // Looking backwards nothing is visible.
+  view->setPose(SE3(SO3::exp(Vec3(0, M_PI, 0)), Vec3(0, 0, 7)).inverse());
+  EXPECT_TRUE(m.overlappingKeyframes(*view, 3).empty());
+}
+
+TEST(MapPoint, QualityBookkeepingPromotesAndDeletes) {
+  map::MapPoint p;
+  for (int i = 0; i < 10; ++i) p.recordMatch();
+  EXPECT_EQ(p.type, map::PointType::Unknown);
+  p.recordMatch();
+  EXPECT_EQ(p.type, map::PointType::Good) << "more than 10 successes";
+  map::MapPoint q;
+  for (int i = 0; i < 15; ++i) q.recordFailure();
+  EXPECT_EQ(q.type, map::PointType::Unknown);
+  q.recordFailure();
+  EXPECT_EQ(q.type, map::PointType::Deleted) << "more than 15 failures";
+  map::MapPoint c;
+  c.type = map::PointType::Candidate;
+  for (int i = 0; i < 30; ++i) c.recordFailure();
+  EXPECT_EQ(c.type, map::PointType::Candidate);
+  c.recordFailure();
+  EXPECT_EQ(c.type, map::PointType::Deleted);
+}
+
+// ---------------------------------------------------------------- structure, quality
+
+TEST(StructureOptimization, MovesAPerturbedPointBackOntoItsExactObservations) {
+  const auto cam = smallCamera();
+  auto p = std::make_shared<map::MapPoint>();
+  const Vec3 truth(1.0, -0.5, 12);
+  p->position_world = truth;
+  map::Map m;
+  std::vector<std::shared_ptr<map::Frame>> kfs;
+  for (int i = 0; i < 3; ++i) {
+    kfs.push_back(observingFrame(i, SE3(SO3::exp(Vec3(0, 0.02 * i, 0)), Vec3(0.8 * i, 0, 0.5 * i)), p, cam));
+    m.addKeyframe(kfs.back());
+  }
+  p->position_world = truth + Vec3(0.2, -0.1, 0.8);
+  const int iterations = tracking::optimizePoint(*p, 10);
+  EXPECT_GT(iterations, 0);
+  EXPECT_LT((p->position_world - truth).norm(), 1e-6);
+  // One observation cannot fix a point: left alone.
+  auto lone = std::make_shared<map::MapPoint>();
+  lone->position_world = Vec3(0, 0, 5);
+  m.addKeyframe(observingFrame(7, SE3(), lone, cam));
+  lone->position_world = Vec3(0.1, 0, 5);
+  EXPECT_EQ(tracking::optimizePoint(*lone, 10), 0);
+  EXPECT_EQ(lone->position_world, Vec3(0.1, 0, 5));
+}
+
+TEST(TrackingQuality, TooFewOrASuddenDropIsInsufficient) {
+  const tracking::TrackingQualityOptions o{50, 40, 120};
+  using Q = tracking::TrackingQuality;
+  EXPECT_EQ(tracking::trackingQuality(49, 60, o), Q::Insufficient);
+  EXPECT_EQ(tracking::trackingQuality(80, 120, o), Q::Good);          // dropped 40
+  EXPECT_EQ(tracking::trackingQuality(79, 120, o), Q::Insufficient);  // dropped 41
+  EXPECT_EQ(tracking::trackingQuality(81, 400, o), Q::Good) << "the last count is capped at max_fts";
+}
+
+// ---------------------------------------------------------------- parameters
+
+TEST(VoParameters, CnnSvoIsTheDefaultAndVoKittiYamlReadsBackTheSameValues) {
+  const config::VoParameters d = config::cnnSvoParameters();
+  EXPECT_EQ(d.max_fts, 200);
+  EXPECT_DOUBLE_EQ(d.kfselect_mindist, 0.01);
+  EXPECT_EQ(d.min_num_features_kf, 100);
+  EXPECT_TRUE(d.use_motion_model);
+  const config::VoParameters s = config::svoParameters();
+  EXPECT_EQ(s.max_fts, 120);
+  EXPECT_DOUBLE_EQ(s.kfselect_mindist, 0.12);
+  EXPECT_FALSE(s.use_motion_model);
+  const std::string file = std::string(CNNSVO_DATA_DIR) + "/calib/vo_kitti.yaml";
+  if (!std::ifstream(file)) GTEST_SKIP() << file << " not present";
+  std::vector<std::string> warnings;
+  const config::VoParameters k = config::loadVoParameters(file, s, warnings);
+  EXPECT_EQ(k.max_fts, 200);
+  EXPECT_EQ(k.grid_size, 30);
+  EXPECT_EQ(k.n_pyr_levels, 4);
+  EXPECT_EQ(k.quality_max_drop_fts, 150);
+  EXPECT_DOUBLE_EQ(k.kfselect_mindist, 0.01);
+  EXPECT_TRUE(k.use_motion_model);
+  EXPECT_EQ(k.init_min_tracked, 120);
+  EXPECT_EQ(k.sparse_img_align_iter, 10);
+  EXPECT_EQ(k.max_n_kfs, 0);
+  // sequence_path, image_folder, trace_dir and the three marker scales: known, unused.
+  EXPECT_EQ(warnings.size(), 6u);
+  for (const auto& w : warnings) EXPECT_NE(w.find("not used"), std::string::npos) << w;
+}
+
+TEST(VoParameters, UnknownKeysWarnAndBadValuesNameTheKey) {
+  cnnsvo::test::TempDir dir;
+  const auto write = [&](const std::string& text) {
+    std::ofstream(dir.path() / "p.yaml") << text;
+    return (dir.path() / "p.yaml").string();
+  };
+  std::vector<std::string> warnings;
+  const auto p = config::loadVoParameters(write("max_fts: 150\nmax_ftz: 3\n"),
+                                          config::cnnSvoParameters(), warnings);
+  EXPECT_EQ(p.max_fts, 150);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("max_ftz is not a known parameter"), std::string::npos);
+  try {
+    config::loadVoParameters(write("grid_size: wide\n"), config::cnnSvoParameters(), warnings);
+    ADD_FAILURE() << "a word for an integer was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("grid_size"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(config::loadVoParameters(write("klt_min_level: 5\n"), config::cnnSvoParameters(), warnings),
+               InputError);
+  EXPECT_THROW(config::loadVoParameters((dir.path() / "missing.yaml").string(),
+                                        config::cnnSvoParameters(), warnings),
+               InputError);
+  EXPECT_THROW(config::namedParameters("orb"), InputError);
+}
+
+// ---------------------------------------------------------------- tracking-only drives
+
+// A 100-frame city drive at 2 m/s (curves, 6-DoF, sensor noise) with exact depth. The keyframe
+// share depends on the speed relative to the scene depth: CNN-SVO's kfselect_mindist 0.01 makes
+// a keyframe once the camera moved 1.3 % of the median depth since every overlapping keyframe,
+// which at 10 m/s and 10 Hz is every frame (docs/BENCHMARKS.md); at 2 m/s less than 60 %.
+class TrackingOnlyDrive : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { drive_ = new RenderedDrive(renderDrive(100, 2.0)); }
+  static void TearDownTestSuite() { delete drive_; }
+  static tracking::TrackingRun run(const config::VoParameters& p) {
+    return tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(drive_->options.camera),
+                                     p, drive_->access());
+  }
+  static void expectTrackedWithSmallError(const tracking::TrackingRun& r) {
+    for (const auto& f : r.frames) {
+      SCOPED_TRACE("frame " + std::to_string(f.report.frame_id));
+      EXPECT_NE(f.report.result, tracking::FrameResult::Failure) << f.report.failure;
+      // Bound: 5 cm and 0.2 degrees at every frame over the 20 m drive (measured: at most
+      // 28 mm, docs/BENCHMARKS.md).
+      EXPECT_LT(f.translation_error_m, 0.05);
+      EXPECT_LT(f.rotation_error_deg, 0.2);
+    }
+  }
+  static RenderedDrive* drive_;
+};
+RenderedDrive* TrackingOnlyDrive::drive_ = nullptr;
+
+TEST_F(TrackingOnlyDrive, CnnSvoParametersTrackEveryFrameWithAtMost60PercentKeyframes) {
+  const auto r = run(config::cnnSvoParameters());
+  expectTrackedWithSmallError(r);
+  EXPECT_LE(r.keyframes, 60);
+  EXPECT_GE(r.keyframes, 10) << "the drive moves 20 m: keyframes must follow";
+}
+
+TEST_F(TrackingOnlyDrive, SvoParametersTrackEveryFrameWithAtMost15PercentKeyframes) {
+  const auto r = run(config::svoParameters());
+  expectTrackedWithSmallError(r);
+  EXPECT_LE(r.keyframes, 15);
+  EXPECT_GE(r.keyframes, 2);
+}
+
+TEST_F(TrackingOnlyDrive, RunsAreRepeatable) {
+  const auto a = run(config::cnnSvoParameters()), b = run(config::cnnSvoParameters());
+  ASSERT_EQ(a.frames.size(), b.frames.size());
+  for (size_t i = 0; i < a.frames.size(); ++i)
+    EXPECT_EQ(a.frames[i].report.T_world_cam.matrix(), b.frames[i].report.T_world_cam.matrix());
+}
+
+TEST(TrackingOnlyFaults, BlankFramesGetConstantVelocityPosesAndTrackingRecovers) {
+  // 10 m/s; frames 30-34 blank, 35-36 over-exposed (gain 4, clipped).
+  const RenderedDrive drive = renderDrive(60, 10.0, "blank:30-34,overexpose:35-36");
+  const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(drive.options.camera),
+                                           config::cnnSvoParameters(), drive.access());
+  ASSERT_EQ(r.frames.size(), 60u);
+  for (int i = 0; i < 30; ++i)
+    EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
+  // While blank: failures whose poses repeat the last motion exactly.
+  for (int i = 31; i <= 34; ++i) {
+    const auto& f = r.frames[size_t(i)].report;
+    EXPECT_EQ(f.result, tracking::FrameResult::Failure) << "frame " << i;
+    const SE3 step = r.frames[size_t(i - 1)].report.T_world_cam.inverse() * f.T_world_cam;
+    const SE3 previous_step =
+        r.frames[size_t(i - 2)].report.T_world_cam.inverse() * r.frames[size_t(i - 1)].report.T_world_cam;
+    EXPECT_LT((step.inverse() * previous_step).log().norm(), 1e-9) << "constant velocity at frame " << i;
+  }
+  // Recovery: tracked again within five frames of the last faulty one, and from then on.
+  int recovered_at = -1;
+  for (int i = 35; i < 60 && recovered_at < 0; ++i)
+    if (r.frames[size_t(i)].report.relocalized) recovered_at = i;
+  ASSERT_GE(recovered_at, 35);
+  EXPECT_LE(recovered_at, 41);
+  for (int i = 45; i < 60; ++i)
+    EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
+  // Five blind frames at 1 m each: the extrapolation error stays within 15 cm.
+  EXPECT_LT(r.frames.back().translation_error_m, 0.15);
+}
