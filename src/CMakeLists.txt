@@ -41,6 +41,10 @@ cnnsvo_module(synth
           synth/builtin_drive.cpp
   DEPS cnnsvo_geometry cnnsvo_io nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
+cnnsvo_module(mapping
+  SOURCES mapping/seed.cpp mapping/epipolar_matcher.cpp mapping/depth_filter.cpp
+  DEPS cnnsvo_tracking)
+
 # Network core (DESIGN.md): Vulkan and the C++ standard library only. kernels/ holds the C++
 # twin of every shader in shaders/.
 add_library(cnnsvo_kernels STATIC

@@ -149,10 +149,16 @@ TEST(AffineWarp, ForwardMotionTowardsAPlaneScalesThePatch) {
 }
 
 TEST(AffineWarp, SearchLevelFollowsTheWarpArea) {
-  EXPECT_EQ(tracking::bestSearchLevel(Eigen::Matrix2d::Identity(), 4), 0);
-  EXPECT_EQ(tracking::bestSearchLevel(2.0 * Eigen::Matrix2d::Identity(), 4), 1);   // area 4
-  EXPECT_EQ(tracking::bestSearchLevel(4.0 * Eigen::Matrix2d::Identity(), 4), 2);   // 16 -> 4 -> 1
-  EXPECT_EQ(tracking::bestSearchLevel(100.0 * Eigen::Matrix2d::Identity(), 3), 3); // capped
+  const Eigen::Matrix2d I = Eigen::Matrix2d::Identity();
+  EXPECT_EQ(tracking::bestSearchLevel(I, 0, 4), 0);
+  EXPECT_EQ(tracking::bestSearchLevel(2.0 * I, 0, 4), 1);   // area 4
+  EXPECT_EQ(tracking::bestSearchLevel(4.0 * I, 0, 4), 2);   // 16 -> 4 -> 1
+  EXPECT_EQ(tracking::bestSearchLevel(100.0 * I, 0, 3), 3); // capped
+  // A patch of a level-2 feature seen at its own scale stays on level 2; seen twice as large,
+  // one level coarser; seen at half the size, one level finer.
+  EXPECT_EQ(tracking::bestSearchLevel(I, 2, 4), 2);
+  EXPECT_EQ(tracking::bestSearchLevel(2.0 * I, 2, 4), 3);
+  EXPECT_EQ(tracking::bestSearchLevel(0.5 * I, 2, 4), 1);
 }
 
 TEST(AffineWarp, WarpedPatchOnACoarserSearchLevelMatchesThatLevel) {
@@ -165,7 +171,7 @@ TEST(AffineWarp, WarpedPatchOnACoarserSearchLevelMatchesThatLevel) {
   cv::Mat cur_level1;
   cv::resize(cur, cur_level1, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
   const Vec2 px(70, 60);
-  const int level = tracking::bestSearchLevel(A, 3);
+  const int level = tracking::bestSearchLevel(A, 0, 3);
   ASSERT_EQ(level, 1);
   WarpedPatch patch;
   ASSERT_TRUE(tracking::warpPatch(ref, A, px, 0, level, patch));

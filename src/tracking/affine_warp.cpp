@@ -28,8 +28,8 @@ Eigen::Matrix2d affineWarp(const geometry::PinholeCamera& cam_ref,
   return A;
 }
 
-int bestSearchLevel(const Eigen::Matrix2d& A_cur_ref, int max_level) {
-  double area = A_cur_ref.determinant();
+int bestSearchLevel(const Eigen::Matrix2d& A_cur_ref, int level_ref, int max_level) {
+  double area = A_cur_ref.determinant() * double(1 << (2 * level_ref));
   int level = 0;
   while (area > 3.0 && level < max_level) {
     ++level;

@@ -277,6 +277,9 @@ int FrameHandler::removeOutliersAfterPoseOptimization(map::Frame& frame, FrameRe
   for (size_t i = 0; i < features.size(); ++i) {
     if (!features[i].point) continue;
     const geometry::Vec3& b = features[i].bearing;
+    // No level weights (SVO scales errors by 1 / 2^level): the matcher aligns on the finest
+    // usable level, and weighting its few coarse matches measured worse (median error 24.5 mm
+    // instead of 19.8 mm on the 100-frame drive at 10 m/s).
     observations.push_back({features[i].point->position_world, b.head<2>() / b.z()});
     index.push_back(i);
   }

@@ -24,7 +24,13 @@ std::optional<MatchResult> findMatchDirect(const map::MapPoint& point, const map
   const double depth = (ref.cameraCentreWorld() - point.position_world).norm();
   const Eigen::Matrix2d A = affineWarp(ref.camera(), cur.camera(), ref_ftr.px, ref_ftr.bearing,
                                        depth, T_cur_ref, ref_ftr.level);
-  const int level = bestSearchLevel(A, std::min(options.max_search_level, cur.pyramid().size() - 1));
+  // The level is chosen from the scale change alone (as if the reference patch were a level-0
+  // patch): a coarse feature is aligned on the finest level its magnified patch allows. SVO's
+  // level-aware choice (bestSearchLevel with the feature's level) matches coarse features on
+  // their coarse level, and their level-0 precision then limits the pose: measured on the
+  // 100-frame drive at 10 m/s, median translation error 20 mm with this choice, 51 mm with
+  // SVO's (30 mm with SVO's level weights in pose optimisation; docs/BENCHMARKS.md).
+  const int level = bestSearchLevel(A, 0, std::min(options.max_search_level, cur.pyramid().size() - 1));
   WarpedPatch patch;
   if (!warpPatch(ref.image(ref_ftr.level), A, ref_ftr.px, ref_ftr.level, level, patch))
     return std::nullopt;

@@ -19,9 +19,13 @@ Eigen::Matrix2d affineWarp(const geometry::PinholeCamera& cam_ref,
                            const geometry::Vec3& bearing_ref, double depth_along_bearing,
                            const geometry::SE3& T_cur_ref, int level_ref);
 
-// The level of the current pyramid on which the warped patch has about its reference size:
-// halve the area (det A / 4) while it exceeds 3, up to max_level.
-int bestSearchLevel(const Eigen::Matrix2d& A_cur_ref, int max_level);
+// The level of the current pyramid on which the warped patch has about its reference size. The
+// reference patch covers 8x8 pixels of level `level_ref`, i.e. 4^level_ref times the area A
+// maps (A relates level-0 offsets): starting from area det(A) 4^level_ref, quarter it while it
+// exceeds 3, up to max_level (SVO getBestSearchLevel on its level-scaled warp). A feature
+// detected on level 3 and seen at the same scale is searched on level 3, not on level 0 where
+// its patch would be magnified eightfold into a blur.
+int bestSearchLevel(const Eigen::Matrix2d& A_cur_ref, int level_ref, int max_level);
 
 // Samples the reference image (the pyramid level `level_ref` of it) around px_ref so that the
 // result looks as the patch does on `search_level` of the current image. False when a sample

@@ -1,0 +1,77 @@
+#pragma once
+// The depth filter (SVO section IV.D, CNN-SVO's seeds; rpg_svo depth_filter.cpp, reference
+// sections 1.8 and 2.11): every keyframe gets seeds in its free grid cells, each initialised
+// from a depth prior (the CNN's depth at the feature, or SVO's scene-depth prior); every later
+// frame updates every seed by an epipolar search; a seed whose inverse-depth deviation falls
+// under z_range / threshold becomes a candidate map point; seeds die after max_n_kfs keyframes.
+// Deterministic and single-threaded: the mapping thread (issue 7) calls it in order.
+#include <memory>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "cnnsvo/map/map.hpp"
+#include "cnnsvo/mapping/epipolar_matcher.hpp"
+#include "cnnsvo/mapping/seed.hpp"
+
+namespace cnnsvo::mapping {
+
+enum class PriorKind { Cnn, Svo };
+PriorKind parsePriorKind(const std::string& name);  // "cnn" or "svo"
+
+struct DepthFilterOptions {
+  PriorKind prior = PriorKind::Cnn;
+  double convergence_threshold = 50;  // seed_convergence_sigma2_thresh (SVO 1.0: 200)
+  int max_n_kfs = 3;                  // seeds older than this many keyframes are dropped
+  // New seeds: FAST + Shi-Tomasi in the free cells (as the tracker's detector).
+  int cell_size = 30;
+  int detector_levels = 4;
+  int fast_threshold = 20;
+  double min_corner_score = 30;
+  int max_new_seeds = 200;
+  EpipolarMatcherOptions matcher;
+};
+
+struct SeedUpdateStats {
+  int updated = 0, failed_matches = 0, converged = 0, dropped = 0, skipped = 0;
+};
+
+// A converged seed as it is handed to the map, for bookkeeping and tests.
+struct ConvergedSeed {
+  Seed seed;                         // its final state
+  std::shared_ptr<map::MapPoint> point;
+};
+
+class DepthFilter {
+ public:
+  explicit DepthFilter(DepthFilterOptions options = {});
+
+  // New seeds for `keyframe` in the cells not holding one of its features with a point;
+  // `depth` is its depth prior (CV_32FC1 z-depth, camera size; empty: none, every seed takes
+  // the SVO prior). scene_depth_min is the value passed as d_min (SVO passes half the minimum
+  // scene depth). Returns the number of new seeds.
+  int addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double scene_depth_median,
+                  double scene_depth_min, const cv::Mat& depth);
+
+  // Updates seeds with `frame` (tracked, with its pose): all of them, or only those of the
+  // newest keyframe (re-feeding previous keyframes to new seeds). Converged seeds become
+  // candidate points of `map` (with the observation in their keyframe).
+  SeedUpdateStats updateSeeds(const map::Frame& frame, map::Map& map, bool newest_only = false);
+
+  const std::vector<Seed>& seeds() const { return seeds_; }
+  const std::vector<ConvergedSeed>& convergedSeeds() const { return converged_; }
+  const DepthFilterOptions& options() const { return options_; }
+
+ private:
+  std::shared_ptr<map::Frame> keyframeOf(const Seed& s) const;
+  void promote(const Seed& s, map::Map& map);
+
+  DepthFilterOptions options_;
+  std::vector<Seed> seeds_;
+  std::vector<std::shared_ptr<map::Frame>> keyframes_;  // keyframes that still hold seeds
+  std::vector<ConvergedSeed> converged_;
+  int batch_counter_ = 0;
+  int next_seed_id_ = 0;
+};
+
+}  // namespace cnnsvo::mapping

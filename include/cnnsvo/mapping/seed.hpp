@@ -1,0 +1,60 @@
+#pragma once
+// A depth-filter seed (SVO section IV.D; Vogiatzis & Hernandez 2011; rpg_svo depth_filter.cpp,
+// reference section 2.11): the inverse depth of one keyframe feature as a Gaussian x Beta
+// posterior, N(mu, sigma^2) for the inlier depth and Beta(a, b) for the inlier ratio, over an
+// inverse-depth range z_range whose uniform density models outlier measurements.
+#include <optional>
+
+#include "cnnsvo/geometry/se3.hpp"
+
+namespace cnnsvo::mapping {
+
+struct Seed {
+  int id = 0;
+  int keyframe_id = 0;     // the reference keyframe (whose feature this is)
+  int feature = -1;        // index into that keyframe's features
+  int batch_id = 0;        // keyframe counter when created (seeds die max_n_kfs later)
+  geometry::Vec2 px = geometry::Vec2::Zero();          // level-0 pixel in the keyframe
+  geometry::Vec3 bearing = geometry::Vec3::UnitZ();    // unit bearing in the keyframe
+  int level = 0;
+  double a = 10, b = 10;   // Beta: inlier / outlier pseudo-counts
+  double mu = 0;           // mean inverse depth along the bearing [1/m]
+  double sigma2 = 0;       // variance of the inverse depth
+  double z_range = 0;      // inverse-depth range of the outlier density
+  int updates = 0;         // measurements fused (inliers and outliers)
+
+  double sigma() const;
+  // The depth interval the epipolar search covers: [1/(mu + sigma), 1/max(mu - sigma, 1e-8)].
+  double searchMinDepth() const;
+  double searchMaxDepth() const;
+};
+
+// The depth prior a seed starts from.
+struct SeedPrior {
+  double mu, sigma2, z_range;
+};
+// SVO: mu = 1/d_mean (the keyframe's median scene depth), z_range = 1/d_min, sigma2 =
+// z_range^2 / 36, with d_min the value the frame handler passes (half the minimum scene depth).
+SeedPrior svoPrior(double scene_depth_median, double scene_depth_min);
+// CNN-SVO: mu = 1/d_cnn, sigma2 = 1/(6 d_cnn)^2; z_range = 1/d_min as SVO (the outlier range and
+// the convergence test). d_cnn is the predicted depth along the bearing.
+SeedPrior cnnPrior(double depth_along_bearing, double scene_depth_min);
+
+// The one-pixel angle 2 atan(1 / (2 f)) the measurement noise is derived from.
+double pixelErrorAngle(double focal_px);
+
+// Measurement uncertainty tau [m] of a depth z along the reference bearing f triangulated with
+// the relative pose T_ref_cur (law of sines, rpg_svo computeTau): how much z grows when the
+// current ray turns by px_error_angle.
+double computeTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z,
+                  double px_error_angle);
+
+// Fuses the inverse-depth measurement x with variance tau2 (the exact rpg_svo update, with the
+// uniform outlier density 1/z_range). Returns false (seed unchanged) when the update is not
+// finite.
+bool updateSeed(Seed& seed, double x, double tau2);
+
+// Converged iff sqrt(sigma2) < z_range / threshold (CNN-SVO threshold 50, SVO 200).
+bool converged(const Seed& seed, double threshold);
+
+}  // namespace cnnsvo::mapping

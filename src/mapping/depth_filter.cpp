@@ -1,0 +1,145 @@
+#include "cnnsvo/mapping/depth_filter.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/image/feature_detection.hpp"
+
+namespace cnnsvo::mapping {
+
+PriorKind parsePriorKind(const std::string& name) {
+  if (name == "cnn") return PriorKind::Cnn;
+  if (name == "svo") return PriorKind::Svo;
+  throw InputError("--prior", name, "cnn or svo");
+}
+
+DepthFilter::DepthFilter(DepthFilterOptions options) : options_(options) {}
+
+std::shared_ptr<map::Frame> DepthFilter::keyframeOf(const Seed& s) const {
+  for (const auto& kf : keyframes_)
+    if (kf->id() == s.keyframe_id) return kf;
+  return nullptr;
+}
+
+int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double scene_depth_median,
+                             double scene_depth_min, const cv::Mat& depth) {
+  const auto& cam = keyframe->camera();
+  if (!depth.empty() && (depth.type() != CV_32FC1 || depth.cols != cam.width() || depth.rows != cam.height()))
+    throw InputError("depth prior of keyframe " + std::to_string(keyframe->id()), "depth map",
+                     "CV_32FC1 of " + std::to_string(cam.width()) + "x" + std::to_string(cam.height()));
+  ++batch_counter_;
+  image::FeatureGrid grid(cam.width(), cam.height(), options_.cell_size);
+  for (const map::Feature& f : keyframe->features())
+    if (f.point) grid.occupy(f.px);
+  image::DetectorOptions d;
+  d.cell_size = options_.cell_size;
+  d.levels = options_.detector_levels;
+  d.fast_threshold = options_.fast_threshold;
+  d.min_score = options_.min_corner_score;
+  d.max_features = options_.max_new_seeds;
+  const SeedPrior svo = svoPrior(scene_depth_median, scene_depth_min);
+  int added = 0;
+  for (const image::Corner& c : image::detectFeatures(keyframe->pyramid(), d, grid)) {
+    Seed s;
+    s.id = next_seed_id_++;
+    s.keyframe_id = keyframe->id();
+    s.batch_id = batch_counter_;
+    s.px = c.px;
+    s.bearing = cam.unproject(c.px);
+    s.level = c.level;
+    SeedPrior prior = svo;
+    if (options_.prior == PriorKind::Cnn && !depth.empty()) {
+      // The depth map holds z-depth; the seed lives on the bearing: d = z / f_z.
+      const int u = std::clamp(int(c.px.x()), 0, depth.cols - 1);
+      const int v = std::clamp(int(c.px.y()), 0, depth.rows - 1);
+      const float z = depth.at<float>(v, u);
+      if (std::isfinite(z) && z > 0) prior = cnnPrior(double(z) / s.bearing.z(), scene_depth_min);
+    }
+    s.mu = prior.mu;
+    s.sigma2 = prior.sigma2;
+    s.z_range = prior.z_range;
+    seeds_.push_back(s);
+    ++added;
+  }
+  keyframes_.push_back(keyframe);
+  return added;
+}
+
+SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map, bool newest_only) {
+  SeedUpdateStats stats;
+  const auto& cam = frame.camera();
+  const double px_error_angle = pixelErrorAngle(cam.fx());
+  std::vector<Seed> kept;
+  kept.reserve(seeds_.size());
+  for (Seed& s : seeds_) {
+    if (newest_only && s.batch_id != batch_counter_) {
+      kept.push_back(s);
+      continue;
+    }
+    if (batch_counter_ - s.batch_id > options_.max_n_kfs) {
+      ++stats.dropped;
+      continue;
+    }
+    const auto kf = keyframeOf(s);
+    if (!kf || kf->id() == frame.id()) {  // a keyframe does not measure its own seeds
+      kept.push_back(s);
+      continue;
+    }
+    const geometry::SE3 T_ref_cur = kf->T_cam_world() * frame.T_world_cam();
+    const geometry::Vec3 xyz_cur = T_ref_cur.inverse() * (s.bearing / s.mu);
+    if (xyz_cur.z() < 0.0 || !cam.isInFrame(cam.project(xyz_cur))) {
+      ++stats.skipped;
+      kept.push_back(s);
+      continue;
+    }
+    const auto match = findEpipolarMatchDirect(*kf, frame, s.px, s.bearing, s.level, 1.0 / s.mu,
+                                               s.searchMinDepth(), s.searchMaxDepth(),
+                                               options_.matcher);
+    if (!match) {
+      s.b += 1;  // SVO: a failed search counts as an outlier
+      ++stats.failed_matches;
+      kept.push_back(s);
+      continue;
+    }
+    const double z = match->depth;
+    const double tau = computeTau(T_ref_cur, s.bearing, z, px_error_angle);
+    const double tau_inv = 0.5 * (1.0 / std::max(1e-7, z - tau) - 1.0 / (z + tau));
+    if (updateSeed(s, 1.0 / z, tau_inv * tau_inv)) ++stats.updated;
+    if (!std::isfinite(s.searchMinDepth())) {
+      ++stats.dropped;
+      continue;
+    }
+    if (converged(s, options_.convergence_threshold)) {
+      promote(s, map);
+      ++stats.converged;
+      continue;
+    }
+    kept.push_back(s);
+  }
+  seeds_ = std::move(kept);
+  // Keyframes whose seeds are all gone are released.
+  keyframes_.erase(std::remove_if(keyframes_.begin(), keyframes_.end(),
+                                  [&](const auto& kf) {
+                                    return std::none_of(seeds_.begin(), seeds_.end(), [&](const Seed& s) {
+                                      return s.keyframe_id == kf->id();
+                                    });
+                                  }),
+                   keyframes_.end());
+  return stats;
+}
+
+void DepthFilter::promote(const Seed& s, map::Map& map) {
+  const auto kf = keyframeOf(s);
+  map::Feature& f = kf->addFeature(s.px, s.level, 0.0);
+  auto point = std::make_shared<map::MapPoint>();
+  point->id = map.newPointId();
+  point->position_world = kf->T_world_cam() * (s.bearing / s.mu);
+  point->type = map::PointType::Candidate;
+  point->observations.push_back({kf.get(), int(kf->features().size()) - 1});
+  f.point = point;
+  map.candidates().push_back(point);
+  converged_.push_back({s, point});
+}
+
+}  // namespace cnnsvo::mapping

@@ -1,0 +1,111 @@
+#include "cnnsvo/mapping/epipolar_matcher.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <limits>
+
+#include "cnnsvo/image/image_pyramid.hpp"
+#include "cnnsvo/tracking/affine_warp.hpp"
+
+namespace cnnsvo::mapping {
+
+using geometry::Vec2;
+using geometry::Vec3;
+
+int zmssd8x8(const unsigned char* a, int a_stride, const unsigned char* b, int b_stride) {
+  int sum_a = 0, sum_b = 0, sum_sq = 0;
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x) {
+      const int va = a[y * a_stride + x], vb = b[y * b_stride + x];
+      sum_a += va;
+      sum_b += vb;
+      sum_sq += (va - vb) * (va - vb);
+    }
+  const int d = sum_a - sum_b;
+  return sum_sq - d * d / 64;
+}
+
+std::optional<double> depthFromTriangulation(const geometry::SE3& T_cur_ref, const Vec3& f_ref,
+                                             const Vec3& f_cur) {
+  // lambda_ref R f_ref + t = lambda_cur f_cur: [R f_ref, f_cur] [lambda_ref; -lambda_cur] = -t.
+  Eigen::Matrix<double, 3, 2> A;
+  A.col(0) = T_cur_ref.rotation() * f_ref;
+  A.col(1) = f_cur;
+  const Eigen::Matrix2d AtA = A.transpose() * A;
+  if (AtA.determinant() < 1e-6) return std::nullopt;
+  const Eigen::Vector2d lambda = -AtA.inverse() * A.transpose() * T_cur_ref.translation();
+  return std::abs(lambda(0));
+}
+
+std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& cur,
+                                                     const Vec2& px_ref, const Vec3& bearing_ref,
+                                                     int level_ref, double depth_estimate,
+                                                     double depth_min, double depth_max,
+                                                     const EpipolarMatcherOptions& options) {
+  const geometry::SE3 T_cur_ref = cur.T_cam_world() * ref.T_world_cam();
+  const Vec3 p_a = T_cur_ref * (bearing_ref * depth_min), p_b = T_cur_ref * (bearing_ref * depth_max);
+  if (p_a.z() <= 0 || p_b.z() <= 0) return std::nullopt;
+  const Vec2 uv_a = p_a.head<2>() / p_a.z(), uv_b = p_b.head<2>() / p_b.z();  // unit plane
+  const auto& cam = cur.camera();
+  const Vec2 px_a = cam.project(p_a), px_b = cam.project(p_b);
+
+  const Eigen::Matrix2d A = tracking::affineWarp(ref.camera(), cam, px_ref, bearing_ref,
+                                                 depth_estimate, T_cur_ref, level_ref);
+  const int level = tracking::bestSearchLevel(A, level_ref, std::min(options.max_search_level, cur.pyramid().size() - 1));
+  const double scale = 1.0 / double(1 << level);
+  EpipolarMatch match;
+  match.search_level = level;
+  match.epi_length_px = (px_a - px_b).norm() * scale;
+
+  tracking::WarpedPatch patch;
+  if (!tracking::warpPatch(ref.image(level_ref), A, px_ref, level_ref, level, patch)) return std::nullopt;
+
+  const cv::Mat& img = cur.image(level);
+  Vec2 px_level = Vec2::Zero();
+  if (match.epi_length_px < options.max_epi_length_optim) {
+    // Short segment: align directly from its midpoint.
+    px_level = image::levelFromBase(Vec2(0.5 * (px_a + px_b)), level);
+  } else {
+    const int n_steps = int(match.epi_length_px / options.step_px);
+    if (n_steps > options.max_epi_search_steps) return std::nullopt;
+    // The 8x8 reference patch as bytes for the integer ZMSSD.
+    unsigned char ref_patch[64];
+    for (int y = 0; y < 8; ++y)
+      for (int x = 0; x < 8; ++x)
+        ref_patch[y * 8 + x] = static_cast<unsigned char>(std::clamp(std::lround(patch.at(x, y)), 0L, 255L));
+    const Vec2 step = (uv_a - uv_b) / double(n_steps);
+    Vec2 uv = uv_b - step;
+    Eigen::Vector2i last(-1, -1);
+    int best = std::numeric_limits<int>::max();
+    Vec2 best_px = Vec2::Zero();
+    for (int i = 0; i <= n_steps; ++i, uv += step) {
+      const Vec2 px0 = cam.project(Vec3(uv.x(), uv.y(), 1.0));
+      const Vec2 pl = image::levelFromBase(px0, level);
+      const Eigen::Vector2i pi(int(std::lround(pl.x())), int(std::lround(pl.y())));
+      if (pi == last) continue;
+      last = pi;
+      if (pi.x() < tracking::kAlignPatchHalf + 1 || pi.y() < tracking::kAlignPatchHalf + 1 ||
+          pi.x() >= img.cols - tracking::kAlignPatchHalf - 1 ||
+          pi.y() >= img.rows - tracking::kAlignPatchHalf - 1)
+        continue;
+      ++match.steps;
+      const unsigned char* cur_patch = img.ptr<unsigned char>(pi.y() - tracking::kAlignPatchHalf) +
+                                       (pi.x() - tracking::kAlignPatchHalf);
+      const int score = zmssd8x8(ref_patch, 8, cur_patch, int(img.step[0]));
+      if (score < best) {
+        best = score;
+        best_px = Vec2(pi.x(), pi.y());
+      }
+    }
+    if (best >= options.max_zmssd) return std::nullopt;
+    px_level = best_px;
+  }
+  if (!tracking::align2D(img, patch, px_level, options.alignment)) return std::nullopt;
+  match.px_cur = image::baseFromLevel(px_level, level);
+  const auto depth = depthFromTriangulation(T_cur_ref, bearing_ref, cam.unproject(match.px_cur));
+  if (!depth) return std::nullopt;
+  match.depth = *depth;
+  return match;
+}
+
+}  // namespace cnnsvo::mapping

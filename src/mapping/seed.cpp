@@ -1,0 +1,71 @@
+#include "cnnsvo/mapping/seed.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cnnsvo::mapping {
+
+double Seed::sigma() const { return std::sqrt(sigma2); }
+double Seed::searchMinDepth() const { return 1.0 / (mu + sigma()); }
+double Seed::searchMaxDepth() const { return 1.0 / std::max(mu - sigma(), 1e-8); }
+
+SeedPrior svoPrior(double scene_depth_median, double scene_depth_min) {
+  const double z_range = 1.0 / scene_depth_min;
+  return {1.0 / scene_depth_median, z_range * z_range / 36.0, z_range};
+}
+
+SeedPrior cnnPrior(double depth_along_bearing, double scene_depth_min) {
+  const double s = 1.0 / (6.0 * depth_along_bearing);
+  return {1.0 / depth_along_bearing, s * s, 1.0 / scene_depth_min};
+}
+
+double pixelErrorAngle(double focal_px) { return 2.0 * std::atan(1.0 / (2.0 * focal_px)); }
+
+double computeTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z,
+                  double px_error_angle) {
+  const geometry::Vec3 t = T_ref_cur.translation();
+  const geometry::Vec3 a = f * z - t;
+  const double t_norm = t.norm(), a_norm = a.norm();
+  const double alpha = std::acos(std::clamp(f.dot(t) / t_norm, -1.0, 1.0));
+  const double beta = std::acos(std::clamp(a.dot(-t) / (t_norm * a_norm), -1.0, 1.0));
+  const double beta_plus = beta + px_error_angle;
+  const double gamma_plus = M_PI - alpha - beta_plus;
+  const double z_plus = t_norm * std::sin(beta_plus) / std::sin(gamma_plus);
+  return z_plus - z;
+}
+
+bool updateSeed(Seed& seed, double x, double tau2) {
+  const double norm_scale = std::sqrt(seed.sigma2 + tau2);
+  if (!std::isfinite(norm_scale)) return false;
+  const double s2 = 1.0 / (1.0 / seed.sigma2 + 1.0 / tau2);
+  const double m = s2 * (seed.mu / seed.sigma2 + x / tau2);
+  const double d = (x - seed.mu) / norm_scale;
+  double c1 = seed.a / (seed.a + seed.b) * std::exp(-0.5 * d * d) / (norm_scale * std::sqrt(2 * M_PI));
+  double c2 = seed.b / (seed.a + seed.b) / seed.z_range;
+  const double norm = c1 + c2;
+  c1 /= norm;
+  c2 /= norm;
+  const double ab = seed.a + seed.b;
+  const double f = c1 * (seed.a + 1) / (ab + 1) + c2 * seed.a / (ab + 1);
+  const double e = c1 * (seed.a + 1) * (seed.a + 2) / ((ab + 1) * (ab + 2)) +
+                   c2 * seed.a * (seed.a + 1) / ((ab + 1) * (ab + 2));
+  const double mu_new = c1 * m + c2 * seed.mu;
+  const double sigma2_new = c1 * (s2 + m * m) + c2 * (seed.sigma2 + seed.mu * seed.mu) - mu_new * mu_new;
+  const double a_new = (e - f) / (f - e / f);
+  const double b_new = a_new * (1 - f) / f;
+  if (!std::isfinite(mu_new) || !std::isfinite(sigma2_new) || !(sigma2_new > 0) ||
+      !std::isfinite(a_new) || !std::isfinite(b_new))
+    return false;
+  seed.mu = mu_new;
+  seed.sigma2 = sigma2_new;
+  seed.a = a_new;
+  seed.b = b_new;
+  ++seed.updates;
+  return true;
+}
+
+bool converged(const Seed& seed, double threshold) {
+  return std::sqrt(seed.sigma2) < seed.z_range / threshold;
+}
+
+}  // namespace cnnsvo::mapping
