@@ -18,5 +18,5 @@ target_link_libraries(cnnsvo-bench-depth PRIVATE cnnsvo_depth_vulkan CLI11::CLI1
 target_link_options(cnnsvo-bench-depth PRIVATE -static-libstdc++ -static-libgcc)
 
 add_executable(cnnsvo-bench-tracking cnnsvo_bench_tracking.cpp)
-target_link_libraries(cnnsvo-bench-tracking PRIVATE cnnsvo_tracking cnnsvo_synth CLI11::CLI11
+target_link_libraries(cnnsvo-bench-tracking PRIVATE cnnsvo_mapping cnnsvo_depth cnnsvo_eval cnnsvo_synth CLI11::CLI11
                       nlohmann_json::nlohmann_json)

@@ -12,6 +12,9 @@
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
+#include "cnnsvo/depth/simulated_depth.hpp"
+#include "cnnsvo/eval/alignment.hpp"
+#include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/tracking/tracking_only.hpp"
 
 using namespace cnnsvo;
@@ -23,7 +26,8 @@ struct Options {
   std::string size = "1241x376", path = "curves", trajectory, params = "cnnsvo", config, faults;
   std::uint32_t seed = 1;
   double speed = 10.0;
-  bool json = false;
+  bool json = false, mapping = false;
+  std::string prior = "cnn";
 };
 
 double median(std::vector<double> v) {
@@ -69,11 +73,19 @@ int run(const Options& o) {
     frames[i] = drive.render(int(i));
     render_bar.update(i + 1);
   }
+  // With --mapping the depth prior is the simulated network's (ground truth degraded as a CNN
+  // errs, about 10 % abs rel); tracking-only uses the exact depth.
+  std::vector<cv::Mat> prior_depth(frames.size());
+  const mapping::PriorKind prior = mapping::parsePriorKind(o.prior);
+  if (o.mapping) {
+    const depth::SimulatedDepthPredictor simulated;
+    for (size_t i = 0; i < frames.size(); ++i) prior_depth[i] = simulated.degrade(frames[i].depth, int(i));
+  }
   tracking::SequenceAccess sequence;
   sequence.count = int(frames.size());
   sequence.read = [&](int i, cv::Mat& image, cv::Mat& depth, geometry::SE3& T) {
     image = frames[size_t(i)].image;
-    depth = frames[size_t(i)].depth;
+    depth = o.mapping ? prior_depth[size_t(i)] : frames[size_t(i)].depth;
     T = drive.options().poses[size_t(i)];
   };
 
@@ -82,8 +94,17 @@ int run(const Options& o) {
   for (int r = 0; r < o.runs; ++r) {
     apps::ProgressBar bar("tracking run " + std::to_string(r + 1), frames.size());
     size_t done = 0;
-    last = tracking::runTrackingOnly(camera, params, sequence,
-                                     [&](const tracking::TrackedFrame&) { bar.update(++done); });
+    const auto tick = [&](const tracking::TrackedFrame&) { bar.update(++done); };
+    if (o.mapping) {
+      const mapping::VoRun vo = mapping::runMonocularVo(camera, params, prior, sequence, tick);
+      last = vo.tracking;
+      std::fprintf(o.json ? stderr : stdout,
+                   "mapping: %d keyframes, %d seeds, %d converged, %d map points\n",
+                   vo.mapping.keyframes, vo.mapping.seeds_created, vo.mapping.seeds_converged,
+                   vo.map_points);
+    } else {
+      last = tracking::runTrackingOnly(camera, params, sequence, tick);
+    }
     std::vector<double> ms;
     for (const auto& f : last.frames) ms.push_back(f.ms);
     run_medians.push_back(median(ms));
@@ -94,8 +115,10 @@ int run(const Options& o) {
     if (f.report.result != tracking::FrameResult::Failure) errors.push_back(f.translation_error_m);
   const double final_error = last.frames.empty() ? 0 : last.frames.back().translation_error_m;
   FILE* out = o.json ? stderr : stdout;
-  std::fprintf(out, "cnnsvo-bench-tracking: %d frames %s, parameters %s%s%s\n", sequence.count,
-               o.size.c_str(), o.params.c_str(), o.config.empty() ? "" : " + ", o.config.c_str());
+  std::fprintf(out, "cnnsvo-bench-tracking: %d frames %s, parameters %s%s%s, %s\n", sequence.count,
+               o.size.c_str(), o.params.c_str(), o.config.empty() ? "" : " + ", o.config.c_str(),
+               o.mapping ? ("depth filter with the " + o.prior + " prior (simulated network)").c_str()
+                         : "tracking only (exact depth)");
   std::fprintf(out, "%-6s %-13s %-9s %7s %7s %9s %9s %8s\n", "frame", "stage", "result", "sparse",
                "matches", "err [mm]", "rot [deg]", "ms");
   for (const auto& f : last.frames)
@@ -110,6 +133,28 @@ int run(const Options& o) {
                last.path_length_m, last.keyframes, 100.0 * last.keyframes / std::max(1, sequence.count),
                last.failures, median(errors) * 1000, last.max_translation_error_m * 1000,
                final_error * 1000, last.path_length_m > 0 ? 100 * final_error / last.path_length_m : 0.0);
+  // Monocular with a network prior: the map takes the prior's scale. ATE after Sim3 alignment
+  // of every tracked frame, and the scale that alignment found.
+  std::vector<geometry::Vec3> est, ref;
+  for (const auto& f : last.frames)
+    if (f.report.result != tracking::FrameResult::Failure) {
+      est.push_back(f.report.T_world_cam.translation());
+      ref.push_back(f.T_world_cam_true.translation());
+    }
+  double ate_sim3 = 0, sim3_scale = 1;
+  if (est.size() >= 3) {
+    try {
+      const eval::Similarity S = eval::umeyama(est, ref, true);
+      double sq = 0;
+      for (size_t i = 0; i < est.size(); ++i) sq += (S.apply(est[i]) - ref[i]).squaredNorm();
+      ate_sim3 = std::sqrt(sq / double(est.size()));
+      sim3_scale = S.scale;
+    } catch (const std::invalid_argument&) {  // a straight path: rotation undetermined
+    }
+  }
+  std::fprintf(out, "ATE (Sim3, tracked frames) %.1f mm (%.3f %% of the path), scale %.4f\n",
+               ate_sim3 * 1000, last.path_length_m > 0 ? 100 * ate_sim3 / last.path_length_m : 0.0,
+               sim3_scale);
   std::fprintf(out, "tracking time per frame: median %.1f ms (median over %d run%s)\n",
                median(run_medians), o.runs, o.runs == 1 ? "" : "s");
   if (o.json) {
@@ -132,6 +177,10 @@ int run(const Options& o) {
                                 {"max_translation_error_m", last.max_translation_error_m},
                                 {"final_translation_error_m", final_error},
                                 {"median_ms_per_frame", median(run_medians)},
+                                {"ate_sim3_m", ate_sim3},
+                                {"sim3_scale", sim3_scale},
+                                {"mapping", o.mapping},
+                                {"prior", o.prior},
                                 {"runs", o.runs},
                                 {"per_frame", frames_json}}
                      .dump()
@@ -159,6 +208,9 @@ int main(int argc, char** argv) {
   app.add_option("--faults", o.faults, "exposure faults, e.g. blank:40-45,overexpose:46-48");
   app.add_option("--seed", o.seed, "scene and noise seed")->capture_default_str();
   app.add_option("--runs", o.runs, "timed runs (the median is reported)")->capture_default_str();
+  app.add_flag("--mapping", o.mapping,
+               "full VO: depth filter seeded from the simulated network instead of exact depth");
+  app.add_option("--prior", o.prior, "seed prior with --mapping: cnn or svo")->capture_default_str();
   app.add_flag("--json", o.json, "one JSON object on stdout, the table on stderr");
   CLI11_PARSE(app, argc, argv);
   try {

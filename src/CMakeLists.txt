@@ -42,7 +42,7 @@ cnnsvo_module(synth
   DEPS cnnsvo_geometry cnnsvo_io nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
 cnnsvo_module(mapping
-  SOURCES mapping/seed.cpp mapping/epipolar_matcher.cpp mapping/depth_filter.cpp
+  SOURCES mapping/seed.cpp mapping/epipolar_matcher.cpp mapping/depth_filter.cpp mapping/mapper.cpp mapping/vo_run.cpp
   DEPS cnnsvo_tracking)
 
 # Network core (DESIGN.md): Vulkan and the C++ standard library only. kernels/ holds the C++

@@ -8,6 +8,8 @@
 #include <set>
 
 #include "cnnsvo/depth/simulated_depth.hpp"
+#include "cnnsvo/eval/alignment.hpp"
+#include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/image/feature_detection.hpp"
 #include "cnnsvo/mapping/depth_filter.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
@@ -312,4 +314,59 @@ TEST_F(RenderedSeeds, CnnSeedsConvergeInFewUpdatesToTheTrueDepthAndSvoSeedsTakeL
   std::cout << "CNN prior error median " << 100 * median(cnn.prior_rel_error) << " %, fused "
             << 100 * median(cnn.converged_rel_error) << " %, " << within << " of "
             << cnn.converged_rel_error.size() << " within 2 %\n";
+}
+
+// ---------------------------------------------------------------- full monocular VO
+
+namespace {
+struct VoFigures {
+  double ate_fraction = 0, scale = 0;
+  int failures = 0;
+  mapping::VoRun run;
+};
+
+VoFigures runVoOnDrive(const Scene& scene, mapping::PriorKind prior) {
+  const depth::SimulatedDepthPredictor simulated;
+  tracking::SequenceAccess seq;
+  seq.count = int(scene.frames.size());
+  seq.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+    image = scene.frames[size_t(i)].image;
+    depth = simulated.degrade(scene.frames[size_t(i)].depth, i);
+    T = scene.options.poses[size_t(i)];
+  };
+  VoFigures f;
+  f.run = mapping::runMonocularVo(scene.camera, config::cnnSvoParameters(), prior, seq);
+  std::vector<Vec3> est, ref;
+  for (const auto& t : f.run.tracking.frames)
+    if (t.report.result != tracking::FrameResult::Failure) {
+      est.push_back(t.report.T_world_cam.translation());
+      ref.push_back(t.T_world_cam_true.translation());
+    }
+  const eval::Similarity S = eval::umeyama(est, ref, true);
+  double sq = 0;
+  for (size_t i = 0; i < est.size(); ++i) sq += (S.apply(est[i]) - ref[i]).squaredNorm();
+  f.ate_fraction = std::sqrt(sq / double(est.size())) / f.run.tracking.path_length_m;
+  f.scale = S.scale;
+  f.failures = f.run.tracking.failures;
+  return f;
+}
+}  // namespace
+
+TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
+  // 100 frames at 10 m/s (99 m of curves), depth prior from the simulated network (8 % scale
+  // error by design): the map takes the prior's scale, so Sim3 alignment must find 1 / 1.08.
+  const Scene scene = renderScene(100);
+  const VoFigures cnn = runVoOnDrive(scene, mapping::PriorKind::Cnn);
+  const VoFigures svo = runVoOnDrive(scene, mapping::PriorKind::Svo);
+  std::cout << "CNN prior: ATE " << 100 * cnn.ate_fraction << " % of the path, scale " << cnn.scale
+            << ", failures " << cnn.failures << ", " << cnn.run.mapping.seeds_converged
+            << " seeds converged, " << cnn.run.map_points << " points\n"
+            << "SVO prior: ATE " << 100 * svo.ate_fraction << " %, scale " << svo.scale
+            << ", failures " << svo.failures << "\n";
+  EXPECT_EQ(cnn.failures, 0);
+  // Measured 0.22 %: bound 0.5 % of the path.
+  EXPECT_LT(cnn.ate_fraction, 0.005);
+  EXPECT_NEAR(cnn.scale * 1.08, 1.0, 0.03);
+  EXPECT_GT(cnn.run.mapping.seeds_converged, 1000) << "the map grows from converged seeds";
+  EXPECT_LT(cnn.ate_fraction, svo.ate_fraction) << "the paper's effect: the CNN prior maps better";
 }

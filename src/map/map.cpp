@@ -75,8 +75,9 @@ std::shared_ptr<Frame> Map::closestKeyframe(const Frame& frame) const {
 }
 
 void Map::pruneCandidates() {
+  // Deleted ones, and promoted ones (a keyframe observed them: they are map points now).
   candidates_.erase(std::remove_if(candidates_.begin(), candidates_.end(),
-                                   [](const auto& p) { return p->type == PointType::Deleted; }),
+                                   [](const auto& p) { return p->type != PointType::Candidate; }),
                     candidates_.end());
 }
 

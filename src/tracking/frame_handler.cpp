@@ -95,6 +95,7 @@ FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
     case Stage::Relocalizing: report = relocalize(frame); break;
   }
   if (report.result == FrameResult::Failure) frame->features().clear();  // nothing to align to
+  if (report.result == FrameResult::NoKeyframe && on_frame) on_frame(frame);
   report.frame_id = frame->id();
   report.T_world_cam = frame->T_world_cam();
   motion_.update(frame->T_cam_world());

@@ -32,7 +32,7 @@ class Map {
   std::shared_ptr<Frame> closestKeyframe(const Frame& frame) const;
 
   std::vector<std::shared_ptr<MapPoint>>& candidates() { return candidates_; }
-  // Removes deleted candidates.
+  // Removes deleted and promoted candidates.
   void pruneCandidates();
 
   int newPointId() { return next_point_id_++; }

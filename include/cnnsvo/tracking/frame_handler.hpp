@@ -87,8 +87,10 @@ class FrameHandler {
   std::shared_ptr<const map::Frame> lastFrame() const { return last_frame_; }
   const FrameHandlerOptions& options() const { return options_; }
 
-  // Called with every new keyframe after it joined the map (the mapping side seeds it).
+  // Called with every new keyframe after it joined the map (the mapping side seeds it), and
+  // with every other tracked frame (the mapping side updates its seeds with it).
   std::function<void(const std::shared_ptr<map::Frame>&)> on_keyframe;
+  std::function<void(const std::shared_ptr<map::Frame>&)> on_frame;
 
  private:
   FrameReport processFirstFrame(const std::shared_ptr<map::Frame>& frame);

@@ -1,0 +1,49 @@
+#pragma once
+// The mapper (the mapping thread's work, issue 7 runs it on its own thread): keyframes with
+// their depth maps start seeds, every tracked frame updates them, converged seeds become
+// candidate points the tracker can match, and a keyframe that observes a candidate promotes it
+// (Map::addKeyframe). The previous keyframes are fed to each new keyframe's seeds right away,
+// in order (CNN-SVO re-feeds them through a queue the thread may clear: a race it does not
+// have here).
+#include <memory>
+
+#include "cnnsvo/config/vo_parameters.hpp"
+#include "cnnsvo/mapping/depth_filter.hpp"
+
+namespace cnnsvo::mapping {
+
+struct MapperOptions {
+  DepthFilterOptions filter;
+  int core_n_kfs_df = 5;  // previous keyframes re-fed to new seeds
+};
+
+struct MapperStats {
+  int keyframes = 0, frames = 0, seeds_created = 0, seeds_converged = 0, refeed_updates = 0;
+};
+
+class Mapper {
+ public:
+  Mapper(map::Map& map, MapperOptions options);
+
+  // A new keyframe (already in the map, with its pose and tracked points) and its depth prior
+  // (CV_32FC1 z-depth of the camera's size, or empty for the SVO prior).
+  void addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth);
+  // A tracked frame that is not a keyframe.
+  void addFrame(const std::shared_ptr<map::Frame>& frame);
+
+  const DepthFilter& depthFilter() const { return filter_; }
+  const MapperStats& stats() const { return stats_; }
+
+ private:
+  map::Map& map_;
+  MapperOptions options_;
+  DepthFilter filter_;
+  std::vector<std::shared_ptr<map::Frame>> recent_keyframes_;  // newest last, core_n_kfs_df
+  MapperStats stats_;
+};
+
+// Mapper options from the VO parameters (grid, detector, convergence threshold, seed
+// lifetime, re-fed keyframes) and the prior.
+MapperOptions mapperOptions(const config::VoParameters& p, PriorKind prior);
+
+}  // namespace cnnsvo::mapping

@@ -1,0 +1,22 @@
+#pragma once
+// A synchronous monocular VO run over a sequence: the frame handler tracks every frame, the
+// mapper seeds every keyframe from its depth prior and updates the seeds with every frame, in
+// order on one thread (the system issue runs the same stages on their threads). The sequence's
+// depth is the prior: the simulated or real network's, or ground truth.
+#include "cnnsvo/mapping/mapper.hpp"
+#include "cnnsvo/tracking/tracking_only.hpp"
+
+namespace cnnsvo::mapping {
+
+struct VoRun {
+  tracking::TrackingRun tracking;
+  MapperStats mapping;
+  int map_points = 0;
+};
+
+VoRun runMonocularVo(std::shared_ptr<const geometry::PinholeCamera> camera,
+                     const config::VoParameters& parameters, PriorKind prior,
+                     const tracking::SequenceAccess& sequence,
+                     const std::function<void(const tracking::TrackedFrame&)>& progress = {});
+
+}  // namespace cnnsvo::mapping

@@ -1,0 +1,45 @@
+#include "cnnsvo/mapping/mapper.hpp"
+
+namespace cnnsvo::mapping {
+
+MapperOptions mapperOptions(const config::VoParameters& p, PriorKind prior) {
+  MapperOptions o;
+  o.filter.prior = prior;
+  o.filter.convergence_threshold = p.seed_convergence_sigma2_thresh;
+  o.filter.max_n_kfs = p.seed_max_n_kfs;
+  o.filter.cell_size = p.grid_size;
+  o.filter.detector_levels = p.n_pyr_levels;
+  o.filter.fast_threshold = p.fast_threshold;
+  o.filter.min_corner_score = p.triang_min_corner_score;
+  o.filter.matcher.max_search_level = p.n_pyr_levels - 1;
+  o.core_n_kfs_df = p.core_n_kfs_df;
+  return o;
+}
+
+Mapper::Mapper(map::Map& map, MapperOptions options)
+    : map_(map), options_(options), filter_(options.filter) {}
+
+void Mapper::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth) {
+  ++stats_.keyframes;
+  // The keyframe measures the older seeds first (SVO updateSeeds before initializeSeeds).
+  stats_.seeds_converged += filter_.updateSeeds(*keyframe, map_).converged;
+  const auto scene = keyframe->sceneDepth();
+  // Without tracked points (should not happen after initialisation) the prior has no scale.
+  const double median = scene ? scene->median : 10.0, min = scene ? scene->min : 1.0;
+  stats_.seeds_created += filter_.addKeyframe(keyframe, median, 0.5 * min, depth);
+  for (const auto& previous : recent_keyframes_) {
+    const auto s = filter_.updateSeeds(*previous, map_, /*newest_only=*/true);
+    stats_.seeds_converged += s.converged;
+    stats_.refeed_updates += s.updated;
+  }
+  recent_keyframes_.push_back(keyframe);
+  while (int(recent_keyframes_.size()) > options_.core_n_kfs_df)
+    recent_keyframes_.erase(recent_keyframes_.begin());
+}
+
+void Mapper::addFrame(const std::shared_ptr<map::Frame>& frame) {
+  ++stats_.frames;
+  stats_.seeds_converged += filter_.updateSeeds(*frame, map_).converged;
+}
+
+}  // namespace cnnsvo::mapping
