@@ -33,6 +33,7 @@ find_package(nlohmann_json 3.2 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Vulkan REQUIRED)
+find_package(Ceres REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED DOC "GLSL -> SPIR-V compiler (glslang-tools)")
 
 # One static library per module (DESIGN.md); dependencies point down the table.

@@ -20,3 +20,7 @@ target_link_options(cnnsvo-bench-depth PRIVATE -static-libstdc++ -static-libgcc)
 add_executable(cnnsvo-bench-tracking cnnsvo_bench_tracking.cpp)
 target_link_libraries(cnnsvo-bench-tracking PRIVATE cnnsvo_mapping cnnsvo_depth cnnsvo_eval cnnsvo_synth CLI11::CLI11
                       nlohmann_json::nlohmann_json)
+
+add_executable(cnnsvo-bench-mapping cnnsvo_bench_mapping.cpp)
+target_link_libraries(cnnsvo-bench-mapping PRIVATE cnnsvo_mapping cnnsvo_depth cnnsvo_synth CLI11::CLI11
+                      nlohmann_json::nlohmann_json)

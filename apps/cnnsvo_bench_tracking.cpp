@@ -99,9 +99,11 @@ int run(const Options& o) {
       const mapping::VoRun vo = mapping::runMonocularVo(camera, params, prior, sequence, tick);
       last = vo.tracking;
       std::fprintf(o.json ? stderr : stdout,
-                   "mapping: %d keyframes, %d seeds, %d converged, %d map points\n",
+                   "mapping: %d keyframes, %d seeds, %d converged, %d map points; local BA %d "
+                   "runs, median %.1f ms, %d outlier observations removed\n",
                    vo.mapping.keyframes, vo.mapping.seeds_created, vo.mapping.seeds_converged,
-                   vo.map_points);
+                   vo.map_points, vo.mapping.ba_runs, median(vo.mapping.ba_ms),
+                   vo.mapping.ba_outliers_removed);
     } else {
       last = tracking::runTrackingOnly(camera, params, sequence, tick);
     }

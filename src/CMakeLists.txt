@@ -43,7 +43,8 @@ cnnsvo_module(synth
 
 cnnsvo_module(mapping
   SOURCES mapping/seed.cpp mapping/epipolar_matcher.cpp mapping/depth_filter.cpp mapping/mapper.cpp mapping/vo_run.cpp
-  DEPS cnnsvo_tracking)
+          mapping/bundle_adjustment.cpp
+  DEPS cnnsvo_tracking Ceres::ceres)
 
 # Network core (DESIGN.md): Vulkan and the C++ standard library only. kernels/ holds the C++
 # twin of every shader in shaders/.

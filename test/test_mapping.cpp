@@ -201,6 +201,7 @@ FilterRun runFilter(const Scene& scene, mapping::PriorKind prior, int ref, int u
   mapping::DepthFilter filter(o);
   map::Map map;
   const auto kf = scene.frame(ref);
+  map.addKeyframe(kf);  // converged seeds anchor their points in a keyframe of the map
   const cv::Mat& gt = scene.frames[size_t(ref)].depth;
   depth::SimulatedDepthPredictor simulated;
   const cv::Mat cnn = simulated.degrade(gt, ref);
@@ -354,7 +355,8 @@ VoFigures runVoOnDrive(const Scene& scene, mapping::PriorKind prior) {
 
 TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
   // 100 frames at 10 m/s (99 m of curves), depth prior from the simulated network (8 % scale
-  // error by design): the map takes the prior's scale, so Sim3 alignment must find 1 / 1.08.
+  // error by design): the map takes about the prior's scale, so Sim3 alignment finds about
+  // 1 / 1.08 (measured 0.944: the fused seeds pull it 2 % towards the truth).
   const Scene scene = renderScene(100);
   const VoFigures cnn = runVoOnDrive(scene, mapping::PriorKind::Cnn);
   const VoFigures svo = runVoOnDrive(scene, mapping::PriorKind::Svo);
@@ -364,8 +366,8 @@ TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
             << "SVO prior: ATE " << 100 * svo.ate_fraction << " %, scale " << svo.scale
             << ", failures " << svo.failures << "\n";
   EXPECT_EQ(cnn.failures, 0);
-  // Measured 0.22 %: bound 0.5 % of the path.
-  EXPECT_LT(cnn.ate_fraction, 0.005);
+  // Measured 0.011 % with local BA on every keyframe (0.22 % without): bound 0.1 % of the path.
+  EXPECT_LT(cnn.ate_fraction, 0.001);
   EXPECT_NEAR(cnn.scale * 1.08, 1.0, 0.03);
   EXPECT_GT(cnn.run.mapping.seeds_converged, 1000) << "the map grows from converged seeds";
   EXPECT_LT(cnn.ate_fraction, svo.ate_fraction) << "the paper's effect: the CNN prior maps better";

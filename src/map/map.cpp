@@ -31,6 +31,11 @@ void Map::removeKeyframe(const Frame* keyframe) {
   keyframes_.erase(it);
 }
 
+bool Map::contains(const Frame* keyframe) const {
+  return std::any_of(keyframes_.begin(), keyframes_.end(),
+                     [&](const auto& k) { return k.get() == keyframe; });
+}
+
 void Map::removeFarthestKeyframe(const geometry::Vec3& position_world) {
   if (keyframes_.empty()) return;
   const auto farthest = std::max_element(

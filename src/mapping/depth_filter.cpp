@@ -131,6 +131,9 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
 
 void DepthFilter::promote(const Seed& s, map::Map& map) {
   const auto kf = keyframeOf(s);
+  // A keyframe the map dropped (its size limit) no longer anchors points: its observations
+  // would outlive it.
+  if (!map.contains(kf.get())) return;
   map::Feature& f = kf->addFeature(s.px, s.level, 0.0);
   auto point = std::make_shared<map::MapPoint>();
   point->id = map.newPointId();

@@ -13,6 +13,10 @@ MapperOptions mapperOptions(const config::VoParameters& p, PriorKind prior) {
   o.filter.min_corner_score = p.triang_min_corner_score;
   o.filter.matcher.max_search_level = p.n_pyr_levels - 1;
   o.core_n_kfs_df = p.core_n_kfs_df;
+  o.core_n_kfs = p.core_n_kfs;
+  o.ba.max_iterations = p.loba_num_iter;
+  o.ba.huber_px = p.loba_thresh * p.loba_robust_huber_width;
+  o.ba.outlier_px = p.loba_thresh;
   return o;
 }
 
@@ -21,6 +25,12 @@ Mapper::Mapper(map::Map& map, MapperOptions options)
 
 void Mapper::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth) {
   ++stats_.keyframes;
+  if (options_.ba.max_iterations > 0 && map_.size() >= 2) {
+    const auto r = localBundleAdjustment(coreKeyframes(keyframe, map_, options_.core_n_kfs), map_, options_.ba);
+    ++stats_.ba_runs;
+    stats_.ba_outliers_removed += r.outliers_removed;
+    stats_.ba_ms.push_back(r.solve_ms);
+  }
   // The keyframe measures the older seeds first (SVO updateSeeds before initializeSeeds).
   stats_.seeds_converged += filter_.updateSeeds(*keyframe, map_).converged;
   const auto scene = keyframe->sceneDepth();

@@ -23,6 +23,7 @@ class Map {
   const std::vector<std::shared_ptr<Frame>>& keyframes() const { return keyframes_; }
   std::size_t size() const { return keyframes_.size(); }
   bool empty() const { return keyframes_.empty(); }
+  bool contains(const Frame* keyframe) const;
 
   // Keyframes with a key point in front of `frame` and inside its image, closest (camera
   // centre distance) first, at most `max_keyframes`.

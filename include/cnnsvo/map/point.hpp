@@ -16,7 +16,7 @@ class Frame;
 enum class PointType { Deleted = 0, Candidate = 1, Unknown = 2, Good = 3 };
 
 struct Observation {
-  const Frame* keyframe = nullptr;  // owned by the Map; removed from here when it is removed
+  Frame* keyframe = nullptr;  // owned by the Map; removed from here when it is removed
   int feature = -1;                 // index into keyframe->features()
 };
 

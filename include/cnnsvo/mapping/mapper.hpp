@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "cnnsvo/config/vo_parameters.hpp"
+#include "cnnsvo/mapping/bundle_adjustment.hpp"
 #include "cnnsvo/mapping/depth_filter.hpp"
 
 namespace cnnsvo::mapping {
@@ -15,10 +16,17 @@ namespace cnnsvo::mapping {
 struct MapperOptions {
   DepthFilterOptions filter;
   int core_n_kfs_df = 5;  // previous keyframes re-fed to new seeds
+  // Local bundle adjustment on every keyframe, before its seeds are made (CNN-SVO's order):
+  // the keyframe and its closest overlapping keyframes, core_n_kfs in all. Off when
+  // ba.max_iterations is 0 (loba_num_iter).
+  int core_n_kfs = 5;
+  BundleAdjustmentOptions ba;
 };
 
 struct MapperStats {
   int keyframes = 0, frames = 0, seeds_created = 0, seeds_converged = 0, refeed_updates = 0;
+  int ba_runs = 0, ba_outliers_removed = 0;
+  std::vector<double> ba_ms;  // per run
 };
 
 class Mapper {

@@ -1,0 +1,48 @@
+#pragma once
+// Bundle adjustment with Ceres (reference sections 1.10 and 2.13; SVO's g2o localBA and
+// twoViewBA): keyframe poses and their points refined on unit-plane reprojection errors
+// (measured in pixels, i.e. times the focal length) with a Huber loss; keyframes outside the
+// core that observe the points enter as fixed; afterwards observations whose error exceeds
+// the threshold are removed (the feature drops its point; a point left without observations
+// is deleted). The problem is built from a copy of the parameters and written back at the end,
+// so the map is touched only briefly (the system issue holds its lock around that).
+#include <memory>
+#include <vector>
+
+#include "cnnsvo/map/map.hpp"
+
+namespace cnnsvo::mapping {
+
+struct BundleAdjustmentOptions {
+  int max_iterations = 10;      // loba_num_iter
+  double huber_px = 2.0;        // loba_thresh * loba_robust_huber_width
+  double outlier_px = 2.0;      // loba_thresh
+  int threads = 1;
+};
+
+struct BundleAdjustmentResult {
+  int optimized_keyframes = 0, fixed_keyframes = 0, points = 0, fixed_points = 0;
+  int residuals = 0, outliers_removed = 0, iterations = 0;
+  double initial_rms_px = 0, final_rms_px = 0;  // over all residuals, before/after
+  double solve_ms = 0;
+};
+
+// Refines `core` keyframes and every point they observe; other keyframes observing those
+// points are held fixed. A point seen by a single keyframe of the problem has no depth
+// constraint and is held fixed.
+BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core,
+                                             const map::Map& map,
+                                             const BundleAdjustmentOptions& options = {});
+
+// SVO's twoViewBA after the first map: the first keyframe fixed, the second and the points
+// refined.
+BundleAdjustmentResult twoViewBundleAdjustment(const std::shared_ptr<map::Frame>& first,
+                                               const std::shared_ptr<map::Frame>& second,
+                                               const map::Map& map,
+                                               const BundleAdjustmentOptions& options = {});
+
+// The core keyframes for a new keyframe: itself and its closest overlapping keyframes, n in all.
+std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,
+                                                       const map::Map& map, int n);
+
+}  // namespace cnnsvo::mapping

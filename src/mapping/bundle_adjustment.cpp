@@ -1,0 +1,186 @@
+#include "cnnsvo/mapping/bundle_adjustment.hpp"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <map>
+#include <set>
+
+namespace cnnsvo::mapping {
+
+namespace {
+
+// Unit-plane reprojection error in pixels (times the focal length) of a point in a keyframe
+// whose pose T_cam_world is [rotation vector, translation].
+struct ReprojectionError {
+  ReprojectionError(const geometry::Vec2& unit_plane, double focal) : obs(unit_plane), f(focal) {}
+  template <typename T>
+  bool operator()(const T* pose, const T* point, T* residual) const {
+    T p[3];
+    ceres::AngleAxisRotatePoint(pose, point, p);
+    p[0] += pose[3];
+    p[1] += pose[4];
+    p[2] += pose[5];
+    residual[0] = T(f) * (p[0] / p[2] - T(obs.x()));
+    residual[1] = T(f) * (p[1] / p[2] - T(obs.y()));
+    return true;
+  }
+  geometry::Vec2 obs;
+  double f;
+};
+
+std::array<double, 6> poseParameters(const geometry::SE3& T) {
+  const geometry::Vec3 w = T.rotation().log(), t = T.translation();
+  return {w.x(), w.y(), w.z(), t.x(), t.y(), t.z()};
+}
+
+geometry::SE3 poseFrom(const std::array<double, 6>& p) {
+  return geometry::SE3(geometry::SO3::exp(geometry::Vec3(p[0], p[1], p[2])),
+                       geometry::Vec3(p[3], p[4], p[5]));
+}
+
+struct Residual {
+  map::Frame* keyframe;
+  int feature;
+  map::MapPoint* point;
+};
+
+double rms(const std::vector<double>& sq) {
+  if (sq.empty()) return 0;
+  double s = 0;
+  for (double v : sq) s += v;
+  return std::sqrt(s / double(sq.size()));
+}
+
+}  // namespace
+
+BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core,
+                                             const map::Map& map,
+                                             const BundleAdjustmentOptions& options) {
+  BundleAdjustmentResult result;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::set<const map::Frame*> core_set;
+  for (const auto& kf : core) core_set.insert(kf.get());
+
+  // Points of the core keyframes, each once, in a fixed order (their ids).
+  std::map<int, std::shared_ptr<map::MapPoint>> points;
+  for (const auto& kf : core)
+    for (const map::Feature& f : kf->features())
+      if (f.point && f.point->type != map::PointType::Deleted && f.point->type != map::PointType::Candidate)
+        points.emplace(f.point->id, f.point);
+
+  // Copies of the parameters: the map is read here and written once at the end.
+  std::map<map::Frame*, std::array<double, 6>> poses;
+  std::map<map::MapPoint*, std::array<double, 3>> xyz;
+  std::vector<Residual> residuals;
+  for (const auto& [id, point] : points) {
+    int in_problem = 0;
+    for (const map::Observation& o : point->observations) {
+      if (!core_set.count(o.keyframe) && !map.contains(o.keyframe)) continue;
+      poses.emplace(o.keyframe, poseParameters(o.keyframe->T_cam_world()));
+      residuals.push_back({o.keyframe, o.feature, point.get()});
+      ++in_problem;
+    }
+    if (in_problem == 0) continue;
+    const geometry::Vec3& p = point->position_world;
+    xyz.emplace(point.get(), std::array<double, 3>{p.x(), p.y(), p.z()});
+  }
+  if (residuals.empty()) return result;
+
+  ceres::Problem problem;
+  std::map<map::MapPoint*, int> observations_in_problem;
+  for (const Residual& r : residuals) {
+    const map::Feature& f = r.keyframe->features()[size_t(r.feature)];
+    const geometry::Vec2 uv = f.bearing.head<2>() / f.bearing.z();
+    auto* cost = new ceres::AutoDiffCostFunction<ReprojectionError, 2, 6, 3>(
+        new ReprojectionError(uv, r.keyframe->camera().fx()));
+    problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px), poses[r.keyframe].data(),
+                             xyz[r.point].data());
+    ++observations_in_problem[r.point];
+  }
+  // The gauge: with no observing keyframe outside the core (the first keyframes of a map), the
+  // oldest core keyframe is held fixed instead.
+  if (std::all_of(poses.begin(), poses.end(), [&](const auto& kv) { return core_set.count(kv.first) > 0; })) {
+    map::Frame* oldest = std::min_element(poses.begin(), poses.end(), [](const auto& a, const auto& b) {
+                           return a.first->id() < b.first->id();
+                         })->first;
+    core_set.erase(oldest);
+  }
+  for (auto& [kf, p] : poses)
+    if (!core_set.count(kf)) {
+      problem.SetParameterBlockConstant(p.data());
+      ++result.fixed_keyframes;
+    } else {
+      ++result.optimized_keyframes;
+    }
+  for (auto& [point, p] : xyz) {
+    ++result.points;
+    if (observations_in_problem[point] < 2) {  // depth along the ray is unconstrained
+      problem.SetParameterBlockConstant(p.data());
+      ++result.fixed_points;
+    }
+  }
+  result.residuals = int(residuals.size());
+
+  const auto squaredErrors = [&]() {
+    std::vector<double> sq;
+    sq.reserve(residuals.size());
+    for (const Residual& r : residuals) {
+      const map::Feature& f = r.keyframe->features()[size_t(r.feature)];
+      const ReprojectionError e(f.bearing.head<2>() / f.bearing.z(), r.keyframe->camera().fx());
+      double res[2];
+      e(poses[r.keyframe].data(), xyz[r.point].data(), res);
+      sq.push_back(res[0] * res[0] + res[1] * res[1]);
+    }
+    return sq;
+  };
+  result.initial_rms_px = rms(squaredErrors());
+
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.max_num_iterations = options.max_iterations;
+  so.num_threads = options.threads;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  result.iterations = int(summary.iterations.size());
+
+  const std::vector<double> sq = squaredErrors();
+  result.final_rms_px = rms(sq);
+  // Write back, then drop the observations that are still outliers.
+  for (auto& [kf, p] : poses)
+    if (core_set.count(kf)) kf->setPose(poseFrom(p));
+  for (auto& [point, p] : xyz) point->position_world = geometry::Vec3(p[0], p[1], p[2]);
+  const double limit2 = options.outlier_px * options.outlier_px;
+  for (size_t i = 0; i < residuals.size(); ++i) {
+    if (sq[i] <= limit2) continue;
+    const Residual& r = residuals[i];
+    r.keyframe->features()[size_t(r.feature)].point.reset();
+    r.point->removeObservation(r.keyframe);
+    if (r.point->observations.empty()) r.point->type = map::PointType::Deleted;
+    ++result.outliers_removed;
+  }
+  result.solve_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+BundleAdjustmentResult twoViewBundleAdjustment(const std::shared_ptr<map::Frame>& first,
+                                               const std::shared_ptr<map::Frame>& second,
+                                               const map::Map& map,
+                                               const BundleAdjustmentOptions& options) {
+  (void)first;  // fixed: it enters the problem as an observing keyframe outside the core
+  return localBundleAdjustment({second}, map, options);
+}
+
+std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,
+                                                       const map::Map& map, int n) {
+  std::vector<std::shared_ptr<map::Frame>> core{keyframe};
+  for (const auto& kf : map.overlappingKeyframes(*keyframe, std::max(0, n - 1))) core.push_back(kf);
+  return core;
+}
+
+}  // namespace cnnsvo::mapping

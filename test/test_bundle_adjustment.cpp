@@ -1,0 +1,153 @@
+// Local bundle adjustment (Ceres): perturbed keyframe poses and points converge back onto
+// exact observations, fixed keyframes stay fixed, gross outliers are removed.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+#include <set>
+
+#include "cnnsvo/mapping/bundle_adjustment.hpp"
+
+using namespace cnnsvo;
+using geometry::SE3;
+using geometry::SO3;
+using geometry::Vec2;
+using geometry::Vec3;
+
+namespace {
+
+struct Scene {
+  std::shared_ptr<geometry::PinholeCamera> camera =
+      std::make_shared<geometry::PinholeCamera>(640, 480, 500, 500, 320, 240);
+  map::Map map;
+  std::vector<std::shared_ptr<map::Frame>> keyframes;
+  std::vector<SE3> true_T_cam_world;
+  std::vector<std::shared_ptr<map::MapPoint>> points;
+  std::vector<Vec3> true_points;
+  int observations = 0;
+};
+
+// 7 keyframes 0.5 m apart along a gentle curve, 1000 points 5-30 m ahead, exact observations.
+Scene makeScene() {
+  Scene s;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> ux(-8, 8), uy(-3, 2), uz(5, 30);
+  for (int i = 0; i < 1000; ++i) {
+    auto p = std::make_shared<map::MapPoint>();
+    p->id = s.map.newPointId();
+    p->position_world = Vec3(ux(rng), uy(rng), uz(rng));
+    s.points.push_back(p);
+    s.true_points.push_back(p->position_world);
+  }
+  const cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(0));
+  for (int k = 0; k < 7; ++k) {
+    const SE3 T_world_cam(SO3::exp(Vec3(0.01 * k, 0.03 * k, 0)), Vec3(0.1 * k, 0.02 * k, 0.5 * k));
+    auto kf = std::make_shared<map::Frame>(k, k, s.camera, blank, 1);
+    kf->setPose(T_world_cam.inverse());
+    for (const auto& p : s.points) {
+      const Vec3 c = kf->T_cam_world() * p->position_world;
+      if (c.z() <= 1) continue;
+      const Vec2 px = s.camera->project(c);
+      if (!s.camera->isInFrame(px)) continue;
+      map::Feature& f = kf->addFeature(px, 0, 1);
+      f.bearing = c.normalized();  // exact, not through the pixel rounding of anything
+      f.point = p;
+      ++s.observations;
+    }
+    s.map.addKeyframe(kf);
+    s.keyframes.push_back(kf);
+    s.true_T_cam_world.push_back(kf->T_cam_world());
+  }
+  return s;
+}
+
+std::vector<std::shared_ptr<map::Frame>> lastFive(const Scene& s) {
+  return {s.keyframes.begin() + 2, s.keyframes.end()};
+}
+
+void perturb(Scene& s, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0, 1);
+  for (int k = 2; k < 7; ++k) {
+    const SE3 d(SO3::exp(Vec3(n(rng), n(rng), n(rng)) * 0.005), Vec3(n(rng), n(rng), n(rng)) * 0.03);
+    s.keyframes[size_t(k)]->setPose(d * s.keyframes[size_t(k)]->T_cam_world());
+  }
+  for (auto& p : s.points) p->position_world += Vec3(n(rng), n(rng), n(rng)) * 0.05;
+}
+
+}  // namespace
+
+TEST(BundleAdjustment, PerturbedPosesAndPointsConvergeBackAndFixedKeyframesStayFixed) {
+  Scene s = makeScene();
+  perturb(s, 1);
+  const SE3 fixed0 = s.keyframes[0]->T_cam_world(), fixed1 = s.keyframes[1]->T_cam_world();
+  mapping::BundleAdjustmentOptions o;
+  o.max_iterations = 30;
+  o.outlier_px = 2.0;
+  const auto r = mapping::localBundleAdjustment(lastFive(s), s.map, o);
+  std::cout << r.optimized_keyframes << " keyframes, " << r.fixed_keyframes << " fixed, " << r.points
+            << " points, " << r.residuals << " residuals; rms " << r.initial_rms_px << " -> "
+            << r.final_rms_px << " px in " << r.iterations << " iterations, " << r.solve_ms << " ms\n";
+  EXPECT_EQ(r.optimized_keyframes, 5);
+  EXPECT_EQ(r.fixed_keyframes, 2);
+  EXPECT_GT(r.initial_rms_px, 2.0);
+  EXPECT_LT(r.final_rms_px, 1e-3);
+  EXPECT_EQ(r.outliers_removed, 0);
+  EXPECT_EQ(s.keyframes[0]->T_cam_world().matrix(), fixed0.matrix()) << "fixed keyframes untouched";
+  EXPECT_EQ(s.keyframes[1]->T_cam_world().matrix(), fixed1.matrix());
+  for (int k = 2; k < 7; ++k) {
+    const SE3 d = s.keyframes[size_t(k)]->T_cam_world() * s.true_T_cam_world[size_t(k)].inverse();
+    EXPECT_LT(d.translation().norm(), 1e-4) << "keyframe " << k;
+    EXPECT_LT(d.rotation().angle(), 1e-5) << "keyframe " << k;
+  }
+  // Every point a core keyframe observes at least twice in all (points only the fixed keyframes
+  // see are not part of the problem and keep their perturbation).
+  double worst = 0;
+  int checked = 0;
+  for (size_t i = 0; i < s.points.size(); ++i) {
+    const auto& obs = s.points[i]->observations;
+    const bool in_core = std::any_of(obs.begin(), obs.end(), [](const map::Observation& o) {
+      return o.keyframe->id() >= 2;
+    });
+    if (!in_core || obs.size() < 2) continue;
+    ++checked;
+    worst = std::max(worst, (s.points[i]->position_world - s.true_points[i]).norm());
+  }
+  EXPECT_GT(checked, 500);
+  EXPECT_LT(worst, 1e-3);
+}
+
+TEST(BundleAdjustment, GrossOutliersAreRemovedAndTheRestStillConverges) {
+  Scene s = makeScene();
+  // 2 % of the observations in the core keyframes moved by 15 px.
+  std::mt19937 rng(3);
+  std::set<std::pair<int, int>> corrupted;
+  for (int k = 2; k < 7; ++k) {
+    auto& features = s.keyframes[size_t(k)]->features();
+    for (int i = 0; i < int(features.size()); ++i)
+      if (rng() % 50 == 0) {
+        const Vec2 px = s.camera->project(features[size_t(i)].bearing) + Vec2(15, -5);
+        features[size_t(i)].bearing = s.camera->unproject(px);
+        corrupted.insert({k, i});
+      }
+  }
+  perturb(s, 2);
+  mapping::BundleAdjustmentOptions o;
+  o.max_iterations = 30;
+  const auto r = mapping::localBundleAdjustment(lastFive(s), s.map, o);
+  int removed_corrupted = 0, removed_clean = 0;
+  for (int k = 2; k < 7; ++k) {
+    const auto& features = s.keyframes[size_t(k)]->features();
+    for (int i = 0; i < int(features.size()); ++i)
+      if (!features[size_t(i)].point) (corrupted.count({k, i}) ? removed_corrupted : removed_clean)++;
+  }
+  std::cout << corrupted.size() << " corrupted, removed " << removed_corrupted << " of them and "
+            << removed_clean << " clean ones\n";
+  EXPECT_GE(removed_corrupted, int(0.9 * double(corrupted.size())));
+  EXPECT_LE(removed_clean, int(0.01 * s.observations));
+  EXPECT_EQ(r.outliers_removed, removed_corrupted + removed_clean);
+  for (int k = 2; k < 7; ++k) {
+    const SE3 d = s.keyframes[size_t(k)]->T_cam_world() * s.true_T_cam_world[size_t(k)].inverse();
+    EXPECT_LT(d.translation().norm(), 5e-3) << "keyframe " << k;
+  }
+}
