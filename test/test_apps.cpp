@@ -131,33 +131,43 @@ TEST_F(Apps, EvalCollinearTrajectoryCannotBeAligned) {
   EXPECT_EQ(json::parse(none.out)["ate_max"].get<double>(), 0.0);
 }
 
-TEST_F(Apps, MainProgramRunsOnTheBuiltInDriveAndCachesIt) {
+TEST_F(Apps, MainProgramRunsTheVoOnTheBuiltInDriveAndCachesIt) {
+  // 40 frames at 10 m/s (39 m), full KITTI size: the monocular VO with the simulated network
+  // as the depth prior.
   const std::string cmd = (kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
-                          " --builtin-size 320x96 --builtin-frames 40 --out " +
-                          (dir_ / "out").string();
+                          " --builtin-frames 40 --out " + (dir_ / "out").string();
   const auto r = runCommand(cmd, dir_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("built-in synthetic drive"), std::string::npos) << r.out;
-  // The simulated depth network is labelled as such and its error is about 10 %.
-  EXPECT_NE(r.out.find("simulated depth network"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("SIMULATED monocular estimate"), std::string::npos) << r.out;
-  for (const char* f : {"frames_kitti.txt", "frames_tum.txt", "summary.json", "trajectory.png"})
+  EXPECT_NE(r.out.find("simulated depth network"), std::string::npos) << "the prior is labelled";
+  EXPECT_NE(r.out.find("every frame tracked"), std::string::npos) << r.out;
+  for (const char* f : {"keyframes_tum.txt", "keyframes_kitti.txt", "frames_tum.txt", "frames_kitti.txt",
+                        "map.ply", "log.json", "summary.json", "trajectory.png"})
     EXPECT_TRUE(fs::exists(dir_ / "out" / f)) << f;
   std::ifstream in(dir_ / "out" / "summary.json");
   const json summary = json::parse(in);
-  EXPECT_GT(summary["simulated_depth_abs_rel"].get<double>(), 0.05);
-  EXPECT_LT(summary["simulated_depth_abs_rel"].get<double>(), 0.15);
-  // The estimate is the drive at scale 0.5 plus drift: Sim3 alignment must find about 2.
-  EXPECT_NEAR(summary["scale"].get<double>(), 2.0, 0.1);
-  EXPECT_GT(summary["ate_rmse"].get<double>(), 0.0);
-  // Its written estimate evaluates to the same numbers through cnnsvo-eval.
-  const auto again = eval((dir_ / "out" / "frames_kitti.txt").string() + " " +
-                          (dir_ / "out" / "reference_kitti.txt").string() + " --json");
-  ASSERT_EQ(again.exit_code, 0) << again.err;
-  EXPECT_NEAR(json::parse(again.out)["ate_rmse"].get<double>(), summary["ate_rmse"].get<double>(),
-              1e-6);
-  // Second run: the cached drive is used as it is (no rendering, same files).
+  // The map takes about the simulated network's scale (8 % too large): Sim3 finds about 0.93.
+  EXPECT_NEAR(summary["scale"].get<double>(), 0.93, 0.04);
+  EXPECT_LT(summary["keyframe_ate_rmse"].get<double>(), 0.1) << "under 0.25 % of the 39 m path";
+  EXPECT_EQ(summary["tracking_losses"].get<int>(), 0);
+  std::ifstream log_in(dir_ / "out" / "log.json");
+  const json log = json::parse(log_in);
+  EXPECT_EQ(log["frames"].get<int>(), 40);
+  EXPECT_GT(log["map_points"].get<int>(), 500);
+  // frames_kitti.txt has one line per input frame.
+  std::ifstream frames(dir_ / "out" / "frames_kitti.txt");
+  int lines = 0;
+  for (std::string line; std::getline(frames, line);) lines += !line.empty();
+  EXPECT_EQ(lines, 40);
+  // The written keyframes evaluate to the same ATE through cnnsvo-eval.
   const auto drive = *fs::directory_iterator(dir_ / "cache");
+  const auto again = eval((dir_ / "out" / "keyframes_tum.txt").string() + " " +
+                          (drive.path() / "poses.txt").string() + " --ref-times " +
+                          (drive.path() / "times.txt").string() + " --align sim3 --json");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NEAR(json::parse(again.out)["ate_rmse"].get<double>(),
+              summary["keyframe_ate_rmse"].get<double>(), 1e-6);
+  // Second run: the cached drive is used as it is (no rendering, same files).
   const auto stamp = fs::last_write_time(drive.path() / "image_0" / "000000.png");
   const auto second = runCommand(cmd, dir_);
   ASSERT_EQ(second.exit_code, 0) << second.err;

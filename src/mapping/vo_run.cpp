@@ -1,5 +1,6 @@
 #include "cnnsvo/mapping/vo_run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -31,6 +32,7 @@ VoRun runMonocularVo(std::shared_ptr<const geometry::PinholeCamera> camera,
     cv::Mat image, depth;
     geometry::SE3 T_true;
     sequence.read(i, image, depth, T_true);
+    if (!sequence.has_truth) T_true = geometry::SE3();
     if (!first_true) first_true = T_true;
     const geometry::SE3 T_true_rel = first_true->inverse() * T_true;
     if (last_true) run.tracking.path_length_m += (last_true->translation() - T_true_rel.translation()).norm();
@@ -43,9 +45,11 @@ VoRun runMonocularVo(std::shared_ptr<const geometry::PinholeCamera> camera,
     t.report = handler.addImage(image, double(i));
     t.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     t.T_world_cam_true = T_true_rel;
-    t.translation_error_m = (t.report.T_world_cam.translation() - T_true_rel.translation()).norm();
-    t.rotation_error_deg =
-        (T_true_rel.inverse() * t.report.T_world_cam).rotation().angle() * 180.0 / M_PI;
+    if (sequence.has_truth) {
+      t.translation_error_m = (t.report.T_world_cam.translation() - T_true_rel.translation()).norm();
+      t.rotation_error_deg =
+          (T_true_rel.inverse() * t.report.T_world_cam).rotation().angle() * 180.0 / M_PI;
+    }
     run.tracking.keyframes += t.report.result == tracking::FrameResult::Keyframe;
     if (t.report.result == tracking::FrameResult::Failure)
       ++run.tracking.failures;
@@ -55,7 +59,11 @@ VoRun runMonocularVo(std::shared_ptr<const geometry::PinholeCamera> camera,
     if (progress) progress(run.tracking.frames.back());
   }
   run.mapping = mapper.stats();
-  run.map_points = int(handler.map().points().size());
+  for (const auto& kf : handler.map().keyframes()) run.keyframes.push_back({kf->id(), kf->T_world_cam()});
+  std::sort(run.keyframes.begin(), run.keyframes.end(),
+            [](const KeyframePose& a, const KeyframePose& b) { return a.frame < b.frame; });
+  for (const auto& p : handler.map().points()) run.points_world.push_back(p->position_world);
+  run.map_points = int(run.points_world.size());
   return run;
 }
 

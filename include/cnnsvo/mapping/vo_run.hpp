@@ -8,10 +8,17 @@
 
 namespace cnnsvo::mapping {
 
+struct KeyframePose {
+  int frame = 0;          // index in the sequence
+  geometry::SE3 T_world_cam;
+};
+
 struct VoRun {
   tracking::TrackingRun tracking;
   MapperStats mapping;
   int map_points = 0;
+  std::vector<KeyframePose> keyframes;           // the map's keyframes at the end (after BA)
+  std::vector<geometry::Vec3> points_world;      // the map's points at the end
 };
 
 VoRun runMonocularVo(std::shared_ptr<const geometry::PinholeCamera> camera,

@@ -28,6 +28,8 @@ struct TrackingRun {
 struct SequenceAccess {
   int count = 0;
   std::function<void(int i, cv::Mat& image, cv::Mat& depth, geometry::SE3& T_world_cam)> read;
+  // Without ground truth the poses read are ignored and the error figures stay 0.
+  bool has_truth = true;
 };
 
 // Runs every frame through a tracking-only FrameHandler; `progress` (may be empty) is called
