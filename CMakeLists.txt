@@ -14,6 +14,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(CNNSVO_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(CNNSVO_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(CNNSVO_TSAN "Also build the pipeline suite with ThreadSanitizer (test_pipeline_tsan)" ON)
 set(CNNSVO_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
     "Reference data (KITTI/RobotCar ground truth, trajectories, images); tests skip where absent")
 

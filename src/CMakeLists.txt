@@ -46,6 +46,10 @@ cnnsvo_module(mapping
           mapping/bundle_adjustment.cpp
   DEPS cnnsvo_tracking Ceres::ceres)
 
+cnnsvo_module(pipeline
+  SOURCES pipeline/system.cpp
+  DEPS cnnsvo_mapping cnnsvo_depth Threads::Threads)
+
 # Network core (DESIGN.md): Vulkan and the C++ standard library only. kernels/ holds the C++
 # twin of every shader in shaders/.
 add_library(cnnsvo_kernels STATIC

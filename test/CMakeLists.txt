@@ -37,3 +37,19 @@ cnnsvo_test(test_input_prep SOURCES test_input_prep.cpp DEPS cnnsvo_kernels ${Op
 cnnsvo_test(test_frame_handler SOURCES test_frame_handler.cpp DEPS cnnsvo_tracking cnnsvo_synth)
 cnnsvo_test(test_mapping SOURCES test_mapping.cpp DEPS cnnsvo_mapping cnnsvo_synth cnnsvo_depth cnnsvo_eval)
 cnnsvo_test(test_bundle_adjustment SOURCES test_bundle_adjustment.cpp DEPS cnnsvo_mapping)
+cnnsvo_test(test_pipeline SOURCES test_pipeline.cpp DEPS cnnsvo_pipeline cnnsvo_synth cnnsvo_eval)
+# ThreadSanitizer over the threaded part: the same suite with the pipeline's source compiled
+# into it, both instrumented; the other libraries stay uninstrumented (TSan sees the queue, the
+# System's threads and their hand-offs). Off with -DCNNSVO_TSAN=OFF where TSan cannot run.
+if(CNNSVO_TSAN)
+  add_executable(test_pipeline_tsan test_pipeline.cpp ${CMAKE_SOURCE_DIR}/src/pipeline/system.cpp)
+  target_compile_options(test_pipeline_tsan PRIVATE -fsanitize=thread -g -O1)
+  target_link_options(test_pipeline_tsan PRIVATE -fsanitize=thread)
+  target_link_libraries(test_pipeline_tsan PRIVATE cnnsvo_mapping cnnsvo_depth cnnsvo_synth cnnsvo_eval
+                        Threads::Threads GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_pipeline_tsan PRIVATE CNNSVO_DATA_DIR="${CNNSVO_DATA_DIR}"
+                             CNNSVO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  set_target_properties(test_pipeline_tsan PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test)
+  gtest_discover_tests(test_pipeline_tsan TEST_PREFIX "tsan." DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1:exitcode=66")
+endif()

@@ -24,6 +24,11 @@ Mapper::Mapper(map::Map& map, MapperOptions options)
     : map_(map), options_(options), filter_(options.filter) {}
 
 void Mapper::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth) {
+  keyframeAdded(keyframe);
+  keyframeDepth(keyframe, depth);
+}
+
+void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
   ++stats_.keyframes;
   if (options_.ba.max_iterations > 0 && map_.size() >= 2) {
     const auto r = localBundleAdjustment(coreKeyframes(keyframe, map_, options_.core_n_kfs), map_, options_.ba);
@@ -33,6 +38,10 @@ void Mapper::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::
   }
   // The keyframe measures the older seeds first (SVO updateSeeds before initializeSeeds).
   stats_.seeds_converged += filter_.updateSeeds(*keyframe, map_).converged;
+}
+
+void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth,
+                           const std::vector<std::shared_ptr<map::Frame>>& frames_since) {
   const auto scene = keyframe->sceneDepth();
   // Without tracked points (should not happen after initialisation) the prior has no scale.
   const double median = scene ? scene->median : 10.0, min = scene ? scene->min : 1.0;
@@ -41,6 +50,10 @@ void Mapper::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::
     const auto s = filter_.updateSeeds(*previous, map_, /*newest_only=*/true);
     stats_.seeds_converged += s.converged;
     stats_.refeed_updates += s.updated;
+  }
+  for (const auto& f : frames_since) {
+    stats_.seeds_converged += filter_.updateSeeds(*f, map_, /*newest_only=*/true).converged;
+    ++stats_.replayed_frames;
   }
   recent_keyframes_.push_back(keyframe);
   while (int(recent_keyframes_.size()) > options_.core_n_kfs_df)

@@ -234,10 +234,11 @@ FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const 
   if (alignment_ref) {
     const auto aligned = aligner_.align(*alignment_ref, *frame, T_prior * alignment_ref->T_world_cam());
     report.sparse_alignment_features = aligned.features_used;
-    if (aligned.features_used < p.quality_min_fts)
-      return failure(report, "sparse image alignment used " +
-                                 std::to_string(aligned.features_used) + " features");
-    frame->setPose(aligned.T_cur_ref * alignment_ref->T_cam_world());
+    // Too few points in the last frame (its keyframe's seeds are still on their way, or it was
+    // barely tracked): the alignment is not trusted and the prior stands. CNN-SVO fails the
+    // frame here; the reprojection below, over every overlapping keyframe, decides instead.
+    if (aligned.features_used >= p.quality_min_fts)
+      frame->setPose(aligned.T_cur_ref * alignment_ref->T_cam_world());
   }
 
   const ReprojectionResult reprojected = reprojector_.reprojectMap(*frame, map_);

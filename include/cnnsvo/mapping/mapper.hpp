@@ -25,7 +25,7 @@ struct MapperOptions {
 
 struct MapperStats {
   int keyframes = 0, frames = 0, seeds_created = 0, seeds_converged = 0, refeed_updates = 0;
-  int ba_runs = 0, ba_outliers_removed = 0;
+  int ba_runs = 0, ba_outliers_removed = 0, replayed_frames = 0;
   std::vector<double> ba_ms;  // per run
 };
 
@@ -34,8 +34,17 @@ class Mapper {
   Mapper(map::Map& map, MapperOptions options);
 
   // A new keyframe (already in the map, with its pose and tracked points) and its depth prior
-  // (CV_32FC1 z-depth of the camera's size, or empty for the SVO prior).
+  // (CV_32FC1 z-depth of the camera's size, or empty for the SVO prior): keyframeAdded then
+  // keyframeDepth, in order (the synchronous flow).
   void addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth);
+  // The two halves, for the threaded system where the depth arrives later: the keyframe joins
+  // (local BA, it measures the older seeds) ...
+  void keyframeAdded(const std::shared_ptr<map::Frame>& keyframe);
+  // ... and, once its depth prior is there, gets its seeds, which are then updated with the
+  // previous keyframes and with `frames_since` (frames tracked after it, oldest first), so a
+  // late depth map loses no measurement.
+  void keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth,
+                     const std::vector<std::shared_ptr<map::Frame>>& frames_since = {});
   // A tracked frame that is not a keyframe.
   void addFrame(const std::shared_ptr<map::Frame>& frame);
 

@@ -1,0 +1,121 @@
+#pragma once
+// The system (DESIGN.md data flow): the caller's thread tracks every frame; keyframes go to the
+// DepthWorker thread (the network, or any DepthPredictor), whose depth maps reach the Mapper
+// thread through its queue; the Mapper thread also updates the seeds with every tracked frame
+// and runs local BA. Tracking never waits for the network, except when the tracker itself needs
+// a depth prior now (the first frame, and re-seeding after a loss).
+//
+// Queues and their policies when full:
+//   depth requests  capacity depth_queue_capacity, DropOldest: when the network falls behind,
+//                   the oldest waiting keyframe is skipped (it gets no seeds; counted in
+//                   depth_requests_dropped) so the newest keyframes stay current;
+//   mapper events   capacity mapper_queue_capacity, Block: no frame or depth map is lost; a
+//                   tracker that outruns the mapper waits for it.
+// A depth map that arrives after later frames is applied to its keyframe's seeds, which are then
+// updated with the frames tracked since (kept in a bounded buffer of replay_frames).
+//
+// The map is shared: the tracker holds its lock while it processes a frame, the mapper while it
+// applies one event; the network runs outside it.
+//
+// Synchronous mode runs the same stages in order on the caller's thread: bit-for-bit repeatable.
+// finish() (or the destructor) drains both queues and joins the threads.
+#include <atomic>
+#include <future>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <variant>
+
+#include "cnnsvo/depth/depth_predictor.hpp"
+#include "cnnsvo/mapping/mapper.hpp"
+#include "cnnsvo/pipeline/bounded_queue.hpp"
+#include "cnnsvo/tracking/frame_handler.hpp"
+
+namespace cnnsvo::pipeline {
+
+struct SystemOptions {
+  config::VoParameters parameters;
+  mapping::PriorKind prior = mapping::PriorKind::Cnn;
+  bool synchronous = false;
+  std::size_t depth_queue_capacity = 4;
+  std::size_t mapper_queue_capacity = 64;
+  std::size_t replay_frames = 30;
+};
+
+struct SystemStats {
+  int frames = 0, keyframes = 0;
+  int depth_maps = 0;               // keyframe depth maps applied by the mapper
+  int depth_requests_dropped = 0;   // keyframes skipped because the network was behind
+  int late_depth_maps = 0;          // applied after frames tracked since their keyframe
+  int replayed_frames = 0;          // frames re-fed to late seeds
+  int blocking_depth_requests = 0;  // first frame and re-seeding
+  mapping::MapperStats mapper;
+};
+
+class System {
+ public:
+  System(std::shared_ptr<const geometry::PinholeCamera> camera, SystemOptions options,
+         std::unique_ptr<depth::DepthPredictor> predictor);
+  ~System();
+  System(const System&) = delete;
+  System& operator=(const System&) = delete;
+
+  // Tracks one grey image. `context` is what the predictor may need for this frame (the
+  // simulated network's ground truth, a file's depth); it travels with keyframe requests.
+  tracking::FrameReport addImage(const cv::Mat& image, double timestamp,
+                                 const depth::FrameContext& context);
+  // Drains the depth worker and the mapper, joins the threads. Idempotent.
+  void finish();
+
+  // After finish(): the map and the figures (the map is not locked: no thread runs any more).
+  const map::Map& map() const { return handler_.map(); }
+  SystemStats stats() const;
+  const SystemOptions& options() const { return options_; }
+
+ private:
+  struct DepthRequest {
+    std::shared_ptr<map::Frame> frame;
+    cv::Mat image;
+    depth::FrameContext context;
+    std::shared_ptr<std::promise<cv::Mat>> reply;  // set: the tracker waits for it
+  };
+  struct FrameEvent { std::shared_ptr<map::Frame> frame; };
+  struct KeyframeEvent { std::shared_ptr<map::Frame> keyframe; };
+  struct DepthEvent {
+    std::shared_ptr<map::Frame> keyframe;
+    cv::Mat depth;
+    std::shared_ptr<std::promise<void>> applied;  // set: the tracker waits until it is applied
+  };
+  using MapperEvent = std::variant<FrameEvent, KeyframeEvent, DepthEvent>;
+
+  cv::Mat depthNow(const map::Frame& frame);  // the tracker's blocking request
+  void onKeyframe(const std::shared_ptr<map::Frame>& keyframe);
+  void onFrame(const std::shared_ptr<map::Frame>& frame);
+  void depthLoop();
+  void mapperLoop();
+  void apply(const MapperEvent& event);
+  void stop(bool drain);
+
+  std::shared_ptr<const geometry::PinholeCamera> camera_;
+  SystemOptions options_;
+  std::unique_ptr<depth::DepthPredictor> predictor_;
+  tracking::FrameHandler handler_;
+  mapping::Mapper mapper_;
+  mutable std::mutex map_mutex_;
+  BoundedQueue<DepthRequest> depth_queue_;
+  BoundedQueue<MapperEvent> mapper_queue_;
+  std::thread depth_thread_, mapper_thread_;
+  bool finished_ = false;
+
+  // Tracker side (caller's thread only).
+  cv::Mat current_image_, previous_image_;
+  depth::FrameContext current_context_, previous_context_;
+  std::pair<int, cv::Mat> last_blocking_depth_{-1, cv::Mat()};  // reused for its keyframe
+  std::future<void> first_map_;  // the first two keyframes' seeds: waited for after the frame
+  // Mapper side (mapper thread only).
+  std::deque<std::shared_ptr<map::Frame>> recent_frames_;
+  // Counters written by several threads.
+  std::atomic<int> frames_{0}, keyframes_{0}, depth_maps_{0}, late_{0}, blocking_{0};
+};
+
+}  // namespace cnnsvo::pipeline

@@ -1,0 +1,179 @@
+#include "cnnsvo/pipeline/system.hpp"
+
+#include <algorithm>
+
+namespace cnnsvo::pipeline {
+
+System::System(std::shared_ptr<const geometry::PinholeCamera> camera, SystemOptions options,
+               std::unique_ptr<depth::DepthPredictor> predictor)
+    : camera_(std::move(camera)),
+      options_(std::move(options)),
+      predictor_(std::move(predictor)),
+      handler_(camera_, tracking::FrameHandlerOptions{options_.parameters},
+               [this](const map::Frame& f) { return depthNow(f); }),
+      mapper_(handler_.map(), mapping::mapperOptions(options_.parameters, options_.prior)),
+      depth_queue_(options_.depth_queue_capacity, FullPolicy::DropOldest),
+      mapper_queue_(options_.mapper_queue_capacity, FullPolicy::Block) {
+  handler_.on_keyframe = [this](const std::shared_ptr<map::Frame>& kf) { onKeyframe(kf); };
+  handler_.on_frame = [this](const std::shared_ptr<map::Frame>& f) { onFrame(f); };
+  if (!options_.synchronous) {
+    depth_thread_ = std::thread([this] { depthLoop(); });
+    mapper_thread_ = std::thread([this] { mapperLoop(); });
+  }
+}
+
+System::~System() { stop(/*drain=*/false); }
+
+tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
+                                       const depth::FrameContext& context) {
+  if (finished_) throw std::logic_error("System::addImage after finish()");
+  previous_image_ = current_image_;
+  previous_context_ = current_context_;
+  current_image_ = image;
+  current_context_ = context;
+  ++frames_;
+  tracking::FrameReport report;
+  {
+    std::lock_guard<std::mutex> lock(map_mutex_);
+    report = handler_.addImage(image, timestamp);
+  }
+  // The first map is complete before tracking goes on (outside the lock: the mapper needs it).
+  if (first_map_.valid()) first_map_.get();
+  return report;
+}
+
+// The tracker needs this frame's depth prior now: computed on this thread in synchronous mode,
+// else asked of the depth worker and waited for (the worker runs requests in order).
+cv::Mat System::depthNow(const map::Frame& frame) {
+  ++blocking_;
+  cv::Mat depth;
+  // Only the frame being tracked or the one before it (re-seeding after a loss) is asked for;
+  // frame ids count the images from 0.
+  const bool current = frame.id() == frames_ - 1;
+  const cv::Mat& image = current ? current_image_ : previous_image_;
+  const depth::FrameContext& context = current ? current_context_ : previous_context_;
+  if (options_.synchronous) {
+    depth = predictor_->predict(image, *camera_, context);
+  } else {
+    auto reply = std::make_shared<std::promise<cv::Mat>>();
+    auto answer = reply->get_future();
+    depth_queue_.push(DepthRequest{nullptr, image, context, reply});
+    try {
+      depth = answer.get();
+    } catch (const std::future_error&) {  // dropped behind newer requests, or shutting down
+      depth = cv::Mat();
+    }
+  }
+  last_blocking_depth_ = {frame.id(), depth};
+  return depth;
+}
+
+void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
+  ++keyframes_;
+  // The first keyframe's depth (or a re-seeded one's) was just computed for the tracker.
+  const bool have_depth = last_blocking_depth_.first == keyframe->id() && !last_blocking_depth_.second.empty();
+  const bool cnn = options_.prior == mapping::PriorKind::Cnn;
+  if (options_.synchronous) {
+    mapper_.keyframeAdded(keyframe);
+    cv::Mat depth;
+    if (cnn) depth = have_depth ? last_blocking_depth_.second
+                                : predictor_->predict(current_image_, *camera_, current_context_);
+    mapper_.keyframeDepth(keyframe, depth);
+    ++depth_maps_;
+    return;
+  }
+  mapper_queue_.push(KeyframeEvent{keyframe});
+  if (keyframes_ <= 2) {
+    // The first map: its depth now (the first keyframe's was computed for the tracker), and
+    // the tracker waits after this frame until the mapper applied it.
+    const cv::Mat depth = !cnn ? cv::Mat() : have_depth ? last_blocking_depth_.second : depthNow(*keyframe);
+    auto applied = std::make_shared<std::promise<void>>();
+    first_map_ = applied->get_future();
+    mapper_queue_.push(DepthEvent{keyframe, depth, applied});
+  } else if (!cnn || have_depth) {
+    mapper_queue_.push(DepthEvent{keyframe, cnn ? last_blocking_depth_.second : cv::Mat(), nullptr});
+  } else {
+    depth_queue_.push(DepthRequest{keyframe, current_image_, current_context_, nullptr});
+  }
+}
+
+void System::onFrame(const std::shared_ptr<map::Frame>& frame) {
+  if (options_.synchronous)
+    mapper_.addFrame(frame);
+  else
+    mapper_queue_.push(FrameEvent{frame});
+}
+
+void System::depthLoop() {
+  while (auto request = depth_queue_.pop()) {
+    cv::Mat depth;
+    try {
+      depth = predictor_->predict(request->image, *camera_, request->context);
+    } catch (...) {
+      if (request->reply) request->reply->set_exception(std::current_exception());
+      continue;  // a keyframe without depth gets no seeds; the error reached the tracker if it waited
+    }
+    if (request->reply) request->reply->set_value(depth);
+    if (request->frame) mapper_queue_.push(DepthEvent{request->frame, depth, nullptr});
+  }
+}
+
+void System::mapperLoop() {
+  while (auto event = mapper_queue_.pop()) {
+    std::lock_guard<std::mutex> lock(map_mutex_);
+    apply(*event);
+  }
+}
+
+void System::apply(const MapperEvent& event) {
+  if (const auto* f = std::get_if<FrameEvent>(&event)) {
+    mapper_.addFrame(f->frame);
+    recent_frames_.push_back(f->frame);
+    while (recent_frames_.size() > options_.replay_frames) recent_frames_.pop_front();
+  } else if (const auto* k = std::get_if<KeyframeEvent>(&event)) {
+    mapper_.keyframeAdded(k->keyframe);
+    recent_frames_.push_back(k->keyframe);
+    while (recent_frames_.size() > options_.replay_frames) recent_frames_.pop_front();
+  } else if (const auto* d = std::get_if<DepthEvent>(&event)) {
+    // Frames tracked after the keyframe, oldest first: they measure its new seeds now.
+    std::vector<std::shared_ptr<map::Frame>> since;
+    for (const auto& f : recent_frames_)
+      if (f->id() > d->keyframe->id()) since.push_back(f);
+    if (!since.empty()) ++late_;
+    mapper_.keyframeDepth(d->keyframe, d->depth, since);
+    ++depth_maps_;
+    if (d->applied) d->applied->set_value();
+  }
+}
+
+void System::finish() { stop(/*drain=*/true); }
+
+void System::stop(bool drain) {
+  if (finished_) return;
+  finished_ = true;
+  if (options_.synchronous) return;
+  // The depth worker first: its last results still go to the mapper, which drains after it.
+  // Without draining (destruction mid-run), both queues are closed at once: what is queued is
+  // still delivered, which is bounded by their capacities.
+  depth_queue_.close();
+  if (!drain) mapper_queue_.close();
+  if (depth_thread_.joinable()) depth_thread_.join();
+  mapper_queue_.close();
+  if (mapper_thread_.joinable()) mapper_thread_.join();
+}
+
+SystemStats System::stats() const {
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  SystemStats s;
+  s.frames = frames_;
+  s.keyframes = keyframes_;
+  s.depth_maps = depth_maps_;
+  s.depth_requests_dropped = int(depth_queue_.dropped());
+  s.late_depth_maps = late_;
+  s.blocking_depth_requests = blocking_;
+  s.mapper = mapper_.stats();
+  s.replayed_frames = s.mapper.replayed_frames;
+  return s;
+}
+
+}  // namespace cnnsvo::pipeline

@@ -1,0 +1,226 @@
+// The pipeline's bounded queue: capacity, both full policies, close, many producers and
+// consumers. Built with ThreadSanitizer when CNNSVO_TSAN is on (test/CMakeLists.txt).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <chrono>
+#include <numeric>
+#include <thread>
+#include <vector>
+
+#include "cnnsvo/pipeline/bounded_queue.hpp"
+
+using cnnsvo::pipeline::BoundedQueue;
+using cnnsvo::pipeline::FullPolicy;
+using cnnsvo::pipeline::PushResult;
+
+TEST(BoundedQueue, DropOldestKeepsTheNewestAndCountsTheDropped) {
+  BoundedQueue<int> q(3, FullPolicy::DropOldest);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(q.push(i), PushResult::Pushed);
+  EXPECT_EQ(q.push(3), PushResult::PushedDroppingOldest);
+  EXPECT_EQ(q.push(4), PushResult::PushedDroppingOldest);
+  EXPECT_EQ(q.size(), 3u);
+  EXPECT_EQ(q.dropped(), 2u);
+  for (int want : {2, 3, 4}) EXPECT_EQ(q.pop(), want);
+  EXPECT_FALSE(q.tryPop().has_value());
+  EXPECT_THROW(BoundedQueue<int>(0, FullPolicy::Block), std::invalid_argument);
+}
+
+TEST(BoundedQueue, BlockMakesTheProducerWaitForRoom) {
+  BoundedQueue<int> q(2, FullPolicy::Block);
+  q.push(0);
+  q.push(1);
+  std::atomic<bool> third_pushed{false};
+  std::thread producer([&] {
+    q.push(2);  // blocks: the queue is full
+    third_pushed = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_FALSE(third_pushed.load()) << "a full Block queue must not accept a third item";
+  EXPECT_EQ(q.pop(), 0);
+  producer.join();
+  EXPECT_TRUE(third_pushed.load());
+  EXPECT_EQ(q.dropped(), 0u);
+  EXPECT_EQ(q.pop(), 1);
+  EXPECT_EQ(q.pop(), 2);
+}
+
+TEST(BoundedQueue, CloseRefusesPushesDrainsAndWakesEveryone) {
+  BoundedQueue<int> q(1, FullPolicy::Block);
+  q.push(7);
+  std::thread blocked_producer([&] { EXPECT_EQ(q.push(8), PushResult::Closed); });
+  BoundedQueue<int> empty(4, FullPolicy::Block);
+  std::thread blocked_consumer([&] { EXPECT_FALSE(empty.pop().has_value()); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  q.close();
+  empty.close();
+  blocked_producer.join();
+  blocked_consumer.join();
+  EXPECT_EQ(q.pop(), 7) << "what was queued before close is still delivered";
+  EXPECT_FALSE(q.pop().has_value());
+  EXPECT_EQ(q.push(9), PushResult::Closed);
+  EXPECT_TRUE(q.closed());
+}
+
+TEST(BoundedQueue, ManyProducersAndConsumersDeliverEveryItemExactlyOnce) {
+  constexpr int kProducers = 4, kConsumers = 3, kPerProducer = 5000;
+  BoundedQueue<int> q(16, FullPolicy::Block);
+  std::vector<std::atomic<int>> seen(kProducers * kPerProducer);
+  std::vector<std::thread> threads;
+  for (int c = 0; c < kConsumers; ++c)
+    threads.emplace_back([&] {
+      while (auto v = q.pop()) seen[size_t(*v)].fetch_add(1);
+    });
+  std::vector<std::thread> producers;
+  for (int p = 0; p < kProducers; ++p)
+    producers.emplace_back([&, p] {
+      for (int i = 0; i < kPerProducer; ++i) ASSERT_EQ(q.push(p * kPerProducer + i), PushResult::Pushed);
+    });
+  for (auto& t : producers) t.join();
+  q.close();
+  for (auto& t : threads) t.join();
+  for (size_t i = 0; i < seen.size(); ++i) ASSERT_EQ(seen[i].load(), 1) << "item " << i;
+}
+
+// ---------------------------------------------------------------- the system
+
+#include "cnnsvo/depth/simulated_depth.hpp"
+#include "cnnsvo/eval/alignment.hpp"
+#include "cnnsvo/pipeline/system.hpp"
+#include "cnnsvo/synth/parametric_path.hpp"
+#include "cnnsvo/synth/synthetic_drive.hpp"
+
+namespace {
+
+using namespace cnnsvo;
+
+// After every lost frame, one of the next three is tracked again (within the run).
+void expectRecoveries(const std::vector<tracking::FrameReport>& reports) {
+  for (size_t i = 0; i + 3 < reports.size(); ++i) {
+    if (reports[i].result != tracking::FrameResult::Failure) continue;
+    bool recovered = false;
+    for (size_t j = i + 1; j <= i + 3; ++j) recovered |= reports[j].result != tracking::FrameResult::Failure;
+    EXPECT_TRUE(recovered) << "lost at frame " << i << " and not recovered within 3 frames";
+  }
+}
+
+struct Drive {
+  synth::DriveOptions options;
+  std::vector<synth::DriveFrame> frames;
+};
+
+const Drive& drive40() {
+  static const Drive d = [] {
+    Drive d;
+    synth::PathOptions path;
+    path.frames = 40;
+    d.options.poses = synth::makeParametricPath(path);
+    const synth::SyntheticDrive drive(d.options);
+    for (int i = 0; i < 40; ++i) d.frames.push_back(drive.render(i));
+    return d;
+  }();
+  return d;
+}
+
+// The simulated network, made slow: every prediction waits `delay_ms` first.
+class SlowPredictor : public depth::SimulatedDepthPredictor {
+ public:
+  explicit SlowPredictor(int delay_ms) : delay_ms_(delay_ms) {}
+  cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
+                  const depth::FrameContext& frame) override {
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms_));
+    return SimulatedDepthPredictor::predict(image, camera, frame);
+  }
+
+ private:
+  int delay_ms_;
+};
+
+struct SystemRun {
+  std::vector<tracking::FrameReport> reports;
+  pipeline::SystemStats stats;
+  double ate_fraction = 0;
+};
+
+SystemRun runSystem(bool synchronous, std::unique_ptr<depth::DepthPredictor> predictor) {
+  const Drive& d = drive40();
+  pipeline::SystemOptions o;
+  o.synchronous = synchronous;
+  pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
+                          std::move(predictor));
+  SystemRun r;
+  for (int i = 0; i < 40; ++i)
+    r.reports.push_back(system.addImage(d.frames[size_t(i)].image, 0.1 * i,
+                                        depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive"}));
+  system.finish();
+  r.stats = system.stats();
+
+  std::vector<geometry::Vec3> est, ref;
+  double path = 0;
+  for (size_t i = 0; i < r.reports.size(); ++i) {
+    est.push_back(r.reports[i].T_world_cam.translation());
+    ref.push_back((d.options.poses[0].inverse() * d.options.poses[i]).translation());
+    if (i) path += (ref[i] - ref[i - 1]).norm();
+  }
+  const eval::Similarity S = eval::umeyama(est, ref, true);
+  double sq = 0;
+  for (size_t i = 0; i < est.size(); ++i) sq += (S.apply(est[i]) - ref[i]).squaredNorm();
+  r.ate_fraction = std::sqrt(sq / double(est.size())) / path;
+  return r;
+}
+
+}  // namespace
+
+TEST(System, SynchronousRunsAreIdenticalAndTrackEveryFrame) {
+  const SystemRun a = runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>());
+  const SystemRun b = runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>());
+  ASSERT_EQ(a.reports.size(), 40u);
+  for (size_t i = 0; i < a.reports.size(); ++i) {
+    EXPECT_NE(a.reports[i].result, tracking::FrameResult::Failure) << "frame " << i;
+    EXPECT_EQ(a.reports[i].T_world_cam.matrix(), b.reports[i].T_world_cam.matrix()) << "frame " << i;
+  }
+  EXPECT_EQ(a.stats.depth_maps, a.stats.keyframes) << "every keyframe got its depth map";
+  EXPECT_LT(a.ate_fraction, 0.005);
+}
+
+TEST(System, ThreadedRunTracksAndLosesNoKeyframe) {
+  const SystemRun r = runSystem(false, std::make_unique<depth::SimulatedDepthPredictor>());
+  // Measured: 35 of 40 frames tracked, the others lost for one frame each and relocalised. The
+  // threaded map is thinner than the synchronous one (about 60 matches per frame instead of
+  // 150): seeds of a keyframe whose depth arrives after later keyframes are never observed by
+  // those (an open point, docs/BENCHMARKS.md).
+  int tracked = 0;
+  for (const auto& rep : r.reports) tracked += rep.result != tracking::FrameResult::Failure;
+  EXPECT_GE(tracked, 32);
+  for (size_t i = 0; i < 3; ++i)
+    EXPECT_NE(r.reports[i].result, tracking::FrameResult::Failure) << "the first map, frame " << i;
+  expectRecoveries(r.reports);
+  EXPECT_EQ(r.stats.frames, 40);
+  // Every keyframe's depth map was applied or its request was dropped (and counted).
+  EXPECT_EQ(r.stats.depth_maps + r.stats.depth_requests_dropped, r.stats.keyframes);
+  EXPECT_GT(r.stats.mapper.seeds_converged, 100);
+  EXPECT_LT(r.ate_fraction, 0.02);
+}
+
+TEST(System, ASlowNetworkDoesNotStopTrackingAndLateDepthIsReplayed) {
+  // 300 ms per depth map against about 30 ms of tracking per frame: requests pile up, the
+  // oldest are dropped (DropOldest), the ones served arrive after later frames.
+  const SystemRun r = runSystem(false, std::make_unique<SlowPredictor>(300));
+  // With a keyframe on nearly every frame and a tenth of them getting depth in time, the map
+  // grows slowly: a few frames may be lost and relocalised, tracking goes on.
+  int tracked = 0;
+  for (const auto& rep : r.reports) tracked += rep.result != tracking::FrameResult::Failure;
+  EXPECT_GE(tracked, 28);
+  expectRecoveries(r.reports);
+  EXPECT_GE(r.stats.depth_requests_dropped, 1);
+  EXPECT_GE(r.stats.late_depth_maps, 1);
+  EXPECT_GE(r.stats.replayed_frames, 1);
+  EXPECT_EQ(r.stats.depth_maps + r.stats.depth_requests_dropped, r.stats.keyframes);
+  // The first frame and the second keyframe (the first map) waited for the network; so does
+  // each re-seeding after a loss.
+  int losses = 0;
+  for (const auto& rep : r.reports) losses += rep.result == tracking::FrameResult::Failure;
+  EXPECT_LE(r.stats.blocking_depth_requests, 2 + losses);
+}
+
