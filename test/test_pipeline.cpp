@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdlib>
+#include <future>
 #include <cmath>
 #include <chrono>
 #include <numeric>
@@ -18,7 +20,9 @@ using cnnsvo::pipeline::PushResult;
 TEST(BoundedQueue, DropOldestKeepsTheNewestAndCountsTheDropped) {
   BoundedQueue<int> q(3, FullPolicy::DropOldest);
   for (int i = 0; i < 3; ++i) EXPECT_EQ(q.push(i), PushResult::Pushed);
-  EXPECT_EQ(q.push(3), PushResult::PushedDroppingOldest);
+  std::optional<int> dropped;
+  EXPECT_EQ(q.push(3, &dropped), PushResult::PushedDroppingOldest);
+  EXPECT_EQ(dropped, 0) << "the caller gets the dropped item back";
   EXPECT_EQ(q.push(4), PushResult::PushedDroppingOldest);
   EXPECT_EQ(q.size(), 3u);
   EXPECT_EQ(q.dropped(), 2u);
@@ -143,10 +147,12 @@ struct SystemRun {
   double ate_fraction = 0;
 };
 
-SystemRun runSystem(bool synchronous, std::unique_ptr<depth::DepthPredictor> predictor) {
+SystemRun runSystem(bool synchronous, std::unique_ptr<depth::DepthPredictor> predictor,
+                    std::size_t mapper_queue_capacity = 64) {
   const Drive& d = drive40();
   pipeline::SystemOptions o;
   o.synchronous = synchronous;
+  o.mapper_queue_capacity = mapper_queue_capacity;
   pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
                           std::move(predictor));
   SystemRun r;
@@ -197,8 +203,9 @@ TEST(System, ThreadedRunTracksAndLosesNoKeyframe) {
     EXPECT_NE(r.reports[i].result, tracking::FrameResult::Failure) << "the first map, frame " << i;
   expectRecoveries(r.reports);
   EXPECT_EQ(r.stats.frames, 40);
-  // Every keyframe's depth map was applied or its request was dropped (and counted).
-  EXPECT_EQ(r.stats.depth_maps + r.stats.depth_requests_dropped, r.stats.keyframes);
+  // Every keyframe was seeded: with its depth map, or with the SVO prior when its request was
+  // dropped (counted).
+  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
   EXPECT_GT(r.stats.mapper.seeds_converged, 100);
   EXPECT_LT(r.ate_fraction, 0.02);
 }
@@ -216,7 +223,7 @@ TEST(System, ASlowNetworkDoesNotStopTrackingAndLateDepthIsReplayed) {
   EXPECT_GE(r.stats.depth_requests_dropped, 1);
   EXPECT_GE(r.stats.late_depth_maps, 1);
   EXPECT_GE(r.stats.replayed_frames, 1);
-  EXPECT_EQ(r.stats.depth_maps + r.stats.depth_requests_dropped, r.stats.keyframes);
+  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
   // The first frame and the second keyframe (the first map) waited for the network; so does
   // each re-seeding after a loss.
   int losses = 0;
@@ -224,3 +231,19 @@ TEST(System, ASlowNetworkDoesNotStopTrackingAndLateDepthIsReplayed) {
   EXPECT_LE(r.stats.blocking_depth_requests, 2 + losses);
 }
 
+
+TEST(System, FullQueuesSlowTheProducersDownWithoutDeadlock) {
+  // A mapper queue of one event and a slow network: the tracker, the depth worker and the mapper
+  // all wait on each other's queues; none may wait while holding the map (a watchdog fails the
+  // test instead of hanging it).
+  auto run = std::async(std::launch::async, [] {
+    return runSystem(false, std::make_unique<SlowPredictor>(40), /*mapper_queue_capacity=*/1);
+  });
+  if (run.wait_for(std::chrono::seconds(300)) != std::future_status::ready) {
+    ADD_FAILURE() << "the threaded system did not finish: deadlock";
+    std::_Exit(1);
+  }
+  const SystemRun r = run.get();
+  EXPECT_EQ(r.stats.frames, 40);
+  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+}

@@ -34,12 +34,20 @@ tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
   ++frames_;
   tracking::FrameReport report;
   {
-    std::lock_guard<std::mutex> lock(map_mutex_);
+    std::unique_lock<std::mutex> lock(map_mutex_);
+    tracker_lock_ = &lock;
     report = handler_.addImage(image, timestamp);
+    tracker_lock_ = nullptr;
   }
+  flushOutbox();
   // The first map is complete before tracking goes on (outside the lock: the mapper needs it).
   if (first_map_.valid()) first_map_.get();
   return report;
+}
+
+void System::flushOutbox() {
+  for (auto& event : outbox_) mapper_queue_.push(std::move(event));
+  outbox_.clear();
 }
 
 // The tracker needs this frame's depth prior now: computed on this thread in synchronous mode,
@@ -57,12 +65,20 @@ cv::Mat System::depthNow(const map::Frame& frame) {
   } else {
     auto reply = std::make_shared<std::promise<cv::Mat>>();
     auto answer = reply->get_future();
-    depth_queue_.push(DepthRequest{nullptr, image, context, reply});
+    std::optional<DepthRequest> dropped;
+    depth_queue_.push(DepthRequest{nullptr, image, context, reply}, &dropped);
+    // A waiting keyframe request made room for this one: that keyframe takes the SVO prior.
+    if (dropped && dropped->frame) send(DepthEvent{dropped->frame, cv::Mat(), nullptr});
+    // The map is released while the network works: the depth worker may have to wait for the
+    // mapper, which needs the map. Nothing the tracker holds is touched meanwhile (it asks for
+    // depth before it uses the map).
+    if (tracker_lock_) tracker_lock_->unlock();
     try {
       depth = answer.get();
     } catch (const std::future_error&) {  // dropped behind newer requests, or shutting down
       depth = cv::Mat();
     }
+    if (tracker_lock_) tracker_lock_->lock();
   }
   last_blocking_depth_ = {frame.id(), depth};
   return depth;
@@ -82,18 +98,21 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
     ++depth_maps_;
     return;
   }
-  mapper_queue_.push(KeyframeEvent{keyframe});
+  send(KeyframeEvent{keyframe});
   if (keyframes_ <= 2) {
     // The first map: its depth now (the first keyframe's was computed for the tracker), and
     // the tracker waits after this frame until the mapper applied it.
     const cv::Mat depth = !cnn ? cv::Mat() : have_depth ? last_blocking_depth_.second : depthNow(*keyframe);
     auto applied = std::make_shared<std::promise<void>>();
     first_map_ = applied->get_future();
-    mapper_queue_.push(DepthEvent{keyframe, depth, applied});
+    send(DepthEvent{keyframe, depth, applied});
   } else if (!cnn || have_depth) {
-    mapper_queue_.push(DepthEvent{keyframe, cnn ? last_blocking_depth_.second : cv::Mat(), nullptr});
+    send(DepthEvent{keyframe, cnn ? last_blocking_depth_.second : cv::Mat(), nullptr});
   } else {
-    depth_queue_.push(DepthRequest{keyframe, current_image_, current_context_, nullptr});
+    std::optional<DepthRequest> dropped;
+    depth_queue_.push(DepthRequest{keyframe, current_image_, current_context_, nullptr}, &dropped);
+    // The network is behind: the skipped keyframe still gets seeds, with the SVO prior.
+    if (dropped && dropped->frame) send(DepthEvent{dropped->frame, cv::Mat(), nullptr});
   }
 }
 
@@ -101,7 +120,7 @@ void System::onFrame(const std::shared_ptr<map::Frame>& frame) {
   if (options_.synchronous)
     mapper_.addFrame(frame);
   else
-    mapper_queue_.push(FrameEvent{frame});
+    send(FrameEvent{frame});
 }
 
 void System::depthLoop() {

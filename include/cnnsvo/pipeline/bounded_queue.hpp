@@ -27,13 +27,16 @@ class BoundedQueue {
   BoundedQueue(const BoundedQueue&) = delete;
   BoundedQueue& operator=(const BoundedQueue&) = delete;
 
-  PushResult push(T item) {
+  // `dropped` (DropOldest only, may be null) receives the item that made room, so the caller can
+  // still account for it.
+  PushResult push(T item, std::optional<T>* dropped = nullptr) {
     std::unique_lock<std::mutex> lock(mutex_);
     if (policy_ == FullPolicy::Block)
       not_full_.wait(lock, [&] { return closed_ || items_.size() < capacity_; });
     if (closed_) return PushResult::Closed;
     PushResult result = PushResult::Pushed;
     if (items_.size() >= capacity_) {  // DropOldest
+      if (dropped) *dropped = std::move(items_.front());
       items_.pop_front();
       ++dropped_;
       result = PushResult::PushedDroppingOldest;

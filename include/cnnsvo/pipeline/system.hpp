@@ -6,16 +6,21 @@
 // a depth prior now (the first frame, and re-seeding after a loss).
 //
 // Queues and their policies when full:
-//   depth requests  capacity depth_queue_capacity, DropOldest: when the network falls behind,
-//                   the oldest waiting keyframe is skipped (it gets no seeds; counted in
-//                   depth_requests_dropped) so the newest keyframes stay current;
+//   depth requests  capacity depth_queue_capacity (1), DropOldest: when the network falls
+//                   behind, the waiting keyframe is replaced by the newer one, so the network
+//                   always works on the newest keyframe (a longer queue would only serve stale
+//                   ones); the skipped keyframe gets seeds with the SVO prior (counted in
+//                   depth_requests_dropped);
 //   mapper events   capacity mapper_queue_capacity, Block: no frame or depth map is lost; a
 //                   tracker that outruns the mapper waits for it.
 // A depth map that arrives after later frames is applied to its keyframe's seeds, which are then
 // updated with the frames tracked since (kept in a bounded buffer of replay_frames).
 //
 // The map is shared: the tracker holds its lock while it processes a frame, the mapper while it
-// applies one event; the network runs outside it.
+// applies one event; the network runs outside it. Nobody waits while holding it: the tracker
+// sends its mapper events after the frame (an outbox), and releases the lock while it waits for
+// a depth map; the mapper pops before it locks. So a full queue slows a producer down but
+// cannot deadlock the three threads.
 //
 // Synchronous mode runs the same stages in order on the caller's thread: bit-for-bit repeatable.
 // finish() (or the destructor) drains both queues and joins the threads.
@@ -37,14 +42,14 @@ struct SystemOptions {
   config::VoParameters parameters;
   mapping::PriorKind prior = mapping::PriorKind::Cnn;
   bool synchronous = false;
-  std::size_t depth_queue_capacity = 4;
+  std::size_t depth_queue_capacity = 1;
   std::size_t mapper_queue_capacity = 64;
   std::size_t replay_frames = 30;
 };
 
 struct SystemStats {
   int frames = 0, keyframes = 0;
-  int depth_maps = 0;               // keyframe depth maps applied by the mapper
+  int depth_maps = 0;               // keyframes seeded by the mapper (with or without depth)
   int depth_requests_dropped = 0;   // keyframes skipped because the network was behind
   int late_depth_maps = 0;          // applied after frames tracked since their keyframe
   int replayed_frames = 0;          // frames re-fed to late seeds
@@ -107,7 +112,12 @@ class System {
   std::thread depth_thread_, mapper_thread_;
   bool finished_ = false;
 
+  void send(MapperEvent event) { outbox_.push_back(std::move(event)); }
+  void flushOutbox();
+
   // Tracker side (caller's thread only).
+  std::unique_lock<std::mutex>* tracker_lock_ = nullptr;  // held while a frame is processed
+  std::vector<MapperEvent> outbox_;
   cv::Mat current_image_, previous_image_;
   depth::FrameContext current_context_, previous_context_;
   std::pair<int, cv::Mat> last_blocking_depth_{-1, cv::Mat()};  // reused for its keyframe
