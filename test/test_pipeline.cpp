@@ -206,8 +206,9 @@ TEST(System, ThreadedRunTracksAndLosesNoKeyframe) {
   EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
   EXPECT_GT(r.stats.mapper.seeds_converged, 100);
   // No accuracy bound here: how far the threaded run drifts depends on how the threads
-  // interleave on the machine (its ATE over all frames, extrapolated ones included, measured
-  // 0.5-5 %); the synchronous test bounds the accuracy of the same stages.
+  // interleave on the machine (its ATE over all frames, extrapolated ones included: under 2 % in
+  // the runs here, 5.1 % once under ThreadSanitizer); the synchronous test bounds the accuracy
+  // of the same stages.
 }
 
 TEST(System, ASlowNetworkDoesNotStopTrackingAndLateDepthIsReplayed) {
