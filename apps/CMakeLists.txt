@@ -25,3 +25,6 @@ target_link_libraries(cnnsvo-bench-tracking PRIVATE cnnsvo_mapping cnnsvo_depth 
 add_executable(cnnsvo-bench-mapping cnnsvo_bench_mapping.cpp)
 target_link_libraries(cnnsvo-bench-mapping PRIVATE cnnsvo_mapping cnnsvo_depth cnnsvo_synth CLI11::CLI11
                       nlohmann_json::nlohmann_json)
+
+add_executable(cnnsvo-convert cnnsvo_convert.cpp)
+target_link_libraries(cnnsvo-convert PRIVATE cnnsvo_tf CLI11::CLI11)

@@ -86,3 +86,10 @@ cnnsvo_module(depth_vulkan
 cnnsvo_module(depth
   SOURCES depth/depth_predictor.cpp depth/simulated_depth.cpp depth/network_depth_predictor.cpp
   DEPS cnnsvo_depth_core cnnsvo_geometry ${OpenCV_LIBS})
+
+# Reading the authors' TensorFlow files without TensorFlow: protobuf wire format, LevelDB
+# tables (with Snappy and CRC-32C), tensor bundles, GraphDefs and SavedModels.
+cnnsvo_module(tf
+  SOURCES tf/protobuf_wire.cpp tf/crc32c.cpp tf/snappy.cpp tf/leveldb_table.cpp tf/tensor.cpp
+          tf/tensor_bundle.cpp tf/graph_def.cpp tf/model_files.cpp tf/monodepth_conversion.cpp
+  DEPS cnnsvo_error cnnsvo_depth_core)

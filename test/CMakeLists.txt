@@ -53,3 +53,5 @@ if(CNNSVO_TSAN)
   gtest_discover_tests(test_pipeline_tsan TEST_PREFIX "tsan." DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1:exitcode=66")
 endif()
+cnnsvo_test(test_tf SOURCES test_tf.cpp DEPS cnnsvo_tf)
+add_dependencies(test_tf cnnsvo-convert)

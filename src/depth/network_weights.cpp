@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -127,14 +128,27 @@ void writeSafetensors(const std::string& path, const NetworkWeights& weights,
   if (!metadata.empty()) header["__metadata__"] = metadata;
   std::string text = header.dump();
   text.append((8 - text.size() % 8) % 8, ' ');  // keep the data 8-byte aligned
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw InputError(path, "", "a writable file");
-  const std::uint64_t n = text.size();
-  for (int i = 0; i < 8; ++i) out.put(char((n >> (8 * i)) & 0xff));
-  out.write(text.data(), std::streamsize(text.size()));
-  for (const auto& [name, t] : weights)
-    out.write(reinterpret_cast<const char*>(t.values.data()), std::streamsize(t.values.size() * 4));
-  if (!out) throw InputError(path, "", "a writable file (write failed)");
+  // Written beside the target and renamed into place: a failed write leaves an existing file
+  // as it was.
+  const std::string partial = path + ".partial";
+  {
+    std::ofstream out(partial, std::ios::binary);
+    if (!out) throw InputError(partial, "", "a writable file");
+    const std::uint64_t n = text.size();
+    for (int i = 0; i < 8; ++i) out.put(char((n >> (8 * i)) & 0xff));
+    out.write(text.data(), std::streamsize(text.size()));
+    for (const auto& [name, t] : weights)
+      out.write(reinterpret_cast<const char*>(t.values.data()), std::streamsize(t.values.size() * 4));
+    out.close();
+    if (!out) {
+      std::remove(partial.c_str());
+      throw InputError(path, "", "a writable file (write failed)");
+    }
+  }
+  if (std::rename(partial.c_str(), path.c_str()) != 0) {
+    std::remove(partial.c_str());
+    throw InputError(path, "", "a writable path (rename failed)");
+  }
 }
 
 void validateWeights(const NetworkWeights& weights, const NetworkGraph& graph,
