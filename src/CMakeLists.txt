@@ -85,7 +85,8 @@ cnnsvo_module(depth_vulkan
 # predictor backends here may use it (resizing, the simulated network).
 cnnsvo_module(depth
   SOURCES depth/depth_predictor.cpp depth/simulated_depth.cpp depth/network_depth_predictor.cpp
-  DEPS cnnsvo_depth_core cnnsvo_geometry ${OpenCV_LIBS})
+          depth/predictor_factory.cpp
+  DEPS cnnsvo_depth_core cnnsvo_depth_vulkan cnnsvo_geometry ${OpenCV_LIBS})
 
 # Reading the authors' TensorFlow files without TensorFlow: protobuf wire format, LevelDB
 # tables (with Snappy and CRC-32C), tensor bundles, GraphDefs and SavedModels.

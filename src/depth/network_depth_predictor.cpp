@@ -58,11 +58,12 @@ cv::Mat NetworkDepthPredictor::runOnce(const cv::Mat& image) {
 }
 
 cv::Mat NetworkDepthPredictor::predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
-                                       const FrameContext&) {
-  cv::Mat disparity = runOnce(image);
+                                       const FrameContext& frame) {
+  const cv::Mat& input = frame.color.empty() ? image : frame.color;
+  cv::Mat disparity = runOnce(input);
   if (options_.flip) {
     cv::Mat mirrored;
-    cv::flip(image, mirrored, 1);
+    cv::flip(input, mirrored, 1);
     disparity = postProcessDisparity(disparity, runOnce(mirrored));
   }
   last_disparity_ = disparity;

@@ -17,6 +17,8 @@ struct FrameContext {
   cv::Mat ground_truth_depth;  // CV_32FC1 z-depth [m], NaN = none (simulated, gt)
   cv::Mat file_depth;          // CV_32FC1 z-depth [m] read from SEQ/depth (files)
   std::string source;          // where the frame came from, for messages
+  cv::Mat color;               // CV_8UC3 BGR of the frame when the source is colour: the
+                               // network (trained on colour) reads it instead of the grey image
 };
 
 enum class DepthBackend { Vulkan, Cpu, Files, Simulated, GroundTruth };
