@@ -91,6 +91,7 @@ TEST(BoundedQueue, ManyProducersAndConsumersDeliverEveryItemExactlyOnce) {
 
 #include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/eval/alignment.hpp"
+#include "cnnsvo/error.hpp"
 #include "cnnsvo/pipeline/system.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
@@ -141,6 +142,21 @@ class SlowPredictor : public depth::SimulatedDepthPredictor {
   int delay_ms_;
 };
 
+// Fails on frames whose index is 3 mod 5 (never frames 0 and 1: the first map needs them), as
+// a network backend fails on a bad frame.
+class FailingPredictor : public depth::SimulatedDepthPredictor {
+ public:
+  cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
+                  const depth::FrameContext& frame) override {
+    if (frame.frame_index % 5 == 3) {
+      ++failures;
+      throw InputError(frame.source, "frame " + std::to_string(frame.frame_index), "a frame the test accepts");
+    }
+    return SimulatedDepthPredictor::predict(image, camera, frame);
+  }
+  static inline std::atomic<int> failures{0};
+};
+
 struct SystemRun {
   std::vector<tracking::FrameReport> reports;
   pipeline::SystemStats stats;
@@ -158,7 +174,7 @@ SystemRun runSystem(bool synchronous, std::unique_ptr<depth::DepthPredictor> pre
   SystemRun r;
   for (int i = 0; i < 40; ++i)
     r.reports.push_back(system.addImage(d.frames[size_t(i)].image, 0.1 * i,
-                                        depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive"}));
+                                        depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}}));
   system.finish();
   r.stats = system.stats();
 
@@ -188,6 +204,22 @@ TEST(System, SynchronousRunsAreIdenticalAndTrackEveryFrame) {
   }
   EXPECT_EQ(a.stats.depth_maps, a.stats.keyframes) << "every keyframe got its depth map";
   EXPECT_LT(a.ate_fraction, 0.005);
+}
+
+TEST(System, AFailedPredictionCostsItsKeyframeOnlyTheCnnPrior) {
+  FailingPredictor::failures = 0;
+  const SystemRun r = runSystem(true, std::make_unique<FailingPredictor>());
+  ASSERT_EQ(r.reports.size(), 40u);
+  for (size_t i = 0; i < r.reports.size(); ++i)
+    EXPECT_NE(r.reports[i].result, tracking::FrameResult::Failure) << "frame " << i;
+  EXPECT_GT(r.stats.depth_failures, 0);
+  EXPECT_EQ(r.stats.depth_failures, FailingPredictor::failures.load());
+  EXPECT_NE(r.stats.first_depth_failure.find("a frame the test accepts"), std::string::npos)
+      << r.stats.first_depth_failure;
+  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes) << "failed keyframes are seeded with the SVO prior";
+  EXPECT_EQ(int(r.stats.inference_ms.size()) + r.stats.depth_failures, r.stats.keyframes)
+      << "one prediction per keyframe in the synchronous flow, each timed or counted as failed";
+  EXPECT_LT(r.ate_fraction, 0.01);
 }
 
 TEST(System, ThreadedRunTracksAndLosesNoKeyframe) {

@@ -1,6 +1,7 @@
 #include "cnnsvo/pipeline/system.hpp"
 
 #include <algorithm>
+#include <chrono>
 
 namespace cnnsvo::pipeline {
 
@@ -36,7 +37,12 @@ tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
   {
     std::unique_lock<std::mutex> lock(map_mutex_);
     tracker_lock_ = &lock;
-    report = handler_.addImage(image, timestamp);
+    try {
+      report = handler_.addImage(image, timestamp);
+    } catch (...) {
+      tracker_lock_ = nullptr;
+      throw;
+    }
     tracker_lock_ = nullptr;
   }
   flushOutbox();
@@ -61,7 +67,7 @@ cv::Mat System::depthNow(const map::Frame& frame) {
   const cv::Mat& image = current ? current_image_ : previous_image_;
   const depth::FrameContext& context = current ? current_context_ : previous_context_;
   if (options_.synchronous) {
-    depth = predictor_->predict(image, *camera_, context);
+    depth = predict(image, context);
   } else {
     auto reply = std::make_shared<std::promise<cv::Mat>>();
     auto answer = reply->get_future();
@@ -73,15 +79,35 @@ cv::Mat System::depthNow(const map::Frame& frame) {
     // mapper, which needs the map. Nothing the tracker holds is touched meanwhile (it asks for
     // depth before it uses the map).
     if (tracker_lock_) tracker_lock_->unlock();
+    std::exception_ptr error;
     try {
       depth = answer.get();
     } catch (const std::future_error&) {  // dropped behind newer requests, or shutting down
       depth = cv::Mat();
+    } catch (...) {  // the prediction failed: the tracker's caller hears of it, map relocked
+      error = std::current_exception();
     }
     if (tracker_lock_) tracker_lock_->lock();
+    if (error) std::rethrow_exception(error);
   }
   last_blocking_depth_ = {frame.id(), depth};
   return depth;
+}
+
+cv::Mat System::predict(const cv::Mat& image, const depth::FrameContext& context) {
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    cv::Mat depth = predictor_->predict(image, *camera_, context);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    std::lock_guard<std::mutex> lock(timing_mutex_);
+    inference_ms_.push_back(ms);
+    return depth;
+  } catch (const std::exception& e) {
+    std::lock_guard<std::mutex> lock(timing_mutex_);
+    if (depth_failures_++ == 0) first_depth_failure_ = e.what();
+    throw;
+  }
 }
 
 void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
@@ -92,8 +118,11 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
   if (options_.synchronous) {
     mapper_.keyframeAdded(keyframe);
     cv::Mat depth;
-    if (cnn) depth = have_depth ? last_blocking_depth_.second
-                                : predictor_->predict(current_image_, *camera_, current_context_);
+    try {
+      if (cnn) depth = have_depth ? last_blocking_depth_.second : predict(current_image_, current_context_);
+    } catch (const std::exception&) {
+      depth = cv::Mat();  // as in the threaded flow: counted, and the keyframe takes the SVO prior
+    }
     mapper_.keyframeDepth(keyframe, depth);
     ++depth_maps_;
     return;
@@ -127,10 +156,13 @@ void System::depthLoop() {
   while (auto request = depth_queue_.pop()) {
     cv::Mat depth;
     try {
-      depth = predictor_->predict(request->image, *camera_, request->context);
+      depth = predict(request->image, request->context);
     } catch (...) {
+      // The tracker gets the error if it waits; a keyframe still gets its seeds, with the SVO
+      // prior (an empty depth map), so no keyframe is lost to a failed prediction.
       if (request->reply) request->reply->set_exception(std::current_exception());
-      continue;  // a keyframe without depth gets no seeds; the error reached the tracker if it waited
+      if (request->frame) mapper_queue_.push(DepthEvent{request->frame, cv::Mat(), nullptr});
+      continue;
     }
     if (request->reply) request->reply->set_value(depth);
     if (request->frame) mapper_queue_.push(DepthEvent{request->frame, depth, nullptr});
@@ -192,6 +224,10 @@ SystemStats System::stats() const {
   s.blocking_depth_requests = blocking_;
   s.mapper = mapper_.stats();
   s.replayed_frames = s.mapper.replayed_frames;
+  std::lock_guard<std::mutex> timing_lock(timing_mutex_);
+  s.inference_ms = inference_ms_;
+  s.depth_failures = depth_failures_;
+  s.first_depth_failure = first_depth_failure_;
   return s;
 }
 

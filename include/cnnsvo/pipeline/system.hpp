@@ -15,6 +15,9 @@
 //                   tracker that outruns the mapper waits for it.
 // A depth map that arrives after later frames is applied to its keyframe's seeds, which are then
 // updated with the frames tracked since (kept in a bounded buffer of replay_frames).
+// A prediction that fails (throws) for a keyframe is counted and that keyframe takes the SVO
+// prior, in both modes; one the tracker itself waits for (the first frame, re-seeding) fails
+// addImage with the predictor's error.
 //
 // The map is shared: the tracker holds its lock while it processes a frame, the mapper while it
 // applies one event; the network runs outside it. Nobody waits while holding it: the tracker
@@ -28,8 +31,10 @@
 #include <future>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <variant>
+#include <vector>
 
 #include "cnnsvo/depth/depth_predictor.hpp"
 #include "cnnsvo/mapping/mapper.hpp"
@@ -54,6 +59,9 @@ struct SystemStats {
   int late_depth_maps = 0;          // applied after frames tracked since their keyframe
   int replayed_frames = 0;          // frames re-fed to late seeds
   int blocking_depth_requests = 0;  // first frame and re-seeding
+  int depth_failures = 0;           // predictions that threw (the keyframe took the SVO prior)
+  std::string first_depth_failure;  // its message
+  std::vector<double> inference_ms; // per prediction, in the order they finished
   mapping::MapperStats mapper;
 };
 
@@ -94,6 +102,8 @@ class System {
   using MapperEvent = std::variant<FrameEvent, KeyframeEvent, DepthEvent>;
 
   cv::Mat depthNow(const map::Frame& frame);  // the tracker's blocking request
+  // The predictor, timed (any thread that runs it: one at a time by construction).
+  cv::Mat predict(const cv::Mat& image, const depth::FrameContext& context);
   void onKeyframe(const std::shared_ptr<map::Frame>& keyframe);
   void onFrame(const std::shared_ptr<map::Frame>& frame);
   void depthLoop();
@@ -126,6 +136,10 @@ class System {
   std::deque<std::shared_ptr<map::Frame>> recent_frames_;
   // Counters written by several threads.
   std::atomic<int> frames_{0}, keyframes_{0}, depth_maps_{0}, late_{0}, blocking_{0};
+  mutable std::mutex timing_mutex_;  // guards the three below
+  std::vector<double> inference_ms_;
+  int depth_failures_ = 0;
+  std::string first_depth_failure_;
 };
 
 }  // namespace cnnsvo::pipeline
