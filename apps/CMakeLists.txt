@@ -2,7 +2,7 @@ add_executable(cnnsvo-eval cnnsvo_eval.cpp)
 target_link_libraries(cnnsvo-eval PRIVATE cnnsvo_eval CLI11::CLI11)
 
 add_executable(cnnsvo cnnsvo_main.cpp)
-target_link_libraries(cnnsvo PRIVATE cnnsvo_mapping cnnsvo_eval cnnsvo_synth cnnsvo_depth cnnsvo_io
+target_link_libraries(cnnsvo PRIVATE cnnsvo_pipeline cnnsvo_eval cnnsvo_synth cnnsvo_depth cnnsvo_io
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 add_executable(cnnsvo-synth cnnsvo_synth.cpp)

@@ -1,24 +1,30 @@
-// cnnsvo: the main program. Runs the monocular VO (tracking, depth filter seeded from a depth
-// prior, local bundle adjustment) over a dataset, synchronously on one thread (the threaded
-// system is issue 7), and writes the trajectories, the map and an evaluation against the ground
-// truth when there is one. With no dataset it runs on the built-in synthetic drive, rendered on
-// first use into a cache, with the simulated depth network as the prior.
+// cnnsvo: the main program. Runs the monocular VO over a dataset as the system runs it
+// (DESIGN.md): the tracker on this thread, the depth network on a depth-worker thread, the
+// depth filter and local bundle adjustment on the mapper thread, joined by bounded queues; or
+// with --sync the same stages in order on one thread (repeatable bit for bit). Writes the
+// trajectories, the map, timings and an evaluation against the ground truth when there is one.
+// With no dataset it runs on the built-in synthetic drive, rendered on first use into a cache,
+// with the simulated depth network as the prior (and says so).
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 
 #include "cnnsvo/config/vo_parameters.hpp"
-#include "cnnsvo/depth/simulated_depth.hpp"
+#include "cnnsvo/depth/predictor_factory.hpp"
+#include "cnnsvo/gpu/error.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/report.hpp"
 #include "cnnsvo/eval/trajectory_plot.hpp"
 #include "cnnsvo/io/dataset.hpp"
 #include "cnnsvo/io/trajectory_io.hpp"
 #include "cnnsvo/mapping/vo_run.hpp"
+#include "cnnsvo/pipeline/system.hpp"
 #include "cnnsvo/synth/builtin_drive.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
 #include "progress_bar.hpp"
+#include "size_option.hpp"
 
 using namespace cnnsvo;
 namespace fs = std::filesystem;
@@ -26,30 +32,26 @@ namespace fs = std::filesystem;
 namespace {
 
 struct RunOptions {
-  std::string depth;  // simulated, gt, files; empty: simulated with ground-truth depth, else files
+  std::string depth;  // vulkan, cpu, simulated, gt, files; empty: simulated with ground-truth depth, else files
   std::string prior = "cnn", params = "cnnsvo", config;
+  depth::PredictorSpec network;  // weights, net size, device (vulkan, cpu)
+  bool synchronous = false;
   fs::path out;
   bool builtin = false;
 };
 
-// Where the depth prior of every frame comes from.
-enum class PriorSource { Simulated, GroundTruth, Files };
-
-PriorSource choosePriorSource(const RunOptions& o, const io::Dataset& dataset) {
+// The backend of the depth prior, checked against what the dataset has.
+depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& dataset) {
   const io::DatasetFrame first = dataset.frame(0);
   std::string name = o.depth;
   if (name.empty()) name = !first.depth_gt.empty() ? "simulated" : "files";
-  if (name == "simulated" || name == "gt") {
-    if (first.depth_gt.empty())
-      throw InputError(dataset.name(), "depth_gt", "ground-truth depth maps (SEQ/depth_gt/) for --depth " + name);
-    return name == "gt" ? PriorSource::GroundTruth : PriorSource::Simulated;
-  }
-  if (name == "files") {
-    if (first.depth.empty())
-      throw InputError(dataset.name(), "depth", "depth maps (SEQ/depth/ or --depth-dir) for --depth files");
-    return PriorSource::Files;
-  }
-  throw InputError("--depth", name, "simulated, gt or files");
+  const depth::DepthBackend backend = depth::parseDepthBackend(name);
+  if ((backend == depth::DepthBackend::Simulated || backend == depth::DepthBackend::GroundTruth) &&
+      first.depth_gt.empty())
+    throw InputError(dataset.name(), "depth_gt", "ground-truth depth maps (SEQ/depth_gt/) for --depth " + name);
+  if (backend == depth::DepthBackend::Files && first.depth.empty())
+    throw InputError(dataset.name(), "depth", "depth maps (SEQ/depth/ or --depth-dir) for --depth files");
+  return backend;
 }
 
 io::Trajectory trajectoryOf(const std::vector<geometry::SE3>& poses, const std::vector<double>& times,
@@ -76,10 +78,52 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
   return p;
 }
 
+double mean(const std::vector<double>& v) {
+  double sum = 0;
+  for (const double x : v) sum += x;
+  return v.empty() ? 0 : sum / double(v.size());
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
+}
+
+// What a run produced, in input order.
+struct RunRecord {
+  std::vector<tracking::FrameReport> reports;
+  std::vector<double> times, track_ms;
+  pipeline::SystemStats stats;
+  std::vector<mapping::KeyframePose> keyframes;  // the map's keyframes at the end, by frame
+  std::vector<geometry::Vec3> points_world;
+};
+
+// Feeds every frame to the system (the tracker on this thread; the depth worker and the mapper
+// on theirs unless synchronous) and collects the map at the end.
+RunRecord runSystem(const io::Dataset& dataset, std::shared_ptr<const geometry::PinholeCamera> camera,
+                    pipeline::SystemOptions options, std::unique_ptr<depth::DepthPredictor> predictor) {
+  RunRecord r;
+  pipeline::System system(std::move(camera), std::move(options), std::move(predictor));
+  apps::ProgressBar bar("cnnsvo", dataset.size());
+  for (size_t i = 0; i < dataset.size(); ++i) {
+    const io::DatasetFrame f = dataset.frame(i);
+    const depth::FrameContext context{f.index, f.depth_gt, f.depth, f.image_path, f.color};
+    const auto start = std::chrono::steady_clock::now();
+    r.reports.push_back(system.addImage(f.image, f.timestamp, context));
+    r.track_ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    r.times.push_back(f.timestamp);
+    bar.update(i + 1);
+  }
+  system.finish();
+  r.stats = system.stats();
+  // Frame ids count the images from 0, so a keyframe's id is its index in the dataset.
+  for (const auto& kf : system.map().keyframes()) r.keyframes.push_back({kf->id(), kf->T_world_cam()});
+  std::sort(r.keyframes.begin(), r.keyframes.end(),
+            [](const mapping::KeyframePose& a, const mapping::KeyframePose& b) { return a.frame < b.frame; });
+  for (const auto& p : system.map().points()) r.points_world.push_back(p->position_world);
+  return r;
 }
 
 int run(const std::string& path, const io::DatasetOptions& dataset_options, const RunOptions& o) {
@@ -93,40 +137,25 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
     params = config::loadVoParameters(o.config, params, warnings);
     for (const auto& w : warnings) std::cerr << "cnnsvo: warning: " << w << '\n';
   }
-  const mapping::PriorKind prior = mapping::parsePriorKind(o.prior);
-  const PriorSource source = choosePriorSource(o, *dataset);
-  std::cout << "depth prior: "
-            << (source == PriorSource::Simulated
-                    ? "simulated depth network (ground truth degraded like a CNN errs, not a network)"
-                    : source == PriorSource::GroundTruth ? "ground-truth depth" : "depth map files")
-            << "; seeds start from the " << (prior == mapping::PriorKind::Cnn ? "CNN" : "SVO")
-            << " prior; parameters " << o.params << (o.config.empty() ? "" : " + " + o.config) << '\n';
+  pipeline::SystemOptions system_options;
+  system_options.parameters = params;
+  system_options.prior = mapping::parsePriorKind(o.prior);
+  system_options.synchronous = o.synchronous;
+  depth::PredictorSpec spec = o.network;
+  spec.backend = chooseBackend(o, *dataset);
+  auto predictor = depth::makeDepthPredictor(spec);
+  const bool from_ground_truth = predictor->fromGroundTruth();
+  std::cout << "depth prior: " << predictor->describe() << "; seeds start from the "
+            << (system_options.prior == mapping::PriorKind::Cnn ? "CNN" : "SVO") << " prior; parameters "
+            << o.params << (o.config.empty() ? "" : " + " + o.config) << "; "
+            << (o.synchronous ? "synchronous (one thread, repeatable)"
+                              : "threaded (tracking, depth worker, mapper)")
+            << '\n';
 
   const auto camera = std::make_shared<geometry::PinholeCamera>(dataset->camera());
-  depth::SimulatedDepthPredictor simulated;
   const auto gt = dataset->groundTruth();
-  // Ground truth per frame index, when the dataset has it for every frame.
-  std::vector<double> times(dataset->size());
-  tracking::SequenceAccess seq;
-  seq.count = int(dataset->size());
-  seq.has_truth = gt && gt->size() == dataset->size();
-  seq.read = [&](int i, cv::Mat& image, cv::Mat& depth, geometry::SE3& T) {
-    const io::DatasetFrame f = dataset->frame(size_t(i));
-    image = f.image;
-    times[size_t(i)] = f.timestamp;
-    if (f.T_world_cam_gt) T = *f.T_world_cam_gt;
-    switch (source) {
-      case PriorSource::Simulated:
-        depth = simulated.predict(f.image, *camera, depth::FrameContext{f.index, f.depth_gt, {}, f.image_path});
-        break;
-      case PriorSource::GroundTruth: depth = f.depth_gt; break;
-      case PriorSource::Files: depth = f.depth; break;
-    }
-  };
-  apps::ProgressBar bar("cnnsvo", dataset->size());
-  size_t done = 0;
-  const mapping::VoRun vo = mapping::runMonocularVo(camera, params, prior, seq,
-                                                    [&](const tracking::TrackedFrame&) { bar.update(++done); });
+  const RunRecord record = runSystem(*dataset, camera, system_options, std::move(predictor));
+  const std::vector<double>& times = record.times;
 
   // Outputs: world = the first camera.
   fs::create_directories(o.out);
@@ -134,16 +163,15 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   std::vector<double> kf_times;
   std::vector<long> frame_indices, kf_indices;
   nlohmann::json losses = nlohmann::json::array();
-  std::vector<double> track_ms;
-  for (const auto& f : vo.tracking.frames) {
-    frame_poses.push_back(f.report.T_world_cam);
-    frame_indices.push_back(f.report.frame_id);
-    track_ms.push_back(f.ms);
-    if (f.report.result == tracking::FrameResult::Failure)
-      losses.push_back({{"frame", f.report.frame_id}, {"stage", tracking::stageName(f.report.stage)},
-                        {"why", f.report.failure}});
+  const std::vector<double>& track_ms = record.track_ms;
+  for (const auto& report : record.reports) {
+    frame_poses.push_back(report.T_world_cam);
+    frame_indices.push_back(report.frame_id);
+    if (report.result == tracking::FrameResult::Failure)
+      losses.push_back({{"frame", report.frame_id}, {"stage", tracking::stageName(report.stage)},
+                        {"why", report.failure}});
   }
-  for (const auto& k : vo.keyframes) {
+  for (const auto& k : record.keyframes) {
     kf_poses.push_back(k.T_world_cam);
     kf_times.push_back(times[size_t(k.frame)]);
     kf_indices.push_back(k.frame);
@@ -154,30 +182,56 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   io::writeTrajectory((o.out / "frames_tum.txt").string(), frames_traj, io::TrajectoryFormat::Tum);
   io::writeTrajectory((o.out / "keyframes_kitti.txt").string(), kf_traj, io::TrajectoryFormat::KittiTime);
   io::writeTrajectory((o.out / "keyframes_tum.txt").string(), kf_traj, io::TrajectoryFormat::Tum);
-  writePly(o.out / "map.ply", vo.points_world);
+  writePly(o.out / "map.ply", record.points_world);
 
-  std::cout << vo.tracking.frames.size() << " frames, " << vo.keyframes.size() << " keyframes, "
-            << vo.map_points << " map points; tracking median " << median(track_ms) << " ms/frame"
-            << (vo.mapping.ba_runs ? ", local BA median " + std::to_string(median(vo.mapping.ba_ms)) + " ms" : "")
+  const pipeline::SystemStats& stats = record.stats;
+  std::cout << record.reports.size() << " frames, " << record.keyframes.size() << " keyframes, "
+            << record.points_world.size() << " map points; tracking median " << median(track_ms)
+            << " ms/frame, depth prior median " << median(stats.inference_ms) << " ms/keyframe"
+            << (stats.mapper.ba_runs ? ", local BA median " + std::to_string(median(stats.mapper.ba_ms)) + " ms" : "")
             << '\n';
+  if (!o.synchronous)
+    std::cout << "asynchronous depth: " << stats.late_depth_maps << " depth maps arrived after later frames ("
+              << stats.replayed_frames << " frames replayed), " << stats.depth_requests_dropped
+              << " keyframes skipped by the network (SVO prior)\n";
   if (losses.empty())
     std::cout << "tracking: every frame tracked\n";
   else
     std::cout << "tracking lost (X) on " << losses.size() << " frames, first at frame "
               << losses.front()["frame"] << ": " << losses.front()["why"].get<std::string>() << '\n';
 
-  nlohmann::json log = {{"frames", vo.tracking.frames.size()},
-                        {"keyframes", vo.keyframes.size()},
-                        {"map_points", vo.map_points},
-                        {"tracking_ms_median", median(track_ms)},
-                        {"local_ba_runs", vo.mapping.ba_runs},
-                        {"local_ba_ms_median", median(vo.mapping.ba_ms)},
-                        {"seeds_created", vo.mapping.seeds_created},
-                        {"seeds_converged", vo.mapping.seeds_converged},
-                        {"tracking_losses", losses}};
+  nlohmann::json log = {
+      {"frames", record.reports.size()},
+      {"keyframes", record.keyframes.size()},
+      {"map_points", record.points_world.size()},
+      {"mode", o.synchronous ? "synchronous" : "threaded"},
+      {"depth_prior", depth::backendName(spec.backend)},
+      {"timings_ms",
+       {{"tracking_per_frame_median", median(track_ms)},
+        {"tracking_per_frame_mean", mean(track_ms)},
+        {"depth_prior_per_keyframe_median", median(stats.inference_ms)},
+        {"depth_prior_calls", stats.inference_ms.size()},
+        {"local_ba_median", median(stats.mapper.ba_ms)},
+        {"local_ba_runs", stats.mapper.ba_runs}}},
+      {"depth",
+       {{"maps_applied", stats.depth_maps},
+        {"late_maps", stats.late_depth_maps},
+        {"replayed_frames", stats.replayed_frames},
+        {"requests_skipped", stats.depth_requests_dropped},
+        {"blocking_requests", stats.blocking_depth_requests},
+        {"failures", stats.depth_failures},
+        {"first_failure", stats.first_depth_failure}}},
+      {"seeds_created", stats.mapper.seeds_created},
+      {"seeds_converged", stats.mapper.seeds_converged},
+      {"tracking_losses", losses}};
   std::ofstream((o.out / "log.json").string()) << log.dump(2) << '\n';
 
-  nlohmann::json summary = {{"dataset", dataset->name()}, {"prior", o.prior}, {"parameters", o.params},
+  nlohmann::json summary = {{"dataset", dataset->name()},
+                            {"prior", o.prior},
+                            {"parameters", o.params},
+                            {"depth_prior", depth::backendName(spec.backend)},
+                            {"depth_from_ground_truth", from_ground_truth},
+                            {"mode", o.synchronous ? "synchronous" : "threaded"},
                             {"tracking_losses", losses.size()}};
   std::vector<eval::PlotSeries> plot;
   std::string title = "cnnsvo keyframes";
@@ -204,6 +258,12 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   std::cout << "wrote " << o.out.string()
             << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
                "log.json, summary.json, trajectory.png}\n";
+  if (stats.depth_failures > 0) {  // the run went on with the SVO prior; the user must know
+    std::cerr << "cnnsvo: error: " << stats.depth_failures
+              << " depth predictions failed (those keyframes took the SVO prior); the first: "
+              << stats.first_depth_failure << std::endl;
+    return 2;
+  }
   return 0;
 }
 }  // namespace
@@ -221,9 +281,22 @@ int main(int argc, char** argv) {
   app.add_option("--depth-dir", depth_dir, "per-frame depth maps (depth_<i>.npy or %06d.png)");
   app.add_option("--out", out, "output folder")->capture_default_str();
   app.add_option("--depth", ro.depth,
-                 "depth prior: simulated (ground truth degraded like a CNN), gt, files (SEQ/depth or "
-                 "--depth-dir); default simulated where SEQ/depth_gt exists, else files")
-      ->check(CLI::IsMember({"simulated", "gt", "files"}));
+                 "depth prior: vulkan or cpu (the monodepth network; --weights or --random-weights), "
+                 "simulated (ground truth degraded like a CNN), gt, files (SEQ/depth or --depth-dir); "
+                 "default simulated where SEQ/depth_gt exists, else files")
+      ->check(CLI::IsMember({"vulkan", "cpu", "simulated", "gt", "files"}));
+  std::string net_size = "512x256";
+  std::uint32_t random_seed = 0;
+  auto* weights_opt = app.add_option("--weights", ro.network.weights,
+                                     "network weights (safetensors, e.g. from cnnsvo-convert)");
+  auto* seed_opt = app.add_option("--random-weights", random_seed,
+                                  "deterministic random network weights from SEED (no trained file)");
+  weights_opt->excludes(seed_opt);
+  app.add_option("--net-size", net_size, "network input size WxH, multiples of 64")->capture_default_str();
+  std::uint32_t device = 0;
+  auto* device_opt = app.add_option("--device", device, "Vulkan device index (default: the best one)");
+  app.add_flag("--sync", ro.synchronous,
+               "synchronous mode: every stage in order on one thread (repeatable)");
   app.add_option("--prior", ro.prior, "seed prior: cnn or svo")->check(CLI::IsMember({"cnn", "svo"}))
       ->capture_default_str();
   app.add_option("--params", ro.params, "parameter set: cnnsvo or svo")
@@ -260,6 +333,9 @@ int main(int argc, char** argv) {
     }
     ro.out = out;
     ro.builtin = builtin;
+    if (*seed_opt) ro.network.random_seed = random_seed;
+    if (*device_opt) ro.network.device = device;
+    std::tie(ro.network.net_width, ro.network.net_height) = apps::parseSize(net_size, "--net-size");
     return run(dataset, options, ro);
   } catch (const std::exception& ex) {
     std::cerr << "\ncnnsvo: error: " << ex.what() << std::endl;

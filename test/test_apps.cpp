@@ -1,10 +1,12 @@
 // The command-line programs as a user runs them: cnnsvo-eval's JSON, table, plot and its
-// one-line errors with non-zero exit; the main program's built-in evaluation.
+// one-line errors with non-zero exit; the main program's built-in evaluation, synchronous and
+// threaded, and its network backend.
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -41,6 +43,11 @@ class Apps : public ::testing::Test {
 };
 
 const std::string kIdentityKitti = "1 0 0 0 0 1 0 0 0 0 1 0\n";
+
+std::string readText(const fs::path& path) {
+  std::ifstream in(path);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
 }  // namespace
 
 TEST_F(Apps, EvalJsonOnStdoutTableOnStderr) {
@@ -133,19 +140,22 @@ TEST_F(Apps, EvalCollinearTrajectoryCannotBeAligned) {
 
 TEST_F(Apps, MainProgramRunsTheVoOnTheBuiltInDriveAndCachesIt) {
   // 40 frames at 10 m/s (39 m), full KITTI size: the monocular VO with the simulated network
-  // as the depth prior.
+  // as the depth prior, synchronous so that the bounds below do not depend on thread timing.
   const std::string cmd = (kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
-                          " --builtin-frames 40 --out " + (dir_ / "out").string();
+                          " --builtin-frames 40 --sync --out " + (dir_ / "out").string();
   const auto r = runCommand(cmd, dir_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("synchronous"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("built-in synthetic drive"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("simulated depth network"), std::string::npos) << "the prior is labelled";
+  EXPECT_NE(r.out.find("not a network"), std::string::npos) << "the prior is labelled";
   EXPECT_NE(r.out.find("every frame tracked"), std::string::npos) << r.out;
   for (const char* f : {"keyframes_tum.txt", "keyframes_kitti.txt", "frames_tum.txt", "frames_kitti.txt",
                         "map.ply", "log.json", "summary.json", "trajectory.png"})
     EXPECT_TRUE(fs::exists(dir_ / "out" / f)) << f;
   std::ifstream in(dir_ / "out" / "summary.json");
   const json summary = json::parse(in);
+  EXPECT_EQ(summary["depth_prior"], "simulated");
+  EXPECT_TRUE(summary["depth_from_ground_truth"].get<bool>());
   // The map takes about the simulated network's scale (8 % too large): Sim3 finds about 0.93.
   EXPECT_NEAR(summary["scale"].get<double>(), 0.93, 0.04);
   EXPECT_LT(summary["keyframe_ate_rmse"].get<double>(), 0.1) << "under 0.25 % of the 39 m path";
@@ -167,12 +177,69 @@ TEST_F(Apps, MainProgramRunsTheVoOnTheBuiltInDriveAndCachesIt) {
   ASSERT_EQ(again.exit_code, 0) << again.err;
   EXPECT_NEAR(json::parse(again.out)["ate_rmse"].get<double>(),
               summary["keyframe_ate_rmse"].get<double>(), 1e-6);
-  // Second run: the cached drive is used as it is (no rendering, same files).
+  // Second run: the cached drive is used as it is (no rendering, same files), and the
+  // synchronous mode repeats the first run bit for bit.
   const auto stamp = fs::last_write_time(drive.path() / "image_0" / "000000.png");
+  const std::string first_keyframes = readText(dir_ / "out" / "keyframes_tum.txt");
   const auto second = runCommand(cmd, dir_);
   ASSERT_EQ(second.exit_code, 0) << second.err;
   EXPECT_EQ(second.err.find("rendering"), std::string::npos) << second.err;
   EXPECT_EQ(fs::last_write_time(drive.path() / "image_0" / "000000.png"), stamp);
+  EXPECT_EQ(readText(dir_ / "out" / "keyframes_tum.txt"), first_keyframes);
+}
+
+TEST_F(Apps, MainProgramThreadedByDefault) {
+  // The same drive through the three threads: tracking never waits for the network except for
+  // the first map, so how many depth maps arrive late depends on the machine; what must hold is
+  // that every keyframe is seeded and the run completes with its outputs.
+  const std::string cmd = (kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
+                          " --builtin-frames 40 --out " + (dir_ / "out").string();
+  const auto r = runCommand(cmd, dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("threaded"), std::string::npos) << r.out;
+  std::ifstream log_in(dir_ / "out" / "log.json");
+  const json log = json::parse(log_in);
+  EXPECT_EQ(log["mode"], "threaded");
+  EXPECT_EQ(log["frames"].get<int>(), 40);
+  EXPECT_EQ(log["depth"]["maps_applied"].get<int>(), log["keyframes"].get<int>())
+      << "every keyframe got its seeds (with depth, or the SVO prior when skipped)";
+  EXPECT_GE(log["timings_ms"]["depth_prior_calls"].get<int>(), 2);
+  EXPECT_GT(log["map_points"].get<int>(), 300);
+  std::ifstream in(dir_ / "out" / "summary.json");
+  const json summary = json::parse(in);
+  EXPECT_LE(summary["tracking_losses"].get<int>(), 8);
+  if (summary.contains("keyframe_ate_rmse")) {  // measured 0.0125-0.016 m on 2 cores
+    EXPECT_LT(summary["keyframe_ate_rmse"].get<double>(), 0.4) << "under 1 % of the 39 m path";
+  }
+}
+
+TEST_F(Apps, MainProgramRunsTheVulkanNetwork) {
+  // The network on lavapipe at a small input (128x64) with random weights: the depth is
+  // meaningless, so tracking may be lost; what is checked is that the Vulkan backend runs
+  // inside the system, is timed and is named.
+  const std::string cmd = (kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
+                          " --builtin-frames 6 --depth vulkan --random-weights 3 --net-size 128x64 "
+                          "--sync --out " + (dir_ / "out").string();
+  const auto r = runCommand(cmd, dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("monodepth ResNet50 on Vulkan"), std::string::npos) << r.out;
+  std::ifstream log_in(dir_ / "out" / "log.json");
+  const json log = json::parse(log_in);
+  EXPECT_EQ(log["depth_prior"], "vulkan");
+  EXPECT_GE(log["timings_ms"]["depth_prior_calls"].get<int>(), 1);
+  EXPECT_GT(log["timings_ms"]["depth_prior_per_keyframe_median"].get<double>(), 0.0);
+  EXPECT_EQ(log["frames"].get<int>(), 6);
+  // Network options are checked before anything runs.
+  const auto no_weights = runCommand((kBin / "cnnsvo").string() + " --cache-dir " +
+                                         (dir_ / "cache").string() + " --builtin-frames 6 --depth cpu",
+                                     dir_);
+  EXPECT_EQ(no_weights.exit_code, 2);
+  EXPECT_NE(no_weights.err.find("--random-weights"), std::string::npos) << no_weights.err;
+  const auto bad_size = runCommand((kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
+                                       " --builtin-frames 6 --depth cpu --random-weights 1 --net-size 100x64",
+                                   dir_);
+  EXPECT_EQ(bad_size.exit_code, 2);
+  EXPECT_NE(bad_size.err.find("--net-size"), std::string::npos) << bad_size.err;
 }
 
 TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
