@@ -1,8 +1,12 @@
 add_executable(cnnsvo-eval cnnsvo_eval.cpp)
 target_link_libraries(cnnsvo-eval PRIVATE cnnsvo_eval CLI11::CLI11)
 
+# A dataset through the System and its evaluation: shared by cnnsvo and cnnsvo-suite.
+add_library(cnnsvo_app_runs STATIC system_run.cpp)
+target_link_libraries(cnnsvo_app_runs PUBLIC cnnsvo_pipeline cnnsvo_eval cnnsvo_io)
+
 add_executable(cnnsvo cnnsvo_main.cpp)
-target_link_libraries(cnnsvo PRIVATE cnnsvo_pipeline cnnsvo_eval cnnsvo_synth cnnsvo_depth cnnsvo_io
+target_link_libraries(cnnsvo PRIVATE cnnsvo_app_runs cnnsvo_synth cnnsvo_depth
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 add_executable(cnnsvo-synth cnnsvo_synth.cpp)
@@ -28,3 +32,13 @@ target_link_libraries(cnnsvo-bench-mapping PRIVATE cnnsvo_mapping cnnsvo_depth c
 
 add_executable(cnnsvo-convert cnnsvo_convert.cpp)
 target_link_libraries(cnnsvo-convert PRIVATE cnnsvo_tf CLI11::CLI11)
+
+# The default suite is built into the program (it must run from any folder).
+file(READ ${CMAKE_SOURCE_DIR}/suites/default.yaml CNNSVO_DEFAULT_SUITE_YAML)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/suites/default.yaml)
+configure_file(default_suite.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/default_suite.hpp @ONLY)
+add_executable(cnnsvo-suite cnnsvo_suite.cpp)
+target_include_directories(cnnsvo-suite PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_compile_definitions(cnnsvo-suite PRIVATE CNNSVO_DEFAULT_DATA_DIR="${CNNSVO_DATA_DIR}")
+target_link_libraries(cnnsvo-suite PRIVATE cnnsvo_app_runs cnnsvo_synth cnnsvo_depth yaml-cpp
+                      CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -24,6 +24,7 @@
 #include "cnnsvo/synth/builtin_drive.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
 #include "progress_bar.hpp"
+#include "system_run.hpp"
 #include "size_option.hpp"
 
 using namespace cnnsvo;
@@ -54,16 +55,6 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
   return backend;
 }
 
-io::Trajectory trajectoryOf(const std::vector<geometry::SE3>& poses, const std::vector<double>& times,
-                            const std::vector<long>& indices, const std::string& source) {
-  io::Trajectory t;
-  t.poses = poses;
-  t.times = times;
-  t.frame_indices = indices;
-  t.source = source;
-  return t;
-}
-
 void writePly(const fs::path& path, const std::vector<geometry::Vec3>& points) {
   std::ofstream out(path);
   if (!out) throw InputError(path.string(), "file", "a writable file");
@@ -76,54 +67,6 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
   std::vector<geometry::Vec3> p;
   for (const auto& T : poses) p.push_back(T.translation());
   return p;
-}
-
-double mean(const std::vector<double>& v) {
-  double sum = 0;
-  for (const double x : v) sum += x;
-  return v.empty() ? 0 : sum / double(v.size());
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-// What a run produced, in input order.
-struct RunRecord {
-  std::vector<tracking::FrameReport> reports;
-  std::vector<double> times, track_ms;
-  pipeline::SystemStats stats;
-  std::vector<mapping::KeyframePose> keyframes;  // the map's keyframes at the end, by frame
-  std::vector<geometry::Vec3> points_world;
-};
-
-// Feeds every frame to the system (the tracker on this thread; the depth worker and the mapper
-// on theirs unless synchronous) and collects the map at the end.
-RunRecord runSystem(const io::Dataset& dataset, std::shared_ptr<const geometry::PinholeCamera> camera,
-                    pipeline::SystemOptions options, std::unique_ptr<depth::DepthPredictor> predictor) {
-  RunRecord r;
-  pipeline::System system(std::move(camera), std::move(options), std::move(predictor));
-  apps::ProgressBar bar("cnnsvo", dataset.size());
-  for (size_t i = 0; i < dataset.size(); ++i) {
-    const io::DatasetFrame f = dataset.frame(i);
-    const depth::FrameContext context{f.index, f.depth_gt, f.depth, f.image_path, f.color};
-    const auto start = std::chrono::steady_clock::now();
-    r.reports.push_back(system.addImage(f.image, f.timestamp, context));
-    r.track_ms.push_back(
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
-    r.times.push_back(f.timestamp);
-    bar.update(i + 1);
-  }
-  system.finish();
-  r.stats = system.stats();
-  // Frame ids count the images from 0, so a keyframe's id is its index in the dataset.
-  for (const auto& kf : system.map().keyframes()) r.keyframes.push_back({kf->id(), kf->T_world_cam()});
-  std::sort(r.keyframes.begin(), r.keyframes.end(),
-            [](const mapping::KeyframePose& a, const mapping::KeyframePose& b) { return a.frame < b.frame; });
-  for (const auto& p : system.map().points()) r.points_world.push_back(p->position_world);
-  return r;
 }
 
 int run(const std::string& path, const io::DatasetOptions& dataset_options, const RunOptions& o) {
@@ -152,32 +95,21 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                               : "threaded (tracking, depth worker, mapper)")
             << '\n';
 
-  const auto camera = std::make_shared<geometry::PinholeCamera>(dataset->camera());
   const auto gt = dataset->groundTruth();
-  const RunRecord record = runSystem(*dataset, camera, system_options, std::move(predictor));
-  const std::vector<double>& times = record.times;
+  apps::ProgressBar bar("cnnsvo", dataset->size());
+  const apps::RunRecord record = apps::runSystem(*dataset, system_options, std::move(predictor),
+                                                 [&](size_t done) { bar.update(done); });
 
   // Outputs: world = the first camera.
   fs::create_directories(o.out);
-  std::vector<geometry::SE3> frame_poses, kf_poses;
-  std::vector<double> kf_times;
-  std::vector<long> frame_indices, kf_indices;
   nlohmann::json losses = nlohmann::json::array();
   const std::vector<double>& track_ms = record.track_ms;
-  for (const auto& report : record.reports) {
-    frame_poses.push_back(report.T_world_cam);
-    frame_indices.push_back(report.frame_id);
+  for (const auto& report : record.reports)
     if (report.result == tracking::FrameResult::Failure)
       losses.push_back({{"frame", report.frame_id}, {"stage", tracking::stageName(report.stage)},
                         {"why", report.failure}});
-  }
-  for (const auto& k : record.keyframes) {
-    kf_poses.push_back(k.T_world_cam);
-    kf_times.push_back(times[size_t(k.frame)]);
-    kf_indices.push_back(k.frame);
-  }
-  const io::Trajectory frames_traj = trajectoryOf(frame_poses, times, frame_indices, "cnnsvo frames");
-  const io::Trajectory kf_traj = trajectoryOf(kf_poses, kf_times, kf_indices, "cnnsvo keyframes");
+  const io::Trajectory frames_traj = record.frameTrajectory();
+  const io::Trajectory kf_traj = record.keyframeTrajectory();
   io::writeTrajectory((o.out / "frames_kitti.txt").string(), frames_traj, io::TrajectoryFormat::Kitti);
   io::writeTrajectory((o.out / "frames_tum.txt").string(), frames_traj, io::TrajectoryFormat::Tum);
   io::writeTrajectory((o.out / "keyframes_kitti.txt").string(), kf_traj, io::TrajectoryFormat::KittiTime);
@@ -186,9 +118,9 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
 
   const pipeline::SystemStats& stats = record.stats;
   std::cout << record.reports.size() << " frames, " << record.keyframes.size() << " keyframes, "
-            << record.points_world.size() << " map points; tracking median " << median(track_ms)
-            << " ms/frame, depth prior median " << median(stats.inference_ms) << " ms/keyframe"
-            << (stats.mapper.ba_runs ? ", local BA median " + std::to_string(median(stats.mapper.ba_ms)) + " ms" : "")
+            << record.points_world.size() << " map points; tracking median " << apps::median(track_ms)
+            << " ms/frame, depth prior median " << apps::median(stats.inference_ms) << " ms/keyframe"
+            << (stats.mapper.ba_runs ? ", local BA median " + std::to_string(apps::median(stats.mapper.ba_ms)) + " ms" : "")
             << '\n';
   if (!o.synchronous)
     std::cout << "asynchronous depth: " << stats.late_depth_maps << " depth maps arrived after later frames ("
@@ -207,11 +139,13 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
       {"mode", o.synchronous ? "synchronous" : "threaded"},
       {"depth_prior", depth::backendName(spec.backend)},
       {"timings_ms",
-       {{"tracking_per_frame_median", median(track_ms)},
-        {"tracking_per_frame_mean", mean(track_ms)},
-        {"depth_prior_per_keyframe_median", median(stats.inference_ms)},
+       {{"tracking_per_frame_median", apps::median(track_ms)},
+        {"tracking_per_frame_mean", apps::mean(track_ms)},
+        {"depth_prior_per_keyframe_median", apps::median(stats.inference_ms)},
         {"depth_prior_calls", stats.inference_ms.size()},
-        {"local_ba_median", median(stats.mapper.ba_ms)},
+        {"seeding_per_keyframe_median", apps::median(stats.mapper.seeding_ms)},
+        {"seed_update_per_frame_median", apps::median(stats.mapper.update_ms)},
+        {"local_ba_median", apps::median(stats.mapper.ba_ms)},
         {"local_ba_runs", stats.mapper.ba_runs}}},
       {"depth",
        {{"maps_applied", stats.depth_maps},
@@ -235,22 +169,19 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"tracking_losses", losses.size()}};
   std::vector<eval::PlotSeries> plot;
   std::string title = "cnnsvo keyframes";
-  if (gt && kf_traj.size() >= 3) {
-    eval::EvaluationOptions eo;
-    eo.alignment = eval::AlignmentKind::Sim3;
-    const eval::Evaluation e = eval::evaluate(kf_traj, *gt, eo);
+  if (const auto e = apps::evaluateKeyframes(record, gt ? &*gt : nullptr)) {
     std::cout << "\nkeyframes against the ground truth (Sim3 alignment):\n";
-    eval::printTable(std::cout, e);
-    std::cout << "keyframe ATE " << e.ate.rmse << " m, scale " << e.pair.alignment.scale << '\n';
-    summary.update(eval::toJson(e));
-    summary["keyframe_ate_rmse"] = e.ate.rmse;
+    eval::printTable(std::cout, *e);
+    std::cout << "keyframe ATE " << e->ate.rmse << " m, scale " << e->pair.alignment.scale << '\n';
+    summary.update(eval::toJson(*e));
+    summary["keyframe_ate_rmse"] = e->ate.rmse;
     plot.push_back({"reference", positions(gt->poses), 60, 60, 60});
-    plot.push_back({"keyframes (Sim3 aligned)", positions(e.pair.est), 200, 90, 20});
-    title = "cnnsvo keyframes: ATE rmse " + std::to_string(e.ate.rmse) + " m (Sim3)";
-  } else if (!kf_poses.empty()) {
-    plot.push_back({"keyframes", positions(kf_poses), 200, 90, 20});
+    plot.push_back({"keyframes (Sim3 aligned)", positions(e->pair.est), 200, 90, 20});
+    title = "cnnsvo keyframes: ATE rmse " + std::to_string(e->ate.rmse) + " m (Sim3)";
+  } else if (!kf_traj.poses.empty()) {
+    plot.push_back({"keyframes", positions(kf_traj.poses), 200, 90, 20});
   } else {
-    plot.push_back({"frames (no keyframe: not initialised)", positions(frame_poses), 200, 90, 20});
+    plot.push_back({"frames (no keyframe: not initialised)", positions(frames_traj.poses), 200, 90, 20});
     title = "cnnsvo: no keyframe";
   }
   std::ofstream((o.out / "summary.json").string()) << summary.dump(2) << '\n';

@@ -3,10 +3,13 @@
 // threaded, and its network backend.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
+#include <vector>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -249,4 +252,88 @@ TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   const auto size = runCommand((kBin / "cnnsvo").string() + " --builtin-size 0x5", dir_);
   EXPECT_NE(size.exit_code, 0);
   EXPECT_NE(size.err.find("--builtin-size"), std::string::npos) << size.err;
+}
+
+TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
+  // Two tiny drives, both priors, two synchronous runs each: a clean one, and one that goes blank
+  // for its last frames (tracking lost at the end: X), plus a sequence whose file is missing.
+  const auto suite = write("suite.yaml",
+                           "runs: 2\n"
+                           "sync: true\n"
+                           "size: 1241x376\n"
+                           "sequences:\n"
+                           "  - name: curves\n"
+                           "    path: curves\n"
+                           "    frames: 30\n"
+                           "  - name: goes-blank\n"
+                           "    path: straight\n"
+                           "    frames: 30\n"
+                           "    faults: \"blank:24-29\"\n"
+                           "  - name: not-there\n"
+                           "    trajectory: no_such_poses.txt\n"
+                           "    frames: 30\n");
+  const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --json --cache-dir " +
+                                (dir_ / "cache").string() + " --out " + (dir_ / "out").string() +
+                                " --data-dir " + dir_.string(),
+                            dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);
+  ASSERT_EQ(j["results"].size(), 8u);  // 2 drives x 2 priors x 2 runs
+  EXPECT_TRUE(j["skipped"].contains("not-there"));
+  std::map<std::string, std::vector<json>> by_cell;
+  for (const auto& run : j["results"])
+    by_cell[run["sequence"].get<std::string>() + "/" + run["prior"].get<std::string>()].push_back(run);
+  for (const auto& [key, runs] : by_cell) {
+    ASSERT_EQ(runs.size(), 2u) << key;
+    // Synchronous runs repeat exactly.
+    EXPECT_EQ(runs[0]["keyframe_ate_rmse"], runs[1]["keyframe_ate_rmse"]) << key;
+    EXPECT_EQ(runs[0]["failed"], runs[1]["failed"]) << key;
+  }
+  // The CNN prior on the clean drive: measured ATE 0.003 m, scale 0.934 (the simulated network's
+  // 8 % error). The SVO prior's run there lost a frame and took scale 1.37 (the weakness the
+  // paper's prior addresses), so only its presence is checked.
+  const json& cnn_clean = by_cell["curves/cnn"][0];
+  EXPECT_LT(cnn_clean["keyframe_ate_rmse"].get<double>(), 0.3) << "under 1 % of the 29 m";
+  EXPECT_NEAR(cnn_clean["scale"].get<double>(), 0.93, 0.05);
+  for (const char* prior : {"cnn", "svo"}) {
+    const json& clean = by_cell[std::string("curves/") + prior][0];
+    EXPECT_FALSE(clean["failed"].get<bool>()) << clean.dump();
+    EXPECT_TRUE(clean["keyframe_ate_rmse"].is_number()) << clean.dump();
+    EXPECT_GT(clean["tracking_ms_median"].get<double>(), 0.0);
+    EXPECT_GT(clean["inference_ms_median"].get<double>(), 0.0);
+    const json& blank = by_cell[std::string("goes-blank/") + prior][0];
+    EXPECT_TRUE(blank["failed"].get<bool>()) << blank.dump();
+    EXPECT_EQ(blank["why"], "lost at the end");
+  }
+  // The markdown tables: Table II and IV rows, X for the failed drive, "skipped" for the missing.
+  const std::string md = readText(dir_ / "out" / "suite.md");
+  EXPECT_NE(md.find("Table II form"), std::string::npos) << md;
+  EXPECT_NE(md.find("Table IV form"), std::string::npos) << md;
+  EXPECT_NE(md.find("| goes-blank | X | X |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| not-there | skipped | skipped |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| cnn |"), std::string::npos) << "runtime row";
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "curves.png"));
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "runs" / "curves-svo-2" / "keyframes_tum.txt"));
+}
+
+TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
+  // The built-in suite parses and names its drives (nothing is run).
+  const auto plan = runCommand((kBin / "cnnsvo-suite").string() + " --dry-run", dir_);
+  ASSERT_EQ(plan.exit_code, 0) << plan.err;
+  EXPECT_NE(plan.out.find("kitti07-exposure"), std::string::npos) << plan.out;
+  EXPECT_NE(plan.out.find("overexpose"), std::string::npos) << plan.out;
+  EXPECT_NE(plan.out.find("50 runs"), std::string::npos) << plan.out;
+  // Bad suites: one line naming the file and the key.
+  for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
+           {"sequences: []\n", "sequences"},
+           {"priors: [cnn, orb]\nsequences:\n  - {name: a, path: curves}\n", "priors"},
+           {"sequences:\n  - {name: a, path: curves, dataset: /x}\n", "exactly one"},
+           {"sequences:\n  - {name: a b, path: curves}\n", "name"},
+           {"sequences:\n  - {name: a, path: zigzag}\n", "zigzag"}}) {
+    const auto file = write("bad.yaml", text);
+    const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + file.string() + " --dry-run", dir_);
+    EXPECT_EQ(r.exit_code, 2) << text;
+    EXPECT_NE(r.err.find(key), std::string::npos) << text << " -> " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
 }

@@ -1,6 +1,14 @@
 #include "cnnsvo/mapping/mapper.hpp"
 
+#include <chrono>
+
 namespace cnnsvo::mapping {
+
+namespace {
+double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+}  // namespace
 
 MapperOptions mapperOptions(const config::VoParameters& p, PriorKind prior) {
   MapperOptions o;
@@ -42,6 +50,7 @@ void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
 
 void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth,
                            const std::vector<std::shared_ptr<map::Frame>>& frames_since) {
+  const auto start = std::chrono::steady_clock::now();
   const auto scene = keyframe->sceneDepth();
   // Without tracked points (should not happen after initialisation) the prior has no scale.
   const double median = scene ? scene->median : 10.0, min = scene ? scene->min : 1.0;
@@ -58,11 +67,14 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
   recent_keyframes_.push_back(keyframe);
   while (int(recent_keyframes_.size()) > options_.core_n_kfs_df)
     recent_keyframes_.erase(recent_keyframes_.begin());
+  stats_.seeding_ms.push_back(msSince(start));
 }
 
 void Mapper::addFrame(const std::shared_ptr<map::Frame>& frame) {
+  const auto start = std::chrono::steady_clock::now();
   ++stats_.frames;
   stats_.seeds_converged += filter_.updateSeeds(*frame, map_).converged;
+  stats_.update_ms.push_back(msSince(start));
 }
 
 }  // namespace cnnsvo::mapping

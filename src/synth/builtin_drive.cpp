@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -37,13 +38,20 @@ void render(const BuiltinDriveSpec& spec, const fs::path& dir,
   DriveOptions o;
   o.camera = kittiLikeCamera(spec.width, spec.height);
   o.seed = spec.seed;
-  PathOptions p;
-  p.kind = spec.path;
-  p.frames = spec.frames;
-  p.rate_hz = o.rate_hz;
-  o.poses = makeParametricPath(p);
-  o.path_description = pathName(spec.path) + " (built-in drive v" +
-                       std::to_string(kBuiltinDriveVersion) + ")";
+  if (spec.trajectory.empty()) {
+    PathOptions p;
+    p.kind = spec.path;
+    p.frames = spec.frames;
+    p.rate_hz = o.rate_hz;
+    o.poses = makeParametricPath(p);
+    o.path_description = pathName(spec.path) + " (built-in drive v" +
+                         std::to_string(kBuiltinDriveVersion) + ")";
+  } else {
+    o.poses = trajectorySlice(spec.trajectory, spec.first, spec.frames);
+    o.path_description = spec.trajectory + " frames " + std::to_string(spec.first) + "-" +
+                         std::to_string(spec.first + spec.frames - 1);
+  }
+  o.formation.faults = parseFaultSpec(spec.faults);
   writeKittiSequence(dir.string(), SyntheticDrive(o), progress);
   std::ofstream(dir / kCompleteMarker) << builtinDriveName(spec) << '\n';
 }
@@ -59,9 +67,22 @@ std::string defaultCacheRoot() {
 }
 
 std::string builtinDriveName(const BuiltinDriveSpec& s) {
-  return "builtin-drive-v" + std::to_string(kBuiltinDriveVersion) + "-" + pathName(s.path) + "-" +
-         std::to_string(s.width) + "x" + std::to_string(s.height) + "-" +
-         std::to_string(s.frames) + "f-seed" + std::to_string(s.seed);
+  const std::string path =
+      s.trajectory.empty() ? pathName(s.path)
+                           : fs::path(s.trajectory).stem().string() + "-from" + std::to_string(s.first);
+  std::string name = "builtin-drive-v" + std::to_string(kBuiltinDriveVersion) + "-" + path + "-" +
+                     std::to_string(s.width) + "x" + std::to_string(s.height) + "-" +
+                     std::to_string(s.frames) + "f-seed" + std::to_string(s.seed);
+  // Distinct trajectory files of the same name and distinct fault lists get distinct folders.
+  const std::string hashed = s.trajectory.empty() && s.faults.empty() ? "" : s.trajectory + "|" + s.faults;
+  if (!hashed.empty()) {
+    std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+    for (const char c : hashed) h = (h ^ std::uint8_t(c)) * 1099511628211ull;
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+    name += std::string("-") + hex;
+  }
+  return name;
 }
 
 std::string ensureBuiltinDrive(const BuiltinDriveSpec& spec, const std::string& cache_root,

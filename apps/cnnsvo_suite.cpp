@@ -1,0 +1,466 @@
+// cnnsvo-suite: the paper's evaluation in its form. Runs a list of sequences x seed priors (cnn,
+// svo) x N runs through the system and prints Table II (median keyframe ATE after Sim3
+// alignment, X for a failed run), Table IV (the Sim3 scale: how far the map's scale is from
+// the truth) and a runtime table, as markdown (and JSON with --json), with a top-view plot per
+// sequence.
+//
+//   cnnsvo-suite [SUITE.yaml] [--runs N] [--out DIR] [--json] [--data-dir DIR] [--cache-dir DIR]
+//                [--dry-run]
+//
+// Without SUITE.yaml the default suite (suites/default.yaml, built into the program) runs:
+// synthetic drives along KITTI ground-truth excerpts, one with over-exposed and blank frames.
+#include <yaml-cpp/yaml.h>
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "cnnsvo/config/vo_parameters.hpp"
+#include "cnnsvo/depth/predictor_factory.hpp"
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/trajectory_plot.hpp"
+#include "cnnsvo/io/trajectory_io.hpp"
+#include "cnnsvo/synth/builtin_drive.hpp"
+#include "cnnsvo/synth/synthetic_drive.hpp"
+#include "default_suite.hpp"
+#include "progress_bar.hpp"
+#include "size_option.hpp"
+#include "system_run.hpp"
+
+using namespace cnnsvo;
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+// One sequence of the suite: a synthetic drive (along a KITTI trajectory or a parametric path)
+// rendered into the cache, or a dataset on disk.
+struct SequenceSpec {
+  std::string name;
+  std::string trajectory, path;  // synthetic: one of them
+  int first = 0, frames = 150;
+  std::string faults, size;
+  std::uint32_t seed = 1;
+  std::string dataset, format, camera, ground_truth, depth_dir;  // a dataset on disk
+  std::string depth;  // backend for this sequence (default: the suite's)
+};
+
+struct SuiteSpec {
+  std::string source;
+  int runs = 5;
+  std::vector<std::string> priors{"cnn", "svo"};
+  std::string depth = "simulated", params = "cnnsvo", config, size = "1241x376";
+  std::string weights, net_size = "512x256";
+  std::optional<std::uint32_t> random_weights;
+  bool sync = false;
+  std::vector<SequenceSpec> sequences;
+};
+
+template <typename T>
+T get(const YAML::Node& node, const std::string& key, const std::string& where, T fallback) {
+  if (!node[key]) return fallback;
+  try {
+    return node[key].as<T>();
+  } catch (const YAML::Exception&) {
+    throw InputError(where, key, "a value of the right type");
+  }
+}
+
+void warnUnknown(const YAML::Node& node, const std::set<std::string>& known, const std::string& where) {
+  for (const auto& kv : node) {
+    const auto key = kv.first.as<std::string>();
+    if (!known.count(key)) std::cerr << "cnnsvo-suite: warning: " << where << ": unknown key " << key << " (ignored)\n";
+  }
+}
+
+SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
+  if (!n.IsMap()) throw InputError(where, "sequences", "a list of maps (name, trajectory | path | dataset, ...)");
+  SequenceSpec s;
+  s.name = get<std::string>(n, "name", where, "");
+  const std::string at = where + ": sequence " + (s.name.empty() ? "?" : s.name);
+  if (s.name.empty() || s.name.find_first_of("/\\ ") != std::string::npos)
+    throw InputError(at, "name", "a name without spaces or slashes (it names the output files)");
+  warnUnknown(n, {"name", "trajectory", "path", "first", "frames", "faults", "size", "seed", "dataset",
+                  "format", "camera", "ground_truth", "depth_dir", "depth"}, at);
+  s.trajectory = get<std::string>(n, "trajectory", at, "");
+  s.path = get<std::string>(n, "path", at, "");
+  s.dataset = get<std::string>(n, "dataset", at, "");
+  if (int(!s.trajectory.empty()) + int(!s.path.empty()) + int(!s.dataset.empty()) != 1)
+    throw InputError(at, "trajectory / path / dataset", "exactly one of them");
+  s.first = get<int>(n, "first", at, 0);
+  s.frames = get<int>(n, "frames", at, 150);
+  if (s.first < 0 || s.frames < 10) throw InputError(at, "first / frames", "first >= 0 and at least 10 frames");
+  s.faults = get<std::string>(n, "faults", at, "");
+  s.size = get<std::string>(n, "size", at, "");
+  s.seed = get<std::uint32_t>(n, "seed", at, 1);
+  s.format = get<std::string>(n, "format", at, "");
+  s.camera = get<std::string>(n, "camera", at, "");
+  s.ground_truth = get<std::string>(n, "ground_truth", at, "");
+  s.depth_dir = get<std::string>(n, "depth_dir", at, "");
+  s.depth = get<std::string>(n, "depth", at, "");
+  if (!s.path.empty()) synth::parsePathKind(s.path);          // checked now, not mid-suite
+  if (!s.faults.empty()) synth::parseFaultSpec(s.faults);
+  if (!s.depth.empty()) depth::parseDepthBackend(s.depth);
+  return s;
+}
+
+SuiteSpec parseSuite(const std::string& text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, "YAML", std::string("a valid YAML file (") + e.what() + ")");
+  }
+  if (!root.IsMap()) throw InputError(source, "", "a map with a list of sequences");
+  SuiteSpec s;
+  s.source = source;
+  warnUnknown(root, {"runs", "priors", "depth", "params", "config", "size", "weights", "random_weights",
+                     "net_size", "sync", "sequences"}, source);
+  s.runs = get<int>(root, "runs", source, 5);
+  if (root["priors"]) s.priors = get<std::vector<std::string>>(root, "priors", source, {});
+  for (const auto& p : s.priors)
+    if (p != "cnn" && p != "svo") throw InputError(source, "priors", "a list of cnn and svo, found " + p);
+  if (s.priors.empty()) throw InputError(source, "priors", "at least one of cnn, svo");
+  s.depth = get<std::string>(root, "depth", source, s.depth);
+  depth::parseDepthBackend(s.depth);
+  s.params = get<std::string>(root, "params", source, s.params);
+  config::namedParameters(s.params);
+  s.config = get<std::string>(root, "config", source, "");
+  s.size = get<std::string>(root, "size", source, s.size);
+  s.weights = get<std::string>(root, "weights", source, "");
+  if (root["random_weights"]) s.random_weights = get<std::uint32_t>(root, "random_weights", source, 0);
+  s.net_size = get<std::string>(root, "net_size", source, s.net_size);
+  s.sync = get<bool>(root, "sync", source, false);
+  if (!root["sequences"] || !root["sequences"].IsSequence() || root["sequences"].size() == 0)
+    throw InputError(source, "sequences", "a non-empty list");
+  std::set<std::string> names;
+  for (const auto& n : root["sequences"]) {
+    s.sequences.push_back(parseSequence(n, source));
+    if (!names.insert(s.sequences.back().name).second)
+      throw InputError(source, "sequence " + s.sequences.back().name, "a name used once");
+  }
+  return s;
+}
+
+fs::path resolve(const std::string& file, const fs::path& base) {
+  const fs::path p(file);
+  return p.is_absolute() || fs::exists(p) ? p : base / p;
+}
+
+struct Options {
+  fs::path out = "cnnsvo-suite-out", data_dir, cache_dir;
+  std::optional<int> runs;
+  bool json = false, dry_run = false;
+};
+
+// The sequence's dataset folder and options; empty when a file it needs is missing (`why`).
+std::optional<std::pair<std::string, io::DatasetOptions>> prepareSequence(const SequenceSpec& s,
+                                                                         const SuiteSpec& suite,
+                                                                         const Options& o, std::string& why) {
+  io::DatasetOptions options;
+  if (!s.dataset.empty()) {
+    if (!fs::exists(s.dataset)) {
+      why = s.dataset + " not found";
+      return std::nullopt;
+    }
+    if (!s.format.empty()) options.format = io::parseDatasetFormat(s.format);
+    options.camera_yaml = s.camera;
+    options.ground_truth = s.ground_truth;
+    options.depth_dir = s.depth_dir;
+    return std::pair{s.dataset, options};
+  }
+  synth::BuiltinDriveSpec spec;
+  const cv::Size size = synth::parseImageSize(s.size.empty() ? suite.size : s.size, suite.source + ": size");
+  spec.width = size.width;
+  spec.height = size.height;
+  spec.frames = s.frames;
+  spec.seed = s.seed;
+  spec.faults = s.faults;
+  if (!s.trajectory.empty()) {
+    const fs::path trajectory = resolve(s.trajectory, o.data_dir);
+    if (!fs::exists(trajectory)) {
+      why = trajectory.string() + " not found (set --data-dir)";
+      return std::nullopt;
+    }
+    spec.trajectory = fs::absolute(trajectory).lexically_normal().string();
+    spec.first = s.first;
+  } else {
+    spec.path = synth::parsePathKind(s.path);
+  }
+  apps::ProgressBar bar("rendering " + s.name + " (first use)", size_t(spec.frames));
+  const std::string dir = synth::ensureBuiltinDrive(spec, o.cache_dir.string(), [&](size_t d, size_t) { bar.update(d); });
+  return std::pair{dir, options};
+}
+
+// One run's figures. X (failed): the map never formed (fewer than 3 keyframes), tracking was
+// lost at the end, or lost on more than 20 % of the frames.
+struct RunResult {
+  std::string sequence, prior;
+  int run = 0, frames = 0, keyframes = 0, losses = 0;
+  bool failed = false;
+  std::string why;
+  std::optional<double> ate, scale;
+  double track_ms = 0, inference_ms = 0, seeding_ms = 0, update_ms = 0, ba_ms = 0, wall_s = 0;
+  apps::RunRecord record;
+};
+
+constexpr const char* kFailureRule =
+    "X: the map never formed (< 3 keyframes), tracking was lost at the end, or on more than 20 % of the frames";
+
+RunResult judge(apps::RunRecord record, const io::Trajectory* gt) {
+  RunResult r;
+  r.frames = int(record.reports.size());
+  r.keyframes = int(record.keyframes.size());
+  r.losses = record.trackingLosses();
+  const auto e = apps::evaluateKeyframes(record, gt);
+  if (e) {
+    r.ate = e->ate.rmse;
+    r.scale = e->pair.alignment.scale;
+  }
+  if (r.keyframes < 3) r.why = "no map";
+  else if (record.reports.back().result == tracking::FrameResult::Failure) r.why = "lost at the end";
+  else if (r.losses > 0.2 * r.frames) r.why = "lost on " + std::to_string(r.losses) + " frames";
+  r.failed = !r.why.empty();
+  const auto& st = record.stats;
+  r.track_ms = apps::median(record.track_ms);
+  r.inference_ms = apps::median(st.inference_ms);
+  r.seeding_ms = apps::median(st.mapper.seeding_ms);
+  r.update_ms = apps::median(st.mapper.update_ms);
+  r.ba_ms = apps::median(st.mapper.ba_ms);
+  r.wall_s = record.wall_s;
+  r.record = std::move(record);
+  return r;
+}
+
+std::string fixed(double v, int digits) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << v;
+  return s.str();
+}
+
+// A table cell over the runs of one sequence and prior: the median over the runs that did not
+// fail, "X" when most runs failed, and how many failed when some did.
+std::string cell(const std::vector<const RunResult*>& runs, bool scale) {
+  std::vector<double> values;
+  int failed = 0;
+  for (const auto* r : runs) {
+    if (r->failed) ++failed;
+    else if (scale ? r->scale.has_value() : r->ate.has_value()) values.push_back(scale ? *r->scale : *r->ate);
+  }
+  if (runs.empty()) return "-";
+  if (2 * failed > int(runs.size()) || values.empty()) return "X";
+  std::string text = fixed(apps::median(values), scale ? 3 : 3);
+  if (failed) text += " (" + std::to_string(failed) + "X)";
+  return text;
+}
+
+std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
+  std::vector<geometry::Vec3> p;
+  for (const auto& T : poses) p.push_back(T.translation());
+  return p;
+}
+
+int runSuite(const SuiteSpec& suite, const Options& o) {
+  const int runs = o.runs.value_or(suite.runs);
+  if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
+  config::VoParameters params = config::namedParameters(suite.params);
+  if (!suite.config.empty()) {
+    std::vector<std::string> warnings;
+    params = config::loadVoParameters(resolve(suite.config, fs::path(suite.source).parent_path()).string(),
+                                      params, warnings);
+    for (const auto& w : warnings) std::cerr << "cnnsvo-suite: warning: " << w << '\n';
+  }
+  const int total_runs = int(suite.sequences.size() * suite.priors.size()) * runs;
+  if (!o.dry_run) fs::create_directories(o.out);
+  std::cerr << "cnnsvo-suite: " << suite.source << ": " << suite.sequences.size() << " sequences x "
+            << suite.priors.size() << " priors x " << runs << " runs, "
+            << (suite.sync ? "synchronous" : "threaded") << ", parameters " << suite.params << "\n";
+
+  if (o.dry_run) {  // the plan, with every file checked, and nothing run
+    for (const auto& seq : suite.sequences) {
+      const std::string what =
+          !seq.dataset.empty() ? "dataset " + seq.dataset
+          : !seq.trajectory.empty() ? resolve(seq.trajectory, o.data_dir).string() + " from frame " + std::to_string(seq.first)
+                                    : "path " + seq.path;
+      const bool missing = !seq.dataset.empty() ? !fs::exists(seq.dataset)
+                           : !seq.trajectory.empty() ? !fs::exists(resolve(seq.trajectory, o.data_dir)) : false;
+      std::cout << seq.name << ": " << what << ", " << seq.frames << " frames"
+                << (seq.faults.empty() ? "" : ", faults " + seq.faults) << ", depth "
+                << (seq.depth.empty() ? suite.depth : seq.depth) << (missing ? "  [missing: would be skipped]" : "")
+                << "\n";
+    }
+    std::cout << total_runs << " runs\n";
+    return 0;
+  }
+  std::vector<RunResult> results;
+  std::map<std::string, std::string> skipped, depth_names;
+  const int total = total_runs;
+  int done = 0;
+  for (const auto& seq : suite.sequences) {
+    std::string why;
+    const auto prepared = prepareSequence(seq, suite, o, why);
+    if (!prepared) {
+      skipped[seq.name] = why;
+      std::cerr << "cnnsvo-suite: " << seq.name << ": skipped: " << why << "\n";
+      done += int(suite.priors.size()) * runs;
+      continue;
+    }
+    const auto dataset = io::openDataset(prepared->first, prepared->second);
+    const auto gt = dataset->groundTruth();
+    depth::PredictorSpec spec;
+    spec.backend = depth::parseDepthBackend(seq.depth.empty() ? suite.depth : seq.depth);
+    spec.weights = suite.weights;
+    spec.random_seed = suite.random_weights;
+    std::tie(spec.net_width, spec.net_height) = apps::parseSize(suite.net_size, suite.source + ": net_size");
+    for (const auto& prior : suite.priors) {
+      for (int k = 1; k <= runs; ++k) {
+        pipeline::SystemOptions so;
+        so.parameters = params;
+        so.prior = mapping::parsePriorKind(prior);
+        so.synchronous = suite.sync;
+        auto predictor = depth::makeDepthPredictor(spec);
+        depth_names[seq.name] = predictor->describe();
+        RunResult r = judge(apps::runSystem(*dataset, so, std::move(predictor)), gt ? &*gt : nullptr);
+        r.sequence = seq.name;
+        r.prior = prior;
+        r.run = k;
+        const fs::path run_dir = o.out / "runs" / (seq.name + "-" + prior + "-" + std::to_string(k));
+        fs::create_directories(run_dir);
+        io::writeTrajectory((run_dir / "keyframes_tum.txt").string(), r.record.keyframeTrajectory(),
+                            io::TrajectoryFormat::Tum);
+        io::writeTrajectory((run_dir / "frames_kitti.txt").string(), r.record.frameTrajectory(),
+                            io::TrajectoryFormat::Kitti);
+        std::cerr << "[" << ++done << "/" << total << "] " << seq.name << " " << prior << " run " << k << ": "
+                  << (r.ate ? "ATE " + fixed(*r.ate, 3) + " m, scale " + fixed(*r.scale, 3) : std::string("no ATE"))
+                  << ", " << r.losses << " frames lost" << (r.failed ? " -> X (" + r.why + ")" : "") << ", "
+                  << fixed(r.wall_s, 1) << " s\n";
+        results.push_back(std::move(r));
+      }
+    }
+    // A top view per sequence: the ground truth and the first run of each prior, Sim3 aligned.
+    if (gt) {
+      std::vector<eval::PlotSeries> plot{{"reference", positions(gt->poses), 60, 60, 60}};
+      const int colours[2][3] = {{20, 90, 200}, {200, 120, 20}};
+      int c = 0;
+      for (const auto& prior : suite.priors) {
+        for (const auto& r : results)
+          if (r.sequence == seq.name && r.prior == prior && r.run == 1) {
+            if (const auto e = apps::evaluateKeyframes(r.record, &*gt))
+              plot.push_back({prior + " prior, run 1 (Sim3)", positions(e->pair.est), colours[c % 2][0],
+                              colours[c % 2][1], colours[c % 2][2]});
+          }
+        ++c;
+      }
+      eval::plotTopView((o.out / (seq.name + ".png")).string(), plot, seq.name + ": keyframes against the truth");
+    }
+  }
+
+  // Tables: markdown on stdout (stderr with --json), JSON in the output folder (and stdout).
+  auto runsOf = [&](const std::string& seq, const std::string& prior) {
+    std::vector<const RunResult*> v;
+    for (const auto& r : results)
+      if (r.sequence == seq && r.prior == prior) v.push_back(&r);
+    return v;
+  };
+  std::ostringstream md;
+  md << "# cnnsvo-suite: " << suite.source << "\n\n" << runs << " runs per cell, "
+     << (suite.sync ? "synchronous" : "threaded") << ", parameters " << suite.params << ". " << kFailureRule
+     << ".\n\n";
+  for (const bool scale : {false, true}) {
+    md << (scale ? "## Table IV form: scale of the keyframe trajectory (Sim3 factor, median; 1 = true scale)\n\n"
+                 : "## Table II form: keyframe ATE [m] after Sim3 alignment (median over runs)\n\n");
+    md << "| sequence |";
+    for (const auto& p : suite.priors) md << " " << (p == "cnn" ? "CNN prior" : "SVO prior") << " |";
+    md << "\n|---|";
+    for (size_t i = 0; i < suite.priors.size(); ++i) md << "---|";
+    md << "\n";
+    for (const auto& seq : suite.sequences) {
+      md << "| " << seq.name << " |";
+      for (const auto& p : suite.priors)
+        md << " " << (skipped.count(seq.name) ? "skipped" : cell(runsOf(seq.name, p), scale)) << " |";
+      md << "\n";
+    }
+    md << "\n";
+  }
+  md << "## Runtime (median over runs of each run's median)\n\n"
+     << "| prior | tracking ms/frame | depth prior ms/keyframe | seeding ms/keyframe | seed updates ms/frame | local BA ms | run s |\n"
+     << "|---|---|---|---|---|---|---|\n";
+  json j = {{"suite", suite.source}, {"runs", runs}, {"mode", suite.sync ? "synchronous" : "threaded"},
+            {"parameters", suite.params}, {"failure_rule", kFailureRule}, {"results", json::array()},
+            {"skipped", skipped}, {"depth_priors", depth_names}};
+  for (const auto& p : suite.priors) {
+    std::vector<double> t, inf, seed, upd, ba, wall;
+    for (const auto& r : results)
+      if (r.prior == p) {
+        t.push_back(r.track_ms);
+        inf.push_back(r.inference_ms);
+        seed.push_back(r.seeding_ms);
+        upd.push_back(r.update_ms);
+        ba.push_back(r.ba_ms);
+        wall.push_back(r.wall_s);
+      }
+    md << "| " << p << " | " << fixed(apps::median(t), 1) << " | " << fixed(apps::median(inf), 1) << " | "
+       << fixed(apps::median(seed), 1) << " | " << fixed(apps::median(upd), 2) << " | "
+       << fixed(apps::median(ba), 1) << " | " << fixed(apps::median(wall), 1) << " |\n";
+  }
+  md << "\nDepth prior per sequence: ";
+  for (const auto& [name, d] : depth_names) md << name << ": " << d << "; ";
+  md << "\n";
+  for (const auto& r : results)
+    j["results"].push_back({{"sequence", r.sequence}, {"prior", r.prior}, {"run", r.run}, {"frames", r.frames},
+                            {"keyframes", r.keyframes}, {"tracking_losses", r.losses}, {"failed", r.failed},
+                            {"why", r.why}, {"keyframe_ate_rmse", r.ate ? json(*r.ate) : json(nullptr)},
+                            {"scale", r.scale ? json(*r.scale) : json(nullptr)},
+                            {"tracking_ms_median", r.track_ms}, {"inference_ms_median", r.inference_ms},
+                            {"seeding_ms_median", r.seeding_ms}, {"seed_update_ms_median", r.update_ms},
+                            {"local_ba_ms_median", r.ba_ms}, {"wall_s", r.wall_s}});
+  std::ofstream(o.out / "suite.md") << md.str();
+  std::ofstream(o.out / "suite.json") << j.dump(2) << '\n';
+  (o.json ? std::cerr : std::cout) << md.str();
+  if (o.json) std::cout << j.dump() << std::endl;
+  std::cerr << "cnnsvo-suite: wrote " << (o.out / "suite.md").string() << ", suite.json, runs/, and a PNG per sequence\n";
+  return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"The paper's evaluation: sequences x priors x runs, Table II / IV and runtime"};
+  std::string suite_file, out = "cnnsvo-suite-out", data_dir = CNNSVO_DEFAULT_DATA_DIR, cache_dir;
+  int runs = 0;
+  Options o;
+  app.add_option("SUITE", suite_file, "suite YAML (default: the built-in suite, suites/default.yaml)");
+  auto* runs_opt = app.add_option("--runs", runs, "runs per sequence and prior (default: the suite's, 5)");
+  app.add_option("--out", out, "output folder")->capture_default_str();
+  app.add_flag("--json", o.json, "print the results as one JSON object on stdout (tables on stderr)");
+  app.add_option("--data-dir", data_dir, "where the suite's relative trajectory files are")->capture_default_str();
+  app.add_flag("--dry-run", o.dry_run, "check the suite and its files, print the plan, run nothing");
+  app.add_option("--cache-dir", cache_dir, "cache of rendered drives (default: " + synth::defaultCacheRoot() + ")");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    SuiteSpec suite;
+    if (suite_file.empty()) {
+      suite = parseSuite(apps::kDefaultSuiteYaml, "suites/default.yaml (built in)");
+    } else {
+      std::ifstream in(suite_file);
+      if (!in) throw InputError(suite_file, "", "a readable suite YAML file");
+      std::stringstream text;
+      text << in.rdbuf();
+      suite = parseSuite(text.str(), suite_file);
+    }
+    if (*runs_opt) o.runs = runs;
+    o.out = out;
+    o.data_dir = data_dir;
+    o.cache_dir = cache_dir.empty() ? synth::defaultCacheRoot() : cache_dir;
+    return runSuite(suite, o);
+  } catch (const std::exception& e) {
+    std::cerr << "cnnsvo-suite: error: " << e.what() << std::endl;
+    return 2;
+  }
+}

@@ -1,0 +1,98 @@
+#include "system_run.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+namespace cnnsvo::apps {
+
+namespace {
+io::Trajectory trajectoryOf(const std::vector<geometry::SE3>& poses, const std::vector<double>& times,
+                            const std::vector<long>& indices, const std::string& source) {
+  io::Trajectory t;
+  t.poses = poses;
+  t.times = times;
+  t.frame_indices = indices;
+  t.source = source;
+  return t;
+}
+
+double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+}  // namespace
+
+int RunRecord::trackingLosses() const {
+  int n = 0;
+  for (const auto& r : reports) n += r.result == tracking::FrameResult::Failure;
+  return n;
+}
+
+io::Trajectory RunRecord::frameTrajectory() const {
+  std::vector<geometry::SE3> poses;
+  std::vector<long> indices;
+  for (const auto& r : reports) {
+    poses.push_back(r.T_world_cam);
+    indices.push_back(r.frame_id);
+  }
+  return trajectoryOf(poses, times, indices, "cnnsvo frames");
+}
+
+io::Trajectory RunRecord::keyframeTrajectory() const {
+  std::vector<geometry::SE3> poses;
+  std::vector<double> kf_times;
+  std::vector<long> indices;
+  for (const auto& k : keyframes) {
+    poses.push_back(k.T_world_cam);
+    kf_times.push_back(times[size_t(k.frame)]);
+    indices.push_back(k.frame);
+  }
+  return trajectoryOf(poses, kf_times, indices, "cnnsvo keyframes");
+}
+
+RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
+                    std::unique_ptr<depth::DepthPredictor> predictor,
+                    const std::function<void(size_t)>& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  RunRecord r;
+  pipeline::System system(std::make_shared<geometry::PinholeCamera>(dataset.camera()), std::move(options),
+                          std::move(predictor));
+  for (size_t i = 0; i < dataset.size(); ++i) {
+    const io::DatasetFrame f = dataset.frame(i);
+    const depth::FrameContext context{f.index, f.depth_gt, f.depth, f.image_path, f.color};
+    const auto frame_start = std::chrono::steady_clock::now();
+    r.reports.push_back(system.addImage(f.image, f.timestamp, context));
+    r.track_ms.push_back(msSince(frame_start));
+    r.times.push_back(f.timestamp);
+    if (progress) progress(i + 1);
+  }
+  system.finish();
+  r.stats = system.stats();
+  // Frame ids count the images from 0, so a keyframe's id is its index in the dataset.
+  for (const auto& kf : system.map().keyframes()) r.keyframes.push_back({kf->id(), kf->T_world_cam()});
+  std::sort(r.keyframes.begin(), r.keyframes.end(),
+            [](const mapping::KeyframePose& a, const mapping::KeyframePose& b) { return a.frame < b.frame; });
+  for (const auto& p : system.map().points()) r.points_world.push_back(p->position_world);
+  r.wall_s = msSince(start) / 1000.0;
+  return r;
+}
+
+std::optional<eval::Evaluation> evaluateKeyframes(const RunRecord& record, const io::Trajectory* ground_truth) {
+  if (!ground_truth || record.keyframes.size() < 3) return std::nullopt;
+  eval::EvaluationOptions options;
+  options.alignment = eval::AlignmentKind::Sim3;
+  return eval::evaluate(record.keyframeTrajectory(), *ground_truth, options);
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+double mean(const std::vector<double>& v) {
+  double sum = 0;
+  for (const double x : v) sum += x;
+  return v.empty() ? 0 : sum / double(v.size());
+}
+
+}  // namespace cnnsvo::apps

@@ -1,0 +1,45 @@
+#pragma once
+// A dataset through the System, shared by cnnsvo (one run, every output) and cnnsvo-suite
+// (many runs, tables): the frames fed in order, what came back collected, and the keyframe
+// trajectory evaluated against the ground truth as the paper does (Sim3 keyframe ATE, scale).
+#include <functional>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "cnnsvo/eval/report.hpp"
+#include "cnnsvo/io/dataset.hpp"
+#include "cnnsvo/mapping/vo_run.hpp"
+#include "cnnsvo/pipeline/system.hpp"
+
+namespace cnnsvo::apps {
+
+// What a run produced, in input order.
+struct RunRecord {
+  std::vector<tracking::FrameReport> reports;
+  std::vector<double> times, track_ms;
+  pipeline::SystemStats stats;
+  std::vector<mapping::KeyframePose> keyframes;  // the map's keyframes at the end, by frame
+  std::vector<geometry::Vec3> points_world;
+  double wall_s = 0;
+
+  int trackingLosses() const;
+  io::Trajectory frameTrajectory() const;
+  io::Trajectory keyframeTrajectory() const;
+};
+
+// Feeds every frame to the system (the tracker on this thread; the depth worker and the mapper
+// on theirs unless options.synchronous), calling `progress(frames done)` after each, and
+// collects the map after finish().
+RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
+                    std::unique_ptr<depth::DepthPredictor> predictor,
+                    const std::function<void(size_t)>& progress = {});
+
+// The keyframe trajectory against the ground truth after Sim3 alignment; empty without ground
+// truth or with fewer than 3 keyframes.
+std::optional<eval::Evaluation> evaluateKeyframes(const RunRecord& record, const io::Trajectory* ground_truth);
+
+double median(std::vector<double> values);  // 0 for none
+double mean(const std::vector<double>& values);
+
+}  // namespace cnnsvo::apps
