@@ -35,7 +35,7 @@ cnnsvo_test(test_feature_alignment SOURCES test_feature_alignment.cpp DEPS cnnsv
 cnnsvo_test(test_pose_optimizer SOURCES test_pose_optimizer.cpp DEPS cnnsvo_tracking)
 cnnsvo_test(test_motion_and_keyframes SOURCES test_motion_and_keyframes.cpp DEPS cnnsvo_tracking)
 cnnsvo_test(test_input_prep SOURCES test_input_prep.cpp DEPS cnnsvo_kernels ${OpenCV_LIBS})
-cnnsvo_test(test_frame_handler SOURCES test_frame_handler.cpp DEPS cnnsvo_tracking cnnsvo_synth)
+cnnsvo_test(test_frame_handler SOURCES test_frame_handler.cpp DEPS cnnsvo_tracking cnnsvo_synth cnnsvo_depth)
 cnnsvo_test(test_mapping SOURCES test_mapping.cpp DEPS cnnsvo_mapping cnnsvo_synth cnnsvo_depth cnnsvo_eval)
 cnnsvo_test(test_bundle_adjustment SOURCES test_bundle_adjustment.cpp DEPS cnnsvo_mapping)
 cnnsvo_test(test_pipeline SOURCES test_pipeline.cpp DEPS cnnsvo_pipeline cnnsvo_synth cnnsvo_eval)
@@ -48,7 +48,7 @@ if(CNNSVO_TSAN)
   target_link_options(test_pipeline_tsan PRIVATE -fsanitize=thread)
   target_link_libraries(test_pipeline_tsan PRIVATE cnnsvo_mapping cnnsvo_depth cnnsvo_synth cnnsvo_eval
                         Threads::Threads GTest::gtest GTest::gtest_main)
-  target_compile_definitions(test_pipeline_tsan PRIVATE CNNSVO_DATA_DIR="${CNNSVO_DATA_DIR}"
+  target_compile_definitions(test_pipeline_tsan PRIVATE CNNSVO_UNDER_TSAN CNNSVO_DATA_DIR="${CNNSVO_DATA_DIR}"
                              CNNSVO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   set_target_properties(test_pipeline_tsan PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test)
   gtest_discover_tests(test_pipeline_tsan TEST_PREFIX "tsan." DISCOVERY_TIMEOUT 60

@@ -8,6 +8,7 @@
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/map/map.hpp"
+#include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
 #include "cnnsvo/tracking/structure_optimizer.hpp"
@@ -322,4 +323,46 @@ TEST(TrackingOnlyFaults, BlankFramesGetConstantVelocityPosesAndTrackingRecovers)
     EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
   // Five blind frames at 1 m each: the extrapolation error stays within 15 cm.
   EXPECT_LT(r.frames.back().translation_error_m, 0.15);
+}
+
+TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
+  // The 150-frame curves drive opens on a parked box close on the right: with the simulated
+  // network's depth (8 % scale error, smooth and per-pixel errors, blurred edges) its frame 1
+  // matched 46 of the 50 points needed. It stayed lost for 52 frames when the second-frame
+  // stage kept the first keyframe; SVO resets after a failure while initialising, and with a
+  // depth prior the failed frame starts the map again at once.
+  synth::DriveOptions options;
+  synth::PathOptions path;
+  path.frames = 150;
+  options.poses = synth::makeParametricPath(path);
+  const synth::SyntheticDrive drive(options);
+  const depth::SimulatedDepthPredictor simulated;
+  std::vector<synth::DriveFrame> frames;
+  for (int i = 0; i < 12; ++i) frames.push_back(drive.render(i));
+  tracking::SequenceAccess access;
+  access.count = int(frames.size());
+  access.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+    image = frames[size_t(i)].image;
+    depth = simulated.degrade(frames[size_t(i)].depth, i);
+    T = options.poses[size_t(i)];
+  };
+  const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(options.camera),
+                                           config::cnnSvoParameters(), access);
+  ASSERT_EQ(r.frames.size(), 12u);
+  const auto& second = r.frames[1].report;
+  EXPECT_EQ(second.result, tracking::FrameResult::Failure) << "the case this test is about";
+  EXPECT_NE(second.failure.find("initialisation restarted"), std::string::npos) << second.failure;
+  // Every failure restarts at once, so none follows another (before: frames 1-11 all lost);
+  // measured in this tracking-only run (no depth filter): frames 1 and 5 lost, the others tracked.
+  int tracked = 0;
+  for (size_t i = 2; i < r.frames.size(); ++i) {
+    const bool lost = r.frames[i].report.result == tracking::FrameResult::Failure;
+    tracked += !lost;
+    if (lost) {
+      EXPECT_NE(r.frames[i - 1].report.result, tracking::FrameResult::Failure) << "frames " << i - 1 << "-" << i;
+      EXPECT_NE(r.frames[i].report.failure.find("initialisation restarted"), std::string::npos)
+          << r.frames[i].report.failure;
+    }
+  }
+  EXPECT_GE(tracked, 8);
 }

@@ -143,12 +143,7 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
     if (camera_->isInFrame(px, 10)) disparity.push_back((px - f.px).norm());
   }
   if (int(disparity.size()) < p.init_min_tracked) {
-    // The first keyframe is out of reach: start again from this frame at its estimated pose
-    // (the world stays the first camera).
-    map_ = map::Map();
-    stage_ = Stage::FirstFrame;
-    last_frame_ = frame;  // processFirstFrame keeps the last pose: this frame's own
-    FrameReport restarted = processFirstFrame(frame);
+    FrameReport restarted = restartInitialisation(frame);
     if (restarted.result == FrameResult::Failure)
       restarted.failure = "initialisation: " + std::to_string(disparity.size()) +
                           " points in view, need " + std::to_string(p.init_min_tracked) + "; " +
@@ -163,11 +158,28 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
   tracked.stage = Stage::SecondFrame;
   tracked.sparse_alignment_features = aligned.features_used;
   if (tracked.result == FrameResult::Failure) {
-    frame->setPose(aligned.T_cur_ref * kf.T_cam_world());  // the alignment is all there is
+    // SVO resets after a failure while initialising (resetAll); with a depth prior the frame
+    // itself can start the map again at once. The frame still counts as lost: its pose is the
+    // unverified alignment.
+    frame->setPose(aligned.T_cur_ref * kf.T_cam_world());
+    const FrameReport restarted = restartInitialisation(frame);
+    tracked.new_points = restarted.new_points;
+    tracked.failure += restarted.result == FrameResult::Failure
+                           ? "; restarting the initialisation failed too: " + restarted.failure
+                           : "; initialisation restarted from this frame";
     return tracked;
   }
   if (enough_motion) stage_ = Stage::Default;
   return tracked;
+}
+
+FrameReport FrameHandler::restartInitialisation(const std::shared_ptr<map::Frame>& frame) {
+  // The first keyframe is out of reach or could not be tracked: start again from this frame at
+  // its estimated pose (the world stays the first camera).
+  map_ = map::Map();
+  stage_ = Stage::FirstFrame;
+  last_frame_ = frame;  // processFirstFrame keeps the last pose: this frame's own
+  return processFirstFrame(frame);
 }
 
 FrameReport FrameHandler::processFrame(const std::shared_ptr<map::Frame>& frame) {

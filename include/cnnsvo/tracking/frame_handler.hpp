@@ -95,6 +95,8 @@ class FrameHandler {
  private:
   FrameReport processFirstFrame(const std::shared_ptr<map::Frame>& frame);
   FrameReport processSecondFrame(const std::shared_ptr<map::Frame>& frame);
+  // A new first keyframe from `frame` (the map is cleared).
+  FrameReport restartInitialisation(const std::shared_ptr<map::Frame>& frame);
   FrameReport processFrame(const std::shared_ptr<map::Frame>& frame);
   FrameReport relocalize(const std::shared_ptr<map::Frame>& frame);
   // The common tracking steps after the pose prior: optional sparse alignment against `ref`,
