@@ -146,11 +146,9 @@ int run(const Options& o) {
   double ate_sim3 = 0, sim3_scale = 1;
   if (est.size() >= 3) {
     try {
-      const eval::Similarity S = eval::umeyama(est, ref, true);
-      double sq = 0;
-      for (size_t i = 0; i < est.size(); ++i) sq += (S.apply(est[i]) - ref[i]).squaredNorm();
-      ate_sim3 = std::sqrt(sq / double(est.size()));
-      sim3_scale = S.scale;
+      const eval::PositionError e = eval::alignedPositionError(est, ref, true);
+      ate_sim3 = e.rmse;
+      sim3_scale = e.alignment.scale;
     } catch (const std::invalid_argument&) {  // a straight path: rotation undetermined
     }
   }

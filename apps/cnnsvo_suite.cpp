@@ -12,6 +12,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -390,7 +391,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     md << "\n";
   }
   md << "## Runtime (median over runs of each run's median)\n\n"
-     << "| prior | tracking ms/frame | depth prior ms/keyframe | seeding ms/keyframe | seed updates ms/frame | local BA ms | run s |\n"
+     << "| prior | tracking ms/frame | depth prior ms/keyframe | seeding ms/keyframe | seed updates ms/non-keyframe | local BA ms | run s |\n"
      << "|---|---|---|---|---|---|---|\n";
   json j = {{"suite", suite.source}, {"runs", runs}, {"mode", suite.sync ? "synchronous" : "threaded"},
             {"parameters", suite.params}, {"failure_rule", kFailureRule}, {"results", json::array()},
@@ -406,9 +407,13 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
         ba.push_back(r.ba_ms);
         wall.push_back(r.wall_s);
       }
-    md << "| " << p << " | " << fixed(apps::median(t), 1) << " | " << fixed(apps::median(inf), 1) << " | "
-       << fixed(apps::median(seed), 1) << " | " << fixed(apps::median(upd), 2) << " | "
-       << fixed(apps::median(ba), 1) << " | " << fixed(apps::median(wall), 1) << " |\n";
+    // A run without samples (no non-keyframe frame, no BA) has 0 there: left out, "-" if none.
+    auto cellOf = [](std::vector<double> v, int digits) {
+      v.erase(std::remove(v.begin(), v.end(), 0.0), v.end());
+      return v.empty() ? std::string("-") : fixed(apps::median(v), digits);
+    };
+    md << "| " << p << " | " << cellOf(t, 1) << " | " << cellOf(inf, 1) << " | " << cellOf(seed, 1) << " | "
+       << cellOf(upd, 2) << " | " << cellOf(ba, 1) << " | " << cellOf(wall, 1) << " |\n";
   }
   md << "\nDepth prior per sequence: ";
   for (const auto& [name, d] : depth_names) md << name << ": " << d << "; ";

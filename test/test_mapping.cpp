@@ -343,11 +343,9 @@ VoFigures runVoOnDrive(const Scene& scene, mapping::PriorKind prior) {
       est.push_back(t.report.T_world_cam.translation());
       ref.push_back(t.T_world_cam_true.translation());
     }
-  const eval::Similarity S = eval::umeyama(est, ref, true);
-  double sq = 0;
-  for (size_t i = 0; i < est.size(); ++i) sq += (S.apply(est[i]) - ref[i]).squaredNorm();
-  f.ate_fraction = std::sqrt(sq / double(est.size())) / f.run.tracking.path_length_m;
-  f.scale = S.scale;
+  const eval::PositionError e = eval::alignedPositionError(est, ref, true);
+  f.ate_fraction = e.rmse / f.run.tracking.path_length_m;
+  f.scale = e.alignment.scale;
   f.failures = f.run.tracking.failures;
   return f;
 }

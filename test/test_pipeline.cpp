@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <future>
 #include <cmath>
 #include <chrono>
 #include <numeric>
+#include <mutex>
+#include <map>
 #include <thread>
 #include <vector>
 
@@ -115,18 +118,22 @@ struct Drive {
   std::vector<synth::DriveFrame> frames;
 };
 
-const Drive& drive40() {
-  static const Drive d = [] {
-    Drive d;
-    synth::PathOptions path;
-    path.frames = 40;
-    d.options.poses = synth::makeParametricPath(path);
-    const synth::SyntheticDrive drive(d.options);
-    for (int i = 0; i < 40; ++i) d.frames.push_back(drive.render(i));
-    return d;
-  }();
-  return d;
+// The curves drive at 10 m/s, full KITTI size, rendered once per length.
+const Drive& drive(int frames) {
+  static std::map<int, Drive> drives;
+  static std::mutex mutex;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto it = drives.find(frames);
+  if (it != drives.end()) return it->second;
+  Drive d;
+  synth::PathOptions path;
+  path.frames = frames;
+  d.options.poses = synth::makeParametricPath(path);
+  const synth::SyntheticDrive synthetic(d.options);
+  for (int i = 0; i < frames; ++i) d.frames.push_back(synthetic.render(i));
+  return drives.emplace(frames, std::move(d)).first->second;
 }
+
 
 // The simulated network, made slow: every prediction waits `delay_ms` first.
 class SlowPredictor : public depth::SimulatedDepthPredictor {
@@ -160,35 +167,46 @@ class FailingPredictor : public depth::SimulatedDepthPredictor {
 struct SystemRun {
   std::vector<tracking::FrameReport> reports;
   pipeline::SystemStats stats;
-  double ate_fraction = 0;
+  double ate_fraction = 0;      // every frame, Sim3, over the path length
+  double kf_ate_fraction = 0;   // the map's keyframes at the end, Sim3, over the path length
+  double kf_scale = 0;          // that alignment's scale
+  std::vector<geometry::Vec3> keyframe_positions;
 };
 
 SystemRun runSystem(bool synchronous, std::unique_ptr<depth::DepthPredictor> predictor,
-                    std::size_t mapper_queue_capacity = 64) {
-  const Drive& d = drive40();
+                    std::size_t mapper_queue_capacity = 64, int frames = 40) {
+  const Drive& d = drive(frames);
   pipeline::SystemOptions o;
   o.synchronous = synchronous;
   o.mapper_queue_capacity = mapper_queue_capacity;
   pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
                           std::move(predictor));
   SystemRun r;
-  for (int i = 0; i < 40; ++i)
+  for (int i = 0; i < frames; ++i)
     r.reports.push_back(system.addImage(d.frames[size_t(i)].image, 0.1 * i,
                                         depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}}));
   system.finish();
   r.stats = system.stats();
 
-  std::vector<geometry::Vec3> est, ref;
+  auto truth = [&](size_t i) { return (d.options.poses[0].inverse() * d.options.poses[i]).translation(); };
+  std::vector<geometry::Vec3> est, ref, kf_est, kf_ref;
   double path = 0;
   for (size_t i = 0; i < r.reports.size(); ++i) {
     est.push_back(r.reports[i].T_world_cam.translation());
-    ref.push_back((d.options.poses[0].inverse() * d.options.poses[i]).translation());
+    ref.push_back(truth(i));
     if (i) path += (ref[i] - ref[i - 1]).norm();
   }
-  const eval::Similarity S = eval::umeyama(est, ref, true);
-  double sq = 0;
-  for (size_t i = 0; i < est.size(); ++i) sq += (S.apply(est[i]) - ref[i]).squaredNorm();
-  r.ate_fraction = std::sqrt(sq / double(est.size())) / path;
+  r.ate_fraction = eval::alignedPositionError(est, ref, true).rmse / path;
+  for (const auto& kf : system.map().keyframes()) {  // frame ids count the images from 0
+    kf_est.push_back(kf->T_world_cam().translation());
+    kf_ref.push_back(truth(size_t(kf->id())));
+  }
+  r.keyframe_positions = kf_est;
+  if (kf_est.size() >= 3) {
+    const eval::PositionError e = eval::alignedPositionError(kf_est, kf_ref, true);
+    r.kf_ate_fraction = e.rmse / path;
+    r.kf_scale = e.alignment.scale;
+  }
   return r;
 }
 
@@ -205,6 +223,30 @@ TEST(System, SynchronousRunsAreIdenticalAndTrackEveryFrame) {
   EXPECT_EQ(a.stats.depth_maps, a.stats.keyframes) << "every keyframe got its depth map";
   EXPECT_LT(a.ate_fraction, 0.005);
 }
+
+// Single-threaded, long: not part of the ThreadSanitizer build.
+#ifndef CNNSVO_UNDER_TSAN
+TEST(System, SynchronousHundredFramesKeepTheTruePriorScaleAndRepeat) {
+  // Issue 7's end-to-end check: 100 frames (99 m of curves), synchronous, the simulated network
+  // without its global scale error (its smooth and per-pixel errors kept), so the map must come
+  // out at the true scale. Keyframes of the map at the end, Sim3 aligned to the truth.
+  depth::SimulatedDepthOptions unbiased;
+  unbiased.scale = 1.0;
+  const SystemRun a = runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(unbiased), 64, 100);
+  const SystemRun b = runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(unbiased), 64, 100);
+  ASSERT_EQ(a.reports.size(), 100u);
+  std::printf("measured: %zu keyframes, keyframe ATE %.4f %% of the path, scale %.4f\n",
+              a.keyframe_positions.size(), 100 * a.kf_ate_fraction, a.kf_scale);
+  EXPECT_GE(a.keyframe_positions.size(), 10u);
+  EXPECT_LT(a.kf_ate_fraction, 0.01) << "keyframe ATE under 1 % of the path";
+  EXPECT_NEAR(a.kf_scale, 1.0, 0.05) << "scale within 5 % of 1";
+  ASSERT_EQ(a.keyframe_positions.size(), b.keyframe_positions.size());
+  for (size_t i = 0; i < a.keyframe_positions.size(); ++i)
+    EXPECT_EQ(a.keyframe_positions[i], b.keyframe_positions[i]) << "keyframe " << i;
+  for (size_t i = 0; i < a.reports.size(); ++i)
+    EXPECT_EQ(a.reports[i].T_world_cam.matrix(), b.reports[i].T_world_cam.matrix()) << "frame " << i;
+}
+#endif
 
 TEST(System, AFailedPredictionCostsItsKeyframeOnlyTheCnnPrior) {
   FailingPredictor::failures = 0;

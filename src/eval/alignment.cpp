@@ -1,5 +1,7 @@
 #include "cnnsvo/eval/alignment.hpp"
 
+#include <cmath>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <stdexcept>
@@ -85,6 +87,16 @@ Similarity umeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& ref, b
 Similarity align(const std::vector<Vec3>& est, const std::vector<Vec3>& ref, AlignmentKind kind) {
   if (kind == AlignmentKind::None) return Similarity{};
   return umeyama(est, ref, kind == AlignmentKind::Sim3);
+}
+
+PositionError alignedPositionError(const std::vector<Vec3>& est, const std::vector<Vec3>& ref,
+                                   bool with_scale) {
+  PositionError e;
+  e.alignment = umeyama(est, ref, with_scale);
+  double sq = 0;
+  for (size_t i = 0; i < est.size(); ++i) sq += (e.alignment.apply(est[i]) - ref[i]).squaredNorm();
+  e.rmse = std::sqrt(sq / double(est.size()));
+  return e;
 }
 
 }  // namespace cnnsvo::eval

@@ -31,4 +31,13 @@ Similarity umeyama(const std::vector<geometry::Vec3>& est, const std::vector<geo
 Similarity align(const std::vector<geometry::Vec3>& est, const std::vector<geometry::Vec3>& ref,
                  AlignmentKind kind);
 
+// Corresponding positions after Umeyama alignment (with scale: Sim3): the alignment and the
+// RMSE of the aligned positions (the ATE of positions already paired). Throws like umeyama.
+struct PositionError {
+  Similarity alignment;
+  double rmse = 0;
+};
+PositionError alignedPositionError(const std::vector<geometry::Vec3>& est,
+                                   const std::vector<geometry::Vec3>& ref, bool with_scale);
+
 }  // namespace cnnsvo::eval
