@@ -27,6 +27,7 @@
 #include "cnnsvo/io/dataset.hpp"
 #include "cnnsvo/io/depth_map_io.hpp"
 #include "cnnsvo/io/image_loading.hpp"
+#include "input_error.hpp"
 
 namespace fs = std::filesystem;
 using cnnsvo::InputError;
@@ -110,24 +111,12 @@ void makeKittiSequence(const std::string& seq, bool with_poses) {
   if (with_poses) writeText(seq + "/poses.txt", kittiPose(0, 0, 0) + kittiPose(0.1, 0, 1) + kittiPose(0.2, 0, 2));
 }
 
-template <typename F>
-std::string inputErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("wrong exception type: ") + e.what();
-  }
-  return "no exception";
-}
+using cnnsvo::test::inputErrorOf;
 
 #define EXPECT_INPUT_ERROR_MENTIONS(statement, text)                          \
   do {                                                                        \
     const std::string msg_ = inputErrorOf([&] { statement; });                \
     EXPECT_NE(msg_.find(text), std::string::npos) << "message: " << msg_;     \
-    EXPECT_EQ(msg_.find("no exception"), std::string::npos);                  \
-    EXPECT_EQ(msg_.find("wrong exception type"), std::string::npos) << msg_;  \
   } while (0)
 
 // Raw .npy writer for fixtures of any dtype/version (the library writes only float32 v1.0).

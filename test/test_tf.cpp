@@ -28,6 +28,7 @@
 #include "cnnsvo/tf/protobuf_wire.hpp"
 #include "cnnsvo/tf/snappy.hpp"
 #include "cnnsvo/tf/tensor_bundle.hpp"
+#include "input_error.hpp"
 #include "tf_test_writer.hpp"
 
 using namespace cnnsvo;
@@ -72,17 +73,7 @@ float floatAt(const std::string& bytes, std::size_t offset) {
   return f;
 }
 
-// The error message of `f`, which must throw InputError.
-template <typename F>
-std::string inputErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError thrown";
-  return "";
-}
+using cnnsvo::test::inputErrorOf;
 
 #define EXPECT_HAS(text, part) EXPECT_NE(std::string(text).find(part), std::string::npos) << text
 }  // namespace

@@ -20,6 +20,7 @@
 #include "cnnsvo/io/camera_files.hpp"
 #include "cnnsvo/io/text_table.hpp"
 #include "cnnsvo/io/trajectory_io.hpp"
+#include "input_error.hpp"
 
 namespace {
 
@@ -39,22 +40,7 @@ class TrajectoryIoTest : public ::testing::Test {
   TempDir tmp;
 };
 
-// Runs f, which must throw InputError; returns what().
-std::string inputErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "expected cnnsvo::InputError, got another exception: " << e.what();
-    return {};
-  } catch (...) {
-    ADD_FAILURE() << "expected cnnsvo::InputError, got a non-std exception";
-    return {};
-  }
-  ADD_FAILURE() << "expected cnnsvo::InputError, nothing was thrown";
-  return {};
-}
+using cnnsvo::test::inputErrorOf;
 
 #define EXPECT_CONTAINS(haystack, needle)                          \
   EXPECT_NE(std::string(haystack).find(needle), std::string::npos) \
