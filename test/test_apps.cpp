@@ -337,3 +337,22 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
 }
+
+TEST_F(Apps, MainProgramGroundTruthAndFileDepthPriors) {
+  // gt: the drive's exact depth as the prior (labelled as not a network); files: SEQ/depth/ is
+  // required and its absence is a one-line error naming it.
+  const std::string base = (kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
+                           " --builtin-frames 20 --sync";
+  const auto gt = runCommand(base + " --depth gt --out " + (dir_ / "gt").string(), dir_);
+  ASSERT_EQ(gt.exit_code, 0) << gt.err;
+  EXPECT_NE(gt.out.find("ground-truth depth, not a network"), std::string::npos) << gt.out;
+  std::ifstream in(dir_ / "gt" / "summary.json");
+  const json summary = json::parse(in);
+  EXPECT_EQ(summary["depth_prior"], "gt");
+  // Exact depth: the map is at the true scale.
+  EXPECT_NEAR(summary["scale"].get<double>(), 1.0, 0.03);
+  const auto files = runCommand(base + " --depth files --out " + (dir_ / "files").string(), dir_);
+  EXPECT_EQ(files.exit_code, 2);
+  EXPECT_NE(files.err.find("SEQ/depth/"), std::string::npos) << files.err;
+  EXPECT_EQ(std::count(files.err.begin(), files.err.end(), '\n'), 2) << "a blank line, then one line: " << files.err;
+}
