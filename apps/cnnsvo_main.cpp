@@ -34,7 +34,7 @@ namespace {
 
 struct RunOptions {
   std::string depth;  // vulkan, cpu, simulated, gt, files; empty: simulated with ground-truth depth, else files
-  std::string prior = "cnn", params = "cnnsvo", config;
+  std::string prior = "cnn", params = "cnnsvo", config, init = "depth";
   depth::PredictorSpec network;  // weights, net size, device (vulkan, cpu)
   bool synchronous = false;
   fs::path out;
@@ -84,13 +84,15 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   system_options.parameters = params;
   system_options.prior = mapping::parsePriorKind(o.prior);
   system_options.synchronous = o.synchronous;
+  system_options.initialisation = tracking::parseInitialisation(o.init);
   depth::PredictorSpec spec = o.network;
   spec.backend = chooseBackend(o, *dataset);
   auto predictor = depth::makeDepthPredictor(spec);
   const bool from_ground_truth = predictor->fromGroundTruth();
   std::cout << "depth prior: " << predictor->describe() << "; seeds start from the "
             << (system_options.prior == mapping::PriorKind::Cnn ? "CNN" : "SVO") << " prior; parameters "
-            << o.params << (o.config.empty() ? "" : " + " + o.config) << "; "
+            << o.params << (o.config.empty() ? "" : " + " + o.config) << "; first map from "
+            << (o.init == "klt" ? "KLT + homography" : "the depth prior") << "; "
             << (o.synchronous ? "synchronous (one thread, repeatable)"
                               : "threaded (tracking, depth worker, mapper)")
             << '\n';
@@ -137,6 +139,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
       {"keyframes", record.keyframes.size()},
       {"map_points", record.points_world.size()},
       {"mode", o.synchronous ? "synchronous" : "threaded"},
+      {"initialisation", o.init},
       {"depth_prior", depth::backendName(spec.backend)},
       {"timings_ms",
        {{"tracking_per_frame_median", apps::median(track_ms)},
@@ -226,6 +229,11 @@ int main(int argc, char** argv) {
   app.add_option("--net-size", net_size, "network input size WxH, multiples of 64")->capture_default_str();
   std::uint32_t device = 0;
   auto* device_opt = app.add_option("--device", device, "Vulkan device index (default: the best one)");
+  app.add_option("--init", ro.init,
+                 "first map: depth (from the depth prior, CNN-SVO) or klt (SVO's KLT + homography, "
+                 "no depth; arbitrary scale)")
+      ->check(CLI::IsMember({"depth", "klt"}))
+      ->capture_default_str();
   app.add_flag("--sync", ro.synchronous,
                "synchronous mode: every stage in order on one thread (repeatable)");
   app.add_option("--prior", ro.prior, "seed prior: cnn or svo")->check(CLI::IsMember({"cnn", "svo"}))

@@ -57,7 +57,7 @@ struct SuiteSpec {
   std::string source;
   int runs = 5;
   std::vector<std::string> priors{"cnn", "svo"};
-  std::string depth = "simulated", params = "cnnsvo", config, size = "1241x376";
+  std::string depth = "simulated", params = "cnnsvo", config, size = "1241x376", init = "depth";
   std::string weights, net_size = "512x256";
   std::optional<std::uint32_t> random_weights;
   bool sync = false;
@@ -123,7 +123,7 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   SuiteSpec s;
   s.source = source;
   warnUnknown(root, {"runs", "priors", "depth", "params", "config", "size", "weights", "random_weights",
-                     "net_size", "sync", "sequences"}, source);
+                     "net_size", "sync", "init", "sequences"}, source);
   s.runs = get<int>(root, "runs", source, 5);
   if (root["priors"]) s.priors = get<std::vector<std::string>>(root, "priors", source, {});
   for (const auto& p : s.priors)
@@ -139,6 +139,8 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   if (root["random_weights"]) s.random_weights = get<std::uint32_t>(root, "random_weights", source, 0);
   s.net_size = get<std::string>(root, "net_size", source, s.net_size);
   s.sync = get<bool>(root, "sync", source, false);
+  s.init = get<std::string>(root, "init", source, s.init);
+  tracking::parseInitialisation(s.init);
   if (!root["sequences"] || !root["sequences"].IsSequence() || root["sequences"].size() == 0)
     throw InputError(source, "sequences", "a non-empty list");
   std::set<std::string> names;
@@ -326,6 +328,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
         so.parameters = params;
         so.prior = mapping::parsePriorKind(prior);
         so.synchronous = suite.sync;
+        so.initialisation = tracking::parseInitialisation(suite.init);
         auto predictor = depth::makeDepthPredictor(spec);
         depth_names[seq.name] = predictor->describe();
         RunResult r = judge(apps::runSystem(*dataset, so, std::move(predictor)), gt ? &*gt : nullptr);

@@ -22,7 +22,8 @@ cnnsvo_module(tracking
           tracking/affine_warp.cpp tracking/pose_optimizer.cpp tracking/keyframe_selection.cpp
           tracking/matcher.cpp tracking/reprojector.cpp tracking/structure_optimizer.cpp
           tracking/tracking_quality.cpp tracking/frame_handler.cpp tracking/tracking_only.cpp
-  DEPS cnnsvo_map cnnsvo_config)
+          tracking/klt_homography_init.cpp
+  DEPS cnnsvo_map cnnsvo_config opencv_video opencv_calib3d)
 
 cnnsvo_module(io
   SOURCES io/text_table.cpp io/camera_files.cpp io/trajectory_io.cpp io/image_loading.cpp

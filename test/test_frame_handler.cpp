@@ -2,6 +2,10 @@
 // tracking-only runs over rendered drives with exact depth (keyframe points from depth_gt).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
+#include <cstdio>
+
 #include <cmath>
 #include <fstream>
 
@@ -11,6 +15,7 @@
 #include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
+#include "cnnsvo/tracking/klt_homography_init.hpp"
 #include "cnnsvo/tracking/structure_optimizer.hpp"
 #include "cnnsvo/tracking/tracking_only.hpp"
 #include "cnnsvo/tracking/tracking_quality.hpp"
@@ -365,4 +370,65 @@ TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
     }
   }
   EXPECT_GE(tracked, 8);
+}
+
+// ---------------------------------------------------------------- SVO's KLT + homography init
+
+namespace {
+std::shared_ptr<map::Frame> driveFrame(const RenderedDrive& d, int i,
+                                       const std::shared_ptr<geometry::PinholeCamera>& cam) {
+  return std::make_shared<map::Frame>(i, 0.1 * i, cam, d.frames[size_t(i)].image, 5);
+}
+}  // namespace
+
+TEST(KltHomographyInit, TwoViewsGiveTheTrueMotionDirectionAndAMapAtMapScale) {
+  const RenderedDrive d = renderDrive(12, 10.0, "blank:11-11");
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  // The CNN-SVO parameter set's thresholds (20 px median displacement, 120 tracks). With SVO's
+  // 50 px the tracks of this drive are too inaccurate by then: measured 110 tracks at 67 px,
+  // median KLT error 2.25 px against the true flow, 38 within 2 px of the best motion, below
+  // init_min_inliers 40 (the initialisation then restarts, as SVO resets).
+  const config::VoParameters params = config::cnnSvoParameters();
+  tracking::KltHomographyInit init(params);
+  auto first = driveFrame(d, 0, cam);
+  ASSERT_TRUE(init.addFirstFrame(first));
+  EXPECT_GE(init.featureCount(), 100);
+  // The same frame again: no displacement, no keyframe yet.
+  const auto none = init.addSecondFrame(*driveFrame(d, 0, cam));
+  EXPECT_EQ(none.kind, tracking::KltInitResult::Kind::NoKeyframe) << none.why;
+  EXPECT_LT(none.median_disparity, 0.5);
+  tracking::KltInitResult r;
+  int second = 1;
+  for (; second <= 10; ++second) {
+    r = init.addSecondFrame(*driveFrame(d, second, cam));
+    if (r.kind != tracking::KltInitResult::Kind::NoKeyframe) break;
+  }
+  ASSERT_EQ(r.kind, tracking::KltInitResult::Kind::Success) << r.why;
+  EXPECT_GE(r.inliers, params.init_min_inliers);
+  EXPECT_GE(r.median_disparity, params.init_min_disparity);
+  // Against the truth: T_cur_ref = T_cur_world * T_world_ref.
+  const SE3 truth = d.options.poses[size_t(second)].inverse() * d.options.poses[0];
+  const double rotation_error_deg =
+      (truth.rotation().inverse() * r.T_cur_ref.rotation()).log().norm() * 180.0 / M_PI;
+  const double direction_error_deg =
+      std::acos(std::clamp(truth.translation().normalized().dot(r.T_cur_ref.translation().normalized()), -1.0, 1.0)) *
+      180.0 / M_PI;
+  std::printf("measured: second view at frame %d, %d inliers, rotation error %.3f deg, direction error %.3f deg\n",
+              second, r.inliers, rotation_error_deg, direction_error_deg);
+  EXPECT_LT(rotation_error_deg, 0.5);
+  EXPECT_LT(direction_error_deg, 3.0);
+  // The map's scale: the median depth in the second camera is map_scale (1).
+  std::vector<double> z;
+  for (const Vec3& X : r.points_ref) z.push_back((r.T_cur_ref * X).z());
+  std::nth_element(z.begin(), z.begin() + long(z.size() / 2), z.end());
+  EXPECT_NEAR(z[z.size() / 2], 1.0, 0.05);
+  // Each point reprojects onto its tracks in both views within the 2 px threshold.
+  for (size_t i = 0; i < r.points_ref.size(); ++i) {
+    EXPECT_LT((cam->project(r.points_ref[i]) - r.px_ref[i]).norm(), 2.0 + 1e-9);
+    EXPECT_LT((cam->project(r.T_cur_ref * r.points_ref[i]) - r.px_cur[i]).norm(), 2.0 + 1e-9);
+  }
+  // A blank frame loses the tracks: failure.
+  tracking::KltHomographyInit again(params);
+  ASSERT_TRUE(again.addFirstFrame(driveFrame(d, 10, cam)));
+  EXPECT_EQ(again.addSecondFrame(*driveFrame(d, 11, cam)).kind, tracking::KltInitResult::Kind::Failure);
 }

@@ -174,9 +174,9 @@ struct SystemRun {
 };
 
 SystemRun runSystem(bool synchronous, std::unique_ptr<depth::DepthPredictor> predictor,
-                    std::size_t mapper_queue_capacity = 64, int frames = 40) {
+                    std::size_t mapper_queue_capacity = 64, int frames = 40,
+                    pipeline::SystemOptions o = {}) {
   const Drive& d = drive(frames);
-  pipeline::SystemOptions o;
   o.synchronous = synchronous;
   o.mapper_queue_capacity = mapper_queue_capacity;
   pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
@@ -247,6 +247,31 @@ TEST(System, SynchronousHundredFramesKeepTheTruePriorScaleAndRepeat) {
     EXPECT_EQ(a.reports[i].T_world_cam.matrix(), b.reports[i].T_world_cam.matrix()) << "frame " << i;
 }
 #endif
+
+TEST(System, PureSvoNeedsNoDepthAtAll) {
+  // SVO's KLT + homography first map and SVO's seed prior: the predictor is never asked; the
+  // map has an arbitrary scale (median depth 1), so only Sim3 alignment compares it.
+  pipeline::SystemOptions o;
+  o.prior = mapping::PriorKind::Svo;
+  o.initialisation = tracking::Initialisation::KltHomography;
+  FailingPredictor::failures = 0;
+  const SystemRun r = runSystem(true, std::make_unique<FailingPredictor>(), 64, 40, o);
+  EXPECT_TRUE(r.stats.inference_ms.empty());
+  EXPECT_EQ(r.stats.depth_failures, 0);
+  EXPECT_EQ(FailingPredictor::failures.load(), 0);
+  int lost = 0;
+  for (const auto& rep : r.reports) lost += rep.result == tracking::FrameResult::Failure;
+  std::printf("measured: %d frames lost, %zu keyframes, keyframe ATE %.3f %% of the path, scale %.2f\n", lost,
+              r.keyframe_positions.size(), 100 * r.kf_ate_fraction, r.kf_scale);
+  EXPECT_LE(lost, 2);
+  EXPECT_GE(r.keyframe_positions.size(), 10u);
+  EXPECT_LT(r.kf_ate_fraction, 0.01);
+  EXPECT_GT(r.kf_scale, 5.0) << "median depth 1 against a street 10-40 m deep";
+  // The CNN prior cannot seed a map of arbitrary scale: refused before anything runs.
+  pipeline::SystemOptions bad;
+  bad.initialisation = tracking::Initialisation::KltHomography;
+  EXPECT_THROW(runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(), 64, 40, bad), InputError);
+}
 
 TEST(System, AFailedPredictionCostsItsKeyframeOnlyTheCnnPrior) {
   FailingPredictor::failures = 0;

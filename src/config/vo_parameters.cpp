@@ -50,6 +50,8 @@ const std::map<std::string, Setter>& setters() {
       {"loba_robust_huber_width", field(&VoParameters::loba_robust_huber_width)},
       {"init_min_disparity", field(&VoParameters::init_min_disparity)},
       {"init_min_tracked", field(&VoParameters::init_min_tracked)},
+      {"init_min_inliers", field(&VoParameters::init_min_inliers)},
+      {"map_scale", field(&VoParameters::map_scale)},
       {"seed_convergence_sigma2_thresh", field(&VoParameters::seed_convergence_sigma2_thresh)},
       {"seed_max_n_kfs", field(&VoParameters::seed_max_n_kfs)},
   };
@@ -61,7 +63,7 @@ const std::set<std::string>& ignoredKeys() {
   static const std::set<std::string> s = {
       "sequence_path", "image_folder", "depth_folder", "trace_dir", "trace_name",
       "point_marker_scale", "camera_marker_scale", "frame_marker_scale", "cnn_model",
-      "use_imu", "img_imu_delay", "map_scale", "init_min_inliers", "triang_half_patch_size"};
+      "use_imu", "img_imu_delay", "triang_half_patch_size"};
   return s;
 }
 
@@ -157,6 +159,8 @@ void validate(const VoParameters& p, const std::string& source) {
   require(p.loba_robust_huber_width > 0, "loba_robust_huber_width", "positive");
   require(p.init_min_disparity >= 0, "init_min_disparity", "0 or more");
   require(p.init_min_tracked > 0, "init_min_tracked", "positive");
+  require(p.init_min_inliers > 0, "init_min_inliers", "positive");
+  require(p.map_scale > 0, "map_scale", "positive");
   require(p.seed_convergence_sigma2_thresh > 0, "seed_convergence_sigma2_thresh", "positive");
   require(p.seed_max_n_kfs > 0, "seed_max_n_kfs", "positive");
 }

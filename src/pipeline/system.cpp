@@ -1,5 +1,7 @@
 #include "cnnsvo/pipeline/system.hpp"
 
+#include "cnnsvo/error.hpp"
+
 #include <algorithm>
 #include <chrono>
 
@@ -10,11 +12,17 @@ System::System(std::shared_ptr<const geometry::PinholeCamera> camera, SystemOpti
     : camera_(std::move(camera)),
       options_(std::move(options)),
       predictor_(std::move(predictor)),
-      handler_(camera_, tracking::FrameHandlerOptions{options_.parameters},
+      handler_(camera_, tracking::FrameHandlerOptions{options_.parameters, options_.initialisation},
                [this](const map::Frame& f) { return depthNow(f); }),
       mapper_(handler_.map(), mapping::mapperOptions(options_.parameters, options_.prior)),
       depth_queue_(options_.depth_queue_capacity, FullPolicy::DropOldest),
       mapper_queue_(options_.mapper_queue_capacity, FullPolicy::Block) {
+  // Seeds from the network's depth must meet a map at the network's scale; a KLT map has an
+  // arbitrary one (median depth map_scale).
+  if (options_.prior == mapping::PriorKind::Cnn &&
+      options_.initialisation == tracking::Initialisation::KltHomography)
+    throw InputError("system options", "initialisation klt with the cnn prior",
+                     "the depth initialisation (the CNN prior needs the map at the network's scale), or the svo prior");
   handler_.on_keyframe = [this](const std::shared_ptr<map::Frame>& kf) { onKeyframe(kf); };
   handler_.on_frame = [this](const std::shared_ptr<map::Frame>& f) { onFrame(f); };
   if (!options_.synchronous) {
@@ -28,10 +36,8 @@ System::~System() { stop(/*drain=*/false); }
 tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
                                        const depth::FrameContext& context) {
   if (finished_) throw std::logic_error("System::addImage after finish()");
-  previous_image_ = current_image_;
-  previous_context_ = current_context_;
-  current_image_ = image;
-  current_context_ = context;
+  recent_inputs_.push_back(Input{frames_, image, context});  // frame ids count the images from 0
+  while (recent_inputs_.size() > std::max<std::size_t>(options_.replay_frames, 2)) recent_inputs_.pop_front();
   ++frames_;
   tracking::FrameReport report;
   {
@@ -61,11 +67,9 @@ void System::flushOutbox() {
 cv::Mat System::depthNow(const map::Frame& frame) {
   ++blocking_;
   cv::Mat depth;
-  // Only the frame being tracked or the one before it (re-seeding after a loss) is asked for;
-  // frame ids count the images from 0.
-  const bool current = frame.id() == frames_ - 1;
-  const cv::Mat& image = current ? current_image_ : previous_image_;
-  const depth::FrameContext& context = current ? current_context_ : previous_context_;
+  const Input& input = inputOf(frame.id());
+  const cv::Mat& image = input.image;
+  const depth::FrameContext& context = input.context;
   if (options_.synchronous) {
     depth = predict(image, context);
   } else {
@@ -94,6 +98,13 @@ cv::Mat System::depthNow(const map::Frame& frame) {
   return depth;
 }
 
+const System::Input& System::inputOf(int frame_id) const {
+  for (const Input& input : recent_inputs_)
+    if (input.frame_id == frame_id) return input;
+  throw std::runtime_error("System: the image of frame " + std::to_string(frame_id) +
+                           " is no longer kept (replay_frames " + std::to_string(options_.replay_frames) + ")");
+}
+
 cv::Mat System::predict(const cv::Mat& image, const depth::FrameContext& context) {
   const auto start = std::chrono::steady_clock::now();
   try {
@@ -119,7 +130,10 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
     mapper_.keyframeAdded(keyframe);
     cv::Mat depth;
     try {
-      if (cnn) depth = have_depth ? last_blocking_depth_.second : predict(current_image_, current_context_);
+      if (cnn) {
+        const Input& input = inputOf(keyframe->id());
+        depth = have_depth ? last_blocking_depth_.second : predict(input.image, input.context);
+      }
     } catch (const std::exception&) {
       depth = cv::Mat();  // as in the threaded flow: counted, and the keyframe takes the SVO prior
     }
@@ -139,7 +153,8 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
     send(DepthEvent{keyframe, cnn ? last_blocking_depth_.second : cv::Mat(), nullptr});
   } else {
     std::optional<DepthRequest> dropped;
-    depth_queue_.push(DepthRequest{keyframe, current_image_, current_context_, nullptr}, &dropped);
+    const Input& input = inputOf(keyframe->id());
+    depth_queue_.push(DepthRequest{keyframe, input.image, input.context, nullptr}, &dropped);
     // The network is behind: the skipped keyframe still gets seeds, with the SVO prior.
     if (dropped && dropped->frame) send(DepthEvent{dropped->frame, cv::Mat(), nullptr});
   }

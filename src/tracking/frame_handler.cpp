@@ -79,7 +79,8 @@ FrameHandler::FrameHandler(std::shared_ptr<const geometry::PinholeCamera> camera
       reprojector_(camera_->width(), camera_->height(), reprojectorOptions(options_.parameters)),
       aligner_(alignmentOptions(options_.parameters, options_.parameters.sparse_img_align_iter)),
       // Initialisation and relocalisation align across larger baselines: SVO's 30 iterations.
-      relocalization_aligner_(alignmentOptions(options_.parameters, 30)) {
+      relocalization_aligner_(alignmentOptions(options_.parameters, 30)),
+      klt_init_(options_.parameters, options_.detector_max_features) {
   config::validate(options_.parameters, "VO parameters");
 }
 
@@ -103,7 +104,14 @@ FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
   return report;
 }
 
+Initialisation parseInitialisation(const std::string& name) {
+  if (name == "depth") return Initialisation::DepthPrior;
+  if (name == "klt") return Initialisation::KltHomography;
+  throw InputError("--init", name, "depth (from the depth prior) or klt (SVO's KLT + homography)");
+}
+
 FrameReport FrameHandler::processFirstFrame(const std::shared_ptr<map::Frame>& frame) {
+  if (options_.initialisation == Initialisation::KltHomography) return processFirstFrameKlt(frame);
   FrameReport report;
   report.stage = Stage::FirstFrame;
   // World = this camera; a frame before it (blank, no depth) keeps the identity too.
@@ -121,7 +129,60 @@ FrameReport FrameHandler::processFirstFrame(const std::shared_ptr<map::Frame>& f
   return report;
 }
 
+FrameReport FrameHandler::processFirstFrameKlt(const std::shared_ptr<map::Frame>& frame) {
+  FrameReport report;
+  report.stage = Stage::FirstFrame;
+  frame->setPose(last_frame_ ? last_frame_->T_cam_world() : SE3());
+  if (!klt_init_.addFirstFrame(frame))
+    return failure(report, "first frame: fewer than 100 features to track");
+  stage_ = Stage::SecondFrame;
+  // Not a keyframe yet: it joins the map with the second one, when its points exist.
+  report.result = FrameResult::NoKeyframe;
+  return report;
+}
+
+FrameReport FrameHandler::processSecondFrameKlt(const std::shared_ptr<map::Frame>& frame) {
+  FrameReport report;
+  report.stage = Stage::SecondFrame;
+  const std::shared_ptr<map::Frame> first = klt_init_.firstFrame();
+  frame->setPose(first->T_cam_world());  // until the two views are solved
+  const KltInitResult r = klt_init_.addSecondFrame(*frame);
+  report.reprojected_matches = r.tracked;
+  if (r.kind == KltInitResult::Kind::NoKeyframe) {
+    report.result = FrameResult::NoKeyframe;
+    return report;
+  }
+  if (r.kind == KltInitResult::Kind::Failure) {
+    // SVO resets: this frame starts the tracks again.
+    const FrameReport restarted = restartInitialisation(frame);
+    return failure(report, r.why + (restarted.result == FrameResult::Failure
+                                        ? "; restarting failed too: " + restarted.failure
+                                        : "; initialisation restarted from this frame"));
+  }
+  frame->setPose(r.T_cur_ref * first->T_cam_world());
+  for (size_t i = 0; i < r.points_ref.size(); ++i) {
+    auto point = std::make_shared<map::MapPoint>();
+    point->id = map_.newPointId();
+    point->position_world = first->T_world_cam() * r.points_ref[i];
+    first->addFeature(r.px_ref[i], 0, 0).point = point;
+    frame->addFeature(r.px_cur[i], 0, 0).point = point;
+  }
+  map_.addKeyframe(first);
+  first_keyframe_ = first;
+  if (on_keyframe) on_keyframe(first);
+  makeKeyframe(frame, report);
+  report.new_points = int(r.points_ref.size());
+  // The frames between the two views waited at the first pose: the velocity is the mean motion
+  // per frame (the update after this frame takes it from here).
+  const int frames = std::max(1, frame->id() - first->id());
+  const SE3 step = SE3::exp(r.T_cur_ref.log() / double(frames));
+  motion_.restart(step.inverse() * frame->T_cam_world());
+  stage_ = Stage::Default;
+  return report;
+}
+
 FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& frame) {
+  if (options_.initialisation == Initialisation::KltHomography) return processSecondFrameKlt(frame);
   const config::VoParameters& p = options_.parameters;
   FrameReport report;
   report.stage = Stage::SecondFrame;

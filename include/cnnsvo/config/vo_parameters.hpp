@@ -43,6 +43,8 @@ struct VoParameters {
   // Initialisation
   double init_min_disparity = 20;         // px, median (SVO 1.0: 50)
   int init_min_tracked = 120;             // SVO 1.0: 50
+  int init_min_inliers = 40;              // KLT + homography: triangulated inliers
+  double map_scale = 1.0;                 // KLT + homography: median depth of the first map
   // Depth filter
   double seed_convergence_sigma2_thresh = 50;  // SVO 1.0: 200
   int seed_max_n_kfs = 3;                 // seeds are dropped after this many keyframes

@@ -28,6 +28,7 @@
 // Synchronous mode runs the same stages in order on the caller's thread: bit-for-bit repeatable.
 // finish() (or the destructor) drains both queues and joins the threads.
 #include <atomic>
+#include <deque>
 #include <future>
 #include <memory>
 #include <mutex>
@@ -50,6 +51,7 @@ struct SystemOptions {
   std::size_t depth_queue_capacity = 1;
   std::size_t mapper_queue_capacity = 64;
   std::size_t replay_frames = 30;
+  tracking::Initialisation initialisation = tracking::Initialisation::DepthPrior;
 };
 
 struct SystemStats {
@@ -128,8 +130,16 @@ class System {
   // Tracker side (caller's thread only).
   std::unique_lock<std::mutex>* tracker_lock_ = nullptr;  // held while a frame is processed
   std::vector<MapperEvent> outbox_;
-  cv::Mat current_image_, previous_image_;
-  depth::FrameContext current_context_, previous_context_;
+  // The images (and predictor contexts) of the newest frames by frame id: a depth request may
+  // be for the frame being tracked, the one before (re-seeding), or a first keyframe some
+  // frames back (the KLT initialisation makes its first frame a keyframe only at the second).
+  struct Input {
+    int frame_id = 0;
+    cv::Mat image;
+    depth::FrameContext context;
+  };
+  std::deque<Input> recent_inputs_;
+  const Input& inputOf(int frame_id) const;
   std::pair<int, cv::Mat> last_blocking_depth_{-1, cv::Mat()};  // reused for its keyframe
   std::future<void> first_map_;  // the first two keyframes' seeds: waited for after the frame
   // Mapper side (mapper thread only).

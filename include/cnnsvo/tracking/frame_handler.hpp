@@ -29,6 +29,7 @@
 
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/map/map.hpp"
+#include "cnnsvo/tracking/klt_homography_init.hpp"
 #include "cnnsvo/tracking/motion_model.hpp"
 #include "cnnsvo/tracking/reprojector.hpp"
 #include "cnnsvo/tracking/sparse_image_alignment.hpp"
@@ -62,8 +63,15 @@ struct FrameReport {
 // unknown), or an empty Mat when there is none for this frame.
 using DepthSource = std::function<cv::Mat(const map::Frame& frame)>;
 
+// How the first map is made: from the first frame's depth prior (CNN-SVO), or by SVO's KLT
+// tracking and homography between two views (no depth needed; the map's scale is arbitrary).
+enum class Initialisation { DepthPrior, KltHomography };
+// "depth", "klt"; InputError otherwise.
+Initialisation parseInitialisation(const std::string& name);
+
 struct FrameHandlerOptions {
   config::VoParameters parameters;
+  Initialisation initialisation = Initialisation::DepthPrior;
   // New keyframes get points from the depth source (features in free cells), instead of from
   // the depth filter: tracking judged alone.
   bool tracking_only = false;
@@ -97,6 +105,9 @@ class FrameHandler {
   FrameReport processSecondFrame(const std::shared_ptr<map::Frame>& frame);
   // A new first keyframe from `frame` (the map is cleared).
   FrameReport restartInitialisation(const std::shared_ptr<map::Frame>& frame);
+  // SVO's two stages: the first frame's features for KLT, then the homography's first map.
+  FrameReport processFirstFrameKlt(const std::shared_ptr<map::Frame>& frame);
+  FrameReport processSecondFrameKlt(const std::shared_ptr<map::Frame>& frame);
   FrameReport processFrame(const std::shared_ptr<map::Frame>& frame);
   FrameReport relocalize(const std::shared_ptr<map::Frame>& frame);
   // The common tracking steps after the pose prior: optional sparse alignment against `ref`,
@@ -120,6 +131,7 @@ class FrameHandler {
   Stage stage_ = Stage::FirstFrame;
   std::shared_ptr<map::Frame> last_frame_;
   std::shared_ptr<map::Frame> first_keyframe_;
+  KltHomographyInit klt_init_;
   int last_matches_ = 0;
   bool use_sparse_alignment_ = true;
   int next_frame_id_ = 0;

@@ -22,6 +22,12 @@ class ConstantVelocityModel {
     return velocity_ ? *velocity_ * *last_ : *last_;
   }
   bool hasVelocity() const { return velocity_.has_value(); }
+  // Forget the history: the last pose is `T_cam_world`, no velocity yet (an initialisation that
+  // placed the frames before it only afterwards).
+  void restart(const geometry::SE3& T_cam_world) {
+    last_ = T_cam_world;
+    velocity_.reset();
+  }
   // T_new_last of the last update (identity before two poses).
   geometry::SE3 velocity() const { return velocity_ ? *velocity_ : geometry::SE3(); }
 
