@@ -118,13 +118,21 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (runs < 1 || points < 10) throw std::invalid_argument("--runs >= 1 and --points >= 10");
-    std::vector<double> ba_ms;
+    // Analytic and automatic Jacobians on the same scenes, interleaved so that the machine's
+    // load falls on both alike; their ratio is the figure to compare.
+    std::vector<double> ba_ms, autodiff_ms, ratio;
     mapping::BundleAdjustmentResult last;
     for (int r = 0; r < runs; ++r) {
+      mapping::BundleAdjustmentOptions automatic;
+      automatic.automatic_differentiation = true;
       auto scene = makeBaScene(points, unsigned(r + 1));
+      auto twin = makeBaScene(points, unsigned(r + 1));
       const std::vector<std::shared_ptr<map::Frame>> core(scene->keyframes.begin() + 2, scene->keyframes.end());
+      const std::vector<std::shared_ptr<map::Frame>> twin_core(twin->keyframes.begin() + 2, twin->keyframes.end());
       last = mapping::localBundleAdjustment(core, scene->map, {});
       ba_ms.push_back(last.solve_ms);
+      autodiff_ms.push_back(mapping::localBundleAdjustment(twin_core, twin->map, automatic).solve_ms);
+      ratio.push_back(ba_ms.back() / autodiff_ms.back());
     }
     synth::DriveOptions drive;
     synth::PathOptions path;
@@ -142,12 +150,16 @@ int main(int argc, char** argv) {
                  last.optimized_keyframes, last.fixed_keyframes, last.points, last.fixed_points, last.residuals);
     std::fprintf(out, "  median %.1f ms per call over %d runs (rms %.2f -> %.4f px in the last)\n",
                  median(ba_ms), runs, last.initial_rms_px, last.final_rms_px);
+    std::fprintf(out, "  with automatic differentiation: median %.1f ms; analytic / automatic median %.3f\n",
+                 median(autodiff_ms), median(ratio));
     std::fprintf(out, "seed updates (1241x376, one keyframe, 5 frames at 1 m): CNN prior %.1f per ms "
                  "(%d updates of %d seeds, %d converged), SVO prior %.1f per ms (%d updates, %d converged)\n",
                  cnn.updates_per_ms, cnn.updates, cnn.seeds, cnn.converged, svo.updates_per_ms, svo.updates,
                  svo.converged);
     if (json)
       std::cout << nlohmann::json{{"ba_median_ms", median(ba_ms)},
+                                  {"ba_autodiff_median_ms", median(autodiff_ms)},
+                                  {"ba_analytic_over_autodiff", median(ratio)},
                                   {"ba_runs", runs},
                                   {"ba_points", last.points},
                                   {"ba_residuals", last.residuals},

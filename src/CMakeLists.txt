@@ -44,7 +44,7 @@ cnnsvo_module(synth
 
 cnnsvo_module(mapping
   SOURCES mapping/seed.cpp mapping/epipolar_matcher.cpp mapping/depth_filter.cpp mapping/mapper.cpp mapping/vo_run.cpp
-          mapping/bundle_adjustment.cpp
+          mapping/bundle_adjustment.cpp mapping/reprojection_cost.cpp
   DEPS cnnsvo_tracking Ceres::ceres)
 
 cnnsvo_module(pipeline

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "cnnsvo/mapping/bundle_adjustment.hpp"
+#include "cnnsvo/mapping/reprojection_cost.hpp"
 
 using namespace cnnsvo;
 using geometry::SE3;
@@ -149,5 +150,34 @@ TEST(BundleAdjustment, GrossOutliersAreRemovedAndTheRestStillConverges) {
   for (int k = 2; k < 7; ++k) {
     const SE3 d = s.keyframes[size_t(k)]->T_cam_world() * s.true_T_cam_world[size_t(k)].inverse();
     EXPECT_LT(d.translation().norm(), 5e-3) << "keyframe " << k;
+  }
+}
+
+TEST(ReprojectionCost, AnalyticJacobiansEqualAutomaticDifferentiation) {
+  // Random poses (rotations up to 2 rad, and near zero where the series is used) and points in
+  // front of the camera: the analytic Jacobians against Ceres' automatic differentiation of the
+  // same error.
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < 200; ++k) {
+    const double angle = k % 10 == 0 ? 1e-6 * u(rng) : 2.0 * u(rng);
+    const Vec3 axis = Vec3(u(rng), u(rng), u(rng)).normalized();
+    const Vec3 w = axis * angle, t(u(rng), u(rng), u(rng));
+    const SE3 T(SO3::exp(w), t);
+    const Vec3 p_cam(3 * u(rng), 2 * u(rng), 4 + 6 * std::abs(u(rng)));
+    const Vec3 X = T.inverse() * p_cam;
+    const geometry::Vec2 obs(p_cam.x() / p_cam.z() + 0.01 * u(rng), p_cam.y() / p_cam.z() + 0.01 * u(rng));
+    double pose[6] = {w.x(), w.y(), w.z(), t.x(), t.y(), t.z()}, point[3] = {X.x(), X.y(), X.z()};
+    const double* params[2] = {pose, point};
+    double r_analytic[2], r_auto[2], Ja_pose[12], Ja_point[6], Jd_pose[12], Jd_point[6];
+    double* Ja[2] = {Ja_pose, Ja_point};
+    double* Jd[2] = {Jd_pose, Jd_point};
+    mapping::ReprojectionCost(obs, 718.0).Evaluate(params, r_analytic, Ja);
+    ceres::AutoDiffCostFunction<mapping::ReprojectionError, 2, 6, 3> automatic(
+        new mapping::ReprojectionError(obs, 718.0));
+    automatic.Evaluate(params, r_auto, Jd);
+    for (int i = 0; i < 2; ++i) EXPECT_NEAR(r_analytic[i], r_auto[i], 1e-9);
+    for (int i = 0; i < 12; ++i) EXPECT_NEAR(Ja_pose[i], Jd_pose[i], 1e-6 * (1 + std::abs(Jd_pose[i]))) << k << " " << i;
+    for (int i = 0; i < 6; ++i) EXPECT_NEAR(Ja_point[i], Jd_point[i], 1e-9 * (1 + std::abs(Jd_point[i]))) << k << " " << i;
   }
 }

@@ -1,5 +1,7 @@
 #include "cnnsvo/mapping/bundle_adjustment.hpp"
 
+#include "cnnsvo/mapping/reprojection_cost.hpp"
+
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
@@ -12,25 +14,6 @@
 namespace cnnsvo::mapping {
 
 namespace {
-
-// Unit-plane reprojection error in pixels (times the focal length) of a point in a keyframe
-// whose pose T_cam_world is [rotation vector, translation].
-struct ReprojectionError {
-  ReprojectionError(const geometry::Vec2& unit_plane, double focal) : obs(unit_plane), f(focal) {}
-  template <typename T>
-  bool operator()(const T* pose, const T* point, T* residual) const {
-    T p[3];
-    ceres::AngleAxisRotatePoint(pose, point, p);
-    p[0] += pose[3];
-    p[1] += pose[4];
-    p[2] += pose[5];
-    residual[0] = T(f) * (p[0] / p[2] - T(obs.x()));
-    residual[1] = T(f) * (p[1] / p[2] - T(obs.y()));
-    return true;
-  }
-  geometry::Vec2 obs;
-  double f;
-};
 
 std::array<double, 6> poseParameters(const geometry::SE3& T) {
   const geometry::Vec3 w = T.rotation().log(), t = T.translation();
@@ -90,15 +73,22 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   }
   if (residuals.empty()) return result;
 
-  ceres::Problem problem;
+  // One Huber loss for every residual (the problem does not own it).
+  ceres::HuberLoss huber(options.huber_px);
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
   std::map<map::MapPoint*, int> observations_in_problem;
   for (const Residual& r : residuals) {
     const map::Feature& f = r.keyframe->features()[size_t(r.feature)];
     const geometry::Vec2 uv = f.bearing.head<2>() / f.bearing.z();
-    auto* cost = new ceres::AutoDiffCostFunction<ReprojectionError, 2, 6, 3>(
-        new ReprojectionError(uv, r.keyframe->camera().fx()));
-    problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px), poses[r.keyframe].data(),
-                             xyz[r.point].data());
+    const double fx = r.keyframe->camera().fx();
+    ceres::CostFunction* cost =
+        options.automatic_differentiation
+            ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<ReprojectionError, 2, 6, 3>(
+                  new ReprojectionError(uv, fx)))
+            : new ReprojectionCost(uv, fx);
+    problem.AddResidualBlock(cost, &huber, poses[r.keyframe].data(), xyz[r.point].data());
     ++observations_in_problem[r.point];
   }
   // The gauge: with no observing keyframe outside the core (the first keyframes of a map), the

@@ -18,6 +18,9 @@ struct BundleAdjustmentOptions {
   double huber_px = 2.0;        // loba_thresh * loba_robust_huber_width
   double outlier_px = 2.0;      // loba_thresh
   int threads = 1;
+  // The residual's Jacobians by Ceres' automatic differentiation instead of the analytic ones
+  // (reprojection_cost.hpp): the same optimum, for comparing their cost in the benchmark.
+  bool automatic_differentiation = false;
 };
 
 struct BundleAdjustmentResult {
