@@ -25,6 +25,10 @@ std::string valuePreview(const tf::Tensor& t) {
   if (!t.has_values || t.elements() > 4) return "";
   std::ostringstream s;
   s << " =";
+  if (t.dtype == tf::DataType::String) {
+    for (const auto& str : t.strings) s << " \"" << (str.size() > 40 ? str.substr(0, 40) + "..." : str) << '"';
+    return s.str();
+  }
   if (t.dtype == tf::DataType::Float || t.dtype == tf::DataType::Double ||
       t.dtype == tf::DataType::Half || t.dtype == tf::DataType::BFloat16) {
     for (const float v : t.floats(t.name)) s << ' ' << v;

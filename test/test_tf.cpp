@@ -273,6 +273,12 @@ TEST(RealTensorFlowFiles, ConstNodesOfTheSavedModelGraphs) {
         if (c.name == v.name + "/initial_value") {
           EXPECT_EQ(c.floats("t"), std::vector<float>{v.value});
         }
+      // The Saver's list of what it saved (string_val) names exactly the bundle's variables.
+      if (c.name == "save/SaveV2/tensor_names") {
+        std::vector<std::string> saved;
+        for (const auto& v : kRealVariables.at(model)) saved.push_back(v.name);
+        EXPECT_EQ(c.strings, saved);
+      }
       if (c.name == "save/num_shards") {  // int32 scalar 1 in int_val
         ASSERT_EQ(c.dtype, DataType::Int32);
         std::int32_t shards;
@@ -297,6 +303,33 @@ TEST(RealTensorFlowFiles, SavedModelFolderListsVariablesThenConstants) {
   EXPECT_EQ(identifyModelFiles(prefix).bundle_prefix, prefix);
   EXPECT_EQ(identifyModelFiles(prefix + ".index").bundle_prefix, prefix);
   EXPECT_HAS(inputErrorOf([] { identifyModelFiles("/nonexistent/model"); }), "/nonexistent/model");
+}
+
+TEST(TensorBundle, StringTensorsAndTheirTwoChecksums) {
+  TempDir dir("strings");
+  const std::vector<std::string> values{"model", "", std::string(300, 'x'), "encoder/Conv"};
+  std::uint32_t crc = 0;
+  const std::string bytes = stringTensorBytes(values, crc);
+  const std::string prefix = (dir / "strings").string();
+  std::vector<BundleTensor> tensors{{"a_float", DataType::Float, {1}, floatBytes({2.5f})},
+                                    {"names", DataType::String, {2, 2}, bytes, crc}};
+  writeBundle(prefix, tensors, 1);
+  const TensorBundle bundle(prefix);
+  const Tensor t = bundle.read(bundle.entries()[1]);
+  EXPECT_TRUE(t.has_values);
+  EXPECT_EQ(t.strings, values);
+  // A damaged length checksum, then a damaged string byte: each its own error.
+  const std::string shard = prefix + ".data-00000-of-00001";
+  const std::string good = readFile(shard);
+  const std::size_t string_start = 4;  // after the float
+  std::string bad = good;
+  bad[string_start + 1 + 1 + 2 + 1 + 1] ^= 0x01;  // the length checksum (4 varints: 1,1,2,1 bytes)
+  writeFile(shard, bad);
+  EXPECT_HAS(inputErrorOf([&] { bundle.read(bundle.entries()[1]); }), "string lengths");
+  bad = good;
+  bad.back() ^= 0x01;  // the last string's last byte
+  writeFile(shard, bad);
+  EXPECT_HAS(inputErrorOf([&] { bundle.read(bundle.entries()[1]); }), "CRC-32C");
 }
 
 // --- synthetic monodepth-shaped files --------------------------------------------------------

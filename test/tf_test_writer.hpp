@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -166,11 +167,37 @@ class TableWriter {
 };
 
 struct BundleTensor {
+  BundleTensor(std::string n, DataType t, std::vector<std::int64_t> s, std::string d,
+               std::optional<std::uint32_t> c = std::nullopt)
+      : name(std::move(n)), dtype(t), shape(std::move(s)), data(std::move(d)), crc(c) {}
   std::string name;
   DataType dtype = DataType::Float;
   std::vector<std::int64_t> shape;
-  std::string data;  // little-endian values
+  std::string data;                  // little-endian values (strings: stringTensorBytes)
+  std::optional<std::uint32_t> crc;  // strings: the entry's CRC (else the CRC of data)
 };
+
+// A string tensor's bytes as a bundle stores them (varint lengths, the masked CRC-32C of the
+// lengths taken as little-endian uint32, the strings) and the CRC-32C its entry records.
+inline std::string stringTensorBytes(const std::vector<std::string>& strings, std::uint32_t& crc) {
+  std::string out;
+  crc = 0;
+  for (const auto& str : strings) {
+    putVarint(out, str.size());
+    std::string l32;
+    putFixed32(l32, std::uint32_t(str.size()));
+    crc = crc32cExtend(crc, l32);
+  }
+  std::string checksum;
+  putFixed32(checksum, maskCrc(crc));
+  out += checksum;
+  crc = crc32cExtend(crc, checksum);
+  for (const auto& str : strings) {
+    out += str;
+    crc = crc32cExtend(crc, str);
+  }
+  return out;
+}
 
 // Writes PREFIX.index and PREFIX.data-*-of-N: tensor i goes to shard i % shards; `tensors`
 // must be sorted by name (a table's keys are).
@@ -194,7 +221,7 @@ inline void writeBundle(const std::string& prefix, const std::vector<BundleTenso
     if (shard) fieldVarint(entry, 3, std::uint64_t(shard));
     if (!shard_data[std::size_t(shard)].empty()) fieldVarint(entry, 4, shard_data[std::size_t(shard)].size());
     fieldVarint(entry, 5, t.data.size());
-    fieldFixed32(entry, 6, maskCrc(crc32c(t.data)));
+    fieldFixed32(entry, 6, maskCrc(t.crc ? *t.crc : crc32c(t.data)));
     shard_data[std::size_t(shard)] += t.data;
     table.add(t.name, entry);
   }

@@ -202,7 +202,19 @@ Tensor parseTensorProto(std::string_view message, std::string name, const std::s
     if (f.number == 1) t.dtype = DataType(int(f.value));
     else if (f.number == 2) t.shape = parseTensorShape(f.bytes, where);
     else if (f.number == 4) { content = f.bytes; has_content = true; }
+    else if (f.number == 8) t.strings.emplace_back(f.bytes);  // string_val
     else if (f.number > 4) typed.push_back(f);
+  }
+  if (t.dtype == DataType::String) {
+    // Splat rule as for numbers: the last string repeats.
+    const std::size_t n = std::size_t(t.elements());
+    if (t.strings.size() > n)
+      throw InputError(source, t.name, "at most " + std::to_string(n) + " strings, found " +
+                                           std::to_string(t.strings.size()));
+    const std::string last = t.strings.empty() ? std::string() : t.strings.back();
+    t.strings.resize(n, last);
+    t.has_values = true;
+    return t;
   }
   const std::size_t size = dataTypeSize(t.dtype);
   const std::size_t n = std::size_t(t.elements());

@@ -1,6 +1,7 @@
 #include "cnnsvo/tf/tensor_bundle.hpp"
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -41,6 +42,44 @@ BundleEntry parseEntry(const std::string& name, std::string_view value, const st
     }
   }
   return e;
+}
+// A string tensor's bytes: the lengths as varints, a masked CRC-32C of the lengths, then the
+// strings. The entry's CRC covers each length as a little-endian uint32 (uint64 beyond 4 GiB),
+// the 4 bytes of the length checksum and the string bytes; both are checked.
+std::vector<std::string> decodeStrings(std::string_view bytes, std::size_t count, const BundleEntry& e,
+                                       const std::string& path) {
+  const std::string where = path + ": " + e.name;
+  std::size_t pos = 0;
+  std::vector<std::uint64_t> lengths(count);
+  std::uint32_t crc = 0;
+  for (auto& length : lengths) {
+    length = readVarint(bytes, pos, where);
+    if (length <= 0xffffffffull) {
+      const std::uint32_t l32 = std::uint32_t(length);
+      crc = crc32cExtend(crc, std::string_view(reinterpret_cast<const char*>(&l32), 4));
+    } else {
+      crc = crc32cExtend(crc, std::string_view(reinterpret_cast<const char*>(&length), 8));
+    }
+  }
+  if (bytes.size() - pos < 4) throw InputError(path, e.name, "the string lengths' checksum (truncated)");
+  std::uint32_t length_checksum = 0;
+  std::memcpy(&length_checksum, bytes.data() + pos, 4);
+  if (unmaskCrc(length_checksum) != crc)
+    throw InputError(path, e.name, "string lengths whose CRC-32C matches their checksum (corrupt shard)");
+  crc = crc32cExtend(crc, bytes.substr(pos, 4));
+  pos += 4;
+  std::vector<std::string> out;
+  out.reserve(count);
+  for (const auto length : lengths) {
+    if (length > bytes.size() - pos)
+      throw InputError(path, e.name, "strings within the entry's " + std::to_string(bytes.size()) + " bytes");
+    out.emplace_back(bytes.substr(pos, length));
+    crc = crc32cExtend(crc, out.back());
+    pos += length;
+  }
+  if (crc != unmaskCrc(e.masked_crc32c))
+    throw InputError(path, e.name, "bytes whose CRC-32C matches the index (corrupt shard)");
+  return out;
 }
 }  // namespace
 
@@ -85,9 +124,10 @@ Tensor TensorBundle::read(const BundleEntry& e) const {
   t.dtype = e.dtype;
   t.shape = e.shape;
   const std::size_t element_size = dataTypeSize(e.dtype);
-  if (e.sliced || element_size == 0) return t;  // listed; values are not plain bytes
+  const bool strings = e.dtype == DataType::String;
+  if (e.sliced || (element_size == 0 && !strings)) return t;  // listed; not plain bytes
   const std::string path = shardPath(e.shard_id);
-  if (e.size != std::uint64_t(t.elements()) * element_size)
+  if (!strings && e.size != std::uint64_t(t.elements()) * element_size)
     throw InputError(prefix_ + ".index", e.name,
                      std::to_string(t.elements() * element_size) + " bytes for " +
                          dataTypeName(e.dtype) + shapeText(e.shape) + ", the entry says " +
@@ -104,8 +144,12 @@ Tensor TensorBundle::read(const BundleEntry& e) const {
   in.seekg(std::streamoff(e.offset));
   in.read(t.data.data(), std::streamsize(e.size));
   if (!in) throw InputError(path, e.name, "a readable data shard (read failed)");
-  if (crc32c(t.data) != unmaskCrc(e.masked_crc32c))
+  if (strings) {
+    t.strings = decodeStrings(t.data, std::size_t(t.elements()), e, path);
+    t.data.clear();
+  } else if (crc32c(t.data) != unmaskCrc(e.masked_crc32c)) {
     throw InputError(path, e.name, "bytes whose CRC-32C matches the index (corrupt shard)");
+  }
   t.has_values = true;
   return t;
 }

@@ -27,7 +27,8 @@ struct Tensor {
   DataType dtype = DataType::Invalid;
   std::vector<std::int64_t> shape;  // empty: a scalar
   std::string data;                 // little-endian values; empty when not read (or strings)
-  bool has_values = false;          // data holds every element's value
+  std::vector<std::string> strings; // a string tensor's elements (row-major)
+  bool has_values = false;          // data (or strings) holds every element's value
 
   std::int64_t elements() const;    // product of the shape (1 for a scalar)
   // The values converted to float: float, half, bfloat16 and double; InputError(source,
