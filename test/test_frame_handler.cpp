@@ -432,3 +432,49 @@ TEST(KltHomographyInit, TwoViewsGiveTheTrueMotionDirectionAndAMapAtMapScale) {
   ASSERT_TRUE(again.addFirstFrame(driveFrame(d, 10, cam)));
   EXPECT_EQ(again.addSecondFrame(*driveFrame(d, 11, cam)).kind, tracking::KltInitResult::Kind::Failure);
 }
+
+TEST(FrameHandlerInitialisation, TheFirstMapHasTheDepthPriorsScale) {
+  // CNN-SVO's first map: keyframe 1's points straight from the (simulated) network's depth,
+  // keyframe 2 by sparse alignment to them. The map's scale is then the prior's: the simulated
+  // network's 8 % scale error, within its smooth (7 %) and per-pixel (3 %) errors.
+  // The first frames of the 40-frame drive (a street laid out for 40 m: a drive of 8 frames
+  // would look down a street that ends after 8 m).
+  RenderedDrive d;
+  synth::PathOptions path;
+  path.frames = 40;
+  d.options.poses = synth::makeParametricPath(path);
+  const synth::SyntheticDrive drive(d.options);
+  for (int k = 0; k < 8; ++k) d.frames.push_back(drive.render(k));
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  const depth::SimulatedDepthPredictor simulated;  // scale 1.08
+  tracking::FrameHandlerOptions options;
+  options.parameters = config::cnnSvoParameters();
+  tracking::FrameHandler handler(cam, options, [&](const map::Frame& f) {
+    return simulated.degrade(d.frames[size_t(f.id())].depth, f.id());
+  });
+  int i = 0;
+  for (; i < 8 && handler.map().size() < 2; ++i) handler.addImage(d.frames[size_t(i)].image, 0.1 * i);
+  ASSERT_EQ(handler.map().size(), 2u) << "the first map did not form in 8 frames";
+  const auto& kfs = handler.map().keyframes();
+  const map::Frame& first = *kfs[0];
+  const map::Frame& second = *kfs[1];
+  // Point depths in keyframe 1 against the rendered depth at their pixels.
+  std::vector<double> ratio;
+  for (const map::Feature& f : first.features()) {
+    if (!f.point) continue;
+    const float z_true = d.frames[size_t(first.id())].depth.at<float>(int(f.px.y()), int(f.px.x()));
+    if (!std::isfinite(z_true)) continue;
+    ratio.push_back((first.T_cam_world() * f.point->position_world).z() / double(z_true));
+  }
+  ASSERT_GT(ratio.size(), 100u);
+  std::nth_element(ratio.begin(), ratio.begin() + long(ratio.size() / 2), ratio.end());
+  const double point_scale = ratio[ratio.size() / 2];
+  // The motion between the two keyframes against the true one.
+  const SE3 true_motion = d.options.poses[size_t(second.id())].inverse() * d.options.poses[size_t(first.id())];
+  const SE3 motion = second.T_cam_world() * first.T_world_cam();
+  const double motion_scale = motion.translation().norm() / true_motion.translation().norm();
+  std::printf("measured: keyframes %d and %d, point depth scale %.4f, motion scale %.4f\n", first.id(),
+              second.id(), point_scale, motion_scale);
+  EXPECT_NEAR(point_scale, 1.08, 0.03);
+  EXPECT_NEAR(motion_scale, 1.08, 0.05);
+}
