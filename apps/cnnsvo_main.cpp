@@ -121,7 +121,9 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   const pipeline::SystemStats& stats = record.stats;
   std::cout << record.reports.size() << " frames, " << record.keyframes.size() << " keyframes, "
             << record.points_world.size() << " map points; tracking median " << apps::median(track_ms)
-            << " ms/frame, depth prior median " << apps::median(stats.inference_ms) << " ms/keyframe"
+            << " ms/frame, depth prior "
+            << (stats.inference_ms.empty() ? std::string("never asked")
+                                           : "median " + std::to_string(apps::median(stats.inference_ms)) + " ms/keyframe")
             << (stats.mapper.ba_runs ? ", local BA median " + std::to_string(apps::median(stats.mapper.ba_ms)) + " ms" : "")
             << '\n';
   if (!o.synchronous)
