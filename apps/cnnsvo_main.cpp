@@ -214,6 +214,10 @@ int main(int argc, char** argv) {
   app.add_option("--format", format, "kitti, robotcar, tum, euroc or folder (default: detected)");
   app.add_option("--camera", camera, "camera YAML (rpg_svo keys)");
   app.add_option("--ground-truth", ground_truth, "ground-truth trajectory file");
+  bool color = false;
+  app.add_flag("--color", color,
+               "KITTI: the colour camera (image_2, calibration P2): the network reads the colour "
+               "image, tracking its grey version");
   app.add_option("--depth-dir", depth_dir, "per-frame depth maps (depth_<i>.npy or %06d.png)");
   app.add_option("--out", out, "output folder")->capture_default_str();
   app.add_option("--depth", ro.depth,
@@ -256,6 +260,7 @@ int main(int argc, char** argv) {
     if (!format.empty()) options.format = io::parseDatasetFormat(format);
     options.camera_yaml = camera;
     options.ground_truth = ground_truth;
+    options.color = color;
     options.depth_dir = depth_dir;
     const bool builtin = dataset.empty();
     if (builtin) {

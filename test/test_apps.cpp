@@ -12,6 +12,7 @@
 #include <vector>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "run_command.hpp"
 
@@ -355,4 +356,29 @@ TEST_F(Apps, MainProgramGroundTruthAndFileDepthPriors) {
   EXPECT_EQ(files.exit_code, 2);
   EXPECT_NE(files.err.find("SEQ/depth/"), std::string::npos) << files.err;
   EXPECT_EQ(std::count(files.err.begin(), files.err.end(), '\n'), 2) << "a blank line, then one line: " << files.err;
+}
+
+TEST_F(Apps, MainProgramColourCamera) {
+  // --color reads KITTI's image_2 with calibration P2. The built-in drive has only image_0: it is
+  // refused naming image_2; with image_2 written (the grey frames as BGR) the run completes.
+  const std::string render = (kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
+                             " --builtin-frames 12 --sync --out " + (dir_ / "grey").string();
+  ASSERT_EQ(runCommand(render, dir_).exit_code, 0);
+  const fs::path drive = (*fs::directory_iterator(dir_ / "cache")).path();
+  const auto refused = runCommand((kBin / "cnnsvo").string() + " " + drive.string() + " --color --sync --out " +
+                                      (dir_ / "colour").string(), dir_);
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_NE(refused.err.find("image_2"), std::string::npos) << refused.err;
+  fs::create_directories(drive / "image_2");
+  for (const auto& entry : fs::directory_iterator(drive / "image_0")) {
+    const cv::Mat grey = cv::imread(entry.path().string(), cv::IMREAD_GRAYSCALE);
+    cv::Mat bgr;
+    cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+    cv::imwrite((drive / "image_2" / entry.path().filename()).string(), bgr);
+  }
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + drive.string() + " --color --sync --out " +
+                                (dir_ / "colour").string(), dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream log_in(dir_ / "colour" / "log.json");
+  EXPECT_EQ(json::parse(log_in)["frames"].get<int>(), 12);
 }
