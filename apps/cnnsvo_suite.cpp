@@ -259,7 +259,7 @@ std::string cell(const std::vector<const RunResult*>& runs, bool scale) {
   }
   if (runs.empty()) return "-";
   if (2 * failed > int(runs.size()) || values.empty()) return "X";
-  std::string text = fixed(apps::median(values), scale ? 3 : 3);
+  std::string text = fixed(apps::median(values), 3);
   if (failed) text += " (" + std::to_string(failed) + "X)";
   return text;
 }

@@ -22,7 +22,7 @@ cnnsvo_module(tracking
           tracking/affine_warp.cpp tracking/pose_optimizer.cpp tracking/keyframe_selection.cpp
           tracking/matcher.cpp tracking/reprojector.cpp tracking/structure_optimizer.cpp
           tracking/tracking_quality.cpp tracking/frame_handler.cpp tracking/tracking_only.cpp
-          tracking/klt_homography_init.cpp
+          tracking/klt_homography_init.cpp tracking/detector_options.cpp
   DEPS cnnsvo_map cnnsvo_config opencv_video opencv_calib3d)
 
 cnnsvo_module(io

@@ -5,6 +5,7 @@
 #include <iterator>
 
 #include "cnnsvo/error.hpp"
+#include "file_bytes.hpp"
 #include "cnnsvo/tf/graph_def.hpp"
 #include "cnnsvo/tf/tensor_bundle.hpp"
 
@@ -17,11 +18,6 @@ bool endsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-std::string readWholeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "a readable file");
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 }  // namespace
 
 const char* formatName(ModelFormat format) {
@@ -82,7 +78,7 @@ void forEachTensor(const ModelFiles& files, const std::function<bool(const std::
     }
   }
   if (files.graph_path.empty()) return;
-  const std::string bytes = readWholeFile(files.graph_path);
+  const std::string bytes = detail::readFileBytes(files.graph_path);
   std::vector<std::string_view> graphs;
   if (files.format == ModelFormat::SavedModel)
     graphs = savedModelGraphs(bytes, files.graph_path);

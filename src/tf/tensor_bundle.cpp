@@ -7,6 +7,7 @@
 #include <iterator>
 
 #include "cnnsvo/error.hpp"
+#include "file_bytes.hpp"
 #include "cnnsvo/tf/crc32c.hpp"
 #include "cnnsvo/tf/leveldb_table.hpp"
 #include "cnnsvo/tf/protobuf_wire.hpp"
@@ -14,12 +15,6 @@
 namespace cnnsvo::tf {
 
 namespace {
-std::string readWholeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "a readable file");
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 BundleEntry parseEntry(const std::string& name, std::string_view value, const std::string& src) {
   BundleEntry e;
   e.name = name;
@@ -89,7 +84,7 @@ bool isTensorBundlePrefix(const std::string& path) {
 
 TensorBundle::TensorBundle(std::string prefix) : prefix_(std::move(prefix)) {
   const std::string index_path = prefix_ + ".index";
-  const std::string file = readWholeFile(index_path);
+  const std::string file = detail::readFileBytes(index_path);
   bool has_header = false;
   for (const auto& [key, value] : readLeveldbTable(file, index_path)) {
     if (key.empty()) {  // the BundleHeaderProto

@@ -1,5 +1,7 @@
 #include "cnnsvo/tracking/frame_handler.hpp"
 
+#include "cnnsvo/tracking/detector_options.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -50,16 +52,6 @@ ReprojectorOptions reprojectorOptions(const config::VoParameters& p) {
   o.max_keyframes = p.reproj_max_n_kfs;
   o.matcher.max_search_level = p.n_pyr_levels - 1;
   o.matcher.alignment.max_iterations = p.subpix_n_iter;
-  return o;
-}
-
-image::DetectorOptions detectorOptions(const config::VoParameters& p, int max_features) {
-  image::DetectorOptions o;
-  o.cell_size = p.grid_size;
-  o.levels = p.n_pyr_levels;
-  o.fast_threshold = p.fast_threshold;
-  o.min_score = p.triang_min_corner_score;
-  o.max_features = max_features;
   return o;
 }
 

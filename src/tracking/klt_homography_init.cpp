@@ -4,7 +4,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/video/tracking.hpp>
 
-#include "cnnsvo/image/feature_detection.hpp"
+#include "cnnsvo/tracking/detector_options.hpp"
 
 namespace cnnsvo::tracking {
 
@@ -70,14 +70,9 @@ bool KltHomographyInit::addFirstFrame(const std::shared_ptr<map::Frame>& frame) 
   px_ref_.clear();
   px_cur_.clear();
   first_.reset();
-  image::DetectorOptions o;
-  o.cell_size = p_.grid_size;
-  o.levels = p_.n_pyr_levels;
-  o.fast_threshold = p_.fast_threshold;
-  o.min_score = p_.triang_min_corner_score;
-  o.max_features = max_features_;
   image::FeatureGrid grid(frame->camera().width(), frame->camera().height(), p_.grid_size);
-  for (const image::Corner& c : image::detectFeatures(frame->pyramid(), o, grid)) px_ref_.push_back(c.px);
+  for (const image::Corner& c : image::detectFeatures(frame->pyramid(), detectorOptions(p_, max_features_), grid))
+    px_ref_.push_back(c.px);
   if (int(px_ref_.size()) < kMinFirstFrameFeatures) {
     px_ref_.clear();
     return false;
