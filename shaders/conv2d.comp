@@ -6,10 +6,19 @@
 // layout of kernels::packConvWeightsBlocked: [cout/8][K][K][cin][8] (two vec4 per (ky,kx,ci)).
 // Register blocking, no shared memory (barriers are expensive on lavapipe): one invocation
 // computes 8 output channels (one block) x 4 consecutive output pixels of one row. The block
-// index comes from gl_WorkGroupID.y so the weight loads are uniform (scalar + broadcast on
-// lavapipe); the zero padding is a clamped, always-valid load times a 0/1 mask (1.7x faster
-// on lavapipe than a conditional load), which assumes finite inputs.
-// Dispatch: x = ceil(ceil(out_w / 4) * out_h / local_size_x), y = ceil(cout / 8), z = 1.
+// index comes from gl_WorkGroupID.y so every invocation of a workgroup reads the same weights.
+// Input and weights are read through uniform texel buffers (texelFetch): lavapipe turns a
+// storage-buffer load into a loop over the SIMD lanes with a branch per lane, a texel fetch into
+// a branch-free gather (1.25-1.45x faster network; docs/BENCHMARKS.md), and on discrete GPUs
+// the texture path is a cached read-only path. The zero padding is a clamped, always-valid load
+// times a 0/1 mask (1.7x faster on lavapipe than a conditional load), which assumes finite
+// inputs.
+// Dispatch: pixel groups ceil(ceil(out_w / 4) * out_h / local_size_x) and output blocks
+// ceil(cout / 8); BLOCKS_INNER = 0: x = pixel groups, y = blocks; 1: x = blocks, y = pixel
+// groups. Workgroups run in x-fastest order, so the dimension in x shares the other's data:
+// blocks inner re-read one pixel group's input from cache while sweeping the weights (the 1x1
+// layers of the encoder, whose input is large and weights small), pixel groups inner re-read one
+// block's weights (the decoder's 3x3 layers over concatenations: weights of tens of MB).
 // The output is written at channel offset out_c_offset of a tensor with out_c_total channels
 // (free concatenation); the residual (EPILOGUE 3) is read at channel offset res_c_offset of a
 // tensor with the output's height and width.
@@ -17,11 +26,12 @@ layout(local_size_x_id = 0, local_size_y = 1, local_size_z = 1) in;
 layout(constant_id = 1) const int K = 3;         // kernel size (1, 3, 7)
 layout(constant_id = 2) const int S = 1;         // stride (1, 2)
 layout(constant_id = 3) const int EPILOGUE = 0;  // 0 none, 1 elu, 2 0.3*sigmoid, 3 residual+elu
+layout(constant_id = 4) const int BLOCKS_INNER = 0;  // output blocks along x (see above)
 const int PAD = (K - 1) / 2;
 const int PX = 4;  // output pixels per invocation (along x)
 
-layout(std430, set = 0, binding = 0) readonly buffer Input { float x[]; };
-layout(std430, set = 0, binding = 1) readonly buffer Weights { vec4 wt[]; };
+layout(set = 0, binding = 0) uniform samplerBuffer x;   // R32F view
+layout(set = 0, binding = 1) uniform samplerBuffer wt;  // RGBA32F view
 layout(std430, set = 0, binding = 2) readonly buffer Bias { vec4 bias[]; };
 layout(std430, set = 0, binding = 3) writeonly buffer Output { float y[]; };
 layout(std430, set = 0, binding = 4) readonly buffer Residual { float res[]; };
@@ -34,11 +44,12 @@ layout(push_constant) uniform Params {
 
 void main() {
   const int xgroups = (p.out_w + PX - 1) / PX;
-  const int idx = int(gl_GlobalInvocationID.x);
+  const int group = int(BLOCKS_INNER != 0 ? gl_WorkGroupID.y : gl_WorkGroupID.x);
+  const int blk = int(BLOCKS_INNER != 0 ? gl_WorkGroupID.x : gl_WorkGroupID.y);  // uniform
+  const int idx = group * int(gl_WorkGroupSize.x) + int(gl_LocalInvocationID.x);
   if (idx >= xgroups * p.out_h) return;
   const int oy = idx / xgroups;
   const int ox0 = (idx - oy * xgroups) * PX;
-  const int blk = int(gl_WorkGroupID.y);  // uniform per workgroup: weight loads are scalar
   const int plane = p.in_w * p.in_h;
   const int in_base = p.in_c_offset * plane;
 
@@ -63,11 +74,11 @@ void main() {
       }
       int wi = ((blk * K + ky) * K + kx) * p.cin * 2;
       for (int ci = 0; ci < p.cin; ++ci) {
-        const vec4 w0 = wt[wi];
-        const vec4 w1 = wt[wi + 1];
+        const vec4 w0 = texelFetch(wt, wi);
+        const vec4 w1 = texelFetch(wt, wi + 1);
         wi += 2;
         for (int j = 0; j < PX; ++j) {
-          const float v = x[off[j]] * m[j];  // inputs are finite
+          const float v = texelFetch(x, off[j]).r * m[j];  // inputs are finite
           off[j] += plane;
           acc0[j] += v * w0;
           acc1[j] += v * w1;

@@ -195,7 +195,9 @@ TEST_F(GpuTest, ValidationMessagesAreCounted) {
 }
 
 TEST_F(GpuTest, SubAllocationIsAlignedAndDisjoint) {
-  const VkDeviceSize align = ctx_->limits().minStorageBufferOffsetAlignment;
+  // Every range can be bound as a storage buffer and viewed as a texel buffer.
+  const VkDeviceSize align = std::max(ctx_->limits().minStorageBufferOffsetAlignment,
+                                      ctx_->limits().minTexelBufferOffsetAlignment);
   std::vector<gpu::Buffer> bufs;
   for (int i = 0; i < 50; ++i)
     bufs.push_back(alloc_->allocate(static_cast<VkDeviceSize>(4 + 12 * i)));
@@ -318,24 +320,30 @@ TEST_P(GpuConv, MatchesCpuTwin) {
     res_s = gpu::TensorSlice::whole(upload(res.data), static_cast<std::uint32_t>(c.cout),
                                     static_cast<std::uint32_t>(oh), static_cast<std::uint32_t>(ow));
 
-  gpu::CommandSequence seq(*ctx_);
-  seq.begin();
-  ops_->conv2d(seq, layer, in_s, out_s, with_res ? &res_s : nullptr, "conv");
-  seq.end();
-  seq.submit();
-  const auto got = alloc_->downloadFloats(out_buf);
+  // Both workgroup orders of conv2d.comp, each on a freshly poisoned output.
+  for (const auto order : {gpu::ConvDispatchOrder::PixelGroupsInner, gpu::ConvDispatchOrder::BlocksInner}) {
+    SCOPED_TRACE(order == gpu::ConvDispatchOrder::BlocksInner ? "output blocks inner" : "pixel groups inner");
+    alloc_->upload(out_buf, std::vector<float>(static_cast<std::size_t>(out_total) * out_plane, poison()));
+    ops_->setConvDispatchOrder(order);
+    gpu::CommandSequence seq(*ctx_);
+    seq.begin();
+    ops_->conv2d(seq, layer, in_s, out_s, with_res ? &res_s : nullptr, "conv");
+    seq.end();
+    seq.submit();
+    const auto got = alloc_->downloadFloats(out_buf);
 
-  const float* written = got.data() + static_cast<std::size_t>(c.out_extra_before) * out_plane;
-  const double err = relL2(written, expect.data.data(), expect.size());
-  EXPECT_TRUE(err <= 1e-5) << "relative L2 error " << err;
-  std::size_t untouched = 0, outside = 0;
-  for (std::size_t i = 0; i < static_cast<std::size_t>(out_total) * out_plane; ++i) {
-    const auto ch = static_cast<int>(i / out_plane);
-    if (ch >= c.out_extra_before && ch < c.out_extra_before + c.cout) continue;
-    ++outside;
-    untouched += isPoison(got[i]);
+    const float* written = got.data() + static_cast<std::size_t>(c.out_extra_before) * out_plane;
+    const double err = relL2(written, expect.data.data(), expect.size());
+    EXPECT_TRUE(err <= 1e-5) << "relative L2 error " << err;
+    std::size_t untouched = 0, outside = 0;
+    for (std::size_t i = 0; i < static_cast<std::size_t>(out_total) * out_plane; ++i) {
+      const auto ch = static_cast<int>(i / out_plane);
+      if (ch >= c.out_extra_before && ch < c.out_extra_before + c.cout) continue;
+      ++outside;
+      untouched += isPoison(got[i]);
+    }
+    EXPECT_EQ(untouched, outside) << "bytes outside the written channel range changed";
   }
-  EXPECT_EQ(untouched, outside) << "bytes outside the written channel range changed";
 }
 
 using E = k::Epilogue;
@@ -608,6 +616,27 @@ TEST_F(GpuTest, ShapeMismatchesAreRejectedBeforeRecording) {
                std::invalid_argument);  // buffer too small for the stated shape
   EXPECT_THROW(gpu::uploadConvLayer(*alloc_, randomWeights(5, 4, 8, 1), 1, E::None),
                std::invalid_argument);  // kernel 5 unsupported
+  EXPECT_EQ(seq.dispatchCount(), 0u);
+  seq.end();
+}
+
+TEST_F(GpuTest, BindingsMustMatchThePipelinesDescriptorKinds) {
+  // conv2d.comp reads bindings 0 and 1 as texel buffers: a storage buffer there, a texel view
+  // elsewhere, or a writable texel buffer is refused when recording, before Vulkan sees it.
+  gpu::PipelineCache cache(*ctx_);
+  const auto& pipe = cache.get(gpu::PipelineDesc{"conv2d", 5, 40, {64, 3, 1, 0}, 0b11});
+  const auto b = alloc_->allocateFloats(64);
+  const std::array<std::int32_t, 10> push{};
+  using gpu::Access, gpu::Binding, gpu::TexelFormat;
+  const Binding tex{b, Access::Read, TexelFormat::R32Float}, buf{b, Access::Read};
+  const std::array<Binding, 5> storage_at_0{buf, tex, buf, Binding{b, Access::Write}, buf};
+  const std::array<Binding, 5> texel_at_2{tex, tex, tex, Binding{b, Access::Write}, buf};
+  const std::array<Binding, 5> writable_texel{Binding{b, Access::ReadWrite, TexelFormat::R32Float},
+                                              tex, buf, Binding{b, Access::Write}, buf};
+  gpu::CommandSequence seq(*ctx_);
+  seq.begin();
+  for (const auto* set : {&storage_at_0, &texel_at_2, &writable_texel})
+    EXPECT_THROW(seq.dispatch(pipe, *set, push.data(), 40, 1, 1, 1, "x"), std::invalid_argument);
   EXPECT_EQ(seq.dispatchCount(), 0u);
   seq.end();
 }

@@ -9,6 +9,7 @@ namespace cnnsvo::gpu {
 
 namespace {
 constexpr VkBufferUsageFlags kUsage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
+                                      VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
                                       VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
                                       VK_BUFFER_USAGE_TRANSFER_DST_BIT;
 VkDeviceSize alignUp(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * a; }
@@ -59,7 +60,9 @@ struct Staging {
 
 BufferAllocator::BufferAllocator(const Context& context, const AllocatorOptions& options)
     : ctx_(context), options_(options) {
-  alignment_ = std::max<VkDeviceSize>(16, context.limits().minStorageBufferOffsetAlignment);
+  // Every range can be bound as a storage buffer or viewed as a texel buffer.
+  alignment_ = std::max<VkDeviceSize>({16, context.limits().minStorageBufferOffsetAlignment,
+                                       context.limits().minTexelBufferOffsetAlignment});
   if (options_.block_size < alignment_) options_.block_size = alignment_;
 }
 

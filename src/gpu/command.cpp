@@ -1,5 +1,6 @@
 #include "cnnsvo/gpu/command.hpp"
 
+#include <array>
 #include <stdexcept>
 
 namespace cnnsvo::gpu {
@@ -41,6 +42,7 @@ CommandSequence::~CommandSequence() {
   // A submission that timed out may still run: wait (bounded) before freeing what it uses.
   if (in_flight_) vkWaitForFences(dev, 1, &fence_, VK_TRUE, ctx_.fenceTimeoutNs());
   for (auto p : pools_) vkDestroyDescriptorPool(dev, p, nullptr);
+  for (auto v : views_) vkDestroyBufferView(dev, v, nullptr);
   if (query_pool_) vkDestroyQueryPool(dev, query_pool_, nullptr);
   vkDestroyFence(dev, fence_, nullptr);
   vkFreeCommandBuffers(dev, ctx_.commandPool(), 1, &cmd_);
@@ -50,12 +52,15 @@ VkDescriptorSet CommandSequence::allocateSet(VkDescriptorSetLayout layout, std::
   if (bindings > kMaxBindingsPerSet)
     throw std::invalid_argument("CommandSequence: more than 8 buffer bindings in one dispatch");
   if (pools_.empty() || sets_in_last_pool_ == kSetsPerPool) {
-    VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool * kMaxBindingsPerSet};
+    const std::array<VkDescriptorPoolSize, 2> sizes{
+        VkDescriptorPoolSize{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool * kMaxBindingsPerSet},
+        VkDescriptorPoolSize{VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                             kSetsPerPool * kMaxBindingsPerSet}};
     VkDescriptorPoolCreateInfo pci{};
     pci.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
     pci.maxSets = kSetsPerPool;
-    pci.poolSizeCount = 1;
-    pci.pPoolSizes = &size;
+    pci.poolSizeCount = static_cast<std::uint32_t>(sizes.size());
+    pci.pPoolSizes = sizes.data();
     VkDescriptorPool pool = VK_NULL_HANDLE;
     check(vkCreateDescriptorPool(ctx_.device(), &pci, nullptr, &pool), "vkCreateDescriptorPool");
     pools_.push_back(pool);
@@ -72,6 +77,32 @@ VkDescriptorSet CommandSequence::allocateSet(VkDescriptorSetLayout layout, std::
   return set;
 }
 
+void CommandSequence::checkTexelBinding(const Binding& binding, const std::string& name) const {
+  const VkDeviceSize texel_bytes = binding.texel == TexelFormat::Rgba32Float ? 16 : 4;
+  if (binding.access != Access::Read)
+    throw std::invalid_argument(name + ": a texel-buffer binding is read-only");
+  if (binding.buffer.size % texel_bytes != 0 ||
+      binding.buffer.size / texel_bytes > ctx_.limits().maxTexelBufferElements)
+    throw std::invalid_argument(name + ": a texel buffer of " + std::to_string(binding.buffer.size) +
+                                " bytes (the device takes at most " +
+                                std::to_string(ctx_.limits().maxTexelBufferElements) + " texels of " +
+                                std::to_string(texel_bytes) + " bytes)");
+}
+
+VkBufferView CommandSequence::createView(const Binding& binding) {
+  const bool rgba = binding.texel == TexelFormat::Rgba32Float;
+  VkBufferViewCreateInfo vci{};
+  vci.sType = VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO;
+  vci.buffer = binding.buffer.buffer;
+  vci.format = rgba ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT;
+  vci.offset = binding.buffer.offset;
+  vci.range = binding.buffer.size;
+  VkBufferView view = VK_NULL_HANDLE;
+  check(vkCreateBufferView(ctx_.device(), &vci, nullptr, &view), "vkCreateBufferView");
+  views_.push_back(view);
+  return view;
+}
+
 void CommandSequence::begin() {
   const VkDevice dev = ctx_.device();
   if (in_flight_) {  // only after a submit() that timed out
@@ -81,6 +112,8 @@ void CommandSequence::begin() {
   // Descriptor sets of the previous recording are no longer referenced: drop their pools.
   for (auto p : pools_) vkDestroyDescriptorPool(dev, p, nullptr);
   pools_.clear();
+  for (auto v : views_) vkDestroyBufferView(dev, v, nullptr);
+  views_.clear();
   sets_in_last_pool_ = 0;
   pending_writes_.clear();
   pending_reads_.clear();
@@ -122,8 +155,14 @@ void CommandSequence::dispatch(const ComputePipeline& pipeline, std::span<const 
   // Hazards against the dispatches since the last barrier.
   bool need_memory = false, need_execution = false;
   std::vector<Range> reads, writes;
-  for (const auto& b : bindings) {
+  for (std::size_t i = 0; i < bindings.size(); ++i) {
+    const auto& b = bindings[i];
     if (!b.buffer) throw std::invalid_argument(name + ": unset buffer binding");
+    if (((desc.texel_bindings >> i) & 1u) != (b.texel != TexelFormat::None ? 1u : 0u))
+      throw std::invalid_argument(name + ": binding " + std::to_string(i) + " of " + desc.shader +
+                                  (b.texel == TexelFormat::None ? " is a texel buffer"
+                                                                : " is a storage buffer"));
+    if (b.texel != TexelFormat::None) checkTexelBinding(b, name);
     const Range r{b.buffer.buffer, b.buffer.offset, b.buffer.size};
     const bool rd = b.access != Access::Write, wr = b.access != Access::Read;
     for (const auto& w : pending_writes_) need_memory = need_memory || w.overlaps(r);
@@ -159,16 +198,23 @@ void CommandSequence::dispatch(const ComputePipeline& pipeline, std::span<const 
 
   const VkDescriptorSet set = allocateSet(pipeline.setLayout(), desc.buffer_bindings);
   std::vector<VkDescriptorBufferInfo> infos(bindings.size());
+  std::vector<VkBufferView> views(bindings.size(), VK_NULL_HANDLE);
   std::vector<VkWriteDescriptorSet> w(bindings.size());
   for (std::size_t i = 0; i < bindings.size(); ++i) {
-    infos[i] = {bindings[i].buffer.buffer, bindings[i].buffer.offset, bindings[i].buffer.size};
     w[i] = VkWriteDescriptorSet{};
     w[i].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
     w[i].dstSet = set;
     w[i].dstBinding = static_cast<std::uint32_t>(i);
     w[i].descriptorCount = 1;
-    w[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    w[i].pBufferInfo = &infos[i];
+    if ((desc.texel_bindings >> i) & 1u) {
+      views[i] = createView(bindings[i]);
+      w[i].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+      w[i].pTexelBufferView = &views[i];
+    } else {
+      infos[i] = {bindings[i].buffer.buffer, bindings[i].buffer.offset, bindings[i].buffer.size};
+      w[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      w[i].pBufferInfo = &infos[i];
+    }
   }
   vkUpdateDescriptorSets(ctx_.device(), static_cast<std::uint32_t>(w.size()), w.data(), 0, nullptr);
 

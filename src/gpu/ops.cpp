@@ -10,6 +10,7 @@ namespace cnnsvo::gpu {
 namespace {
 
 constexpr std::uint32_t kConvPixelsPerInvocation = 4;  // PX in conv2d.comp
+constexpr std::uint32_t kConvTexelBindings = 0b11;     // conv2d.comp reads x and wt by texelFetch
 
 std::uint32_t ceilDiv(std::uint32_t a, std::uint32_t b) { return (a + b - 1) / b; }
 
@@ -30,6 +31,15 @@ void validateSlice(const TensorSlice& t, const std::string& op, const char* role
   if (t.buffer.size < need)
     throw std::invalid_argument(op + ": " + role + " buffer has " + std::to_string(t.buffer.size) +
                                 " bytes, " + shapeOf(t) + " needs " + std::to_string(need));
+}
+
+// Which dispatch order moves fewer bytes when neither tensor stays in cache: output blocks inner
+// sweep the weights once per pixel group, pixel groups inner sweep the input once per block.
+bool convBlocksInner(const ConvLayer& layer, const TensorSlice& in, std::uint32_t pixel_groups,
+                     std::uint32_t blocks) {
+  const double weight_bytes = static_cast<double>(layer.weights.size);
+  const double input_bytes = static_cast<double>(in.count()) * in.height * in.width * sizeof(float);
+  return pixel_groups * weight_bytes < blocks * input_bytes;
 }
 
 }  // namespace
@@ -92,10 +102,16 @@ void Operations::conv2d(CommandSequence& seq, const ConvLayer& layer, const Tens
                                   ", expected the output's shape");
   }
 
+  const std::uint32_t pixel_groups = ceilDiv(ceilDiv(ow, kConvPixelsPerInvocation) * oh, local_size_);
+  const auto blocks = static_cast<std::uint32_t>(kernels::convOutputBlocks(layer.cout));
+  const bool blocks_inner = conv_order_ == ConvDispatchOrder::Auto
+                                ? convBlocksInner(layer, in, pixel_groups, blocks)
+                                : conv_order_ == ConvDispatchOrder::BlocksInner;
   const ComputePipeline& pipe = cache_.get(PipelineDesc{
       "conv2d", 5, 10 * sizeof(std::int32_t),
       {local_size_, static_cast<std::uint32_t>(layer.kernel), static_cast<std::uint32_t>(layer.stride),
-       static_cast<std::uint32_t>(layer.epilogue)}});
+       static_cast<std::uint32_t>(layer.epilogue), blocks_inner ? 1u : 0u},
+      kConvTexelBindings});
   const std::array<std::int32_t, 10> push{
       static_cast<std::int32_t>(in.width),          static_cast<std::int32_t>(in.height),
       layer.cin,                                    static_cast<std::int32_t>(in.channel_offset),
@@ -104,14 +120,13 @@ void Operations::conv2d(CommandSequence& seq, const ConvLayer& layer, const Tens
       static_cast<std::int32_t>(out.channels_total),
       residual ? static_cast<std::int32_t>(residual->channel_offset) : 0};
   const std::array<Binding, 5> bindings{
-      Binding{in.buffer, Access::Read}, Binding{layer.weights, Access::Read},
+      Binding{in.buffer, Access::Read, TexelFormat::R32Float},
+      Binding{layer.weights, Access::Read, TexelFormat::Rgba32Float},
       Binding{layer.bias, Access::Read}, Binding{out.buffer, Access::Write},
       // an unused residual binding still needs a buffer: the input, read-only
       Binding{residual ? residual->buffer : in.buffer, Access::Read}};
-  const std::uint32_t invocations = ceilDiv(ow, kConvPixelsPerInvocation) * oh;
-  seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(invocations, local_size_),
-               static_cast<std::uint32_t>(kernels::convOutputBlocks(layer.cout)), 1,
-               std::move(name));
+  seq.dispatch(pipe, bindings, push.data(), sizeof(push), blocks_inner ? blocks : pixel_groups,
+               blocks_inner ? pixel_groups : blocks, 1, std::move(name));
 }
 
 void Operations::maxpool3x3s2(CommandSequence& seq, const TensorSlice& in, const TensorSlice& out,

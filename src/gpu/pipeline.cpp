@@ -10,7 +10,7 @@ std::string PipelineDesc::key() const {
   std::string k = shader + "/b" + std::to_string(buffer_bindings) + "/p" +
                   std::to_string(push_constant_bytes);
   for (auto v : spec_constants) k += "/" + std::to_string(v);
-  return k;
+  return k + "/t" + std::to_string(texel_bindings);
 }
 
 ComputePipeline::ComputePipeline(const Context& context, PipelineDesc desc)
@@ -26,7 +26,9 @@ ComputePipeline::ComputePipeline(const Context& context, PipelineDesc desc)
     std::vector<VkDescriptorSetLayoutBinding> bindings(desc_.buffer_bindings);
     for (std::uint32_t i = 0; i < desc_.buffer_bindings; ++i) {
       bindings[i].binding = i;
-      bindings[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      bindings[i].descriptorType = (desc_.texel_bindings >> i) & 1u
+                                       ? VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER
+                                       : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
       bindings[i].descriptorCount = 1;
       bindings[i].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
     }

@@ -22,9 +22,15 @@ namespace cnnsvo::gpu {
 
 enum class Access { Read, Write, ReadWrite };
 
+// A binding is a storage buffer, or (texel != None) a read-only uniform texel buffer, a
+// `samplerBuffer` in GLSL: its loads go through the texel-fetch path, which on lavapipe gathers
+// without the per-invocation loop of a storage-buffer load (see shaders/README.md).
+enum class TexelFormat { None, R32Float, Rgba32Float };
+
 struct Binding {
   Buffer buffer;
   Access access = Access::Read;
+  TexelFormat texel = TexelFormat::None;
 };
 
 struct DispatchTiming {
@@ -69,6 +75,8 @@ class CommandSequence {
     }
   };
   VkDescriptorSet allocateSet(VkDescriptorSetLayout layout, std::uint32_t bindings);
+  void checkTexelBinding(const Binding& binding, const std::string& name) const;
+  VkBufferView createView(const Binding& binding);  // kept until the next begin()
 
   const Context& ctx_;
   VkCommandBuffer cmd_ = VK_NULL_HANDLE;
@@ -76,6 +84,7 @@ class CommandSequence {
   VkQueryPool query_pool_ = VK_NULL_HANDLE;
   std::uint32_t max_dispatches_;
   std::vector<VkDescriptorPool> pools_;
+  std::vector<VkBufferView> views_;  // texel-buffer views of the current recording
   std::uint32_t sets_in_last_pool_ = 0;
   std::vector<Range> pending_writes_, pending_reads_;
   std::vector<std::string> names_;

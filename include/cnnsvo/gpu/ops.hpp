@@ -44,6 +44,10 @@ ConvLayer uploadConvLayer(BufferAllocator& allocator, const kernels::ConvWeights
                           kernels::Epilogue epilogue,
                           MemoryKind kind = MemoryKind::DeviceLocal);
 
+// The order in which a convolution's workgroups run (conv2d.comp, BLOCKS_INNER): Auto picks,
+// per layer, the one that moves fewer bytes; the forced orders exist for tests and experiments.
+enum class ConvDispatchOrder { Auto, PixelGroupsInner, BlocksInner };
+
 class Operations {
  public:
   // local_size: invocations per workgroup (specialization constant 0 of every shader).
@@ -65,6 +69,7 @@ class Operations {
                     std::size_t stride, kernels::PixelOrder order, kernels::ResizeFilter filter,
                     const TensorSlice& out, std::string name);
 
+  void setConvDispatchOrder(ConvDispatchOrder order) { conv_order_ = order; }
   PipelineCache& pipelines() { return cache_; }
   std::uint32_t localSize() const { return local_size_; }
 
@@ -72,6 +77,7 @@ class Operations {
   const Context& ctx_;
   PipelineCache cache_;
   std::uint32_t local_size_;
+  ConvDispatchOrder conv_order_ = ConvDispatchOrder::Auto;
 };
 
 }  // namespace cnnsvo::gpu

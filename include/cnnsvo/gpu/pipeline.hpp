@@ -1,6 +1,7 @@
 #pragma once
-// Compute pipelines: one shader, N storage-buffer bindings (set 0, bindings 0..N-1), a push
-// constant block, and specialization constants with ids 0..M-1 (32-bit values).
+// Compute pipelines: one shader, N buffer bindings (set 0, bindings 0..N-1: storage buffers, or
+// uniform texel buffers where texel_bindings has bit i set), a push constant block, and
+// specialization constants with ids 0..M-1 (32-bit values).
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
@@ -18,6 +19,7 @@ struct PipelineDesc {
   std::uint32_t buffer_bindings = 0;        // storage buffers at bindings 0..N-1
   std::uint32_t push_constant_bytes = 0;    // multiple of 4, <= maxPushConstantsSize
   std::vector<std::uint32_t> spec_constants;  // value of constant_id i (int bits)
+  std::uint32_t texel_bindings = 0;         // bit i: binding i is a uniform texel buffer
   std::string key() const;
 };
 
