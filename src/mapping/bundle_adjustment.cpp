@@ -131,11 +131,6 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
 
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
-  // Points first, then poses: the Schur elimination order, given rather than searched for.
-  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (auto& [point, p] : xyz) ordering->AddElementToGroup(p.data(), 0);
-  for (auto& [kf, p] : poses) ordering->AddElementToGroup(p.data(), 1);
-  so.linear_solver_ordering = ordering;
   so.max_num_iterations = options.max_iterations;
   so.num_threads = options.threads;
   so.logging_type = ceres::SILENT;
