@@ -4,6 +4,7 @@
 // with --json, one JSON object on stdout.
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -35,6 +36,49 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The 95th percentile (nearest rank).
+double percentile95(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const auto rank = static_cast<size_t>(std::ceil(0.95 * double(v.size())));
+  return v[std::clamp<size_t>(rank, 1, v.size()) - 1];
+}
+
+// One component of the per-frame time: its name and how to read it from a tracked frame.
+struct Component {
+  const char* name;
+  double (*ms)(const tracking::TrackedFrame&);
+};
+const Component kComponents[] = {
+    {"pyramid", [](const tracking::TrackedFrame& f) { return f.report.times.pyramid_ms; }},
+    {"sparse_alignment", [](const tracking::TrackedFrame& f) { return f.report.times.sparse_alignment_ms; }},
+    {"reprojection", [](const tracking::TrackedFrame& f) { return f.report.times.reprojection_ms; }},
+    {"optimization", [](const tracking::TrackedFrame& f) { return f.report.times.optimization_ms; }},
+    {"keyframe", [](const tracking::TrackedFrame& f) { return f.report.times.keyframe_ms; }},
+    {"other",
+     [](const tracking::TrackedFrame& f) {
+       const auto& t = f.report.times;
+       return std::max(0.0, f.ms - t.pyramid_ms - t.sparse_alignment_ms - t.reprojection_ms -
+                                t.optimization_ms - t.keyframe_ms);
+     }},
+};
+
+// Median over the runs of each run's median and 95th percentile, per component and in total.
+struct TimeFigures {
+  double median_ms = 0, p95_ms = 0;
+};
+TimeFigures timeFigures(const std::vector<tracking::TrackingRun>& runs,
+                        double (*ms)(const tracking::TrackedFrame&)) {
+  std::vector<double> medians, p95s;
+  for (const auto& run : runs) {
+    std::vector<double> v;
+    for (const auto& f : run.frames) v.push_back(ms(f));
+    medians.push_back(median(v));
+    p95s.push_back(percentile95(v));
+  }
+  return {median(medians), median(p95s)};
 }
 
 synth::DriveOptions driveOptions(const Options& o) {
@@ -89,7 +133,7 @@ int run(const Options& o) {
     T = drive.options().poses[size_t(i)];
   };
 
-  std::vector<double> run_medians;
+  std::vector<tracking::TrackingRun> runs;
   tracking::TrackingRun last;
   for (int r = 0; r < o.runs; ++r) {
     apps::ProgressBar bar("tracking run " + std::to_string(r + 1), frames.size());
@@ -107,10 +151,9 @@ int run(const Options& o) {
     } else {
       last = tracking::runTrackingOnly(camera, params, sequence, tick);
     }
-    std::vector<double> ms;
-    for (const auto& f : last.frames) ms.push_back(f.ms);
-    run_medians.push_back(median(ms));
+    runs.push_back(last);
   }
+  const TimeFigures total = timeFigures(runs, [](const tracking::TrackedFrame& f) { return f.ms; });
 
   std::vector<double> errors;
   for (const auto& f : last.frames)
@@ -155,8 +198,17 @@ int run(const Options& o) {
   std::fprintf(out, "ATE (Sim3, tracked frames) %.1f mm (%.3f %% of the path), scale %.4f\n",
                ate_sim3 * 1000, last.path_length_m > 0 ? 100 * ate_sim3 / last.path_length_m : 0.0,
                sim3_scale);
-  std::fprintf(out, "tracking time per frame: median %.1f ms (median over %d run%s)\n",
-               median(run_medians), o.runs, o.runs == 1 ? "" : "s");
+  std::fprintf(out, "tracking time per frame (one thread; median over %d run%s of each run's figure):\n",
+               o.runs, o.runs == 1 ? "" : "s");
+  std::fprintf(out, "  %-17s %9s %9s\n", "component", "median ms", "p95 ms");
+  nlohmann::json breakdown = nlohmann::json::object();
+  for (const Component& c : kComponents) {
+    const TimeFigures t = timeFigures(runs, c.ms);
+    std::fprintf(out, "  %-17s %9.2f %9.2f\n", c.name, t.median_ms, t.p95_ms);
+    breakdown[c.name] = {{"median_ms", t.median_ms}, {"p95_ms", t.p95_ms}};
+  }
+  std::fprintf(out, "  %-17s %9.2f %9.2f   (target: median <= 5 ms)\n", "total", total.median_ms,
+               total.p95_ms);
   if (o.json) {
     nlohmann::json frames_json = nlohmann::json::array();
     for (const auto& f : last.frames)
@@ -166,7 +218,12 @@ int run(const Options& o) {
                              {"matches", f.report.reprojected_matches},
                              {"translation_error_m", f.translation_error_m},
                              {"rotation_error_deg", f.rotation_error_deg},
-                             {"ms", f.ms}});
+                             {"ms", f.ms},
+                             {"pyramid_ms", f.report.times.pyramid_ms},
+                             {"sparse_alignment_ms", f.report.times.sparse_alignment_ms},
+                             {"reprojection_ms", f.report.times.reprojection_ms},
+                             {"optimization_ms", f.report.times.optimization_ms},
+                             {"keyframe_ms", f.report.times.keyframe_ms}});
     std::cout << nlohmann::json{{"frames", sequence.count},
                                 {"size", o.size},
                                 {"parameters", o.params},
@@ -176,7 +233,9 @@ int run(const Options& o) {
                                 {"median_translation_error_m", median(errors)},
                                 {"max_translation_error_m", last.max_translation_error_m},
                                 {"final_translation_error_m", final_error},
-                                {"median_ms_per_frame", median(run_medians)},
+                                {"median_ms", total.median_ms},
+                                {"p95_ms", total.p95_ms},
+                                {"breakdown", breakdown},
                                 {"ate_sim3_m", ate_sim3},
                                 {"sim3_scale", sim3_scale},
                                 {"mapping", o.mapping},

@@ -61,6 +61,34 @@ TEST(Bilinear, KnownAnswers) {
   EXPECT_FALSE(canInterpolate(img, 1.0, 0.5));
 }
 
+TEST(Bicubic, PixelsAtTheirCentresAndQuadraticsExactly) {
+  // Keys' cubic convolution (a = -0.5) interpolates the samples and reproduces polynomials up
+  // to degree two: on I(x, y) = x^2 + 2 y + 3 it is exact between the pixel centres too.
+  cv::Mat img(12, 12, CV_8UC1);
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) img.at<uchar>(y, x) = uchar(x * x + 2 * y + 3);
+  EXPECT_FLOAT_EQ(interpolateCubic(img, 5, 7), img.at<uchar>(7, 5));
+  for (const auto& [x, y] : {std::pair{3.25, 4.5}, {6.7, 2.1}, {8.99, 9.01}})
+    EXPECT_NEAR(interpolateCubic(img, x, y), x * x + 2 * y + 3, 1e-4) << x << ", " << y;
+}
+
+TEST(Bicubic, GridSamplesEqualPointSamples) {
+  cv::Mat img(40, 50, CV_8UC1);
+  cv::randu(img, 0, 256);
+  for (const auto& [x0, y0] : {std::pair{1.0, 1.0}, {3.37, 10.81}, {20.5, 7.999}, {38.01, 26.6}}) {
+    float grid[8 * 8];
+    interpolateCubicGrid(img, x0, y0, 8, 8, grid);
+    for (int j = 0; j < 8; ++j)
+      for (int i = 0; i < 8; ++i)
+        EXPECT_NEAR(grid[j * 8 + i], interpolateCubic(img, x0 + i, y0 + j), 1e-4)
+            << "(" << x0 + i << ", " << y0 + j << ")";
+  }
+  float small[4 * 3];
+  interpolateCubicGrid(img, 2.5, 3.5, 4, 3, small);  // non-square
+  EXPECT_NEAR(small[2 * 4 + 3], interpolateCubic(img, 5.5, 5.5), 1e-4);
+  EXPECT_THROW(interpolateCubicGrid(img, 2, 2, 17, 4, small), std::invalid_argument);
+}
+
 TEST(ShiTomasi, CornerScoresAndEdgesDoNot) {
   cv::Mat corner(40, 40, CV_8UC1, cv::Scalar(0));
   corner(cv::Rect(20, 20, 20, 20)).setTo(200);  // a bright quadrant: a corner at (20, 20)

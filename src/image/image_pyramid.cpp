@@ -57,4 +57,29 @@ float interpolateCubic(const cv::Mat& image, double x, double y) {
   return float(sum);
 }
 
+void interpolateCubicGrid(const cv::Mat& image, double x0, double y0, int w, int h, float* out) {
+  constexpr int kMax = 16;
+  if (w < 1 || h < 1 || w > kMax || h > kMax)
+    throw std::invalid_argument("interpolateCubicGrid: grid of " + std::to_string(w) + "x" +
+                                std::to_string(h) + " (at most 16x16)");
+  const int xi = int(x0), yi = int(y0);
+  double wx[4], wy[4];
+  cubicWeights(x0 - xi, wx);
+  cubicWeights(y0 - yi, wy);
+  // Horizontal pass over the h + 3 rows the vertical taps reach, then the vertical pass, in the
+  // order interpolateCubic sums.
+  double horizontal[kMax + 3][kMax];
+  for (int r = 0; r < h + 3; ++r) {
+    const uchar* row = image.ptr<uchar>(yi - 1 + r) + (xi - 1);
+    for (int i = 0; i < w; ++i)
+      horizontal[r][i] = wx[0] * row[i] + wx[1] * row[i + 1] + wx[2] * row[i + 2] + wx[3] * row[i + 3];
+  }
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      double sum = 0;
+      for (int k = 0; k < 4; ++k) sum += wy[k] * horizontal[j + k][i];
+      out[j * w + i] = float(sum);
+    }
+}
+
 }  // namespace cnnsvo::image

@@ -35,12 +35,14 @@ bool alignPatch(const cv::Mat& image, const WarpedPatch& patch,
     if (!image::canInterpolate(image, x0, y0, 1) ||
         !image::canInterpolate(image, x0 + kAlignPatchSize - 1, y0 + kAlignPatchSize - 1, 1))
       return false;
+    // Bicubic: bilinear sampling blurs between pixel centres and biases the sub-pixel
+    // position by up to 0.1 px on smooth texture.
+    float current[kAlignPatchSize * kAlignPatchSize];
+    image::interpolateCubicGrid(image, x0, y0, kAlignPatchSize, kAlignPatchSize, current);
     Vec b = Vec::Zero();
     for (int y = 0; y < kAlignPatchSize; ++y)
       for (int x = 0; x < kAlignPatchSize; ++x) {
-        // Bicubic: bilinear sampling blurs between pixel centres and biases the sub-pixel
-        // position by up to 0.1 px on smooth texture.
-        const double r = image::interpolateCubic(image, x0 + x, y0 + y) - patch.at(x, y) - offset;
+        const double r = current[y * kAlignPatchSize + x] - patch.at(x, y) - offset;
         b += jacobian[y * kAlignPatchSize + x] * r;
       }
     const Vec delta = H_ldlt.solve(b);

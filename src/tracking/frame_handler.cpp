@@ -3,6 +3,7 @@
 #include "cnnsvo/tracking/detector_options.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "cnnsvo/error.hpp"
@@ -36,6 +37,11 @@ const char* resultName(FrameResult r) {
 }
 
 namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
 
 SparseAlignmentOptions alignmentOptions(const config::VoParameters& p, int iterations) {
   SparseAlignmentOptions o;
@@ -79,7 +85,9 @@ FrameHandler::FrameHandler(std::shared_ptr<const geometry::PinholeCamera> camera
 FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
   const config::VoParameters& p = options_.parameters;
   const int levels = std::max(p.n_pyr_levels, p.klt_max_level + 1);
+  const auto t_pyramid = Clock::now();
   auto frame = std::make_shared<map::Frame>(next_frame_id_++, timestamp, camera_, image, levels);
+  const double pyramid_ms = msSince(t_pyramid);
   FrameReport report;
   switch (stage_) {
     case Stage::FirstFrame: report = processFirstFrame(frame); break;
@@ -91,6 +99,7 @@ FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
   if (report.result == FrameResult::NoKeyframe && on_frame) on_frame(frame);
   report.frame_id = frame->id();
   report.T_world_cam = frame->T_world_cam();
+  report.times.pyramid_ms = pyramid_ms;
   motion_.update(frame->T_cam_world());
   last_frame_ = frame;
   return report;
@@ -182,7 +191,9 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
   // The motion since the first keyframe grows frame by frame: the constant-velocity prior
   // keeps the alignment within its basin.
   const SE3 T_prior = motion_.predict();
+  const auto t_align = Clock::now();
   const auto aligned = relocalization_aligner_.align(kf, *frame, T_prior * kf.T_world_cam());
+  report.times.sparse_alignment_ms = msSince(t_align);
   report.sparse_alignment_features = aligned.features_used;
   frame->setPose(aligned.T_cur_ref * kf.T_cam_world());
 
@@ -261,10 +272,13 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
 
   // SVO: align the closest keyframe to the frame, then track it as usual.
   if (const auto ref = map_.closestKeyframe(*frame)) {
+    const auto t_align = Clock::now();
     const auto aligned = relocalization_aligner_.align(*ref, *frame, T_prior * ref->T_world_cam());
+    report.times.sparse_alignment_ms = msSince(t_align);
     report.sparse_alignment_features = aligned.features_used;
     if (aligned.features_used > options_.relocalization_min_tracked) {
       FrameReport r = track(frame, aligned.T_cur_ref * ref->T_cam_world(), nullptr);
+      r.times.sparse_alignment_ms += report.times.sparse_alignment_ms;
       if (r.result != FrameResult::Failure) return recovered(r);
       frame->features().clear();
     }
@@ -297,7 +311,9 @@ FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const 
   report.stage = stage_;
   frame->setPose(T_prior);
   if (alignment_ref) {
+    const auto t_align = Clock::now();
     const auto aligned = aligner_.align(*alignment_ref, *frame, T_prior * alignment_ref->T_world_cam());
+    report.times.sparse_alignment_ms = msSince(t_align);
     report.sparse_alignment_features = aligned.features_used;
     // Too few points in the last frame (its keyframe's seeds are still on their way, or it was
     // barely tracked): the alignment is not trusted and the prior stands. CNN-SVO fails the
@@ -306,7 +322,9 @@ FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const 
       frame->setPose(aligned.T_cur_ref * alignment_ref->T_cam_world());
   }
 
+  const auto t_reproject = Clock::now();
   const ReprojectionResult reprojected = reprojector_.reprojectMap(*frame, map_);
+  report.times.reprojection_ms = msSince(t_reproject);
   if (reprojected.matches < p.quality_min_fts) {
     use_sparse_alignment_ = false;
     report.reprojected_matches = reprojected.matches;
@@ -314,15 +332,18 @@ FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const 
                                " points, need " + std::to_string(p.quality_min_fts));
   }
 
+  const auto t_optimize = Clock::now();
   const int remaining = removeOutliersAfterPoseOptimization(*frame, report);
   report.reprojected_matches = remaining;
-  if (remaining < options_.pose_min_observations)
+  if (remaining < options_.pose_min_observations) {
+    report.times.optimization_ms = msSince(t_optimize);
     return failure(report, "pose optimisation kept " + std::to_string(remaining) + " points");
-
+  }
   StructureOptimizationOptions so;
   so.max_points = p.structureoptim_max_pts;
   so.max_iterations = p.structureoptim_num_iter;
   optimizeStructure(*frame, so);
+  report.times.optimization_ms = msSince(t_optimize);
 
   const TrackingQualityOptions q{p.quality_min_fts, p.quality_max_drop_fts, p.max_fts};
   if (trackingQuality(remaining, last_matches_, q) == TrackingQuality::Insufficient)
@@ -379,12 +400,14 @@ bool FrameHandler::needKeyframe(const map::Frame& frame, int matches) const {
 }
 
 void FrameHandler::makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameReport& report) {
+  const auto t_keyframe = Clock::now();
   if (options_.tracking_only) report.new_points += addPointsFromDepth(*frame);
   map_.addKeyframe(frame);
   const int max_kfs = options_.parameters.max_n_kfs;
   if (max_kfs > 2 && int(map_.size()) > max_kfs) map_.removeFarthestKeyframe(frame->cameraCentreWorld());
   report.result = FrameResult::Keyframe;
   if (on_keyframe) on_keyframe(frame);
+  report.times.keyframe_ms = msSince(t_keyframe);
 }
 
 int FrameHandler::addPointsFromDepth(map::Frame& frame) {

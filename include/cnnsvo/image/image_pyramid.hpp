@@ -53,6 +53,12 @@ inline float interpolate(const cv::Mat& image, double x, double y) {
 // caller keeps (x, y) inside [1, w - 2) x [1, h - 2): canInterpolate(image, x, y, 1).
 float interpolateCubic(const cv::Mat& image, double x, double y);
 
+// Bicubic samples on the grid (x0 + i, y0 + j), 0 <= i < w <= 16, 0 <= j < h <= 16, into
+// out[j * w + i]: interpolateCubic's values (up to the rounding of x0 + i), with the weights
+// computed once for the whole grid and the filter applied separably, about 4x fewer operations
+// for an 8x8 patch. The caller keeps the grid inside [1, w - 2) x [1, h - 2) as above.
+void interpolateCubicGrid(const cv::Mat& image, double x0, double y0, int w, int h, float* out);
+
 // Whether bilinear sampling at (x, y) stays inside the image with `border` pixels to spare.
 inline bool canInterpolate(const cv::Mat& image, double x, double y, int border = 0) {
   return x >= border && y >= border && x < image.cols - 1 - border && y < image.rows - 1 - border;

@@ -46,6 +46,15 @@ enum class FrameResult {
 };
 const char* resultName(FrameResult r);
 
+// Where a frame's tracking time went [ms, wall]: the image pyramid, sparse image alignment,
+// map reprojection with feature alignment, pose and structure optimisation, and making a
+// keyframe (its new points in tracking-only mode, the keyframe callback). The rest (frame
+// handling, the constant-velocity model) is addImage's total minus these.
+struct StageTimes {
+  double pyramid_ms = 0, sparse_alignment_ms = 0, reprojection_ms = 0, optimization_ms = 0,
+         keyframe_ms = 0;
+};
+
 struct FrameReport {
   int frame_id = 0;
   Stage stage = Stage::FirstFrame;  // the stage the frame was processed in
@@ -57,6 +66,7 @@ struct FrameReport {
   int new_points = 0;               // points created from the depth prior
   bool relocalized = false;         // recovered from Relocalizing in this frame
   std::string failure;              // why, when result == Failure
+  StageTimes times;
 };
 
 // The depth prior of a frame: CV_32FC1 z-depth [m] of the camera's size (non-finite or <= 0:
