@@ -246,6 +246,35 @@ TEST_F(Apps, MainProgramRunsTheVulkanNetwork) {
   EXPECT_NE(bad_size.err.find("--net-size"), std::string::npos) << bad_size.err;
 }
 
+TEST_F(Apps, TrackingBenchmarkJsonHasTheMedianThe95thPercentileAndTheBreakdown) {
+  const auto r = runCommand((kBin / "cnnsvo-bench-tracking").string() +
+                                " --frames 12 --size 320x96 --speed 2 --runs 2 --json",
+                            dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);  // stdout is exactly one JSON object
+  const double median = j.at("median_ms").get<double>(), p95 = j.at("p95_ms").get<double>();
+  EXPECT_GT(median, 0.0);
+  EXPECT_GE(p95, median);
+  double parts = 0;
+  for (const char* c : {"pyramid", "sparse_alignment", "reprojection", "optimization", "keyframe", "other"}) {
+    SCOPED_TRACE(c);
+    const double m = j.at("breakdown").at(c).at("median_ms").get<double>();
+    EXPECT_GE(m, 0.0);
+    EXPECT_GE(j.at("breakdown").at(c).at("p95_ms").get<double>(), m);
+    parts += m;
+  }
+  EXPECT_GT(j.at("breakdown").at("pyramid").at("median_ms").get<double>(), 0.0);
+  // Per frame the components add up to the frame's time ("other" is the remainder).
+  for (const auto& f : j.at("per_frame")) {
+    const double sum = f.at("pyramid_ms").get<double>() + f.at("sparse_alignment_ms").get<double>() +
+                       f.at("reprojection_ms").get<double>() + f.at("optimization_ms").get<double>() +
+                       f.at("keyframe_ms").get<double>();
+    EXPECT_LE(sum, f.at("ms").get<double>() + 1e-6);
+  }
+  EXPECT_GT(parts, 0.0);
+  EXPECT_NE(r.err.find("p95 ms"), std::string::npos) << "the table goes to stderr";
+}
+
 TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(r.exit_code, 0);
