@@ -194,10 +194,11 @@ struct FilterRun {
   int seeds = 0, smooth_seeds = 0, converged_smooth = 0;
 };
 
-FilterRun runFilter(const Scene& scene, mapping::PriorKind prior, int ref, int updates) {
+FilterRun runFilter(const Scene& scene, mapping::PriorKind prior, int ref, int updates,
+                    double convergence_threshold = 50) {
   mapping::DepthFilterOptions o;
   o.prior = prior;
-  o.convergence_threshold = 50;
+  o.convergence_threshold = convergence_threshold;
   mapping::DepthFilter filter(o);
   map::Map map;
   const auto kf = scene.frame(ref);
@@ -315,6 +316,22 @@ TEST_F(RenderedSeeds, CnnSeedsConvergeInFewUpdatesToTheTrueDepthAndSvoSeedsTakeL
   std::cout << "CNN prior error median " << 100 * median(cnn.prior_rel_error) << " %, fused "
             << 100 * median(cnn.converged_rel_error) << " %, " << within << " of "
             << cnn.converged_rel_error.size() << " within 2 %\n";
+
+  // SVO's stricter test (z_range / 200) keeps the seeds open for a second match: fewer converge
+  // within the 5 frames, still in few updates, and far more of them within 2 % (measured 47 of
+  // 62 against 39 of 83, docs/BENCHMARKS.md).
+  const FilterRun strict = runFilter(*scene_, mapping::PriorKind::Cnn, 20, 5, 200);
+  int strict_within = 0;
+  for (double e : strict.converged_rel_error) strict_within += e < 0.02;
+  std::cout << "CNN prior, threshold 200: " << strict.converged_smooth << " converged, median "
+            << median(strict.updates_to_converge) << " updates, median error "
+            << 100 * median(strict.converged_rel_error) << " %, " << strict_within << " within 2 %\n";
+  ASSERT_GT(strict.converged_smooth, 30);
+  EXPECT_LE(median(strict.updates_to_converge), 3);
+  EXPECT_LT(strict.converged_smooth, cnn.converged_smooth);
+  EXPECT_GT(double(strict_within) / strict.converged_smooth,
+            double(within) / cnn.converged_smooth + 0.2);
+  EXPECT_LT(median(strict.converged_rel_error), 0.5 * median(cnn.converged_rel_error));
 }
 
 // ---------------------------------------------------------------- full monocular VO
