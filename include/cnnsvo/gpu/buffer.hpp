@@ -2,10 +2,11 @@
 // Storage buffers sub-allocated from a few large VkDeviceMemory blocks.
 //
 // Each block is one VkDeviceMemory bound to one VkBuffer covering it; a gpu::Buffer is a range
-// (VkBuffer, offset, size) of a block, aligned to minStorageBufferOffsetAlignment so it can be
-// bound as a storage-buffer descriptor on its own. Allocation is a bump pointer per block; memory
-// is returned all at once (reset() or the allocator's destruction), which fits a network whose
-// tensors are all allocated when it is built.
+// (VkBuffer, offset, size) of a block, aligned to minStorageBufferOffsetAlignment and
+// minTexelBufferOffsetAlignment so it can be bound as a storage-buffer descriptor, or viewed as
+// a texel buffer, on its own. Allocation is a bump pointer per block; memory is returned all at
+// once (reset() or the allocator's destruction), which fits a network whose tensors are all
+// allocated when it is built.
 #include <vulkan/vulkan.h>
 
 #include <cstddef>

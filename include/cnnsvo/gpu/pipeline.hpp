@@ -16,7 +16,7 @@ namespace cnnsvo::gpu {
 
 struct PipelineDesc {
   std::string shader;                       // embedded shader name
-  std::uint32_t buffer_bindings = 0;        // storage buffers at bindings 0..N-1
+  std::uint32_t buffer_bindings = 0;        // buffers at bindings 0..N-1
   std::uint32_t push_constant_bytes = 0;    // multiple of 4, <= maxPushConstantsSize
   std::vector<std::uint32_t> spec_constants;  // value of constant_id i (int bits)
   std::uint32_t texel_bindings = 0;         // bit i: binding i is a uniform texel buffer
