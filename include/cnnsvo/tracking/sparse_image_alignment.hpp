@@ -13,7 +13,7 @@ struct SparseAlignmentOptions {
   int max_level = 4;       // klt_max_level: coarsest level
   int min_level = 2;       // klt_min_level: finest level
   int max_iterations = 10; // sparse_img_align_iter (CNN-SVO; SVO 1.0: 30)
-  double eps = 1e-10;      // stop when the largest update component is below this
+  double eps = 1e-6;       // stop when the largest update component is below this (SVO: 1e-6)
   // Tukey weights on the residuals, scale from their median absolute deviation (per level):
   // patches across occlusion boundaries or specular spots stop pulling the pose.
   bool robust_weights = true;
