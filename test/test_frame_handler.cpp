@@ -19,6 +19,7 @@
 #include "cnnsvo/tracking/structure_optimizer.hpp"
 #include "cnnsvo/tracking/tracking_only.hpp"
 #include "cnnsvo/tracking/tracking_quality.hpp"
+#include "rendered_drive.hpp"
 #include "temp_dir.hpp"
 
 using namespace cnnsvo;
@@ -45,31 +46,18 @@ std::shared_ptr<map::Frame> observingFrame(int id, const SE3& T_world_cam,
 }
 
 // Renders a drive once; frames are handed out by index.
-struct RenderedDrive {
-  synth::DriveOptions options;
-  std::vector<synth::DriveFrame> frames;
-  tracking::SequenceAccess access() const {
-    tracking::SequenceAccess a;
-    a.count = int(frames.size());
-    a.read = [this](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
-      image = frames[size_t(i)].image;
-      depth = frames[size_t(i)].depth;
-      T = options.poses[size_t(i)];
-    };
-    return a;
-  }
-};
+using test::RenderedDrive;
+using test::renderDrive;
 
-RenderedDrive renderDrive(int frames, double speed, const std::string& faults = "") {
-  RenderedDrive d;
-  synth::PathOptions path;
-  path.frames = frames;
-  path.speed_mps = speed;
-  d.options.poses = synth::makeParametricPath(path);
-  d.options.formation.faults = synth::parseFaultSpec(faults);
-  const synth::SyntheticDrive drive(d.options);
-  for (int i = 0; i < frames; ++i) d.frames.push_back(drive.render(i));
-  return d;
+tracking::SequenceAccess access(const RenderedDrive& d) {
+  tracking::SequenceAccess a;
+  a.count = int(d.frames.size());
+  a.read = [&d](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+    image = d.frames[size_t(i)].image;
+    depth = d.frames[size_t(i)].depth;
+    T = d.options.poses[size_t(i)];
+  };
+  return a;
 }
 
 }  // namespace
@@ -264,7 +252,7 @@ class TrackingOnlyDrive : public ::testing::Test {
   static void TearDownTestSuite() { delete drive_; }
   static tracking::TrackingRun run(const config::VoParameters& p) {
     return tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(drive_->options.camera),
-                                     p, drive_->access());
+                                     p, access(*drive_));
   }
   static void expectTrackedWithSmallError(const tracking::TrackingRun& r) {
     for (const auto& f : r.frames) {
@@ -305,7 +293,7 @@ TEST(TrackingOnlyFaults, BlankFramesGetConstantVelocityPosesAndTrackingRecovers)
   // 10 m/s; frames 30-34 blank, 35-36 over-exposed (gain 4, clipped).
   const RenderedDrive drive = renderDrive(60, 10.0, "blank:30-34,overexpose:35-36");
   const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(drive.options.camera),
-                                           config::cnnSvoParameters(), drive.access());
+                                           config::cnnSvoParameters(), access(drive));
   ASSERT_EQ(r.frames.size(), 60u);
   for (int i = 0; i < 30; ++i)
     EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;

@@ -12,8 +12,7 @@
 #include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/image/feature_detection.hpp"
 #include "cnnsvo/mapping/depth_filter.hpp"
-#include "cnnsvo/synth/parametric_path.hpp"
-#include "cnnsvo/synth/synthetic_drive.hpp"
+#include "rendered_drive.hpp"
 
 using namespace cnnsvo;
 using geometry::SE3;
@@ -149,9 +148,7 @@ TEST(EpipolarMatcher, ZmssdIgnoresABrightnessOffsetAndTriangulationIsExact) {
 namespace {
 
 // A drive at 10 m/s with exact poses; the reference keyframe is frame `ref`.
-struct Scene {
-  synth::DriveOptions options;
-  std::vector<synth::DriveFrame> frames;
+struct Scene : test::RenderedDrive {
   std::shared_ptr<geometry::PinholeCamera> camera;
   std::shared_ptr<map::Frame> frame(int i) const {
     auto f = std::make_shared<map::Frame>(i, i, camera, frames[size_t(i)].image, 5);
@@ -161,12 +158,7 @@ struct Scene {
 };
 
 Scene renderScene(int count) {
-  Scene s;
-  synth::PathOptions path;
-  path.frames = count;
-  s.options.poses = synth::makeParametricPath(path);
-  const synth::SyntheticDrive drive(s.options);
-  for (int i = 0; i < count; ++i) s.frames.push_back(drive.render(i));
+  Scene s{test::renderDrive(count), nullptr};
   s.camera = std::make_shared<geometry::PinholeCamera>(s.options.camera);
   return s;
 }

@@ -96,8 +96,7 @@ TEST(BoundedQueue, ManyProducersAndConsumersDeliverEveryItemExactlyOnce) {
 #include "cnnsvo/eval/alignment.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/pipeline/system.hpp"
-#include "cnnsvo/synth/parametric_path.hpp"
-#include "cnnsvo/synth/synthetic_drive.hpp"
+#include "rendered_drive.hpp"
 
 namespace {
 
@@ -113,10 +112,7 @@ void expectRecoveries(const std::vector<tracking::FrameReport>& reports) {
   }
 }
 
-struct Drive {
-  synth::DriveOptions options;
-  std::vector<synth::DriveFrame> frames;
-};
+using Drive = test::RenderedDrive;
 
 // The curves drive at 10 m/s, full KITTI size, rendered once per length.
 const Drive& drive(int frames) {
@@ -125,13 +121,7 @@ const Drive& drive(int frames) {
   std::lock_guard<std::mutex> lock(mutex);
   auto it = drives.find(frames);
   if (it != drives.end()) return it->second;
-  Drive d;
-  synth::PathOptions path;
-  path.frames = frames;
-  d.options.poses = synth::makeParametricPath(path);
-  const synth::SyntheticDrive synthetic(d.options);
-  for (int i = 0; i < frames; ++i) d.frames.push_back(synthetic.render(i));
-  return drives.emplace(frames, std::move(d)).first->second;
+  return drives.emplace(frames, test::renderDrive(frames)).first->second;
 }
 
 
