@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <string>
 #include <nlohmann/json.hpp>
 
 #include "progress_bar.hpp"
@@ -211,19 +212,18 @@ int run(const Options& o) {
                total.p95_ms);
   if (o.json) {
     nlohmann::json frames_json = nlohmann::json::array();
-    for (const auto& f : last.frames)
-      frames_json.push_back({{"frame", f.report.frame_id},
-                             {"stage", tracking::stageName(f.report.stage)},
-                             {"result", tracking::resultName(f.report.result)},
-                             {"matches", f.report.reprojected_matches},
-                             {"translation_error_m", f.translation_error_m},
-                             {"rotation_error_deg", f.rotation_error_deg},
-                             {"ms", f.ms},
-                             {"pyramid_ms", f.report.times.pyramid_ms},
-                             {"sparse_alignment_ms", f.report.times.sparse_alignment_ms},
-                             {"reprojection_ms", f.report.times.reprojection_ms},
-                             {"optimization_ms", f.report.times.optimization_ms},
-                             {"keyframe_ms", f.report.times.keyframe_ms}});
+    for (const auto& f : last.frames) {
+      nlohmann::json frame{{"frame", f.report.frame_id},
+                           {"stage", tracking::stageName(f.report.stage)},
+                           {"result", tracking::resultName(f.report.result)},
+                           {"matches", f.report.reprojected_matches},
+                           {"translation_error_m", f.translation_error_m},
+                           {"rotation_error_deg", f.rotation_error_deg},
+                           {"ms", f.ms}};
+      for (const Component& c : kComponents)  // "<component>_ms"; "other" is ms minus the rest
+        if (std::string(c.name) != "other") frame[std::string(c.name) + "_ms"] = c.ms(f);
+      frames_json.push_back(std::move(frame));
+    }
     std::cout << nlohmann::json{{"frames", sequence.count},
                                 {"size", o.size},
                                 {"parameters", o.params},

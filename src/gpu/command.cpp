@@ -8,6 +8,11 @@ namespace cnnsvo::gpu {
 namespace {
 constexpr std::uint32_t kSetsPerPool = 128;
 constexpr std::uint32_t kMaxBindingsPerSet = 8;
+
+VkFormat viewFormat(TexelFormat t) {
+  return t == TexelFormat::Rgba32Float ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT;
+}
+VkDeviceSize texelBytes(TexelFormat t) { return t == TexelFormat::Rgba32Float ? 16 : 4; }
 }  // namespace
 
 CommandSequence::CommandSequence(const Context& context, std::uint32_t max_dispatches)
@@ -78,7 +83,7 @@ VkDescriptorSet CommandSequence::allocateSet(VkDescriptorSetLayout layout, std::
 }
 
 void CommandSequence::checkTexelBinding(const Binding& binding, const std::string& name) const {
-  const VkDeviceSize texel_bytes = binding.texel == TexelFormat::Rgba32Float ? 16 : 4;
+  const VkDeviceSize texel_bytes = texelBytes(binding.texel);
   if (binding.access != Access::Read)
     throw std::invalid_argument(name + ": a texel-buffer binding is read-only");
   if (binding.buffer.size % texel_bytes != 0 ||
@@ -90,11 +95,10 @@ void CommandSequence::checkTexelBinding(const Binding& binding, const std::strin
 }
 
 VkBufferView CommandSequence::createView(const Binding& binding) {
-  const bool rgba = binding.texel == TexelFormat::Rgba32Float;
   VkBufferViewCreateInfo vci{};
   vci.sType = VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO;
   vci.buffer = binding.buffer.buffer;
-  vci.format = rgba ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT;
+  vci.format = viewFormat(binding.texel);
   vci.offset = binding.buffer.offset;
   vci.range = binding.buffer.size;
   VkBufferView view = VK_NULL_HANDLE;
