@@ -89,6 +89,22 @@ TEST(Bicubic, GridSamplesEqualPointSamples) {
   EXPECT_THROW(interpolateCubicGrid(img, 2, 2, 17, 4, small), std::invalid_argument);
 }
 
+TEST(Bilinear, GridSamplesEqualPointSamples) {
+  cv::Mat img(30, 40, CV_8UC1);
+  cv::randu(img, 0, 256);
+  for (const auto& [x0, y0] : {std::pair{0.0, 0.0}, {3.37, 10.81}, {20.5, 7.999}, {33.01, 23.6}}) {
+    float grid[6 * 6];
+    interpolateGrid(img, x0, y0, 6, 6, grid);
+    for (int j = 0; j < 6; ++j)
+      for (int i = 0; i < 6; ++i)
+        EXPECT_NEAR(grid[j * 6 + i], interpolate(img, x0 + i, y0 + j), 1e-4)
+            << "(" << x0 + i << ", " << y0 + j << ")";
+  }
+  float row[5 * 2];
+  interpolateGrid(img, 2.25, 3.75, 5, 2, row);  // non-square: the index is j * w + i
+  EXPECT_NEAR(row[1 * 5 + 4], interpolate(img, 6.25, 4.75), 1e-4);
+}
+
 TEST(ShiTomasi, CornerScoresAndEdgesDoNot) {
   cv::Mat corner(40, 40, CV_8UC1, cv::Scalar(0));
   corner(cv::Rect(20, 20, 20, 20)).setTo(200);  // a bright quadrant: a corner at (20, 20)

@@ -46,13 +46,16 @@ std::vector<ReferencePatch> referencePatches(const map::Frame& ref, int level) {
     d_point_d_pose << Mat3::Identity(), -geometry::hat(p.xyz_ref);
     const Eigen::Matrix<double, 2, 6> d_px_d_pose =
         scale * ref.camera().projectJacobian(p.xyz_ref) * d_point_d_pose;
+    // The patch with a one-pixel border, sampled once: intensities and central differences.
+    constexpr int kBordered = kPatchSize + 2;
+    float g[kBordered * kBordered];
+    image::interpolateGrid(img, x0 - 1, y0 - 1, kBordered, kBordered, g);
     for (int j = 0; j < kPatchSize; ++j)
       for (int i = 0; i < kPatchSize; ++i) {
-        const double x = x0 + i, y = y0 + j;
-        const int k = j * kPatchSize + i;
-        p.intensity[k] = image::interpolate(img, x, y);
-        const double gx = 0.5 * (image::interpolate(img, x + 1, y) - image::interpolate(img, x - 1, y));
-        const double gy = 0.5 * (image::interpolate(img, x, y + 1) - image::interpolate(img, x, y - 1));
+        const int k = j * kPatchSize + i, c = (j + 1) * kBordered + (i + 1);
+        p.intensity[k] = g[c];
+        const double gx = 0.5 * (double(g[c + 1]) - double(g[c - 1]));
+        const double gy = 0.5 * (double(g[c + kBordered]) - double(g[c - kBordered]));
         p.jacobian[k] = (gx * d_px_d_pose.row(0) + gy * d_px_d_pose.row(1)).transpose();
       }
     patches.push_back(p);
@@ -73,15 +76,15 @@ double tukeyWeight(double r, double sigma) {
   return std::abs(u) >= 1.0 ? 0.0 : (1.0 - u * u) * (1.0 - u * u);
 }
 
-// Residuals I_cur(warp) - I_ref at the current estimate, accumulated into G^T W G and G^T W r
-// (W = 1, or Tukey weights of scale `sigma` when it is positive). `residuals`, if given,
-// receives the raw residuals.
-NormalEquations linearize(const std::vector<ReferencePatch>& patches, const map::Frame& cur,
-                          int level, const SE3& T_cur_ref, double sigma,
-                          std::vector<double>* residuals) {
+// Residuals I_cur(warp) - I_ref of every patch pixel at the estimate T_cur_ref, patch by patch
+// (kPatchArea each); NaN for the pixels of a patch that projects behind the camera or outside
+// the image.
+std::vector<float> residualsAt(const std::vector<ReferencePatch>& patches, const map::Frame& cur,
+                               int level, const SE3& T_cur_ref) {
   const cv::Mat& img = cur.image(level);
-  NormalEquations ne;
-  for (const ReferencePatch& p : patches) {
+  std::vector<float> residuals(patches.size() * kPatchArea, std::numeric_limits<float>::quiet_NaN());
+  for (size_t n = 0; n < patches.size(); ++n) {
+    const ReferencePatch& p = patches[n];
     const Vec3 xyz_cur = T_cur_ref * p.xyz_ref;
     if (xyz_cur.z() <= 0) continue;
     const Vec2 centre = image::levelFromBase(cur.camera().project(xyz_cur), level);
@@ -89,26 +92,43 @@ NormalEquations linearize(const std::vector<ReferencePatch>& patches, const map:
     if (!image::canInterpolate(img, x0, y0) ||
         !image::canInterpolate(img, x0 + kPatchSize - 1, y0 + kPatchSize - 1))
       continue;
-    for (int j = 0; j < kPatchSize; ++j)
-      for (int i = 0; i < kPatchSize; ++i) {
-        const int k = j * kPatchSize + i;
-        const double r = image::interpolate(img, x0 + i, y0 + j) - p.intensity[k];
-        const double w = sigma > 0 ? tukeyWeight(r, sigma) : 1.0;
-        ne.H.noalias() += w * p.jacobian[k] * p.jacobian[k].transpose();
-        ne.b.noalias() += w * p.jacobian[k] * r;
-        ne.chi2 += w * r * r;
-        ++ne.measurements;
-        if (residuals) residuals->push_back(r);
-      }
+    float* r = &residuals[n * kPatchArea];
+    image::interpolateGrid(img, x0, y0, kPatchSize, kPatchSize, r);
+    for (int k = 0; k < kPatchArea; ++k) r[k] -= p.intensity[k];
+  }
+  return residuals;
+}
+
+// The residuals accumulated into G^T W G and G^T W r (W = 1, or Tukey weights of scale `sigma`
+// when it is positive).
+NormalEquations accumulate(const std::vector<ReferencePatch>& patches,
+                           const std::vector<float>& residuals, double sigma) {
+  NormalEquations ne;
+  for (size_t n = 0; n < patches.size(); ++n) {
+    const float* rs = &residuals[n * kPatchArea];
+    if (std::isnan(rs[0])) continue;  // the whole patch is out
+    const ReferencePatch& p = patches[n];
+    for (int k = 0; k < kPatchArea; ++k) {
+      const double r = rs[k];
+      const double w = sigma > 0 ? tukeyWeight(r, sigma) : 1.0;
+      ne.H.noalias() += w * p.jacobian[k] * p.jacobian[k].transpose();
+      ne.b.noalias() += w * p.jacobian[k] * r;
+      ne.chi2 += w * r * r;
+      ++ne.measurements;
+    }
   }
   return ne;
 }
-// Robust scale of residuals: 1.4826 * median(|r|) (their median is ~0 at a good pose).
-double madScale(std::vector<double> r) {
-  if (r.empty()) return 0.0;
-  for (double& v : r) v = std::abs(v);
-  std::nth_element(r.begin(), r.begin() + long(r.size() / 2), r.end());
-  return 1.4826 * r[r.size() / 2];
+// Robust scale of residuals: 1.4826 * median(|r|) over the valid ones (their median is ~0 at a
+// good pose).
+double madScale(const std::vector<float>& residuals) {
+  std::vector<float> a;
+  a.reserve(residuals.size());
+  for (float v : residuals)
+    if (!std::isnan(v)) a.push_back(std::abs(v));
+  if (a.empty()) return 0.0;
+  std::nth_element(a.begin(), a.begin() + long(a.size() / 2), a.end());
+  return 1.4826 * double(a[a.size() / 2]);
 }
 }  // namespace
 
@@ -127,13 +147,11 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
     // The weights' scale is fixed per level from the residuals at its starting pose, so that
     // the weighted cost of successive iterations stays comparable for the rollback test.
     double sigma = 0.0;
-    if (options_.robust_weights) {
-      std::vector<double> residuals;
-      linearize(patches, cur, level, T, 0.0, &residuals);
-      sigma = std::max(madScale(residuals), 1.0);  // at least one grey level
-    }
     for (int iter = 0; iter < options_.max_iterations; ++iter) {
-      const NormalEquations ne = linearize(patches, cur, level, T, sigma, nullptr);
+      const std::vector<float> residuals = residualsAt(patches, cur, level, T);
+      if (iter == 0 && options_.robust_weights)
+        sigma = std::max(madScale(residuals), 1.0);  // at least one grey level
+      const NormalEquations ne = accumulate(patches, residuals, sigma);
       if (ne.measurements == 0) break;
       const double mean_chi2 = ne.chi2 / ne.measurements;
       if (mean_chi2 > previous) {  // the last step made it worse: undo it and stop

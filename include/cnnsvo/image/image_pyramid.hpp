@@ -48,6 +48,22 @@ inline float interpolate(const cv::Mat& image, double x, double y) {
   return (1 - ay) * ((1 - ax) * row0[0] + ax * row0[1]) + ay * ((1 - ax) * row1[0] + ax * row1[1]);
 }
 
+// Bilinear samples on the grid (x0 + i, y0 + j), 0 <= i < w, 0 <= j < h, into out[j * w + i]:
+// interpolate's values with its four weights computed once for the grid (every sample of a
+// patch at integer offsets has the same fractional position). The caller keeps the grid inside
+// [0, w - 1) x [0, h - 1) as for interpolate.
+inline void interpolateGrid(const cv::Mat& image, double x0, double y0, int w, int h, float* out) {
+  const int ix = int(x0), iy = int(y0);
+  const float ax = float(x0 - ix), ay = float(y0 - iy);
+  const float w00 = (1 - ay) * (1 - ax), w01 = (1 - ay) * ax, w10 = ay * (1 - ax), w11 = ay * ax;
+  for (int j = 0; j < h; ++j) {
+    const uchar* row0 = image.ptr<uchar>(iy + j) + ix;
+    const uchar* row1 = image.ptr<uchar>(iy + j + 1) + ix;
+    for (int i = 0; i < w; ++i)
+      out[j * w + i] = w00 * row0[i] + w01 * row0[i + 1] + w10 * row1[i] + w11 * row1[i + 1];
+  }
+}
+
 // Bicubic intensity (Keys' cubic convolution, a = -0.5) at (x, y). Unlike bilinear sampling it
 // does not blur between pixel centres, so sub-pixel alignment is not biased towards them. The
 // caller keeps (x, y) inside [1, w - 2) x [1, h - 2): canInterpolate(image, x, y, 1).
