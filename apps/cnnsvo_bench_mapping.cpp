@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
     if (runs < 1 || points < 10) throw std::invalid_argument("--runs >= 1 and --points >= 10");
     // Analytic and automatic Jacobians on the same scenes, interleaved so that the machine's
     // load falls on both alike; their ratio is the figure to compare.
-    std::vector<double> ba_ms, autodiff_ms, ratio;
+    std::vector<double> ba_ms, autodiff_ms, ratio, preprocessor_ms, jacobian_ms, residual_ms, linear_ms;
     mapping::BundleAdjustmentResult last;
     for (int r = 0; r < runs; ++r) {
       mapping::BundleAdjustmentOptions automatic;
@@ -131,6 +131,10 @@ int main(int argc, char** argv) {
       const std::vector<std::shared_ptr<map::Frame>> twin_core(twin->keyframes.begin() + 2, twin->keyframes.end());
       last = mapping::localBundleAdjustment(core, scene->map, {});
       ba_ms.push_back(last.solve_ms);
+      preprocessor_ms.push_back(last.preprocessor_ms);
+      jacobian_ms.push_back(last.jacobian_ms);
+      residual_ms.push_back(last.residual_ms);
+      linear_ms.push_back(last.linear_solver_ms);
       autodiff_ms.push_back(mapping::localBundleAdjustment(twin_core, twin->map, automatic).solve_ms);
       ratio.push_back(ba_ms.back() / autodiff_ms.back());
     }
@@ -150,6 +154,10 @@ int main(int argc, char** argv) {
                  last.optimized_keyframes, last.fixed_keyframes, last.points, last.fixed_points, last.residuals);
     std::fprintf(out, "  median %.1f ms per call over %d runs (rms %.2f -> %.4f px in the last)\n",
                  median(ba_ms), runs, last.initial_rms_px, last.final_rms_px);
+    std::fprintf(out, "  Ceres medians: preprocessor %.1f ms, Jacobians %.1f ms, residuals %.1f ms, "
+                 "linear solver %.1f ms (%d iterations in the last)\n",
+                 median(preprocessor_ms), median(jacobian_ms), median(residual_ms), median(linear_ms),
+                 last.iterations);
     std::fprintf(out, "  with automatic differentiation: median %.1f ms; analytic / automatic median %.3f\n",
                  median(autodiff_ms), median(ratio));
     std::fprintf(out, "seed updates (1241x376, one keyframe, 5 frames at 1 m): CNN prior %.1f per ms "
@@ -161,6 +169,11 @@ int main(int argc, char** argv) {
                                   {"ba_autodiff_median_ms", median(autodiff_ms)},
                                   {"ba_analytic_over_autodiff", median(ratio)},
                                   {"ba_runs", runs},
+                                  {"ba_breakdown_median_ms",
+                                   {{"preprocessor", median(preprocessor_ms)},
+                                    {"jacobians", median(jacobian_ms)},
+                                    {"residuals", median(residual_ms)},
+                                    {"linear_solver", median(linear_ms)}}},
                                   {"ba_points", last.points},
                                   {"ba_residuals", last.residuals},
                                   {"ba_core_keyframes", last.optimized_keyframes},

@@ -137,6 +137,10 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   result.iterations = int(summary.iterations.size());
+  result.preprocessor_ms = 1e3 * summary.preprocessor_time_in_seconds;
+  result.jacobian_ms = 1e3 * summary.jacobian_evaluation_time_in_seconds;
+  result.residual_ms = 1e3 * summary.residual_evaluation_time_in_seconds;
+  result.linear_solver_ms = 1e3 * summary.linear_solver_time_in_seconds;
 
   const std::vector<double> sq = squaredErrors();
   result.final_rms_px = rms(sq);

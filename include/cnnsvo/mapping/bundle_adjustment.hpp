@@ -28,6 +28,9 @@ struct BundleAdjustmentResult {
   int residuals = 0, outliers_removed = 0, iterations = 0;
   double initial_rms_px = 0, final_rms_px = 0;  // over all residuals, before/after
   double solve_ms = 0;
+  // Where Ceres spent its time (Solver::Summary): building the problem's program, Jacobian
+  // and residual evaluations, and the Schur-complement solves.
+  double preprocessor_ms = 0, jacobian_ms = 0, residual_ms = 0, linear_solver_ms = 0;
 };
 
 // Refines `core` keyframes and every point they observe; other keyframes observing those
