@@ -56,3 +56,5 @@ if(CNNSVO_TSAN)
 endif()
 cnnsvo_test(test_tf SOURCES test_tf.cpp DEPS cnnsvo_tf)
 add_dependencies(test_tf cnnsvo-convert)
+# Real KITTI frames with stereo depth by OpenCV's semi-global matcher (calib3d).
+cnnsvo_test(test_real_images SOURCES test_real_images.cpp DEPS cnnsvo_mapping cnnsvo_depth cnnsvo_io opencv_calib3d)
