@@ -17,6 +17,7 @@
 #include "cnnsvo/depth/vulkan_network.hpp"
 #include "cnnsvo/error.hpp"
 #include "size_option.hpp"
+#include "cnnsvo/statistics.hpp"
 
 using namespace cnnsvo;
 
@@ -29,12 +30,6 @@ std::string cpuName() {
   for (std::string line; std::getline(in, line);)
     if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
   return "unknown CPU";
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 // What a keyframe hands the network: a KITTI-sized 8-bit BGR camera image, deterministic and

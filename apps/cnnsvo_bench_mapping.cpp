@@ -14,6 +14,7 @@
 #include "cnnsvo/mapping/depth_filter.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
+#include "cnnsvo/statistics.hpp"
 
 using namespace cnnsvo;
 using geometry::SE3;
@@ -22,12 +23,6 @@ using geometry::Vec2;
 using geometry::Vec3;
 
 namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 // 7 keyframes 0.5 m apart, `n_points` points 5-30 m ahead observed exactly; the last 5
 // keyframes and all points perturbed (3 cm / 0.3 deg, 5 cm).

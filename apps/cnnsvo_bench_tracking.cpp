@@ -18,6 +18,7 @@
 #include "cnnsvo/eval/alignment.hpp"
 #include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/tracking/tracking_only.hpp"
+#include "cnnsvo/statistics.hpp"
 
 using namespace cnnsvo;
 
@@ -32,20 +33,6 @@ struct Options {
   std::string prior = "cnn";
 };
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-// The 95th percentile (nearest rank).
-double percentile95(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto rank = static_cast<size_t>(std::ceil(0.95 * double(v.size())));
-  return v[std::clamp<size_t>(rank, 1, v.size()) - 1];
-}
 
 // One component of the per-frame time: its name and how to read it from a tracked frame.
 struct Component {
@@ -77,7 +64,7 @@ TimeFigures timeFigures(const std::vector<tracking::TrackingRun>& runs,
     std::vector<double> v;
     for (const auto& f : run.frames) v.push_back(ms(f));
     medians.push_back(median(v));
-    p95s.push_back(percentile95(v));
+    p95s.push_back(percentile(v, 95));
   }
   return {median(medians), median(p95s)};
 }

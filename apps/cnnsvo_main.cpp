@@ -120,11 +120,11 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
 
   const pipeline::SystemStats& stats = record.stats;
   std::cout << record.reports.size() << " frames, " << record.keyframes.size() << " keyframes, "
-            << record.points_world.size() << " map points; tracking median " << apps::median(track_ms)
+            << record.points_world.size() << " map points; tracking median " << cnnsvo::median(track_ms)
             << " ms/frame, depth prior "
             << (stats.inference_ms.empty() ? std::string("never asked")
-                                           : "median " + std::to_string(apps::median(stats.inference_ms)) + " ms/keyframe")
-            << (stats.mapper.ba_runs ? ", local BA median " + std::to_string(apps::median(stats.mapper.ba_ms)) + " ms" : "")
+                                           : "median " + std::to_string(cnnsvo::median(stats.inference_ms)) + " ms/keyframe")
+            << (stats.mapper.ba_runs ? ", local BA median " + std::to_string(cnnsvo::median(stats.mapper.ba_ms)) + " ms" : "")
             << '\n';
   if (!o.synchronous)
     std::cout << "asynchronous depth: " << stats.late_depth_maps << " depth maps arrived after later frames ("
@@ -144,13 +144,13 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
       {"initialisation", o.init},
       {"depth_prior", depth::backendName(spec.backend)},
       {"timings_ms",
-       {{"tracking_per_frame_median", apps::median(track_ms)},
+       {{"tracking_per_frame_median", cnnsvo::median(track_ms)},
         {"tracking_per_frame_mean", apps::mean(track_ms)},
-        {"depth_prior_per_keyframe_median", apps::median(stats.inference_ms)},
+        {"depth_prior_per_keyframe_median", cnnsvo::median(stats.inference_ms)},
         {"depth_prior_calls", stats.inference_ms.size()},
-        {"seeding_per_keyframe_median", apps::median(stats.mapper.seeding_ms)},
-        {"seed_update_per_frame_median", apps::median(stats.mapper.update_ms)},
-        {"local_ba_median", apps::median(stats.mapper.ba_ms)},
+        {"seeding_per_keyframe_median", cnnsvo::median(stats.mapper.seeding_ms)},
+        {"seed_update_per_frame_median", cnnsvo::median(stats.mapper.update_ms)},
+        {"local_ba_median", cnnsvo::median(stats.mapper.ba_ms)},
         {"local_ba_runs", stats.mapper.ba_runs}}},
       {"depth",
        {{"maps_applied", stats.depth_maps},

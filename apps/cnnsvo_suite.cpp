@@ -232,11 +232,11 @@ RunResult judge(apps::RunRecord record, const io::Trajectory* gt) {
   else if (r.losses > 0.2 * r.frames) r.why = "lost on " + std::to_string(r.losses) + " frames";
   r.failed = !r.why.empty();
   const auto& st = record.stats;
-  r.track_ms = apps::median(record.track_ms);
-  r.inference_ms = apps::median(st.inference_ms);
-  r.seeding_ms = apps::median(st.mapper.seeding_ms);
-  r.update_ms = apps::median(st.mapper.update_ms);
-  r.ba_ms = apps::median(st.mapper.ba_ms);
+  r.track_ms = cnnsvo::median(record.track_ms);
+  r.inference_ms = cnnsvo::median(st.inference_ms);
+  r.seeding_ms = cnnsvo::median(st.mapper.seeding_ms);
+  r.update_ms = cnnsvo::median(st.mapper.update_ms);
+  r.ba_ms = cnnsvo::median(st.mapper.ba_ms);
   r.wall_s = record.wall_s;
   r.record = std::move(record);
   return r;
@@ -259,7 +259,7 @@ std::string cell(const std::vector<const RunResult*>& runs, bool scale) {
   }
   if (runs.empty()) return "-";
   if (2 * failed > int(runs.size()) || values.empty()) return "X";
-  std::string text = fixed(apps::median(values), 3);
+  std::string text = fixed(cnnsvo::median(values), 3);
   if (failed) text += " (" + std::to_string(failed) + "X)";
   return text;
 }
@@ -413,7 +413,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     // A run without samples (no non-keyframe frame, no BA) has 0 there: left out, "-" if none.
     auto cellOf = [](std::vector<double> v, int digits) {
       v.erase(std::remove(v.begin(), v.end(), 0.0), v.end());
-      return v.empty() ? std::string("-") : fixed(apps::median(v), digits);
+      return v.empty() ? std::string("-") : fixed(cnnsvo::median(v), digits);
     };
     md << "| " << p << " | " << cellOf(t, 1) << " | " << cellOf(inf, 1) << " | " << cellOf(seed, 1) << " | "
        << cellOf(upd, 2) << " | " << cellOf(ba, 1) << " | " << cellOf(wall, 1) << " |\n";

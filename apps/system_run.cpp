@@ -83,12 +83,6 @@ std::optional<eval::Evaluation> evaluateKeyframes(const RunRecord& record, const
   return eval::evaluate(record.keyframeTrajectory(), *ground_truth, options);
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 double mean(const std::vector<double>& v) {
   double sum = 0;
   for (const double x : v) sum += x;

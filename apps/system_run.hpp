@@ -11,6 +11,7 @@
 #include "cnnsvo/io/dataset.hpp"
 #include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/pipeline/system.hpp"
+#include "cnnsvo/statistics.hpp"
 
 namespace cnnsvo::apps {
 
@@ -39,7 +40,6 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
 // truth or with fewer than 3 keyframes.
 std::optional<eval::Evaluation> evaluateKeyframes(const RunRecord& record, const io::Trajectory* ground_truth);
 
-double median(std::vector<double> values);  // 0 for none
 double mean(const std::vector<double>& values);
 
 }  // namespace cnnsvo::apps

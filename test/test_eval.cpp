@@ -9,6 +9,7 @@
 
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/report.hpp"
+#include "cnnsvo/statistics.hpp"
 
 using namespace cnnsvo;
 using geometry::SE3;
@@ -343,4 +344,18 @@ TEST(ReferenceData, CnnSvoKeyframesOnKitti00) {  // case F: TUM keyframes vs KIT
   EXPECT_EQ(e.segments->count, 750u);
   expectRel(e.segments->translation_percent, 2.4607237964858433, "t_err");
   expectRel(e.segments->rotation_deg_per_100m, 0.9091633339386171, "r_err");
+}
+
+TEST(Statistics, MedianAndNearestRankPercentile) {
+  EXPECT_EQ(median({}), 0.0);
+  EXPECT_EQ(median({7.0}), 7.0);
+  EXPECT_EQ(median({3.0, 1.0, 2.0}), 2.0);
+  EXPECT_EQ(median({4.0, 1.0, 3.0, 2.0}), 2.5);  // the mean of the two middle values
+  EXPECT_EQ(median({5.0, 5.0, 1.0, 9.0}), 5.0);
+  std::vector<double> v;
+  for (int i = 20; i >= 1; --i) v.push_back(i);
+  EXPECT_EQ(percentile(v, 95), 19.0);  // rank ceil(0.95 * 20) = 19
+  EXPECT_EQ(percentile(v, 100), 20.0);
+  EXPECT_EQ(percentile(v, 1), 1.0);
+  EXPECT_EQ(percentile({}, 50), 0.0);
 }

@@ -13,6 +13,7 @@
 #include "cnnsvo/image/feature_detection.hpp"
 #include "cnnsvo/mapping/depth_filter.hpp"
 #include "rendered_drive.hpp"
+#include "cnnsvo/statistics.hpp"
 
 using namespace cnnsvo;
 using geometry::SE3;
@@ -34,11 +35,6 @@ mapping::Seed seedWith(double a, double b, double mu, double sigma2, double z_ra
 
 void expectRel(double got, double want, double tol, const char* what) {
   EXPECT_NEAR(got, want, tol * std::abs(want)) << what;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include "cnnsvo/mapping/epipolar_matcher.hpp"
 #include "cnnsvo/mapping/seed.hpp"
 #include "cnnsvo/tracking/sparse_image_alignment.hpp"
+#include "cnnsvo/statistics.hpp"
 
 using namespace cnnsvo;
 using geometry::SE3;
@@ -31,12 +32,6 @@ namespace {
 
 const std::string kDataDir = CNNSVO_DATA_DIR;
 constexpr double kStereoBaselineM = 0.5372;  // KITTI 04-12: -P1(0,3) / P1(0,0) = 379.81 / 707.09
-
-double median(std::vector<double> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
 
 struct KittiFrames {
   std::shared_ptr<geometry::PinholeCamera> camera;

@@ -23,6 +23,7 @@
 #include "cnnsvo/synth/builtin_drive.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/sequence_writer.hpp"
+#include "cnnsvo/statistics.hpp"
 
 namespace fs = std::filesystem;
 using namespace cnnsvo;
@@ -54,11 +55,6 @@ double bilinear(const cv::Mat& m, double u, double v) {
   const double fx = u - x, fy = v - y;
   return (1 - fy) * ((1 - fx) * m.at<T>(y, x) + fx * m.at<T>(y, x + 1)) +
          fy * ((1 - fx) * m.at<T>(y + 1, x) + fx * m.at<T>(y + 1, x + 1));
-}
-
-double median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
 }
 
 class TempDir {

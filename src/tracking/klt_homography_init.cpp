@@ -5,6 +5,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "cnnsvo/tracking/detector_options.hpp"
+#include "cnnsvo/statistics.hpp"
 
 namespace cnnsvo::tracking {
 
@@ -15,12 +16,6 @@ using geometry::Vec3;
 
 namespace {
 constexpr int kMinFirstFrameFeatures = 100;  // SVO: at least 100 features, else retry
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
 
 // Depths along both bearings of the point seen as f_ref and f_cur (least squares of
 // d_ref * R f_ref + t = d_cur * f_cur); nullopt for near-parallel rays.
