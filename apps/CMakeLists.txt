@@ -30,6 +30,10 @@ add_executable(cnnsvo-bench-mapping cnnsvo_bench_mapping.cpp)
 target_link_libraries(cnnsvo-bench-mapping PRIVATE cnnsvo_mapping cnnsvo_depth cnnsvo_synth CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 
+add_executable(cnnsvo-convergence cnnsvo_convergence.cpp)
+target_link_libraries(cnnsvo-convergence PRIVATE cnnsvo_mapping cnnsvo_depth cnnsvo_eval cnnsvo_synth cnnsvo_io
+                      CLI11::CLI11 nlohmann_json::nlohmann_json)
+
 add_executable(cnnsvo-convert cnnsvo_convert.cpp)
 target_link_libraries(cnnsvo-convert PRIVATE cnnsvo_tf CLI11::CLI11)
 

@@ -16,6 +16,7 @@
 #include "cnnsvo/synth/synthetic_drive.hpp"
 #include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/eval/alignment.hpp"
+#include "cnnsvo/io/dataset.hpp"
 #include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/tracking/tracking_only.hpp"
 #include "cnnsvo/statistics.hpp"
@@ -26,7 +27,7 @@ namespace {
 
 struct Options {
   int frames = 100, runs = 1, first = 0;
-  std::string size = "1241x376", path = "curves", trajectory, params = "cnnsvo", config, faults;
+  std::string dataset, size = "1241x376", path = "curves", trajectory, params = "cnnsvo", config, faults;
   std::uint32_t seed = 1;
   double speed = 10.0;
   bool json = false, mapping = false;
@@ -87,6 +88,56 @@ synth::DriveOptions driveOptions(const Options& o) {
   return d;
 }
 
+// The frames of the run, all in memory: images, ground-truth depth and poses, and the
+// dataset's own depth prior where it has one.
+struct Frames {
+  std::string source;
+  geometry::PinholeCamera camera = synth::kittiLikeCamera(16, 16);
+  std::vector<cv::Mat> images, depth_gt, prior_depth;
+  geometry::SE3Vector poses;
+};
+
+Frames renderFrames(const Options& o) {
+  const synth::SyntheticDrive drive(driveOptions(o));
+  Frames f;
+  f.source = o.size;
+  f.camera = drive.options().camera;
+  apps::ProgressBar bar("rendering", drive.size());
+  for (size_t i = 0; i < drive.size(); ++i) {
+    synth::DriveFrame d = drive.render(int(i));
+    f.images.push_back(d.image);
+    f.depth_gt.push_back(d.depth);
+    f.prior_depth.emplace_back();
+    f.poses.push_back(drive.options().poses[i]);
+    bar.update(i + 1);
+  }
+  return f;
+}
+
+// DATASET: every frame needs its ground-truth pose and depth (tracking-only builds keyframe
+// points from it): a drive written by cnnsvo-synth, or any folder with depth_gt/.
+Frames readFrames(const Options& o) {
+  const auto dataset = io::openDataset(o.dataset);
+  Frames f;
+  f.source = dataset->name();
+  f.camera = dataset->camera();
+  const size_t count = std::min(dataset->size(), size_t(std::max(o.frames, 0)));
+  apps::ProgressBar bar("reading", count);
+  for (size_t i = 0; i < count; ++i) {
+    io::DatasetFrame d = dataset->frame(i);
+    const std::string where = o.dataset + " frame " + std::to_string(d.file_number);
+    if (d.depth_gt.empty())
+      throw InputError(where, "depth_gt", "a ground-truth depth map (a drive written by cnnsvo-synth)");
+    if (!d.T_world_cam_gt) throw InputError(where, "ground-truth pose", "a pose for every frame");
+    f.images.push_back(d.image);
+    f.depth_gt.push_back(d.depth_gt);
+    f.prior_depth.push_back(d.depth);
+    f.poses.push_back(*d.T_world_cam_gt);
+    bar.update(i + 1);
+  }
+  return f;
+}
+
 int run(const Options& o) {
   config::VoParameters params = config::namedParameters(o.params);
   if (!o.config.empty()) {
@@ -95,36 +146,32 @@ int run(const Options& o) {
     for (const auto& w : warnings) std::cerr << "cnnsvo-bench-tracking: warning: " << w << "\n";
   }
   if (o.runs < 1) throw InputError("--runs", std::to_string(o.runs), "at least 1");
-  const synth::SyntheticDrive drive(driveOptions(o));
-  const auto camera = std::make_shared<geometry::PinholeCamera>(drive.options().camera);
-
-  // Rendering is not what is measured: every frame is rendered once, before the runs.
-  std::vector<synth::DriveFrame> frames(drive.size());
-  apps::ProgressBar render_bar("rendering", frames.size());
-  for (size_t i = 0; i < frames.size(); ++i) {
-    frames[i] = drive.render(int(i));
-    render_bar.update(i + 1);
-  }
-  // With --mapping the depth prior is the simulated network's (ground truth degraded as a CNN
-  // errs, about 10 % abs rel); tracking-only uses the exact depth.
-  std::vector<cv::Mat> prior_depth(frames.size());
+  // Every frame is loaded (rendered) once, before the runs: that is not what is measured.
+  const Frames frames = o.dataset.empty() ? renderFrames(o) : readFrames(o);
+  const auto camera = std::make_shared<geometry::PinholeCamera>(frames.camera);
+  // With --mapping the depth prior is the dataset's depth/ (a network's prediction) or the
+  // simulated network (ground truth degraded as a CNN errs, about 10 % abs rel); tracking-only
+  // uses the exact depth.
+  std::vector<cv::Mat> prior_depth(frames.images.size());
   const mapping::PriorKind prior = mapping::parsePriorKind(o.prior);
   if (o.mapping) {
     const depth::SimulatedDepthPredictor simulated;
-    for (size_t i = 0; i < frames.size(); ++i) prior_depth[i] = simulated.degrade(frames[i].depth, int(i));
+    for (size_t i = 0; i < frames.images.size(); ++i)
+      prior_depth[i] = frames.prior_depth[i].empty() ? simulated.degrade(frames.depth_gt[i], int(i))
+                                                     : frames.prior_depth[i];
   }
   tracking::SequenceAccess sequence;
-  sequence.count = int(frames.size());
+  sequence.count = int(frames.images.size());
   sequence.read = [&](int i, cv::Mat& image, cv::Mat& depth, geometry::SE3& T) {
-    image = frames[size_t(i)].image;
-    depth = o.mapping ? prior_depth[size_t(i)] : frames[size_t(i)].depth;
-    T = drive.options().poses[size_t(i)];
+    image = frames.images[size_t(i)];
+    depth = o.mapping ? prior_depth[size_t(i)] : frames.depth_gt[size_t(i)];
+    T = frames.poses[size_t(i)];
   };
 
   std::vector<tracking::TrackingRun> runs;
   tracking::TrackingRun last;
   for (int r = 0; r < o.runs; ++r) {
-    apps::ProgressBar bar("tracking run " + std::to_string(r + 1), frames.size());
+    apps::ProgressBar bar("tracking run " + std::to_string(r + 1), frames.images.size());
     size_t done = 0;
     const auto tick = [&](const tracking::TrackedFrame&) { bar.update(++done); };
     if (o.mapping) {
@@ -149,7 +196,7 @@ int run(const Options& o) {
   const double final_error = last.frames.empty() ? 0 : last.frames.back().translation_error_m;
   FILE* out = o.json ? stderr : stdout;
   std::fprintf(out, "cnnsvo-bench-tracking: %d frames %s, parameters %s%s%s, %s\n", sequence.count,
-               o.size.c_str(), o.params.c_str(), o.config.empty() ? "" : " + ", o.config.c_str(),
+               frames.source.c_str(), o.params.c_str(), o.config.empty() ? "" : " + ", o.config.c_str(),
                o.mapping ? ("depth filter with the " + o.prior + " prior (simulated network)").c_str()
                          : "tracking only (exact depth)");
   std::fprintf(out, "%-6s %-13s %-9s %7s %7s %9s %9s %8s\n", "frame", "stage", "result", "sparse",
@@ -212,7 +259,8 @@ int run(const Options& o) {
       frames_json.push_back(std::move(frame));
     }
     std::cout << nlohmann::json{{"frames", sequence.count},
-                                {"size", o.size},
+                                {"source", frames.source},
+                                {"size", std::to_string(frames.camera.width()) + "x" + std::to_string(frames.camera.height())},
                                 {"parameters", o.params},
                                 {"keyframes", last.keyframes},
                                 {"failures", last.failures},
@@ -240,7 +288,10 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"Time and judge the tracking front end alone on a synthetic drive"};
   Options o;
-  app.add_option("--frames", o.frames, "frames of the drive")->capture_default_str();
+  app.add_option("DATASET", o.dataset,
+                 "folder with ground-truth poses and depth_gt/ (cnnsvo-synth); default: a drive "
+                 "rendered in memory");
+  app.add_option("--frames", o.frames, "frames of the drive (of DATASET: the first N)")->capture_default_str();
   app.add_option("--size", o.size, "image WIDTHxHEIGHT (KITTI-like camera, fx 718.856)")
       ->capture_default_str();
   app.add_option("--path", o.path, "parametric path: straight, curves or stop-and-go")

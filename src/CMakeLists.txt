@@ -33,7 +33,7 @@ cnnsvo_module(io
 
 cnnsvo_module(eval
   SOURCES eval/association.cpp eval/alignment.cpp eval/metrics.cpp eval/kitti_segments.cpp
-          eval/report.cpp eval/trajectory_plot.cpp
+          eval/report.cpp eval/trajectory_plot.cpp eval/convergence_plot.cpp
   DEPS cnnsvo_geometry cnnsvo_io nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
 cnnsvo_module(synth
@@ -44,7 +44,7 @@ cnnsvo_module(synth
 
 cnnsvo_module(mapping
   SOURCES mapping/seed.cpp mapping/epipolar_matcher.cpp mapping/depth_filter.cpp mapping/mapper.cpp mapping/vo_run.cpp
-          mapping/bundle_adjustment.cpp mapping/reprojection_cost.cpp
+          mapping/bundle_adjustment.cpp mapping/reprojection_cost.cpp mapping/convergence_experiment.cpp
   DEPS cnnsvo_tracking Ceres::ceres)
 
 cnnsvo_module(pipeline

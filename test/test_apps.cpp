@@ -275,6 +275,99 @@ TEST_F(Apps, TrackingBenchmarkJsonHasTheMedianThe95thPercentileAndTheBreakdown) 
   EXPECT_NE(r.err.find("p95 ms"), std::string::npos) << "the table goes to stderr";
 }
 
+// cnnsvo-convergence's JSON as the issue names it, consistent with itself, and its PNG.
+void expectConvergenceJson(const json& j, int updates) {
+  for (const char* prior : {"cnn", "svo"}) {
+    SCOPED_TRACE(prior);
+    const json& p = j.at(prior);
+    const int seeds = p.at("seeds").get<int>(), converged = p.at("converged").get<int>();
+    EXPECT_GT(seeds, 0);
+    EXPECT_LE(converged, seeds);
+    int sum = 0;
+    for (const auto& n : p.at("updates_histogram")) sum += n.get<int>();
+    EXPECT_EQ(sum, converged);
+    EXPECT_EQ(p.at("updates_histogram").size(), size_t(updates));
+    const double wrong = p.at("wrong_fraction").get<double>();
+    EXPECT_GE(wrong, 0.0);
+    EXPECT_LE(wrong, 1.0);
+    EXPECT_GE(p.at("median_updates").get<double>(), converged > 0 ? 1.0 : 0.0);
+    ASSERT_EQ(p.at("error_curve").size(), size_t(updates + 1));
+    ASSERT_EQ(p.at("sigma_curve").size(), size_t(updates + 1));
+    EXPECT_EQ(p.at("curve").at(0).at("seeds").get<int>(), seeds);
+  }
+  // The CNN prior starts at 1/6 relative deviation (sigma = 1/(6 d) on mu = 1/d).
+  EXPECT_NEAR(j.at("cnn").at("sigma_curve").at(0).get<double>(), 1.0 / 6.0, 1e-9);
+}
+
+TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
+  const fs::path png = dir_ / "convergence.png";
+  const auto r = runCommand((kBin / "cnnsvo-convergence").string() +
+                                " --frames 14 --size 480x144 --every 6 --updates 4 --json --plot " + png.string(),
+                            dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);  // stdout is exactly one JSON object
+  EXPECT_EQ(j.at("reference_keyframes").get<int>(), 2);  // frames 0 and 6 (12 + 4 > 13)
+  EXPECT_EQ(j.at("convergence_threshold").get<double>(), 50.0);
+  expectConvergenceJson(j, 4);
+  EXPECT_NE(r.err.find("median upd"), std::string::npos) << "the table goes to stderr";
+  const cv::Mat plot = cv::imread(png.string());
+  ASSERT_FALSE(plot.empty());
+  EXPECT_GT(plot.cols, 800);
+
+  // A drive written by cnnsvo-synth: poses and depth_gt/ from the folder.
+  const fs::path seq = dir_ / "drive";
+  const auto synth = runCommand((kBin / "cnnsvo-synth").string() + " --out " + seq.string() +
+                                    " --frames 8 --size 480x144",
+                                dir_);
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const auto d = runCommand((kBin / "cnnsvo-convergence").string() + " " + seq.string() +
+                                " --every 4 --updates 3 --params svo --json",
+                            dir_);
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  const json dj = json::parse(d.out);
+  EXPECT_EQ(dj.at("reference_keyframes").get<int>(), 2);  // frames 0 and 4
+  EXPECT_EQ(dj.at("convergence_threshold").get<double>(), 200.0);
+  expectConvergenceJson(dj, 3);
+
+  // Without ground-truth depth the experiment cannot judge seeds: a one-line error naming it.
+  fs::remove_all(seq / "depth_gt");
+  const auto no_gt = runCommand((kBin / "cnnsvo-convergence").string() + " " + seq.string(), dir_);
+  EXPECT_NE(no_gt.exit_code, 0);
+  EXPECT_NE(no_gt.err.find("depth_gt"), std::string::npos) << no_gt.err;
+  EXPECT_EQ(countLines(no_gt.err), 1) << no_gt.err;
+  const auto missing = runCommand((kBin / "cnnsvo-convergence").string() + " " + (dir_ / "missing").string(), dir_);
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE(missing.err.find("missing"), std::string::npos) << missing.err;
+}
+
+TEST_F(Apps, TrackingBenchmarkRunsOnADatasetFolderAsOnTheSameDriveInMemory) {
+  // The same drive twice: written by cnnsvo-synth and read back as DATASET, and rendered in
+  // memory. Tracking on both gives the same figures up to the files' rounding of the poses.
+  const fs::path seq = dir_ / "drive";
+  const auto synth = runCommand((kBin / "cnnsvo-synth").string() + " --out " + seq.string() +
+                                    " --frames 10 --size 640x192",
+                                dir_);
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const auto from_folder = runCommand((kBin / "cnnsvo-bench-tracking").string() + " " + seq.string() + " --json", dir_);
+  ASSERT_EQ(from_folder.exit_code, 0) << from_folder.err;
+  const auto in_memory = runCommand((kBin / "cnnsvo-bench-tracking").string() + " --frames 10 --size 640x192 --json", dir_);
+  ASSERT_EQ(in_memory.exit_code, 0) << in_memory.err;
+  const json a = json::parse(from_folder.out), b = json::parse(in_memory.out);
+  EXPECT_NE(a.at("source").get<std::string>().find("drive"), std::string::npos);
+  EXPECT_EQ(a.at("size"), "640x192");
+  EXPECT_EQ(a.at("per_frame").size(), 10u);
+  EXPECT_EQ(a.at("keyframes"), b.at("keyframes"));
+  EXPECT_EQ(a.at("failures"), b.at("failures"));
+  EXPECT_NEAR(a.at("path_length_m").get<double>(), b.at("path_length_m").get<double>(), 1e-6);
+  EXPECT_NEAR(a.at("median_translation_error_m").get<double>(), b.at("median_translation_error_m").get<double>(),
+              0.005);
+
+  fs::remove_all(seq / "depth_gt");
+  const auto no_gt = runCommand((kBin / "cnnsvo-bench-tracking").string() + " " + seq.string(), dir_);
+  EXPECT_NE(no_gt.exit_code, 0);
+  EXPECT_NE(no_gt.err.find("depth_gt"), std::string::npos) << no_gt.err;
+}
+
 TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(r.exit_code, 0);

@@ -8,9 +8,11 @@
 #include <set>
 
 #include "cnnsvo/depth/simulated_depth.hpp"
+#include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/alignment.hpp"
 #include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/image/feature_detection.hpp"
+#include "cnnsvo/mapping/convergence_experiment.hpp"
 #include "cnnsvo/mapping/depth_filter.hpp"
 #include "rendered_drive.hpp"
 #include "cnnsvo/statistics.hpp"
@@ -320,6 +322,74 @@ TEST_F(RenderedSeeds, CnnSeedsConvergeInFewUpdatesToTheTrueDepthAndSvoSeedsTakeL
   EXPECT_GT(double(strict_within) / strict.converged_smooth,
             double(within) / cnn.converged_smooth + 0.2);
   EXPECT_LT(median(strict.converged_rel_error), 0.5 * median(cnn.converged_rel_error));
+}
+
+// ---------------------------------------------------------------- convergence experiment
+
+namespace {
+mapping::ConvergenceFrame convergenceFrame(const Scene& scene, int i) {
+  mapping::ConvergenceFrame f;
+  f.image = scene.frames[size_t(i)].image;
+  f.depth_gt = scene.frames[size_t(i)].depth;
+  f.depth_prior = depth::SimulatedDepthPredictor().degrade(f.depth_gt, i);
+  f.T_world_cam = scene.options.poses[size_t(i)];
+  return f;
+}
+}  // namespace
+
+TEST_F(RenderedSeeds, ConvergenceExperimentCnnPriorConvergesSoonerAndBothCurvesFall) {
+  mapping::ConvergenceOptions o;
+  o.reference_every = 10;
+  o.updates = 5;  // reference keyframes 0, 10 and 20 of the 27 frames
+  const auto r = mapping::runConvergenceExperiment(
+      *scene_->camera, int(scene_->frames.size()), [&](int i) { return convergenceFrame(*scene_, i); }, o);
+  std::cout << "CNN prior: " << r.cnn.converged << " of " << r.cnn.seeds << ", median "
+            << r.cnn.median_updates << " updates, wrong " << 100 * r.cnn.wrong_fraction
+            << " %; SVO prior: " << r.svo.converged << " of " << r.svo.seeds << ", median "
+            << r.svo.median_updates << " updates, wrong " << 100 * r.svo.wrong_fraction << " %\n";
+  EXPECT_EQ(r.reference_keyframes, 3);
+  ASSERT_GT(r.cnn.converged, 50);
+  // The paper's claim: the CNN prior converges in fewer updates (here <= 3 median).
+  EXPECT_LE(r.cnn.median_updates, 3);
+  EXPECT_GT(r.svo.median_updates, r.cnn.median_updates);
+  for (const auto* p : {&r.cnn, &r.svo}) {
+    int sum = 0;
+    for (int n : p->updates_histogram) sum += n;
+    EXPECT_EQ(sum, p->converged);
+    EXPECT_LE(p->converged, p->seeds);
+    ASSERT_EQ(p->curve.size(), 6u);
+    EXPECT_EQ(p->curve[0].seeds, p->seeds) << "every seed has its prior";
+    for (size_t k = 1; k < p->curve.size(); ++k) EXPECT_LE(p->curve[k].seeds, p->curve[k - 1].seeds);
+    // Fusing measurements shrinks the error and the deviation.
+    EXPECT_LT(p->curve[5].mean_abs_error, 0.5 * p->curve[0].mean_abs_error);
+    EXPECT_LT(p->curve[5].mean_sigma, 0.5 * p->curve[0].mean_sigma);
+  }
+  // Known answer: the CNN prior's deviation is 1/(6 d) on the inverse depth 1/d, i.e. 1/6 of mu.
+  EXPECT_NEAR(r.cnn.curve[0].mean_sigma, 1.0 / 6.0, 1e-9);
+  EXPECT_LT(r.cnn.curve[0].mean_abs_error, r.svo.curve[0].mean_abs_error);
+  EXPECT_LT(r.cnn.curve[1].mean_abs_error, r.svo.curve[1].mean_abs_error);
+}
+
+TEST(ConvergenceExperiment, AFrameOfTheWrongSizeIsAnInputError) {
+  const auto camera = synth::kittiLikeCamera(64, 32);
+  const auto read = [&](int i) {
+    mapping::ConvergenceFrame f;
+    f.image = cv::Mat(32, 64, CV_8UC1, cv::Scalar(100));
+    f.depth_gt = cv::Mat(i == 0 ? 16 : 32, 64, CV_32FC1, cv::Scalar(5.0f));
+    f.depth_prior = f.depth_gt.clone();
+    return f;
+  };
+  mapping::ConvergenceOptions o;
+  o.updates = 2;
+  try {
+    mapping::runConvergenceExperiment(camera, 4, read, o);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), "frame 0");
+    EXPECT_EQ(e.field(), "ground-truth depth");
+    EXPECT_NE(e.expected().find("64x32"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(mapping::runConvergenceExperiment(camera, 2, read, o), InputError) << "too few frames";
 }
 
 // ---------------------------------------------------------------- full monocular VO

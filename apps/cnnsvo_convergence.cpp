@@ -1,0 +1,228 @@
+// cnnsvo-convergence: the depth-filter experiment of the paper's Fig. 4 in numbers. Seeds of
+// reference keyframes along a drive with ground-truth poses and depth start from the CNN prior
+// and from SVO's prior and are updated by the following frames; the table (and --json, --plot)
+// gives, per prior, the updates to convergence, the share converged to a wrong depth (> 5 %),
+// and the mean error and sigma after each update.
+//
+// DATASET: a folder with ground-truth poses and depth_gt/ (a drive written by cnnsvo-synth);
+// its depth/ folder, where present, is the network's prediction for the CNN prior, otherwise
+// the prior is the simulated network (the ground truth degraded as a CNN errs). Without
+// DATASET, a drive is rendered in memory.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "progress_bar.hpp"
+#include "cnnsvo/config/vo_parameters.hpp"
+#include "cnnsvo/depth/simulated_depth.hpp"
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/convergence_plot.hpp"
+#include "cnnsvo/io/dataset.hpp"
+#include "cnnsvo/mapping/convergence_experiment.hpp"
+#include "cnnsvo/mapping/mapper.hpp"
+#include "cnnsvo/synth/parametric_path.hpp"
+#include "cnnsvo/synth/synthetic_drive.hpp"
+
+using namespace cnnsvo;
+
+namespace {
+
+struct Options {
+  std::string dataset, size = "1241x376", path = "curves", params = "cnnsvo", config, plot;
+  int frames = 100, every = 10, updates = 5;
+  double speed = 10.0;
+  std::uint32_t seed = 1;
+  bool json = false;
+};
+
+// Where the frames come from: a dataset folder or a drive rendered on demand.
+struct Source {
+  std::string name;
+  geometry::PinholeCamera camera = synth::kittiLikeCamera(16, 16);
+  int count = 0;
+  std::function<mapping::ConvergenceFrame(int)> read;
+  std::unique_ptr<io::Dataset> dataset;
+  std::unique_ptr<synth::SyntheticDrive> drive;
+};
+
+Source openSource(const Options& o) {
+  Source s;
+  const depth::SimulatedDepthPredictor simulated;
+  if (!o.dataset.empty()) {
+    s.dataset = io::openDataset(o.dataset);
+    s.name = s.dataset->name();
+    s.camera = s.dataset->camera();
+    s.count = int(s.dataset->size());
+    const io::Dataset& d = *s.dataset;
+    s.read = [&d, simulated, path = o.dataset](int i) {
+      io::DatasetFrame f = d.frame(size_t(i));
+      if (f.depth_gt.empty())
+        throw InputError(path + " frame " + std::to_string(f.file_number), "depth_gt",
+                         "a ground-truth depth map (a drive written by cnnsvo-synth)");
+      if (!f.T_world_cam_gt)
+        throw InputError(path + " frame " + std::to_string(f.file_number), "ground-truth pose",
+                         "a pose for every frame");
+      mapping::ConvergenceFrame c;
+      c.image = f.image;
+      c.depth_gt = f.depth_gt;
+      c.depth_prior = f.depth.empty() ? simulated.degrade(f.depth_gt, i) : f.depth;
+      c.T_world_cam = *f.T_world_cam_gt;
+      return c;
+    };
+    return s;
+  }
+  synth::DriveOptions d;
+  const cv::Size size = synth::parseImageSize(o.size);
+  d.camera = synth::kittiLikeCamera(size.width, size.height);
+  synth::PathOptions p;
+  p.kind = synth::parsePathKind(o.path);
+  p.frames = o.frames;
+  p.speed_mps = o.speed;
+  d.poses = synth::makeParametricPath(p);
+  d.seed = o.seed;
+  s.drive = std::make_unique<synth::SyntheticDrive>(d);
+  s.name = "synthetic drive (" + o.path + ", " + o.size + ", " + std::to_string(o.frames) + " frames at " +
+           std::to_string(int(o.speed)) + " m/s, simulated network)";
+  s.camera = d.camera;
+  s.count = o.frames;
+  const synth::SyntheticDrive& drive = *s.drive;
+  s.read = [&drive, simulated](int i) {
+    const synth::DriveFrame f = drive.render(i);
+    mapping::ConvergenceFrame c;
+    c.image = f.image;
+    c.depth_gt = f.depth;
+    c.depth_prior = simulated.degrade(f.depth, i);
+    c.T_world_cam = drive.options().poses[size_t(i)];
+    return c;
+  };
+  return s;
+}
+
+nlohmann::json priorJson(const mapping::PriorConvergence& p) {
+  nlohmann::json curve = nlohmann::json::array(), error = nlohmann::json::array(),
+                 sigma = nlohmann::json::array();
+  for (const auto& c : p.curve) {
+    curve.push_back({{"updates", c.updates}, {"seeds", c.seeds}, {"mean_abs_error", c.mean_abs_error},
+                     {"mean_sigma", c.mean_sigma}});
+    error.push_back(c.mean_abs_error);
+    sigma.push_back(c.mean_sigma);
+  }
+  return {{"seeds", p.seeds},
+          {"converged", p.converged},
+          {"median_updates", p.median_updates},
+          {"wrong_fraction", p.wrong_fraction},
+          {"median_converged_error", p.median_converged_error},
+          {"updates_histogram", p.updates_histogram},
+          {"error_curve", error},
+          {"sigma_curve", sigma},
+          {"curve", curve}};
+}
+
+void printTable(FILE* out, const mapping::ConvergenceReport& r) {
+  std::fprintf(out, "%-5s %6s %9s %11s %11s %11s   converged after k = 1, 2, ... updates\n", "prior",
+               "seeds", "converged", "median upd", "wrong >5 %", "median err");
+  for (const auto& [name, p] : {std::pair{"cnn", &r.cnn}, {"svo", &r.svo}}) {
+    std::fprintf(out, "%-5s %6d %9d %11.1f %10.1f%% %10.2f%%  ", name, p->seeds, p->converged,
+                 p->median_updates, 100 * p->wrong_fraction, 100 * p->median_converged_error);
+    for (int n : p->updates_histogram) std::fprintf(out, " %d", n);
+    std::fprintf(out, "\n");
+  }
+  std::fprintf(out, "mean |d - d_true| / d_true and mean sigma / mu after k updates (seeds that reached k):\n");
+  std::fprintf(out, "%3s %10s %10s %6s %10s %10s %6s\n", "k", "cnn error", "cnn sigma", "seeds",
+               "svo error", "svo sigma", "seeds");
+  for (size_t k = 0; k < r.cnn.curve.size(); ++k) {
+    const auto &c = r.cnn.curve[k], &s = r.svo.curve[k];
+    std::fprintf(out, "%3d %9.2f%% %9.2f%% %6d %9.2f%% %9.2f%% %6d\n", int(k), 100 * c.mean_abs_error,
+                 100 * c.mean_sigma, c.seeds, 100 * s.mean_abs_error, 100 * s.mean_sigma, s.seeds);
+  }
+}
+
+eval::ConvergencePlotSeries plotSeries(const std::string& label, const mapping::PriorConvergence& p,
+                                       int b, int g, int r) {
+  eval::ConvergencePlotSeries s{label, {}, {}, {}, b, g, r};
+  for (int n : p.updates_histogram) s.converged_share.push_back(p.seeds > 0 ? double(n) / p.seeds : 0.0);
+  for (const auto& c : p.curve) {
+    s.error.push_back(c.mean_abs_error);
+    s.sigma.push_back(c.mean_sigma);
+  }
+  return s;
+}
+
+int run(const Options& o) {
+  config::VoParameters params = config::namedParameters(o.params);
+  if (!o.config.empty()) {
+    std::vector<std::string> warnings;
+    params = config::loadVoParameters(o.config, params, warnings);
+    for (const auto& w : warnings) std::cerr << "cnnsvo-convergence: warning: " << w << "\n";
+  }
+  if (o.frames < 2) throw InputError("--frames", std::to_string(o.frames), "at least 2");
+  const Source source = openSource(o);
+  mapping::ConvergenceOptions options;
+  options.filter = mapping::mapperOptions(params, mapping::PriorKind::Cnn).filter;
+  options.reference_every = o.every;
+  options.updates = o.updates;
+  std::unique_ptr<apps::ProgressBar> progress;
+  const mapping::ConvergenceReport report = mapping::runConvergenceExperiment(
+      source.camera, source.count, source.read, options, [&](int done, int total) {
+        if (!progress) progress = std::make_unique<apps::ProgressBar>("reference keyframes", size_t(total));
+        progress->update(size_t(done));
+      });
+
+  FILE* out = o.json ? stderr : stdout;
+  std::fprintf(out, "cnnsvo-convergence: %s; %d reference keyframes, %d updates each; parameters %s "
+               "(convergence threshold %g)\n",
+               source.name.c_str(), report.reference_keyframes, o.updates, o.params.c_str(),
+               options.filter.convergence_threshold);
+  printTable(out, report);
+  if (!o.plot.empty()) {
+    eval::plotConvergence(o.plot, {plotSeries("CNN prior", report.cnn, 40, 140, 230),
+                                   plotSeries("SVO prior", report.svo, 200, 110, 30)},
+                          "Depth filter: " + std::to_string(report.reference_keyframes) +
+                              " reference keyframes, true poses");
+    std::fprintf(out, "plot: %s\n", o.plot.c_str());
+  }
+  if (o.json)
+    std::cout << nlohmann::json{{"source", source.name},
+                                {"parameters", o.params},
+                                {"convergence_threshold", options.filter.convergence_threshold},
+                                {"reference_keyframes", report.reference_keyframes},
+                                {"updates", o.updates},
+                                {"cnn", priorJson(report.cnn)},
+                                {"svo", priorJson(report.svo)}}
+                     .dump()
+              << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Depth-filter convergence with the CNN prior against SVO's prior (the paper's Fig. 4)"};
+  Options o;
+  app.add_option("DATASET", o.dataset,
+                 "folder with ground-truth poses and depth_gt/ (cnnsvo-synth); default: a drive "
+                 "rendered in memory");
+  app.add_option("--frames", o.frames, "frames of the rendered drive")->capture_default_str();
+  app.add_option("--size", o.size, "image WIDTHxHEIGHT of the rendered drive")->capture_default_str();
+  app.add_option("--path", o.path, "rendered drive's path: straight, curves or stop-and-go")
+      ->capture_default_str();
+  app.add_option("--speed", o.speed, "rendered drive's speed [m/s]")->capture_default_str();
+  app.add_option("--seed", o.seed, "rendered drive's scene seed")->capture_default_str();
+  app.add_option("--every", o.every, "a reference keyframe every this many frames")->capture_default_str();
+  app.add_option("--updates", o.updates, "frames that update each reference keyframe's seeds")
+      ->capture_default_str();
+  app.add_option("--params", o.params, "parameter set: cnnsvo or svo (convergence threshold 50 / 200)")
+      ->capture_default_str();
+  app.add_option("--config", o.config, "YAML file of parameters (vo_kitti.yaml names)");
+  app.add_option("--plot", o.plot, "write the figure to this PNG");
+  app.add_flag("--json", o.json, "one JSON object on stdout, the table on stderr");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return run(o);
+  } catch (const std::exception& e) {
+    std::cerr << "cnnsvo-convergence: " << e.what() << "\n";
+    return 2;
+  }
+}

@@ -1,0 +1,72 @@
+#pragma once
+// The paper's depth-filter comparison (its Fig. 4: seeds after 0, 3 and 5 updates) in numbers:
+// along a drive with true poses and ground-truth depth, every reference keyframe gets seeds
+// from the CNN prior and, separately, from SVO's prior; the following frames update them with
+// the true poses (tracking is assumed, as in the paper's section III). Per prior:
+//  - how many updates a seed needs to pass the convergence test, and how many converge to a
+//    wrong depth (relative error over 5 %), from a filter as the mapper runs it;
+//  - the mean absolute relative depth error and relative sigma after k updates, from the same
+//    seeds with the convergence test switched off (so every seed keeps being updated).
+// Seeds count where the ground truth has one depth at the feature (its 7x7 neighbourhood
+// within 2 %): a seed on a depth edge has no single true depth.
+#include <functional>
+#include <optional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "cnnsvo/geometry/pinhole_camera.hpp"
+#include "cnnsvo/geometry/se3.hpp"
+#include "cnnsvo/mapping/depth_filter.hpp"
+
+namespace cnnsvo::mapping {
+
+struct ConvergenceFrame {
+  cv::Mat image;        // CV_8UC1 at the camera size
+  cv::Mat depth_gt;     // CV_32FC1 z-depth, non-finite where unknown
+  cv::Mat depth_prior;  // CV_32FC1 z-depth of the network (read on reference keyframes only)
+  geometry::SE3 T_world_cam;
+};
+
+struct ConvergenceOptions {
+  DepthFilterOptions filter;   // its prior is ignored: both priors are run
+  int reference_every = 10;    // a reference keyframe every this many frames
+  int updates = 5;             // frames fed after each reference keyframe
+  double wrong_error = 0.05;   // a converged seed farther than this from the truth is wrong
+};
+
+struct ConvergenceCurvePoint {
+  int updates = 0;             // measurements fused (0 = the prior)
+  int seeds = 0;               // seeds that reached this many
+  double mean_abs_error = 0;   // |d - d_true| / d_true, mean over those seeds
+  double mean_sigma = 0;       // sigma / mu of the inverse depth (relative depth deviation)
+};
+
+struct PriorConvergence {
+  int seeds = 0;                       // seeds with a single true depth
+  int converged = 0;                   // of those, converged within `updates` frames
+  std::vector<int> updates_histogram;  // [k - 1]: converged after k updates, k = 1..updates
+  double median_updates = 0;           // over the converged seeds
+  double wrong_fraction = 0;           // converged seeds with error > wrong_error
+  double median_converged_error = 0;
+  std::vector<ConvergenceCurvePoint> curve;  // k = 0..updates
+};
+
+struct ConvergenceReport {
+  int reference_keyframes = 0;
+  PriorConvergence cnn, svo;
+};
+
+// `read(i)` gives frame i of `frame_count`; `progress(done, total)` is called after each
+// reference keyframe. Throws InputError for frames whose image or depth does not fit `camera`.
+ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera, int frame_count,
+                                           const std::function<ConvergenceFrame(int)>& read,
+                                           const ConvergenceOptions& options,
+                                           const std::function<void(int, int)>& progress = {});
+
+// The true depth along the bearing at a keyframe pixel whose 7x7 neighbourhood of the
+// ground-truth z-depth varies by under 2 %; empty otherwise (or near the border).
+std::optional<double> singleTrueDepth(const cv::Mat& depth_gt, const geometry::PinholeCamera& camera,
+                                      const geometry::Vec2& px);
+
+}  // namespace cnnsvo::mapping

@@ -1,0 +1,203 @@
+#include "cnnsvo/mapping/convergence_experiment.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/statistics.hpp"
+
+namespace cnnsvo::mapping {
+
+namespace {
+
+// What one prior gathers over all reference keyframes.
+struct Tally {
+  int seeds = 0, converged = 0, wrong = 0;
+  std::vector<int> histogram;
+  std::vector<double> updates, errors;
+  std::vector<int> curve_seeds;
+  std::vector<double> curve_error, curve_sigma;
+  explicit Tally(int updates_max)
+      : histogram(size_t(updates_max), 0),
+        curve_seeds(size_t(updates_max) + 1, 0),
+        curve_error(size_t(updates_max) + 1, 0.0),
+        curve_sigma(size_t(updates_max) + 1, 0.0) {}
+};
+
+void checkFrame(const ConvergenceFrame& f, const geometry::PinholeCamera& camera, int index, bool reference) {
+  const std::string source = "frame " + std::to_string(index);
+  const std::string size = std::to_string(camera.width()) + "x" + std::to_string(camera.height());
+  if (f.image.type() != CV_8UC1 || f.image.cols != camera.width() || f.image.rows != camera.height())
+    throw InputError(source, "image", "an 8-bit grey image of " + size);
+  if (!reference) return;
+  if (f.depth_gt.type() != CV_32FC1 || f.depth_gt.cols != camera.width() || f.depth_gt.rows != camera.height())
+    throw InputError(source, "ground-truth depth", "a CV_32FC1 depth map of " + size);
+  if (f.depth_prior.type() != CV_32FC1 || f.depth_prior.cols != camera.width() ||
+      f.depth_prior.rows != camera.height())
+    throw InputError(source, "depth prior", "a CV_32FC1 depth map of " + size + " for the CNN prior");
+}
+
+// The keyframe's scene depth as the frame handler passes it (median, and half the minimum),
+// here from the ground truth.
+std::pair<double, double> sceneDepth(const cv::Mat& depth_gt, int index) {
+  std::vector<double> z;
+  for (int v = 0; v < depth_gt.rows; v += 4)
+    for (int u = 0; u < depth_gt.cols; u += 4) {
+      const float d = depth_gt.at<float>(v, u);
+      if (std::isfinite(d) && d > 0) z.push_back(d);
+    }
+  if (z.empty())
+    throw InputError("frame " + std::to_string(index), "ground-truth depth", "some finite positive depth");
+  return {median(z), 0.5 * *std::min_element(z.begin(), z.end())};
+}
+
+std::shared_ptr<map::Frame> makeFrame(int index, const std::shared_ptr<geometry::PinholeCamera>& camera,
+                                      const ConvergenceFrame& f) {
+  auto frame = std::make_shared<map::Frame>(index, double(index), camera, f.image, 5);
+  frame->setPose(f.T_world_cam.inverse());
+  return frame;
+}
+
+double relativeError(const Seed& s, double truth) { return std::abs(1.0 / s.mu - truth) / truth; }
+double relativeSigma(const Seed& s) { return std::sqrt(s.sigma2) / s.mu; }
+
+// One prior on one reference keyframe: the mapper's filter (convergence) and the same seeds
+// with the convergence test off (the error and sigma curves).
+void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
+              const std::vector<std::shared_ptr<map::Frame>>& following,
+              const std::shared_ptr<geometry::PinholeCamera>& camera, const ConvergenceOptions& options,
+              Tally& tally) {
+  const auto [depth_median, depth_min] = sceneDepth(reference.depth_gt, ref);
+  const cv::Mat prior_depth = prior == PriorKind::Cnn ? reference.depth_prior : cv::Mat();
+  const auto truthOf = [&](const Seed& s) { return singleTrueDepth(reference.depth_gt, *camera, s.px); };
+
+  DepthFilterOptions live_options = options.filter;
+  live_options.prior = prior;
+  DepthFilter live(live_options);
+  map::Map live_map;
+  const auto live_kf = makeFrame(ref, camera, reference);  // promotion adds features to it
+  live_map.addKeyframe(live_kf);
+  live.addKeyframe(live_kf, depth_median, depth_min, prior_depth);
+  for (const Seed& s : live.seeds()) tally.seeds += truthOf(s).has_value();
+
+  DepthFilterOptions curve_options = live_options;
+  curve_options.convergence_threshold = std::numeric_limits<double>::infinity();
+  DepthFilter curve(curve_options);
+  map::Map curve_map;
+  const auto curve_kf = makeFrame(ref, camera, reference);
+  curve_map.addKeyframe(curve_kf);
+  curve.addKeyframe(curve_kf, depth_median, depth_min, prior_depth);
+  std::map<int, int> recorded;  // seed id -> updates already recorded
+  const auto record = [&]() {
+    for (const Seed& s : curve.seeds()) {
+      const auto truth = truthOf(s);
+      if (!truth) continue;
+      auto [it, fresh] = recorded.emplace(s.id, s.updates);
+      if (!fresh && it->second == s.updates) continue;
+      it->second = s.updates;
+      if (s.updates >= int(tally.curve_seeds.size())) continue;
+      ++tally.curve_seeds[size_t(s.updates)];
+      tally.curve_error[size_t(s.updates)] += relativeError(s, *truth);
+      tally.curve_sigma[size_t(s.updates)] += relativeSigma(s);
+    }
+  };
+  record();
+  for (const auto& frame : following) {
+    live.updateSeeds(*frame, live_map);
+    curve.updateSeeds(*frame, curve_map);
+    record();
+  }
+
+  for (const ConvergedSeed& c : live.convergedSeeds()) {
+    const auto truth = truthOf(c.seed);
+    if (!truth) continue;
+    ++tally.converged;
+    const int k = std::clamp(c.seed.updates, 1, int(tally.histogram.size()));
+    ++tally.histogram[size_t(k - 1)];
+    tally.updates.push_back(c.seed.updates);
+    const double e = relativeError(c.seed, *truth);
+    tally.errors.push_back(e);
+    tally.wrong += e > options.wrong_error;
+  }
+}
+
+PriorConvergence summarise(const Tally& t) {
+  PriorConvergence p;
+  p.seeds = t.seeds;
+  p.converged = t.converged;
+  p.updates_histogram = t.histogram;
+  p.median_updates = median(t.updates);
+  p.wrong_fraction = t.converged > 0 ? double(t.wrong) / t.converged : 0.0;
+  p.median_converged_error = median(t.errors);
+  for (size_t k = 0; k < t.curve_seeds.size(); ++k) {
+    ConvergenceCurvePoint c;
+    c.updates = int(k);
+    c.seeds = t.curve_seeds[k];
+    if (c.seeds > 0) {
+      c.mean_abs_error = t.curve_error[k] / c.seeds;
+      c.mean_sigma = t.curve_sigma[k] / c.seeds;
+    }
+    p.curve.push_back(c);
+  }
+  return p;
+}
+
+}  // namespace
+
+std::optional<double> singleTrueDepth(const cv::Mat& depth_gt, const geometry::PinholeCamera& camera,
+                                      const geometry::Vec2& px) {
+  const int u = int(std::lround(px.x())), v = int(std::lround(px.y()));
+  if (u < 3 || v < 3 || u >= depth_gt.cols - 3 || v >= depth_gt.rows - 3) return std::nullopt;
+  double lo = std::numeric_limits<double>::infinity(), hi = 0;
+  for (int dy = -3; dy <= 3; ++dy)
+    for (int dx = -3; dx <= 3; ++dx) {
+      const double z = depth_gt.at<float>(v + dy, u + dx);
+      if (!std::isfinite(z) || z <= 0) return std::nullopt;
+      lo = std::min(lo, z);
+      hi = std::max(hi, z);
+    }
+  if (hi > 1.02 * lo) return std::nullopt;
+  return double(depth_gt.at<float>(v, u)) / camera.unproject(px).normalized().z();
+}
+
+ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera, int frame_count,
+                                           const std::function<ConvergenceFrame(int)>& read,
+                                           const ConvergenceOptions& options,
+                                           const std::function<void(int, int)>& progress) {
+  if (options.updates < 1) throw InputError("convergence experiment", "updates", "at least 1");
+  if (options.reference_every < 1)
+    throw InputError("convergence experiment", "reference_every", "at least 1");
+  std::vector<int> references;
+  for (int r = 0; r + options.updates < frame_count; r += options.reference_every) references.push_back(r);
+  if (references.empty())
+    throw InputError("convergence experiment", "frames " + std::to_string(frame_count),
+                     "more than " + std::to_string(options.updates) + " (a reference keyframe and its updates)");
+
+  const auto cam = std::make_shared<geometry::PinholeCamera>(camera);
+  Tally cnn(options.updates), svo(options.updates);
+  ConvergenceReport report;
+  for (size_t n = 0; n < references.size(); ++n) {
+    const int ref = references[n];
+    const ConvergenceFrame reference = read(ref);
+    checkFrame(reference, camera, ref, true);
+    std::vector<std::shared_ptr<map::Frame>> following;
+    for (int i = 1; i <= options.updates; ++i) {
+      const ConvergenceFrame f = read(ref + i);
+      checkFrame(f, camera, ref + i, false);
+      following.push_back(makeFrame(ref + i, cam, f));
+    }
+    runPrior(PriorKind::Cnn, ref, reference, following, cam, options, cnn);
+    runPrior(PriorKind::Svo, ref, reference, following, cam, options, svo);
+    ++report.reference_keyframes;
+    if (progress) progress(int(n) + 1, int(references.size()));
+  }
+  report.cnn = summarise(cnn);
+  report.svo = summarise(svo);
+  return report;
+}
+
+}  // namespace cnnsvo::mapping
