@@ -10,6 +10,7 @@
 // DATASET, a drive is rendered in memory.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -26,6 +27,7 @@
 #include "cnnsvo/synth/synthetic_drive.hpp"
 
 using namespace cnnsvo;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -158,6 +160,14 @@ int run(const Options& o) {
     for (const auto& w : warnings) std::cerr << "cnnsvo-convergence: warning: " << w << "\n";
   }
   if (o.frames < 2) throw InputError("--frames", std::to_string(o.frames), "at least 2");
+  if (o.every < 1) throw InputError("--every", std::to_string(o.every), "at least 1");
+  if (o.updates < 1) throw InputError("--updates", std::to_string(o.updates), "at least 1");
+  // A plot that cannot be written is found out before the experiment runs, not after.
+  if (!o.plot.empty()) {
+    const fs::path plot(o.plot), folder = plot.parent_path();
+    if (plot.extension() != ".png" || (!folder.empty() && !fs::is_directory(folder)))
+      throw InputError(o.plot, "--plot", "a .png file in an existing folder");
+  }
   const Source source = openSource(o);
   mapping::ConvergenceOptions options;
   options.filter = mapping::mapperOptions(params, mapping::PriorKind::Cnn).filter;
