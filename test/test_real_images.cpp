@@ -19,6 +19,8 @@
 #include "cnnsvo/mapping/epipolar_matcher.hpp"
 #include "cnnsvo/mapping/seed.hpp"
 #include "cnnsvo/tracking/sparse_image_alignment.hpp"
+#include "cnnsvo/tracking/tracking_only.hpp"
+#include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/statistics.hpp"
 
 using namespace cnnsvo;
@@ -85,10 +87,9 @@ std::optional<KittiFrames> loadKittiFrames() {
   return k;
 }
 
-// The simulated network's depth map from the stereo depth: its unknown pixels first take the
-// nearest known depth of their row, so that the simulated edge blur does not mix in far values
-// where the stereo matcher left holes.
-cv::Mat simulatedCnnDepth(const cv::Mat& stereo_depth) {
+// The stereo depth with its holes filled: an unknown pixel takes the nearest known depth of its
+// row (rows without any stay unknown). A crude dense map, as a network's would be.
+cv::Mat filledDepth(const cv::Mat& stereo_depth) {
   cv::Mat dense = stereo_depth.clone();
   for (int v = 0; v < dense.rows; ++v) {
     float* row = dense.ptr<float>(v);
@@ -102,7 +103,13 @@ cv::Mat simulatedCnnDepth(const cv::Mat& stereo_depth) {
       row[u] = stereo_depth.at<float>(v, known[k]);
     }
   }
-  return depth::SimulatedDepthPredictor().degrade(dense, 12);
+  return dense;
+}
+
+// The simulated network's depth map from the stereo depth, filled first so that the simulated
+// edge blur does not mix in far values where the stereo matcher left holes.
+cv::Mat simulatedCnnDepth(const cv::Mat& stereo_depth) {
+  return depth::SimulatedDepthPredictor().degrade(filledDepth(stereo_depth), 12);
 }
 
 // Depth along the bearing of a pixel from the stereo map; empty where it has none.
@@ -287,4 +294,29 @@ TEST_F(RealKitti, CnnSeedsConvergeToTheStereoDepthInOneUpdate) {
   ASSERT_GT(fused_error.size(), 30u);
   EXPECT_LT(median(fused_error), 0.5 * median(prior_error)) << "the measurement improves on the prior";
   EXPECT_LT(double(wrong), 0.45 * double(fused_error.size()));
+}
+
+TEST_F(RealKitti, TheFrontEndTracksFrame13FromAFirstMapOnTheFilledStereoDepth) {
+  // The frame handler as it starts a drive (CNN-SVO parameters): frame 12's features get points
+  // from its depth map (the stereo depth with its holes filled, as dense as a network's), and
+  // frame 13 is aligned to that first map, its features aligned and its pose optimised.
+  tracking::SequenceAccess seq;
+  seq.count = 2;
+  const cv::Mat no_depth(kitti_->stereo_depth.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  seq.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+    image = kitti_->frames[size_t(i)]->image(0);
+    depth = i == 0 ? filledDepth(kitti_->stereo_depth) : no_depth;
+    T = kitti_->frames[size_t(i)]->T_world_cam();
+  };
+  const auto run = tracking::runTrackingOnly(kitti_->camera, config::cnnSvoParameters(), seq);
+  ASSERT_EQ(run.frames.size(), 2u);
+  const auto& second = run.frames[1];
+  std::cout << tracking::stageName(second.report.stage) << ": " << tracking::resultName(second.report.result)
+            << ", " << second.report.reprojected_matches << " matches, error "
+            << 1000 * second.translation_error_m << " mm, " << second.rotation_error_deg << " deg\n";
+  // Measured: tracked with 91 matches, 14.3 mm and 0.027 deg from the ground truth.
+  EXPECT_NE(second.report.result, tracking::FrameResult::Failure) << second.report.failure;
+  EXPECT_GT(second.report.reprojected_matches, 50);
+  EXPECT_LT(second.translation_error_m, 0.025);
+  EXPECT_LT(second.rotation_error_deg, 0.1);
 }
