@@ -9,6 +9,7 @@
 #include <string>
 #include <nlohmann/json.hpp>
 
+#include "ground_truth_frame.hpp"
 #include "progress_bar.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/error.hpp"
@@ -124,15 +125,11 @@ Frames readFrames(const Options& o) {
   const size_t count = std::min(dataset->size(), size_t(std::max(o.frames, 0)));
   apps::ProgressBar bar("reading", count);
   for (size_t i = 0; i < count; ++i) {
-    io::DatasetFrame d = dataset->frame(i);
-    const std::string where = o.dataset + " frame " + std::to_string(d.file_number);
-    if (d.depth_gt.empty())
-      throw InputError(where, "depth_gt", "a ground-truth depth map (a drive written by cnnsvo-synth)");
-    if (!d.T_world_cam_gt) throw InputError(where, "ground-truth pose", "a pose for every frame");
+    apps::GroundTruthFrame d = apps::readGroundTruthFrame(*dataset, i, o.dataset);
     f.images.push_back(d.image);
     f.depth_gt.push_back(d.depth_gt);
-    f.prior_depth.push_back(d.depth);
-    f.poses.push_back(*d.T_world_cam_gt);
+    f.prior_depth.push_back(d.depth_prior);
+    f.poses.push_back(d.T_world_cam);
     bar.update(i + 1);
   }
   return f;

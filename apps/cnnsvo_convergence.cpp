@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "ground_truth_frame.hpp"
 #include "progress_bar.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/depth/simulated_depth.hpp"
@@ -59,18 +60,12 @@ Source openSource(const Options& o) {
     s.count = int(s.dataset->size());
     const io::Dataset& d = *s.dataset;
     s.read = [&d, simulated, path = o.dataset](int i) {
-      io::DatasetFrame f = d.frame(size_t(i));
-      if (f.depth_gt.empty())
-        throw InputError(path + " frame " + std::to_string(f.file_number), "depth_gt",
-                         "a ground-truth depth map (a drive written by cnnsvo-synth)");
-      if (!f.T_world_cam_gt)
-        throw InputError(path + " frame " + std::to_string(f.file_number), "ground-truth pose",
-                         "a pose for every frame");
+      const apps::GroundTruthFrame f = apps::readGroundTruthFrame(d, size_t(i), path);
       mapping::ConvergenceFrame c;
       c.image = f.image;
       c.depth_gt = f.depth_gt;
-      c.depth_prior = f.depth.empty() ? simulated.degrade(f.depth_gt, i) : f.depth;
-      c.T_world_cam = *f.T_world_cam_gt;
+      c.depth_prior = f.depth_prior.empty() ? simulated.degrade(f.depth_gt, i) : f.depth_prior;
+      c.T_world_cam = f.T_world_cam;
       return c;
     };
     return s;
