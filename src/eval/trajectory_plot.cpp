@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/plot_file.hpp"
 
 namespace cnnsvo::eval {
 
@@ -113,13 +113,7 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
                 ink, 1, cv::LINE_AA);
     legend_y += 24;
   }
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, img);
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
-  if (!ok) throw InputError(path, "plot", "a writable .png path");
+  writePlot(path, img);
 }
 
 }  // namespace cnnsvo::eval
