@@ -168,12 +168,11 @@ int run(const Options& o) {
   options.filter = mapping::mapperOptions(params, mapping::PriorKind::Cnn).filter;
   options.reference_every = o.every;
   options.updates = o.updates;
-  std::unique_ptr<apps::ProgressBar> progress;
+  // As many reference keyframes as the experiment takes: r = 0, every, ... while r + updates < count.
+  const int references = source.count > o.updates ? (source.count - o.updates - 1) / o.every + 1 : 0;
+  apps::ProgressBar progress("reference keyframes", size_t(references), "keyframes");
   const mapping::ConvergenceReport report = mapping::runConvergenceExperiment(
-      source.camera, source.count, source.read, options, [&](int done, int total) {
-        if (!progress) progress = std::make_unique<apps::ProgressBar>("reference keyframes", size_t(total));
-        progress->update(size_t(done));
-      });
+      source.camera, source.count, source.read, options, [&](int done, int) { progress.update(size_t(done)); });
 
   FILE* out = o.json ? stderr : stdout;
   std::fprintf(out, "cnnsvo-convergence: %s; %d reference keyframes, %d updates each; parameters %s "

@@ -9,7 +9,9 @@ namespace cnnsvo::apps {
 
 class ProgressBar {
  public:
-  ProgressBar(std::string label, size_t total) : label_(std::move(label)), total_(total) {}
+  // `unit` names what is counted, for the rate ("frames" -> "frames/s").
+  ProgressBar(std::string label, size_t total, std::string unit = "frames")
+      : label_(std::move(label)), unit_(std::move(unit)), total_(total) {}
 
   void update(size_t done) {
     const auto now = std::chrono::steady_clock::now();
@@ -18,16 +20,15 @@ class ProgressBar {
     const double seconds = std::chrono::duration<double>(now - start_).count();
     const int width = 30;
     const int filled = total_ ? int(double(width) * double(done) / double(total_)) : width;
-    std::fprintf(stderr, "\r%s [%s%s] %zu/%zu  %.1f frames/s", label_.c_str(),
-                 std::string(size_t(filled), '#').c_str(),
-                 std::string(size_t(width - filled), '.').c_str(), done, total_,
-                 seconds > 0 ? double(done) / seconds : 0.0);
+    std::fprintf(stderr, "\r%s [%s%s] %zu/%zu", label_.c_str(), std::string(size_t(filled), '#').c_str(),
+                 std::string(size_t(width - filled), '.').c_str(), done, total_);
+    if (seconds > 0.1) std::fprintf(stderr, "  %.1f %s/s", double(done) / seconds, unit_.c_str());
     if (done >= total_) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
 
  private:
-  std::string label_;
+  std::string label_, unit_;
   size_t total_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point last_draw_{};
