@@ -141,6 +141,93 @@ TEST(EpipolarMatcher, ZmssdIgnoresABrightnessOffsetAndTriangulationIsExact) {
   EXPECT_FALSE(mapping::depthFromTriangulation(SE3(), f_ref, f_ref).has_value()) << "no baseline";
 }
 
+// ---------------------------------------------------------------- repetitive texture
+
+namespace {
+// A brick wall: identical bricks 0.3 m x 0.1 m (rows offset by half a brick) with dark mortar,
+// plus a faint non-periodic texture, seen from a camera at x along the world's x axis. 4x4
+// samples per pixel (both views are the same band-limited picture of the wall).
+// The wall is the plane z = wall_z + slope * x of the world (the reference camera's frame).
+double wallDistance(const Vec3& origin, const Vec3& ray, double wall_z, double slope) {
+  return (wall_z + slope * origin.x() - origin.z()) / (ray.z() - slope * ray.x());
+}
+cv::Mat brickWall(const geometry::PinholeCamera& cam, double wall_z, double slope, double x) {
+  const auto brightness = [](double X, double Y) {
+    const double row = std::floor(Y / 0.1);
+    const double u = std::fmod(X + (std::fmod(row, 2.0) != 0 ? 0.15 : 0.0) + 1000.0, 0.3);
+    const double v = std::fmod(Y + 1000.0, 0.1);
+    const bool mortar = u < 0.02 || v < 0.015;
+    // Faint texture that does not repeat with the bricks (incommensurate frequencies).
+    const double faint = 4.0 * (std::sin(41.3 * X + 7.1 * Y) + std::sin(17.9 * X - 29.7 * Y + 1.3));
+    return (mortar ? 60.0 : 170.0) + faint;
+  };
+  cv::Mat img(cam.height(), cam.width(), CV_8UC1);
+  for (int v = 0; v < img.rows; ++v)
+    for (int u = 0; u < img.cols; ++u) {
+      double sum = 0;
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i) {
+          const Vec3 ray = cam.unproject(Vec2(u - 0.375 + 0.25 * i, v - 0.375 + 0.25 * j));
+          const Vec3 origin(x, 0, 0);
+          const Vec3 p = origin + ray * wallDistance(origin, ray, wall_z, slope);
+          sum += brightness(p.x(), p.y());
+        }
+      img.at<uchar>(v, u) = uchar(std::clamp(std::lround(sum / 16), 0L, 255L));
+    }
+  return img;
+}
+}  // namespace
+
+TEST(EpipolarMatcher, OnRepetitiveTextureTheWideSvoPriorMatchesWrongBricksAndTheCnnPriorDoesNot) {
+  // A wall 10 m ahead, receding to the right (z = 10 + 0.3 x, so the disparity and its sub-pixel
+  // phase vary over the image), the camera moved 0.5 m sideways: matches lie 31-41 px to the
+  // left and the bricks repeat about every 19-24 px along the epipolar line. SVO's prior (scene median
+  // 10 m, nearest 4 m) searches 5.5-60 m, about three bricks; the CNN prior (within 8 % of the
+  // truth) searches less than one. Measured: CNN prior 111 of 116 true, 0 wrong, 12.8 positions
+  // per search; SVO prior 94 true, 20 wrong (another brick whose sub-pixel phase suits the
+  // integer scan better), 62.8 positions. The wrong share depends on the geometry: 44 / 18 / 2
+  // of about 113 seeds for slopes 0.1 / 0.3 / 0.5 (without the faint texture), never for the
+  // CNN prior.
+  const auto cam = std::make_shared<geometry::PinholeCamera>(synth::kittiLikeCamera(640, 192));
+  const double wall_z = 10.0, slope = 0.3, baseline = 0.5;
+  auto ref = std::make_shared<map::Frame>(0, 0.0, cam, brickWall(*cam, wall_z, slope, 0.0), 5);
+  auto cur = std::make_shared<map::Frame>(1, 0.1, cam, brickWall(*cam, wall_z, slope, baseline), 5);
+  cur->setPose(SE3(SO3(), Vec3(-baseline, 0, 0)));  // T_cam_world: the camera sits at x = +0.5
+  image::DetectorOptions d;
+  const image::FeatureGrid grid(cam->width(), cam->height(), d.cell_size);
+  int tried = 0, cnn_true = 0, cnn_wrong = 0, svo_true = 0, svo_wrong = 0;
+  double cnn_steps = 0, svo_steps = 0;
+  for (const auto& c : image::detectFeatures(ref->pyramid(), d, grid)) {
+    const Vec3 f = cam->unproject(c.px);
+    const double truth = wallDistance(Vec3::Zero(), f, wall_z, slope);
+    const Vec2 px_true = cam->project(cur->T_cam_world() * (f * truth));
+    if (!cam->isInFrame(px_true, 12)) continue;
+    ++tried;
+    const double d_cnn = truth * (1.0 + 0.08 * std::sin(1.7 * tried));  // a network within 8 %
+    const auto search = [&](const mapping::SeedPrior& p, int& good, int& bad, double& steps) {
+      mapping::Seed s;
+      s.mu = p.mu;
+      s.sigma2 = p.sigma2;
+      const auto m = mapping::findEpipolarMatchDirect(*ref, *cur, c.px, f, c.level, 1 / p.mu,
+                                                      s.searchMinDepth(), s.searchMaxDepth());
+      if (!m) return;
+      steps += m->steps;
+      ((m->px_cur - px_true).norm() < std::max(1.0, double(1 << m->search_level)) ? good : bad)++;
+    };
+    search(mapping::cnnPrior(d_cnn, 2.0), cnn_true, cnn_wrong, cnn_steps);
+    search(mapping::svoPrior(wall_z, 2.0), svo_true, svo_wrong, svo_steps);
+  }
+  std::cout << tried << " seeds on the wall: CNN prior " << cnn_true << " true, " << cnn_wrong
+            << " wrong, " << cnn_steps / std::max(1, cnn_true + cnn_wrong) << " steps; SVO prior "
+            << svo_true << " true, " << svo_wrong << " wrong, "
+            << svo_steps / std::max(1, svo_true + svo_wrong) << " steps\n";
+  ASSERT_GT(tried, 40);
+  EXPECT_GE(cnn_true, 0.8 * tried);
+  EXPECT_LE(cnn_wrong, 0.05 * tried);
+  EXPECT_GT(svo_wrong, 3 * std::max(cnn_wrong, 1)) << "the long search lands on other bricks";
+  EXPECT_GT(svo_steps / std::max(1, svo_true + svo_wrong), 3 * cnn_steps / std::max(1, cnn_true + cnn_wrong));
+}
+
 // ---------------------------------------------------------------- on rendered frames
 
 namespace {
