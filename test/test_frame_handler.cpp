@@ -312,10 +312,32 @@ TEST(TrackingOnlyFaults, BlankFramesGetConstantVelocityPosesAndTrackingRecovers)
     if (r.frames[size_t(i)].report.relocalized) recovered_at = i;
   ASSERT_GE(recovered_at, 35);
   EXPECT_LE(recovered_at, 41);
+  // Five blind frames at 1 m each leave the closest keyframe too far behind for its
+  // alignment: CNN-SVO's path recovers, new points on the last frame from its depth prior
+  // (measured: at frame 36, from frame 35's).
+  EXPECT_EQ(r.frames[size_t(recovered_at)].report.recovery, tracking::FrameReport::Recovery::DepthPrior);
   for (int i = 45; i < 60; ++i)
     EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
   // Five blind frames at 1 m each: the extrapolation error stays within 15 cm.
   EXPECT_LT(r.frames.back().translation_error_m, 0.15);
+}
+
+TEST(TrackingOnlyFaults, AfterAShortLossTheClosestKeyframeRelocalises) {
+  // 2 m/s, frames 25-27 blank (0.6 m): SVO's path, the closest keyframe aligned to the first
+  // good frame, recovers it (CNN-SVO's depth-prior path needs the last frame's features, and the
+  // last frame is blank).
+  const RenderedDrive drive = renderDrive(40, 2.0, "blank:25-27");
+  const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(drive.options.camera),
+                                           config::cnnSvoParameters(), access(drive));
+  ASSERT_EQ(r.frames.size(), 40u);
+  for (int i = 25; i <= 27; ++i) EXPECT_EQ(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure);
+  const auto& first_good = r.frames[28].report;
+  EXPECT_TRUE(first_good.relocalized);
+  EXPECT_EQ(first_good.recovery, tracking::FrameReport::Recovery::ClosestKeyframe);
+  for (int i = 28; i < 40; ++i) {
+    EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
+    EXPECT_LT(r.frames[size_t(i)].translation_error_m, 0.03) << "frame " << i;  // measured <= 9 mm
+  }
 }
 
 TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {

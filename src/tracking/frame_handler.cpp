@@ -263,9 +263,10 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
   frame->setPose(T_prior);
   FrameReport report;
   report.stage = Stage::Relocalizing;
-  const auto recovered = [&](FrameReport r) {
+  const auto recovered = [&](FrameReport r, FrameReport::Recovery how) {
     r.stage = Stage::Relocalizing;
     r.relocalized = true;
+    r.recovery = how;
     stage_ = Stage::Default;
     return r;
   };
@@ -279,7 +280,7 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
     if (aligned.features_used > options_.relocalization_min_tracked) {
       FrameReport r = track(frame, aligned.T_cur_ref * ref->T_cam_world(), nullptr);
       r.times.sparse_alignment_ms += report.times.sparse_alignment_ms;
-      if (r.result != FrameResult::Failure) return recovered(r);
+      if (r.result != FrameResult::Failure) return recovered(r, FrameReport::Recovery::ClosestKeyframe);
       frame->features().clear();
     }
   }
@@ -295,7 +296,7 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
       last_matches_ = n;
       FrameReport r = track(frame, T_prior, last_frame_.get());
       r.new_points += n;
-      if (r.result != FrameResult::Failure) return recovered(r);
+      if (r.result != FrameResult::Failure) return recovered(r, FrameReport::Recovery::DepthPrior);
     } else {
       last_frame_->features().clear();
     }
