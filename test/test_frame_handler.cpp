@@ -336,7 +336,7 @@ TEST(TrackingOnlyFaults, AfterAShortLossTheClosestKeyframeRelocalises) {
   EXPECT_EQ(first_good.recovery, tracking::FrameReport::Recovery::ClosestKeyframe);
   for (int i = 28; i < 40; ++i) {
     EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
-    EXPECT_LT(r.frames[size_t(i)].translation_error_m, 0.03) << "frame " << i;  // measured <= 9 mm
+    EXPECT_LT(r.frames[size_t(i)].translation_error_m, 0.03) << "frame " << i;  // measured 5.1-8.7 mm
   }
 }
 
