@@ -106,10 +106,17 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   fs::create_directories(o.out);
   nlohmann::json losses = nlohmann::json::array();
   const std::vector<double>& track_ms = record.track_ms;
-  for (const auto& report : record.reports)
+  nlohmann::json recoveries = nlohmann::json::array();
+  for (const auto& report : record.reports) {
     if (report.result == tracking::FrameResult::Failure)
       losses.push_back({{"frame", report.frame_id}, {"stage", tracking::stageName(report.stage)},
                         {"why", report.failure}});
+    if (report.relocalized)
+      recoveries.push_back({{"frame", report.frame_id},
+                            {"by", report.recovery == tracking::FrameReport::Recovery::DepthPrior
+                                       ? "depth prior"
+                                       : "closest keyframe"}});
+  }
   const io::Trajectory frames_traj = record.frameTrajectory();
   const io::Trajectory kf_traj = record.keyframeTrajectory();
   io::writeTrajectory((o.out / "frames_kitti.txt").string(), frames_traj, io::TrajectoryFormat::Kitti);
@@ -135,6 +142,12 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   else
     std::cout << "tracking lost (X) on " << losses.size() << " frames, first at frame "
               << losses.front()["frame"] << ": " << losses.front()["why"].get<std::string>() << '\n';
+  if (!recoveries.empty()) {
+    int by_depth = 0;
+    for (const auto& r : recoveries) by_depth += r["by"] == "depth prior";
+    std::cout << "tracking recovered " << recoveries.size() << (recoveries.size() == 1 ? " time: " : " times: ") << recoveries.size() - size_t(by_depth)
+              << " by the closest keyframe, " << by_depth << " by new points from the depth prior\n";
+  }
 
   nlohmann::json log = {
       {"frames", record.reports.size()},
@@ -162,7 +175,8 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
         {"first_failure", stats.first_depth_failure}}},
       {"seeds_created", stats.mapper.seeds_created},
       {"seeds_converged", stats.mapper.seeds_converged},
-      {"tracking_losses", losses}};
+      {"tracking_losses", losses},
+      {"tracking_recoveries", recoveries}};
   std::ofstream((o.out / "log.json").string()) << log.dump(2) << '\n';
 
   nlohmann::json summary = {{"dataset", dataset->name()},

@@ -217,6 +217,28 @@ TEST_F(Apps, MainProgramThreadedByDefault) {
   }
 }
 
+TEST_F(Apps, MainProgramLogsHowTrackingRecoveredAfterBlankFrames) {
+  // A drive that goes blank for frames 20-24: the losses and the recovery after them are in
+  // log.json, the recovery with the path it took.
+  const fs::path seq = dir_ / "drive";
+  const auto synth = runCommand((kBin / "cnnsvo-synth").string() + " --out " + seq.string() +
+                                    " --frames 36 --faults blank:20-24",
+                                dir_);
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --out " + (dir_ / "out").string(), dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream log_in(dir_ / "out" / "log.json");
+  const json log = json::parse(log_in);
+  ASSERT_FALSE(log["tracking_losses"].empty());
+  EXPECT_EQ(log["tracking_losses"][0]["frame"].get<int>(), 20);
+  ASSERT_FALSE(log["tracking_recoveries"].empty()) << r.out;
+  const json& first = log["tracking_recoveries"][0];
+  EXPECT_GT(first["frame"].get<int>(), 24);
+  EXPECT_LE(first["frame"].get<int>(), 30);
+  EXPECT_TRUE(first["by"] == "closest keyframe" || first["by"] == "depth prior") << first;
+  EXPECT_NE(r.out.find("tracking recovered"), std::string::npos) << r.out;
+}
+
 TEST_F(Apps, MainProgramRunsTheVulkanNetwork) {
   // The network on lavapipe at a small input (128x64) with random weights: the depth is
   // meaningless, so tracking may be lost; what is checked is that the Vulkan backend runs
