@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ground_truth_frame.hpp"
+#include "parameters.hpp"
 #include "progress_bar.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/error.hpp"
@@ -136,12 +137,7 @@ Frames readFrames(const Options& o) {
 }
 
 int run(const Options& o) {
-  config::VoParameters params = config::namedParameters(o.params);
-  if (!o.config.empty()) {
-    std::vector<std::string> warnings;
-    params = config::loadVoParameters(o.config, params, warnings);
-    for (const auto& w : warnings) std::cerr << "cnnsvo-bench-tracking: warning: " << w << "\n";
-  }
+  const config::VoParameters params = apps::loadParameters(o.params, o.config, "cnnsvo-bench-tracking");
   if (o.runs < 1) throw InputError("--runs", std::to_string(o.runs), "at least 1");
   // Every frame is loaded (rendered) once, before the runs: that is not what is measured.
   const Frames frames = o.dataset.empty() ? renderFrames(o) : readFrames(o);

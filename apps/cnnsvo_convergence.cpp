@@ -16,6 +16,7 @@
 #include <string>
 
 #include "ground_truth_frame.hpp"
+#include "parameters.hpp"
 #include "progress_bar.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/depth/simulated_depth.hpp"
@@ -148,12 +149,7 @@ eval::ConvergencePlotSeries plotSeries(const std::string& label, const mapping::
 }
 
 int run(const Options& o) {
-  config::VoParameters params = config::namedParameters(o.params);
-  if (!o.config.empty()) {
-    std::vector<std::string> warnings;
-    params = config::loadVoParameters(o.config, params, warnings);
-    for (const auto& w : warnings) std::cerr << "cnnsvo-convergence: warning: " << w << "\n";
-  }
+  const config::VoParameters params = apps::loadParameters(o.params, o.config, "cnnsvo-convergence");
   if (o.frames < 2) throw InputError("--frames", std::to_string(o.frames), "at least 2");
   if (o.every < 1) throw InputError("--every", std::to_string(o.every), "at least 1");
   if (o.updates < 1) throw InputError("--updates", std::to_string(o.updates), "at least 1");

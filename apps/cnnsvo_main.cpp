@@ -23,6 +23,7 @@
 #include "cnnsvo/pipeline/system.hpp"
 #include "cnnsvo/synth/builtin_drive.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
+#include "parameters.hpp"
 #include "progress_bar.hpp"
 #include "system_run.hpp"
 #include "size_option.hpp"
@@ -74,12 +75,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   if (dataset->size() < 2) throw InputError(path, "frames", "at least 2 images");
   std::cout << dataset->name() << (o.builtin ? " (the built-in synthetic drive)" : "") << "\ncamera "
             << dataset->camera().describe() << "\nframes " << dataset->size() << '\n';
-  config::VoParameters params = config::namedParameters(o.params);
-  if (!o.config.empty()) {
-    std::vector<std::string> warnings;
-    params = config::loadVoParameters(o.config, params, warnings);
-    for (const auto& w : warnings) std::cerr << "cnnsvo: warning: " << w << '\n';
-  }
+  const config::VoParameters params = apps::loadParameters(o.params, o.config, "cnnsvo");
   pipeline::SystemOptions system_options;
   system_options.parameters = params;
   system_options.prior = mapping::parsePriorKind(o.prior);

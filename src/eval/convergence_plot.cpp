@@ -29,18 +29,10 @@ struct Panel {
   double y(double value) const { return box.y + box.height * (1.0 - std::min(value, y_max) / y_max); }
 };
 
-// About five ticks at 1, 2 or 5 times a power of ten (values are fractions, labels percent).
-double tickStep(double range) {
-  const double raw = range / 5.0;
-  const double power = std::pow(10.0, std::floor(std::log10(raw)));
-  for (double m : {1.0, 2.0, 5.0})
-    if (m * power >= raw) return m * power;
-  return 10.0 * power;
-}
 
 void drawAxes(cv::Mat& img, const Panel& p, const std::string& title, const std::string& x_label,
               int first_column_value) {
-  const double step = tickStep(p.y_max);
+  const double step = niceTickStep(p.y_max, 5);
   for (double v = 0; v <= p.y_max * 1.0001; v += step) {
     const int y = int(std::lround(p.y(v)));
     cv::line(img, {p.box.x, y}, {p.box.x + p.box.width, y}, kGrid, 1);

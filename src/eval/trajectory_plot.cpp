@@ -30,14 +30,6 @@ std::pair<int, int> dominantAxes(const std::vector<geometry::Vec3>& p) {
   return {a0, a1};
 }
 
-// A "nice" tick step (1, 2 or 5 times a power of ten) giving about 8 ticks over `range`.
-double tickStep(double range) {
-  const double raw = range / 8.0;
-  const double power = std::pow(10.0, std::floor(std::log10(raw)));
-  for (double m : {1.0, 2.0, 5.0})
-    if (m * power >= raw) return m * power;
-  return 10.0 * power;
-}
 
 std::string formatTick(double v, double step) {
   if (std::abs(v) < 1e-9 * step) v = 0.0;  // no "-0"
@@ -71,7 +63,7 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
   };
 
   cv::Mat img(kHeight, kWidth, CV_8UC3, cv::Scalar(255, 255, 255));
-  const double step = tickStep(std::max(plot_w, plot_h) * span);
+  const double step = niceTickStep(std::max(plot_w, plot_h) * span, 8);
   const cv::Scalar grid(225, 225, 225), ink(40, 40, 40);
   const double xmin = cx - plot_w / 2 * span, xmax = cx + plot_w / 2 * span;
   const double ymin = cy - plot_h / 2 * span, ymax = cy + plot_h / 2 * span;
