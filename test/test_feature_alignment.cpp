@@ -123,6 +123,34 @@ TEST(FeatureAlignment, Align1DMovesOnlyAlongTheDirection) {
   EXPECT_NEAR((off - (px + shift)).dot(normal), 0.3, 1e-9);
 }
 
+TEST(FeatureAlignment, HalvingAReversingStepEndsTheTwoCycleOfAnOvershootingPatch) {
+  // The image has 2.2 times the patch's contrast, so the inverse-compositional step (from the
+  // patch's gradient) overshoots: near the optimum the error goes d -> (1 - 2.2) d. The texture
+  // is even about the true position (the 8x8 patch's pixels lie at -4..3 around it, so its
+  // centre of symmetry is at -0.5), hence the optimum stays exactly there.
+  const Vec2 truth(40.3, 30.6);
+  const double w = 2 * M_PI / 12;  // wavelength 12 px
+  const auto wave = [&](double dx, double dy, double amplitude) {
+    return 128 + amplitude * std::cos(w * (dx + 0.5)) * std::cos(w * (dy + 0.5));
+  };
+  cv::Mat image(64, 80, CV_8UC1);
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x)
+      image.at<uchar>(y, x) = cv::saturate_cast<uchar>(wave(x - truth.x(), y - truth.y(), 2.2 * 40));
+  WarpedPatch patch;
+  for (int y = -1; y <= tracking::kAlignPatchSize; ++y)
+    for (int x = -1; x <= tracking::kAlignPatchSize; ++x)
+      patch.bordered[(y + 1) * tracking::kAlignBorderedSize + (x + 1)] =
+          float(wave(x - tracking::kAlignPatchHalf, y - tracking::kAlignPatchHalf, 40));
+  tracking::AlignmentOptions options{30, 0.03};
+  Vec2 undamped = truth + Vec2(0.4, -0.3);
+  EXPECT_FALSE(tracking::align2D(image, patch, undamped, options)) << "rpg_svo's iteration cycles";
+  options.halve_reversing_steps = true;
+  Vec2 damped = truth + Vec2(0.4, -0.3);
+  ASSERT_TRUE(tracking::align2D(image, patch, damped, options));
+  EXPECT_LT((damped - truth).norm(), 0.05);
+}
+
 TEST(FeatureAlignment, FailsOutsideTheImage) {
   const cv::Mat ref = smoothTexture(100, 80, 4);
   const WarpedPatch patch = patchAt(ref, Vec2(50, 40), Eigen::Matrix2d::Identity());

@@ -183,8 +183,8 @@ TEST(EpipolarMatcher, OnRepetitiveTextureTheWideSvoPriorMatchesWrongBricksAndThe
   // phase vary over the image), the camera moved 0.5 m sideways: matches lie 31-41 px to the
   // left and the bricks repeat about every 19-24 px along the epipolar line. SVO's prior (scene median
   // 10 m, nearest 4 m) searches 5.5-60 m, about three bricks; the CNN prior (within 8 % of the
-  // truth) searches less than one. Measured: CNN prior 111 of 116 true, 0 wrong, 12.8 positions
-  // per search; SVO prior 94 true, 20 wrong (another brick whose sub-pixel phase suits the
+  // truth) searches less than one. Measured: CNN prior 116 of 116 true, 0 wrong, 12.8 positions
+  // per search; SVO prior 96 true, 20 wrong (another brick whose sub-pixel phase suits the
   // integer scan better), 62.8 positions. The wrong share depends on the geometry: 44 / 18 / 2
   // of about 113 seeds for slopes 0.1 / 0.3 / 0.5 (without the faint texture), never for the
   // CNN prior.
@@ -319,56 +319,86 @@ class RenderedSeeds : public ::testing::Test {
 };
 Scene* RenderedSeeds::scene_ = nullptr;
 
-TEST_F(RenderedSeeds, CnnPriorFindsTheTrueMatchAndAShorterSearchThanSvo) {
-  const int ref = 20;
-  const auto kf = scene_->frame(ref), cur = scene_->frame(ref + 1);
-  const cv::Mat& gt = scene_->frames[size_t(ref)].depth;
-  const cv::Mat cnn = depth::SimulatedDepthPredictor().degrade(gt, ref);
-  image::DetectorOptions d;
-  const image::FeatureGrid grid(kf->camera().width(), kf->camera().height(), d.cell_size);
-  int tried = 0, cnn_true = 0, svo_true = 0, svo_wrong = 0, cnn_wrong = 0;
-  double cnn_steps = 0, svo_steps = 0;
-  const double zmin = 2.0;  // half of the nearest road point, about
-  for (const auto& c : image::detectFeatures(kf->pyramid(), d, grid)) {
-    const auto truth = smoothTrueDepth(gt, *kf, c.px);
-    if (!truth) continue;
-    const Vec3 f = kf->camera().unproject(c.px);
-    // Where the truth projects in the current frame.
-    const Vec2 px_true = cur->camera().project(cur->T_cam_world() * (kf->T_world_cam() * (f * *truth)));
-    if (!cur->camera().isInFrame(px_true, 10)) continue;
-    ++tried;
-    const double d_cnn = cnn.at<float>(int(c.px.y()), int(c.px.x())) / f.z();
-    const auto p_cnn = mapping::cnnPrior(d_cnn, zmin);
-    const auto p_svo = mapping::svoPrior(12.0, zmin);
-    const auto search = [&](const mapping::SeedPrior& p) {
-      mapping::Seed s;
-      s.mu = p.mu;
-      s.sigma2 = p.sigma2;
-      return mapping::findEpipolarMatchDirect(*kf, *cur, c.px, f, c.level, 1 / p.mu,
-                                              s.searchMinDepth(), s.searchMaxDepth());
-    };
-    const auto m_cnn = search(p_cnn), m_svo = search(p_svo);
-    if (m_cnn) {
-      cnn_steps += m_cnn->steps;
-      ((m_cnn->px_cur - px_true).norm() < double(1 << m_cnn->search_level) ? cnn_true : cnn_wrong)++;
-    }
-    if (m_svo) {
-      svo_steps += m_svo->steps;
-      ((m_svo->px_cur - px_true).norm() < double(1 << m_svo->search_level) ? svo_true : svo_wrong)++;
-    }
+namespace {
+// Whether the 8x8 patch and its one-pixel border around `px` (level-0 pixel) lie inside the
+// image on pyramid level `level`: where they do not, no patch matcher can score the match.
+bool patchInside(const map::Frame& frame, const Vec2& px, int level) {
+  const Vec2 q = image::levelFromBase(px, level);
+  const cv::Mat& img = frame.image(level);
+  const double margin = tracking::kAlignPatchHalf + 1;
+  return q.x() >= margin && q.y() >= margin && q.x() < img.cols - 1 - margin && q.y() < img.rows - 1 - margin;
+}
+
+struct MatcherTally {
+  int tried = 0, found_true = 0, found_wrong = 0;
+  double steps = 0;
+  void add(const std::optional<mapping::EpipolarMatch>& m, const Vec2& px_true) {
+    if (!m) return;
+    steps += m->steps;
+    ((m->px_cur - px_true).norm() < double(1 << m->search_level) ? found_true : found_wrong)++;
   }
-  std::cout << tried << " seeds: CNN prior " << cnn_true << " true, " << cnn_wrong << " wrong, "
-            << cnn_steps / std::max(1, cnn_true + cnn_wrong) << " steps; SVO prior " << svo_true
-            << " true, " << svo_wrong << " wrong, " << svo_steps / std::max(1, svo_true + svo_wrong)
-            << " steps\n";
-  ASSERT_GT(tried, 50);
-  // Measured 76 of 88 (86 %; the issue asks 95 %: the rest fail the sub-pixel alignment or the
-  // score threshold, docs/BENCHMARKS.md), 4 wrong.
-  EXPECT_GE(cnn_true, 0.8 * tried);
-  EXPECT_LE(cnn_wrong, 0.08 * tried);
-  // Measured 5.6 against 45 positions scored per search.
-  EXPECT_GT(svo_steps / std::max(1, svo_true + svo_wrong), 3 * cnn_steps / std::max(1, cnn_true + cnn_wrong))
-      << "the SVO prior searches a longer segment";
+  double stepsPerSearch() const { return steps / std::max(1, found_true + found_wrong); }
+};
+}  // namespace
+
+TEST_F(RenderedSeeds, CnnPriorFindsTheTrueMatchAndAShorterSearchThanSvo) {
+  // Seven frame pairs (reference keyframes 0, 4, ..., 24, each with the next frame, 1 m ahead),
+  // every FAST feature with a single true depth whose true match and its patch lie inside the
+  // current image on the feature's level ("textured seeds": every feature is a FAST corner
+  // that passed the Shi-Tomasi threshold). A match is true within one pixel of its search level.
+  image::DetectorOptions d;
+  const image::FeatureGrid grid(scene_->camera->width(), scene_->camera->height(), d.cell_size);
+  MatcherTally cnn, svo;
+  int in_frame = 0, cnn_true_in_frame = 0;
+  const double zmin = 2.0;  // half of the nearest road point, about
+  for (int ref = 0; ref <= 24; ref += 4) {
+    const auto kf = scene_->frame(ref), cur = scene_->frame(ref + 1);
+    const cv::Mat& gt = scene_->frames[size_t(ref)].depth;
+    const cv::Mat prior = depth::SimulatedDepthPredictor().degrade(gt, ref);
+    MatcherTally pair_cnn;
+    for (const auto& c : image::detectFeatures(kf->pyramid(), d, grid)) {
+      const auto truth = smoothTrueDepth(gt, *kf, c.px);
+      if (!truth) continue;
+      const Vec3 f = kf->camera().unproject(c.px);
+      // Where the truth projects in the current frame.
+      const Vec2 px_true = cur->camera().project(cur->T_cam_world() * (kf->T_world_cam() * (f * *truth)));
+      if (!cur->camera().isInFrame(px_true, 10)) continue;
+      const auto search = [&](const mapping::SeedPrior& p) {
+        mapping::Seed s;
+        s.mu = p.mu;
+        s.sigma2 = p.sigma2;
+        return mapping::findEpipolarMatchDirect(*kf, *cur, c.px, f, c.level, 1 / p.mu,
+                                                s.searchMinDepth(), s.searchMaxDepth());
+      };
+      const double d_cnn = prior.at<float>(int(c.px.y()), int(c.px.x())) / f.z();
+      const auto m_cnn = search(mapping::cnnPrior(d_cnn, zmin));
+      ++in_frame;
+      cnn_true_in_frame += m_cnn && (m_cnn->px_cur - px_true).norm() < double(1 << m_cnn->search_level);
+      if (!patchInside(*kf, c.px, c.level) || !patchInside(*cur, px_true, c.level)) continue;
+      ++cnn.tried;
+      ++pair_cnn.tried;
+      cnn.add(m_cnn, px_true);
+      pair_cnn.add(m_cnn, px_true);
+      svo.add(search(mapping::svoPrior(12.0, zmin)), px_true);
+    }
+    std::cout << "pair " << ref << " -> " << ref + 1 << ": " << pair_cnn.tried << " seeds, CNN prior "
+              << pair_cnn.found_true << " true, " << pair_cnn.found_wrong << " wrong\n";
+  }
+  svo.tried = cnn.tried;
+  std::cout << cnn.tried << " seeds: CNN prior " << cnn.found_true << " true, " << cnn.found_wrong
+            << " wrong, " << cnn.stepsPerSearch() << " steps; SVO prior " << svo.found_true << " true, "
+            << svo.found_wrong << " wrong, " << svo.stepsPerSearch() << " steps; counting the "
+            << in_frame - cnn.tried << " whose patch leaves an image: CNN prior " << cnn_true_in_frame
+            << " of " << in_frame << " true\n";
+  ASSERT_GT(cnn.tried, 400);
+  // Measured 553 of 580 (95.3 %; 548 with rpg_svo's undamped align2D), 18 wrong; the SVO prior
+  // 558 and 17. Of the misses about a quarter have the truth outside the prior's +-1 sigma
+  // interval, most wrong matches lie on level-2/3 patches (40-80 px of the image) across a
+  // depth edge (docs/BENCHMARKS.md, seventh session). All 601 in-frame seeds: 556 true.
+  EXPECT_GE(cnn.found_true, 0.95 * cnn.tried);
+  EXPECT_LE(cnn.found_wrong, 0.05 * cnn.tried);
+  // Measured 4.7 against 45 positions scored per search.
+  EXPECT_GT(svo.stepsPerSearch(), 3 * cnn.stepsPerSearch()) << "the SVO prior searches a longer segment";
 }
 
 TEST_F(RenderedSeeds, CnnSeedsConvergeInFewUpdatesToTheTrueDepthAndSvoSeedsTakeLonger) {
@@ -516,7 +546,7 @@ VoFigures runVoOnDrive(const Scene& scene, mapping::PriorKind prior) {
 TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
   // 100 frames at 10 m/s (99 m of curves), depth prior from the simulated network (8 % scale
   // error by design): the map takes about the prior's scale, so Sim3 alignment finds about
-  // 1 / 1.08 (measured 0.944: the fused seeds pull it 2 % towards the truth).
+  // 1 / 1.08 (measured 0.943: the fused seeds pull it 2 % towards the truth).
   const Scene scene = renderScene(100);
   const VoFigures cnn = runVoOnDrive(scene, mapping::PriorKind::Cnn);
   const VoFigures svo = runVoOnDrive(scene, mapping::PriorKind::Svo);
@@ -526,7 +556,7 @@ TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
             << "SVO prior: ATE " << 100 * svo.ate_fraction << " %, scale " << svo.scale
             << ", failures " << svo.failures << "\n";
   EXPECT_EQ(cnn.failures, 0);
-  // Measured 0.011 % with local BA on every keyframe (0.22 % without): bound 0.1 % of the path.
+  // Measured 0.012 % with local BA on every keyframe (0.22 % without): bound 0.1 % of the path.
   EXPECT_LT(cnn.ate_fraction, 0.001);
   EXPECT_NEAR(cnn.scale * 1.08, 1.0, 0.03);
   EXPECT_GT(cnn.run.mapping.seeds_converged, 1000) << "the map grows from converged seeds";

@@ -212,8 +212,8 @@ TEST_F(RealKitti, TheEpipolarMatcherFindsTheStereoDepthWithTheCnnPriorAndSearche
             << tried_inside << " with the stereo depth inside its interval); SVO prior " << svo_true
             << " true, " << svo_wrong << " wrong, " << svo_steps / std::max(1, svo_true + svo_wrong)
             << " steps\n";
-  // Measured: 104 seeds; CNN prior 81 true, 2 wrong, 3.2 steps (66 true of the 79 whose stereo depth is inside the interval); SVO prior 90
-  // true, 4 wrong, 31 steps. The simulated network is 20-30 % off on the right of this frame,
+  // Measured: 104 seeds; CNN prior 84 true, 2 wrong, 3.1 steps (69 true of the 79 whose stereo
+  // depth is inside the interval); SVO prior 94 true, 4 wrong, 31 steps. The simulated network is 20-30 % off on the right of this frame,
   // beyond the interval's +-1 sigma, so those seeds are missed by design; the SVO prior's long
   // search finds them.
   ASSERT_GT(tried, 50);
@@ -288,7 +288,7 @@ TEST_F(RealKitti, CnnSeedsConvergeToTheStereoDepthInOneUpdate) {
   std::cout << seeds << " seeds, " << fused_error.size() << " converged with a stereo depth; median error "
             << 100 * median(fused_error) << " % (prior " << 100 * median(prior_error) << " %), "
             << wrong << " over 5 %\n";
-  // Measured: 83 converged, median error 3.1 % against the prior's 10.3 %, 29 over 5 % (the
+  // Measured: 86 converged, median error 3.6 % against the prior's 10.1 %, 30 over 5 % (the
   // stereo depth itself is uncertain by 2-4 % beyond 30 m, and most seeds converge at their first
   // match, as analysed for the rendered drive in docs/BENCHMARKS.md).
   ASSERT_GT(fused_error.size(), 30u);

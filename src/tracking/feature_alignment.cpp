@@ -9,7 +9,13 @@ namespace cnnsvo::tracking {
 namespace {
 // Gauss-Newton over the parameters (motion along the `dof` basis vectors, intensity offset).
 // The Jacobian of the patch with respect to the position is the reference patch's gradient
-// (inverse compositional: computed once).
+// (inverse compositional: computed once). Where that gradient is weaker than the current
+// image's (a blur or scale change the warp did not take out), the full step overshoots by up to
+// twice the distance to the minimum, and rpg_svo's undamped iteration can alternate between two
+// positions on either side of it without ever converging. With halve_reversing_steps a step
+// that reverses the previous one is halved, which lands such a two-cycle on its midpoint. The
+// epipolar matcher takes it; the tracker keeps rpg_svo's iteration, whose non-convergence drops
+// doubtful reprojection matches (damped, the tracking-only and full-VO runs got no better).
 template <int Dof>
 bool alignPatch(const cv::Mat& image, const WarpedPatch& patch,
                 const Eigen::Matrix<double, 2, Dof>& basis, geometry::Vec2& px,
@@ -30,6 +36,7 @@ bool alignPatch(const cv::Mat& image, const WarpedPatch& patch,
   const auto H_ldlt = H.ldlt();
   double offset = 0.0;  // current image minus patch, estimated
   geometry::Vec2 estimate = px;
+  geometry::Vec2 last_step = geometry::Vec2::Zero();  // the previous position update
   for (int iter = 0; iter < options.max_iterations; ++iter) {
     const double x0 = estimate.x() - kAlignPatchHalf, y0 = estimate.y() - kAlignPatchHalf;
     if (!image::canInterpolate(image, x0, y0, 1) ||
@@ -45,12 +52,15 @@ bool alignPatch(const cv::Mat& image, const WarpedPatch& patch,
         const double r = current[y * kAlignPatchSize + x] - patch.at(x, y) - offset;
         b += jacobian[y * kAlignPatchSize + x] * r;
       }
-    const Vec delta = H_ldlt.solve(b);
+    Vec delta = H_ldlt.solve(b);
     if (!delta.allFinite()) return false;
+    if (options.halve_reversing_steps && (basis * delta.template head<Dof>()).dot(last_step) < 0)
+      delta *= 0.5;
     // r + J theta = 0 linearises I(px + d) - P - offset with the patch gradient standing in for
     // the image's (inverse compositional): theta = -H^-1 J^T r = -delta, i.e. the position
     // moves by -delta and the offset, which enters r with a minus sign, by +delta.
     const geometry::Vec2 step = basis * delta.template head<Dof>();
+    last_step = step;
     estimate -= step;
     offset += delta(Dof);
     if (step.squaredNorm() < options.min_update_px * options.min_update_px) {

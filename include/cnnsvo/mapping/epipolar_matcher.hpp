@@ -20,8 +20,10 @@ struct EpipolarMatcherOptions {
   // Sub-pixel refinement. More iterations than SVO's 10: the patch is warped from an earlier,
   // smaller view, so it is smoother than the current image and the inverse-compositional step
   // overshoots; the oscillation decays but needs more than 10 steps for about half the seeds
-  // of a 1 m forward step (measured in test_mapping).
-  tracking::AlignmentOptions alignment{30, 0.03};
+  // of a 1 m forward step, and on some it never decays (a two-cycle about the true match), so
+  // a step reversing the previous one is halved: 5 more true matches of 580, none more wrong
+  // (test_mapping, docs/BENCHMARKS.md seventh session).
+  tracking::AlignmentOptions alignment{30, 0.03, true};
 };
 
 struct EpipolarMatch {

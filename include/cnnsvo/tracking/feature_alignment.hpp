@@ -23,6 +23,7 @@ struct WarpedPatch {
 struct AlignmentOptions {
   int max_iterations = 10;      // subpix_n_iter
   double min_update_px = 0.03;  // converged when the position update is smaller than this
+  bool halve_reversing_steps = false;  // halve a step that reverses the last (rpg_svo: no; see .cpp)
 };
 
 // Refines `px` (pixel on this level of the current image, in/out) so that the patch around it
