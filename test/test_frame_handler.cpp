@@ -341,15 +341,17 @@ TEST(TrackingOnlyFaults, AfterAShortLossTheClosestKeyframeRelocalises) {
 }
 
 TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
-  // The 150-frame curves drive opens on a parked box close on the right: with the simulated
-  // network's depth (8 % scale error, smooth and per-pixel errors, blurred edges) its frame 1
-  // matched 46 of the 50 points needed. It stayed lost for 52 frames when the second-frame
-  // stage kept the first keyframe; SVO resets after a failure while initialising, and with a
-  // depth prior the failed frame starts the map again at once.
+  // The 150-frame curves drive opens on a parked box close on the right, depth from the
+  // simulated network (8 % scale error, smooth and per-pixel errors, blurred edges), and frame 1
+  // over-exposed (gain 4, clipped): its reprojection matches a handful of the 50 points needed.
+  // The second-frame stage once kept the first keyframe and stayed lost for 52 frames; SVO
+  // resets after a failure while initialising, and with a depth prior the failed frame starts
+  // the map again at once.
   synth::DriveOptions options;
   synth::PathOptions path;
   path.frames = 150;
   options.poses = synth::makeParametricPath(path);
+  options.formation.faults = synth::parseFaultSpec("overexpose:1-1:gain=4");
   const synth::SyntheticDrive drive(options);
   const depth::SimulatedDepthPredictor simulated;
   std::vector<synth::DriveFrame> frames;
@@ -367,8 +369,8 @@ TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
   const auto& second = r.frames[1].report;
   EXPECT_EQ(second.result, tracking::FrameResult::Failure) << "the case this test is about";
   EXPECT_NE(second.failure.find("initialisation restarted"), std::string::npos) << second.failure;
-  // Every failure restarts at once, so none follows another (before: frames 1-11 all lost);
-  // measured in this tracking-only run (no depth filter): frames 1 and 5 lost, the others tracked.
+  // Every failure restarts at once, so none follows another; measured in this tracking-only run
+  // (no depth filter): frames 1 and 5 lost, the others tracked.
   int tracked = 0;
   for (size_t i = 2; i < r.frames.size(); ++i) {
     const bool lost = r.frames[i].report.result == tracking::FrameResult::Failure;
@@ -380,6 +382,37 @@ TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
     }
   }
   EXPECT_GE(tracked, 8);
+}
+
+TEST(FrameHandlerInitialisation, TheFirstStepIsFoundWithoutAVelocity) {
+  // 10 m/s: frame 1 is 1 m ahead of the first keyframe and there is no velocity yet. Aligned
+  // from the keyframe's own pose only, these two scenes' frame 1 ended 0.93 m (seed 6) and
+  // 0.78 m (seed 13, lost) from the truth; the forward-step starts find it (measured 1 and 7 mm).
+  for (const std::uint32_t seed : {6u, 13u}) {
+    SCOPED_TRACE("scene seed " + std::to_string(seed));
+    synth::DriveOptions options;
+    options.seed = seed;
+    synth::PathOptions path;
+    path.frames = 100;  // the path's shape depends on its length: that of cnnsvo-bench-tracking
+    options.poses = synth::makeParametricPath(path);
+    const synth::SyntheticDrive drive(options);
+    std::vector<synth::DriveFrame> frames;
+    for (int i = 0; i < 3; ++i) frames.push_back(drive.render(i));
+    tracking::SequenceAccess access;
+    access.count = 3;
+    access.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+      image = frames[size_t(i)].image;
+      depth = frames[size_t(i)].depth;
+      T = options.poses[size_t(i)];
+    };
+    const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(options.camera),
+                                             config::cnnSvoParameters(), access);
+    ASSERT_EQ(r.frames.size(), 3u);
+    for (int i = 1; i < 3; ++i) {
+      EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
+      EXPECT_LT(r.frames[size_t(i)].translation_error_m, 0.02) << "frame " << i;
+    }
+  }
 }
 
 // ---------------------------------------------------------------- SVO's KLT + homography init

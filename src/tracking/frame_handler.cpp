@@ -192,7 +192,9 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
   // keeps the alignment within its basin.
   const SE3 T_prior = motion_.predict();
   const auto t_align = Clock::now();
-  const auto aligned = relocalization_aligner_.align(kf, *frame, T_prior * kf.T_world_cam());
+  const auto aligned = motion_.hasVelocity()
+                           ? relocalization_aligner_.align(kf, *frame, T_prior * kf.T_world_cam())
+                           : alignFirstStep(kf, *frame, T_prior * kf.T_world_cam());
   report.times.sparse_alignment_ms = msSince(t_align);
   report.sparse_alignment_features = aligned.features_used;
   frame->setPose(aligned.T_cur_ref * kf.T_cam_world());
@@ -221,6 +223,7 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
   FrameReport tracked = track(frame, frame->T_cam_world(), nullptr, enough_motion);
   tracked.stage = Stage::SecondFrame;
   tracked.sparse_alignment_features = aligned.features_used;
+  tracked.times.sparse_alignment_ms = report.times.sparse_alignment_ms;
   if (tracked.result == FrameResult::Failure) {
     // SVO resets after a failure while initialising (resetAll); with a depth prior the frame
     // itself can start the map again at once. The frame still counts as lost: its pose is the
@@ -235,6 +238,25 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
   }
   if (enough_motion) stage_ = Stage::Default;
   return tracked;
+}
+
+SparseAlignmentResult FrameHandler::alignFirstStep(const map::Frame& kf, const map::Frame& frame,
+                                                   const SE3& T_cur_kf_prior) const {
+  // The first frame after the first keyframe has no velocity to predict from, and a car may
+  // already have moved metres (3 m per frame at 110 km/h and 10 Hz): from the keyframe's own
+  // pose the coarse level's 4x4 patches lose the peripheral points of a 1 m step, and the
+  // alignment stops near the start with only the distant points agreeing. So it also starts
+  // from forward steps along the keyframe's optical axis (metric: the first map's depth is the
+  // depth prior's) and keeps the result with the lowest photometric error.
+  constexpr double kForwardSteps_m[] = {0.0, 0.5, 1.0, 2.0, 3.0};
+  std::optional<SparseAlignmentResult> best;
+  for (const double step : kForwardSteps_m) {
+    const SE3 start = SE3(geometry::SO3(), geometry::Vec3(0, 0, -step)) * T_cur_kf_prior;
+    SparseAlignmentResult r = relocalization_aligner_.align(kf, frame, start);
+    const bool usable = r.features_used >= std::max(1, (best ? best->features_used : 0) / 2);
+    if (usable && (!best || r.final_rms < best->final_rms)) best = r;
+  }
+  return *best;
 }
 
 FrameReport FrameHandler::restartInitialisation(const std::shared_ptr<map::Frame>& frame) {

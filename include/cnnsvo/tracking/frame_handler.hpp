@@ -116,6 +116,8 @@ class FrameHandler {
  private:
   FrameReport processFirstFrame(const std::shared_ptr<map::Frame>& frame);
   FrameReport processSecondFrame(const std::shared_ptr<map::Frame>& frame);
+  SparseAlignmentResult alignFirstStep(const map::Frame& kf, const map::Frame& frame,
+                                       const geometry::SE3& T_cur_kf_prior) const;
   // A new first keyframe from `frame` (the map is cleared).
   FrameReport restartInitialisation(const std::shared_ptr<map::Frame>& frame);
   // SVO's two stages: the first frame's features for KLT, then the homography's first map.
