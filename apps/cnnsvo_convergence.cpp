@@ -8,6 +8,7 @@
 // its depth/ folder, where present, is the network's prediction for the CNN prior, otherwise
 // the prior is the simulated network (the ground truth degraded as a CNN errs). Without
 // DATASET, a drive is rendered in memory.
+#include <cmath>
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -107,6 +108,14 @@ nlohmann::json priorJson(const mapping::PriorConvergence& p) {
     error.push_back(c.mean_abs_error);
     sigma.push_back(c.mean_sigma);
   }
+  nlohmann::json by_depth = nlohmann::json::array();
+  for (const auto& b : p.by_depth)
+    by_depth.push_back({{"min_m", b.min_m},
+                        {"max_m", std::isfinite(b.max_m) ? nlohmann::json(b.max_m) : nlohmann::json(nullptr)},
+                        {"converged", b.converged},
+                        {"wrong_fraction", b.wrong_fraction},
+                        {"median_error", b.median_error},
+                        {"median_sigma", b.median_sigma}});
   return {{"seeds", p.seeds},
           {"converged", p.converged},
           {"median_updates", p.median_updates},
@@ -115,7 +124,8 @@ nlohmann::json priorJson(const mapping::PriorConvergence& p) {
           {"updates_histogram", p.updates_histogram},
           {"error_curve", error},
           {"sigma_curve", sigma},
-          {"curve", curve}};
+          {"curve", curve},
+          {"by_depth", by_depth}};
 }
 
 void printTable(FILE* out, const mapping::ConvergenceReport& r) {
@@ -134,6 +144,17 @@ void printTable(FILE* out, const mapping::ConvergenceReport& r) {
     const auto &c = r.cnn.curve[k], &s = r.svo.curve[k];
     std::fprintf(out, "%3d %9.2f%% %9.2f%% %6d %9.2f%% %9.2f%% %6d\n", int(k), 100 * c.mean_abs_error,
                  100 * c.mean_sigma, c.seeds, 100 * s.mean_abs_error, 100 * s.mean_sigma, s.seeds);
+  }
+  std::fprintf(out, "converged seeds by true depth: count, wrong > 5 %%, median error, median sigma / mu:\n");
+  std::fprintf(out, "%-9s %6s %8s %8s %8s %6s %8s %8s %8s\n", "depth", "cnn", "wrong", "error", "sigma",
+               "svo", "wrong", "error", "sigma");
+  for (size_t b = 0; b < r.cnn.by_depth.size(); ++b) {
+    const auto &c = r.cnn.by_depth[b], &s = r.svo.by_depth[b];
+    const std::string range = std::isfinite(c.max_m) ? std::to_string(int(c.min_m)) + "-" + std::to_string(int(c.max_m)) + " m"
+                                                     : "> " + std::to_string(int(c.min_m)) + " m";
+    std::fprintf(out, "%-9s %6d %7.1f%% %7.2f%% %7.2f%% %6d %7.1f%% %7.2f%% %7.2f%%\n", range.c_str(), c.converged,
+                 100 * c.wrong_fraction, 100 * c.median_error, 100 * c.median_sigma, s.converged,
+                 100 * s.wrong_fraction, 100 * s.median_error, 100 * s.median_sigma);
   }
 }
 

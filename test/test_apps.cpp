@@ -316,6 +316,16 @@ void expectConvergenceJson(const json& j, int updates) {
     ASSERT_EQ(p.at("error_curve").size(), size_t(updates + 1));
     ASSERT_EQ(p.at("sigma_curve").size(), size_t(updates + 1));
     EXPECT_EQ(p.at("curve").at(0).at("seeds").get<int>(), seeds);
+    // The converged seeds by true depth: five bins, 0-10-20-30-50 m and beyond (null), that
+    // partition them.
+    const json& bins = p.at("by_depth");
+    ASSERT_EQ(bins.size(), 5u);
+    int in_bins = 0;
+    for (const auto& b : bins) in_bins += b.at("converged").get<int>();
+    EXPECT_EQ(in_bins, converged);
+    EXPECT_EQ(bins.at(0).at("min_m").get<double>(), 0.0);
+    EXPECT_EQ(bins.at(1).at("min_m").get<double>(), bins.at(0).at("max_m").get<double>());
+    EXPECT_TRUE(bins.at(4).at("max_m").is_null());
   }
   // The CNN prior starts at 1/6 relative deviation (sigma = 1/(6 d) on mu = 1/d).
   EXPECT_NEAR(j.at("cnn").at("sigma_curve").at(0).get<double>(), 1.0 / 6.0, 1e-9);

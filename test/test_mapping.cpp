@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include "cnnsvo/depth/simulated_depth.hpp"
@@ -481,6 +482,35 @@ TEST_F(RenderedSeeds, ConvergenceExperimentCnnPriorConvergesSoonerAndBothCurvesF
     EXPECT_LT(p->curve[5].mean_abs_error, 0.5 * p->curve[0].mean_abs_error);
     EXPECT_LT(p->curve[5].mean_sigma, 0.5 * p->curve[0].mean_sigma);
   }
+  // The converged seeds by true depth partition them, and their wrong counts add up.
+  for (const auto* p : {&r.cnn, &r.svo}) {
+    ASSERT_EQ(p->by_depth.size(), o.depth_bin_edges_m.size() + 1);
+    int converged = 0;
+    double wrong = 0;
+    for (const auto& b : p->by_depth) {
+      EXPECT_LT(b.min_m, b.max_m);
+      converged += b.converged;
+      wrong += b.wrong_fraction * b.converged;
+    }
+    EXPECT_EQ(converged, p->converged);
+    EXPECT_NEAR(wrong, p->wrong_fraction * p->converged, 1e-6);
+    EXPECT_TRUE(std::isinf(p->by_depth.back().max_m));
+  }
+  // The test sqrt(sigma2) < z_range / 50 is one bound in inverse depth for all seeds, so the CNN
+  // seeds converged beyond 30 m carry a larger relative sigma than those within 20 m.
+  const auto sigmaOver = [&](double lo, double hi) {
+    std::vector<double> s;
+    for (const auto& b : r.cnn.by_depth)
+      if (b.min_m >= lo && b.max_m <= hi && b.converged > 0) s.push_back(b.median_sigma);
+    return s;
+  };
+  for (const auto& b : r.cnn.by_depth)
+    std::cout << "CNN seeds converged at " << b.min_m << "-" << b.max_m << " m: " << b.converged
+              << ", median sigma/mu " << 100 * b.median_sigma << " %, wrong " << 100 * b.wrong_fraction << " %\n";
+  const auto near = sigmaOver(0, 20), far = sigmaOver(30, std::numeric_limits<double>::infinity());
+  ASSERT_FALSE(near.empty());
+  ASSERT_FALSE(far.empty());
+  EXPECT_GT(*std::min_element(far.begin(), far.end()), *std::max_element(near.begin(), near.end()));
   // Known answer: the CNN prior's deviation is 1/(6 d) on the inverse depth 1/d, i.e. 1/6 of mu.
   EXPECT_NEAR(r.cnn.curve[0].mean_sigma, 1.0 / 6.0, 1e-9);
   EXPECT_LT(r.cnn.curve[0].mean_abs_error, r.svo.curve[0].mean_abs_error);

@@ -1,6 +1,7 @@
 #include "cnnsvo/mapping/convergence_experiment.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -18,7 +19,7 @@ namespace {
 struct Tally {
   int seeds = 0, converged = 0, wrong = 0;
   std::vector<int> histogram;
-  std::vector<double> updates, errors;
+  std::vector<double> updates, errors, truths, sigmas;  // per converged seed
   std::vector<int> curve_seeds;
   std::vector<double> curve_error, curve_sigma;
   explicit Tally(int updates_max)
@@ -121,11 +122,41 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
     tally.updates.push_back(c.seed.updates);
     const double e = relativeError(c.seed, *truth);
     tally.errors.push_back(e);
+    tally.truths.push_back(*truth);
+    tally.sigmas.push_back(relativeSigma(c.seed));
     tally.wrong += e > options.wrong_error;
   }
 }
 
-PriorConvergence summarise(const Tally& t) {
+std::vector<DepthBinConvergence> byDepth(const Tally& t, const ConvergenceOptions& options) {
+  std::vector<DepthBinConvergence> bins;
+  double lower = 0;
+  for (size_t b = 0; b <= options.depth_bin_edges_m.size(); ++b) {
+    const double upper = b < options.depth_bin_edges_m.size() ? options.depth_bin_edges_m[b]
+                                                               : std::numeric_limits<double>::infinity();
+    DepthBinConvergence bin;
+    bin.min_m = lower;
+    bin.max_m = upper;
+    std::vector<double> errors, sigmas;
+    for (size_t i = 0; i < t.truths.size(); ++i)
+      if (t.truths[i] >= lower && t.truths[i] < upper) {
+        errors.push_back(t.errors[i]);
+        sigmas.push_back(t.sigmas[i]);
+      }
+    bin.converged = int(errors.size());
+    if (!errors.empty()) {
+      const auto wrong = std::count_if(errors.begin(), errors.end(), [&](double e) { return e > options.wrong_error; });
+      bin.wrong_fraction = double(wrong) / double(errors.size());
+      bin.median_error = median(errors);
+      bin.median_sigma = median(sigmas);
+    }
+    bins.push_back(bin);
+    lower = upper;
+  }
+  return bins;
+}
+
+PriorConvergence summarise(const Tally& t, const ConvergenceOptions& options) {
   PriorConvergence p;
   p.seeds = t.seeds;
   p.converged = t.converged;
@@ -143,6 +174,7 @@ PriorConvergence summarise(const Tally& t) {
     }
     p.curve.push_back(c);
   }
+  p.by_depth = byDepth(t, options);
   return p;
 }
 
@@ -171,6 +203,9 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
   if (options.updates < 1) throw InputError("convergence experiment", "updates", "at least 1");
   if (options.reference_every < 1)
     throw InputError("convergence experiment", "reference_every", "at least 1");
+  if (!std::is_sorted(options.depth_bin_edges_m.begin(), options.depth_bin_edges_m.end(), std::less_equal<>()) ||
+      (!options.depth_bin_edges_m.empty() && !(options.depth_bin_edges_m.front() > 0)))
+    throw InputError("convergence experiment", "depth_bin_edges_m", "positive, strictly increasing edges");
   std::vector<int> references;
   for (int r = 0; r + options.updates < frame_count; r += options.reference_every) references.push_back(r);
   if (references.empty())
@@ -195,8 +230,8 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
     ++report.reference_keyframes;
     if (progress) progress(int(n) + 1, int(references.size()));
   }
-  report.cnn = summarise(cnn);
-  report.svo = summarise(svo);
+  report.cnn = summarise(cnn, options);
+  report.svo = summarise(svo, options);
   return report;
 }
 

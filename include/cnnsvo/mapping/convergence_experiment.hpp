@@ -33,6 +33,9 @@ struct ConvergenceOptions {
   int reference_every = 10;    // a reference keyframe every this many frames
   int updates = 5;             // frames fed after each reference keyframe
   double wrong_error = 0.05;   // a converged seed farther than this from the truth is wrong
+  // Upper edges of the true-depth bins of the converged seeds' breakdown [m]; the last bin
+  // takes everything beyond.
+  std::vector<double> depth_bin_edges_m = {10, 20, 30, 50};
 };
 
 struct ConvergenceCurvePoint {
@@ -40,6 +43,17 @@ struct ConvergenceCurvePoint {
   int seeds = 0;               // seeds that reached this many
   double mean_abs_error = 0;   // |d - d_true| / d_true, mean over those seeds
   double mean_sigma = 0;       // sigma / mu of the inverse depth (relative depth deviation)
+};
+
+// Converged seeds whose true depth lies in [min_m, max_m). The convergence test compares sigma
+// with z_range / threshold in inverse depth, the same bound for near and far seeds, so sigma/mu
+// at convergence (and the error) grows with the depth.
+struct DepthBinConvergence {
+  double min_m = 0, max_m = 0;  // max_m is +inf for the last bin
+  int converged = 0;
+  double wrong_fraction = 0;    // of those, error > wrong_error
+  double median_error = 0;      // |d - d_true| / d_true
+  double median_sigma = 0;      // sigma / mu at convergence
 };
 
 struct PriorConvergence {
@@ -50,6 +64,7 @@ struct PriorConvergence {
   double wrong_fraction = 0;           // converged seeds with error > wrong_error
   double median_converged_error = 0;
   std::vector<ConvergenceCurvePoint> curve;  // k = 0..updates
+  std::vector<DepthBinConvergence> by_depth; // converged seeds by true depth
 };
 
 struct ConvergenceReport {
