@@ -28,8 +28,9 @@ struct Scene {
   int observations = 0;
 };
 
-// 7 keyframes 0.5 m apart along a gentle curve, 1000 points 5-30 m ahead, exact observations.
-Scene makeScene() {
+// `keyframes` keyframes 0.5 m apart along a gentle curve, 1000 points 5-30 m ahead, exact
+// observations.
+Scene makeScene(int keyframes = 7) {
   Scene s;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> ux(-8, 8), uy(-3, 2), uz(5, 30);
@@ -41,7 +42,7 @@ Scene makeScene() {
     s.true_points.push_back(p->position_world);
   }
   const cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(0));
-  for (int k = 0; k < 7; ++k) {
+  for (int k = 0; k < keyframes; ++k) {
     const SE3 T_world_cam(SO3::exp(Vec3(0.01 * k, 0.03 * k, 0)), Vec3(0.1 * k, 0.02 * k, 0.5 * k));
     auto kf = std::make_shared<map::Frame>(k, k, s.camera, blank, 1);
     kf->setPose(T_world_cam.inverse());
@@ -116,6 +117,34 @@ TEST(BundleAdjustment, PerturbedPosesAndPointsConvergeBackAndFixedKeyframesStayF
   }
   EXPECT_GT(checked, 500);
   EXPECT_LT(worst, 1e-3);
+}
+
+TEST(BundleAdjustment, AMapOfFewKeyframesHoldsTheTwoOldestSoItsScaleCannotSlide) {
+  // Four keyframes, all in the core, none observing from outside: the whole map, keyframe 0
+  // excepted, starts 5 % too large (and a little noisy). One fixed pose would leave that scale
+  // free (every scaled copy reprojects exactly); the two oldest held fixed bring it back.
+  Scene s = makeScene(4);
+  const Vec3 origin = s.keyframes[0]->cameraCentreWorld();
+  for (auto& p : s.points) p->position_world = origin + 1.05 * (p->position_world - origin);
+  for (int k = 1; k < 4; ++k) {
+    const SE3 T_world_cam = s.keyframes[size_t(k)]->T_world_cam();
+    s.keyframes[size_t(k)]->setPose(SE3(T_world_cam.rotation(), origin + 1.05 * (T_world_cam.translation() - origin)).inverse());
+  }
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 0.02);
+  for (auto& p : s.points) p->position_world += Vec3(n(rng), n(rng), n(rng));
+  // The second oldest is held where it truly is (as the map's own two-view BA left it).
+  s.keyframes[1]->setPose(s.true_T_cam_world[1]);
+  mapping::BundleAdjustmentOptions o;
+  o.max_iterations = 50;
+  const auto r = mapping::localBundleAdjustment(s.keyframes, s.map, o);
+  EXPECT_EQ(r.fixed_keyframes, 2);
+  EXPECT_EQ(r.optimized_keyframes, 2);
+  EXPECT_EQ(s.keyframes[1]->T_cam_world().matrix(), s.true_T_cam_world[1].matrix());
+  for (int k = 2; k < 4; ++k) {
+    const SE3 d = s.keyframes[size_t(k)]->T_cam_world() * s.true_T_cam_world[size_t(k)].inverse();
+    EXPECT_LT(d.translation().norm(), 1e-4) << "keyframe " << k << ": the scale came back";
+  }
 }
 
 TEST(BundleAdjustment, GrossOutliersAreRemovedAndTheRestStillConverges) {

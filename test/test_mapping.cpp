@@ -576,7 +576,7 @@ VoFigures runVoOnDrive(const Scene& scene, mapping::PriorKind prior) {
 TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
   // 100 frames at 10 m/s (99 m of curves), depth prior from the simulated network (8 % scale
   // error by design): the map takes about the prior's scale, so Sim3 alignment finds about
-  // 1 / 1.08 (measured 0.943: the fused seeds pull it 2 % towards the truth).
+  // 1 / 1.08 (measured 0.944: the fused seeds pull it 2 % towards the truth).
   const Scene scene = renderScene(100);
   const VoFigures cnn = runVoOnDrive(scene, mapping::PriorKind::Cnn);
   const VoFigures svo = runVoOnDrive(scene, mapping::PriorKind::Svo);
@@ -586,7 +586,7 @@ TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
             << "SVO prior: ATE " << 100 * svo.ate_fraction << " %, scale " << svo.scale
             << ", failures " << svo.failures << "\n";
   EXPECT_EQ(cnn.failures, 0);
-  // Measured 0.012 % with local BA on every keyframe (0.22 % without): bound 0.1 % of the path.
+  // Measured 0.007 % with local BA on every keyframe (0.22 % without): bound 0.1 % of the path.
   EXPECT_LT(cnn.ate_fraction, 0.001);
   EXPECT_NEAR(cnn.scale * 1.08, 1.0, 0.03);
   EXPECT_GT(cnn.run.mapping.seeds_converged, 1000) << "the map grows from converged seeds";

@@ -92,12 +92,16 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
     ++observations_in_problem[r.point];
   }
   // The gauge: with no observing keyframe outside the core (the first keyframes of a map), the
-  // oldest core keyframe is held fixed instead.
+  // oldest core keyframe is held fixed instead, and from three keyframes on the second oldest
+  // too: one fixed pose leaves the monocular scale free, and a map that starts inconsistent
+  // (a depth prior's errors, a recovery) then slides along it (docs/BENCHMARKS.md, seventh
+  // session). Two keyframes alone keep the second free: that is the first map's two-view BA.
   if (std::all_of(poses.begin(), poses.end(), [&](const auto& kv) { return core_set.count(kv.first) > 0; })) {
-    map::Frame* oldest = std::min_element(poses.begin(), poses.end(), [](const auto& a, const auto& b) {
-                           return a.first->id() < b.first->id();
-                         })->first;
-    core_set.erase(oldest);
+    std::vector<map::Frame*> by_age;
+    for (const auto& kv : poses) by_age.push_back(kv.first);
+    std::sort(by_age.begin(), by_age.end(), [](const map::Frame* a, const map::Frame* b) { return a->id() < b->id(); });
+    core_set.erase(by_age[0]);
+    if (by_age.size() >= 3) core_set.erase(by_age[1]);
   }
   for (auto& [kf, p] : poses)
     if (!core_set.count(kf)) {
