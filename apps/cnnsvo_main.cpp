@@ -103,15 +103,15 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   nlohmann::json losses = nlohmann::json::array();
   const std::vector<double>& track_ms = record.track_ms;
   nlohmann::json recoveries = nlohmann::json::array();
+  int recoveries_by_depth = 0;
   for (const auto& report : record.reports) {
     if (report.result == tracking::FrameResult::Failure)
       losses.push_back({{"frame", report.frame_id}, {"stage", tracking::stageName(report.stage)},
                         {"why", report.failure}});
-    if (report.relocalized)
-      recoveries.push_back({{"frame", report.frame_id},
-                            {"by", report.recovery == tracking::FrameReport::Recovery::DepthPrior
-                                       ? "depth prior"
-                                       : "closest keyframe"}});
+    if (!report.relocalized()) continue;
+    const bool by_depth = report.recovery == tracking::FrameReport::Recovery::DepthPrior;
+    recoveries_by_depth += by_depth;
+    recoveries.push_back({{"frame", report.frame_id}, {"by", by_depth ? "depth prior" : "closest keyframe"}});
   }
   const io::Trajectory frames_traj = record.frameTrajectory();
   const io::Trajectory kf_traj = record.keyframeTrajectory();
@@ -138,12 +138,10 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   else
     std::cout << "tracking lost (X) on " << losses.size() << " frames, first at frame "
               << losses.front()["frame"] << ": " << losses.front()["why"].get<std::string>() << '\n';
-  if (!recoveries.empty()) {
-    int by_depth = 0;
-    for (const auto& r : recoveries) by_depth += r["by"] == "depth prior";
-    std::cout << "tracking recovered " << recoveries.size() << (recoveries.size() == 1 ? " time: " : " times: ") << recoveries.size() - size_t(by_depth)
-              << " by the closest keyframe, " << by_depth << " by new points from the depth prior\n";
-  }
+  if (!recoveries.empty())
+    std::cout << "tracking recovered " << recoveries.size() << (recoveries.size() == 1 ? " time: " : " times: ")
+              << recoveries.size() - size_t(recoveries_by_depth) << " by the closest keyframe, "
+              << recoveries_by_depth << " by new points from the depth prior\n";
 
   nlohmann::json log = {
       {"frames", record.reports.size()},

@@ -43,6 +43,13 @@ class Apps : public ::testing::Test {
     std::ofstream(dir_ / name) << content;
     return dir_ / name;
   }
+  // A drive written by cnnsvo-synth into dir_/drive with the given options; its folder.
+  fs::path synthDrive(const std::string& args) {
+    const fs::path seq = dir_ / "drive";
+    const auto synth = runCommand((kBin / "cnnsvo-synth").string() + " --out " + seq.string() + " " + args, dir_);
+    EXPECT_EQ(synth.exit_code, 0) << synth.err;
+    return seq;
+  }
   fs::path dir_;
 };
 
@@ -220,11 +227,8 @@ TEST_F(Apps, MainProgramThreadedByDefault) {
 TEST_F(Apps, MainProgramLogsHowTrackingRecoveredAfterBlankFrames) {
   // A drive that goes blank for frames 20-24: the losses and the recovery after them are in
   // log.json, the recovery with the path it took.
-  const fs::path seq = dir_ / "drive";
-  const auto synth = runCommand((kBin / "cnnsvo-synth").string() + " --out " + seq.string() +
-                                    " --frames 36 --faults blank:20-24",
-                                dir_);
-  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const fs::path seq = synthDrive("--frames 36 --faults blank:20-24");
+  ASSERT_FALSE(HasFailure());
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --out " + (dir_ / "out").string(), dir_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream log_in(dir_ / "out" / "log.json");
@@ -347,11 +351,8 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   EXPECT_GT(plot.cols, 800);
 
   // A drive written by cnnsvo-synth: poses and depth_gt/ from the folder.
-  const fs::path seq = dir_ / "drive";
-  const auto synth = runCommand((kBin / "cnnsvo-synth").string() + " --out " + seq.string() +
-                                    " --frames 8 --size 480x144",
-                                dir_);
-  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const fs::path seq = synthDrive("--frames 8 --size 480x144");
+  ASSERT_FALSE(HasFailure());
   const auto d = runCommand((kBin / "cnnsvo-convergence").string() + " " + seq.string() +
                                 " --every 4 --updates 3 --params svo --json",
                             dir_);
@@ -382,11 +383,8 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
 TEST_F(Apps, TrackingBenchmarkRunsOnADatasetFolderAsOnTheSameDriveInMemory) {
   // The same drive twice: written by cnnsvo-synth and read back as DATASET, and rendered in
   // memory. Tracking on both gives the same figures up to the files' rounding of the poses.
-  const fs::path seq = dir_ / "drive";
-  const auto synth = runCommand((kBin / "cnnsvo-synth").string() + " --out " + seq.string() +
-                                    " --frames 10 --size 640x192",
-                                dir_);
-  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const fs::path seq = synthDrive("--frames 10 --size 640x192");
+  ASSERT_FALSE(HasFailure());
   const auto from_folder = runCommand((kBin / "cnnsvo-bench-tracking").string() + " " + seq.string() + " --json", dir_);
   ASSERT_EQ(from_folder.exit_code, 0) << from_folder.err;
   const auto in_memory = runCommand((kBin / "cnnsvo-bench-tracking").string() + " --frames 10 --size 640x192 --json", dir_);

@@ -309,7 +309,7 @@ TEST(TrackingOnlyFaults, BlankFramesGetConstantVelocityPosesAndTrackingRecovers)
   // Recovery: tracked again within five frames of the last faulty one, and from then on.
   int recovered_at = -1;
   for (int i = 35; i < 60 && recovered_at < 0; ++i)
-    if (r.frames[size_t(i)].report.relocalized) recovered_at = i;
+    if (r.frames[size_t(i)].report.relocalized()) recovered_at = i;
   ASSERT_GE(recovered_at, 35);
   EXPECT_LE(recovered_at, 41);
   // Five blind frames at 1 m each leave the closest keyframe too far behind for its
@@ -332,7 +332,7 @@ TEST(TrackingOnlyFaults, AfterAShortLossTheClosestKeyframeRelocalises) {
   ASSERT_EQ(r.frames.size(), 40u);
   for (int i = 25; i <= 27; ++i) EXPECT_EQ(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure);
   const auto& first_good = r.frames[28].report;
-  EXPECT_TRUE(first_good.relocalized);
+  EXPECT_TRUE(first_good.relocalized());
   EXPECT_EQ(first_good.recovery, tracking::FrameReport::Recovery::ClosestKeyframe);
   for (int i = 28; i < 40; ++i) {
     EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;

@@ -29,7 +29,6 @@ struct Panel {
   double y(double value) const { return box.y + box.height * (1.0 - std::min(value, y_max) / y_max); }
 };
 
-
 void drawAxes(cv::Mat& img, const Panel& p, const std::string& title, const std::string& x_label,
               int first_column_value) {
   const double step = niceTickStep(p.y_max, 5);

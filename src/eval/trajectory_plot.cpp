@@ -30,7 +30,6 @@ std::pair<int, int> dominantAxes(const std::vector<geometry::Vec3>& p) {
   return {a0, a1};
 }
 
-
 std::string formatTick(double v, double step) {
   if (std::abs(v) < 1e-9 * step) v = 0.0;  // no "-0"
   char buf[32];

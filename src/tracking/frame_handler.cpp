@@ -287,7 +287,6 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
   report.stage = Stage::Relocalizing;
   const auto recovered = [&](FrameReport r, FrameReport::Recovery how) {
     r.stage = Stage::Relocalizing;
-    r.relocalized = true;
     r.recovery = how;
     stage_ = Stage::Default;
     return r;

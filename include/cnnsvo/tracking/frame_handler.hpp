@@ -64,10 +64,10 @@ struct FrameReport {
   int reprojected_matches = 0;      // after pose optimisation removed the outliers
   int outliers = 0;
   int new_points = 0;               // points created from the depth prior
-  bool relocalized = false;         // recovered from Relocalizing in this frame
-  // How it recovered: SVO's alignment to the closest keyframe, or CNN-SVO's new points on the
-  // last frame from its depth prior.
+  // How it recovered from Relocalizing in this frame, if it did: SVO's alignment to the closest
+  // keyframe, or CNN-SVO's new points on the last frame from its depth prior.
   enum class Recovery { None, ClosestKeyframe, DepthPrior } recovery = Recovery::None;
+  bool relocalized() const { return recovery != Recovery::None; }
   std::string failure;              // why, when result == Failure
   StageTimes times;
 };
