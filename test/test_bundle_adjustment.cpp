@@ -147,6 +147,89 @@ TEST(BundleAdjustment, AMapOfFewKeyframesHoldsTheTwoOldestSoItsScaleCannotSlide)
   }
 }
 
+namespace {
+
+// Two keyframes after the scene's four, 0.5 m apart, with 200 points of their own (a depth-prior
+// recovery's keyframe and the first frame tracked on it): points and the second keyframe 10 %
+// too far from the first (the prior's scale error; the observations agree with either scale),
+// and the second also sees `old_points` of the map's points where they truly are.
+void addRecoveryIsland(Scene& s, int old_points) {
+  const cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(0));
+  const SE3 T4_world_cam(SO3::exp(Vec3(0.04, 0.12, 0)), Vec3(0.4, 0.08, 2.0));
+  const SE3 T5_world_cam(SO3::exp(Vec3(0.05, 0.15, 0)), Vec3(0.5, 0.10, 2.5));
+  const Vec3 c4 = T4_world_cam.translation();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> ux(-8, 8), uy(-3, 2), uz(8, 30);
+  std::vector<std::shared_ptr<map::MapPoint>> island;
+  std::vector<Vec3> truth;
+  for (int i = 0; i < 200; ++i) {
+    auto p = std::make_shared<map::MapPoint>();
+    p->id = s.map.newPointId();
+    truth.push_back(T4_world_cam * Vec3(ux(rng), uy(rng), uz(rng)));
+    p->position_world = c4 + 1.1 * (truth.back() - c4);
+    island.push_back(p);
+  }
+  auto observe = [&](map::Frame& kf, const SE3& T_world_cam, const std::shared_ptr<map::MapPoint>& p,
+                     const Vec3& p_true) {
+    const Vec3 c = T_world_cam.inverse() * p_true;
+    if (c.z() <= 1 || !s.camera->isInFrame(s.camera->project(c))) return;
+    map::Feature& f = kf.addFeature(s.camera->project(c), 0, 1);
+    f.bearing = c.normalized();
+    f.point = p;
+  };
+  auto kf4 = std::make_shared<map::Frame>(4, 4, s.camera, blank, 1);
+  auto kf5 = std::make_shared<map::Frame>(5, 5, s.camera, blank, 1);
+  kf4->setPose(T4_world_cam.inverse());
+  kf5->setPose(SE3(T5_world_cam.rotation(), c4 + 1.1 * (T5_world_cam.translation() - c4)).inverse());
+  for (size_t i = 0; i < island.size(); ++i) {
+    observe(*kf4, T4_world_cam, island[i], truth[i]);
+    observe(*kf5, T5_world_cam, island[i], truth[i]);
+  }
+  int seen = 0;
+  for (size_t i = 0; i < s.points.size() && seen < old_points; ++i) {
+    const size_t before = kf5->features().size();
+    observe(*kf5, T5_world_cam, s.points[i], s.true_points[i]);
+    seen += int(kf5->features().size() - before);
+  }
+  for (const auto& kf : {kf4, kf5}) {
+    s.map.addKeyframe(kf);
+    s.keyframes.push_back(kf);
+  }
+}
+
+}  // namespace
+
+TEST(BundleAdjustment, AnIslandTiedToTheMapByAFewPointsHoldsItsTwoOldestKeyframes) {
+  // The island keeps its own gauge: its two keyframes stay where the recovery put them and only
+  // the points are refined. Counted as tied (min_shared_points 5), the seven old points alone
+  // decide the island's pose and scale: here they are exact and pull it back by the prior's
+  // 10 %, while after a real failure they are a few matches of the map the tracker just lost,
+  // seen over a short baseline, and an SVO-prior drive's BA moved its recovered frame 1.6 m
+  // along that near-free direction (docs/BENCHMARKS.md, eighth session).
+  for (const int min_shared : {20, 5}) {
+    Scene s = makeScene(4);
+    addRecoveryIsland(s, 7);
+    const SE3 T4 = s.keyframes[4]->T_cam_world(), T5 = s.keyframes[5]->T_cam_world();
+    mapping::BundleAdjustmentOptions o;
+    o.max_iterations = 30;
+    o.min_shared_points = min_shared;
+    const auto r = mapping::localBundleAdjustment(s.keyframes, s.map, o);
+    const double moved = (s.keyframes[5]->cameraCentreWorld() - T5.inverse().translation()).norm();
+    std::cout << "min_shared_points " << min_shared << ": island keyframe moved " << moved << " m, rms "
+              << r.initial_rms_px << " -> " << r.final_rms_px << " px\n";
+    if (min_shared == 20) {
+      EXPECT_EQ(r.fixed_keyframes, 4) << "keyframes 0, 1 and the island's two";
+      EXPECT_EQ(r.optimized_keyframes, 2);
+      EXPECT_EQ(s.keyframes[4]->T_cam_world().matrix(), T4.matrix());
+      EXPECT_EQ(s.keyframes[5]->T_cam_world().matrix(), T5.matrix());
+      EXPECT_LT(r.final_rms_px, r.initial_rms_px);
+    } else {
+      EXPECT_EQ(r.fixed_keyframes, 2) << "seven shared points tie the island to the map";
+      EXPECT_GT(moved, 0.02) << "the seven old points move the island's second keyframe";
+    }
+  }
+}
+
 TEST(BundleAdjustment, GrossOutliersAreRemovedAndTheRestStillConverges) {
   Scene s = makeScene();
   // 2 % of the observations in the core keyframes moved by 15 px.

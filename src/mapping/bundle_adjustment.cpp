@@ -38,6 +38,77 @@ double rms(const std::vector<double>& sq) {
   return std::sqrt(s / double(sq.size()));
 }
 
+
+using Poses = std::map<map::Frame*, std::array<double, 6>>;
+
+// Keyframes sorted oldest first.
+std::vector<const map::Frame*> byAge(std::vector<const map::Frame*> keyframes) {
+  std::sort(keyframes.begin(), keyframes.end(),
+            [](const map::Frame* a, const map::Frame* b) { return a->id() < b->id(); });
+  return keyframes;
+}
+
+// Grows `anchored` by every keyframe of `candidates` that shares at least `min_shared` points
+// with keyframes already in it, until none joins.
+void growAnchored(std::set<const map::Frame*>& anchored, const std::set<const map::Frame*>& candidates,
+                  const std::map<const map::MapPoint*, std::vector<const map::Frame*>>& observers,
+                  int min_shared) {
+  for (bool grew = true; grew;) {
+    grew = false;
+    std::map<const map::Frame*, int> shared;
+    for (const auto& [point, frames] : observers) {
+      const bool seen_anchored = std::any_of(frames.begin(), frames.end(),
+                                             [&](const map::Frame* f) { return anchored.count(f) > 0; });
+      if (!seen_anchored) continue;
+      for (const map::Frame* f : frames)
+        if (candidates.count(f) && !anchored.count(f)) ++shared[f];
+    }
+    for (const auto& [f, n] : shared)
+      if (n >= min_shared) grew = anchored.insert(f).second || grew;
+  }
+}
+
+// The keyframes whose poses stay fixed: the observers outside the core; with none (the first
+// keyframes of a map) the oldest core keyframe, and from three keyframes on the second oldest
+// too: one fixed pose leaves the monocular scale free, and a map that starts inconsistent (a
+// depth prior's errors) then slides along it. Two keyframes alone keep the second free: that
+// is the first map's two-view BA. Then every island, keyframes tied to the anchored ones by
+// fewer than min_shared points, holds its two oldest: after a depth-prior recovery its
+// keyframe and the first frame tracked on it share only a few points with the older map,
+// and their scale would slide freely (docs/BENCHMARKS.md, eighth session).
+std::set<const map::Frame*> heldKeyframes(const Poses& poses, const std::set<const map::Frame*>& core,
+                                          const std::vector<Residual>& residuals, int min_shared) {
+  std::vector<const map::Frame*> all;
+  std::set<const map::Frame*> held;
+  for (const auto& kv : poses) {
+    all.push_back(kv.first);
+    if (!core.count(kv.first)) held.insert(kv.first);
+  }
+  all = byAge(all);
+  if (held.empty()) {
+    held.insert(all[0]);
+    if (all.size() >= 3) held.insert(all[1]);
+  }
+  std::map<const map::MapPoint*, std::vector<const map::Frame*>> observers;
+  for (const Residual& r : residuals) observers[r.point].push_back(r.keyframe);
+  const std::set<const map::Frame*> everyone(all.begin(), all.end());
+  std::set<const map::Frame*> anchored = held;
+  growAnchored(anchored, everyone, observers, min_shared);
+  for (const map::Frame* f : all) {  // oldest first: each island from its oldest keyframe
+    if (anchored.count(f)) continue;
+    std::set<const map::Frame*> island{f};
+    std::set<const map::Frame*> free;
+    for (const map::Frame* g : all)
+      if (!anchored.count(g)) free.insert(g);
+    growAnchored(island, free, observers, min_shared);
+    const std::vector<const map::Frame*> members = byAge({island.begin(), island.end()});
+    held.insert(members[0]);
+    if (members.size() >= 2) held.insert(members[1]);
+    anchored.insert(island.begin(), island.end());
+  }
+  return held;
+}
+
 }  // namespace
 
 BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core,
@@ -56,7 +127,7 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
         points.emplace(f.point->id, f.point);
 
   // Copies of the parameters: the map is read here and written once at the end.
-  std::map<map::Frame*, std::array<double, 6>> poses;
+  Poses poses;
   std::map<map::MapPoint*, std::array<double, 3>> xyz;
   std::vector<Residual> residuals;
   for (const auto& [id, point] : points) {
@@ -91,20 +162,9 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
     problem.AddResidualBlock(cost, &huber, poses[r.keyframe].data(), xyz[r.point].data());
     ++observations_in_problem[r.point];
   }
-  // The gauge: with no observing keyframe outside the core (the first keyframes of a map), the
-  // oldest core keyframe is held fixed instead, and from three keyframes on the second oldest
-  // too: one fixed pose leaves the monocular scale free, and a map that starts inconsistent
-  // (a depth prior's errors, a recovery) then slides along it (docs/BENCHMARKS.md, seventh
-  // session). Two keyframes alone keep the second free: that is the first map's two-view BA.
-  if (std::all_of(poses.begin(), poses.end(), [&](const auto& kv) { return core_set.count(kv.first) > 0; })) {
-    std::vector<map::Frame*> by_age;
-    for (const auto& kv : poses) by_age.push_back(kv.first);
-    std::sort(by_age.begin(), by_age.end(), [](const map::Frame* a, const map::Frame* b) { return a->id() < b->id(); });
-    core_set.erase(by_age[0]);
-    if (by_age.size() >= 3) core_set.erase(by_age[1]);
-  }
+  const std::set<const map::Frame*> held = heldKeyframes(poses, core_set, residuals, options.min_shared_points);
   for (auto& [kf, p] : poses)
-    if (!core_set.count(kf)) {
+    if (held.count(kf)) {
       problem.SetParameterBlockConstant(p.data());
       ++result.fixed_keyframes;
     } else {
@@ -150,7 +210,7 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   result.final_rms_px = rms(sq);
   // Write back, then drop the observations that are still outliers.
   for (auto& [kf, p] : poses)
-    if (core_set.count(kf)) kf->setPose(poseFrom(p));
+    if (!held.count(kf)) kf->setPose(poseFrom(p));
   for (auto& [point, p] : xyz) point->position_world = geometry::Vec3(p[0], p[1], p[2]);
   const double limit2 = options.outlier_px * options.outlier_px;
   for (size_t i = 0; i < residuals.size(); ++i) {
