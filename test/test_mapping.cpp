@@ -592,3 +592,48 @@ TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
   EXPECT_GT(cnn.run.mapping.seeds_converged, 1000) << "the map grows from converged seeds";
   EXPECT_LT(cnn.ate_fraction, svo.ate_fraction) << "the paper's effect: the CNN prior maps better";
 }
+
+TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly) {
+  // The first map's points carry the depth prior's errors, so the matches against the first
+  // keyframe thin out as the car moves on (these scenes: 81, 66, 51, then 42 after pose
+  // optimisation, below quality_min_fts 50, before the points moved 20 px). That frame becomes
+  // the second keyframe instead of a lost frame and a restarted map.
+  for (const std::uint32_t seed : {8u, 9u}) {
+    SCOPED_TRACE("scene seed " + std::to_string(seed));
+    synth::DriveOptions options;
+    options.seed = seed;
+    synth::PathOptions path;
+    path.frames = 100;  // the path's shape depends on its length: that of cnnsvo-bench-tracking
+    options.poses = synth::makeParametricPath(path);
+    const synth::SyntheticDrive drive(options);
+    std::vector<synth::DriveFrame> frames;
+    for (int i = 0; i < 7; ++i) frames.push_back(drive.render(i));
+    const depth::SimulatedDepthPredictor simulated;
+    tracking::SequenceAccess seq;
+    seq.count = int(frames.size());
+    seq.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+      image = frames[size_t(i)].image;
+      depth = simulated.degrade(frames[size_t(i)].depth, i);
+      T = options.poses[size_t(i)];
+    };
+    const mapping::VoRun run = mapping::runMonocularVo(std::make_shared<geometry::PinholeCamera>(options.camera),
+                                                       config::cnnSvoParameters(), mapping::PriorKind::Cnn, seq);
+    ASSERT_EQ(run.tracking.frames.size(), frames.size());
+    int second_keyframe = -1, matches = 0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const tracking::FrameReport& r = run.tracking.frames[i].report;
+      EXPECT_NE(r.result, tracking::FrameResult::Failure) << "frame " << i << ": " << r.failure;
+      if (i > 0) {
+        EXPECT_NE(r.stage, tracking::Stage::FirstFrame) << "frame " << i << ": the map restarted";
+      }
+      if (i > 0 && r.result == tracking::FrameResult::Keyframe && second_keyframe < 0) {
+        second_keyframe = int(i);
+        matches = r.reprojected_matches;
+      }
+    }
+    std::cout << "seed " << seed << ": second keyframe at frame " << second_keyframe << " with " << matches
+              << " matches\n";
+    EXPECT_GT(second_keyframe, 0) << "the first map formed";
+    EXPECT_LT(matches, config::cnnSvoParameters().quality_min_fts) << "when its tracking thinned out";
+  }
+}

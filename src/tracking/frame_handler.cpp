@@ -219,7 +219,7 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
   std::nth_element(disparity.begin(), disparity.begin() + long(disparity.size() / 2), disparity.end());
   const bool enough_motion = disparity[disparity.size() / 2] >= p.init_min_disparity;
   // Refined like any tracked frame (feature alignment, pose optimisation); it becomes keyframe
-  // 2 once the points moved far enough.
+  // 2 once the points moved far enough, or earlier when its matches thinned out (track).
   FrameReport tracked = track(frame, frame->T_cam_world(), nullptr, enough_motion);
   tracked.stage = Stage::SecondFrame;
   tracked.sparse_alignment_features = aligned.features_used;
@@ -236,7 +236,7 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
                            : "; initialisation restarted from this frame";
     return tracked;
   }
-  if (enough_motion) stage_ = Stage::Default;
+  if (enough_motion || tracked.result == FrameResult::Keyframe) stage_ = Stage::Default;
   return tracked;
 }
 
@@ -368,14 +368,19 @@ FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const 
   report.times.optimization_ms = msSince(t_optimize);
 
   const TrackingQualityOptions q{p.quality_min_fts, p.quality_max_drop_fts, p.max_fts};
-  if (trackingQuality(remaining, last_matches_, q) == TrackingQuality::Insufficient)
+  const bool thin = trackingQuality(remaining, last_matches_, q) == TrackingQuality::Insufficient;
+  // While the first map forms, its points carry the depth prior's errors, and the matches
+  // against the first keyframe thin out as the car moves on (docs/BENCHMARKS.md, eighth
+  // session): the frame becomes the second keyframe, its own points from the mapper carry the
+  // tracking on, instead of a lost frame and a restarted map. Pose optimisation kept enough.
+  if (thin && stage_ != Stage::SecondFrame)
     return failure(report, "tracking quality: " + std::to_string(remaining) + " matches after " +
                                std::to_string(last_matches_));
   use_sparse_alignment_ = true;
   last_matches_ = remaining;
 
   report.result = FrameResult::NoKeyframe;
-  if (keyframe.value_or(needKeyframe(*frame, remaining))) makeKeyframe(frame, report);
+  if (thin || keyframe.value_or(needKeyframe(*frame, remaining))) makeKeyframe(frame, report);
   return report;
 }
 
