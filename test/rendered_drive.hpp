@@ -1,6 +1,7 @@
 #pragma once
 // The parametric curves drive (synth's defaults: KITTI-like camera at 1241x376, 10 m/s, 10 Hz),
 // rendered in memory once for a test: its options (poses, camera) and every frame.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,19 @@ inline RenderedDrive renderDrive(int frames, double speed_mps = 10.0, const std:
   d.options.formation.faults = synth::parseFaultSpec(faults);
   const synth::SyntheticDrive drive(d.options);
   for (int i = 0; i < frames; ++i) d.frames.push_back(drive.render(i));
+  return d;
+}
+
+// The first `rendered` frames of cnnsvo-bench-tracking's scene `seed`: its 100-frame path (the
+// path's shape depends on its length) through the street of that seed.
+inline RenderedDrive renderBenchmarkScene(std::uint32_t seed, int rendered) {
+  RenderedDrive d;
+  d.options.seed = seed;
+  synth::PathOptions path;
+  path.frames = 100;
+  d.options.poses = synth::makeParametricPath(path);
+  const synth::SyntheticDrive drive(d.options);
+  for (int i = 0; i < rendered; ++i) d.frames.push_back(drive.render(i));
   return d;
 }
 

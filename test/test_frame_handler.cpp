@@ -390,14 +390,9 @@ TEST(FrameHandlerInitialisation, TheFirstStepIsFoundWithoutAVelocity) {
   // 0.78 m (seed 13, lost) from the truth; the forward-step starts find it (measured 1 and 7 mm).
   for (const std::uint32_t seed : {6u, 13u}) {
     SCOPED_TRACE("scene seed " + std::to_string(seed));
-    synth::DriveOptions options;
-    options.seed = seed;
-    synth::PathOptions path;
-    path.frames = 100;  // the path's shape depends on its length: that of cnnsvo-bench-tracking
-    options.poses = synth::makeParametricPath(path);
-    const synth::SyntheticDrive drive(options);
-    std::vector<synth::DriveFrame> frames;
-    for (int i = 0; i < 3; ++i) frames.push_back(drive.render(i));
+    const RenderedDrive d = test::renderBenchmarkScene(seed, 3);
+    const synth::DriveOptions& options = d.options;
+    const std::vector<synth::DriveFrame>& frames = d.frames;
     tracking::SequenceAccess access;
     access.count = 3;
     access.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {

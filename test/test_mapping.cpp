@@ -600,23 +600,17 @@ TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly)
   // the second keyframe instead of a lost frame and a restarted map.
   for (const std::uint32_t seed : {8u, 9u}) {
     SCOPED_TRACE("scene seed " + std::to_string(seed));
-    synth::DriveOptions options;
-    options.seed = seed;
-    synth::PathOptions path;
-    path.frames = 100;  // the path's shape depends on its length: that of cnnsvo-bench-tracking
-    options.poses = synth::makeParametricPath(path);
-    const synth::SyntheticDrive drive(options);
-    std::vector<synth::DriveFrame> frames;
-    for (int i = 0; i < 7; ++i) frames.push_back(drive.render(i));
+    const test::RenderedDrive d = test::renderBenchmarkScene(seed, 7);
+    const std::vector<synth::DriveFrame>& frames = d.frames;
     const depth::SimulatedDepthPredictor simulated;
     tracking::SequenceAccess seq;
     seq.count = int(frames.size());
     seq.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
       image = frames[size_t(i)].image;
       depth = simulated.degrade(frames[size_t(i)].depth, i);
-      T = options.poses[size_t(i)];
+      T = d.options.poses[size_t(i)];
     };
-    const mapping::VoRun run = mapping::runMonocularVo(std::make_shared<geometry::PinholeCamera>(options.camera),
+    const mapping::VoRun run = mapping::runMonocularVo(std::make_shared<geometry::PinholeCamera>(d.options.camera),
                                                        config::cnnSvoParameters(), mapping::PriorKind::Cnn, seq);
     ASSERT_EQ(run.tracking.frames.size(), frames.size());
     int second_keyframe = -1, matches = 0;
