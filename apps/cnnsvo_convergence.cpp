@@ -120,6 +120,7 @@ nlohmann::json priorJson(const mapping::PriorConvergence& p) {
           {"converged", p.converged},
           {"median_updates", p.median_updates},
           {"wrong_fraction", p.wrong_fraction},
+          {"accurate_fraction", p.accurate_fraction},
           {"median_converged_error", p.median_converged_error},
           {"updates_histogram", p.updates_histogram},
           {"error_curve", error},
@@ -129,11 +130,12 @@ nlohmann::json priorJson(const mapping::PriorConvergence& p) {
 }
 
 void printTable(FILE* out, const mapping::ConvergenceReport& r) {
-  std::fprintf(out, "%-5s %6s %9s %11s %11s %11s   converged after k = 1, 2, ... updates\n", "prior",
-               "seeds", "converged", "median upd", "wrong >5 %", "median err");
+  std::fprintf(out, "%-5s %6s %9s %11s %11s %11s %11s   converged after k = 1, 2, ... updates\n", "prior",
+               "seeds", "converged", "median upd", "wrong >5 %", "within 2 %", "median err");
   for (const auto& [name, p] : {std::pair{"cnn", &r.cnn}, {"svo", &r.svo}}) {
-    std::fprintf(out, "%-5s %6d %9d %11.1f %10.1f%% %10.2f%%  ", name, p->seeds, p->converged,
-                 p->median_updates, 100 * p->wrong_fraction, 100 * p->median_converged_error);
+    std::fprintf(out, "%-5s %6d %9d %11.1f %10.1f%% %10.1f%% %10.2f%%  ", name, p->seeds, p->converged,
+                 p->median_updates, 100 * p->wrong_fraction, 100 * p->accurate_fraction,
+                 100 * p->median_converged_error);
     for (int n : p->updates_histogram) std::fprintf(out, " %d", n);
     std::fprintf(out, "\n");
   }

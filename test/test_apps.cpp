@@ -316,6 +316,9 @@ void expectConvergenceJson(const json& j, int updates) {
     const double wrong = p.at("wrong_fraction").get<double>();
     EXPECT_GE(wrong, 0.0);
     EXPECT_LE(wrong, 1.0);
+    const double accurate = p.at("accurate_fraction").get<double>();
+    EXPECT_GE(accurate, 0.0);
+    EXPECT_LE(accurate + wrong, 1.0 + 1e-12) << "within 2 % and over 5 % are disjoint";
     EXPECT_GE(p.at("median_updates").get<double>(), converged > 0 ? 1.0 : 0.0);
     ASSERT_EQ(p.at("error_curve").size(), size_t(updates + 1));
     ASSERT_EQ(p.at("sigma_curve").size(), size_t(updates + 1));

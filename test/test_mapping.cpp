@@ -464,7 +464,9 @@ TEST_F(RenderedSeeds, ConvergenceExperimentCnnPriorConvergesSoonerAndBothCurvesF
   std::cout << "CNN prior: " << r.cnn.converged << " of " << r.cnn.seeds << ", median "
             << r.cnn.median_updates << " updates, wrong " << 100 * r.cnn.wrong_fraction
             << " %; SVO prior: " << r.svo.converged << " of " << r.svo.seeds << ", median "
-            << r.svo.median_updates << " updates, wrong " << 100 * r.svo.wrong_fraction << " %\n";
+            << r.svo.median_updates << " updates, wrong " << 100 * r.svo.wrong_fraction << " %\n"
+            << "within 2 %: CNN " << 100 * r.cnn.accurate_fraction << " %, SVO " << 100 * r.svo.accurate_fraction
+            << " %\n";
   EXPECT_EQ(r.reference_keyframes, 3);
   ASSERT_GT(r.cnn.converged, 50);
   // The paper's claim: the CNN prior converges in fewer updates (here <= 3 median).
@@ -481,6 +483,13 @@ TEST_F(RenderedSeeds, ConvergenceExperimentCnnPriorConvergesSoonerAndBothCurvesF
     // Fusing measurements shrinks the error and the deviation.
     EXPECT_LT(p->curve[5].mean_abs_error, 0.5 * p->curve[0].mean_abs_error);
     EXPECT_LT(p->curve[5].mean_sigma, 0.5 * p->curve[0].mean_sigma);
+    // The share within 2 % agrees with the median error on which side of 2 % half the seeds are.
+    if (p->accurate_fraction > 0.5) {
+      EXPECT_LE(p->median_converged_error, o.accurate_error);
+    } else if (p->accurate_fraction < 0.5) {
+      EXPECT_GT(p->median_converged_error, o.accurate_error);
+    }
+    EXPECT_LE(p->accurate_fraction + p->wrong_fraction, 1.0 + 1e-12);
   }
   // The converged seeds by true depth partition them, and their wrong counts add up.
   for (const auto* p : {&r.cnn, &r.svo}) {

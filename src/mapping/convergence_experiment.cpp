@@ -163,6 +163,9 @@ PriorConvergence summarise(const Tally& t, const ConvergenceOptions& options) {
   p.updates_histogram = t.histogram;
   p.median_updates = median(t.updates);
   p.wrong_fraction = t.converged > 0 ? double(t.wrong) / t.converged : 0.0;
+  const auto accurate = std::count_if(t.errors.begin(), t.errors.end(),
+                                      [&](double e) { return e <= options.accurate_error; });
+  p.accurate_fraction = t.converged > 0 ? double(accurate) / t.converged : 0.0;
   p.median_converged_error = median(t.errors);
   for (size_t k = 0; k < t.curve_seeds.size(); ++k) {
     ConvergenceCurvePoint c;

@@ -33,6 +33,7 @@ struct ConvergenceOptions {
   int reference_every = 10;    // a reference keyframe every this many frames
   int updates = 5;             // frames fed after each reference keyframe
   double wrong_error = 0.05;   // a converged seed farther than this from the truth is wrong
+  double accurate_error = 0.02;  // and one this close is accurate (issue 6's acceptance: 95 %)
   // Upper edges of the true-depth bins of the converged seeds' breakdown [m]; the last bin
   // takes everything beyond.
   std::vector<double> depth_bin_edges_m = {10, 20, 30, 50};
@@ -62,6 +63,7 @@ struct PriorConvergence {
   std::vector<int> updates_histogram;  // [k - 1]: converged after k updates, k = 1..updates
   double median_updates = 0;           // over the converged seeds
   double wrong_fraction = 0;           // converged seeds with error > wrong_error
+  double accurate_fraction = 0;        // converged seeds with error <= accurate_error
   double median_converged_error = 0;
   std::vector<ConvergenceCurvePoint> curve;  // k = 0..updates
   std::vector<DepthBinConvergence> by_depth; // converged seeds by true depth
