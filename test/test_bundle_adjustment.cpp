@@ -199,32 +199,33 @@ void addRecoveryIsland(Scene& s, int old_points) {
 
 }  // namespace
 
-TEST(BundleAdjustment, AnIslandTiedToTheMapByAFewPointsHoldsItsTwoOldestKeyframes) {
-  // The island keeps its own gauge: its two keyframes stay where the recovery put them and only
-  // the points are refined. Counted as tied (min_shared_points 5), the seven old points alone
-  // decide the island's pose and scale: here they are exact and pull it back by the prior's
-  // 10 %, while after a real failure they are a few matches of the map the tracker just lost,
-  // seen over a short baseline, and an SVO-prior drive's BA moved its recovered frame 1.6 m
-  // along that near-free direction (docs/BENCHMARKS.md, eighth session).
-  for (const int min_shared : {20, 5}) {
+TEST(BundleAdjustment, KeyframesHoldingARecoverysGaugeStayFixed) {
+  // A depth-prior recovery's keyframe and the first keyframe tracked on it hold the gauge of
+  // the map that starts there: they stay where the recovery put them and only the points are
+  // refined. Free, the seven old points alone decide the island's pose and scale: here they are
+  // exact and pull it back by the prior's 10 %, while after a real loss they are a few matches
+  // of the map the tracker just lost, and an SVO-prior drive's BA moved its recovered frame
+  // 1.6 m along that near-free direction (docs/BENCHMARKS.md, eighth session).
+  for (const bool hold : {true, false}) {
     Scene s = makeScene(4);
     addRecoveryIsland(s, 7);
+    s.keyframes[4]->setHoldsGauge(hold);
+    s.keyframes[5]->setHoldsGauge(hold);
     const SE3 T4 = s.keyframes[4]->T_cam_world(), T5 = s.keyframes[5]->T_cam_world();
     mapping::BundleAdjustmentOptions o;
     o.max_iterations = 30;
-    o.min_shared_points = min_shared;
     const auto r = mapping::localBundleAdjustment(s.keyframes, s.map, o);
     const double moved = (s.keyframes[5]->cameraCentreWorld() - T5.inverse().translation()).norm();
-    std::cout << "min_shared_points " << min_shared << ": island keyframe moved " << moved << " m, rms "
+    std::cout << (hold ? "held" : "free") << ": the island's second keyframe moved " << moved << " m, rms "
               << r.initial_rms_px << " -> " << r.final_rms_px << " px\n";
-    if (min_shared == 20) {
+    if (hold) {
       EXPECT_EQ(r.fixed_keyframes, 4) << "keyframes 0, 1 and the island's two";
       EXPECT_EQ(r.optimized_keyframes, 2);
       EXPECT_EQ(s.keyframes[4]->T_cam_world().matrix(), T4.matrix());
       EXPECT_EQ(s.keyframes[5]->T_cam_world().matrix(), T5.matrix());
       EXPECT_LT(r.final_rms_px, r.initial_rms_px);
     } else {
-      EXPECT_EQ(r.fixed_keyframes, 2) << "seven shared points tie the island to the map";
+      EXPECT_EQ(r.fixed_keyframes, 2);
       EXPECT_GT(moved, 0.02) << "the seven old points move the island's second keyframe";
     }
   }

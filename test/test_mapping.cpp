@@ -640,3 +640,34 @@ TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly)
     EXPECT_LT(matches, config::cnnSvoParameters().quality_min_fts) << "when its tracking thinned out";
   }
 }
+
+TEST(MonocularVo, ADepthPriorRecoveryKeepsTheMapsScale) {
+  // The benchmark's scene 11 with SVO's seed prior: frame 3 is lost (too few converged seeds),
+  // frame 4 is recovered on points from frame 3's depth prior. The recovery keyframe and frame
+  // 4 share 7 points with the older map; left free, local BA let those few drag the new part of
+  // the map and the run went on at 2.6 times the true speed (measured 2.64-2.72 per step).
+  // Held (Frame::holdsGauge), every step keeps the map's scale: the depth prior's, 1.08 here.
+  const test::RenderedDrive d = test::renderBenchmarkScene(11, 10);
+  const depth::SimulatedDepthPredictor simulated;
+  tracking::SequenceAccess seq;
+  seq.count = int(d.frames.size());
+  seq.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+    image = d.frames[size_t(i)].image;
+    depth = simulated.degrade(d.frames[size_t(i)].depth, i);
+    T = d.options.poses[size_t(i)];
+  };
+  const mapping::VoRun run = mapping::runMonocularVo(std::make_shared<geometry::PinholeCamera>(d.options.camera),
+                                                     config::cnnSvoParameters(), mapping::PriorKind::Svo, seq);
+  const auto& frames = run.tracking.frames;
+  ASSERT_EQ(frames.size(), d.frames.size());
+  int recovered = -1;
+  for (size_t i = 0; i < frames.size(); ++i)
+    if (frames[i].report.recovery == tracking::FrameReport::Recovery::DepthPrior) recovered = int(i);
+  ASSERT_GT(recovered, 0) << "the scene no longer loses a frame: pick another";
+  for (size_t i = size_t(recovered); i < frames.size(); ++i) {
+    const double step = (frames[i].report.T_world_cam.translation() - frames[i - 1].report.T_world_cam.translation()).norm();
+    const double truth = (frames[i].T_world_cam_true.translation() - frames[i - 1].T_world_cam_true.translation()).norm();
+    std::cout << "frame " << i << ": step " << step / truth << " of the true one\n";
+    EXPECT_NEAR(step / truth, 1.08, 0.1) << "frame " << i;
+  }
+}

@@ -48,7 +48,6 @@ const std::map<std::string, Setter>& setters() {
       {"loba_num_iter", field(&VoParameters::loba_num_iter)},
       {"loba_thresh", field(&VoParameters::loba_thresh)},
       {"loba_robust_huber_width", field(&VoParameters::loba_robust_huber_width)},
-      {"loba_min_shared_points", field(&VoParameters::loba_min_shared_points)},
       {"init_min_disparity", field(&VoParameters::init_min_disparity)},
       {"init_min_tracked", field(&VoParameters::init_min_tracked)},
       {"init_min_inliers", field(&VoParameters::init_min_inliers)},
@@ -158,7 +157,6 @@ void validate(const VoParameters& p, const std::string& source) {
   require(p.loba_num_iter >= 0, "loba_num_iter", "0 or more");
   require(p.loba_thresh > 0, "loba_thresh", "positive");
   require(p.loba_robust_huber_width > 0, "loba_robust_huber_width", "positive");
-  require(p.loba_min_shared_points > 0, "loba_min_shared_points", "positive");
   require(p.init_min_disparity >= 0, "init_min_disparity", "0 or more");
   require(p.init_min_tracked > 0, "init_min_tracked", "positive");
   require(p.init_min_inliers > 0, "init_min_inliers", "positive");

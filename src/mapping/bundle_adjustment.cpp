@@ -41,71 +41,28 @@ double rms(const std::vector<double>& sq) {
 
 using Poses = std::map<map::Frame*, std::array<double, 6>>;
 
-// Keyframes sorted oldest first.
-std::vector<const map::Frame*> byAge(std::vector<const map::Frame*> keyframes) {
-  std::sort(keyframes.begin(), keyframes.end(),
-            [](const map::Frame* a, const map::Frame* b) { return a->id() < b->id(); });
-  return keyframes;
-}
-
-// Grows `anchored` by every keyframe of `candidates` that shares at least `min_shared` points
-// with keyframes already in it, until none joins.
-void growAnchored(std::set<const map::Frame*>& anchored, const std::set<const map::Frame*>& candidates,
-                  const std::map<const map::MapPoint*, std::vector<const map::Frame*>>& observers,
-                  int min_shared) {
-  for (bool grew = true; grew;) {
-    grew = false;
-    std::map<const map::Frame*, int> shared;
-    for (const auto& [point, frames] : observers) {
-      const bool seen_anchored = std::any_of(frames.begin(), frames.end(),
-                                             [&](const map::Frame* f) { return anchored.count(f) > 0; });
-      if (!seen_anchored) continue;
-      for (const map::Frame* f : frames)
-        if (candidates.count(f) && !anchored.count(f)) ++shared[f];
-    }
-    for (const auto& [f, n] : shared)
-      if (n >= min_shared) grew = anchored.insert(f).second || grew;
-  }
-}
-
 // The keyframes whose poses stay fixed: the observers outside the core; with none (the first
 // keyframes of a map) the oldest core keyframe, and from three keyframes on the second oldest
 // too: one fixed pose leaves the monocular scale free, and a map that starts inconsistent (a
 // depth prior's errors) then slides along it. Two keyframes alone keep the second free: that
-// is the first map's two-view BA. Then every island, keyframes tied to the anchored ones by
-// fewer than min_shared points, holds its two oldest: after a depth-prior recovery its
-// keyframe and the first frame tracked on it share only a few points with the older map,
-// and their scale would slide freely (docs/BENCHMARKS.md, eighth session).
-std::set<const map::Frame*> heldKeyframes(const Poses& poses, const std::set<const map::Frame*>& core,
-                                          const std::vector<Residual>& residuals, int min_shared) {
-  std::vector<const map::Frame*> all;
+// is the first map's two-view BA. And the keyframes that hold the gauge of a depth-prior
+// recovery (Frame::holdsGauge): the part of the map that starts there is tied to the older
+// map by the few points the first frames after a loss match, and free, it slid along them
+// (docs/BENCHMARKS.md, eighth session).
+std::set<const map::Frame*> heldKeyframes(const Poses& poses, const std::set<const map::Frame*>& core) {
+  std::vector<const map::Frame*> by_age;
   std::set<const map::Frame*> held;
   for (const auto& kv : poses) {
-    all.push_back(kv.first);
+    by_age.push_back(kv.first);
     if (!core.count(kv.first)) held.insert(kv.first);
   }
-  all = byAge(all);
+  std::sort(by_age.begin(), by_age.end(), [](const map::Frame* a, const map::Frame* b) { return a->id() < b->id(); });
   if (held.empty()) {
-    held.insert(all[0]);
-    if (all.size() >= 3) held.insert(all[1]);
+    held.insert(by_age[0]);
+    if (by_age.size() >= 3) held.insert(by_age[1]);
   }
-  std::map<const map::MapPoint*, std::vector<const map::Frame*>> observers;
-  for (const Residual& r : residuals) observers[r.point].push_back(r.keyframe);
-  const std::set<const map::Frame*> everyone(all.begin(), all.end());
-  std::set<const map::Frame*> anchored = held;
-  growAnchored(anchored, everyone, observers, min_shared);
-  for (const map::Frame* f : all) {  // oldest first: each island from its oldest keyframe
-    if (anchored.count(f)) continue;
-    std::set<const map::Frame*> island{f};
-    std::set<const map::Frame*> free;
-    for (const map::Frame* g : all)
-      if (!anchored.count(g)) free.insert(g);
-    growAnchored(island, free, observers, min_shared);
-    const std::vector<const map::Frame*> members = byAge({island.begin(), island.end()});
-    held.insert(members[0]);
-    if (members.size() >= 2) held.insert(members[1]);
-    anchored.insert(island.begin(), island.end());
-  }
+  for (const map::Frame* kf : by_age)
+    if (kf->holdsGauge()) held.insert(kf);
   return held;
 }
 
@@ -162,7 +119,7 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
     problem.AddResidualBlock(cost, &huber, poses[r.keyframe].data(), xyz[r.point].data());
     ++observations_in_problem[r.point];
   }
-  const std::set<const map::Frame*> held = heldKeyframes(poses, core_set, residuals, options.min_shared_points);
+  const std::set<const map::Frame*> held = heldKeyframes(poses, core_set);
   for (auto& [kf, p] : poses)
     if (held.count(kf)) {
       problem.SetParameterBlockConstant(p.data());

@@ -25,7 +25,6 @@ MapperOptions mapperOptions(const config::VoParameters& p, PriorKind prior) {
   o.ba.max_iterations = p.loba_num_iter;
   o.ba.huber_px = p.loba_thresh * p.loba_robust_huber_width;
   o.ba.outlier_px = p.loba_thresh;
-  o.ba.min_shared_points = p.loba_min_shared_points;
   return o;
 }
 

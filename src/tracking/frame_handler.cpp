@@ -312,6 +312,10 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
     const int n = addPointsFromDepth(*last_frame_);
     report.new_points = n;
     if (n >= options_.parameters.init_min_tracked) {
+      // This keyframe and the next fix the gauge of the map that starts here (the depth
+      // prior's scale at the extrapolated pose); local BA holds them.
+      last_frame_->setHoldsGauge(true);
+      gauge_keyframe_pending_ = true;
       map_.addKeyframe(last_frame_);
       if (on_keyframe) on_keyframe(last_frame_);
       last_matches_ = n;
@@ -428,6 +432,8 @@ bool FrameHandler::needKeyframe(const map::Frame& frame, int matches) const {
 
 void FrameHandler::makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameReport& report) {
   const auto t_keyframe = Clock::now();
+  if (gauge_keyframe_pending_) frame->setHoldsGauge(true);
+  gauge_keyframe_pending_ = false;
   if (options_.tracking_only) report.new_points += addPointsFromDepth(*frame);
   map_.addKeyframe(frame);
   const int max_kfs = options_.parameters.max_n_kfs;

@@ -40,8 +40,6 @@ struct VoParameters {
   int loba_num_iter = 10;                 // 0 disables local BA (SVO 1.0: 0)
   double loba_thresh = 2.0;               // px
   double loba_robust_huber_width = 1.0;   // x loba_thresh
-  int loba_min_shared_points = 20;        // a keyframe sharing fewer with the anchored ones is
-                                          // an island whose gauge is held (not in SVO)
   // Initialisation
   double init_min_disparity = 20;         // px, median (SVO 1.0: 50)
   int init_min_tracked = 120;             // SVO 1.0: 50

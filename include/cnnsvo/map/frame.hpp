@@ -53,6 +53,11 @@ class Frame {
   bool isKeyframe() const { return is_keyframe_; }
   void setKeyframe(bool k) { is_keyframe_ = k; }
 
+  // A keyframe that fixes the gauge of a map restarted by a depth-prior recovery (the recovery
+  // keyframe and the first keyframe tracked on it): local BA holds its pose.
+  bool holdsGauge() const { return holds_gauge_; }
+  void setHoldsGauge(bool h) { holds_gauge_ = h; }
+
   // Up to five features with points that span the image (the one closest to the centre and
   // the outermost one of each quadrant, SVO's key points): a keyframe overlaps a view when one
   // of them is visible in it. Computed by updateKeyPoints() (when the frame becomes a keyframe).
@@ -76,6 +81,7 @@ class Frame {
   std::vector<Feature> features_;
   std::vector<int> key_points_;
   bool is_keyframe_ = false;
+  bool holds_gauge_ = false;
 };
 
 }  // namespace cnnsvo::map

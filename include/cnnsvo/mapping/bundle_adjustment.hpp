@@ -18,11 +18,6 @@ struct BundleAdjustmentOptions {
   double huber_px = 2.0;        // loba_thresh * loba_robust_huber_width
   double outlier_px = 2.0;      // loba_thresh
   int threads = 1;
-  // The gauge of each island: a keyframe is anchored when it shares at least this many points
-  // with keyframes already anchored (the held ones first); the keyframes left over (a
-  // recovery's depth-prior keyframe and its first observers, tied to the rest by a handful of
-  // points) form islands whose two oldest keyframes are held, so their scale cannot slide.
-  int min_shared_points = 20;  // loba_min_shared_points
   // The residual's Jacobians by Ceres' automatic differentiation instead of the analytic ones
   // (reprojection_cost.hpp): the same optimum, for comparing their cost in the benchmark.
   bool automatic_differentiation = false;
@@ -40,8 +35,8 @@ struct BundleAdjustmentResult {
 
 // Refines `core` keyframes and every point they observe; other keyframes observing those
 // points are held fixed (with none, the oldest two core keyframes; the oldest alone in a
-// two-keyframe map), and so are the two oldest keyframes of every island (see
-// min_shared_points). A point seen by a single keyframe of the problem has no depth
+// two-keyframe map), and so are the keyframes that hold a depth-prior recovery's gauge
+// (map::Frame::holdsGauge). A point seen by a single keyframe of the problem has no depth
 // constraint and is held fixed.
 BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core,
                                              const map::Map& map,

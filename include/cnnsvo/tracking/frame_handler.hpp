@@ -149,6 +149,8 @@ class FrameHandler {
   KltHomographyInit klt_init_;
   int last_matches_ = 0;
   bool use_sparse_alignment_ = true;
+  // After a depth-prior recovery: the next keyframe holds the gauge too (Frame::holdsGauge).
+  bool gauge_keyframe_pending_ = false;
   int next_frame_id_ = 0;
 };
 
