@@ -38,7 +38,6 @@ double rms(const std::vector<double>& sq) {
   return std::sqrt(s / double(sq.size()));
 }
 
-
 using Poses = std::map<map::Frame*, std::array<double, 6>>;
 
 // The keyframes whose poses stay fixed: the observers outside the core; with none (the first

@@ -322,6 +322,7 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
       FrameReport r = track(frame, T_prior, last_frame_.get());
       r.new_points += n;
       if (r.result != FrameResult::Failure) return recovered(r, FrameReport::Recovery::DepthPrior);
+      gauge_keyframe_pending_ = false;  // a later recovery starts its own
     } else {
       last_frame_->features().clear();
     }
