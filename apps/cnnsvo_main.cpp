@@ -38,6 +38,7 @@ struct RunOptions {
   std::string prior = "cnn", params = "cnnsvo", config, init = "depth";
   depth::PredictorSpec network;  // weights, net size, device (vulkan, cpu)
   bool synchronous = false;
+  double playback_rate = 0;  // 0: as fast as possible
   fs::path out;
   bool builtin = false;
 };
@@ -91,12 +92,14 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
             << (o.init == "klt" ? "KLT + homography" : "the depth prior") << "; "
             << (o.synchronous ? "synchronous (one thread, repeatable)"
                               : "threaded (tracking, depth worker, mapper)")
+            << (o.playback_rate > 0 ? "; frames paced at " + std::to_string(o.playback_rate) + " x their timestamps"
+                                    : std::string())
             << '\n';
 
   const auto gt = dataset->groundTruth();
   apps::ProgressBar bar("cnnsvo", dataset->size());
   const apps::RunRecord record = apps::runSystem(*dataset, system_options, std::move(predictor),
-                                                 [&](size_t done) { bar.update(done); });
+                                                 [&](size_t done) { bar.update(done); }, o.playback_rate);
 
   // Outputs: world = the first camera.
   fs::create_directories(o.out);
@@ -148,6 +151,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
       {"keyframes", record.keyframes.size()},
       {"map_points", record.points_world.size()},
       {"mode", o.synchronous ? "synchronous" : "threaded"},
+      {"playback_rate", o.playback_rate},
       {"initialisation", o.init},
       {"depth_prior", depth::backendName(spec.backend)},
       {"timings_ms",
@@ -179,6 +183,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"depth_prior", depth::backendName(spec.backend)},
                             {"depth_from_ground_truth", from_ground_truth},
                             {"mode", o.synchronous ? "synchronous" : "threaded"},
+                            {"playback_rate", o.playback_rate},
                             {"tracking_losses", losses.size()}};
   std::vector<eval::PlotSeries> plot;
   std::string title = "cnnsvo keyframes";
@@ -250,6 +255,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--sync", ro.synchronous,
                "synchronous mode: every stage in order on one thread (repeatable)");
+  app.add_option("--playback-rate", ro.playback_rate,
+                 "feed the frames at this factor of their timestamps' pace (1: as the camera took "
+                 "them, the depth worker's budget in a vehicle); 0: as fast as possible")
+      ->capture_default_str();
   app.add_option("--prior", ro.prior, "seed prior: cnn or svo")->check(CLI::IsMember({"cnn", "svo"}))
       ->capture_default_str();
   app.add_option("--params", ro.params, "parameter set: cnnsvo or svo")

@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -61,6 +62,7 @@ struct SuiteSpec {
   std::string weights, net_size = "512x256";
   std::optional<std::uint32_t> random_weights;
   bool sync = false;
+  double playback_rate = 0;  // > 0: frames paced by their timestamps (cnnsvo --playback-rate)
   std::vector<SequenceSpec> sequences;
 };
 
@@ -123,7 +125,7 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   SuiteSpec s;
   s.source = source;
   warnUnknown(root, {"runs", "priors", "depth", "params", "config", "size", "weights", "random_weights",
-                     "net_size", "sync", "init", "sequences"}, source);
+                     "net_size", "sync", "playback_rate", "init", "sequences"}, source);
   s.runs = get<int>(root, "runs", source, 5);
   if (root["priors"]) s.priors = get<std::vector<std::string>>(root, "priors", source, {});
   for (const auto& p : s.priors)
@@ -139,6 +141,9 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   if (root["random_weights"]) s.random_weights = get<std::uint32_t>(root, "random_weights", source, 0);
   s.net_size = get<std::string>(root, "net_size", source, s.net_size);
   s.sync = get<bool>(root, "sync", source, false);
+  s.playback_rate = get<double>(root, "playback_rate", source, 0.0);
+  if (!(s.playback_rate >= 0) || !std::isfinite(s.playback_rate))
+    throw InputError(source, "playback_rate", "0 (as fast as possible) or a positive factor");
   s.init = get<std::string>(root, "init", source, s.init);
   tracking::parseInitialisation(s.init);
   if (!root["sequences"] || !root["sequences"].IsSequence() || root["sequences"].size() == 0)
@@ -155,6 +160,14 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
 fs::path resolve(const std::string& file, const fs::path& base) {
   const fs::path p(file);
   return p.is_absolute() || fs::exists(p) ? p : base / p;
+}
+
+// ", frames at R x their timestamps' pace" when paced.
+std::string pacing(const SuiteSpec& s) {
+  if (s.playback_rate <= 0) return "";
+  std::ostringstream o;
+  o << ", frames at " << s.playback_rate << " x their timestamps' pace";
+  return o.str();
 }
 
 struct Options {
@@ -284,7 +297,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   if (!o.dry_run) fs::create_directories(o.out);
   std::cerr << "cnnsvo-suite: " << suite.source << ": " << suite.sequences.size() << " sequences x "
             << suite.priors.size() << " priors x " << runs << " runs, "
-            << (suite.sync ? "synchronous" : "threaded") << ", parameters " << suite.params << "\n";
+            << (suite.sync ? "synchronous" : "threaded") << pacing(suite) << ", parameters " << suite.params << "\n";
 
   if (o.dry_run) {  // the plan, with every file checked, and nothing run
     for (const auto& seq : suite.sequences) {
@@ -331,7 +344,8 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
         so.initialisation = tracking::parseInitialisation(suite.init);
         auto predictor = depth::makeDepthPredictor(spec);
         depth_names[seq.name] = predictor->describe();
-        RunResult r = judge(apps::runSystem(*dataset, so, std::move(predictor)), gt ? &*gt : nullptr);
+        RunResult r = judge(apps::runSystem(*dataset, so, std::move(predictor), {}, suite.playback_rate),
+                            gt ? &*gt : nullptr);
         r.sequence = seq.name;
         r.prior = prior;
         r.run = k;
@@ -375,7 +389,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   };
   std::ostringstream md;
   md << "# cnnsvo-suite: " << suite.source << "\n\n" << runs << " runs per cell, "
-     << (suite.sync ? "synchronous" : "threaded") << ", parameters " << suite.params << ". " << kFailureRule
+     << (suite.sync ? "synchronous" : "threaded") << pacing(suite) << ", parameters " << suite.params << ". " << kFailureRule
      << ".\n\n";
   for (const bool scale : {false, true}) {
     md << (scale ? "## Table IV form: scale of the keyframe trajectory (Sim3 factor, median; 1 = true scale)\n\n"
@@ -397,6 +411,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
      << "| prior | tracking ms/frame | depth prior ms/keyframe | seeding ms/keyframe | seed updates ms/non-keyframe | local BA ms | run s |\n"
      << "|---|---|---|---|---|---|---|\n";
   json j = {{"suite", suite.source}, {"runs", runs}, {"mode", suite.sync ? "synchronous" : "threaded"},
+            {"playback_rate", suite.playback_rate},
             {"parameters", suite.params}, {"failure_rule", kFailureRule}, {"results", json::array()},
             {"skipped", skipped}, {"depth_priors", depth_names}};
   for (const auto& p : suite.priors) {
@@ -445,6 +460,10 @@ int main(int argc, char** argv) {
   Options o;
   app.add_option("SUITE", suite_file, "suite YAML (default: the built-in suite, suites/default.yaml)");
   auto* runs_opt = app.add_option("--runs", runs, "runs per sequence and prior (default: the suite's, 5)");
+  double playback_rate = 0;
+  auto* rate_opt = app.add_option("--playback-rate", playback_rate,
+                                  "pace the frames at this factor of their timestamps (1: as the camera "
+                                  "took them); 0: as fast as possible (default: the suite's, 0)");
   app.add_option("--out", out, "output folder")->capture_default_str();
   app.add_flag("--json", o.json, "print the results as one JSON object on stdout (tables on stderr)");
   app.add_option("--data-dir", data_dir, "where the suite's relative trajectory files are")->capture_default_str();
@@ -463,6 +482,11 @@ int main(int argc, char** argv) {
       suite = parseSuite(text.str(), suite_file);
     }
     if (*runs_opt) o.runs = runs;
+    if (*rate_opt) {
+      if (!(playback_rate >= 0) || !std::isfinite(playback_rate))
+        throw InputError("--playback-rate", std::to_string(playback_rate), "0 (as fast as possible) or a positive factor");
+      suite.playback_rate = playback_rate;
+    }
     o.out = out;
     o.data_dir = data_dir;
     o.cache_dir = cache_dir.empty() ? synth::defaultCacheRoot() : cache_dir;

@@ -2,6 +2,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <string>
+#include <thread>
+
+#include "cnnsvo/error.hpp"
 
 namespace cnnsvo::apps {
 
@@ -51,13 +56,21 @@ io::Trajectory RunRecord::keyframeTrajectory() const {
 
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
                     std::unique_ptr<depth::DepthPredictor> predictor,
-                    const std::function<void(size_t)>& progress) {
+                    const std::function<void(size_t)>& progress, double playback_rate) {
+  if (!(playback_rate >= 0) || !std::isfinite(playback_rate))
+    throw InputError("--playback-rate", std::to_string(playback_rate), "0 (as fast as possible) or a positive factor");
   const auto start = std::chrono::steady_clock::now();
   RunRecord r;
+  double first_timestamp = 0;
   pipeline::System system(std::make_shared<geometry::PinholeCamera>(dataset.camera()), std::move(options),
                           std::move(predictor));
   for (size_t i = 0; i < dataset.size(); ++i) {
     const io::DatasetFrame f = dataset.frame(i);
+    if (playback_rate > 0) {
+      if (i == 0) first_timestamp = f.timestamp;
+      const std::chrono::duration<double> due((f.timestamp - first_timestamp) / playback_rate);
+      std::this_thread::sleep_until(start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(due));
+    }
     const depth::FrameContext context{f.index, f.depth_gt, f.depth, f.image_path, f.color};
     const auto frame_start = std::chrono::steady_clock::now();
     r.reports.push_back(system.addImage(f.image, f.timestamp, context));

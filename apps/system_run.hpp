@@ -31,10 +31,12 @@ struct RunRecord {
 
 // Feeds every frame to the system (the tracker on this thread; the depth worker and the mapper
 // on theirs unless options.synchronous), calling `progress(frames done)` after each, and
-// collects the map after finish().
+// collects the map after finish(). `playback_rate` > 0 paces the frames by their timestamps
+// (1: as the camera delivered them, so the depth worker has the budget a vehicle gives it;
+// 2: twice as fast); 0 feeds them as fast as the tracker takes them.
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
                     std::unique_ptr<depth::DepthPredictor> predictor,
-                    const std::function<void(size_t)>& progress = {});
+                    const std::function<void(size_t)>& progress = {}, double playback_rate = 0);
 
 // The keyframe trajectory against the ground truth after Sim3 alignment; empty without ground
 // truth or with fewer than 3 keyframes.

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -408,6 +409,31 @@ TEST_F(Apps, TrackingBenchmarkRunsOnADatasetFolderAsOnTheSameDriveInMemory) {
   EXPECT_NE(no_gt.err.find("depth_gt"), std::string::npos) << no_gt.err;
 }
 
+TEST_F(Apps, MainProgramPacesTheFramesByTheirTimestamps) {
+  // --playback-rate 1 feeds the frames as the camera delivered them (10 Hz): 12 frames take at
+  // least 1.1 s, and the threaded run's depth worker (a few ms per small map) skips none; at
+  // 4 x they take at least a quarter of that. A negative rate is refused.
+  const fs::path seq = synthDrive("--frames 12 --size 320x96");
+  ASSERT_FALSE(HasFailure());
+  for (const double rate : {1.0, 4.0}) {
+    const auto start = std::chrono::steady_clock::now();
+    const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --playback-rate " +
+                                  std::to_string(rate) + " --out " + (dir_ / "out").string(), dir_);
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_GE(wall_s, 1.1 / rate) << "rate " << rate;
+    std::ifstream log_in(dir_ / "out" / "log.json");
+    const json log = json::parse(log_in);
+    EXPECT_EQ(log["playback_rate"].get<double>(), rate);
+    if (rate == 1.0) {
+      EXPECT_EQ(log["depth"]["requests_skipped"].get<int>(), 0);
+    }
+  }
+  const auto bad = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --playback-rate -1", dir_);
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("--playback-rate"), std::string::npos) << bad.err;
+}
+
 TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(r.exit_code, 0);
@@ -486,13 +512,20 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
   EXPECT_NE(plan.out.find("kitti07-exposure"), std::string::npos) << plan.out;
   EXPECT_NE(plan.out.find("overexpose"), std::string::npos) << plan.out;
   EXPECT_NE(plan.out.find("50 runs"), std::string::npos) << plan.out;
+  const auto paced = runCommand((kBin / "cnnsvo-suite").string() + " --dry-run --playback-rate 2", dir_);
+  ASSERT_EQ(paced.exit_code, 0) << paced.err;
+  EXPECT_NE((paced.out + paced.err).find("frames at 2 x their timestamps' pace"), std::string::npos) << paced.err;
+  const auto bad_rate = runCommand((kBin / "cnnsvo-suite").string() + " --dry-run --playback-rate -2", dir_);
+  EXPECT_EQ(bad_rate.exit_code, 2);
+  EXPECT_NE(bad_rate.err.find("--playback-rate"), std::string::npos) << bad_rate.err;
   // Bad suites: one line naming the file and the key.
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
            {"sequences: []\n", "sequences"},
            {"priors: [cnn, orb]\nsequences:\n  - {name: a, path: curves}\n", "priors"},
            {"sequences:\n  - {name: a, path: curves, dataset: /x}\n", "exactly one"},
            {"sequences:\n  - {name: a b, path: curves}\n", "name"},
-           {"sequences:\n  - {name: a, path: zigzag}\n", "zigzag"}}) {
+           {"sequences:\n  - {name: a, path: zigzag}\n", "zigzag"},
+           {"playback_rate: -1\nsequences:\n  - {name: a, path: curves}\n", "playback_rate"}}) {
     const auto file = write("bad.yaml", text);
     const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + file.string() + " --dry-run", dir_);
     EXPECT_EQ(r.exit_code, 2) << text;
