@@ -195,9 +195,9 @@ int run(const Options& o) {
 
   FILE* out = o.json ? stderr : stdout;
   std::fprintf(out, "cnnsvo-convergence: %s; %d reference keyframes, %d updates each; parameters %s "
-               "(convergence threshold %g)\n",
+               "(convergence: sigma < %s / %g)\n",
                source.name.c_str(), report.reference_keyframes, o.updates, o.params.c_str(),
-               options.filter.convergence_threshold);
+               options.filter.relative_convergence ? "mu" : "z_range", options.filter.convergence_threshold);
   printTable(out, report);
   if (!o.plot.empty()) {
     eval::plotConvergence(o.plot, {plotSeries("CNN prior", report.cnn, 40, 140, 230),
@@ -210,6 +210,7 @@ int run(const Options& o) {
     std::cout << nlohmann::json{{"source", source.name},
                                 {"parameters", o.params},
                                 {"convergence_threshold", options.filter.convergence_threshold},
+                                {"convergence_relative", options.filter.relative_convergence},
                                 {"reference_keyframes", report.reference_keyframes},
                                 {"updates", o.updates},
                                 {"cnn", priorJson(report.cnn)},

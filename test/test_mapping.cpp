@@ -112,6 +112,12 @@ TEST(Seed, PriorsAndTheSearchInterval) {
   s.sigma2 = std::pow(0.5 / 50 * 0.99, 2);
   EXPECT_TRUE(mapping::converged(s, 50));
   EXPECT_FALSE(mapping::converged(s, 200));
+  // Relative: sqrt(sigma2) < mu / threshold. This seed at 8 m (mu 0.125) has sigma/mu 7.9 %:
+  // converged in the absolute test, not within 1/50 relative; at sigma 0.99 mu / 50 it is.
+  EXPECT_FALSE(mapping::converged(s, 50, /*relative=*/true));
+  s.sigma2 = std::pow(cnn.mu / 50 * 0.99, 2);
+  EXPECT_TRUE(mapping::converged(s, 50, true));
+  EXPECT_FALSE(mapping::converged(s, 60, true));
 }
 
 // ---------------------------------------------------------------- matcher pieces
@@ -524,6 +530,31 @@ TEST_F(RenderedSeeds, ConvergenceExperimentCnnPriorConvergesSoonerAndBothCurvesF
   EXPECT_NEAR(r.cnn.curve[0].mean_sigma, 1.0 / 6.0, 1e-9);
   EXPECT_LT(r.cnn.curve[0].mean_abs_error, r.svo.curve[0].mean_abs_error);
   EXPECT_LT(r.cnn.curve[1].mean_abs_error, r.svo.curve[1].mean_abs_error);
+}
+
+TEST_F(RenderedSeeds, ARelativeConvergenceTestHoldsFarSeedsToTheSameAccuracy) {
+  // seed_convergence_relative: sigma < mu / 50 instead of z_range / 50. Every converged seed then
+  // has sigma/mu under 2 % whatever its depth, and more of the CNN seeds end within 2 % of the
+  // truth than with the absolute test (the default drive: 92.1 % against 42.1 %, median 3
+  // updates against 1; docs/BENCHMARKS.md).
+  mapping::ConvergenceOptions o;
+  o.reference_every = 10;
+  o.updates = 5;
+  const auto read = [&](int i) { return convergenceFrame(*scene_, i); };
+  const auto absolute = mapping::runConvergenceExperiment(*scene_->camera, int(scene_->frames.size()), read, o);
+  o.filter.relative_convergence = true;
+  const auto relative = mapping::runConvergenceExperiment(*scene_->camera, int(scene_->frames.size()), read, o);
+  std::cout << "CNN prior within 2 %: absolute " << 100 * absolute.cnn.accurate_fraction << " % of "
+            << absolute.cnn.converged << " (median " << absolute.cnn.median_updates << " updates), relative "
+            << 100 * relative.cnn.accurate_fraction << " % of " << relative.cnn.converged << " (median "
+            << relative.cnn.median_updates << ")\n";
+  ASSERT_GT(relative.cnn.converged, 20);
+  EXPECT_GT(relative.cnn.accurate_fraction, absolute.cnn.accurate_fraction + 0.1);
+  for (const auto& b : relative.cnn.by_depth) {
+    if (b.converged > 0) {
+      EXPECT_LT(b.median_sigma, 1.0 / 50) << b.min_m << " m";
+    }
+  }
 }
 
 TEST(ConvergenceExperiment, AFrameOfTheWrongSizeIsAnInputError) {

@@ -53,6 +53,7 @@ const std::map<std::string, Setter>& setters() {
       {"init_min_inliers", field(&VoParameters::init_min_inliers)},
       {"map_scale", field(&VoParameters::map_scale)},
       {"seed_convergence_sigma2_thresh", field(&VoParameters::seed_convergence_sigma2_thresh)},
+      {"seed_convergence_relative", field(&VoParameters::seed_convergence_relative)},
       {"seed_max_n_kfs", field(&VoParameters::seed_max_n_kfs)},
   };
   return s;

@@ -110,7 +110,7 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
       ++stats.dropped;
       continue;
     }
-    if (converged(s, options_.convergence_threshold)) {
+    if (converged(s, options_.convergence_threshold, options_.relative_convergence)) {
       promote(s, map);
       ++stats.converged;
       continue;

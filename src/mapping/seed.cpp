@@ -64,8 +64,8 @@ bool updateSeed(Seed& seed, double x, double tau2) {
   return true;
 }
 
-bool converged(const Seed& seed, double threshold) {
-  return std::sqrt(seed.sigma2) < seed.z_range / threshold;
+bool converged(const Seed& seed, double threshold, bool relative) {
+  return std::sqrt(seed.sigma2) < (relative ? seed.mu : seed.z_range) / threshold;
 }
 
 }  // namespace cnnsvo::mapping

@@ -47,6 +47,7 @@ struct VoParameters {
   double map_scale = 1.0;                 // KLT + homography: median depth of the first map
   // Depth filter
   double seed_convergence_sigma2_thresh = 50;  // SVO 1.0: 200
+  bool seed_convergence_relative = false;  // sigma < mu / thresh instead of z_range / thresh
   int seed_max_n_kfs = 3;                 // seeds are dropped after this many keyframes
 };
 

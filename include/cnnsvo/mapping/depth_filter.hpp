@@ -22,6 +22,7 @@ PriorKind parsePriorKind(const std::string& name);  // "cnn" or "svo"
 struct DepthFilterOptions {
   PriorKind prior = PriorKind::Cnn;
   double convergence_threshold = 50;  // seed_convergence_sigma2_thresh (SVO 1.0: 200)
+  bool relative_convergence = false;  // seed_convergence_relative: sigma < mu / threshold
   int max_n_kfs = 3;                  // seeds older than this many keyframes are dropped
   // New seeds: FAST + Shi-Tomasi in the free cells (as the tracker's detector).
   int cell_size = 30;

@@ -54,7 +54,10 @@ double computeTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, doubl
 // finite.
 bool updateSeed(Seed& seed, double x, double tau2);
 
-// Converged iff sqrt(sigma2) < z_range / threshold (CNN-SVO threshold 50, SVO 200).
-bool converged(const Seed& seed, double threshold);
+// Converged iff sqrt(sigma2) < z_range / threshold (CNN-SVO threshold 50, SVO 200). With
+// `relative`, iff sqrt(sigma2) < mu / threshold instead: sigma / mu is the relative depth
+// deviation, so near and far seeds are held to the same relative accuracy (not in SVO; the
+// absolute test lets a far CNN seed pass at its first match, docs/BENCHMARKS.md).
+bool converged(const Seed& seed, double threshold, bool relative = false);
 
 }  // namespace cnnsvo::mapping
