@@ -588,15 +588,23 @@ struct VoFigures {
   mapping::VoRun run;
 };
 
+// The drive's frames with the simulated network's depth, as runMonocularVo reads them (`d` and
+// `simulated` must outlive the access).
+tracking::SequenceAccess simulatedSequence(const test::RenderedDrive& d,
+                                           const depth::SimulatedDepthPredictor& simulated) {
+  tracking::SequenceAccess seq;
+  seq.count = int(d.frames.size());
+  seq.read = [&d, &simulated](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+    image = d.frames[size_t(i)].image;
+    depth = simulated.degrade(d.frames[size_t(i)].depth, i);
+    T = d.options.poses[size_t(i)];
+  };
+  return seq;
+}
+
 VoFigures runVoOnDrive(const Scene& scene, mapping::PriorKind prior) {
   const depth::SimulatedDepthPredictor simulated;
-  tracking::SequenceAccess seq;
-  seq.count = int(scene.frames.size());
-  seq.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
-    image = scene.frames[size_t(i)].image;
-    depth = simulated.degrade(scene.frames[size_t(i)].depth, i);
-    T = scene.options.poses[size_t(i)];
-  };
+  const tracking::SequenceAccess seq = simulatedSequence(scene, simulated);
   VoFigures f;
   f.run = mapping::runMonocularVo(scene.camera, config::cnnSvoParameters(), prior, seq);
   std::vector<Vec3> est, ref;
@@ -643,13 +651,7 @@ TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly)
     const test::RenderedDrive d = test::renderBenchmarkScene(seed, 7);
     const std::vector<synth::DriveFrame>& frames = d.frames;
     const depth::SimulatedDepthPredictor simulated;
-    tracking::SequenceAccess seq;
-    seq.count = int(frames.size());
-    seq.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
-      image = frames[size_t(i)].image;
-      depth = simulated.degrade(frames[size_t(i)].depth, i);
-      T = d.options.poses[size_t(i)];
-    };
+    const tracking::SequenceAccess seq = simulatedSequence(d, simulated);
     const mapping::VoRun run = mapping::runMonocularVo(std::make_shared<geometry::PinholeCamera>(d.options.camera),
                                                        config::cnnSvoParameters(), mapping::PriorKind::Cnn, seq);
     ASSERT_EQ(run.tracking.frames.size(), frames.size());
@@ -680,13 +682,7 @@ TEST(MonocularVo, ADepthPriorRecoveryKeepsTheMapsScale) {
   // Held (Frame::holdsGauge), every step keeps the map's scale: the depth prior's, 1.08 here.
   const test::RenderedDrive d = test::renderBenchmarkScene(11, 10);
   const depth::SimulatedDepthPredictor simulated;
-  tracking::SequenceAccess seq;
-  seq.count = int(d.frames.size());
-  seq.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
-    image = d.frames[size_t(i)].image;
-    depth = simulated.degrade(d.frames[size_t(i)].depth, i);
-    T = d.options.poses[size_t(i)];
-  };
+  const tracking::SequenceAccess seq = simulatedSequence(d, simulated);
   const mapping::VoRun run = mapping::runMonocularVo(std::make_shared<geometry::PinholeCamera>(d.options.camera),
                                                      config::cnnSvoParameters(), mapping::PriorKind::Svo, seq);
   const auto& frames = run.tracking.frames;
