@@ -8,8 +8,8 @@
 // its depth/ folder, where present, is the network's prediction for the CNN prior, otherwise
 // the prior is the simulated network (the ground truth degraded as a CNN errs). Without
 // DATASET, a drive is rendered in memory.
-#include <cmath>
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>

@@ -13,7 +13,6 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -142,8 +141,7 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   s.net_size = get<std::string>(root, "net_size", source, s.net_size);
   s.sync = get<bool>(root, "sync", source, false);
   s.playback_rate = get<double>(root, "playback_rate", source, 0.0);
-  if (!(s.playback_rate >= 0) || !std::isfinite(s.playback_rate))
-    throw InputError(source, "playback_rate", "0 (as fast as possible) or a positive factor");
+  apps::requirePlaybackRate(s.playback_rate, source, "playback_rate");
   s.init = get<std::string>(root, "init", source, s.init);
   tracking::parseInitialisation(s.init);
   if (!root["sequences"] || !root["sequences"].IsSequence() || root["sequences"].size() == 0)
@@ -483,8 +481,7 @@ int main(int argc, char** argv) {
     }
     if (*runs_opt) o.runs = runs;
     if (*rate_opt) {
-      if (!(playback_rate >= 0) || !std::isfinite(playback_rate))
-        throw InputError("--playback-rate", std::to_string(playback_rate), "0 (as fast as possible) or a positive factor");
+      apps::requirePlaybackRate(playback_rate, "--playback-rate", std::to_string(playback_rate));
       suite.playback_rate = playback_rate;
     }
     o.out = out;

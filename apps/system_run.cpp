@@ -54,11 +54,15 @@ io::Trajectory RunRecord::keyframeTrajectory() const {
   return trajectoryOf(poses, kf_times, indices, "cnnsvo keyframes");
 }
 
+void requirePlaybackRate(double rate, const std::string& source, const std::string& field) {
+  if (!(rate >= 0) || !std::isfinite(rate))
+    throw InputError(source, field, "0 (as fast as possible) or a positive factor");
+}
+
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
                     std::unique_ptr<depth::DepthPredictor> predictor,
                     const std::function<void(size_t)>& progress, double playback_rate) {
-  if (!(playback_rate >= 0) || !std::isfinite(playback_rate))
-    throw InputError("--playback-rate", std::to_string(playback_rate), "0 (as fast as possible) or a positive factor");
+  requirePlaybackRate(playback_rate, "--playback-rate", std::to_string(playback_rate));
   const auto start = std::chrono::steady_clock::now();
   RunRecord r;
   double first_timestamp = 0;

@@ -5,6 +5,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "cnnsvo/eval/report.hpp"
@@ -28,6 +29,10 @@ struct RunRecord {
   io::Trajectory frameTrajectory() const;
   io::Trajectory keyframeTrajectory() const;
 };
+
+// Throws InputError(source, field, ...) unless `rate` is 0 (as fast as possible) or a positive,
+// finite factor of the timestamps' pace.
+void requirePlaybackRate(double rate, const std::string& source, const std::string& field);
 
 // Feeds every frame to the system (the tracker on this thread; the depth worker and the mapper
 // on theirs unless options.synchronous), calling `progress(frames done)` after each, and

@@ -1,8 +1,8 @@
 #include "cnnsvo/mapping/convergence_experiment.hpp"
 
 #include <algorithm>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
@@ -17,7 +17,7 @@ namespace {
 
 // What one prior gathers over all reference keyframes.
 struct Tally {
-  int seeds = 0, converged = 0, wrong = 0;
+  int seeds = 0, converged = 0;
   std::vector<int> histogram;
   std::vector<double> updates, errors, truths, sigmas;  // per converged seed
   std::vector<int> curve_seeds;
@@ -124,8 +124,13 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
     tally.errors.push_back(e);
     tally.truths.push_back(*truth);
     tally.sigmas.push_back(relativeSigma(c.seed));
-    tally.wrong += e > options.wrong_error;
   }
+}
+
+// The share of `errors` for which `keep` holds (0 for none).
+double shareOf(const std::vector<double>& errors, const std::function<bool(double)>& keep) {
+  if (errors.empty()) return 0.0;
+  return double(std::count_if(errors.begin(), errors.end(), keep)) / double(errors.size());
 }
 
 std::vector<DepthBinConvergence> byDepth(const Tally& t, const ConvergenceOptions& options) {
@@ -145,8 +150,7 @@ std::vector<DepthBinConvergence> byDepth(const Tally& t, const ConvergenceOption
       }
     bin.converged = int(errors.size());
     if (!errors.empty()) {
-      const auto wrong = std::count_if(errors.begin(), errors.end(), [&](double e) { return e > options.wrong_error; });
-      bin.wrong_fraction = double(wrong) / double(errors.size());
+      bin.wrong_fraction = shareOf(errors, [&](double e) { return e > options.wrong_error; });
       bin.median_error = median(errors);
       bin.median_sigma = median(sigmas);
     }
@@ -162,10 +166,8 @@ PriorConvergence summarise(const Tally& t, const ConvergenceOptions& options) {
   p.converged = t.converged;
   p.updates_histogram = t.histogram;
   p.median_updates = median(t.updates);
-  p.wrong_fraction = t.converged > 0 ? double(t.wrong) / t.converged : 0.0;
-  const auto accurate = std::count_if(t.errors.begin(), t.errors.end(),
-                                      [&](double e) { return e <= options.accurate_error; });
-  p.accurate_fraction = t.converged > 0 ? double(accurate) / t.converged : 0.0;
+  p.wrong_fraction = shareOf(t.errors, [&](double e) { return e > options.wrong_error; });
+  p.accurate_fraction = shareOf(t.errors, [&](double e) { return e <= options.accurate_error; });
   p.median_converged_error = median(t.errors);
   for (size_t k = 0; k < t.curve_seeds.size(); ++k) {
     ConvergenceCurvePoint c;

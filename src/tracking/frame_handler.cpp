@@ -219,8 +219,11 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
   std::nth_element(disparity.begin(), disparity.begin() + long(disparity.size() / 2), disparity.end());
   const bool enough_motion = disparity[disparity.size() / 2] >= p.init_min_disparity;
   // Refined like any tracked frame (feature alignment, pose optimisation); it becomes keyframe
-  // 2 once the points moved far enough, or earlier when its matches thinned out (track).
-  FrameReport tracked = track(frame, frame->T_cam_world(), nullptr, enough_motion);
+  // 2 once the points moved far enough. Or earlier, when its matches thinned out: the first
+  // map's points carry the depth prior's errors, and the matches against the first keyframe
+  // fall as the car moves on (docs/BENCHMARKS.md, eighth session); the second keyframe's own
+  // points from the mapper then carry the tracking on, instead of a lost frame and a restart.
+  FrameReport tracked = track(frame, frame->T_cam_world(), nullptr, enough_motion, /*keyframe_when_thin=*/true);
   tracked.stage = Stage::SecondFrame;
   tracked.sparse_alignment_features = aligned.features_used;
   tracked.times.sparse_alignment_ms = report.times.sparse_alignment_ms;
@@ -332,7 +335,8 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
 }
 
 FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const SE3& T_prior,
-                                const map::Frame* alignment_ref, std::optional<bool> keyframe) {
+                                const map::Frame* alignment_ref, std::optional<bool> keyframe,
+                                bool keyframe_when_thin) {
   const config::VoParameters& p = options_.parameters;
   FrameReport report;
   report.stage = stage_;
@@ -374,11 +378,7 @@ FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const 
 
   const TrackingQualityOptions q{p.quality_min_fts, p.quality_max_drop_fts, p.max_fts};
   const bool thin = trackingQuality(remaining, last_matches_, q) == TrackingQuality::Insufficient;
-  // While the first map forms, its points carry the depth prior's errors, and the matches
-  // against the first keyframe thin out as the car moves on (docs/BENCHMARKS.md, eighth
-  // session): the frame becomes the second keyframe, its own points from the mapper carry the
-  // tracking on, instead of a lost frame and a restarted map. Pose optimisation kept enough.
-  if (thin && stage_ != Stage::SecondFrame)
+  if (thin && !keyframe_when_thin)
     return failure(report, "tracking quality: " + std::to_string(remaining) + " matches after " +
                                std::to_string(last_matches_));
   use_sparse_alignment_ = true;

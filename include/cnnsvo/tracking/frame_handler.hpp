@@ -127,9 +127,11 @@ class FrameHandler {
   FrameReport relocalize(const std::shared_ptr<map::Frame>& frame);
   // The common tracking steps after the pose prior: optional sparse alignment against `ref`,
   // reprojection, pose and structure optimisation, quality and the keyframe decision.
-  // `keyframe`: force the decision (initialisation) instead of the keyframe selection.
+  // `keyframe`: force the decision (initialisation) instead of the keyframe selection;
+  // `keyframe_when_thin`: insufficient tracking quality makes a keyframe instead of a failure.
   FrameReport track(const std::shared_ptr<map::Frame>& frame, const geometry::SE3& T_prior,
-                    const map::Frame* alignment_ref, std::optional<bool> keyframe = {});
+                    const map::Frame* alignment_ref, std::optional<bool> keyframe = {},
+                    bool keyframe_when_thin = false);
   void makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameReport& report);
   // Features in the free cells of `frame` with points from its depth prior; returns how many.
   int addPointsFromDepth(map::Frame& frame);
