@@ -221,9 +221,12 @@ TEST(VoParameters, UnknownKeysWarnAndBadValuesNameTheKey) {
     return (dir.path() / "p.yaml").string();
   };
   std::vector<std::string> warnings;
-  const auto p = config::loadVoParameters(write("max_fts: 150\nmax_ftz: 3\n"),
-                                          config::cnnSvoParameters(), warnings);
+  const auto p = config::loadVoParameters(
+      write("max_fts: 150\nmax_ftz: 3\nsparse_img_align_plane_patches: true\n"),
+      config::cnnSvoParameters(), warnings);
   EXPECT_EQ(p.max_fts, 150);
+  EXPECT_TRUE(p.sparse_img_align_plane_patches);
+  EXPECT_FALSE(config::cnnSvoParameters().sparse_img_align_plane_patches);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_NE(warnings[0].find("max_ftz is not a known parameter"), std::string::npos);
   try {

@@ -99,6 +99,34 @@ TEST(SparseImageAlignment, ConvergesFromAPerturbedPoseOnAKittiLikeFramePair) {
   EXPECT_LT(rotationErrorDeg(result.T_cur_ref, p.T_cur_ref_true), 0.05);
 }
 
+TEST(SparseImageAlignment, PlanePatchesFollowTheScaleChangeOfAForwardStep) {
+  // The same 1 m steps at three places of the drive, aligned from the same perturbed start with
+  // SVO's rigid patches and with plane patches (each pixel on its feature's fronto-parallel
+  // plane). Measured rigid / plane: 23.4 / 5.0, 7.3 / 3.0, 14.6 / 7.9 mm (issue 5's 1 mm is not
+  // reached by either: the box pyramid's level 2 aliases the rendered texture).
+  const SE3 perturbation(SO3::exp(Vec3(0.3, -0.8, 0.5).normalized() * (1.0 * M_PI / 180.0)),
+                         Vec3(0.6, 0.2, -0.77).normalized() * 0.05);
+  for (int ref_index : {10, 30, 50}) {
+    SCOPED_TRACE("reference frame " + std::to_string(ref_index));
+    FramePair p = renderPair(1241, 376, ref_index);
+    tracking::SparseAlignmentOptions o;
+    o.max_iterations = 30;
+    const auto rigid = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbation * p.T_cur_ref_true);
+    o.plane_patches = true;
+    const auto plane = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbation * p.T_cur_ref_true);
+    const double rigid_error = translationError(rigid.T_cur_ref, p.T_cur_ref_true);
+    const double plane_error = translationError(plane.T_cur_ref, p.T_cur_ref_true);
+    std::cout << "reference frame " << ref_index << ": rigid " << rigid_error * 1000 << " mm, plane "
+              << plane_error * 1000 << " mm, " << rotationErrorDeg(plane.T_cur_ref, p.T_cur_ref_true)
+              << " deg, rms " << rigid.final_rms << " / " << plane.final_rms << "\n";
+    EXPECT_EQ(plane.features_used, rigid.features_used);
+    EXPECT_LT(plane_error, 0.7 * rigid_error);
+    EXPECT_LT(plane_error, 0.009);
+    EXPECT_LT(rotationErrorDeg(plane.T_cur_ref, p.T_cur_ref_true), 0.03);
+    EXPECT_LT(plane.final_rms, rigid.final_rms) << "the warped patches explain the image better";
+  }
+}
+
 TEST(SparseImageAlignment, WithoutPointsNothingChanges) {
   FramePair p = renderPair(320, 96, 5);
   for (auto& f : p.ref->features()) f.point.reset();

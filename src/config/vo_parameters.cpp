@@ -30,6 +30,7 @@ const std::map<std::string, Setter>& setters() {
       {"klt_max_level", field(&VoParameters::klt_max_level)},
       {"klt_min_level", field(&VoParameters::klt_min_level)},
       {"sparse_img_align_iter", field(&VoParameters::sparse_img_align_iter)},
+      {"sparse_img_align_plane_patches", field(&VoParameters::sparse_img_align_plane_patches)},
       {"reproj_max_n_kfs", field(&VoParameters::reproj_max_n_kfs)},
       {"reproj_thresh", field(&VoParameters::reproj_thresh)},
       {"subpix_n_iter", field(&VoParameters::subpix_n_iter)},

@@ -48,6 +48,7 @@ SparseAlignmentOptions alignmentOptions(const config::VoParameters& p, int itera
   o.max_level = p.klt_max_level;
   o.min_level = p.klt_min_level;
   o.max_iterations = iterations;
+  o.plane_patches = p.sparse_img_align_plane_patches;
   return o;
 }
 

@@ -5,7 +5,6 @@
 #include <limits>
 
 namespace cnnsvo::tracking {
-
 namespace {
 using geometry::Mat3;
 using geometry::SE3;
@@ -20,13 +19,24 @@ constexpr int kPatchArea = kPatchSize * kPatchSize;
 
 // The reference side of one feature on one level: its 3-D point in the reference camera, the
 // patch intensities and, per pixel, the Jacobian of the intensity with respect to the pose.
+// With plane patches, also each pixel's own 3-D point on the feature's fronto-parallel plane.
 struct ReferencePatch {
   Vec3 xyz_ref;
+  Vec3 pixel_xyz_ref[kPatchArea];
   float intensity[kPatchArea];
   Eigen::Matrix<double, 6, 1> jacobian[kPatchArea];
 };
 
-std::vector<ReferencePatch> referencePatches(const map::Frame& ref, int level) {
+// d(level pixel)/d(pose perturbation) of a point seen at xyz = scale * d(pixel)/d(point) *
+// [I, -hat(xyz)].
+Eigen::Matrix<double, 2, 6> levelPixelJacobian(const geometry::PinholeCamera& camera,
+                                               const Vec3& xyz, double scale) {
+  Eigen::Matrix<double, 3, 6> d_point_d_pose;
+  d_point_d_pose << Mat3::Identity(), -geometry::hat(xyz);
+  return scale * camera.projectJacobian(xyz) * d_point_d_pose;
+}
+
+std::vector<ReferencePatch> referencePatches(const map::Frame& ref, int level, bool plane_patches) {
   const cv::Mat& img = ref.image(level);
   const double scale = 1.0 / double(1 << level);
   std::vector<ReferencePatch> patches;
@@ -41,11 +51,7 @@ std::vector<ReferencePatch> referencePatches(const map::Frame& ref, int level) {
     ReferencePatch p;
     p.xyz_ref = ref.T_cam_world() * f.point->position_world;
     if (p.xyz_ref.z() <= 0) continue;
-    // d(level pixel)/d(pose perturbation) = scale * d(pixel)/d(point) * [I, -hat(p)].
-    Eigen::Matrix<double, 3, 6> d_point_d_pose;
-    d_point_d_pose << Mat3::Identity(), -geometry::hat(p.xyz_ref);
-    const Eigen::Matrix<double, 2, 6> d_px_d_pose =
-        scale * ref.camera().projectJacobian(p.xyz_ref) * d_point_d_pose;
+    const Eigen::Matrix<double, 2, 6> d_px_d_pose = levelPixelJacobian(ref.camera(), p.xyz_ref, scale);
     // The patch with a one-pixel border, sampled once: intensities and central differences.
     constexpr int kBordered = kPatchSize + 2;
     float g[kBordered * kBordered];
@@ -56,7 +62,14 @@ std::vector<ReferencePatch> referencePatches(const map::Frame& ref, int level) {
         p.intensity[k] = g[c];
         const double gx = 0.5 * (double(g[c + 1]) - double(g[c - 1]));
         const double gy = 0.5 * (double(g[c + kBordered]) - double(g[c - kBordered]));
-        p.jacobian[k] = (gx * d_px_d_pose.row(0) + gy * d_px_d_pose.row(1)).transpose();
+        if (plane_patches) {
+          const Vec2 xy = ref.camera().unprojectToUnitPlane(image::baseFromLevel(Vec2(x0 + i, y0 + j), level));
+          p.pixel_xyz_ref[k] = Vec3(xy.x(), xy.y(), 1.0) * p.xyz_ref.z();
+          const Eigen::Matrix<double, 2, 6> J = levelPixelJacobian(ref.camera(), p.pixel_xyz_ref[k], scale);
+          p.jacobian[k] = (gx * J.row(0) + gy * J.row(1)).transpose();
+        } else {
+          p.jacobian[k] = (gx * d_px_d_pose.row(0) + gy * d_px_d_pose.row(1)).transpose();
+        }
       }
     patches.push_back(p);
   }
@@ -76,25 +89,49 @@ double tukeyWeight(double r, double sigma) {
   return std::abs(u) >= 1.0 ? 0.0 : (1.0 - u * u) * (1.0 - u * u);
 }
 
+// The current image at the patch moved rigidly with its feature's point: the reference shape.
+bool sampleRigidPatch(const ReferencePatch& p, const map::Frame& cur, int level, const SE3& T_cur_ref,
+                      float* out) {
+  const cv::Mat& img = cur.image(level);
+  const Vec3 xyz_cur = T_cur_ref * p.xyz_ref;
+  if (xyz_cur.z() <= 0) return false;
+  const Vec2 centre = image::levelFromBase(cur.camera().project(xyz_cur), level);
+  const double x0 = centre.x() - kPatchHalf, y0 = centre.y() - kPatchHalf;
+  if (!image::canInterpolate(img, x0, y0) ||
+      !image::canInterpolate(img, x0 + kPatchSize - 1, y0 + kPatchSize - 1))
+    return false;
+  image::interpolateGrid(img, x0, y0, kPatchSize, kPatchSize, out);
+  return true;
+}
+
+// The current image at each pixel's own plane point: the patch as the motion warps it.
+bool samplePlanePatch(const ReferencePatch& p, const map::Frame& cur, int level, const SE3& T_cur_ref,
+                      float* out) {
+  const cv::Mat& img = cur.image(level);
+  for (int k = 0; k < kPatchArea; ++k) {
+    const Vec3 xyz_cur = T_cur_ref * p.pixel_xyz_ref[k];
+    if (xyz_cur.z() <= 0) return false;
+    const Vec2 px = image::levelFromBase(cur.camera().project(xyz_cur), level);
+    if (!image::canInterpolate(img, px.x(), px.y())) return false;
+    out[k] = image::interpolate(img, px.x(), px.y());
+  }
+  return true;
+}
+
 // Residuals I_cur(warp) - I_ref of every patch pixel at the estimate T_cur_ref, patch by patch
 // (kPatchArea each); NaN for the pixels of a patch that projects behind the camera or outside
 // the image.
 std::vector<float> residualsAt(const std::vector<ReferencePatch>& patches, const map::Frame& cur,
-                               int level, const SE3& T_cur_ref) {
-  const cv::Mat& img = cur.image(level);
+                               int level, const SE3& T_cur_ref, bool plane_patches) {
   std::vector<float> residuals(patches.size() * kPatchArea, std::numeric_limits<float>::quiet_NaN());
+  float sampled[kPatchArea];
   for (size_t n = 0; n < patches.size(); ++n) {
     const ReferencePatch& p = patches[n];
-    const Vec3 xyz_cur = T_cur_ref * p.xyz_ref;
-    if (xyz_cur.z() <= 0) continue;
-    const Vec2 centre = image::levelFromBase(cur.camera().project(xyz_cur), level);
-    const double x0 = centre.x() - kPatchHalf, y0 = centre.y() - kPatchHalf;
-    if (!image::canInterpolate(img, x0, y0) ||
-        !image::canInterpolate(img, x0 + kPatchSize - 1, y0 + kPatchSize - 1))
-      continue;
+    const bool inside = plane_patches ? samplePlanePatch(p, cur, level, T_cur_ref, sampled)
+                                      : sampleRigidPatch(p, cur, level, T_cur_ref, sampled);
+    if (!inside) continue;
     float* r = &residuals[n * kPatchArea];
-    image::interpolateGrid(img, x0, y0, kPatchSize, kPatchSize, r);
-    for (int k = 0; k < kPatchArea; ++k) r[k] -= p.intensity[k];
+    for (int k = 0; k < kPatchArea; ++k) r[k] = sampled[k] - p.intensity[k];
   }
   return residuals;
 }
@@ -138,7 +175,7 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
   result.T_cur_ref = T_cur_ref_initial;
   const int top = std::min({options_.max_level, ref.pyramid().size() - 1, cur.pyramid().size() - 1});
   for (int level = top; level >= options_.min_level; --level) {
-    const std::vector<ReferencePatch> patches = referencePatches(ref, level);
+    const std::vector<ReferencePatch> patches = referencePatches(ref, level, options_.plane_patches);
     if (level == options_.min_level) result.features_used = int(patches.size());
     if (patches.empty()) continue;
     SE3 T = result.T_cur_ref, T_before = T;
@@ -148,7 +185,7 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
     // the weighted cost of successive iterations stays comparable for the rollback test.
     double sigma = 0.0;
     for (int iter = 0; iter < options_.max_iterations; ++iter) {
-      const std::vector<float> residuals = residualsAt(patches, cur, level, T);
+      const std::vector<float> residuals = residualsAt(patches, cur, level, T, options_.plane_patches);
       if (iter == 0 && options_.robust_weights)
         sigma = std::max(madScale(residuals), 1.0);  // at least one grey level
       const NormalEquations ne = accumulate(patches, residuals, sigma);

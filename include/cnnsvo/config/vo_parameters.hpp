@@ -17,6 +17,7 @@ struct VoParameters {
   // Sparse image alignment
   int klt_max_level = 4, klt_min_level = 2;
   int sparse_img_align_iter = 10;         // SVO 1.0: 30
+  bool sparse_img_align_plane_patches = false;  // not in SVO: patches warped with the motion
   // Reprojection
   int reproj_max_n_kfs = 20;              // overlapping keyframes searched (SVO 1.0: 10)
   double reproj_thresh = 2.0;             // (unused by SVO's code either; kept for the files)

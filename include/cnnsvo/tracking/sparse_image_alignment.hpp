@@ -17,6 +17,12 @@ struct SparseAlignmentOptions {
   // Tukey weights on the residuals, scale from their median absolute deviation (per level):
   // patches across occlusion boundaries or specular spots stop pulling the pose.
   bool robust_weights = true;
+  // Not in SVO: each patch pixel back-projected onto the fronto-parallel plane through the
+  // feature's point (as DSO's pattern pixels share their point's inverse depth) and projected
+  // on its own, so a patch scales and shears with the motion instead of keeping its reference
+  // shape. A 1 m step towards points 10 m away scales them by 10 %; the unwarped model's optimum
+  // then lies mm away from the true pose. Costs about twice the alignment time.
+  bool plane_patches = false;
 };
 
 struct SparseAlignmentResult {
