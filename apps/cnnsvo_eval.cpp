@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/error_plot.hpp"
 #include "cnnsvo/eval/report.hpp"
 #include "cnnsvo/eval/trajectory_plot.hpp"
 
@@ -29,7 +30,7 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
 int main(int argc, char** argv) {
   CLI::App app{"Evaluate a trajectory against a reference: ATE (Umeyama SE3/Sim3 alignment), "
                "RPE and KITTI segment errors"};
-  std::string est_path, ref_path, ref_times, est_times, align = "sim3", plot, est_format,
+  std::string est_path, ref_path, ref_times, est_times, align = "sim3", plot, error_plot, est_format,
       ref_format, rpe_unit = "frames";
   double max_diff = 0.01;
   std::optional<double> rpe_delta;
@@ -47,6 +48,7 @@ int main(int argc, char** argv) {
   app.add_option("--rpe-unit", rpe_unit, "unit of --rpe-delta: frames or m")->capture_default_str();
   app.add_flag("--json", json, "print one JSON object on stdout (the table goes to stderr)");
   app.add_option("--plot", plot, "write a top view of estimate vs reference to this PNG");
+  app.add_option("--error-plot", error_plot, "write the position error along the path to this PNG");
   const std::string formats = "kitti, kitti-index, kitti-time, tum or euroc (default: detected)";
   app.add_option("--est-format", est_format, formats);
   app.add_option("--ref-format", ref_format, formats);
@@ -73,6 +75,13 @@ int main(int argc, char** argv) {
                           positions(e.pair.est), 200, 90, 20}},
                         "ATE rmse " + std::to_string(e.ate.rmse) + " m");
       (json ? std::cerr : std::cout) << "plot written to " << plot << '\n';
+    }
+    if (!error_plot.empty()) {
+      eval::plotErrorAlongPath(error_plot,
+                               {eval::errorCurve(e.pair, "estimate (" + eval::alignmentName(options.alignment) + " aligned)",
+                                                 200, 90, 20)},
+                               "position error: ATE rmse " + std::to_string(e.ate.rmse) + " m");
+      (json ? std::cerr : std::cout) << "error plot written to " << error_plot << '\n';
     }
     if (json) std::cout << eval::toJson(e).dump(2) << std::endl;
   } catch (const std::exception& ex) {

@@ -15,6 +15,7 @@
 #include "cnnsvo/depth/predictor_factory.hpp"
 #include "cnnsvo/gpu/error.hpp"
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/error_plot.hpp"
 #include "cnnsvo/eval/report.hpp"
 #include "cnnsvo/eval/trajectory_plot.hpp"
 #include "cnnsvo/io/dataset.hpp"
@@ -136,6 +137,9 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
     std::cout << "asynchronous depth: " << stats.late_depth_maps << " depth maps arrived after later frames ("
               << stats.replayed_frames << " frames replayed), " << stats.depth_requests_dropped
               << " keyframes skipped by the network (SVO prior)\n";
+  if (!o.synchronous && stats.depth_requests_dropped > 0 && o.playback_rate <= 0)
+    std::cout << "  (frames were read faster than the camera delivers them; --playback-rate 1 paces them "
+                 "at their timestamps, as in the vehicle)\n";
   if (losses.empty())
     std::cout << "tracking: every frame tracked\n";
   else
@@ -187,6 +191,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"tracking_losses", losses.size()}};
   std::vector<eval::PlotSeries> plot;
   std::string title = "cnnsvo keyframes";
+  bool errors_plotted = false;
   if (const auto e = apps::evaluateKeyframes(record, gt ? &*gt : nullptr)) {
     std::cout << "\nkeyframes against the ground truth (Sim3 alignment):\n";
     eval::printTable(std::cout, *e);
@@ -196,6 +201,10 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
     plot.push_back({"reference", positions(gt->poses), 60, 60, 60});
     plot.push_back({"keyframes (Sim3 aligned)", positions(e->pair.est), 200, 90, 20});
     title = "cnnsvo keyframes: ATE rmse " + std::to_string(e->ate.rmse) + " m (Sim3)";
+    eval::plotErrorAlongPath((o.out / "errors.png").string(),
+                             {eval::errorCurve(e->pair, "keyframes (Sim3 aligned)", 200, 90, 20)},
+                             "cnnsvo keyframes: position error after Sim3 alignment");
+    errors_plotted = true;
   } else if (!kf_traj.poses.empty()) {
     plot.push_back({"keyframes", positions(kf_traj.poses), 200, 90, 20});
   } else {
@@ -206,7 +215,8 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   eval::plotTopView((o.out / "trajectory.png").string(), plot, title);
   std::cout << "wrote " << o.out.string()
             << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
-               "log.json, summary.json, trajectory.png}\n";
+               "log.json, summary.json, trajectory.png"
+            << (errors_plotted ? ", errors.png" : "") << "}\n";
   if (stats.depth_failures > 0) {  // the run went on with the SVO prior; the user must know
     std::cerr << "cnnsvo: error: " << stats.depth_failures
               << " depth predictions failed (those keyframes took the SVO prior); the first: "

@@ -33,7 +33,7 @@ cnnsvo_module(io
 
 cnnsvo_module(eval
   SOURCES eval/association.cpp eval/alignment.cpp eval/metrics.cpp eval/kitti_segments.cpp
-          eval/report.cpp eval/trajectory_plot.cpp eval/convergence_plot.cpp eval/plot_file.cpp
+          eval/report.cpp eval/trajectory_plot.cpp eval/convergence_plot.cpp eval/error_plot.cpp eval/plot_file.cpp
   DEPS cnnsvo_geometry cnnsvo_io nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
 cnnsvo_module(synth

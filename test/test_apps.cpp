@@ -81,10 +81,16 @@ TEST_F(Apps, EvalJsonOnStdoutTableOnStderr) {
 TEST_F(Apps, EvalPlotIsAPngTopView) {
   if (!fs::exists(kData / "trajectories")) GTEST_SKIP() << "reference data not found at " << kData;
   const fs::path png = dir_ / "traj.png";
+  const fs::path errors_png = dir_ / "errors.png";
   const auto r = eval((kData / "trajectories/evo_KITTI_00_ORB.txt").string() + " " +
-                      (kData / "kitti_gt/00.txt").string() + " --plot " + png.string());
+                      (kData / "kitti_gt/00.txt").string() + " --plot " + png.string() +
+                      " --error-plot " + errors_png.string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("ATE [m]"), std::string::npos);
+  EXPECT_NE(r.out.find("error plot written to"), std::string::npos);
+  const cv::Mat errors = cv::imread(errors_png.string());
+  ASSERT_FALSE(errors.empty());
+  EXPECT_EQ(errors.cols, 1000);
   const cv::Mat img = cv::imread(png.string());
   ASSERT_FALSE(img.empty());
   EXPECT_EQ(img.cols, 1000);
@@ -162,7 +168,7 @@ TEST_F(Apps, MainProgramRunsTheVoOnTheBuiltInDriveAndCachesIt) {
   EXPECT_NE(r.out.find("not a network"), std::string::npos) << "the prior is labelled";
   EXPECT_NE(r.out.find("every frame tracked"), std::string::npos) << r.out;
   for (const char* f : {"keyframes_tum.txt", "keyframes_kitti.txt", "frames_tum.txt", "frames_kitti.txt",
-                        "map.ply", "log.json", "summary.json", "trajectory.png"})
+                        "map.ply", "log.json", "summary.json", "trajectory.png", "errors.png"})
     EXPECT_TRUE(fs::exists(dir_ / "out" / f)) << f;
   std::ifstream in(dir_ / "out" / "summary.json");
   const json summary = json::parse(in);

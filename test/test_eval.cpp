@@ -4,12 +4,16 @@
 // tools/reference/eval_reference_values.txt).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/error_plot.hpp"
 #include "cnnsvo/eval/report.hpp"
 #include "cnnsvo/statistics.hpp"
+#include "temp_dir.hpp"
 
 using namespace cnnsvo;
 using geometry::SE3;
@@ -358,4 +362,69 @@ TEST(Statistics, MedianAndNearestRankPercentile) {
   EXPECT_EQ(percentile(v, 100), 20.0);
   EXPECT_EQ(percentile(v, 1), 1.0);
   EXPECT_EQ(percentile({}, 50), 0.0);
+}
+
+TEST(ErrorPlot, DistanceAlongPathSumsTheStepsBetweenCameraCentres) {
+  const std::vector<SE3> poses{SE3(SO3(), Vec3(0, 0, 0)), SE3(SO3(), Vec3(3, 4, 0)),
+                               SE3(SO3::exp(Vec3(0, 1, 0)), Vec3(3, 4, 2)), SE3(SO3(), Vec3(3, 4, 2))};
+  const std::vector<double> d = eval::distanceAlongPath(poses);
+  ASSERT_EQ(d.size(), 4u);
+  EXPECT_DOUBLE_EQ(d[0], 0.0);
+  EXPECT_DOUBLE_EQ(d[1], 5.0);
+  EXPECT_DOUBLE_EQ(d[2], 7.0);
+  EXPECT_DOUBLE_EQ(d[3], 7.0) << "a rotation in place travels no distance";
+}
+
+TEST(ErrorPlot, ASpikeIsDrawnAtItsDistanceAndHeightAndTheLegendLeavesItVisible) {
+  // 0..100 m with zero error except 1 m at one distance: the curve's highest pixel near it lies
+  // where the axes put (distance, 1 m). At 95 m the spike stands in the top right corner, so the
+  // legend has to go elsewhere for the spike to show.
+  test::TempDir dir;
+  const std::string png = (dir.path() / "errors.png").string();
+  for (const int spike_m : {10, 95}) {
+    SCOPED_TRACE("spike at " + std::to_string(spike_m) + " m");
+    eval::ErrorCurve c{"estimate", {}, {}, 200, 90, 20};
+    for (int i = 0; i <= 100; ++i) {
+      c.distance_m.push_back(i);
+      c.error_m.push_back(i == spike_m ? 1.0 : 0.0);
+    }
+    eval::plotErrorAlongPath(png, {c}, "spike");
+    const cv::Mat img = cv::imread(png);
+    ASSERT_FALSE(img.empty());
+    // The frame: 90 px left, 30 right, 60 top, 70 bottom of 1000x480; y axis to 1.1 x the maximum.
+    const double x_expected = 90 + (1000 - 120) * spike_m / 100.0, y_expected = 60 + (480 - 130) * (1 - 1 / 1.1);
+    int top_y = img.rows, top_x = -1;
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = int(x_expected) - 40; x < int(x_expected) + 40 && x < img.cols; ++x) {
+        const auto p = img.at<cv::Vec3b>(y, x);
+        if (int(p[0]) - int(p[2]) > 80 && y < top_y) {
+          top_y = y;
+          top_x = x;
+        }
+      }
+    EXPECT_NEAR(top_x, x_expected, 3);
+    EXPECT_NEAR(top_y, y_expected, 3);
+  }
+}
+
+TEST(ErrorPlot, BadCurvesAreInputErrorsNamingTheFile) {
+  test::TempDir dir;
+  const std::string png = (dir.path() / "errors.png").string();
+  const auto message = [&](const std::vector<eval::ErrorCurve>& curves) {
+    try {
+      eval::plotErrorAlongPath(png, curves, "bad");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message({}).find(png), std::string::npos);
+  EXPECT_NE(message({{"a", {0, 1}, {0.1}, 0, 0, 0}}).find("as many distances as errors"), std::string::npos);
+  EXPECT_NE(message({{"a", {0, 1}, {0.1, NAN}, 0, 0, 0}}).find("value 1"), std::string::npos);
+  EXPECT_NE(message({{"a", {}, {}, 0, 0, 0}}).find("at least one error"), std::string::npos);
+  EXPECT_FALSE(fs::exists(png)) << "nothing written for bad input";
+  EXPECT_NE(message({{"a", {0}, {0.1}, 0, 0, 0}}).find("no error"), std::string::npos);
+  EXPECT_THROW(eval::plotErrorAlongPath((dir.path() / "missing" / "e.png").string(),
+                                        {{"a", {0}, {0.1}, 0, 0, 0}}, "t"),
+               InputError);
 }

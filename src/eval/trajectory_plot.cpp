@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 #include "cnnsvo/error.hpp"
@@ -30,12 +29,6 @@ std::pair<int, int> dominantAxes(const std::vector<geometry::Vec3>& p) {
   return {a0, a1};
 }
 
-std::string formatTick(double v, double step) {
-  if (std::abs(v) < 1e-9 * step) v = 0.0;  // no "-0"
-  char buf[32];
-  std::snprintf(buf, sizeof buf, step >= 1 ? "%.0f" : step >= 0.1 ? "%.1f" : "%.2f", v);
-  return buf;
-}
 }  // namespace
 
 void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
@@ -85,7 +78,6 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
               0.7, ink, 1, cv::LINE_AA);
   cv::putText(img, title, {kLeft, 30}, cv::FONT_HERSHEY_SIMPLEX, 0.7, ink, 1, cv::LINE_AA);
 
-  int legend_y = kTop + 25;
   int thickness = 4;  // the first series (the reference) is drawn widest, so overlaps show
   for (const auto& s : series) {
     const cv::Scalar colour(s.b, s.g, s.r);
@@ -98,12 +90,10 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
     cv::polylines(img, poly, false, colour, thickness, cv::LINE_AA);
     thickness = 2;
     if (!poly.empty()) cv::circle(img, poly.front(), 5, colour, cv::FILLED, cv::LINE_AA);
-    cv::line(img, {kWidth - kRight - 230, legend_y - 5}, {kWidth - kRight - 200, legend_y - 5},
-             colour, 3);
-    cv::putText(img, s.label, {kWidth - kRight - 190, legend_y}, cv::FONT_HERSHEY_SIMPLEX, 0.55,
-                ink, 1, cv::LINE_AA);
-    legend_y += 24;
   }
+  std::vector<LegendEntry> legend;
+  for (const auto& s : series) legend.push_back({s.label, cv::Scalar(s.b, s.g, s.r)});
+  drawLegend(img, legend, cv::Rect(kLeft, kTop, kWidth - kLeft - kRight, kHeight - kTop - kBottom));
   writePlot(path, img);
 }
 

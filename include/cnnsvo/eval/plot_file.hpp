@@ -1,8 +1,9 @@
 #pragma once
-// What the plots share: a "nice" axis tick step, and writing the drawn image (one place for the
-// PNG encoder's failure modes, a false return or an exception for an unknown extension, both
-// reported as the path's input error).
+// What the plots share: a "nice" axis tick step, the legend box, and writing the drawn image
+// (one place for the PNG encoder's failure modes, a false return or an exception for an unknown
+// extension, both reported as the path's input error).
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -10,6 +11,16 @@ namespace cnnsvo::eval {
 
 // A tick step of 1, 2 or 5 times a power of ten giving about `ticks` ticks over `range`.
 double niceTickStep(double range, int ticks);
+// A tick label for `v` with as many decimals as the step needs (none from 1 up, at most 3).
+std::string formatTick(double v, double step);
+
+struct LegendEntry {
+  std::string label;
+  cv::Scalar colour;
+};
+// A line swatch and the label of each entry in a white box as wide as the longest label, in the
+// corner of `plot_box` where it hides the least of what is already drawn (call it last).
+void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv::Rect& plot_box);
 
 // Throws InputError(path, "plot", ...) when the image cannot be written there.
 void writePlot(const std::string& path, const cv::Mat& image);

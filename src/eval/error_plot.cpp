@@ -1,0 +1,106 @@
+#include "cnnsvo/eval/error_plot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+#include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/plot_file.hpp"
+
+namespace cnnsvo::eval {
+
+namespace {
+constexpr int kWidth = 1000, kHeight = 480;
+constexpr int kLeft = 90, kRight = 30, kTop = 60, kBottom = 70;
+const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225);
+
+void text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.5) {
+  cv::putText(img, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, kInk, 1, cv::LINE_AA);
+}
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+void validate(const std::string& path, const std::vector<ErrorCurve>& curves) {
+  if (curves.empty()) throw InputError(path, "plot", "at least one error curve");
+  for (const auto& c : curves) {
+    if (c.error_m.empty()) throw InputError(path, "plot: " + c.label, "at least one error");
+    if (c.distance_m.size() != c.error_m.size())
+      throw InputError(path, "plot: " + c.label, "as many distances as errors (" +
+                                                     std::to_string(c.distance_m.size()) + " and " +
+                                                     std::to_string(c.error_m.size()) + ")");
+    for (size_t i = 0; i < c.error_m.size(); ++i)
+      if (!std::isfinite(c.error_m[i]) || !std::isfinite(c.distance_m[i]))
+        throw InputError(path, "plot: " + c.label, "finite distances and errors (value " +
+                                                       std::to_string(i) + " is not)");
+  }
+}
+}  // namespace
+
+std::vector<double> distanceAlongPath(const std::vector<geometry::SE3>& poses) {
+  std::vector<double> d(poses.size(), 0.0);
+  for (size_t i = 1; i < poses.size(); ++i)
+    d[i] = d[i - 1] + (poses[i].translation() - poses[i - 1].translation()).norm();
+  return d;
+}
+
+ErrorCurve errorCurve(const AlignedPair& pair, const std::string& label, int b, int g, int r) {
+  return {label, distanceAlongPath(pair.ref), absoluteErrors(pair), b, g, r};
+}
+
+void plotErrorAlongPath(const std::string& path, const std::vector<ErrorCurve>& curves,
+                        const std::string& title) {
+  validate(path, curves);
+  double x_max = 1e-9, y_max = 1e-6;
+  for (const auto& c : curves) {
+    x_max = std::max(x_max, *std::max_element(c.distance_m.begin(), c.distance_m.end()));
+    y_max = std::max(y_max, *std::max_element(c.error_m.begin(), c.error_m.end()));
+  }
+  y_max *= 1.1;  // the highest error below the frame, not on it
+  const cv::Rect box(kLeft, kTop, kWidth - kLeft - kRight, kHeight - kTop - kBottom);
+  const auto toPixel = [&](double x, double y) {
+    return cv::Point2d(box.x + box.width * x / x_max, box.y + box.height * (1.0 - y / y_max));
+  };
+
+  cv::Mat img(kHeight, kWidth, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double x_step = niceTickStep(x_max, 8), y_step = niceTickStep(y_max, 5);
+  for (double v = 0; v <= x_max * 1.0001; v += x_step) {
+    const int x = int(std::lround(toPixel(v, 0).x));
+    cv::line(img, {x, box.y}, {x, box.y + box.height}, kGrid, 1);
+    text(img, formatTick(v, x_step), {x - 14, box.y + box.height + 22});
+  }
+  for (double v = 0; v <= y_max * 1.0001; v += y_step) {
+    const int y = int(std::lround(toPixel(0, v).y));
+    cv::line(img, {box.x, y}, {box.x + box.width, y}, kGrid, 1);
+    text(img, formatTick(v, y_step), {8, y + 5});
+  }
+  cv::rectangle(img, box, kInk, 1);
+  text(img, "distance along the reference [m]", {kWidth / 2 - 130, kHeight - 20}, 0.6);
+  text(img, "position error [m]", {8, kTop - 12}, 0.6);
+  int baseline = 0;
+  const int title_w = cv::getTextSize(title, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &baseline).width;
+  text(img, title, {std::max(8, kWidth / 2 - title_w / 2), 30}, 0.6);
+
+  std::vector<LegendEntry> legend;
+  for (const auto& c : curves) {
+    const cv::Scalar colour(c.b, c.g, c.r);
+    std::vector<cv::Point> poly;
+    poly.reserve(c.error_m.size());
+    for (size_t i = 0; i < c.error_m.size(); ++i) {
+      const auto p = toPixel(c.distance_m[i], c.error_m[i]);
+      poly.emplace_back(int(std::lround(p.x)), int(std::lround(p.y)));
+    }
+    cv::polylines(img, poly, false, colour, 2, cv::LINE_AA);
+    // The median as a dashed line across the plot.
+    const double m = median(c.error_m);
+    const int y = int(std::lround(toPixel(0, m).y));
+    for (int x = box.x; x < box.x + box.width; x += 16) cv::line(img, {x, y}, {std::min(x + 8, box.x + box.width), y}, colour, 1);
+    legend.push_back({c.label + ": median " + formatTick(m, 0.001) + " m", colour});
+  }
+  drawLegend(img, legend, box);
+  writePlot(path, img);
+}
+
+}  // namespace cnnsvo::eval
