@@ -26,6 +26,7 @@
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/depth/predictor_factory.hpp"
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/error_plot.hpp"
 #include "cnnsvo/eval/trajectory_plot.hpp"
 #include "cnnsvo/io/trajectory_io.hpp"
 #include "cnnsvo/synth/builtin_drive.hpp"
@@ -360,21 +361,28 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
         results.push_back(std::move(r));
       }
     }
-    // A top view per sequence: the ground truth and the first run of each prior, Sim3 aligned.
+    // Per sequence, the first run of each prior, Sim3 aligned: a top view with the ground truth,
+    // and the position errors along the path.
     if (gt) {
       std::vector<eval::PlotSeries> plot{{"reference", positions(gt->poses), 60, 60, 60}};
+      std::vector<eval::ErrorCurve> errors;
       const int colours[2][3] = {{20, 90, 200}, {200, 120, 20}};
       int c = 0;
       for (const auto& prior : suite.priors) {
+        const int* rgb = colours[c % 2];
         for (const auto& r : results)
           if (r.sequence == seq.name && r.prior == prior && r.run == 1) {
-            if (const auto e = apps::evaluateKeyframes(r.record, &*gt))
-              plot.push_back({prior + " prior, run 1 (Sim3)", positions(e->pair.est), colours[c % 2][0],
-                              colours[c % 2][1], colours[c % 2][2]});
+            if (const auto e = apps::evaluateKeyframes(r.record, &*gt)) {
+              plot.push_back({prior + " prior, run 1 (Sim3)", positions(e->pair.est), rgb[0], rgb[1], rgb[2]});
+              errors.push_back(eval::errorCurve(e->pair, prior + " prior, run 1", rgb[0], rgb[1], rgb[2]));
+            }
           }
         ++c;
       }
       eval::plotTopView((o.out / (seq.name + ".png")).string(), plot, seq.name + ": keyframes against the truth");
+      if (!errors.empty())
+        eval::plotErrorAlongPath((o.out / (seq.name + "_errors.png")).string(), errors,
+                                 seq.name + ": keyframe position error after Sim3 alignment");
     }
   }
 

@@ -508,6 +508,7 @@ TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
   EXPECT_NE(md.find("| not-there | skipped | skipped |"), std::string::npos) << md;
   EXPECT_NE(md.find("| cnn |"), std::string::npos) << "runtime row";
   EXPECT_TRUE(fs::exists(dir_ / "out" / "curves.png"));
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "curves_errors.png"));
   EXPECT_TRUE(fs::exists(dir_ / "out" / "runs" / "curves-svo-2" / "keyframes_tum.txt"));
 }
 
