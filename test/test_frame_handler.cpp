@@ -16,6 +16,7 @@
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
 #include "cnnsvo/tracking/klt_homography_init.hpp"
+#include "cnnsvo/tracking/reprojector.hpp"
 #include "cnnsvo/tracking/structure_optimizer.hpp"
 #include "cnnsvo/tracking/tracking_only.hpp"
 #include "cnnsvo/tracking/tracking_quality.hpp"
@@ -128,6 +129,84 @@ TEST(Map, OverlappingKeyframesAreThoseWithAVisibleKeyPointClosestFirst) {
   // Looking backwards nothing is visible.
   view->setPose(SE3(SO3::exp(Vec3(0, M_PI, 0)), Vec3(0, 0, 7)).inverse());
   EXPECT_TRUE(m.overlappingKeyframes(*view, 3).empty());
+}
+
+TEST(Map, AKeyframeWhoseKeyPointsDiedChoosesNewOnesAndStillOverlaps) {
+  // A keyframe with points spread over its image; all of its key points' points die (failed
+  // reprojections, BA outliers). Its other points are still in view, so it still overlaps.
+  const auto cam = smallCamera();
+  auto kf = std::make_shared<map::Frame>(0, 0, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  for (int v = 30; v < 240; v += 60)
+    for (int u = 30; u < 320; u += 60) {
+      map::Feature& f = kf->addFeature(Vec2(u, v), 0, 1);
+      f.point = std::make_shared<map::MapPoint>();
+      f.point->position_world = f.bearing * 10.0;
+    }
+  map::Map m;
+  m.addKeyframe(kf);
+  const std::vector<int> first = kf->keyPoints();
+  ASSERT_EQ(first.size(), 5u);
+  for (int i : first) kf->features()[size_t(i)].point->type = map::PointType::Deleted;
+  auto view = std::make_shared<map::Frame>(1, 1, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  view->setPose(SE3(SO3(), Vec3(0.2, 0, 0.5)).inverse());
+  ASSERT_EQ(m.overlappingKeyframes(*view, 3).size(), 1u);
+  for (int i : kf->keyPoints()) {
+    EXPECT_EQ(std::count(first.begin(), first.end(), i), 0) << "a dead key point was kept";
+    EXPECT_NE(kf->features()[size_t(i)].point->type, map::PointType::Deleted);
+  }
+}
+
+TEST(Map, APromotedCandidateStartsWithAFreshFailureCount) {
+  // SVO's addCandidatePointToFrame: the candidate's failures before a keyframe observed it do
+  // not count against the map point it becomes.
+  const auto cam = smallCamera();
+  auto p = std::make_shared<map::MapPoint>();
+  p->position_world = Vec3(0.3, 0.1, 9);
+  p->type = map::PointType::Candidate;
+  for (int i = 0; i < 20; ++i) p->recordFailure();
+  ASSERT_EQ(p->type, map::PointType::Candidate);
+  map::Map m;
+  m.addKeyframe(observingFrame(0, SE3(), p, cam));
+  EXPECT_EQ(p->type, map::PointType::Unknown);
+  EXPECT_EQ(p->n_failed_reproj, 0);
+  for (int i = 0; i < 15; ++i) p->recordFailure();
+  EXPECT_EQ(p->type, map::PointType::Unknown) << "15 failures as a map point are allowed";
+}
+
+TEST(Reprojector, ACandidateIsTriedOncePerFrameAndLosesThreeWhenOutOfView) {
+  // A keyframe with a map point and two candidates anchored in it as the depth filter anchors
+  // them (a feature of the keyframe pointing at the candidate). The current camera looks at
+  // them from the side, 90 degrees from the keyframe's view, where no reference view is close
+  // enough (60 degrees) and every match fails: each point in view must be tried once and record
+  // one failure, the candidate out of view three (SVO).
+  const auto cam = smallCamera();
+  auto kf = std::make_shared<map::Frame>(0, 0, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  const auto addPoint = [&](const Vec2& px, double distance, map::PointType type) {
+    map::Feature& f = kf->addFeature(px, 0, 1);
+    f.point = std::make_shared<map::MapPoint>();
+    f.point->position_world = f.bearing * distance;
+    f.point->type = type;
+    if (type == map::PointType::Candidate) f.point->observations.push_back({kf.get(), int(kf->features().size()) - 1});
+    return f.point;
+  };
+  const auto point = addPoint(Vec2(160, 120), 10, map::PointType::Unknown);
+  map::Map m;
+  m.addKeyframe(kf);
+  const auto seen = addPoint(Vec2(200, 120), 10, map::PointType::Candidate);
+  const auto unseen = addPoint(Vec2(160, 120), 30, map::PointType::Candidate);
+  m.candidates() = {seen, unseen};
+  // At (10, 0, 10) looking along -x: the points at 10 m are ahead, the one at 30 m off to the side.
+  auto frame = std::make_shared<map::Frame>(1, 1, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  frame->setPose(SE3(SO3::exp(Vec3(0, -M_PI / 2, 0)), Vec3(10, 0, 10)).inverse());
+  ASSERT_TRUE(cam->isInFrame(cam->project(frame->T_cam_world() * seen->position_world), 8));
+  ASSERT_FALSE(cam->isInFrame(cam->project(frame->T_cam_world() * unseen->position_world), 8));
+  const auto result = tracking::Reprojector(320, 240).reprojectMap(*frame, m);
+  EXPECT_EQ(result.overlapping_keyframes, 1);
+  EXPECT_EQ(result.matches, 0);
+  EXPECT_EQ(result.trials, 2) << "the map point and the candidate in view, once each";
+  EXPECT_EQ(point->n_failed_reproj, 1);
+  EXPECT_EQ(seen->n_failed_reproj, 1);
+  EXPECT_EQ(unseen->n_failed_reproj, 3);
 }
 
 TEST(MapPoint, QualityBookkeepingPromotesAndDeletes) {

@@ -448,6 +448,44 @@ TEST_F(RenderedSeeds, CnnSeedsConvergeInFewUpdatesToTheTrueDepthAndSvoSeedsTakeL
   EXPECT_LT(median(strict.converged_rel_error), 0.5 * median(cnn.converged_rel_error));
 }
 
+TEST_F(RenderedSeeds, OlderSeedsMatchedInANewKeyframeBlockItsNewSeedsCells) {
+  // SVO marks the cell of every pixel where an older seed matched in a new keyframe, so the
+  // keyframe's own seeds do not start again on the features already being followed. The same
+  // frame once as a keyframe of the map and once as a plain frame: as a keyframe it gets fewer
+  // new seeds, all of them in cells the plain frame also seeded, and no more fewer than matches.
+  const auto kf = scene_->frame(20);
+  const cv::Mat& gt = scene_->frames[20].depth;
+  const cv::Mat cnn = depth::SimulatedDepthPredictor().degrade(gt, 20);
+  std::vector<std::vector<Vec2>> new_seeds;
+  int matched = 0;
+  mapping::DepthFilterOptions o;
+  o.max_new_seeds = 100000;  // every free cell's corner, so that the two sets compare cell by cell
+  for (const bool as_keyframe : {true, false}) {
+    mapping::DepthFilter filter(o);
+    map::Map map;
+    map.addKeyframe(kf);
+    filter.addKeyframe(kf, 15.0, 2.0, cnn);
+    const auto next = scene_->frame(21);
+    if (as_keyframe) map.addKeyframe(next);
+    const auto stats = filter.updateSeeds(*next, map);
+    if (as_keyframe) matched = stats.updated;
+    filter.addKeyframe(next, 15.0, 2.0, depth::SimulatedDepthPredictor().degrade(scene_->frames[21].depth, 21));
+    std::vector<Vec2> px;
+    for (const auto& seed : filter.seeds())
+      if (seed.keyframe_id == next->id()) px.push_back(seed.px);
+    new_seeds.push_back(px);
+  }
+  const auto& keyframe_seeds = new_seeds[0];
+  const auto& frame_seeds = new_seeds[1];
+  std::cout << matched << " older seeds matched; new seeds " << keyframe_seeds.size() << " as a keyframe, "
+            << frame_seeds.size() << " as a plain frame\n";
+  ASSERT_GT(matched, 50);
+  EXPECT_LT(keyframe_seeds.size(), frame_seeds.size());
+  EXPECT_LE(frame_seeds.size() - keyframe_seeds.size(), size_t(matched));
+  for (const Vec2& p : keyframe_seeds)
+    EXPECT_NE(std::find(frame_seeds.begin(), frame_seeds.end(), p), frame_seeds.end()) << p.x() << ", " << p.y();
+}
+
 // ---------------------------------------------------------------- convergence experiment
 
 namespace {

@@ -119,12 +119,41 @@ TEST(SparseImageAlignment, PlanePatchesFollowTheScaleChangeOfAForwardStep) {
     std::cout << "reference frame " << ref_index << ": rigid " << rigid_error * 1000 << " mm, plane "
               << plane_error * 1000 << " mm, " << rotationErrorDeg(plane.T_cur_ref, p.T_cur_ref_true)
               << " deg, rms " << rigid.final_rms << " / " << plane.final_rms << "\n";
-    EXPECT_EQ(plane.features_used, rigid.features_used);
+    // Patches inside the current image: each plane pixel is checked on its own, so a patch at
+    // the border may count for one model and not the other.
+    EXPECT_NEAR(plane.features_used, rigid.features_used, 3);
     EXPECT_LT(plane_error, 0.7 * rigid_error);
     EXPECT_LT(plane_error, 0.009);
     EXPECT_LT(rotationErrorDeg(plane.T_cur_ref, p.T_cur_ref_true), 0.03);
     EXPECT_LT(plane.final_rms, rigid.final_rms) << "the warped patches explain the image better";
   }
+}
+
+TEST(SparseImageAlignment, CountsTheFeaturesWhosePatchStaysInTheCurrentImage) {
+  // A 1 m step forward pushes the border features out of the view: the count the tracker's
+  // quality and relocalisation tests use is of the patches inside the current image at the
+  // result (SVO's measurements / patch area), not of the reference's patches.
+  FramePair p = renderPair(1241, 376, 30);
+  tracking::SparseAlignmentOptions o;
+  o.max_iterations = 30;
+  const auto result = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, p.T_cur_ref_true);
+  const int level = o.min_level;
+  const auto inside = [&](const cv::Mat& img, const geometry::Vec2& px0, int border) {
+    const geometry::Vec2 c = image::levelFromBase(px0, level);
+    return image::canInterpolate(img, c.x() - 2 - border, c.y() - 2 - border) &&
+           image::canInterpolate(img, c.x() + 1 + border, c.y() + 1 + border);
+  };
+  int in_reference = 0, in_current = 0;
+  for (const auto& f : p.ref->features()) {
+    if (!f.point || !inside(p.ref->image(level), f.px, 1)) continue;
+    ++in_reference;
+    const Vec3 xyz = result.T_cur_ref * (p.ref->T_cam_world() * f.point->position_world);
+    in_current += xyz.z() > 0 && inside(p.cur->image(level), p.camera->project(xyz), 0);
+  }
+  std::cout << in_reference << " patches in the reference, " << in_current << " in the current image, counted "
+            << result.features_used << "\n";
+  EXPECT_LT(in_current, in_reference - 5) << "the step should push some out";
+  EXPECT_NEAR(result.features_used, in_current, 2);
 }
 
 TEST(SparseImageAlignment, WithoutPointsNothingChanges) {

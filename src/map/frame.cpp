@@ -56,7 +56,8 @@ void Frame::updateKeyPoints() {
   std::vector<double> best(5, 0.0);
   for (int i = 0; i < int(features_.size()); ++i) {
     const Feature& f = features_[size_t(i)];
-    if (!f.point || f.point->type == PointType::Deleted) continue;
+    // Candidates are not map points yet (SVO keeps them out of their keyframe until promoted).
+    if (!f.point || f.point->type == PointType::Deleted || f.point->type == PointType::Candidate) continue;
     const double du = f.px.x() - cu, dv = f.px.y() - cv;
     const double r2 = du * du + dv * dv;
     if (slot[0] < 0 || r2 < best[0]) slot[0] = i, best[0] = r2;

@@ -11,7 +11,10 @@ void Map::addKeyframe(std::shared_ptr<Frame> keyframe) {
   for (int i = 0; i < int(features.size()); ++i) {
     const auto& point = features[size_t(i)].point;
     if (!point || point->type == PointType::Deleted) continue;
-    if (point->type == PointType::Candidate) point->type = PointType::Unknown;
+    if (point->type == PointType::Candidate) {  // promoted: a map point with a fresh record
+      point->type = PointType::Unknown;
+      point->n_failed_reproj = 0;  // SVO's addCandidatePointToFrame
+    }
     point->observations.push_back({keyframe.get(), i});
   }
   keyframe->updateKeyPoints();
@@ -52,6 +55,14 @@ std::vector<std::shared_ptr<Frame>> Map::overlappingKeyframes(const Frame& frame
   const geometry::Vec3 centre = frame.cameraCentreWorld();
   for (const auto& kf : keyframes_) {
     if (kf.get() == &frame) continue;
+    // A key point whose point died (BA outlier, failed reprojections) is chosen again among
+    // the live ones, as SVO's removeKeyPoint does, so the keyframe keeps showing its overlap.
+    const auto& features = kf->features();
+    if (std::any_of(kf->keyPoints().begin(), kf->keyPoints().end(), [&](int i) {
+          const auto& point = features[size_t(i)].point;
+          return !point || point->type == PointType::Deleted;
+        }))
+      kf->updateKeyPoints();
     bool visible = false;
     for (int i : kf->keyPoints()) {
       const auto& point = kf->features()[size_t(i)].point;

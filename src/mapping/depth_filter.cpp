@@ -32,6 +32,9 @@ int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double
   image::FeatureGrid grid(cam.width(), cam.height(), options_.cell_size);
   for (const map::Feature& f : keyframe->features())
     if (f.point) grid.occupy(f.px);
+  for (const geometry::Vec2& px : matched_in_keyframe_[keyframe->id()]) grid.occupy(px);
+  // This keyframe's matches are used; those of keyframes before it can no longer be.
+  matched_in_keyframe_.erase(matched_in_keyframe_.begin(), matched_in_keyframe_.upper_bound(keyframe->id()));
   image::DetectorOptions d;
   d.cell_size = options_.cell_size;
   d.levels = options_.detector_levels;
@@ -102,6 +105,7 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
       kept.push_back(s);
       continue;
     }
+    if (frame.isKeyframe() && !newest_only) matched_in_keyframe_[frame.id()].push_back(match->px_cur);
     const double z = match->depth;
     const double tau = computeTau(T_ref_cur, s.bearing, z, px_error_angle);
     const double tau_inv = 0.5 * (1.0 / std::max(1e-7, z - tau) - 1.0 / (z + tau));

@@ -315,7 +315,7 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
     last_frame_->features().clear();
     const int n = addPointsFromDepth(*last_frame_);
     report.new_points = n;
-    if (n >= options_.parameters.init_min_tracked) {
+    if (n > options_.parameters.init_min_tracked) {
       // This keyframe and the next fix the gauge of the map that starts here (the depth
       // prior's scale at the extrapolated pose); local BA holds them.
       last_frame_->setHoldsGauge(true);
@@ -379,14 +379,16 @@ FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const 
 
   const TrackingQualityOptions q{p.quality_min_fts, p.quality_max_drop_fts, p.max_fts};
   const bool thin = trackingQuality(remaining, last_matches_, q) == TrackingQuality::Insufficient;
+  const int matches_before = last_matches_;
+  last_matches_ = remaining;  // the next drop test compares with this frame, tracked or not (SVO)
   if (thin && !keyframe_when_thin)
     return failure(report, "tracking quality: " + std::to_string(remaining) + " matches after " +
-                               std::to_string(last_matches_));
+                               std::to_string(matches_before));
   use_sparse_alignment_ = true;
-  last_matches_ = remaining;
 
   report.result = FrameResult::NoKeyframe;
-  if (thin || keyframe.value_or(needKeyframe(*frame, remaining))) makeKeyframe(frame, report);
+  // CNN-SVO's "few matches" keyframe counts the reprojector's matches (before the outliers).
+  if (thin || keyframe.value_or(needKeyframe(*frame, reprojected.matches))) makeKeyframe(frame, report);
   return report;
 }
 

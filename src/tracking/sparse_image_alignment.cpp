@@ -49,6 +49,11 @@ std::vector<ReferencePatch> referencePatches(const map::Frame& ref, int level, b
         !image::canInterpolate(img, x0 + kPatchSize, y0 + kPatchSize))
       continue;
     ReferencePatch p;
+    // The map point where the map has it, with the appearance observed at the feature. SVO puts
+    // the point on the feature's bearing instead (at the point's distance), and centring the
+    // patch on the point's projection is the other consistent choice; over the 13 benchmark
+    // drives both tracked worse alone (Sim3 ATE median 12.7 / 12.2 mm against 10.5 mm), with no
+    // consistent difference in the full VO (docs/BENCHMARKS.md, ninth session).
     p.xyz_ref = ref.T_cam_world() * f.point->position_world;
     if (p.xyz_ref.z() <= 0) continue;
     const Eigen::Matrix<double, 2, 6> d_px_d_pose = levelPixelJacobian(ref.camera(), p.xyz_ref, scale);
@@ -176,11 +181,11 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
   const int top = std::min({options_.max_level, ref.pyramid().size() - 1, cur.pyramid().size() - 1});
   for (int level = top; level >= options_.min_level; --level) {
     const std::vector<ReferencePatch> patches = referencePatches(ref, level, options_.plane_patches);
-    if (level == options_.min_level) result.features_used = int(patches.size());
     if (patches.empty()) continue;
     SE3 T = result.T_cur_ref, T_before = T;
     double previous = std::numeric_limits<double>::infinity();
     bool converged = false;
+    int visible = 0;  // patches inside the current image at the accepted estimate
     // The weights' scale is fixed per level from the residuals at its starting pose, so that
     // the weighted cost of successive iterations stays comparable for the rollback test.
     double sigma = 0.0;
@@ -197,6 +202,7 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
         break;
       }
       previous = mean_chi2;
+      visible = ne.measurements / kPatchArea;
       const Vec6 delta = ne.H.ldlt().solve(ne.b);
       if (!delta.allFinite()) break;
       T_before = T;
@@ -210,6 +216,7 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
     }
     result.T_cur_ref = T;
     if (level == options_.min_level) {
+      result.features_used = visible;
       result.final_rms = std::isfinite(previous) ? std::sqrt(previous) : 0.0;
       result.converged = converged;
     }

@@ -60,7 +60,8 @@ class Frame {
 
   // Up to five features with points that span the image (the one closest to the centre and
   // the outermost one of each quadrant, SVO's key points): a keyframe overlaps a view when one
-  // of them is visible in it. Computed by updateKeyPoints() (when the frame becomes a keyframe).
+  // of them is visible in it. Computed by updateKeyPoints() (when the frame becomes a keyframe,
+  // and by Map::overlappingKeyframes when one of their points has died).
   void updateKeyPoints();
   const std::vector<int>& keyPoints() const { return key_points_; }
 

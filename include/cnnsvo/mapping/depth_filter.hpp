@@ -5,6 +5,7 @@
 // frame updates every seed by an epipolar search; a seed whose inverse-depth deviation falls
 // under z_range / threshold becomes a candidate map point; seeds die after max_n_kfs keyframes.
 // Deterministic and single-threaded: the mapping thread (issue 7) calls it in order.
+#include <map>
 #include <memory>
 #include <vector>
 
@@ -47,7 +48,8 @@ class DepthFilter {
  public:
   explicit DepthFilter(DepthFilterOptions options = {});
 
-  // New seeds for `keyframe` in the cells not holding one of its features with a point;
+  // New seeds for `keyframe` in the cells not holding one of its features with a point or a
+  // match of an older seed (from updateSeeds with this keyframe);
   // `depth` is its depth prior (CV_32FC1 z-depth, camera size; empty: none, every seed takes
   // the SVO prior). scene_depth_min is the value passed as d_min (SVO passes half the minimum
   // scene depth). Returns the number of new seeds.
@@ -71,6 +73,10 @@ class DepthFilter {
   std::vector<Seed> seeds_;
   std::vector<std::shared_ptr<map::Frame>> keyframes_;  // keyframes that still hold seeds
   std::vector<ConvergedSeed> converged_;
+  // Where older seeds matched in a keyframe: SVO marks those grid cells occupied, so that the
+  // keyframe's own seeds do not start again on the features already being followed. Kept from
+  // the keyframe's update until its seeds are made (its depth prior may come later).
+  std::map<int, std::vector<geometry::Vec2>> matched_in_keyframe_;
   int batch_counter_ = 0;
   int next_seed_id_ = 0;
 };

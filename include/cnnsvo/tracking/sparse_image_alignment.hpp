@@ -27,7 +27,9 @@ struct SparseAlignmentOptions {
 
 struct SparseAlignmentResult {
   geometry::SE3 T_cur_ref;
-  int features_used = 0;        // reference features with a point and a full patch
+  // Reference features with a point whose patch lay inside the current image at the finest
+  // level (SVO's measurements / patch area): what the relocalisation and quality tests count.
+  int features_used = 0;
   int iterations = 0;           // summed over levels
   double final_rms = 0;         // grey levels, at the finest level
   bool converged = false;       // the finest level ended on a small update or a rollback
