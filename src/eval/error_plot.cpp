@@ -6,6 +6,7 @@
 
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/plot_file.hpp"
+#include "cnnsvo/statistics.hpp"
 
 namespace cnnsvo::eval {
 
@@ -16,11 +17,6 @@ const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225);
 
 void text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.5) {
   cv::putText(img, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, kInk, 1, cv::LINE_AA);
-}
-
-double median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
 }
 
 void validate(const std::string& path, const std::vector<ErrorCurve>& curves) {

@@ -56,8 +56,7 @@ void Frame::updateKeyPoints() {
   std::vector<double> best(5, 0.0);
   for (int i = 0; i < int(features_.size()); ++i) {
     const Feature& f = features_[size_t(i)];
-    // Candidates are not map points yet (SVO keeps them out of their keyframe until promoted).
-    if (!f.point || f.point->type == PointType::Deleted || f.point->type == PointType::Candidate) continue;
+    if (!f.observesMapPoint()) continue;
     const double du = f.px.x() - cu, dv = f.px.y() - cv;
     const double r2 = du * du + dv * dv;
     if (slot[0] < 0 || r2 < best[0]) slot[0] = i, best[0] = r2;
@@ -68,6 +67,12 @@ void Frame::updateKeyPoints() {
   for (int s : slot)
     if (s >= 0 && std::find(key_points_.begin(), key_points_.end(), s) == key_points_.end())
       key_points_.push_back(s);
+}
+
+void Frame::refreshDeadKeyPoints() {
+  if (std::any_of(key_points_.begin(), key_points_.end(),
+                  [&](int i) { return !features_[size_t(i)].observesMapPoint(); }))
+    updateKeyPoints();
 }
 
 }  // namespace cnnsvo::map

@@ -55,19 +55,13 @@ std::vector<std::shared_ptr<Frame>> Map::overlappingKeyframes(const Frame& frame
   const geometry::Vec3 centre = frame.cameraCentreWorld();
   for (const auto& kf : keyframes_) {
     if (kf.get() == &frame) continue;
-    // A key point whose point died (BA outlier, failed reprojections) is chosen again among
-    // the live ones, as SVO's removeKeyPoint does, so the keyframe keeps showing its overlap.
-    const auto& features = kf->features();
-    if (std::any_of(kf->keyPoints().begin(), kf->keyPoints().end(), [&](int i) {
-          const auto& point = features[size_t(i)].point;
-          return !point || point->type == PointType::Deleted;
-        }))
-      kf->updateKeyPoints();
+    // Points die in the tracker and in BA; their key points are replaced where they are used.
+    kf->refreshDeadKeyPoints();
     bool visible = false;
     for (int i : kf->keyPoints()) {
-      const auto& point = kf->features()[size_t(i)].point;
-      if (!point || point->type == PointType::Deleted) continue;
-      const geometry::Vec3 p = frame.T_cam_world() * point->position_world;
+      const Feature& f = kf->features()[size_t(i)];
+      if (!f.observesMapPoint()) continue;
+      const geometry::Vec3 p = frame.T_cam_world() * f.point->position_world;
       if (p.z() > 0 && frame.camera().isInFrame(frame.camera().project(p))) {
         visible = true;
         break;

@@ -79,8 +79,7 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   std::map<int, std::shared_ptr<map::MapPoint>> points;
   for (const auto& kf : core)
     for (const map::Feature& f : kf->features())
-      if (f.point && f.point->type != map::PointType::Deleted && f.point->type != map::PointType::Candidate)
-        points.emplace(f.point->id, f.point);
+      if (f.observesMapPoint()) points.emplace(f.point->id, f.point);
 
   // Copies of the parameters: the map is read here and written once at the end.
   Poses poses;

@@ -44,10 +44,8 @@ ReprojectionResult Reprojector::reprojectMap(map::Frame& frame, map::Map& map) c
   result.overlapping_keyframes = int(keyframes.size());
   for (const auto& kf : keyframes)
     for (const map::Feature& f : kf->features()) {
-      if (!f.point || f.point->type == map::PointType::Deleted) continue;
-      // Candidates come from the map's list below, once (SVO does not add a candidate's
-      // feature to its keyframe before promotion).
-      if (f.point->type == map::PointType::Candidate) continue;
+      // Candidates come from the map's list below, once.
+      if (!f.observesMapPoint()) continue;
       if (f.point->last_projected_frame == frame.id()) continue;  // seen through another KF
       f.point->last_projected_frame = frame.id();
       project(f.point);

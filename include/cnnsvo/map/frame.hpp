@@ -24,6 +24,13 @@ struct Feature {
   double score = 0;
   geometry::Vec2 gradient = geometry::Vec2::Zero();  // edgelets: unit gradient direction
   std::shared_ptr<MapPoint> point;              // null until triangulated / seeded
+
+  // In a keyframe: whether the feature observes a point of the map, alive and not a candidate.
+  // A converged seed's feature sits in its keyframe only as the candidate's anchor (SVO adds
+  // it at promotion), so the keyframe's overlap, key points and BA leave it out.
+  bool observesMapPoint() const {
+    return point && point->type != PointType::Deleted && point->type != PointType::Candidate;
+  }
 };
 
 class Frame {
@@ -60,9 +67,11 @@ class Frame {
 
   // Up to five features with points that span the image (the one closest to the centre and
   // the outermost one of each quadrant, SVO's key points): a keyframe overlaps a view when one
-  // of them is visible in it. Computed by updateKeyPoints() (when the frame becomes a keyframe,
-  // and by Map::overlappingKeyframes when one of their points has died).
+  // of them is visible in it. Computed by updateKeyPoints() when the frame becomes a keyframe.
   void updateKeyPoints();
+  // updateKeyPoints() again when one of the key points no longer observes a map point (SVO's
+  // removeKeyPoint), so the keyframe keeps showing its overlap.
+  void refreshDeadKeyPoints();
   const std::vector<int>& keyPoints() const { return key_points_; }
 
   // Features with a point that is not deleted.
