@@ -92,9 +92,11 @@ TEST(SparseImageAlignment, ConvergesFromAPerturbedPoseOnAKittiLikeFramePair) {
             << translationError(result.T_cur_ref, p.T_cur_ref_true) * 1000 << " mm, "
             << rotationErrorDeg(result.T_cur_ref, p.T_cur_ref_true) << " deg\n";
   EXPECT_GT(result.features_used, 100);
-  // Measured 7.3 mm and 0.015 deg (issue 5 asks for 1 mm: the 4x4 patches on pyramid levels
-  // 4..2 do not model the 10 % scale change of a 1 m step; feature alignment and pose
-  // optimisation refine further).
+  // Measured 7.3 mm and 0.015 deg (issue 5 asks for 1 mm). Not from the step: at 10 cm steps
+  // the error stays 1.6-10.9 mm, and started at the true pose the alignment walks as far away,
+  // so it is where the cost of bilinearly sampled 4x4 patches on levels 4..2 is lowest (their
+  // residual at the true pose is 3.3 grey levels rms at level 2 for a 10 cm step;
+  // docs/BENCHMARKS.md, tenth session). Feature alignment and pose optimisation refine further.
   EXPECT_LT(translationError(result.T_cur_ref, p.T_cur_ref_true), 0.01);
   EXPECT_LT(rotationErrorDeg(result.T_cur_ref, p.T_cur_ref_true), 0.05);
 }
@@ -103,7 +105,8 @@ TEST(SparseImageAlignment, PlanePatchesFollowTheScaleChangeOfAForwardStep) {
   // The same 1 m steps at three places of the drive, aligned from the same perturbed start with
   // SVO's rigid patches and with plane patches (each pixel on its feature's fronto-parallel
   // plane). Measured rigid / plane: 23.4 / 5.0, 7.3 / 3.0, 14.6 / 7.9 mm (issue 5's 1 mm is not
-  // reached by either: the box pyramid's level 2 aliases the rendered texture).
+  // reached by either: the sampled patches' residual at the true pose, not the warp, sets the
+  // optimum; see the test above).
   const SE3 perturbation(SO3::exp(Vec3(0.3, -0.8, 0.5).normalized() * (1.0 * M_PI / 180.0)),
                          Vec3(0.6, 0.2, -0.77).normalized() * 0.05);
   for (int ref_index : {10, 30, 50}) {
