@@ -681,10 +681,12 @@ TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
 
 TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly) {
   // The first map's points carry the depth prior's errors, so the matches against the first
-  // keyframe thin out as the car moves on (these scenes: 81, 66, 51, then 42 after pose
+  // keyframe thin out as the car moves on (scene 8: 45 matches at frame 4 after pose
   // optimisation, below quality_min_fts 50, before the points moved 20 px). That frame becomes
-  // the second keyframe instead of a lost frame and a restarted map.
-  for (const std::uint32_t seed : {8u, 9u}) {
+  // the second keyframe instead of a lost frame and a restarted map. (Scene 9 thinned to 48 at
+  // frame 3 too until sparse alignment's rollback compared the Tukey cost; it now keeps 69 and
+  // takes its second keyframe at frame 2, as most of the other scenes do.)
+  for (const std::uint32_t seed : {8u}) {
     SCOPED_TRACE("scene seed " + std::to_string(seed));
     const test::RenderedDrive d = test::renderBenchmarkScene(seed, 7);
     const std::vector<synth::DriveFrame>& frames = d.frames;

@@ -92,8 +92,8 @@ TEST(SparseImageAlignment, ConvergesFromAPerturbedPoseOnAKittiLikeFramePair) {
             << translationError(result.T_cur_ref, p.T_cur_ref_true) * 1000 << " mm, "
             << rotationErrorDeg(result.T_cur_ref, p.T_cur_ref_true) << " deg\n";
   EXPECT_GT(result.features_used, 100);
-  // Measured 7.3 mm and 0.015 deg (issue 5 asks for 1 mm). Not from the step: at 10 cm steps
-  // the error stays 1.6-10.9 mm, and started at the true pose the alignment walks as far away,
+  // Measured 8.4 mm and 0.013 deg (issue 5 asks for 1 mm). Not from the step: at 10 cm steps
+  // the error stays 2.0-7.8 mm, and started at the true pose the alignment walks as far away,
   // so it is where the cost of bilinearly sampled 4x4 patches on levels 4..2 is lowest (their
   // residual at the true pose is 3.3 grey levels rms at level 2 for a 10 cm step;
   // docs/BENCHMARKS.md, tenth session). Feature alignment and pose optimisation refine further.
@@ -104,7 +104,7 @@ TEST(SparseImageAlignment, ConvergesFromAPerturbedPoseOnAKittiLikeFramePair) {
 TEST(SparseImageAlignment, PlanePatchesFollowTheScaleChangeOfAForwardStep) {
   // The same 1 m steps at three places of the drive, aligned from the same perturbed start with
   // SVO's rigid patches and with plane patches (each pixel on its feature's fronto-parallel
-  // plane). Measured rigid / plane: 23.4 / 5.0, 7.3 / 3.0, 14.6 / 7.9 mm (issue 5's 1 mm is not
+  // plane). Measured rigid / plane: 10.8 / 3.8, 8.4 / 1.1, 8.9 / 4.7 mm (issue 5's 1 mm is not
   // reached by either: the sampled patches' residual at the true pose, not the warp, sets the
   // optimum; see the test above).
   const SE3 perturbation(SO3::exp(Vec3(0.3, -0.8, 0.5).normalized() * (1.0 * M_PI / 180.0)),
@@ -129,6 +129,30 @@ TEST(SparseImageAlignment, PlanePatchesFollowTheScaleChangeOfAForwardStep) {
     EXPECT_LT(plane_error, 0.009);
     EXPECT_LT(rotationErrorDeg(plane.T_cur_ref, p.T_cur_ref_true), 0.03);
     EXPECT_LT(plane.final_rms, rigid.final_rms) << "the warped patches explain the image better";
+  }
+}
+
+TEST(SparseImageAlignment, FinerLevelsGetCloserWhenTheAlignmentMayGoOnToThem) {
+  // Levels 1 and 0 hold four and sixteen times the pixels of level 2, so going on to them must
+  // bring the pose closer. It did not while the rollback test compared the Tukey-weighted
+  // squares, which a step towards smaller residuals can raise: at frame 30 the first step on
+  // level 1 and on level 0 was rolled back and the result stayed at level 2's (7.3 mm both).
+  // Measured now, levels 4..2 / 4..0: 10.8 / 4.7, 8.4 / 5.2, 8.9 / 3.8 mm.
+  const SE3 perturbation(SO3::exp(Vec3(0.3, -0.8, 0.5).normalized() * (1.0 * M_PI / 180.0)),
+                         Vec3(0.6, 0.2, -0.77).normalized() * 0.05);
+  for (int ref_index : {10, 30, 50}) {
+    SCOPED_TRACE("reference frame " + std::to_string(ref_index));
+    FramePair p = renderPair(1241, 376, ref_index);
+    tracking::SparseAlignmentOptions o;
+    o.max_iterations = 30;
+    const auto coarse = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbation * p.T_cur_ref_true);
+    o.min_level = 0;
+    const auto fine = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbation * p.T_cur_ref_true);
+    const double coarse_error = translationError(coarse.T_cur_ref, p.T_cur_ref_true);
+    const double fine_error = translationError(fine.T_cur_ref, p.T_cur_ref_true);
+    std::cout << "reference frame " << ref_index << ": levels 4..2 " << coarse_error * 1000
+              << " mm, 4..0 " << fine_error * 1000 << " mm\n";
+    EXPECT_LT(fine_error, 0.7 * coarse_error);
   }
 }
 

@@ -94,7 +94,7 @@ std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, cons
       const int score = zmssd8x8(ref_patch, 8, cur_patch, int(img.step[0]));
       if (score < best) {
         best = score;
-        best_px = Vec2(pi.x(), pi.y());
+        best_px = pl;  // align2D starts on the line, not at the scored pixel (as SVO)
       }
     }
     if (best >= options.max_zmssd) return std::nullopt;

@@ -94,6 +94,18 @@ double tukeyWeight(double r, double sigma) {
   return std::abs(u) >= 1.0 ? 0.0 : (1.0 - u * u) * (1.0 - u * u);
 }
 
+// Tukey's loss, scaled to r^2 for small residuals and c^2 / 3 beyond c: the cost the weighted
+// Gauss-Newton steps minimise, hence the one the rollback test compares. The weighted square
+// w(r) r^2 is not: it peaks at 0.58 c and falls to 0 at c, so a step that brought residuals
+// from there towards zero raised it and was rolled back (on the rendered 1 m step at frame 10
+// the alignment stopped 23.4 mm from the truth instead of 10.8; docs/BENCHMARKS.md).
+double tukeyLoss(double r, double sigma) {
+  const double c = 4.6851 * sigma, u = r / c;
+  if (std::abs(u) >= 1.0) return c * c / 3.0;
+  const double v = 1.0 - u * u;
+  return c * c / 3.0 * (1.0 - v * v * v);
+}
+
 // The current image at the patch moved rigidly with its feature's point: the reference shape.
 bool sampleRigidPatch(const ReferencePatch& p, const map::Frame& cur, int level, const SE3& T_cur_ref,
                       float* out) {
@@ -141,8 +153,8 @@ std::vector<float> residualsAt(const std::vector<ReferencePatch>& patches, const
   return residuals;
 }
 
-// The residuals accumulated into G^T W G and G^T W r (W = 1, or Tukey weights of scale `sigma`
-// when it is positive).
+// The residuals accumulated into G^T W G and G^T W r and their cost (W = 1 and squares, or
+// Tukey weights and loss of scale `sigma` when it is positive).
 NormalEquations accumulate(const std::vector<ReferencePatch>& patches,
                            const std::vector<float>& residuals, double sigma) {
   NormalEquations ne;
@@ -155,7 +167,7 @@ NormalEquations accumulate(const std::vector<ReferencePatch>& patches,
       const double w = sigma > 0 ? tukeyWeight(r, sigma) : 1.0;
       ne.H.noalias() += w * p.jacobian[k] * p.jacobian[k].transpose();
       ne.b.noalias() += w * p.jacobian[k] * r;
-      ne.chi2 += w * r * r;
+      ne.chi2 += sigma > 0 ? tukeyLoss(r, sigma) : r * r;
       ++ne.measurements;
     }
   }
@@ -187,7 +199,7 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
     bool converged = false;
     int visible = 0;  // patches inside the current image at the accepted estimate
     // The weights' scale is fixed per level from the residuals at its starting pose, so that
-    // the weighted cost of successive iterations stays comparable for the rollback test.
+    // the robust cost of successive iterations stays comparable for the rollback test.
     double sigma = 0.0;
     for (int iter = 0; iter < options_.max_iterations; ++iter) {
       const std::vector<float> residuals = residualsAt(patches, cur, level, T, options_.plane_patches);

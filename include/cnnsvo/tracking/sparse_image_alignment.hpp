@@ -31,7 +31,7 @@ struct SparseAlignmentResult {
   // level (SVO's measurements / patch area): what the relocalisation and quality tests count.
   int features_used = 0;
   int iterations = 0;           // summed over levels
-  double final_rms = 0;         // grey levels, at the finest level
+  double final_rms = 0;         // grey levels, at the finest level: sqrt(mean Tukey loss)
   bool converged = false;       // the finest level ended on a small update or a rollback
 };
 
