@@ -573,8 +573,8 @@ TEST_F(RenderedSeeds, ConvergenceExperimentCnnPriorConvergesSoonerAndBothCurvesF
 TEST_F(RenderedSeeds, ARelativeConvergenceTestHoldsFarSeedsToTheSameAccuracy) {
   // seed_convergence_relative: sigma < mu / 50 instead of z_range / 50. Every converged seed then
   // has sigma/mu under 2 % whatever its depth, and more of the CNN seeds end within 2 % of the
-  // truth than with the absolute test (the default drive: 92.1 % against 42.1 %, median 3
-  // updates against 1; docs/BENCHMARKS.md).
+  // truth than with the absolute test (the default drive: 100 % against 34.9 %, median 3
+  // updates against 1; here 16 seeds, 100 % against 34.8 %; docs/BENCHMARKS.md).
   mapping::ConvergenceOptions o;
   o.reference_every = 10;
   o.updates = 5;
@@ -586,13 +586,38 @@ TEST_F(RenderedSeeds, ARelativeConvergenceTestHoldsFarSeedsToTheSameAccuracy) {
             << absolute.cnn.converged << " (median " << absolute.cnn.median_updates << " updates), relative "
             << 100 * relative.cnn.accurate_fraction << " % of " << relative.cnn.converged << " (median "
             << relative.cnn.median_updates << ")\n";
-  ASSERT_GT(relative.cnn.converged, 20);
+  ASSERT_GT(relative.cnn.converged, 10);
   EXPECT_GT(relative.cnn.accurate_fraction, absolute.cnn.accurate_fraction + 0.1);
   for (const auto& b : relative.cnn.by_depth) {
     if (b.converged > 0) {
       EXPECT_LT(b.median_sigma, 1.0 / 50) << b.min_m << " m";
     }
   }
+}
+
+TEST(ConvergenceExperiment, ASeedHasOneTrueDepthOnlyWhereItsWholePatchDoes) {
+  // A wall at 10 m whose right part, from column 100 on, is a pole at 5 m; the camera looks
+  // straight at it. A seed's truth is judged over the square its bordered 8x8 patch covers at its
+  // level: 5 px to each side at level 0, 10 at level 1, 40 at level 3.
+  const geometry::PinholeCamera camera(200, 120, 100, 100, 100, 60);
+  cv::Mat depth(120, 200, CV_32FC1, cv::Scalar(10.0f));
+  depth.colRange(100, 200).setTo(5.0f);
+  const Vec2 px(92, 60);  // 8 px left of the pole's edge
+  const auto level0 = mapping::singleTrueDepth(depth, camera, px, 0);
+  ASSERT_TRUE(level0.has_value());
+  // Depth along the bearing: z / cos of the ray's angle to the axis.
+  EXPECT_NEAR(*level0, 10.0 * std::sqrt(1.0 + 0.08 * 0.08), 1e-5);
+  EXPECT_FALSE(mapping::singleTrueDepth(depth, camera, px, 1)) << "its level-1 patch reaches the pole";
+  EXPECT_FALSE(mapping::singleTrueDepth(depth, camera, Vec2(60, 60), 3)) << "level 3: 40 px to the pole";
+  EXPECT_TRUE(mapping::singleTrueDepth(depth, camera, Vec2(55, 60), 2)) << "level 2: 20 px, inside the wall";
+  // Within 2 %: a gentle slope passes over 11 px, not over 21; the border and the sky give nothing.
+  cv::Mat slope(120, 200, CV_32FC1);
+  for (int x = 0; x < 200; ++x) slope.col(x).setTo(float(10.0 * (1.0 + 0.0015 * x)));
+  EXPECT_TRUE(mapping::singleTrueDepth(slope, camera, Vec2(50, 60), 0)) << "1.4 % over 11 px";
+  EXPECT_FALSE(mapping::singleTrueDepth(slope, camera, Vec2(50, 60), 1)) << "2.8 % over 21 px";
+  EXPECT_FALSE(mapping::singleTrueDepth(depth, camera, Vec2(3, 60), 0));
+  depth.at<float>(60, 50) = std::numeric_limits<float>::infinity();
+  EXPECT_FALSE(mapping::singleTrueDepth(depth, camera, Vec2(52, 60), 0));
 }
 
 TEST(ConvergenceExperiment, AFrameOfTheWrongSizeIsAnInputError) {

@@ -10,6 +10,7 @@
 
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/statistics.hpp"
+#include "cnnsvo/tracking/feature_alignment.hpp"
 
 namespace cnnsvo::mapping {
 
@@ -74,7 +75,9 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
               Tally& tally) {
   const auto [depth_median, depth_min] = sceneDepth(reference.depth_gt, ref);
   const cv::Mat prior_depth = prior == PriorKind::Cnn ? reference.depth_prior : cv::Mat();
-  const auto truthOf = [&](const Seed& s) { return singleTrueDepth(reference.depth_gt, *camera, s.px); };
+  const auto truthOf = [&](const Seed& s) {
+    return singleTrueDepth(reference.depth_gt, *camera, s.px, s.level);
+  };
 
   DepthFilterOptions live_options = options.filter;
   live_options.prior = prior;
@@ -186,17 +189,20 @@ PriorConvergence summarise(const Tally& t, const ConvergenceOptions& options) {
 }  // namespace
 
 std::optional<double> singleTrueDepth(const cv::Mat& depth_gt, const geometry::PinholeCamera& camera,
-                                      const geometry::Vec2& px) {
+                                      const geometry::Vec2& px, int level) {
+  const int half = (tracking::kAlignPatchHalf + 1) << level;
   const int u = int(std::lround(px.x())), v = int(std::lround(px.y()));
-  if (u < 3 || v < 3 || u >= depth_gt.cols - 3 || v >= depth_gt.rows - 3) return std::nullopt;
+  if (u < half || v < half || u >= depth_gt.cols - half || v >= depth_gt.rows - half) return std::nullopt;
   double lo = std::numeric_limits<double>::infinity(), hi = 0;
-  for (int dy = -3; dy <= 3; ++dy)
-    for (int dx = -3; dx <= 3; ++dx) {
-      const double z = depth_gt.at<float>(v + dy, u + dx);
+  for (int dy = -half; dy <= half; ++dy) {
+    const float* row = depth_gt.ptr<float>(v + dy);
+    for (int dx = -half; dx <= half; ++dx) {
+      const double z = row[u + dx];
       if (!std::isfinite(z) || z <= 0) return std::nullopt;
       lo = std::min(lo, z);
       hi = std::max(hi, z);
     }
+  }
   if (hi > 1.02 * lo) return std::nullopt;
   return double(depth_gt.at<float>(v, u)) / camera.unproject(px).normalized().z();
 }

@@ -7,8 +7,9 @@
 //    wrong depth (relative error over 5 %), from a filter as the mapper runs it;
 //  - the mean absolute relative depth error and relative sigma after k updates, from the same
 //    seeds with the convergence test switched off (so every seed keeps being updated).
-// Seeds count where the ground truth has one depth at the feature (its 7x7 neighbourhood
-// within 2 %): a seed on a depth edge has no single true depth.
+// Seeds count where the ground truth has one depth across what the matcher compares (the 8x8
+// patch and its border at the seed's level, within 2 %): a seed whose patch straddles a depth
+// edge has no single true depth.
 #include <functional>
 #include <optional>
 #include <vector>
@@ -81,9 +82,12 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
                                            const ConvergenceOptions& options,
                                            const std::function<void(int, int)>& progress = {});
 
-// The true depth along the bearing at a keyframe pixel whose 7x7 neighbourhood of the
-// ground-truth z-depth varies by under 2 %; empty otherwise (or near the border).
+// The true depth along the bearing at a keyframe pixel whose ground-truth z-depth varies by
+// under 2 % over the square the epipolar matcher's 10x10 bordered patch covers at `level`
+// (10 * 2^level pixels wide, 11x11 at level 0); empty otherwise (or where the square leaves
+// the image). A level-3 corner's patch spans 80 px; a 7x7 check at its centre took the
+// background's depth for seeds matched on a foreground silhouette.
 std::optional<double> singleTrueDepth(const cv::Mat& depth_gt, const geometry::PinholeCamera& camera,
-                                      const geometry::Vec2& px);
+                                      const geometry::Vec2& px, int level);
 
 }  // namespace cnnsvo::mapping
