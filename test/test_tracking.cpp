@@ -59,6 +59,20 @@ double translationError(const SE3& a, const SE3& b) { return (a.inverse() * b).t
 double rotationErrorDeg(const SE3& a, const SE3& b) {
   return (a.inverse() * b).rotation().angle() * 180.0 / M_PI;
 }
+
+// Issue 5's start: 5 cm and 1 degree away from the true relative pose.
+SE3 perturbedStart(const FramePair& p) {
+  const SE3 perturbation(SO3::exp(Vec3(0.3, -0.8, 0.5).normalized() * (1.0 * M_PI / 180.0)),
+                         Vec3(0.6, 0.2, -0.77).normalized() * 0.05);
+  return perturbation * p.T_cur_ref_true;
+}
+
+// Sparse alignment of the pair from perturbedStart, 30 iterations per level (SVO 1.0's).
+tracking::SparseAlignmentResult alignFromPerturbedStart(const FramePair& p,
+                                                        tracking::SparseAlignmentOptions o = {}) {
+  o.max_iterations = 30;
+  return tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbedStart(p));
+}
 }  // namespace
 
 TEST(SparseImageAlignment, SolverConvergesExactlyOnAnIdenticalImage) {
@@ -79,14 +93,8 @@ TEST(SparseImageAlignment, ConvergesFromAPerturbedPoseOnAKittiLikeFramePair) {
   // Consecutive frames of a drive at 10 m/s and 10 Hz (1 m apart), exact depth, no noise.
   FramePair p = renderPair(1241, 376, 30);
   ASSERT_GT(p.ref->features().size(), 100u);
-  // 5 cm and 1 degree away from the truth.
-  const SE3 perturbation(SO3::exp(Vec3(0.3, -0.8, 0.5).normalized() * (1.0 * M_PI / 180.0)),
-                         Vec3(0.6, 0.2, -0.77).normalized() * 0.05);
-  const SE3 initial = perturbation * p.T_cur_ref_true;
-  ASSERT_NEAR(translationError(initial, p.T_cur_ref_true), 0.05, 0.02);
-  tracking::SparseAlignmentOptions o;
-  o.max_iterations = 30;
-  const auto result = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, initial);
+  ASSERT_NEAR(translationError(perturbedStart(p), p.T_cur_ref_true), 0.05, 0.02);
+  const auto result = alignFromPerturbedStart(p);
   std::cout << "features " << result.features_used << ", iterations " << result.iterations
             << ", rms " << result.final_rms << ", error "
             << translationError(result.T_cur_ref, p.T_cur_ref_true) * 1000 << " mm, "
@@ -107,16 +115,13 @@ TEST(SparseImageAlignment, PlanePatchesFollowTheScaleChangeOfAForwardStep) {
   // plane). Measured rigid / plane: 10.8 / 3.8, 8.4 / 1.1, 8.9 / 4.7 mm (issue 5's 1 mm is not
   // reached by either: the sampled patches' residual at the true pose, not the warp, sets the
   // optimum; see the test above).
-  const SE3 perturbation(SO3::exp(Vec3(0.3, -0.8, 0.5).normalized() * (1.0 * M_PI / 180.0)),
-                         Vec3(0.6, 0.2, -0.77).normalized() * 0.05);
   for (int ref_index : {10, 30, 50}) {
     SCOPED_TRACE("reference frame " + std::to_string(ref_index));
     FramePair p = renderPair(1241, 376, ref_index);
     tracking::SparseAlignmentOptions o;
-    o.max_iterations = 30;
-    const auto rigid = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbation * p.T_cur_ref_true);
+    const auto rigid = alignFromPerturbedStart(p, o);
     o.plane_patches = true;
-    const auto plane = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbation * p.T_cur_ref_true);
+    const auto plane = alignFromPerturbedStart(p, o);
     const double rigid_error = translationError(rigid.T_cur_ref, p.T_cur_ref_true);
     const double plane_error = translationError(plane.T_cur_ref, p.T_cur_ref_true);
     std::cout << "reference frame " << ref_index << ": rigid " << rigid_error * 1000 << " mm, plane "
@@ -138,16 +143,13 @@ TEST(SparseImageAlignment, FinerLevelsGetCloserWhenTheAlignmentMayGoOnToThem) {
   // squares, which a step towards smaller residuals can raise: at frame 30 the first step on
   // level 1 and on level 0 was rolled back and the result stayed at level 2's (7.3 mm both).
   // Measured now, levels 4..2 / 4..0: 10.8 / 4.7, 8.4 / 5.2, 8.9 / 3.8 mm.
-  const SE3 perturbation(SO3::exp(Vec3(0.3, -0.8, 0.5).normalized() * (1.0 * M_PI / 180.0)),
-                         Vec3(0.6, 0.2, -0.77).normalized() * 0.05);
   for (int ref_index : {10, 30, 50}) {
     SCOPED_TRACE("reference frame " + std::to_string(ref_index));
     FramePair p = renderPair(1241, 376, ref_index);
     tracking::SparseAlignmentOptions o;
-    o.max_iterations = 30;
-    const auto coarse = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbation * p.T_cur_ref_true);
+    const auto coarse = alignFromPerturbedStart(p, o);
     o.min_level = 0;
-    const auto fine = tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbation * p.T_cur_ref_true);
+    const auto fine = alignFromPerturbedStart(p, o);
     const double coarse_error = translationError(coarse.T_cur_ref, p.T_cur_ref_true);
     const double fine_error = translationError(fine.T_cur_ref, p.T_cur_ref_true);
     std::cout << "reference frame " << ref_index << ": levels 4..2 " << coarse_error * 1000
