@@ -158,6 +158,46 @@ TEST(SparseImageAlignment, FinerLevelsGetCloserWhenTheAlignmentMayGoOnToThem) {
   }
 }
 
+TEST(SparseImageAlignment, TukeyWeightsKeepOccludedPatchesFromPullingThePose) {
+  // Every fifth feature's patch is covered in the current image by a bright occluder (a
+  // passing car, a reflection) of its own texture: those residuals are gross. With Tukey
+  // weights they stop counting; the plain least squares follows them. Measured with 35 patches
+  // covered: Tukey 8.4 mm (as without occluders), plain 60.9 mm.
+  FramePair p = renderPair(1241, 376, 30);
+  cv::Mat occluded = p.cur->image(0).clone();
+  std::uint32_t state = 12345;
+  const auto next = [&]() { return (state = state * 1664525u + 1013904223u) >> 24; };
+  int covered = 0, n = 0;
+  for (const auto& f : p.ref->features()) {
+    if (!f.point || n++ % 5 != 0) continue;
+    const Vec3 xyz = p.T_cur_ref_true * (p.ref->T_cam_world() * f.point->position_world);
+    const geometry::Vec2 px = p.camera->project(xyz);
+    const int half = 4 << f.level;  // the 4x4 level patch and more
+    const cv::Rect box(int(px.x()) - half, int(px.y()) - half, 2 * half, 2 * half);
+    const cv::Rect inside = box & cv::Rect(0, 0, occluded.cols, occluded.rows);
+    if (inside.area() == 0) continue;
+    for (int y = inside.y; y < inside.y + inside.height; ++y)
+      for (int x = inside.x; x < inside.x + inside.width; ++x)
+        occluded.at<uchar>(y, x) = uchar(160 + (next() % 96));
+    ++covered;
+  }
+  const map::Frame cur(1, 0.1, p.camera, occluded, 5);
+  const SE3 start = perturbedStart(p);
+  tracking::SparseAlignmentOptions o;
+  o.max_iterations = 30;
+  const auto weighted = tracking::SparseImageAligner(o).align(*p.ref, cur, start);
+  o.robust_weights = false;
+  const auto plain = tracking::SparseImageAligner(o).align(*p.ref, cur, start);
+  const double weighted_error = translationError(weighted.T_cur_ref, p.T_cur_ref_true);
+  const double plain_error = translationError(plain.T_cur_ref, p.T_cur_ref_true);
+  std::cout << covered << " patches occluded: Tukey " << weighted_error * 1000 << " mm, "
+            << rotationErrorDeg(weighted.T_cur_ref, p.T_cur_ref_true) << " deg; plain "
+            << plain_error * 1000 << " mm, " << rotationErrorDeg(plain.T_cur_ref, p.T_cur_ref_true) << " deg\n";
+  ASSERT_GT(covered, 25);
+  EXPECT_LT(weighted_error, 0.5 * plain_error);
+  EXPECT_LT(weighted_error, 0.015);
+}
+
 TEST(SparseImageAlignment, CountsTheFeaturesWhosePatchStaysInTheCurrentImage) {
   // A 1 m step forward pushes the border features out of the view: the count the tracker's
   // quality and relocalisation tests use is of the patches inside the current image at the
