@@ -198,6 +198,8 @@ int run(const Options& o) {
                "(convergence: sigma < %s / %g)\n",
                source.name.c_str(), report.reference_keyframes, o.updates, o.params.c_str(),
                options.filter.relative_convergence ? "mu" : "z_range", options.filter.convergence_threshold);
+  std::fprintf(out, "seeds: those whose 8x8 patch at their level has one true depth (within 2 %%); "
+               "the others have no single truth to judge\n");
   printTable(out, report);
   if (!o.plot.empty()) {
     eval::plotConvergence(o.plot, {plotSeries("CNN prior", report.cnn, 40, 140, 230),
