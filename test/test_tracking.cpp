@@ -67,11 +67,16 @@ SE3 perturbedStart(const FramePair& p) {
   return perturbation * p.T_cur_ref_true;
 }
 
-// Sparse alignment of the pair from perturbedStart, 30 iterations per level (SVO 1.0's).
-tracking::SparseAlignmentResult alignFromPerturbedStart(const FramePair& p,
+// Sparse alignment of the pair's reference to `cur` (the pair's current frame, or an altered
+// copy of it) from perturbedStart, 30 iterations per level (SVO 1.0's).
+tracking::SparseAlignmentResult alignFromPerturbedStart(const FramePair& p, const map::Frame& cur,
                                                         tracking::SparseAlignmentOptions o = {}) {
   o.max_iterations = 30;
-  return tracking::SparseImageAligner(o).align(*p.ref, *p.cur, perturbedStart(p));
+  return tracking::SparseImageAligner(o).align(*p.ref, cur, perturbedStart(p));
+}
+tracking::SparseAlignmentResult alignFromPerturbedStart(const FramePair& p,
+                                                        tracking::SparseAlignmentOptions o = {}) {
+  return alignFromPerturbedStart(p, *p.cur, o);
 }
 }  // namespace
 
@@ -162,11 +167,10 @@ TEST(SparseImageAlignment, TukeyWeightsKeepOccludedPatchesFromPullingThePose) {
   // Every fifth feature's patch is covered in the current image by a bright occluder (a
   // passing car, a reflection) of its own texture: those residuals are gross. With Tukey
   // weights they stop counting; the plain least squares follows them. Measured with 35 patches
-  // covered: Tukey 8.4 mm (as without occluders), plain 60.9 mm.
+  // covered: Tukey 8.3 mm (8.4 without occluders), plain 62.6 mm.
   FramePair p = renderPair(1241, 376, 30);
   cv::Mat occluded = p.cur->image(0).clone();
-  std::uint32_t state = 12345;
-  const auto next = [&]() { return (state = state * 1664525u + 1013904223u) >> 24; };
+  cv::RNG noise(12345);
   int covered = 0, n = 0;
   for (const auto& f : p.ref->features()) {
     if (!f.point || n++ % 5 != 0) continue;
@@ -176,18 +180,15 @@ TEST(SparseImageAlignment, TukeyWeightsKeepOccludedPatchesFromPullingThePose) {
     const cv::Rect box(int(px.x()) - half, int(px.y()) - half, 2 * half, 2 * half);
     const cv::Rect inside = box & cv::Rect(0, 0, occluded.cols, occluded.rows);
     if (inside.area() == 0) continue;
-    for (int y = inside.y; y < inside.y + inside.height; ++y)
-      for (int x = inside.x; x < inside.x + inside.width; ++x)
-        occluded.at<uchar>(y, x) = uchar(160 + (next() % 96));
+    cv::Mat block = occluded(inside);
+    noise.fill(block, cv::RNG::UNIFORM, 160, 256);
     ++covered;
   }
   const map::Frame cur(1, 0.1, p.camera, occluded, 5);
-  const SE3 start = perturbedStart(p);
   tracking::SparseAlignmentOptions o;
-  o.max_iterations = 30;
-  const auto weighted = tracking::SparseImageAligner(o).align(*p.ref, cur, start);
+  const auto weighted = alignFromPerturbedStart(p, cur, o);
   o.robust_weights = false;
-  const auto plain = tracking::SparseImageAligner(o).align(*p.ref, cur, start);
+  const auto plain = alignFromPerturbedStart(p, cur, o);
   const double weighted_error = translationError(weighted.T_cur_ref, p.T_cur_ref_true);
   const double plain_error = translationError(plain.T_cur_ref, p.T_cur_ref_true);
   std::cout << covered << " patches occluded: Tukey " << weighted_error * 1000 << " mm, "
