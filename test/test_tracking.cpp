@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include "cnnsvo/image/feature_detection.hpp"
+#include "cnnsvo/statistics.hpp"
+#include "cnnsvo/synth/image_formation.hpp"
+#include "cnnsvo/synth/renderer.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
 #include "cnnsvo/tracking/sparse_image_alignment.hpp"
@@ -19,29 +22,18 @@ struct FramePair {
   SE3 T_cur_ref_true;
 };
 
-FramePair renderPair(int width, int height, int ref_index) {
-  synth::DriveOptions o;
-  o.camera = synth::kittiLikeCamera(width, height);
-  synth::PathOptions path;
-  path.frames = ref_index + 2;
-  o.poses = synth::makeParametricPath(path);
-  o.formation.noise_sigma = 0;
-  o.formation.vignetting = 0;  // brightness constancy holds exactly
-  const synth::SyntheticDrive drive(o);
-  const synth::DriveFrame a = drive.render(ref_index), b = drive.render(ref_index + 1);
-
+// The pair from two rendered views with their true poses; the reference's features get points
+// from the exact depth of their pixel.
+FramePair pairFromViews(const geometry::PinholeCamera& camera, const synth::DriveFrame& a,
+                        const synth::DriveFrame& b, const SE3& T_world_ref, const SE3& T_world_cur) {
   FramePair p;
-  p.camera = std::make_shared<geometry::PinholeCamera>(o.camera);
+  p.camera = std::make_shared<geometry::PinholeCamera>(camera);
   p.ref = std::make_unique<map::Frame>(0, 0.0, p.camera, a.image, 5);
   p.cur = std::make_unique<map::Frame>(1, 0.1, p.camera, b.image, 5);
-  const SE3& T_world_ref = o.poses[size_t(ref_index)];
-  const SE3& T_world_cur = o.poses[size_t(ref_index + 1)];
   p.ref->setPose(T_world_ref.inverse());
   p.T_cur_ref_true = T_world_cur.inverse() * T_world_ref;
-
-  // Reference features with points from the exact depth of their pixel.
   image::DetectorOptions d;
-  const image::FeatureGrid grid(width, height, d.cell_size);
+  const image::FeatureGrid grid(camera.width(), camera.height(), d.cell_size);
   int id = 0;
   for (const auto& c : image::detectFeatures(p.ref->pyramid(), d, grid)) {
     const float z = a.depth.at<float>(int(c.px.y()), int(c.px.x()));
@@ -53,6 +45,67 @@ FramePair renderPair(int width, int height, int ref_index) {
     f.point = point;
   }
   return p;
+}
+
+// No sensor noise and no vignetting: brightness constancy holds up to quantisation.
+synth::ImageFormationOptions exactFormation() {
+  synth::ImageFormationOptions f;
+  f.noise_sigma = 0;
+  f.vignetting = 0;
+  return f;
+}
+
+FramePair renderPair(int width, int height, int ref_index) {
+  synth::DriveOptions o;
+  o.camera = synth::kittiLikeCamera(width, height);
+  synth::PathOptions path;
+  path.frames = ref_index + 2;
+  o.poses = synth::makeParametricPath(path);
+  o.formation = exactFormation();
+  const synth::SyntheticDrive drive(o);
+  return pairFromViews(o.camera, drive.render(ref_index), drive.render(ref_index + 1),
+                       o.poses[size_t(ref_index)], o.poses[size_t(ref_index + 1)]);
+}
+
+// A textured rectangle in front of the first camera (world = that camera: x right, y down).
+synth::Surface wall(Vec3 origin, Vec3 axis_s, Vec3 axis_t, double length_s, double length_t,
+                    synth::Material material, std::uint32_t texture_seed) {
+  synth::Surface s;
+  s.origin = origin;
+  s.axis_s = axis_s.normalized();
+  s.axis_t = axis_t.normalized();
+  s.length_s = length_s;
+  s.length_t = length_t;
+  s.material = material;
+  s.texture_seed = texture_seed;
+  return s;
+}
+
+// A room at the scale of issue 5's perturbation: with walls about 3 m away, 5 cm of translation
+// moves the image as far as 1 degree of rotation does (12 px), where at the drive's 10-20 m the
+// translation is the smaller part. Brick walls 1.5 m to the sides and 3 m ahead, a paved floor
+// 1.2 m below, a car's side 1.8 m ahead on the right; `texture_seed` varies the walls. The camera
+// steps 10 cm forward and 3 cm left and turns by 1 degree.
+FramePair renderRoomPair(int width, int height, std::uint32_t texture_seed) {
+  using synth::Material;
+  synth::StreetScene room;
+  const Vec3 x(1, 0, 0), y(0, 1, 0), z(0, 0, 1);
+  const std::uint32_t s = texture_seed;
+  room.surfaces = {
+      wall(Vec3(-1.5, -1.5, 3.0), x, y, 3.0, 2.7, Material::Facade, s + 1),
+      wall(Vec3(-1.5, -1.5, -0.5), z, y, 3.5, 2.7, Material::Facade, s + 2),
+      wall(Vec3(1.5, -1.5, -0.5), z, y, 3.5, 2.7, Material::Facade, s + 3),
+      wall(Vec3(-1.5, 1.2, -0.5), x, z, 3.0, 3.5, Material::Sidewalk, s + 4),
+      wall(Vec3(0.6, -0.2, 1.8), z, y, 1.0, 1.4, Material::CarBody, s + 5),
+  };
+  const geometry::PinholeCamera camera = synth::kittiLikeCamera(width, height);
+  const SE3 T_world_ref;
+  const SE3 T_world_cur(SO3::exp(Vec3(0, 1, 0) * (1.0 * M_PI / 180.0)), Vec3(-0.03, 0.0, 0.10));
+  const auto view = [&](const SE3& T_world_cam, int frame) {
+    const synth::RenderedView v = synth::renderView(room, camera, T_world_cam);
+    return synth::DriveFrame{synth::formImage(v.radiance, camera, frame, 1, exactFormation()), v.depth};
+  };
+  return pairFromViews(camera, view(T_world_ref, 0), view(T_world_cur, 1), T_world_ref, T_world_cur);
 }
 
 double translationError(const SE3& a, const SE3& b) { return (a.inverse() * b).translation().norm(); }
@@ -109,9 +162,31 @@ TEST(SparseImageAlignment, ConvergesFromAPerturbedPoseOnAKittiLikeFramePair) {
   // the error stays 2.0-7.8 mm, and started at the true pose the alignment walks as far away,
   // so it is where the cost of bilinearly sampled 4x4 patches on levels 4..2 is lowest (their
   // residual at the true pose is 3.3 grey levels rms at level 2 for a 10 cm step;
-  // docs/BENCHMARKS.md, tenth session). Feature alignment and pose optimisation refine further.
+  // docs/BENCHMARKS.md, tenth session). In rooms 1.5-3 m deep the same alignment is 1.1 mm off
+  // (AtRoomDepthsTheErrorIsAboutAMillimetre). Feature alignment and pose optimisation refine further.
   EXPECT_LT(translationError(result.T_cur_ref, p.T_cur_ref_true), 0.01);
   EXPECT_LT(rotationErrorDeg(result.T_cur_ref, p.T_cur_ref_true), 0.05);
+}
+
+TEST(SparseImageAlignment, AtRoomDepthsTheErrorIsAboutAMillimetre) {
+  // The same alignment (levels 4..2, the perturbed start above) in nine rooms 1.5-3 m deep:
+  // what is 8 mm at the drive's depths should be about a millimetre here if the error is the
+  // image's (a fraction of a pixel) and not the solver's. Measured: 0.56-5.3 mm, median 1.13 mm,
+  // 0.015-0.09 deg, eight of nine under 0.05 deg (docs/BENCHMARKS.md, eleventh session).
+  std::vector<double> mm, deg;
+  for (std::uint32_t seed = 0; seed <= 80; seed += 10) {
+    FramePair p = renderRoomPair(1241, 376, seed);
+    const auto result = alignFromPerturbedStart(p);
+    mm.push_back(translationError(result.T_cur_ref, p.T_cur_ref_true) * 1000);
+    deg.push_back(rotationErrorDeg(result.T_cur_ref, p.T_cur_ref_true));
+    std::cout << "room " << seed << ": " << result.features_used << " features, " << mm.back() << " mm, "
+              << deg.back() << " deg\n";
+    EXPECT_GT(result.features_used, 150);
+    EXPECT_LT(mm.back(), 8.0);
+    EXPECT_LT(deg.back(), 0.15);
+  }
+  EXPECT_LT(median(mm), 1.5);
+  EXPECT_LT(median(deg), 0.03);
 }
 
 TEST(SparseImageAlignment, PlanePatchesFollowTheScaleChangeOfAForwardStep) {
