@@ -2,7 +2,9 @@
 // reference keyframes along a drive with ground-truth poses and depth start from the CNN prior
 // and from SVO's prior and are updated by the following frames; the table (and --json, --plot)
 // gives, per prior, the updates to convergence, the share converged to a wrong depth (> 5 %),
-// and the mean error and sigma after each update.
+// and the mean error and sigma after each update. --refeed N first feeds the N frames before each
+// reference keyframe, oldest first, as the mapper re-feeds its previous keyframes (with CNN-SVO's
+// parameters every frame of the rendered drive is a keyframe).
 //
 // DATASET: a folder with ground-truth poses and depth_gt/ (a drive written by cnnsvo-synth);
 // its depth/ folder, where present, is the network's prediction for the CNN prior, otherwise
@@ -36,7 +38,7 @@ namespace {
 
 struct Options {
   std::string dataset, size = "1241x376", path = "curves", params = "cnnsvo", config, plot;
-  int frames = 100, every = 10, updates = 5;
+  int frames = 100, every = 10, updates = 5, refeed = 0;
   double speed = 10.0;
   std::uint32_t seed = 1;
   bool json = false;
@@ -176,6 +178,7 @@ int run(const Options& o) {
   if (o.frames < 2) throw InputError("--frames", std::to_string(o.frames), "at least 2");
   if (o.every < 1) throw InputError("--every", std::to_string(o.every), "at least 1");
   if (o.updates < 1) throw InputError("--updates", std::to_string(o.updates), "at least 1");
+  if (o.refeed < 0) throw InputError("--refeed", std::to_string(o.refeed), "0 or more");
   // A plot that cannot be written is found out before the experiment runs, not after.
   if (!o.plot.empty()) {
     const fs::path plot(o.plot), folder = plot.parent_path();
@@ -187,16 +190,16 @@ int run(const Options& o) {
   options.filter = mapping::mapperOptions(params, mapping::PriorKind::Cnn).filter;
   options.reference_every = o.every;
   options.updates = o.updates;
-  // As many reference keyframes as the experiment takes: r = 0, every, ... while r + updates < count.
-  const int references = source.count > o.updates ? (source.count - o.updates - 1) / o.every + 1 : 0;
-  apps::ProgressBar progress("reference keyframes", size_t(references), "keyframes");
+  options.refeed_keyframes = o.refeed;
+  const size_t references = mapping::referenceKeyframes(source.count, options).size();
+  apps::ProgressBar progress("reference keyframes", references, "keyframes");
   const mapping::ConvergenceReport report = mapping::runConvergenceExperiment(
       source.camera, source.count, source.read, options, [&](int done, int) { progress.update(size_t(done)); });
 
   FILE* out = o.json ? stderr : stdout;
-  std::fprintf(out, "cnnsvo-convergence: %s; %d reference keyframes, %d updates each; parameters %s "
-               "(convergence: sigma < %s / %g)\n",
-               source.name.c_str(), report.reference_keyframes, o.updates, o.params.c_str(),
+  std::fprintf(out, "cnnsvo-convergence: %s; %d reference keyframes, %d previous keyframes re-fed and "
+               "%d following frames each; parameters %s (convergence: sigma < %s / %g)\n",
+               source.name.c_str(), report.reference_keyframes, o.refeed, o.updates, o.params.c_str(),
                options.filter.relative_convergence ? "mu" : "z_range", options.filter.convergence_threshold);
   std::fprintf(out, "seeds: those whose 8x8 patch at their level has one true depth (within 2 %%); "
                "the others have no single truth to judge\n");
@@ -215,6 +218,7 @@ int run(const Options& o) {
                                 {"convergence_relative", options.filter.relative_convergence},
                                 {"reference_keyframes", report.reference_keyframes},
                                 {"updates", o.updates},
+                                {"refeed_keyframes", o.refeed},
                                 {"cnn", priorJson(report.cnn)},
                                 {"svo", priorJson(report.svo)}}
                      .dump()
@@ -238,6 +242,10 @@ int main(int argc, char** argv) {
   app.add_option("--seed", o.seed, "rendered drive's scene seed")->capture_default_str();
   app.add_option("--every", o.every, "a reference keyframe every this many frames")->capture_default_str();
   app.add_option("--updates", o.updates, "frames that update each reference keyframe's seeds")
+      ->capture_default_str();
+  app.add_option("--refeed", o.refeed,
+                 "previous keyframes (the frames before each reference) re-fed to its seeds first, "
+                 "oldest first, as the mapper does (core_n_kfs_df: 5); 0 = following frames only")
       ->capture_default_str();
   app.add_option("--params", o.params, "parameter set: cnnsvo or svo (convergence threshold 50 / 200)")
       ->capture_default_str();

@@ -573,7 +573,7 @@ TEST_F(RenderedSeeds, ConvergenceExperimentCnnPriorConvergesSoonerAndBothCurvesF
 TEST_F(RenderedSeeds, ARelativeConvergenceTestHoldsFarSeedsToTheSameAccuracy) {
   // seed_convergence_relative: sigma < mu / 50 instead of z_range / 50. Every converged seed then
   // has sigma/mu under 2 % whatever its depth, and more of the CNN seeds end within 2 % of the
-  // truth than with the absolute test (the default drive: 100 % against 34.9 %, median 3
+  // truth than with the absolute test (the default drive: 100 % against 33.3 %, median 3
   // updates against 1; here 16 seeds, 100 % against 34.8 %; docs/BENCHMARKS.md).
   mapping::ConvergenceOptions o;
   o.reference_every = 10;
@@ -593,6 +593,37 @@ TEST_F(RenderedSeeds, ARelativeConvergenceTestHoldsFarSeedsToTheSameAccuracy) {
       EXPECT_LT(b.median_sigma, 1.0 / 50) << b.min_m << " m";
     }
   }
+}
+
+TEST_F(RenderedSeeds, ReFedKeyframesGiveTheFirstUpdateTheirLongerBaseline) {
+  // As the mapper does, the reference's seeds first meet the five keyframes before it, oldest
+  // (5 m back) first, then the following frames. The same reference keyframes (frames 5 and 15)
+  // without the re-fed keyframes: their first update comes from the next frame, 1 m ahead. With
+  // five times the baseline the first measurement's depth error is smaller.
+  mapping::ConvergenceOptions o;
+  o.reference_every = 10;
+  o.updates = 5;
+  const int frames = int(scene_->frames.size());
+  const auto shifted = [&](int i) { return convergenceFrame(*scene_, i + 5); };
+  const auto following = mapping::runConvergenceExperiment(*scene_->camera, 21, shifted, o);
+  o.refeed_keyframes = 5;
+  EXPECT_EQ(mapping::referenceKeyframes(frames, o), (std::vector<int>{5, 15}));
+  const auto refed = mapping::runConvergenceExperiment(
+      *scene_->camera, frames, [&](int i) { return convergenceFrame(*scene_, i); }, o);
+  std::cout << "error after 1 update: CNN " << 100 * following.cnn.curve[1].mean_abs_error << " % -> "
+            << 100 * refed.cnn.curve[1].mean_abs_error << " %, SVO " << 100 * following.svo.curve[1].mean_abs_error
+            << " % -> " << 100 * refed.svo.curve[1].mean_abs_error << " %; CNN within 2 %: "
+            << 100 * following.cnn.accurate_fraction << " % -> " << 100 * refed.cnn.accurate_fraction << " %\n";
+  ASSERT_EQ(refed.reference_keyframes, 2);
+  ASSERT_EQ(following.reference_keyframes, 2);
+  EXPECT_EQ(refed.cnn.seeds, following.cnn.seeds) << "the same keyframes, the same seeds";
+  EXPECT_EQ(refed.cnn.curve[0].mean_abs_error, following.cnn.curve[0].mean_abs_error) << "the same priors";
+  EXPECT_LT(refed.cnn.curve[1].mean_abs_error, 0.8 * following.cnn.curve[1].mean_abs_error);
+  o.refeed_keyframes = 22;
+  EXPECT_THROW(mapping::runConvergenceExperiment(
+                   *scene_->camera, frames, [&](int i) { return convergenceFrame(*scene_, i); }, o),
+               InputError)
+      << "no reference keyframe has 22 keyframes before it and 5 frames after it";
 }
 
 TEST(ConvergenceExperiment, ASeedHasOneTrueDepthOnlyWhereItsWholePatchDoes) {

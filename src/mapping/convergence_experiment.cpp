@@ -9,6 +9,7 @@
 #include <string>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/image/feature_detection.hpp"
 #include "cnnsvo/statistics.hpp"
 #include "cnnsvo/tracking/feature_alignment.hpp"
 
@@ -43,17 +44,27 @@ void checkFrame(const ConvergenceFrame& f, const geometry::PinholeCamera& camera
     throw InputError(source, "depth prior", "a CV_32FC1 depth map of " + size + " for the CNN prior");
 }
 
-// The keyframe's scene depth as the frame handler passes it (median, and half the minimum),
-// here from the ground truth.
-std::pair<double, double> sceneDepth(const cv::Mat& depth_gt, int index) {
+// The keyframe's scene depth as the frame handler passes it (median and half the minimum of its
+// points' depths, map::Frame::sceneDepth), here of the ground truth at the corners the tracker
+// would hold there: the filter's detector on the keyframe. The minimum over every pixel would
+// be the road at the image's bottom corners, nearer than any tracked point, and loosen the
+// absolute convergence test (z_range = 1 / d_min) beyond what the mapper applies.
+std::pair<double, double> sceneDepth(const map::Frame& keyframe, const cv::Mat& depth_gt,
+                                     const DepthFilterOptions& filter, int index) {
+  image::DetectorOptions d;
+  d.cell_size = filter.cell_size;
+  d.levels = filter.detector_levels;
+  d.fast_threshold = filter.fast_threshold;
+  d.min_score = filter.min_corner_score;
+  const image::FeatureGrid grid(depth_gt.cols, depth_gt.rows, d.cell_size);
   std::vector<double> z;
-  for (int v = 0; v < depth_gt.rows; v += 4)
-    for (int u = 0; u < depth_gt.cols; u += 4) {
-      const float d = depth_gt.at<float>(v, u);
-      if (std::isfinite(d) && d > 0) z.push_back(d);
-    }
+  for (const image::Corner& c : image::detectFeatures(keyframe.pyramid(), d, grid)) {
+    const float depth = depth_gt.at<float>(int(std::lround(c.px.y())), int(std::lround(c.px.x())));
+    if (std::isfinite(depth) && depth > 0) z.push_back(depth);
+  }
   if (z.empty())
-    throw InputError("frame " + std::to_string(index), "ground-truth depth", "some finite positive depth");
+    throw InputError("frame " + std::to_string(index), "ground-truth depth",
+                     "some finite positive depth at its corners");
   return {median(z), 0.5 * *std::min_element(z.begin(), z.end())};
 }
 
@@ -70,10 +81,10 @@ double relativeSigma(const Seed& s) { return std::sqrt(s.sigma2) / s.mu; }
 // One prior on one reference keyframe: the mapper's filter (convergence) and the same seeds
 // with the convergence test off (the error and sigma curves).
 void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
+              const std::vector<std::shared_ptr<map::Frame>>& previous,
               const std::vector<std::shared_ptr<map::Frame>>& following,
               const std::shared_ptr<geometry::PinholeCamera>& camera, const ConvergenceOptions& options,
               Tally& tally) {
-  const auto [depth_median, depth_min] = sceneDepth(reference.depth_gt, ref);
   const cv::Mat prior_depth = prior == PriorKind::Cnn ? reference.depth_prior : cv::Mat();
   const auto truthOf = [&](const Seed& s) {
     return singleTrueDepth(reference.depth_gt, *camera, s.px, s.level);
@@ -84,6 +95,7 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
   DepthFilter live(live_options);
   map::Map live_map;
   const auto live_kf = makeFrame(ref, camera, reference);  // promotion adds features to it
+  const auto [depth_median, depth_min] = sceneDepth(*live_kf, reference.depth_gt, options.filter, ref);
   live_map.addKeyframe(live_kf);
   live.addKeyframe(live_kf, depth_median, depth_min, prior_depth);
   for (const Seed& s : live.seeds()) tally.seeds += truthOf(s).has_value();
@@ -110,6 +122,11 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
     }
   };
   record();
+  for (const auto& keyframe : previous) {  // the mapper's re-fed keyframes, oldest first
+    live.updateSeeds(*keyframe, live_map, /*newest_only=*/true);
+    curve.updateSeeds(*keyframe, curve_map, /*newest_only=*/true);
+    record();
+  }
   for (const auto& frame : following) {
     live.updateSeeds(*frame, live_map);
     curve.updateSeeds(*frame, curve_map);
@@ -207,6 +224,13 @@ std::optional<double> singleTrueDepth(const cv::Mat& depth_gt, const geometry::P
   return double(depth_gt.at<float>(v, u)) / camera.unproject(px).normalized().z();
 }
 
+std::vector<int> referenceKeyframes(int frame_count, const ConvergenceOptions& options) {
+  std::vector<int> references;
+  for (int r = std::max(options.refeed_keyframes, 0); r + options.updates < frame_count; r += options.reference_every)
+    references.push_back(r);
+  return references;
+}
+
 ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera, int frame_count,
                                            const std::function<ConvergenceFrame(int)>& read,
                                            const ConvergenceOptions& options,
@@ -217,11 +241,13 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
   if (!std::is_sorted(options.depth_bin_edges_m.begin(), options.depth_bin_edges_m.end(), std::less_equal<>()) ||
       (!options.depth_bin_edges_m.empty() && !(options.depth_bin_edges_m.front() > 0)))
     throw InputError("convergence experiment", "depth_bin_edges_m", "positive, strictly increasing edges");
-  std::vector<int> references;
-  for (int r = 0; r + options.updates < frame_count; r += options.reference_every) references.push_back(r);
+  if (options.refeed_keyframes < 0)
+    throw InputError("convergence experiment", "refeed_keyframes", "0 or more");
+  const std::vector<int> references = referenceKeyframes(frame_count, options);
   if (references.empty())
     throw InputError("convergence experiment", "frames " + std::to_string(frame_count),
-                     "more than " + std::to_string(options.updates) + " (a reference keyframe and its updates)");
+                     "more than " + std::to_string(options.refeed_keyframes + options.updates) +
+                         " (re-fed keyframes, a reference keyframe and its updates)");
 
   const auto cam = std::make_shared<geometry::PinholeCamera>(camera);
   Tally cnn(options.updates), svo(options.updates);
@@ -230,14 +256,19 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
     const int ref = references[n];
     const ConvergenceFrame reference = read(ref);
     checkFrame(reference, camera, ref, true);
-    std::vector<std::shared_ptr<map::Frame>> following;
+    std::vector<std::shared_ptr<map::Frame>> previous, following;
+    for (int i = options.refeed_keyframes; i >= 1; --i) {
+      const ConvergenceFrame f = read(ref - i);
+      checkFrame(f, camera, ref - i, false);
+      previous.push_back(makeFrame(ref - i, cam, f));
+    }
     for (int i = 1; i <= options.updates; ++i) {
       const ConvergenceFrame f = read(ref + i);
       checkFrame(f, camera, ref + i, false);
       following.push_back(makeFrame(ref + i, cam, f));
     }
-    runPrior(PriorKind::Cnn, ref, reference, following, cam, options, cnn);
-    runPrior(PriorKind::Svo, ref, reference, following, cam, options, svo);
+    runPrior(PriorKind::Cnn, ref, reference, previous, following, cam, options, cnn);
+    runPrior(PriorKind::Svo, ref, reference, previous, following, cam, options, svo);
     ++report.reference_keyframes;
     if (progress) progress(int(n) + 1, int(references.size()));
   }

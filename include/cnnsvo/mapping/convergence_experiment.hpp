@@ -2,7 +2,8 @@
 // The paper's depth-filter comparison (its Fig. 4: seeds after 0, 3 and 5 updates) in numbers:
 // along a drive with true poses and ground-truth depth, every reference keyframe gets seeds
 // from the CNN prior and, separately, from SVO's prior; the following frames update them with
-// the true poses (tracking is assumed, as in the paper's section III). Per prior:
+// the true poses (tracking is assumed, as in the paper's section III), optionally after the
+// keyframes before it, as the mapper re-feeds them (refeed_keyframes). Per prior:
 //  - how many updates a seed needs to pass the convergence test, and how many converge to a
 //    wrong depth (relative error over 5 %), from a filter as the mapper runs it;
 //  - the mean absolute relative depth error and relative sigma after k updates, from the same
@@ -33,6 +34,11 @@ struct ConvergenceOptions {
   DepthFilterOptions filter;   // its prior is ignored: both priors are run
   int reference_every = 10;    // a reference keyframe every this many frames
   int updates = 5;             // frames fed after each reference keyframe
+  // Keyframes before the reference re-fed to its new seeds first, oldest first, as the mapper
+  // does (core_n_kfs_df; 0 = the paper's Fig. 4, following frames only). They are the frames
+  // just before the reference: with CNN-SVO's parameters every frame of the rendered drive is a
+  // keyframe (kfselect_mindist 0.01 against 1 m steps at 10-20 m).
+  int refeed_keyframes = 0;
   double wrong_error = 0.05;   // a converged seed farther than this from the truth is wrong
   double accurate_error = 0.02;  // and one this close is accurate (issue 6's acceptance: 95 %)
   // Upper edges of the true-depth bins of the converged seeds' breakdown [m]; the last bin
@@ -74,6 +80,10 @@ struct ConvergenceReport {
   int reference_keyframes = 0;
   PriorConvergence cnn, svo;
 };
+
+// The reference keyframes of a drive of `frame_count` frames: r = refeed_keyframes, then every
+// reference_every frames while r + updates < frame_count.
+std::vector<int> referenceKeyframes(int frame_count, const ConvergenceOptions& options);
 
 // `read(i)` gives frame i of `frame_count`; `progress(done, total)` is called after each
 // reference keyframe. Throws InputError for frames whose image or depth does not fit `camera`.
