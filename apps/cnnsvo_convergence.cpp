@@ -208,7 +208,9 @@ int run(const Options& o) {
     eval::plotConvergence(o.plot, {plotSeries("CNN prior", report.cnn, 40, 140, 230),
                                    plotSeries("SVO prior", report.svo, 200, 110, 30)},
                           "Depth filter: " + std::to_string(report.reference_keyframes) +
-                              " reference keyframes, true poses");
+                              " reference keyframes" +
+                              (o.refeed > 0 ? ", " + std::to_string(o.refeed) + " re-fed keyframes each" : "") +
+                              ", true poses");
     std::fprintf(out, "plot: %s\n", o.plot.c_str());
   }
   if (o.json)

@@ -360,6 +360,18 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   ASSERT_FALSE(plot.empty());
   EXPECT_GT(plot.cols, 800);
 
+  // The mapper's re-fed keyframes: references from frame 3 on (3 and 9), each fed frames 0-2 /
+  // 6-8 before its following frames.
+  const auto refed = runCommand((kBin / "cnnsvo-convergence").string() +
+                                    " --frames 14 --size 480x144 --every 6 --updates 4 --refeed 3 --json",
+                                dir_);
+  ASSERT_EQ(refed.exit_code, 0) << refed.err;
+  const json rj = json::parse(refed.out);
+  EXPECT_EQ(rj.at("reference_keyframes").get<int>(), 2);
+  EXPECT_EQ(rj.at("refeed_keyframes").get<int>(), 3);
+  EXPECT_EQ(j.at("refeed_keyframes").get<int>(), 0) << "the paper's protocol by default";
+  expectConvergenceJson(rj, 4);
+
   // A drive written by cnnsvo-synth: poses and depth_gt/ from the folder.
   const fs::path seq = synthDrive("--frames 8 --size 480x144");
   ASSERT_FALSE(HasFailure());
@@ -381,7 +393,7 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   const auto missing = runCommand((kBin / "cnnsvo-convergence").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.err.find("missing"), std::string::npos) << missing.err;
-  for (const std::string& args : {std::string("--updates 0"), std::string("--every 0"),
+  for (const std::string& args : {std::string("--updates 0"), std::string("--every 0"), std::string("--refeed -1"),
                                   "--plot " + (dir_ / "no-such-folder" / "x.png").string()}) {
     const auto bad = runCommand((kBin / "cnnsvo-convergence").string() + " --frames 4 " + args, dir_);
     EXPECT_NE(bad.exit_code, 0) << args;
