@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "ground_truth_frame.hpp"
@@ -42,6 +43,8 @@ struct Options {
   double speed = 10.0;
   std::uint32_t seed = 1;
   bool json = false;
+  // The simulated network (where no network depth is given): how good the prior must be.
+  depth::SimulatedDepthOptions network;
 };
 
 // Where the frames come from: a dataset folder or a drive rendered on demand.
@@ -56,7 +59,7 @@ struct Source {
 
 Source openSource(const Options& o) {
   Source s;
-  const depth::SimulatedDepthPredictor simulated;
+  const depth::SimulatedDepthPredictor simulated(o.network);
   if (!o.dataset.empty()) {
     s.dataset = io::openDataset(o.dataset);
     s.name = s.dataset->name();
@@ -173,12 +176,24 @@ eval::ConvergencePlotSeries plotSeries(const std::string& label, const mapping::
   return s;
 }
 
+std::string number(double v) {
+  std::ostringstream text;
+  text << v;
+  return text.str();
+}
+
 int run(const Options& o) {
   const config::VoParameters params = apps::loadParameters(o.params, o.config, "cnnsvo-convergence");
   if (o.frames < 2) throw InputError("--frames", std::to_string(o.frames), "at least 2");
   if (o.every < 1) throw InputError("--every", std::to_string(o.every), "at least 1");
   if (o.updates < 1) throw InputError("--updates", std::to_string(o.updates), "at least 1");
   if (o.refeed < 0) throw InputError("--refeed", std::to_string(o.refeed), "0 or more");
+  if (!(o.network.scale > 0) || !std::isfinite(o.network.scale))
+    throw InputError("--network-scale", number(o.network.scale), "a positive factor");
+  if (!(o.network.lowfreq_sigma >= 0) || !std::isfinite(o.network.lowfreq_sigma))
+    throw InputError("--network-smooth", number(o.network.lowfreq_sigma), "0 or more");
+  if (!(o.network.noise_sigma >= 0) || !std::isfinite(o.network.noise_sigma))
+    throw InputError("--network-noise", number(o.network.noise_sigma), "0 or more");
   // A plot that cannot be written is found out before the experiment runs, not after.
   if (!o.plot.empty()) {
     const fs::path plot(o.plot), folder = plot.parent_path();
@@ -203,6 +218,9 @@ int run(const Options& o) {
                options.filter.relative_convergence ? "mu" : "z_range", options.filter.convergence_threshold);
   std::fprintf(out, "seeds: those whose 8x8 patch at their level has one true depth (within 2 %%); "
                "the others have no single truth to judge\n");
+  std::fprintf(out, "simulated network (where the source has no network depth): scale %g, smooth log-depth "
+               "error %g, per-pixel log-depth noise %g\n",
+               o.network.scale, o.network.lowfreq_sigma, o.network.noise_sigma);
   printTable(out, report);
   if (!o.plot.empty()) {
     eval::plotConvergence(o.plot, {plotSeries("CNN prior", report.cnn, 40, 140, 230),
@@ -221,6 +239,10 @@ int run(const Options& o) {
                                 {"reference_keyframes", report.reference_keyframes},
                                 {"updates", o.updates},
                                 {"refeed_keyframes", o.refeed},
+                                {"simulated_network",
+                                 {{"scale", o.network.scale},
+                                  {"smooth_sigma", o.network.lowfreq_sigma},
+                                  {"noise_sigma", o.network.noise_sigma}}},
                                 {"cnn", priorJson(report.cnn)},
                                 {"svo", priorJson(report.svo)}}
                      .dump()
@@ -248,6 +270,15 @@ int main(int argc, char** argv) {
   app.add_option("--refeed", o.refeed,
                  "previous keyframes (the frames before each reference) re-fed to its seeds first, "
                  "oldest first, as the mapper does (core_n_kfs_df: 5); 0 = following frames only")
+      ->capture_default_str();
+  app.add_option("--network-scale", o.network.scale,
+                 "simulated network's global scale error (a factor on the true depth)")
+      ->capture_default_str();
+  app.add_option("--network-smooth", o.network.lowfreq_sigma,
+                 "simulated network's smooth log-depth error (std)")
+      ->capture_default_str();
+  app.add_option("--network-noise", o.network.noise_sigma,
+                 "simulated network's per-pixel log-depth noise (std)")
       ->capture_default_str();
   app.add_option("--params", o.params, "parameter set: cnnsvo or svo (convergence threshold 50 / 200)")
       ->capture_default_str();

@@ -372,6 +372,23 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   EXPECT_EQ(j.at("refeed_keyframes").get<int>(), 0) << "the paper's protocol by default";
   expectConvergenceJson(rj, 4);
 
+  // A simulated network without its errors: the CNN prior starts at the truth but for the
+  // blur across depth edges and the 80 m clamp (default network: 9 % mean error).
+  const auto exact = runCommand((kBin / "cnnsvo-convergence").string() +
+                                    " --frames 14 --size 480x144 --every 6 --updates 4 --json"
+                                    " --network-scale 1 --network-smooth 0 --network-noise 0",
+                                dir_);
+  ASSERT_EQ(exact.exit_code, 0) << exact.err;
+  const json ej = json::parse(exact.out);
+  EXPECT_EQ(ej.at("simulated_network").at("scale").get<double>(), 1.0);
+  EXPECT_EQ(j.at("simulated_network").at("scale").get<double>(), 1.08);
+  const double exact_error = ej.at("cnn").at("error_curve").at(0).get<double>();
+  const double default_error = j.at("cnn").at("error_curve").at(0).get<double>();
+  std::cout << "CNN prior's mean error: default network " << 100 * default_error << " %, exact "
+            << 100 * exact_error << " %\n";
+  EXPECT_LT(exact_error, 0.01);
+  EXPECT_GT(default_error, 0.05);
+
   // A drive written by cnnsvo-synth: poses and depth_gt/ from the folder.
   const fs::path seq = synthDrive("--frames 8 --size 480x144");
   ASSERT_FALSE(HasFailure());
@@ -393,7 +410,8 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   const auto missing = runCommand((kBin / "cnnsvo-convergence").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.err.find("missing"), std::string::npos) << missing.err;
-  for (const std::string& args : {std::string("--updates 0"), std::string("--every 0"), std::string("--refeed -1"),
+  for (const std::string& args : {std::string("--updates 0"), std::string("--every 0"), std::string("--refeed -1"), std::string("--network-scale 0"),
+                                  std::string("--network-noise -0.1"),
                                   "--plot " + (dir_ / "no-such-folder" / "x.png").string()}) {
     const auto bad = runCommand((kBin / "cnnsvo-convergence").string() + " --frames 4 " + args, dir_);
     EXPECT_NE(bad.exit_code, 0) << args;
