@@ -410,8 +410,8 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   const auto missing = runCommand((kBin / "cnnsvo-convergence").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.err.find("missing"), std::string::npos) << missing.err;
-  for (const std::string& args : {std::string("--updates 0"), std::string("--every 0"), std::string("--refeed -1"), std::string("--network-scale 0"),
-                                  std::string("--network-noise -0.1"),
+  for (const std::string& args : {std::string("--updates 0"), std::string("--every 0"), std::string("--refeed -1"),
+                                  std::string("--network-scale 0"), std::string("--network-noise -0.1"),
                                   "--plot " + (dir_ / "no-such-folder" / "x.png").string()}) {
     const auto bad = runCommand((kBin / "cnnsvo-convergence").string() + " --frames 4 " + args, dir_);
     EXPECT_NE(bad.exit_code, 0) << args;

@@ -605,7 +605,7 @@ TEST_F(RenderedSeeds, ReFedKeyframesGiveTheFirstUpdateTheirLongerBaseline) {
   o.updates = 5;
   const int frames = int(scene_->frames.size());
   const auto shifted = [&](int i) { return convergenceFrame(*scene_, i + 5); };
-  const auto following = mapping::runConvergenceExperiment(*scene_->camera, 21, shifted, o);
+  const auto following = mapping::runConvergenceExperiment(*scene_->camera, frames - 5, shifted, o);
   o.refeed_keyframes = 5;
   EXPECT_EQ(mapping::referenceKeyframes(frames, o), (std::vector<int>{5, 15}));
   const auto refed = mapping::runConvergenceExperiment(

@@ -9,7 +9,6 @@
 #include <string>
 
 #include "cnnsvo/error.hpp"
-#include "cnnsvo/image/feature_detection.hpp"
 #include "cnnsvo/statistics.hpp"
 #include "cnnsvo/tracking/feature_alignment.hpp"
 
@@ -46,16 +45,12 @@ void checkFrame(const ConvergenceFrame& f, const geometry::PinholeCamera& camera
 
 // The keyframe's scene depth as the frame handler passes it (median and half the minimum of its
 // points' depths, map::Frame::sceneDepth), here of the ground truth at the corners the tracker
-// would hold there: the filter's detector on the keyframe. The minimum over every pixel would
+// would hold there: the filter's seed detector on the keyframe. The minimum over every pixel would
 // be the road at the image's bottom corners, nearer than any tracked point, and loosen the
 // absolute convergence test (z_range = 1 / d_min) beyond what the mapper applies.
 std::pair<double, double> sceneDepth(const map::Frame& keyframe, const cv::Mat& depth_gt,
                                      const DepthFilterOptions& filter, int index) {
-  image::DetectorOptions d;
-  d.cell_size = filter.cell_size;
-  d.levels = filter.detector_levels;
-  d.fast_threshold = filter.fast_threshold;
-  d.min_score = filter.min_corner_score;
+  const image::DetectorOptions d = seedDetectorOptions(filter);
   const image::FeatureGrid grid(depth_gt.cols, depth_gt.rows, d.cell_size);
   std::vector<double> z;
   for (const image::Corner& c : image::detectFeatures(keyframe.pyramid(), d, grid)) {

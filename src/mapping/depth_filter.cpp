@@ -8,6 +8,16 @@
 
 namespace cnnsvo::mapping {
 
+image::DetectorOptions seedDetectorOptions(const DepthFilterOptions& options) {
+  image::DetectorOptions d;
+  d.cell_size = options.cell_size;
+  d.levels = options.detector_levels;
+  d.fast_threshold = options.fast_threshold;
+  d.min_score = options.min_corner_score;
+  d.max_features = options.max_new_seeds;
+  return d;
+}
+
 PriorKind parsePriorKind(const std::string& name) {
   if (name == "cnn") return PriorKind::Cnn;
   if (name == "svo") return PriorKind::Svo;
@@ -35,12 +45,7 @@ int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double
   for (const geometry::Vec2& px : matched_in_keyframe_[keyframe->id()]) grid.occupy(px);
   // This keyframe's matches are used; those of keyframes before it can no longer be.
   matched_in_keyframe_.erase(matched_in_keyframe_.begin(), matched_in_keyframe_.upper_bound(keyframe->id()));
-  image::DetectorOptions d;
-  d.cell_size = options_.cell_size;
-  d.levels = options_.detector_levels;
-  d.fast_threshold = options_.fast_threshold;
-  d.min_score = options_.min_corner_score;
-  d.max_features = options_.max_new_seeds;
+  const image::DetectorOptions d = seedDetectorOptions(options_);
   const SeedPrior svo = svoPrior(scene_depth_median, scene_depth_min);
   int added = 0;
   for (const image::Corner& c : image::detectFeatures(keyframe->pyramid(), d, grid)) {

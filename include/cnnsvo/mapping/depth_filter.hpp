@@ -11,6 +11,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "cnnsvo/image/feature_detection.hpp"
 #include "cnnsvo/map/map.hpp"
 #include "cnnsvo/mapping/epipolar_matcher.hpp"
 #include "cnnsvo/mapping/seed.hpp"
@@ -33,6 +34,9 @@ struct DepthFilterOptions {
   int max_new_seeds = 200;
   EpipolarMatcherOptions matcher;
 };
+
+// The detector that finds a keyframe's new seeds (in its free cells).
+image::DetectorOptions seedDetectorOptions(const DepthFilterOptions& options);
 
 struct SeedUpdateStats {
   int updated = 0, failed_matches = 0, converged = 0, dropped = 0, skipped = 0;
