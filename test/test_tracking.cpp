@@ -7,6 +7,7 @@
 #include "cnnsvo/synth/renderer.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
+#include "cnnsvo/tracking/matcher.hpp"
 #include "cnnsvo/tracking/sparse_image_alignment.hpp"
 
 using namespace cnnsvo;
@@ -308,6 +309,45 @@ TEST(SparseImageAlignment, WithoutPointsNothingChanges) {
   EXPECT_EQ(result.features_used, 0);
   EXPECT_EQ(result.iterations, 0);
   EXPECT_LT(result.T_cur_ref.log().norm(), 1e-15);
+}
+
+TEST(FeatureMatcher, MatchesFineFeaturesAtTheirProjectionAndRefusesCoarsePatchesMagnifiedFourfold) {
+  // The reprojection matcher searches on the level of the scale change alone (level-0
+  // precision). There the patch of a feature found on level 2 or 3 would be magnified 4x or 8x,
+  // a blur the alignment cannot place: refused. Features of levels 0 and 1, started at their
+  // true projection in the next frame of the drive (1 m on, exact points), stay there.
+  FramePair p = renderPair(1241, 376, 30);
+  map::Frame& cur = *p.cur;
+  cur.setPose(p.T_cur_ref_true * p.ref->T_cam_world());
+  constexpr int kLevels = 4;
+  int tried[kLevels] = {}, matched[kLevels] = {}, near_truth[kLevels] = {};
+  auto& features = p.ref->features();
+  for (size_t i = 0; i < features.size(); ++i) {
+    map::MapPoint& point = *features[i].point;
+    point.observations.push_back({p.ref.get(), int(i)});
+    const Vec3 xyz = cur.T_cam_world() * point.position_world;
+    const geometry::Vec2 truth = p.camera->project(xyz);
+    if (xyz.z() <= 0 || !p.camera->isInFrame(truth, 16)) continue;
+    const int level = std::min(features[i].level, kLevels - 1);
+    ++tried[level];
+    const auto match = tracking::findMatchDirect(point, cur, truth);
+    if (!match) continue;
+    ++matched[level];
+    near_truth[level] += (match->px - truth).norm() < 0.5;
+  }
+  for (int l = 0; l < kLevels; ++l)
+    std::cout << "level " << l << ": " << tried[l] << " in view, " << matched[l] << " matched, "
+              << near_truth[l] << " within 0.5 px\n";
+  // Measured: level 0 85 in view, 79 matched, 74 within 0.5 px (the others sit on depth edges,
+  // where the point from the pixel's depth is not the corner's); level 1 31 / 19 / 14; levels 2
+  // and 3 52 in view, none matched (2 matched with the magnified patch aligned).
+  ASSERT_GT(tried[0], 60);
+  EXPECT_GT(near_truth[0], 0.8 * tried[0]);
+  EXPECT_GE(near_truth[0], 0.9 * matched[0]);
+  ASSERT_GT(tried[1], 10);
+  EXPECT_GT(near_truth[1], 0.3 * tried[1]);
+  ASSERT_GT(tried[2] + tried[3], 5);
+  EXPECT_EQ(matched[2] + matched[3], 0);
 }
 
 TEST(Frame, RejectsAnImageOfTheWrongSizeOrType) {

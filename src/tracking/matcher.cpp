@@ -9,6 +9,9 @@ namespace {
 // The reference patch (8x8 plus the 1-px border and one more pixel for the warp) must fit at
 // the observation's level: SVO's border of halfpatch + 2.
 constexpr int kReferenceBorder = kAlignPatchHalf + 2;
+// A reference patch searched this many levels below its feature's level (magnified 4x) or more
+// is not aligned.
+constexpr int kRefusedMagnificationLevels = 2;
 }  // namespace
 
 std::optional<MatchResult> findMatchDirect(const map::MapPoint& point, const map::Frame& cur,
@@ -31,6 +34,13 @@ std::optional<MatchResult> findMatchDirect(const map::MapPoint& point, const map
   // 100-frame drive at 10 m/s, median translation error 20 mm with this choice, 51 mm with
   // SVO's (30 mm with SVO's level weights in pose optimisation; docs/BENCHMARKS.md).
   const int level = bestSearchLevel(A, 0, std::min(options.max_search_level, cur.pyramid().size() - 1));
+  // Searched two or more levels below its own, a coarse feature's patch is magnified 4x or more:
+  // a blur of a few coarse pixels that align2D cannot place (rendered drive, reference patch at
+  // its own level: 2 of 27 level-2 and 0 of 39 level-3 features converged on level 0). It is
+  // refused without aligning, which saves a third of the reprojection's alignments; taken from
+  // the reference's level 0 instead, or searched one level below their own, such matches made
+  // tracking less accurate (docs/BENCHMARKS.md, twelfth session).
+  if (ref_ftr.level - level >= kRefusedMagnificationLevels) return std::nullopt;
   WarpedPatch patch;
   if (!warpPatch(ref.image(ref_ftr.level), A, ref_ftr.px, ref_ftr.level, level, patch))
     return std::nullopt;

@@ -21,7 +21,8 @@ struct MatcherOptions {
 
 // `px_predicted`: the point projected with the current pose estimate (level-0 pixel). Empty
 // when the point has no usable observation, its patch leaves the reference or the current
-// image, or the alignment does not converge.
+// image, the search level lies two or more levels below the reference feature's (its patch
+// would be magnified 4x or more), or the alignment does not converge.
 std::optional<MatchResult> findMatchDirect(const map::MapPoint& point, const map::Frame& cur,
                                            const geometry::Vec2& px_predicted,
                                            const MatcherOptions& options = {});
