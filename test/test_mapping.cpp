@@ -737,11 +737,13 @@ TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
 
 TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly) {
   // The first map's points carry the depth prior's errors, so the matches against the first
-  // keyframe thin out as the car moves on (scene 8: 45 matches at frame 4 after pose
-  // optimisation, below quality_min_fts 50, before the points moved 20 px). That frame becomes
-  // the second keyframe instead of a lost frame and a restarted map. (Scene 9 thinned to 48 at
-  // frame 3 too until sparse alignment's rollback compared the Tukey cost; it now keeps 69 and
-  // takes its second keyframe at frame 2, as most of the other scenes do.)
+  // keyframe thin out as the car moves on, and may fall below quality_min_fts before the points
+  // moved 20 px. That frame becomes the second keyframe instead of a lost frame and a restarted
+  // map. Since the first map takes the corners the tracker can match (levels 0-1), no scene of
+  // 1-60 thins below CNN-SVO's 50 any more (scene 8 keeps the fewest: 54 at frame 4, 45 before),
+  // so the test raises quality_min_fts to 60 on scene 8.
+  config::VoParameters parameters = config::cnnSvoParameters();
+  parameters.quality_min_fts = 60;
   for (const std::uint32_t seed : {8u}) {
     SCOPED_TRACE("scene seed " + std::to_string(seed));
     const test::RenderedDrive d = test::renderBenchmarkScene(seed, 7);
@@ -749,7 +751,7 @@ TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly)
     const depth::SimulatedDepthPredictor simulated;
     const tracking::SequenceAccess seq = simulatedSequence(d, simulated);
     const mapping::VoRun run = mapping::runMonocularVo(std::make_shared<geometry::PinholeCamera>(d.options.camera),
-                                                       config::cnnSvoParameters(), mapping::PriorKind::Cnn, seq);
+                                                       parameters, mapping::PriorKind::Cnn, seq);
     ASSERT_EQ(run.tracking.frames.size(), frames.size());
     int second_keyframe = -1, matches = 0;
     for (size_t i = 0; i < frames.size(); ++i) {
@@ -766,17 +768,18 @@ TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly)
     std::cout << "seed " << seed << ": second keyframe at frame " << second_keyframe << " with " << matches
               << " matches\n";
     EXPECT_GT(second_keyframe, 0) << "the first map formed";
-    EXPECT_LT(matches, config::cnnSvoParameters().quality_min_fts) << "when its tracking thinned out";
+    EXPECT_LT(matches, parameters.quality_min_fts) << "when its tracking thinned out";
   }
 }
 
 TEST(MonocularVo, ADepthPriorRecoveryKeepsTheMapsScale) {
-  // The benchmark's scene 11 with SVO's seed prior: frame 3 is lost (too few converged seeds),
-  // frame 4 is recovered on points from frame 3's depth prior. The recovery keyframe and frame
-  // 4 share 7 points with the older map; left free, local BA let those few drag the new part of
-  // the map and the run went on at 2.6 times the true speed (measured 2.64-2.72 per step).
-  // Held (Frame::holdsGauge), every step keeps the map's scale: the depth prior's, 1.08 here.
-  const test::RenderedDrive d = test::renderBenchmarkScene(11, 10);
+  // The benchmark's scene 34 with SVO's seed prior: frame 6 is lost (too few converged seeds),
+  // frame 7 is recovered on points from frame 6's depth prior. The recovery keyframe shares a
+  // few points with the older map; left free, local BA lets those few drag the new part of the
+  // map (scene 34: a step of 1.21 times the true one at frame 7; scene 11, used until the first
+  // map took the corners the tracker can match, went on at 2.6 times the true speed). Held
+  // (Frame::holdsGauge), every step keeps the map's scale: the depth prior's, 1.08 here.
+  const test::RenderedDrive d = test::renderBenchmarkScene(34, 10);
   const depth::SimulatedDepthPredictor simulated;
   const tracking::SequenceAccess seq = simulatedSequence(d, simulated);
   const mapping::VoRun run = mapping::runMonocularVo(std::make_shared<geometry::PinholeCamera>(d.options.camera),

@@ -9,6 +9,7 @@
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/image/feature_detection.hpp"
 #include "cnnsvo/tracking/keyframe_selection.hpp"
+#include "cnnsvo/tracking/matcher.hpp"
 #include "cnnsvo/tracking/pose_optimizer.hpp"
 #include "cnnsvo/tracking/structure_optimizer.hpp"
 #include "cnnsvo/tracking/tracking_quality.hpp"
@@ -458,8 +459,13 @@ int FrameHandler::addPointsFromDepth(map::Frame& frame) {
   image::FeatureGrid grid(camera_->width(), camera_->height(), options_.parameters.grid_size);
   for (const map::Feature& f : frame.features())
     if (f.point) grid.occupy(f.px);
+  // The next frames see these points at about this frame's scale, where the matcher refuses
+  // corners of level 2 and coarser (kRefusedMagnificationLevels): the points come from the
+  // levels it can track.
+  image::DetectorOptions detector = detectorOptions(options_.parameters, options_.detector_max_features);
+  detector.levels = std::min(detector.levels, kRefusedMagnificationLevels);
   int n = 0;
-  for (const image::Corner& c : image::detectFeatures(frame.pyramid(), detectorOptions(options_.parameters, options_.detector_max_features), grid)) {
+  for (const image::Corner& c : image::detectFeatures(frame.pyramid(), detector, grid)) {
     const int u = std::clamp(int(std::lround(c.px.x())), 0, depth.cols - 1);
     const int v = std::clamp(int(std::lround(c.px.y())), 0, depth.rows - 1);
     const float z = depth.at<float>(v, u);

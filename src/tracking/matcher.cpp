@@ -9,9 +9,6 @@ namespace {
 // The reference patch (8x8 plus the 1-px border and one more pixel for the warp) must fit at
 // the observation's level: SVO's border of halfpatch + 2.
 constexpr int kReferenceBorder = kAlignPatchHalf + 2;
-// A reference patch searched this many levels below its feature's level (magnified 4x) or more
-// is not aligned.
-constexpr int kRefusedMagnificationLevels = 2;
 }  // namespace
 
 std::optional<MatchResult> findMatchDirect(const map::MapPoint& point, const map::Frame& cur,

@@ -14,6 +14,11 @@ struct MatchResult {
   int level = 0;      // search level the alignment ran on
 };
 
+// A reference patch searched this many levels below its feature's level (magnified 4x) or more
+// is not aligned: the search level follows the scale change alone, so a corner found on level 2
+// or 3 and seen at about its scale is refused.
+constexpr int kRefusedMagnificationLevels = 2;
+
 struct MatcherOptions {
   int max_search_level = 3;  // n_pyr_levels - 1
   AlignmentOptions alignment;
