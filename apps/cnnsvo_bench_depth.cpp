@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "command_line.hpp"
 #include "cnnsvo/depth/cpu_network.hpp"
 #include "cnnsvo/depth/vulkan_network.hpp"
 #include "cnnsvo/error.hpp"
@@ -166,7 +167,7 @@ int main(int argc, char** argv) {
   app.add_option("--device", device, "Vulkan device index (default: the fastest kind present)");
   app.add_flag("--cpu", cpu, "time the CPU twin (kernels/) instead of Vulkan");
   app.add_flag("--json", json, "one JSON object on stdout, the table on stderr");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     return bench(size, runs, device, cpu, json);
   } catch (const InputError& e) {

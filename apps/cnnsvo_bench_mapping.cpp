@@ -9,7 +9,9 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "command_line.hpp"
 #include "cnnsvo/depth/simulated_depth.hpp"
+#include "cnnsvo/error.hpp"
 #include "cnnsvo/mapping/bundle_adjustment.hpp"
 #include "cnnsvo/mapping/depth_filter.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
@@ -110,9 +112,10 @@ int main(int argc, char** argv) {
   app.add_option("--runs", runs, "bundle-adjustment runs (median reported)")->capture_default_str();
   app.add_option("--points", points, "points of the bundle-adjustment map")->capture_default_str();
   app.add_flag("--json", json, "one JSON object on stdout, the table on stderr");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
-    if (runs < 1 || points < 10) throw std::invalid_argument("--runs >= 1 and --points >= 10");
+    if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
+    if (points < 10) throw InputError("--points", std::to_string(points), "at least 10");
     // Analytic and automatic Jacobians on the same scenes, interleaved so that the machine's
     // load falls on both alike; their ratio is the figure to compare.
     std::vector<double> ba_ms, autodiff_ms, ratio, preprocessor_ms, jacobian_ms, residual_ms, linear_ms;
@@ -178,7 +181,7 @@ int main(int argc, char** argv) {
                 << std::endl;
     return 0;
   } catch (const std::exception& e) {
-    std::cerr << "cnnsvo-bench-mapping: " << e.what() << "\n";
+    std::cerr << "cnnsvo-bench-mapping: error: " << e.what() << std::endl;
     return 2;
   }
 }

@@ -9,6 +9,7 @@
 #include <string>
 #include <nlohmann/json.hpp>
 
+#include "command_line.hpp"
 #include "ground_truth_frame.hpp"
 #include "parameters.hpp"
 #include "progress_bar.hpp"
@@ -300,13 +301,16 @@ int main(int argc, char** argv) {
   app.add_option("--runs", o.runs, "timed runs (the median is reported)")->capture_default_str();
   app.add_flag("--mapping", o.mapping,
                "full VO: depth filter seeded from the simulated network instead of exact depth");
-  app.add_option("--prior", o.prior, "seed prior with --mapping: cnn or svo")->capture_default_str();
+  app.add_option("--prior", o.prior, "seed prior with --mapping: cnn or svo")
+      ->check(CLI::IsMember({"cnn", "svo"}))
+      ->capture_default_str();
   app.add_flag("--json", o.json, "one JSON object on stdout, the table on stderr");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     return run(o);
   } catch (const std::exception& e) {
-    std::cerr << "cnnsvo-bench-tracking: " << e.what() << "\n";
+    apps::closeProgressLine();
+    std::cerr << "cnnsvo-bench-tracking: error: " << e.what() << std::endl;
     return 2;
   }
 }

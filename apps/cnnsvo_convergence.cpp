@@ -19,6 +19,7 @@
 #include <sstream>
 #include <string>
 
+#include "command_line.hpp"
 #include "ground_truth_frame.hpp"
 #include "parameters.hpp"
 #include "progress_bar.hpp"
@@ -285,11 +286,12 @@ int main(int argc, char** argv) {
   app.add_option("--config", o.config, "YAML file of parameters (vo_kitti.yaml names)");
   app.add_option("--plot", o.plot, "write the figure to this PNG");
   app.add_flag("--json", o.json, "one JSON object on stdout, the table on stderr");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     return run(o);
   } catch (const std::exception& e) {
-    std::cerr << "cnnsvo-convergence: " << e.what() << "\n";
+    apps::closeProgressLine();
+    std::cerr << "cnnsvo-convergence: error: " << e.what() << std::endl;
     return 2;
   }
 }

@@ -13,6 +13,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "command_line.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/tf/model_files.hpp"
 #include "cnnsvo/tf/monodepth_conversion.hpp"
@@ -90,7 +91,7 @@ int main(int argc, char** argv) {
       ->required();
   app.add_flag("--list", list_only, "print every tensor's name, dtype and shape; write nothing");
   app.add_option("-o,--output", out, "output safetensors file (default: INPUT's name .safetensors)");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     const tf::ModelFiles files = tf::identifyModelFiles(input);
     return list_only ? list(files) : convert(files, out);

@@ -9,12 +9,14 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 
+#include "command_line.hpp"
 #include "cnnsvo/depth/cpu_network.hpp"
 #include "cnnsvo/depth/network_depth_predictor.hpp"
 #include "cnnsvo/depth/vulkan_network.hpp"
@@ -91,6 +93,11 @@ std::unique_ptr<depth::DisparityNetwork> makeNetwork(const Options& o,
 }
 
 int run(const Options& o) {
+  // The outputs' folder must exist before the network runs (seconds on the CPU), not after.
+  const std::filesystem::path folder = std::filesystem::path(o.stem).parent_path();
+  std::error_code ec;
+  if (!folder.empty() && !std::filesystem::is_directory(folder, ec))
+    throw InputError("--out", o.stem, "a stem in an existing folder (" + folder.string() + " is not one)");
   cv::Mat image = io::readImage(o.image, true);
   const geometry::PinholeCamera camera =
       o.camera.empty() ? kittiCamera(image.cols, image.rows) : io::loadCameraYaml(o.camera);
@@ -141,7 +148,7 @@ int main(int argc, char** argv) {
       ->required();
   // For tests: a smaller network input (the weights do not depend on it).
   app.add_option("--net-size", o.net_size, "network input WIDTHxHEIGHT")->group("");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     if (o.weights.empty() && !o.random_seed)
       throw InputError("command line", "--weights / --random-weights",

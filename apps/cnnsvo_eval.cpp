@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "command_line.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/error_plot.hpp"
 #include "cnnsvo/eval/report.hpp"
@@ -52,7 +53,7 @@ int main(int argc, char** argv) {
   const std::string formats = "kitti, kitti-index, kitti-time, tum or euroc (default: detected)";
   app.add_option("--est-format", est_format, formats);
   app.add_option("--ref-format", ref_format, formats);
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
 
   try {
     eval::EvaluationOptions options;

@@ -11,6 +11,8 @@
 #include <fstream>
 #include <iostream>
 
+#include "command_line.hpp"
+#include "output_folder.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/depth/predictor_factory.hpp"
 #include "cnnsvo/gpu/error.hpp"
@@ -103,7 +105,6 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                                                  [&](size_t done) { bar.update(done); }, o.playback_rate);
 
   // Outputs: world = the first camera.
-  fs::create_directories(o.out);
   nlohmann::json losses = nlohmann::json::array();
   const std::vector<double>& track_ms = record.track_ms;
   nlohmann::json recoveries = nlohmann::json::array();
@@ -281,7 +282,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--builtin-frames", builtin_frames, "frames of the built-in drive")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     io::DatasetOptions options;
     if (!format.empty()) options.format = io::parseDatasetFormat(format);
@@ -289,6 +290,7 @@ int main(int argc, char** argv) {
     options.ground_truth = ground_truth;
     options.color = color;
     options.depth_dir = depth_dir;
+    apps::prepareOutputFolder(out, "--out");  // before any work, so a bad path costs nothing
     const bool builtin = dataset.empty();
     if (builtin) {
       synth::BuiltinDriveSpec spec;
@@ -311,7 +313,8 @@ int main(int argc, char** argv) {
     std::tie(ro.network.net_width, ro.network.net_height) = apps::parseSize(net_size, "--net-size");
     return run(dataset, options, ro);
   } catch (const std::exception& ex) {
-    std::cerr << "\ncnnsvo: error: " << ex.what() << std::endl;
+    apps::closeProgressLine();
+    std::cerr << "cnnsvo: error: " << ex.what() << std::endl;
     return 2;
   }
 }

@@ -23,6 +23,8 @@
 #include <set>
 #include <sstream>
 
+#include "command_line.hpp"
+#include "output_folder.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/depth/predictor_factory.hpp"
 #include "cnnsvo/error.hpp"
@@ -108,7 +110,15 @@ SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
   s.ground_truth = get<std::string>(n, "ground_truth", at, "");
   s.depth_dir = get<std::string>(n, "depth_dir", at, "");
   s.depth = get<std::string>(n, "depth", at, "");
-  if (!s.path.empty()) synth::parsePathKind(s.path);          // checked now, not mid-suite
+  // Checked now, not mid-suite, and named as the suite's fields.
+  if (!s.path.empty()) {
+    try {
+      synth::parsePathKind(s.path);
+    } catch (const InputError& e) {
+      throw InputError(at, "path: " + s.path, e.expected());
+    }
+  }
+  if (!s.size.empty()) synth::parseImageSize(s.size, at + ": size");
   if (!s.faults.empty()) synth::parseFaultSpec(s.faults);
   if (!s.depth.empty()) depth::parseDepthBackend(s.depth);
   return s;
@@ -137,6 +147,7 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   config::namedParameters(s.params);
   s.config = get<std::string>(root, "config", source, "");
   s.size = get<std::string>(root, "size", source, s.size);
+  synth::parseImageSize(s.size, source + ": size");
   s.weights = get<std::string>(root, "weights", source, "");
   if (root["random_weights"]) s.random_weights = get<std::uint32_t>(root, "random_weights", source, 0);
   s.net_size = get<std::string>(root, "net_size", source, s.net_size);
@@ -282,6 +293,24 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
   return p;
 }
 
+// Reads what a sequence's run would read first (the dataset's camera, images and ground truth;
+// the trajectory's poses and frame range), so that a broken file stops the suite before its
+// first run, and a dry run says so. A missing file is not an error: the sequence is skipped.
+void checkSequenceFiles(const SequenceSpec& s, const Options& o) {
+  if (!s.dataset.empty()) {
+    if (!fs::exists(s.dataset)) return;
+    io::DatasetOptions options;
+    if (!s.format.empty()) options.format = io::parseDatasetFormat(s.format);
+    options.camera_yaml = s.camera;
+    options.ground_truth = s.ground_truth;
+    options.depth_dir = s.depth_dir;
+    io::openDataset(s.dataset, options);
+  } else if (!s.trajectory.empty()) {
+    const fs::path trajectory = resolve(s.trajectory, o.data_dir);
+    if (fs::exists(trajectory)) synth::trajectorySlice(trajectory.string(), s.first, s.frames);
+  }
+}
+
 int runSuite(const SuiteSpec& suite, const Options& o) {
   const int runs = o.runs.value_or(suite.runs);
   if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
@@ -293,7 +322,8 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     for (const auto& w : warnings) std::cerr << "cnnsvo-suite: warning: " << w << '\n';
   }
   const int total_runs = int(suite.sequences.size() * suite.priors.size()) * runs;
-  if (!o.dry_run) fs::create_directories(o.out);
+  for (const auto& seq : suite.sequences) checkSequenceFiles(seq, o);
+  if (!o.dry_run) apps::prepareOutputFolder(o.out, "--out");
   std::cerr << "cnnsvo-suite: " << suite.source << ": " << suite.sequences.size() << " sequences x "
             << suite.priors.size() << " priors x " << runs << " runs, "
             << (suite.sync ? "synchronous" : "threaded") << pacing(suite) << ", parameters " << suite.params << "\n";
@@ -315,74 +345,87 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     return 0;
   }
   std::vector<RunResult> results;
-  std::map<std::string, std::string> skipped, depth_names;
+  std::map<std::string, std::string> skipped, failures, depth_names;
   const int total = total_runs;
   int done = 0;
   for (const auto& seq : suite.sequences) {
-    std::string why;
-    const auto prepared = prepareSequence(seq, suite, o, why);
-    if (!prepared) {
-      skipped[seq.name] = why;
-      std::cerr << "cnnsvo-suite: " << seq.name << ": skipped: " << why << "\n";
-      done += int(suite.priors.size()) * runs;
-      continue;
-    }
-    const auto dataset = io::openDataset(prepared->first, prepared->second);
-    const auto gt = dataset->groundTruth();
-    depth::PredictorSpec spec;
-    spec.backend = depth::parseDepthBackend(seq.depth.empty() ? suite.depth : seq.depth);
-    spec.weights = suite.weights;
-    spec.random_seed = suite.random_weights;
-    std::tie(spec.net_width, spec.net_height) = apps::parseSize(suite.net_size, suite.source + ": net_size");
-    for (const auto& prior : suite.priors) {
-      for (int k = 1; k <= runs; ++k) {
-        pipeline::SystemOptions so;
-        so.parameters = params;
-        so.prior = mapping::parsePriorKind(prior);
-        so.synchronous = suite.sync;
-        so.initialisation = tracking::parseInitialisation(suite.init);
-        auto predictor = depth::makeDepthPredictor(spec);
-        depth_names[seq.name] = predictor->describe();
-        RunResult r = judge(apps::runSystem(*dataset, so, std::move(predictor), {}, suite.playback_rate),
-                            gt ? &*gt : nullptr);
-        r.sequence = seq.name;
-        r.prior = prior;
-        r.run = k;
-        const fs::path run_dir = o.out / "runs" / (seq.name + "-" + prior + "-" + std::to_string(k));
-        fs::create_directories(run_dir);
-        io::writeTrajectory((run_dir / "keyframes_tum.txt").string(), r.record.keyframeTrajectory(),
-                            io::TrajectoryFormat::Tum);
-        io::writeTrajectory((run_dir / "frames_kitti.txt").string(), r.record.frameTrajectory(),
-                            io::TrajectoryFormat::Kitti);
-        std::cerr << "[" << ++done << "/" << total << "] " << seq.name << " " << prior << " run " << k << ": "
-                  << (r.ate ? "ATE " + fixed(*r.ate, 3) + " m, scale " + fixed(*r.scale, 3) : std::string("no ATE"))
-                  << ", " << r.losses << " frames lost" << (r.failed ? " -> X (" + r.why + ")" : "") << ", "
-                  << fixed(r.wall_s, 1) << " s\n";
-        results.push_back(std::move(r));
+   // A sequence whose files break mid-run (a corrupt image) is reported and the suite goes on,
+   // so that the other sequences' results reach the tables.
+    const int done_before = done;
+    try {
+      std::string why;
+      const auto prepared = prepareSequence(seq, suite, o, why);
+      if (!prepared) {
+        skipped[seq.name] = why;
+        std::cerr << "cnnsvo-suite: " << seq.name << ": skipped: " << why << "\n";
+        done += int(suite.priors.size()) * runs;
+        continue;
       }
-    }
-    // Per sequence, the first run of each prior, Sim3 aligned: a top view with the ground truth,
-    // and the position errors along the path.
-    if (gt) {
-      std::vector<eval::PlotSeries> plot{{"reference", positions(gt->poses), 60, 60, 60}};
-      std::vector<eval::ErrorCurve> errors;
-      const int colours[2][3] = {{20, 90, 200}, {200, 120, 20}};
-      int c = 0;
+      const auto dataset = io::openDataset(prepared->first, prepared->second);
+      const auto gt = dataset->groundTruth();
+      depth::PredictorSpec spec;
+      spec.backend = depth::parseDepthBackend(seq.depth.empty() ? suite.depth : seq.depth);
+      spec.weights = suite.weights;
+      spec.random_seed = suite.random_weights;
+      std::tie(spec.net_width, spec.net_height) = apps::parseSize(suite.net_size, suite.source + ": net_size");
       for (const auto& prior : suite.priors) {
-        const int* rgb = colours[c % 2];
-        for (const auto& r : results)
-          if (r.sequence == seq.name && r.prior == prior && r.run == 1) {
-            if (const auto e = apps::evaluateKeyframes(r.record, &*gt)) {
-              plot.push_back({prior + " prior, run 1 (Sim3)", positions(e->pair.est), rgb[0], rgb[1], rgb[2]});
-              errors.push_back(eval::errorCurve(e->pair, prior + " prior, run 1", rgb[0], rgb[1], rgb[2]));
-            }
-          }
-        ++c;
+        for (int k = 1; k <= runs; ++k) {
+          pipeline::SystemOptions so;
+          so.parameters = params;
+          so.prior = mapping::parsePriorKind(prior);
+          so.synchronous = suite.sync;
+          so.initialisation = tracking::parseInitialisation(suite.init);
+          auto predictor = depth::makeDepthPredictor(spec);
+          depth_names[seq.name] = predictor->describe();
+          RunResult r = judge(apps::runSystem(*dataset, so, std::move(predictor), {}, suite.playback_rate),
+                              gt ? &*gt : nullptr);
+          r.sequence = seq.name;
+          r.prior = prior;
+          r.run = k;
+          const fs::path run_dir = o.out / "runs" / (seq.name + "-" + prior + "-" + std::to_string(k));
+          fs::create_directories(run_dir);
+          io::writeTrajectory((run_dir / "keyframes_tum.txt").string(), r.record.keyframeTrajectory(),
+                              io::TrajectoryFormat::Tum);
+          io::writeTrajectory((run_dir / "frames_kitti.txt").string(), r.record.frameTrajectory(),
+                              io::TrajectoryFormat::Kitti);
+          std::cerr << "[" << ++done << "/" << total << "] " << seq.name << " " << prior << " run " << k << ": "
+                    << (r.ate ? "ATE " + fixed(*r.ate, 3) + " m, scale " + fixed(*r.scale, 3) : std::string("no ATE"))
+                    << ", " << r.losses << " frames lost" << (r.failed ? " -> X (" + r.why + ")" : "") << ", "
+                    << fixed(r.wall_s, 1) << " s\n";
+          results.push_back(std::move(r));
+        }
       }
-      eval::plotTopView((o.out / (seq.name + ".png")).string(), plot, seq.name + ": keyframes against the truth");
-      if (!errors.empty())
-        eval::plotErrorAlongPath((o.out / (seq.name + "_errors.png")).string(), errors,
-                                 seq.name + ": keyframe position error after Sim3 alignment");
+      // Per sequence, the first run of each prior, Sim3 aligned: a top view with the ground truth,
+      // and the position errors along the path.
+      if (gt) {
+        std::vector<eval::PlotSeries> plot{{"reference", positions(gt->poses), 60, 60, 60}};
+        std::vector<eval::ErrorCurve> errors;
+        const int colours[2][3] = {{20, 90, 200}, {200, 120, 20}};
+        int c = 0;
+        for (const auto& prior : suite.priors) {
+          const int* rgb = colours[c % 2];
+          for (const auto& r : results)
+            if (r.sequence == seq.name && r.prior == prior && r.run == 1) {
+              if (const auto e = apps::evaluateKeyframes(r.record, &*gt)) {
+                plot.push_back({prior + " prior, run 1 (Sim3)", positions(e->pair.est), rgb[0], rgb[1], rgb[2]});
+                errors.push_back(eval::errorCurve(e->pair, prior + " prior, run 1", rgb[0], rgb[1], rgb[2]));
+              }
+            }
+          ++c;
+        }
+        eval::plotTopView((o.out / (seq.name + ".png")).string(), plot, seq.name + ": keyframes against the truth");
+        if (!errors.empty())
+          eval::plotErrorAlongPath((o.out / (seq.name + "_errors.png")).string(), errors,
+                                   seq.name + ": keyframe position error after Sim3 alignment");
+      }
+    } catch (const std::exception& e) {
+      apps::closeProgressLine();
+      failures[seq.name] = e.what();
+      std::cerr << "cnnsvo-suite: error: " << seq.name << ": " << e.what() << " (the suite goes on)\n";
+      results.erase(std::remove_if(results.begin(), results.end(),
+                                   [&](const RunResult& r) { return r.sequence == seq.name; }),
+                    results.end());
+      done = done_before + int(suite.priors.size()) * runs;
     }
   }
 
@@ -408,7 +451,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     for (const auto& seq : suite.sequences) {
       md << "| " << seq.name << " |";
       for (const auto& p : suite.priors)
-        md << " " << (skipped.count(seq.name) ? "skipped" : cell(runsOf(seq.name, p), scale)) << " |";
+        md << " " << (skipped.count(seq.name) ? "skipped" : failures.count(seq.name) ? "error" : cell(runsOf(seq.name, p), scale)) << " |";
       md << "\n";
     }
     md << "\n";
@@ -419,7 +462,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   json j = {{"suite", suite.source}, {"runs", runs}, {"mode", suite.sync ? "synchronous" : "threaded"},
             {"playback_rate", suite.playback_rate},
             {"parameters", suite.params}, {"failure_rule", kFailureRule}, {"results", json::array()},
-            {"skipped", skipped}, {"depth_priors", depth_names}};
+            {"skipped", skipped}, {"errors", failures}, {"depth_priors", depth_names}};
   for (const auto& p : suite.priors) {
     std::vector<double> t, inf, seed, upd, ba, wall;
     for (const auto& r : results)
@@ -455,6 +498,11 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   (o.json ? std::cerr : std::cout) << md.str();
   if (o.json) std::cout << j.dump() << std::endl;
   std::cerr << "cnnsvo-suite: wrote " << (o.out / "suite.md").string() << ", suite.json, runs/, and a PNG per sequence\n";
+  if (!failures.empty()) {
+    std::cerr << "cnnsvo-suite: error: " << failures.size() << " sequence(s) failed, the first: "
+              << failures.begin()->first << ": " << failures.begin()->second << std::endl;
+    return 2;
+  }
   return 0;
 }
 }  // namespace
@@ -475,7 +523,7 @@ int main(int argc, char** argv) {
   app.add_option("--data-dir", data_dir, "where the suite's relative trajectory files are")->capture_default_str();
   app.add_flag("--dry-run", o.dry_run, "check the suite and its files, print the plan, run nothing");
   app.add_option("--cache-dir", cache_dir, "cache of rendered drives (default: " + synth::defaultCacheRoot() + ")");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     SuiteSpec suite;
     if (suite_file.empty()) {
@@ -497,6 +545,7 @@ int main(int argc, char** argv) {
     o.cache_dir = cache_dir.empty() ? synth::defaultCacheRoot() : cache_dir;
     return runSuite(suite, o);
   } catch (const std::exception& e) {
+    apps::closeProgressLine();
     std::cerr << "cnnsvo-suite: error: " << e.what() << std::endl;
     return 2;
   }

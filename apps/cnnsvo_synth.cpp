@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "command_line.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/sequence_writer.hpp"
@@ -93,7 +94,7 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "with --bench: one JSON object on stdout, the table on stderr");
   app.add_option("--bench-frames", bench_frames, "frames rendered by --bench")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
 
   try {
     const cv::Size wh = synth::parseImageSize(size);

@@ -7,6 +7,18 @@
 
 namespace cnnsvo::apps {
 
+// Whether a bar's line is drawn and not yet ended, so that an error message can start on a line
+// of its own without leaving an empty one.
+inline bool& progressLineOpen() {
+  static bool open = false;
+  return open;
+}
+inline void closeProgressLine() {
+  if (!progressLineOpen()) return;
+  std::fputc('\n', stderr);
+  progressLineOpen() = false;
+}
+
 class ProgressBar {
  public:
   // `unit` names what is counted, for the rate ("frames" -> "frames/s").
@@ -23,7 +35,8 @@ class ProgressBar {
     std::fprintf(stderr, "\r%s [%s%s] %zu/%zu", label_.c_str(), std::string(size_t(filled), '#').c_str(),
                  std::string(size_t(width - filled), '.').c_str(), done, total_);
     if (seconds > 0.1) std::fprintf(stderr, "  %.1f %s/s", double(done) / seconds, unit_.c_str());
-    if (done >= total_) std::fprintf(stderr, "\n");
+    progressLineOpen() = done < total_;
+    if (!progressLineOpen()) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
 

@@ -1,0 +1,29 @@
+// Command-line parsing shared by the programs: a bad option is one line on stderr that names
+// the program and the option, and exit status 2, as every other input error (CLI11's own exit
+// prints two lines and returns codes of 100 and more).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+#include <optional>
+#include <string>
+
+namespace cnnsvo::apps {
+
+// nullopt when the program should go on; otherwise its exit status (0 after --help).
+inline std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+    return std::nullopt;
+  } catch (const CLI::Success& e) {  // --help: the usage on stdout
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::string program = argc > 0 ? std::string(argv[0]) : app.get_name();
+    program = program.substr(program.find_last_of('/') + 1);
+    std::cerr << program << ": error: " << e.what() << " (--help lists the options)" << std::endl;
+    return 2;
+  }
+}
+
+}  // namespace cnnsvo::apps
