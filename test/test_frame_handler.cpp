@@ -316,6 +316,10 @@ TEST(VoParameters, UnknownKeysWarnAndBadValuesNameTheKey) {
   }
   EXPECT_THROW(config::loadVoParameters(write("klt_min_level: 5\n"), config::cnnSvoParameters(), warnings),
                InputError);
+  for (const char* text : {"reproj_thresh: .nan\n", "reproj_thresh: -2.0\n", "triang_min_corner_score: .nan\n",
+                           "kfselect_mindist: .nan\n", "poseoptim_thresh: .inf\n"})
+    EXPECT_THROW(config::loadVoParameters(write(text), config::cnnSvoParameters(), warnings), InputError)
+        << text;
   EXPECT_THROW(config::loadVoParameters((dir.path() / "missing.yaml").string(),
                                         config::cnnSvoParameters(), warnings),
                InputError);

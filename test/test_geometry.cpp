@@ -592,6 +592,8 @@ TEST(PinholeCamera, ConstructorRejectsBadParameters) {
   EXPECT_THROW(PinholeCamera(640, 480, inf, 500, 320, 240), std::invalid_argument);
   EXPECT_THROW(PinholeCamera(640, 480, 500, 500, nan, 240), std::invalid_argument);
   EXPECT_THROW(PinholeCamera(640, 480, 500, 500, 320, inf), std::invalid_argument);
+  EXPECT_THROW(PinholeCamera(640, 480, 500, 500, 5000, 240), std::invalid_argument);  // outside
+  EXPECT_THROW(PinholeCamera(640, 480, 500, 500, 320, -1), std::invalid_argument);
   Distortion bad;
   bad.k2 = nan;
   EXPECT_THROW(PinholeCamera(640, 480, 500, 500, 320, 240, bad), std::invalid_argument);

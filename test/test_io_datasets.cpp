@@ -351,6 +351,8 @@ TEST(KittiDataset, MissingCalibIsAnErrorNamingTheFile) {
   DatasetOptions options;
   options.format = DatasetFormat::Kitti;
   EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq, options), "calib.txt");
+  // Detected by its image_0/ too, so the message names calib.txt rather than "no images".
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq), "calib.txt");
 }
 
 TEST(KittiDataset, MissingTimesOrImageFolderIsAnErrorNamingTheFile) {
@@ -372,6 +374,34 @@ TEST(KittiDataset, MissingImageOfATimeLineIsAnError) {
   makeKittiSequence(seq, false);
   fs::remove(seq + "/image_0/000002.png");
   EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq), "000002.png");
+}
+
+TEST(KittiDataset, AnImageWithoutItsLineInTimesTxtIsAnError) {
+  TempDir dir;
+  const std::string seq = dir / "seq";
+  makeKittiSequence(seq, false);
+  writeImage(seq + "/image_0/000003.png", greyPattern(70, 20, 3));
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq), "times.txt: line count: expected one time per image");
+}
+
+TEST(ImageFiles, ATruncatedPngIsAnErrorNamingTheFileAndLibpngStaysSilent) {
+  TempDir dir;
+  const std::string png = dir / "a.png";
+  writeImage(png, greyPattern(70, 20, 1));
+  const auto size = fs::file_size(png);
+  fs::resize_file(png, size / 2);
+  testing::internal::CaptureStderr();
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(png, false), "a.png: image: expected a complete PNG");
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
+  // A PNG with its IEND but garbage in between still fails as undecodable.
+  std::string bytes;
+  {
+    std::ifstream in(png, std::ios::binary);
+    bytes.assign((std::istreambuf_iterator<char>(in)), {});
+  }
+  writeText(png, bytes.substr(0, 33) + std::string(10, 'x'));
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(png, false), "a.png");
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(dir.str(), false), "an existing image file");
 }
 
 TEST(KittiDataset, ImageOfWrongSizeIsAnErrorNamingTheFile) {
@@ -705,7 +735,7 @@ TEST(EurocDataset, ReadsSensorYamlImagesAndBodyGroundTruth) {
             "         0.999557249008, 0.0149672133247, 0.025715529948, -0.064676986768,\n"
             "        -0.0257744366974, 0.00375618835797, 0.999660727178, 0.00981073058949,\n"
             "         0.0, 0.0, 0.0, 1.0]\n\n# Camera specific definitions.\nrate_hz: 20\n"
-            "resolution: [40, 30]\ncamera_model: pinhole\n"
+            "resolution: [752, 480]\ncamera_model: pinhole\n"
             "intrinsics: [458.654, 457.296, 367.215, 248.375] #fu, fv, cu, cv\n"
             "distortion_model: radial-tangential\n"
             "distortion_coefficients: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]\n");
@@ -713,8 +743,8 @@ TEST(EurocDataset, ReadsSensorYamlImagesAndBodyGroundTruth) {
             "#timestamp [ns],filename\n"
             "1403636579763555584,1403636579763555584.png\n"
             "1403636579813555456,1403636579813555456.png\n");
-  writeImage(cam0 + "/data/1403636579763555584.png", greyPattern(40, 30, 0));
-  writeImage(cam0 + "/data/1403636579813555456.png", greyPattern(40, 30, 1));
+  writeImage(cam0 + "/data/1403636579763555584.png", greyPattern(752, 480, 0));
+  writeImage(cam0 + "/data/1403636579813555456.png", greyPattern(752, 480, 1));
   writeText(dir / "mav0/state_groundtruth_estimate0/data.csv",
             "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []\n"
             "1403636579758555392,4.688319,-1.786938,0.783338,0.534108,-0.153029,-0.827383,-0.082152\n"
@@ -722,8 +752,8 @@ TEST(EurocDataset, ReadsSensorYamlImagesAndBodyGroundTruth) {
   const auto ds = openDataset(dir.str());
   EXPECT_EQ(ds->name().rfind("EuRoC", 0), 0u) << ds->name();
   ASSERT_EQ(ds->size(), 2u);
-  EXPECT_EQ(ds->camera().width(), 40);
-  EXPECT_EQ(ds->camera().height(), 30);
+  EXPECT_EQ(ds->camera().width(), 752);
+  EXPECT_EQ(ds->camera().height(), 480);
   EXPECT_DOUBLE_EQ(ds->camera().fx(), 458.654);
   EXPECT_DOUBLE_EQ(ds->camera().fy(), 457.296);
   EXPECT_DOUBLE_EQ(ds->camera().cx(), 367.215);
@@ -732,7 +762,7 @@ TEST(EurocDataset, ReadsSensorYamlImagesAndBodyGroundTruth) {
   EXPECT_DOUBLE_EQ(ds->camera().distortion().p2, 1.76187114e-05);
   const DatasetFrame f1 = ds->frame(1);
   EXPECT_NEAR(f1.timestamp, 1403636579.813555456, 1e-6);
-  EXPECT_TRUE(sameImage(f1.image, greyPattern(40, 30, 1)));
+  EXPECT_TRUE(sameImage(f1.image, greyPattern(752, 480, 1)));
   EXPECT_TRUE(f1.color.empty());
   EXPECT_NEAR(ds->frame(0).T_world_cam_gt->translation().z(), 0.783338, 1e-12);  // 5 ms off
   EXPECT_NEAR(f1.T_world_cam_gt->translation().z(), 0.787350, 1e-12);

@@ -384,6 +384,17 @@ TEST(SynthBadInput, MalformedFaultSpecsAndSizesThrowInputError) {
   EXPECT_EQ(ok[3].first, 5);
   EXPECT_EQ(ok[3].last, 5);
   EXPECT_EQ(ok[3].value, 9);
+  // A fault that starts beyond the drive covers nothing: a spec meant for another drive.
+  synth::DriveOptions drive;
+  synth::PathOptions path;
+  path.frames = 5;
+  drive.poses = synth::makeParametricPath(path);
+  drive.formation.faults = synth::parseFaultSpec("blank:100-110");
+  EXPECT_THROW(synth::SyntheticDrive{drive}, InputError);
+  path.speed_mps = std::nan("");
+  EXPECT_THROW(synth::makeParametricPath(path), InputError);
+  path.speed_mps = -1;
+  EXPECT_THROW(synth::makeParametricPath(path), InputError);
   for (const char* size : {"0x10", "abc", "10x", "x10", "10x0", "-5x5", "10x10x1", "99999x10"})
     EXPECT_THROW(synth::parseImageSize(size), InputError) << size;
   EXPECT_EQ(synth::parseImageSize("1241x376"), cv::Size(1241, 376));

@@ -254,6 +254,8 @@ TEST_F(TrajectoryIoTest, MalformedNumberNamesFileAndLine) {
                   p + ":3");
   // And at the text table level, the column is named.
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTextTable(p); }), "column 2");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTextTable(fs::path(p).parent_path().string()); }),
+                  "found a folder");
 }
 
 TEST_F(TrajectoryIoTest, WrongColumnCountNamesFileAndLine) {

@@ -2,9 +2,11 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <functional>
 #include <map>
 #include <set>
+#include <utility>
 
 #include "cnnsvo/error.hpp"
 
@@ -138,12 +140,24 @@ void validate(const VoParameters& p, const std::string& source) {
   };
   require(p.grid_size >= 4, "grid_size", "at least 4 px");
   require(p.n_pyr_levels >= 1 && p.n_pyr_levels <= 8, "n_pyr_levels", "1 to 8");
+  for (const auto& [value, key] : {std::pair{p.triang_min_corner_score, "triang_min_corner_score"},
+                                   {p.reproj_thresh, "reproj_thresh"},
+                                   {p.poseoptim_thresh, "poseoptim_thresh"},
+                                   {p.kfselect_mindist, "kfselect_mindist"},
+                                   {p.loba_thresh, "loba_thresh"},
+                                   {p.loba_robust_huber_width, "loba_robust_huber_width"},
+                                   {p.init_min_disparity, "init_min_disparity"},
+                                   {p.map_scale, "map_scale"},
+                                   {p.seed_convergence_sigma2_thresh, "seed_convergence_sigma2_thresh"}})
+    require(std::isfinite(value), key, "a finite number");
   require(p.fast_threshold > 0, "fast_threshold", "positive");
+  require(p.triang_min_corner_score >= 0, "triang_min_corner_score", "0 or more");
   require(p.max_fts > 0, "max_fts", "positive");
   require(p.klt_min_level >= 0 && p.klt_max_level >= p.klt_min_level && p.klt_max_level <= 8,
           "klt_max_level", "klt_min_level <= klt_max_level <= 8");
   require(p.sparse_img_align_iter > 0, "sparse_img_align_iter", "positive");
   require(p.reproj_max_n_kfs > 0, "reproj_max_n_kfs", "positive");
+  require(p.reproj_thresh > 0, "reproj_thresh", "positive");
   require(p.subpix_n_iter > 0, "subpix_n_iter", "positive");
   require(p.poseoptim_thresh > 0, "poseoptim_thresh", "positive");
   require(p.poseoptim_num_iter > 0, "poseoptim_num_iter", "positive");

@@ -63,7 +63,8 @@ class FileDepth : public DepthPredictor {
   bool fromGroundTruth() const override { return false; }
   cv::Mat predict(const cv::Mat&, const geometry::PinholeCamera& camera,
                   const FrameContext& frame) override {
-    return requireDepth(frame.file_depth, camera, frame, "depth map", "SEQ/depth or --depth-dir")
+    return requireDepth(frame.file_depth, camera, frame, "depth map",
+                        "SEQ/depth or --depth-dir (depth_N.npy or %06d.png, N the image's number)")
         .clone();
   }
 };

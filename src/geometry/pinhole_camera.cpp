@@ -19,8 +19,10 @@ PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double
   require(height > 0, "cam_height", "a positive integer");
   require(std::isfinite(fx) && fx > 0, "cam_fx", "a positive finite focal length");
   require(std::isfinite(fy) && fy > 0, "cam_fy", "a positive finite focal length");
-  require(std::isfinite(cx), "cam_cx", "a finite number");
-  require(std::isfinite(cy), "cam_cy", "a finite number");
+  require(std::isfinite(cx) && cx >= 0 && cx <= width,
+          "cam_cx", "a principal point inside the image (0 to " + std::to_string(width) + " px)");
+  require(std::isfinite(cy) && cy >= 0 && cy <= height,
+          "cam_cy", "a principal point inside the image (0 to " + std::to_string(height) + " px)");
   require(std::isfinite(d.k1) && std::isfinite(d.k2) && std::isfinite(d.p1) &&
               std::isfinite(d.p2) && std::isfinite(d.k3),
           "cam_d0..cam_d4", "finite distortion coefficients");

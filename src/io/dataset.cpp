@@ -50,7 +50,9 @@ DatasetFormat detectFormat(const std::string& dir) {
   using detail::isDirectory;
   using detail::isFile;
   using detail::joinPath;
-  if (isFile(joinPath(dir, "calib.txt")) && isFile(joinPath(dir, "times.txt")))
+  // KITTI's image_0/ or calib.txt makes it KITTI (times.txt alone may be an image folder's), so
+  // that the KITTI reader names the file that is missing.
+  if (isFile(joinPath(dir, "calib.txt")) || isDirectory(joinPath(dir, "image_0")))
     return DatasetFormat::Kitti;
   if (isDirectory(joinPath(dir, "stereo/centre")) || hasTimestampsFile(dir))
     return DatasetFormat::RobotCar;
@@ -241,7 +243,7 @@ geometry::PinholeCamera requireCameraYaml(const std::string& dataset_dir,
   if (options.camera_yaml.empty())
     throw InputError(dataset_dir, "camera_yaml",
                      "a camera YAML file (the " + format_name +
-                         " reader needs one; cnnsvo --camera FILE)");
+                         " reader needs one; cnnsvo takes it as --camera FILE, a suite as camera:)");
   return loadCameraYaml(options.camera_yaml);
 }
 

@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/io/image_loading.hpp"
 
 namespace cnnsvo::io {
 
@@ -197,8 +198,7 @@ std::optional<cv::Mat> readDepthMap(const std::string& dir, int frame_number,
   std::snprintf(name, sizeof(name), "%06d.png", frame_number);
   const std::string png = (fs::path(dir) / name).string();
   if (!fs::exists(png, ec)) return std::nullopt;
-  const cv::Mat raw = cv::imread(png, cv::IMREAD_UNCHANGED);
-  if (raw.empty()) throw InputError(png, "depth png", "a PNG OpenCV can decode (file is corrupt)");
+  const cv::Mat raw = decodeImageFile(png, cv::IMREAD_UNCHANGED, "depth png");
   if (raw.type() != CV_16UC1)
     throw InputError(png, "depth png", "a 16-bit single-channel PNG (value / 256 = metres)");
   cv::Mat depth(raw.rows, raw.cols, CV_32FC1);

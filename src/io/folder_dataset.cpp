@@ -34,10 +34,7 @@ class FolderDataset : public ListedDataset {
  protected:
   cv::Mat loadImage(const FrameEntry& entry) const override {
     const std::string& path = entry.image_path;
-    if (!isFile(path)) throw InputError(path, "image", "an existing image file");
-    cv::Mat image = cv::imread(path, cv::IMREAD_ANYCOLOR);
-    if (image.empty())
-      throw InputError(path, "image", "an image OpenCV can decode (file is corrupt)");
+    cv::Mat image = decodeImageFile(path, cv::IMREAD_ANYCOLOR);
     if (image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
     return fitImageToCamera(image, camera(), path);
   }

@@ -1,6 +1,10 @@
 #include "cnnsvo/io/image_loading.hpp"
 
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -14,14 +18,46 @@ std::string sizeText(int width, int height) {
 }
 }  // namespace
 
-cv::Mat readImage(const std::string& path, bool color) {
+namespace {
+std::vector<unsigned char> fileBytes(const std::string& path, const std::string& field) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, field, "a readable image file");
+  return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// A PNG is the 8-byte signature and chunks (4-byte big-endian length, 4-byte type, data, CRC)
+// up to IEND. Walking them finds a truncated file before libpng reports it on stderr.
+bool isPng(const std::vector<unsigned char>& b) {
+  static const unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  return b.size() >= 8 && std::equal(signature, signature + 8, b.begin());
+}
+void checkPngChunks(const std::vector<unsigned char>& b, const std::string& path, const std::string& field) {
+  size_t at = 8;
+  while (at + 12 <= b.size()) {
+    const size_t length = (size_t(b[at]) << 24) | (size_t(b[at + 1]) << 16) | (size_t(b[at + 2]) << 8) | b[at + 3];
+    const std::string type(b.begin() + long(at + 4), b.begin() + long(at + 8));
+    if (length > b.size() - at - 12) break;
+    if (type == "IEND") return;
+    at += 12 + length;
+  }
+  throw InputError(path, field,
+                   "a complete PNG (the file ends at byte " + std::to_string(b.size()) + " before its IEND chunk)");
+}
+}  // namespace
+
+cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& field) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw InputError(path, "image", "an existing image file");
-  cv::Mat image = cv::imread(path, color ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
+  if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path, field, "an existing image file");
+  const std::vector<unsigned char> bytes = fileBytes(path, field);
+  if (isPng(bytes)) checkPngChunks(bytes, path, field);
+  cv::Mat image = bytes.empty() ? cv::Mat() : cv::imdecode(bytes, flags);
   if (image.empty())
-    throw InputError(path, "image", "an image OpenCV can decode (png, jpg, pgm), file is corrupt");
+    throw InputError(path, field, "an image OpenCV can decode (png, jpg, pgm), file is corrupt");
   return image;
+}
+
+cv::Mat readImage(const std::string& path, bool color) {
+  return decodeImageFile(path, color ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
 }
 
 cv::Mat fitImageToCamera(const cv::Mat& image, const geometry::PinholeCamera& camera,

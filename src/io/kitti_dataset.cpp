@@ -27,6 +27,18 @@ std::string benchmarkPosesPath(const std::string& seq) {
   if (p.filename().empty()) p = p.parent_path();  // trailing separator
   return (p.parent_path().parent_path() / "poses" / (p.filename().string() + ".txt")).string();
 }
+// Images named %06d.png in `dir`.
+size_t countKittiImages(const std::string& dir) {
+  size_t n = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() == 10 && name.compare(6, 4, ".png") == 0 &&
+        name.find_first_not_of("0123456789") == 6)
+      ++n;
+  }
+  return n;
+}
 }  // namespace
 
 std::unique_ptr<Dataset> makeKittiDataset(const std::string& seq, const DatasetOptions& options) {
@@ -50,6 +62,13 @@ std::unique_ptr<Dataset> makeKittiDataset(const std::string& seq, const DatasetO
                        "an image for every line of " + times_path + " (" +
                            std::to_string(times.size()) + " frames)");
   }
+  // An image without its line in times.txt means the two come from different sequences (or the
+  // file broke off), which would silently drop frames and shift the ground truth's association.
+  const size_t images = countKittiImages(image_dir);
+  if (images > times.size())
+    throw InputError(times_path, "line count",
+                     "one time per image of " + image_dir + " (" + std::to_string(images) +
+                         " images), found " + std::to_string(times.size()));
 
   const auto camera = [&]() {
     if (!options.camera_yaml.empty()) return loadCameraYaml(options.camera_yaml);

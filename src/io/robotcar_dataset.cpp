@@ -12,6 +12,7 @@
 
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/io/camera_files.hpp"
+#include "cnnsvo/io/image_loading.hpp"
 #include "cnnsvo/io/text_table.hpp"
 #include "datasets_internal.hpp"
 
@@ -72,10 +73,7 @@ class RobotCarDataset : public ListedDataset {
  protected:
   cv::Mat loadImage(const FrameEntry& entry) const override {
     const std::string& path = entry.image_path;
-    if (!isFile(path)) throw InputError(path, "image", "an existing image file");
-    cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
-    if (image.empty())
-      throw InputError(path, "image", "an image OpenCV can decode (file is corrupt)");
+    cv::Mat image = decodeImageFile(path, cv::IMREAD_UNCHANGED);
     if (image.depth() != CV_8U)
       throw InputError(path, "image type", "8-bit Bayer, grey or BGR image");
     const int cw = camera().width(), ch = camera().height();

@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 
 #include "cnnsvo/error.hpp"
@@ -34,6 +35,8 @@ bool parseNumber(const std::string& token, double& value) {
 }  // namespace
 
 TextTable readTextTable(const std::string& path, bool csv_header) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path, "", "a readable file, found a folder");
   std::ifstream in(path);
   if (!in) throw InputError(path, "", "a readable file");
   TextTable table;

@@ -39,6 +39,8 @@ double yawRateAt(const PathOptions& o, double t) {
 geometry::SE3Vector makeParametricPath(const PathOptions& o) {
   if (o.frames < 1) throw InputError("--frames", std::to_string(o.frames), "at least 1 frame");
   if (!(o.rate_hz > 0)) throw InputError("rate", std::to_string(o.rate_hz), "a positive rate");
+  if (!(o.speed_mps >= 0 && o.speed_mps <= 100))
+    throw InputError("--speed", std::to_string(o.speed_mps), "a speed from 0 to 100 m/s");
   const double dt = 1.0 / o.rate_hz;
   constexpr int kSubsteps = 20;  // integrate the heading finely between frames
   geometry::SE3Vector poses;

@@ -43,6 +43,6 @@ const char* resultName(VkResult r);
 void check(VkResult r, const char* what);
 
 // The one line printed when there is no Vulkan at all.
-inline constexpr const char* kNoDeviceFix = "install mesa-vulkan-drivers, or use --cpu";
+inline constexpr const char* kNoDeviceFix = "install mesa-vulkan-drivers, or run the network's C++ twin (cnnsvo --depth cpu, cnnsvo-depth --cpu)";
 
 }  // namespace cnnsvo::gpu

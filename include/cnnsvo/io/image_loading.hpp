@@ -10,6 +10,11 @@
 
 namespace cnnsvo::io {
 
+// Decodes an image file with OpenCV's imread `flags`. Throws InputError(path, field, ...) for a
+// missing file, a truncated PNG (found by walking its chunks to IEND first, so that libpng does
+// not print its own error line) or anything OpenCV cannot decode.
+cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& field = "image");
+
 // Reads an image (cv::IMREAD_UNCHANGED semantics are not used: `color` selects BGR or grey).
 // Throws InputError for a missing or undecodable file.
 cv::Mat readImage(const std::string& path, bool color);
