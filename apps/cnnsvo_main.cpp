@@ -177,6 +177,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
         {"failures", stats.depth_failures},
         {"first_failure", stats.first_depth_failure}}},
       {"seeds_created", stats.mapper.seeds_created},
+      {"seeds_without_depth_prior", stats.mapper.seeds_without_depth_prior},
       {"seeds_converged", stats.mapper.seeds_converged},
       {"tracking_losses", losses},
       {"tracking_recoveries", recoveries}};
@@ -218,6 +219,14 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
             << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
                "log.json, summary.json, trajectory.png"
             << (errors_plotted ? ", errors.png" : "") << "}\n";
+  // A depth prior that is mostly NaN or non-positive where the seeds are is a broken source (the
+  // seeds fall back to the SVO prior one by one, so the run itself goes on).
+  const auto& mapper = stats.mapper;
+  if (system_options.prior == mapping::PriorKind::Cnn && 2 * mapper.seeds_without_depth_prior > mapper.seeds_created)
+    std::cerr << "cnnsvo: warning: " << mapper.seeds_without_depth_prior << " of " << mapper.seeds_created
+              << " seeds found no positive finite depth at their pixel in the depth prior and took the SVO "
+                 "prior: check the depth maps"
+              << std::endl;
   if (stats.depth_failures > 0) {  // the run went on with the SVO prior; the user must know
     std::cerr << "cnnsvo: error: " << stats.depth_failures
               << " depth predictions failed (those keyframes took the SVO prior); the first: "

@@ -486,6 +486,32 @@ TEST_F(RenderedSeeds, OlderSeedsMatchedInANewKeyframeBlockItsNewSeedsCells) {
     EXPECT_NE(std::find(frame_seeds.begin(), frame_seeds.end(), p), frame_seeds.end()) << p.x() << ", " << p.y();
 }
 
+TEST_F(RenderedSeeds, SeedsWithoutAValidDepthPriorPixelTakeTheSvoPriorAndAreCounted) {
+  // Issue 6: a seed without a valid prior pixel falls back to the SVO prior. A depth map with
+  // the left half NaN and the right half the true depth: the left seeds start at the SVO prior's
+  // mean (1 / the median scene depth), the right ones at 1 / (their depth along the bearing), and
+  // the filter counts the left ones (cnnsvo warns when they are most of a run's seeds).
+  const auto kf = scene_->frame(20);
+  cv::Mat depth = scene_->frames[20].depth.clone();
+  depth(cv::Rect(0, 0, depth.cols / 2, depth.rows)).setTo(std::numeric_limits<float>::quiet_NaN());
+  mapping::DepthFilter filter{mapping::DepthFilterOptions{}};
+  const int added = filter.addKeyframe(kf, 15.0, 2.0, depth);
+  int left = 0, right_cnn = 0;
+  for (const auto& s : filter.seeds()) {
+    if (s.px.x() < depth.cols / 2) {
+      ++left;
+      EXPECT_DOUBLE_EQ(s.mu, 1.0 / 15.0);
+    } else if (std::isfinite(depth.at<float>(int(s.px.y()), int(s.px.x())))) {
+      ++right_cnn;
+      EXPECT_NEAR(s.mu, s.bearing.z() / depth.at<float>(int(s.px.y()), int(s.px.x())), 1e-9);
+    }
+  }
+  ASSERT_GT(left, 10);
+  ASSERT_GT(right_cnn, 10);
+  EXPECT_GE(filter.seedsWithoutDepthPrior(), left);
+  EXPECT_LE(filter.seedsWithoutDepthPrior(), added - right_cnn);
+}
+
 // ---------------------------------------------------------------- convergence experiment
 
 namespace {

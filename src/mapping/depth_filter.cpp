@@ -63,6 +63,7 @@ int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double
       const int v = std::clamp(int(c.px.y()), 0, depth.rows - 1);
       const float z = depth.at<float>(v, u);
       if (std::isfinite(z) && z > 0) prior = cnnPrior(double(z) / s.bearing.z(), scene_depth_min);
+      else ++seeds_without_depth_prior_;
     }
     s.mu = prior.mu;
     s.sigma2 = prior.sigma2;

@@ -56,6 +56,7 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
   // Without tracked points (should not happen after initialisation) the prior has no scale.
   const double median = scene ? scene->median : 10.0, min = scene ? scene->min : 1.0;
   stats_.seeds_created += filter_.addKeyframe(keyframe, median, 0.5 * min, depth);
+  stats_.seeds_without_depth_prior = filter_.seedsWithoutDepthPrior();
   for (const auto& previous : recent_keyframes_) {
     const auto s = filter_.updateSeeds(*previous, map_, /*newest_only=*/true);
     stats_.seeds_converged += s.converged;

@@ -66,6 +66,9 @@ class DepthFilter {
   SeedUpdateStats updateSeeds(const map::Frame& frame, map::Map& map, bool newest_only = false);
 
   const std::vector<Seed>& seeds() const { return seeds_; }
+  // Seeds of the CNN prior whose pixel in a given depth map held no positive finite depth (so
+  // they took the SVO prior), since construction: many of them mean a broken depth source.
+  int seedsWithoutDepthPrior() const { return seeds_without_depth_prior_; }
   const std::vector<ConvergedSeed>& convergedSeeds() const { return converged_; }
   const DepthFilterOptions& options() const { return options_; }
 
@@ -83,6 +86,7 @@ class DepthFilter {
   std::map<int, std::vector<geometry::Vec2>> matched_in_keyframe_;
   int batch_counter_ = 0;
   int next_seed_id_ = 0;
+  int seeds_without_depth_prior_ = 0;
 };
 
 }  // namespace cnnsvo::mapping

@@ -25,6 +25,7 @@ struct MapperOptions {
 
 struct MapperStats {
   int keyframes = 0, frames = 0, seeds_created = 0, seeds_converged = 0, refeed_updates = 0;
+  int seeds_without_depth_prior = 0;  // CNN prior: no valid depth at the seed's pixel (SVO prior)
   int ba_runs = 0, ba_outliers_removed = 0, replayed_frames = 0;
   std::vector<double> ba_ms;      // per run
   std::vector<double> seeding_ms; // per keyframeDepth: new seeds, re-fed keyframes, replay
