@@ -311,125 +311,124 @@ void checkSequenceFiles(const SequenceSpec& s, const Options& o) {
   }
 }
 
-int runSuite(const SuiteSpec& suite, const Options& o) {
-  const int runs = o.runs.value_or(suite.runs);
-  if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
-  config::VoParameters params = config::namedParameters(suite.params);
-  if (!suite.config.empty()) {
-    std::vector<std::string> warnings;
-    params = config::loadVoParameters(resolve(suite.config, fs::path(suite.source).parent_path()).string(),
-                                      params, warnings);
-    for (const auto& w : warnings) std::cerr << "cnnsvo-suite: warning: " << w << '\n';
-  }
-  const int total_runs = int(suite.sequences.size() * suite.priors.size()) * runs;
-  for (const auto& seq : suite.sequences) checkSequenceFiles(seq, o);
-  if (!o.dry_run) apps::prepareOutputFolder(o.out, "--out");
-  std::cerr << "cnnsvo-suite: " << suite.source << ": " << suite.sequences.size() << " sequences x "
-            << suite.priors.size() << " priors x " << runs << " runs, "
-            << (suite.sync ? "synchronous" : "threaded") << pacing(suite) << ", parameters " << suite.params << "\n";
-
-  if (o.dry_run) {  // the plan, with every file checked, and nothing run
-    for (const auto& seq : suite.sequences) {
-      const std::string what =
-          !seq.dataset.empty() ? "dataset " + seq.dataset
-          : !seq.trajectory.empty() ? resolve(seq.trajectory, o.data_dir).string() + " from frame " + std::to_string(seq.first)
-                                    : "path " + seq.path;
-      const bool missing = !seq.dataset.empty() ? !fs::exists(seq.dataset)
-                           : !seq.trajectory.empty() ? !fs::exists(resolve(seq.trajectory, o.data_dir)) : false;
-      std::cout << seq.name << ": " << what << ", " << seq.frames << " frames"
-                << (seq.faults.empty() ? "" : ", faults " + seq.faults) << ", depth "
-                << (seq.depth.empty() ? suite.depth : seq.depth) << (missing ? "  [missing: would be skipped]" : "")
-                << "\n";
-    }
-    std::cout << total_runs << " runs\n";
-    return 0;
-  }
+// What one suite run has produced so far: the runs' figures, the sequences skipped (a missing
+// file) or failed (a file that broke mid-run), the depth prior each sequence used, progress.
+struct SuiteState {
   std::vector<RunResult> results;
   std::map<std::string, std::string> skipped, failures, depth_names;
-  const int total = total_runs;
-  int done = 0;
+  int done = 0, total = 0;
+};
+
+config::VoParameters suiteParameters(const SuiteSpec& suite) {
+  config::VoParameters params = config::namedParameters(suite.params);
+  if (suite.config.empty()) return params;
+  std::vector<std::string> warnings;
+  params = config::loadVoParameters(resolve(suite.config, fs::path(suite.source).parent_path()).string(),
+                                    params, warnings);
+  for (const auto& w : warnings) std::cerr << "cnnsvo-suite: warning: " << w << '\n';
+  return params;
+}
+
+// The dry run's plan: every sequence with what it reads, and the number of runs.
+void printPlan(const SuiteSpec& suite, const Options& o, int total_runs) {
   for (const auto& seq : suite.sequences) {
-   // A sequence whose files break mid-run (a corrupt image) is reported and the suite goes on,
-   // so that the other sequences' results reach the tables.
-    const int done_before = done;
-    try {
-      std::string why;
-      const auto prepared = prepareSequence(seq, suite, o, why);
-      if (!prepared) {
-        skipped[seq.name] = why;
-        std::cerr << "cnnsvo-suite: " << seq.name << ": skipped: " << why << "\n";
-        done += int(suite.priors.size()) * runs;
-        continue;
-      }
-      const auto dataset = io::openDataset(prepared->first, prepared->second);
-      const auto gt = dataset->groundTruth();
-      depth::PredictorSpec spec;
-      spec.backend = depth::parseDepthBackend(seq.depth.empty() ? suite.depth : seq.depth);
-      spec.weights = suite.weights;
-      spec.random_seed = suite.random_weights;
-      std::tie(spec.net_width, spec.net_height) = apps::parseSize(suite.net_size, suite.source + ": net_size");
-      for (const auto& prior : suite.priors) {
-        for (int k = 1; k <= runs; ++k) {
-          pipeline::SystemOptions so;
-          so.parameters = params;
-          so.prior = mapping::parsePriorKind(prior);
-          so.synchronous = suite.sync;
-          so.initialisation = tracking::parseInitialisation(suite.init);
-          auto predictor = depth::makeDepthPredictor(spec);
-          depth_names[seq.name] = predictor->describe();
-          RunResult r = judge(apps::runSystem(*dataset, so, std::move(predictor), {}, suite.playback_rate),
-                              gt ? &*gt : nullptr);
-          r.sequence = seq.name;
-          r.prior = prior;
-          r.run = k;
-          const fs::path run_dir = o.out / "runs" / (seq.name + "-" + prior + "-" + std::to_string(k));
-          fs::create_directories(run_dir);
-          io::writeTrajectory((run_dir / "keyframes_tum.txt").string(), r.record.keyframeTrajectory(),
-                              io::TrajectoryFormat::Tum);
-          io::writeTrajectory((run_dir / "frames_kitti.txt").string(), r.record.frameTrajectory(),
-                              io::TrajectoryFormat::Kitti);
-          std::cerr << "[" << ++done << "/" << total << "] " << seq.name << " " << prior << " run " << k << ": "
-                    << (r.ate ? "ATE " + fixed(*r.ate, 3) + " m, scale " + fixed(*r.scale, 3) : std::string("no ATE"))
-                    << ", " << r.losses << " frames lost" << (r.failed ? " -> X (" + r.why + ")" : "") << ", "
-                    << fixed(r.wall_s, 1) << " s\n";
-          results.push_back(std::move(r));
+    const std::string what =
+        !seq.dataset.empty() ? "dataset " + seq.dataset
+        : !seq.trajectory.empty() ? resolve(seq.trajectory, o.data_dir).string() + " from frame " + std::to_string(seq.first)
+                                  : "path " + seq.path;
+    const bool missing = !seq.dataset.empty() ? !fs::exists(seq.dataset)
+                         : !seq.trajectory.empty() ? !fs::exists(resolve(seq.trajectory, o.data_dir)) : false;
+    std::cout << seq.name << ": " << what << ", " << seq.frames << " frames"
+              << (seq.faults.empty() ? "" : ", faults " + seq.faults) << ", depth "
+              << (seq.depth.empty() ? suite.depth : seq.depth) << (missing ? "  [missing: would be skipped]" : "")
+              << "\n";
+  }
+  std::cout << total_runs << " runs\n";
+}
+
+// Per sequence, the first run of each prior, Sim3 aligned: a top view with the ground truth, and
+// the position errors along the path.
+void plotSequence(const SequenceSpec& seq, const SuiteSpec& suite, const std::vector<RunResult>& results,
+                  const io::Trajectory& gt, const Options& o) {
+  std::vector<eval::PlotSeries> plot{{"reference", positions(gt.poses), 60, 60, 60}};
+  std::vector<eval::ErrorCurve> errors;
+  const int colours[2][3] = {{20, 90, 200}, {200, 120, 20}};
+  int c = 0;
+  for (const auto& prior : suite.priors) {
+    const int* rgb = colours[c % 2];
+    for (const auto& r : results)
+      if (r.sequence == seq.name && r.prior == prior && r.run == 1) {
+        if (const auto e = apps::evaluateKeyframes(r.record, &gt)) {
+          plot.push_back({prior + " prior, run 1 (Sim3)", positions(e->pair.est), rgb[0], rgb[1], rgb[2]});
+          errors.push_back(eval::errorCurve(e->pair, prior + " prior, run 1", rgb[0], rgb[1], rgb[2]));
         }
       }
-      // Per sequence, the first run of each prior, Sim3 aligned: a top view with the ground truth,
-      // and the position errors along the path.
-      if (gt) {
-        std::vector<eval::PlotSeries> plot{{"reference", positions(gt->poses), 60, 60, 60}};
-        std::vector<eval::ErrorCurve> errors;
-        const int colours[2][3] = {{20, 90, 200}, {200, 120, 20}};
-        int c = 0;
-        for (const auto& prior : suite.priors) {
-          const int* rgb = colours[c % 2];
-          for (const auto& r : results)
-            if (r.sequence == seq.name && r.prior == prior && r.run == 1) {
-              if (const auto e = apps::evaluateKeyframes(r.record, &*gt)) {
-                plot.push_back({prior + " prior, run 1 (Sim3)", positions(e->pair.est), rgb[0], rgb[1], rgb[2]});
-                errors.push_back(eval::errorCurve(e->pair, prior + " prior, run 1", rgb[0], rgb[1], rgb[2]));
-              }
-            }
-          ++c;
-        }
-        eval::plotTopView((o.out / (seq.name + ".png")).string(), plot, seq.name + ": keyframes against the truth");
-        if (!errors.empty())
-          eval::plotErrorAlongPath((o.out / (seq.name + "_errors.png")).string(), errors,
-                                   seq.name + ": keyframe position error after Sim3 alignment");
-      }
-    } catch (const std::exception& e) {
-      apps::closeProgressLine();
-      failures[seq.name] = e.what();
-      std::cerr << "cnnsvo-suite: error: " << seq.name << ": " << e.what() << " (the suite goes on)\n";
-      results.erase(std::remove_if(results.begin(), results.end(),
-                                   [&](const RunResult& r) { return r.sequence == seq.name; }),
-                    results.end());
-      done = done_before + int(suite.priors.size()) * runs;
+    ++c;
+  }
+  eval::plotTopView((o.out / (seq.name + ".png")).string(), plot, seq.name + ": keyframes against the truth");
+  if (!errors.empty())
+    eval::plotErrorAlongPath((o.out / (seq.name + "_errors.png")).string(), errors,
+                             seq.name + ": keyframe position error after Sim3 alignment");
+}
+
+void writeRunTrajectories(const RunResult& r, const fs::path& run_dir) {
+  fs::create_directories(run_dir);
+  io::writeTrajectory((run_dir / "keyframes_tum.txt").string(), r.record.keyframeTrajectory(),
+                      io::TrajectoryFormat::Tum);
+  io::writeTrajectory((run_dir / "frames_kitti.txt").string(), r.record.frameTrajectory(),
+                      io::TrajectoryFormat::Kitti);
+}
+
+// Every prior's runs of one sequence, each run's trajectories under runs/; throws when the
+// sequence's files break.
+void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::VoParameters& params, int runs,
+                 const Options& o, SuiteState& state) {
+  std::string why;
+  const auto prepared = prepareSequence(seq, suite, o, why);
+  if (!prepared) {
+    state.skipped[seq.name] = why;
+    std::cerr << "cnnsvo-suite: " << seq.name << ": skipped: " << why << "\n";
+    state.done += int(suite.priors.size()) * runs;
+    return;
+  }
+  const auto dataset = io::openDataset(prepared->first, prepared->second);
+  const auto gt = dataset->groundTruth();
+  depth::PredictorSpec spec;
+  spec.backend = depth::parseDepthBackend(seq.depth.empty() ? suite.depth : seq.depth);
+  spec.weights = suite.weights;
+  spec.random_seed = suite.random_weights;
+  std::tie(spec.net_width, spec.net_height) = apps::parseSize(suite.net_size, suite.source + ": net_size");
+  for (const auto& prior : suite.priors) {
+    for (int k = 1; k <= runs; ++k) {
+      pipeline::SystemOptions so;
+      so.parameters = params;
+      so.prior = mapping::parsePriorKind(prior);
+      so.synchronous = suite.sync;
+      so.initialisation = tracking::parseInitialisation(suite.init);
+      auto predictor = depth::makeDepthPredictor(spec);
+      state.depth_names[seq.name] = predictor->describe();
+      RunResult r = judge(apps::runSystem(*dataset, so, std::move(predictor), {}, suite.playback_rate),
+                          gt ? &*gt : nullptr);
+      r.sequence = seq.name;
+      r.prior = prior;
+      r.run = k;
+      writeRunTrajectories(r, o.out / "runs" / (seq.name + "-" + prior + "-" + std::to_string(k)));
+      std::cerr << "[" << ++state.done << "/" << state.total << "] " << seq.name << " " << prior << " run " << k << ": "
+                << (r.ate ? "ATE " + fixed(*r.ate, 3) + " m, scale " + fixed(*r.scale, 3) : std::string("no ATE"))
+                << ", " << r.losses << " frames lost" << (r.failed ? " -> X (" + r.why + ")" : "") << ", "
+                << fixed(r.wall_s, 1) << " s\n";
+      state.results.push_back(std::move(r));
     }
   }
+  if (gt) plotSequence(seq, suite, state.results, *gt, o);
+}
 
-  // Tables: markdown on stdout (stderr with --json), JSON in the output folder (and stdout).
+// Tables: markdown on stdout (stderr with --json), JSON in the output folder (and stdout).
+void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, const Options& o) {
+  const auto& results = state.results;
+  const auto& skipped = state.skipped;
+  const auto& failures = state.failures;
+  const auto& depth_names = state.depth_names;
   auto runsOf = [&](const std::string& seq, const std::string& prior) {
     std::vector<const RunResult*> v;
     for (const auto& r : results)
@@ -497,10 +496,45 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   std::ofstream(o.out / "suite.json") << j.dump(2) << '\n';
   (o.json ? std::cerr : std::cout) << md.str();
   if (o.json) std::cout << j.dump() << std::endl;
+}
+
+int runSuite(const SuiteSpec& suite, const Options& o) {
+  const int runs = o.runs.value_or(suite.runs);
+  if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
+  const config::VoParameters params = suiteParameters(suite);
+  SuiteState state;
+  state.total = int(suite.sequences.size() * suite.priors.size()) * runs;
+  for (const auto& seq : suite.sequences) checkSequenceFiles(seq, o);
+  if (!o.dry_run) apps::prepareOutputFolder(o.out, "--out");
+  std::cerr << "cnnsvo-suite: " << suite.source << ": " << suite.sequences.size() << " sequences x "
+            << suite.priors.size() << " priors x " << runs << " runs, "
+            << (suite.sync ? "synchronous" : "threaded") << pacing(suite) << ", parameters " << suite.params << "\n";
+  if (o.dry_run) {  // the plan, with every file checked, and nothing run
+    printPlan(suite, o, state.total);
+    return 0;
+  }
+  for (const auto& seq : suite.sequences) {
+    // A sequence whose files break mid-run (a corrupt image) is reported and the suite goes on,
+    // so that the other sequences' results reach the tables.
+    const int done_before = state.done;
+    try {
+      runSequence(seq, suite, params, runs, o, state);
+    } catch (const std::exception& e) {
+      apps::closeProgressLine();
+      state.failures[seq.name] = e.what();
+      std::cerr << "cnnsvo-suite: error: " << seq.name << ": " << e.what() << " (the suite goes on)\n";
+      auto& results = state.results;
+      results.erase(std::remove_if(results.begin(), results.end(),
+                                   [&](const RunResult& r) { return r.sequence == seq.name; }),
+                    results.end());
+      state.done = done_before + int(suite.priors.size()) * runs;
+    }
+  }
+  writeTables(suite, runs, state, o);
   std::cerr << "cnnsvo-suite: wrote " << (o.out / "suite.md").string() << ", suite.json, runs/, and a PNG per sequence\n";
-  if (!failures.empty()) {
-    std::cerr << "cnnsvo-suite: error: " << failures.size() << " sequence(s) failed, the first: "
-              << failures.begin()->first << ": " << failures.begin()->second << std::endl;
+  if (!state.failures.empty()) {
+    std::cerr << "cnnsvo-suite: error: " << state.failures.size() << " sequence(s) failed, the first: "
+              << state.failures.begin()->first << ": " << state.failures.begin()->second << std::endl;
     return 2;
   }
   return 0;

@@ -595,6 +595,32 @@ TEST_F(Apps, AnOutputFolderThatIsAFileFailsBeforeTheRun) {
   EXPECT_EQ(std::string((std::istreambuf_iterator<char>(in)), {}), "keep me\n");
 }
 
+TEST_F(Apps, SuiteKeepsTheOtherSequencesTablesWhenOneBreaksMidRun) {
+  // A dataset whose sixth image is truncated passes the up-front checks (its camera and first
+  // image read) and breaks during its run: the suite reports it, runs the next sequence, writes
+  // the tables with "error" in its row, and exits 2.
+  const fs::path drive = synthDrive("--frames 12 --size 320x96");
+  const fs::path png = drive / "image_0" / "000005.png";
+  fs::resize_file(png, fs::file_size(png) / 2);
+  const auto suite = write("suite.yaml",
+                           "runs: 1\npriors: [cnn]\nsync: true\nsize: 320x96\nsequences:\n"
+                           "  - {name: broken, dataset: " + drive.string() + ", depth: gt}\n"
+                           "  - {name: good, path: straight, frames: 12}\n");
+  const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --json --cache-dir " +
+                                (dir_ / "cache").string() + " --out " + (dir_ / "out").string(),
+                            dir_);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("broken: " + png.string()), std::string::npos) << r.err;
+  const json j = json::parse(r.out);
+  ASSERT_EQ(j["results"].size(), 1u);
+  EXPECT_EQ(j["results"][0]["sequence"], "good");
+  EXPECT_TRUE(j["errors"].contains("broken"));
+  std::ifstream in(dir_ / "out" / "suite.md");
+  const std::string md((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(md.find("| broken | error |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| good |"), std::string::npos) << md;
+}
+
 TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
   // The built-in suite parses and names its drives (nothing is run).
   const auto plan = runCommand((kBin / "cnnsvo-suite").string() + " --dry-run", dir_);
