@@ -16,9 +16,7 @@ namespace {
 std::string sizeText(int width, int height) {
   return std::to_string(width) + "x" + std::to_string(height);
 }
-}  // namespace
 
-namespace {
 std::vector<unsigned char> fileBytes(const std::string& path, const std::string& field) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, field, "a readable image file");
