@@ -186,22 +186,34 @@ struct Options {
   bool json = false, dry_run = false;
 };
 
+// Why the sequence must be skipped (the dataset or trajectory it names is missing), if it must.
+std::optional<std::string> missingFile(const SequenceSpec& s, const Options& o) {
+  if (!s.dataset.empty() && !fs::exists(s.dataset)) return s.dataset + " not found";
+  if (!s.trajectory.empty()) {
+    const fs::path trajectory = resolve(s.trajectory, o.data_dir);
+    if (!fs::exists(trajectory)) return trajectory.string() + " not found (set --data-dir)";
+  }
+  return std::nullopt;
+}
+
+io::DatasetOptions datasetOptions(const SequenceSpec& s) {
+  io::DatasetOptions options;
+  if (!s.format.empty()) options.format = io::parseDatasetFormat(s.format);
+  options.camera_yaml = s.camera;
+  options.ground_truth = s.ground_truth;
+  options.depth_dir = s.depth_dir;
+  return options;
+}
+
 // The sequence's dataset folder and options; empty when a file it needs is missing (`why`).
 std::optional<std::pair<std::string, io::DatasetOptions>> prepareSequence(const SequenceSpec& s,
                                                                          const SuiteSpec& suite,
                                                                          const Options& o, std::string& why) {
-  io::DatasetOptions options;
-  if (!s.dataset.empty()) {
-    if (!fs::exists(s.dataset)) {
-      why = s.dataset + " not found";
-      return std::nullopt;
-    }
-    if (!s.format.empty()) options.format = io::parseDatasetFormat(s.format);
-    options.camera_yaml = s.camera;
-    options.ground_truth = s.ground_truth;
-    options.depth_dir = s.depth_dir;
-    return std::pair{s.dataset, options};
+  if (const auto missing = missingFile(s, o)) {
+    why = *missing;
+    return std::nullopt;
   }
+  if (!s.dataset.empty()) return std::pair{s.dataset, datasetOptions(s)};
   synth::BuiltinDriveSpec spec;
   const cv::Size size = synth::parseImageSize(s.size.empty() ? suite.size : s.size, suite.source + ": size");
   spec.width = size.width;
@@ -210,19 +222,14 @@ std::optional<std::pair<std::string, io::DatasetOptions>> prepareSequence(const 
   spec.seed = s.seed;
   spec.faults = s.faults;
   if (!s.trajectory.empty()) {
-    const fs::path trajectory = resolve(s.trajectory, o.data_dir);
-    if (!fs::exists(trajectory)) {
-      why = trajectory.string() + " not found (set --data-dir)";
-      return std::nullopt;
-    }
-    spec.trajectory = fs::absolute(trajectory).lexically_normal().string();
+    spec.trajectory = fs::absolute(resolve(s.trajectory, o.data_dir)).lexically_normal().string();
     spec.first = s.first;
   } else {
     spec.path = synth::parsePathKind(s.path);
   }
   apps::ProgressBar bar("rendering " + s.name + " (first use)", size_t(spec.frames));
   const std::string dir = synth::ensureBuiltinDrive(spec, o.cache_dir.string(), [&](size_t d, size_t) { bar.update(d); });
-  return std::pair{dir, options};
+  return std::pair{dir, io::DatasetOptions{}};
 }
 
 // One run's figures. X (failed): the map never formed (fewer than 3 keyframes), tracking was
@@ -297,18 +304,9 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
 // the trajectory's poses and frame range), so that a broken file stops the suite before its
 // first run, and a dry run says so. A missing file is not an error: the sequence is skipped.
 void checkSequenceFiles(const SequenceSpec& s, const Options& o) {
-  if (!s.dataset.empty()) {
-    if (!fs::exists(s.dataset)) return;
-    io::DatasetOptions options;
-    if (!s.format.empty()) options.format = io::parseDatasetFormat(s.format);
-    options.camera_yaml = s.camera;
-    options.ground_truth = s.ground_truth;
-    options.depth_dir = s.depth_dir;
-    io::openDataset(s.dataset, options);
-  } else if (!s.trajectory.empty()) {
-    const fs::path trajectory = resolve(s.trajectory, o.data_dir);
-    if (fs::exists(trajectory)) synth::trajectorySlice(trajectory.string(), s.first, s.frames);
-  }
+  if (missingFile(s, o)) return;
+  if (!s.dataset.empty()) io::openDataset(s.dataset, datasetOptions(s));
+  else if (!s.trajectory.empty()) synth::trajectorySlice(resolve(s.trajectory, o.data_dir).string(), s.first, s.frames);
 }
 
 // What one suite run has produced so far: the runs' figures, the sequences skipped (a missing
@@ -336,8 +334,7 @@ void printPlan(const SuiteSpec& suite, const Options& o, int total_runs) {
         !seq.dataset.empty() ? "dataset " + seq.dataset
         : !seq.trajectory.empty() ? resolve(seq.trajectory, o.data_dir).string() + " from frame " + std::to_string(seq.first)
                                   : "path " + seq.path;
-    const bool missing = !seq.dataset.empty() ? !fs::exists(seq.dataset)
-                         : !seq.trajectory.empty() ? !fs::exists(resolve(seq.trajectory, o.data_dir)) : false;
+    const bool missing = missingFile(seq, o).has_value();
     std::cout << seq.name << ": " << what << ", " << seq.frames << " frames"
               << (seq.faults.empty() ? "" : ", faults " + seq.faults) << ", depth "
               << (seq.depth.empty() ? suite.depth : seq.depth) << (missing ? "  [missing: would be skipped]" : "")

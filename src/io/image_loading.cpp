@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -17,10 +16,15 @@ std::string sizeText(int width, int height) {
   return std::to_string(width) + "x" + std::to_string(height);
 }
 
+// The whole file in one read (images are read once per frame).
 std::vector<unsigned char> fileBytes(const std::string& path, const std::string& field) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw InputError(path, field, "a readable image file");
-  return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  std::vector<unsigned char> bytes(size_t(in.tellg()));
+  in.seekg(0);
+  if (!in.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(bytes.size())))
+    throw InputError(path, field, "a readable image file");
+  return bytes;
 }
 
 // A PNG is the 8-byte signature and chunks (4-byte big-endian length, 4-byte type, data, CRC)
