@@ -10,6 +10,7 @@
 #include "cnnsvo/depth/network_depth_predictor.hpp"
 #include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/error.hpp"
+#include "input_error.hpp"
 
 using namespace cnnsvo;
 using depth::SimulatedDepthOptions;
@@ -208,6 +209,39 @@ TEST(FileDepth, ReturnsTheFileMapAndNamesTheFolderWhenMissing) {
   }
   f.file_depth = streetDepth();
   EXPECT_EQ(cv::norm(p->predict(cv::Mat(), kCamera, f), f.file_depth, cv::NORM_INF), 0.0);
+}
+
+TEST(DepthPriorSources, AMapWithoutOnePositiveDepthIsAnErrorNamingTheFrame) {
+  // All missing (NaN), all zero or negative: none could seed a point, so no run could start.
+  cv::Mat none(kCamera.height(), kCamera.width(), CV_32FC1,
+               cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  none.at<float>(0, 0) = 0.0f;
+  none.at<float>(0, 1) = -3.0f;
+  const cv::Mat one_valid = [&] {
+    cv::Mat m = none.clone();
+    m.at<float>(5, 5) = 12.0f;
+    return m;
+  }();
+  depth::FrameContext gt = contextWith(none, 4);
+  gt.source = "seq/image_0/000004.png";
+  const auto expectErrorNamingTheFrame = [&](depth::DepthPredictor& p) {
+    const std::string msg = test::inputErrorOf([&] { p.predict(cv::Mat(), kCamera, gt); });
+    EXPECT_NE(msg.find("000004.png"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("frame 4"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("positive depth"), std::string::npos) << msg;
+  };
+  SimulatedDepthPredictor simulated;
+  expectErrorNamingTheFrame(simulated);
+  expectErrorNamingTheFrame(*depth::makeGroundTruthDepth());
+  EXPECT_NO_THROW(
+      depth::makeGroundTruthDepth()->predict(cv::Mat(), kCamera, contextWith(one_valid)));
+
+  auto files = depth::makeFileDepth();
+  depth::FrameContext f;
+  f.file_depth = none;
+  EXPECT_THROW(files->predict(cv::Mat(), kCamera, f), InputError);
+  f.file_depth = one_valid;
+  EXPECT_EQ(cv::countNonZero(files->predict(cv::Mat(), kCamera, f) > 0), 1);
 }
 
 TEST(DepthBackend, NamesRoundTrip) {

@@ -941,6 +941,30 @@ TEST(DepthMapIo, PngIsValueOver256WithZeroAsNaN) {
   EXPECT_INPUT_ERROR_MENTIONS(readDepthMap(dir.str(), 6, camera), "000006.png");
 }
 
+TEST(DepthMapIo, APriorWithoutOneValidDepthIsAnErrorNamingTheFileGroundTruthMayBeEmpty) {
+  TempDir dir;
+  const PinholeCamera camera(3, 2, 10, 10, 1.5, 1);
+  cv::Mat none(2, 3, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  none.at<float>(0, 0) = 0.0f;
+  none.at<float>(1, 2) = -std::numeric_limits<float>::infinity();
+  writeNpy(dir / "depth_0.npy", none);
+  writeImage(dir / "000001.png", cv::Mat(2, 3, CV_16UC1, cv::Scalar(0)));
+  for (const char* file : {"depth_0.npy", "000001.png"}) {
+    const int number = std::string(file) == "depth_0.npy" ? 0 : 1;
+    const std::string msg =
+        inputErrorOf([&] { readDepthMap(dir.str(), number, camera, DepthMapRole::Prior); });
+    EXPECT_NE(msg.find(file), std::string::npos) << msg;
+    EXPECT_NE(msg.find("depth values"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("6 pixels"), std::string::npos) << msg;
+    const auto gt = readDepthMap(dir.str(), number, camera, DepthMapRole::GroundTruth);
+    ASSERT_TRUE(gt.has_value());
+    EXPECT_EQ(cv::countNonZero(*gt > 0), 0);
+  }
+  none.at<float>(1, 1) = 7.5f;  // one valid pixel is a usable (sparse) prior
+  writeNpy(dir / "depth_0.npy", none);
+  EXPECT_FLOAT_EQ(readDepthMap(dir.str(), 0, camera, DepthMapRole::Prior)->at<float>(1, 1), 7.5f);
+}
+
 TEST(DepthMapIo, NpyIsPreferredOverPngAndNumberIsNotPadded) {
   TempDir dir;
   const PinholeCamera camera(3, 2, 10, 10, 1.5, 1);

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "cnnsvo/depth/disparity_to_depth.hpp"
 #include "cnnsvo/depth/network_weights.hpp"
@@ -220,6 +221,13 @@ TEST(NetworkWeights, MissingExtraAndMisShapedTensorsAreErrors) {
   NetworkWeights shape = randomWeights(g, 1);
   shape["model/encoder/Conv/weights"].shape = {7, 7, 64, 3};  // OIHW-like mistake
   expectInvalid(shape, "shape [7,7,3,64]");
+  NetworkWeights nan = randomWeights(g, 1);
+  nan["model/decoder/Conv_8/weights"].values[5] = std::numeric_limits<float>::quiet_NaN();
+  expectInvalid(nan, "model/decoder/Conv_8/weights");
+  expectInvalid(nan, "finite values, found nan at element 5");
+  NetworkWeights inf = randomWeights(g, 1);
+  inf["model/encoder/Conv/biases"].values[0] = -std::numeric_limits<float>::infinity();
+  expectInvalid(inf, "found -inf at element 0");
 }
 
 TEST(DisparityToDepth, KnownAnswersAndFocalScaling) {

@@ -26,6 +26,11 @@ const cv::Mat& requireDepth(const cv::Mat& depth, const geometry::PinholeCamera&
     throw InputError(frame.source, what + " of frame " + std::to_string(frame.frame_index),
                      "a CV_32FC1 map of the camera size " + std::to_string(camera.width()) + "x" +
                          std::to_string(camera.height()));
+  // NaN marks missing pixels and compares false: a map without one positive depth cannot seed a
+  // point, so the run would never initialize.
+  if (cv::countNonZero(depth > 0) == 0)
+    throw InputError(frame.source, what + " of frame " + std::to_string(frame.frame_index),
+                     "at least one finite positive depth in metres (all pixels are missing)");
   return depth;
 }
 

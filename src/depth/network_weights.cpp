@@ -167,6 +167,15 @@ void validateWeights(const NetworkWeights& weights, const NetworkGraph& graph,
       if (it->second.shape != shape)
         throw InputError(source, name,
                          "shape " + shapeText(shape) + ", found " + shapeText(it->second.shape));
+      // A NaN or infinite weight would turn every disparity into NaN, which the depth
+      // conversion clamps to the farthest depth: a flat prior instead of an error.
+      const auto& values = it->second.values;
+      const auto bad = std::find_if(values.begin(), values.end(),
+                                    [](float v) { return !std::isfinite(v); });
+      if (bad != values.end())
+        throw InputError(source, name,
+                         "finite values, found " + std::to_string(*bad) + " at element " +
+                             std::to_string(bad - values.begin()));
     }
   }
   for (const auto& [name, t] : weights)

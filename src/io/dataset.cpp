@@ -125,7 +125,9 @@ DatasetFrame ListedDataset::frame(size_t i) const {
     f.image = image;
   }
   if (!depth_.predicted.empty()) {
-    if (auto depth = readDepthMap(depth_.predicted, entry.file_number, camera_)) f.depth = *depth;
+    if (auto depth =
+            readDepthMap(depth_.predicted, entry.file_number, camera_, DepthMapRole::Prior))
+      f.depth = *depth;
   }
   if (!depth_.ground_truth.empty()) {
     if (auto depth = readDepthMap(depth_.ground_truth, entry.file_number, camera_))

@@ -82,6 +82,16 @@ cv::Mat fitDepthToCamera(const cv::Mat& depth, const geometry::PinholeCamera& ca
                        " (camera size) or wider with the same height, found " +
                        std::to_string(depth.cols) + "x" + std::to_string(depth.rows));
 }
+// A depth prior must hold at least one usable depth (NaN marks the missing pixels).
+cv::Mat requireUsableDepth(const cv::Mat& depth, DepthMapRole role, const std::string& path) {
+  if (role != DepthMapRole::Prior) return depth;
+  // NaN compares false, so this counts the finite positive pixels the loader kept.
+  if (cv::countNonZero(depth > 0) == 0)
+    throw InputError(path, "depth values",
+                     "at least one finite positive depth in metres for a depth prior (all " +
+                         std::to_string(depth.total()) + " pixels are missing: NaN, inf or <= 0)");
+  return depth;
+}
 }  // namespace
 
 cv::Mat readNpy(const std::string& path) {
@@ -188,11 +198,12 @@ void writeNpy(const std::string& path, const cv::Mat& depth) {
 }
 
 std::optional<cv::Mat> readDepthMap(const std::string& dir, int frame_number,
-                                    const geometry::PinholeCamera& camera) {
+                                    const geometry::PinholeCamera& camera, DepthMapRole role) {
   namespace fs = std::filesystem;
   std::error_code ec;
   const std::string npy = (fs::path(dir) / ("depth_" + std::to_string(frame_number) + ".npy")).string();
-  if (fs::exists(npy, ec)) return fitDepthToCamera(readNpy(npy), camera, npy);
+  if (fs::exists(npy, ec))
+    return requireUsableDepth(fitDepthToCamera(readNpy(npy), camera, npy), role, npy);
 
   char name[32];
   std::snprintf(name, sizeof(name), "%06d.png", frame_number);
@@ -207,7 +218,7 @@ std::optional<cv::Mat> readDepthMap(const std::string& dir, int frame_number,
     float* out = depth.ptr<float>(r);
     for (int c = 0; c < raw.cols; ++c) out[c] = in[c] == 0 ? kNoDepth : in[c] / 256.0f;
   }
-  return fitDepthToCamera(depth, camera, png);
+  return requireUsableDepth(fitDepthToCamera(depth, camera, png), role, png);
 }
 
 }  // namespace cnnsvo::io

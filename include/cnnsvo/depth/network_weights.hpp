@@ -31,8 +31,8 @@ NetworkWeights readSafetensors(const std::string& path);
 void writeSafetensors(const std::string& path, const NetworkWeights& weights,
                       const std::map<std::string, std::string>& metadata = {});
 
-// Every convolution of `graph` must have .../weights and .../biases of its shape, and nothing
-// else may be there; throws InputError(source, tensor name, what was expected).
+// Every convolution of `graph` must have .../weights and .../biases of its shape with finite
+// values, and nothing else may be there; throws InputError(source, tensor name, what was expected).
 void validateWeights(const NetworkWeights& weights, const NetworkGraph& graph,
                      const std::string& source);
 

@@ -18,9 +18,15 @@ cv::Mat readNpy(const std::string& path);
 // Writes a CV_32FC1 map as float32 .npy.
 void writeNpy(const std::string& path, const cv::Mat& depth);
 
+// What a depth map is read for. Ground truth may be empty where a sensor saw nothing; a depth
+// prior without a single valid pixel is a broken depth source (it could not seed one point), so
+// reading one is an error rather than a run that never initializes.
+enum class DepthMapRole { Prior, GroundTruth };
+
 // The depth map of frame `frame_number` in `dir` (npy first, then png); nullopt if neither file
-// exists; throws InputError for a corrupt file or a wrong size.
+// exists; throws InputError for a corrupt file, a wrong size, or a prior without valid depth.
 std::optional<cv::Mat> readDepthMap(const std::string& dir, int frame_number,
-                                    const geometry::PinholeCamera& camera);
+                                    const geometry::PinholeCamera& camera,
+                                    DepthMapRole role = DepthMapRole::GroundTruth);
 
 }  // namespace cnnsvo::io
