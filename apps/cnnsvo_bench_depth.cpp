@@ -1,5 +1,7 @@
 // cnnsvo-bench-depth: times the monodepth ResNet50 on a Vulkan device (or, with --cpu, the
-// kernels twin) with random weights, layer by layer, against the 37 ms keyframe budget.
+// kernels twin) with random weights, layer by layer, against the 37 ms keyframe budget. With
+// --verify it also checks the device's disparity against the CPU twin on the same image, so a
+// timing from a new GPU is known to be the timing of a correct network.
 // Links only Vulkan and the C++ standard library dynamically (static libstdc++/libgcc), so the
 // binary can be copied to a GPU machine that has nothing else installed.
 #include <CLI/CLI.hpp>
@@ -11,10 +13,12 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <limits>
 #include <optional>
 
 #include "command_line.hpp"
 #include "cnnsvo/depth/cpu_network.hpp"
+#include "cnnsvo/depth/twin_comparison.hpp"
 #include "cnnsvo/depth/vulkan_network.hpp"
 #include "cnnsvo/error.hpp"
 #include "size_option.hpp"
@@ -48,6 +52,11 @@ std::vector<std::uint8_t> benchImage() {
   return bgr;
 }
 
+kernels::ImageU8View benchView(const std::vector<std::uint8_t>& bgr) {
+  return {bgr.data(), kCameraWidth, kCameraHeight, size_t(3) * kCameraWidth,
+          kernels::PixelOrder::Bgr};
+}
+
 struct Measurement {
   std::vector<double> run_ms;              // wall time of each timed run
   std::vector<depth::LayerTiming> layers;  // per layer: median ms over the runs
@@ -57,8 +66,7 @@ struct Measurement {
 template <class Network, class Timings>
 Measurement measure(Network& net, int runs, Timings timings) {
   const auto bgr = benchImage();
-  const kernels::ImageU8View image{bgr.data(), kCameraWidth, kCameraHeight,
-                                   size_t(3) * kCameraWidth, kernels::PixelOrder::Bgr};
+  const kernels::ImageU8View image = benchView(bgr);
   net.disparityFromImage(image, kernels::ResizeFilter::Bilinear);
   Measurement m;
   std::vector<std::vector<double>> per_layer;
@@ -74,6 +82,37 @@ Measurement measure(Network& net, int runs, Timings timings) {
   }
   for (size_t i = 0; i < m.layers.size(); ++i) m.layers[i].ms = median(per_layer[i]);
   return m;
+}
+
+// The device's disp1 against the CPU twin's on the bench image. The activations are poisoned
+// with NaN first, so an element no shader writes shows as non-finite.
+struct Verification {
+  depth::TwinComparison comparison;
+  double cpu_ms = 0;
+};
+
+Verification verifyAgainstCpu(depth::VulkanDisparityNetwork& gpu, const depth::NetworkGraph& graph,
+                              const depth::NetworkWeights& weights) {
+  const auto bgr = benchImage();
+  const auto filter = kernels::ResizeFilter::Bilinear;
+  gpu.fillActivations(std::numeric_limits<float>::quiet_NaN());
+  const std::vector<float> device = gpu.disparityFromImage(benchView(bgr), filter);
+  depth::CpuDisparityNetwork cpu(graph, weights, "random weights");
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<float> twin = cpu.disparityFromImage(benchView(bgr), filter);
+  const auto t1 = std::chrono::steady_clock::now();
+  return {depth::compareWithTwin(device, twin),
+          std::chrono::duration<double, std::milli>(t1 - t0).count()};
+}
+
+void printVerification(FILE* out, const Verification& v) {
+  const depth::TwinComparison& c = v.comparison;
+  std::fprintf(out,
+               "check against the CPU twin (disp1, %zu values, NaN-poisoned): relative L2 %.2e, "
+               "max |diff| %.2e, %zu not finite%s (CPU twin %.0f ms): %s (tolerance %.0e)\n",
+               c.elements, c.rel_l2, c.max_abs, c.non_finite,
+               c.size_mismatch ? ", sizes differ" : "", v.cpu_ms, c.passed() ? "pass" : "FAILED",
+               depth::TwinComparison::kTolerance);
 }
 
 double layerSum(const std::vector<depth::LayerTiming>& layers) {
@@ -128,7 +167,8 @@ nlohmann::json toJson(const std::string& device, const std::string& size, int ru
 }
 
 int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> device_index,
-          bool cpu, bool json) {
+          bool cpu, bool verify, bool json) {
+  if (cpu && verify) throw InputError("--verify", "with --cpu", "a Vulkan run to check (drop --cpu)");
   if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
   const auto [w, h] = apps::parseSize(size_text, "--size");
   const depth::NetworkGraph graph = depth::buildMonodepthResnet50(w, h);
@@ -136,6 +176,7 @@ int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> d
   const std::string size = std::to_string(w) + "x" + std::to_string(h);
   Measurement m;
   std::string device;
+  std::optional<Verification> verification;
   if (cpu) {
     depth::CpuDisparityNetwork net(graph, weights, "random weights");
     device = "CPU twin (kernels/, one thread)";
@@ -148,10 +189,23 @@ int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> d
     device = gpu::describe(context.deviceInfo());
     depth::VulkanDisparityNetwork net(context, graph, weights, "random weights");
     m = measure(net, runs, [](const depth::VulkanDisparityNetwork& n) { return n.timings(); });
+    if (verify) verification = verifyAgainstCpu(net, graph, weights);
   }
-  printTable(json ? stderr : stdout, device, size, runs, m);
-  if (json) std::cout << toJson(device, size, runs, m).dump() << std::endl;
-  return 0;
+  FILE* table = json ? stderr : stdout;
+  printTable(table, device, size, runs, m);
+  if (verification) printVerification(table, *verification);
+  if (json) {
+    nlohmann::json j = toJson(device, size, runs, m);
+    if (verification) {
+      const depth::TwinComparison& c = verification->comparison;
+      j["check"] = {{"passed", c.passed()},       {"rel_l2", c.rel_l2},
+                    {"max_abs", c.max_abs},       {"non_finite", c.non_finite},
+                    {"elements", c.elements},     {"size_mismatch", c.size_mismatch},
+                    {"tolerance", depth::TwinComparison::kTolerance}, {"cpu_ms", verification->cpu_ms}};
+    }
+    std::cout << j.dump() << std::endl;
+  }
+  return verification && !verification->comparison.passed() ? 1 : 0;
 }
 }  // namespace
 
@@ -160,16 +214,19 @@ int main(int argc, char** argv) {
   std::string size = "512x256";
   int runs = 3;
   std::optional<std::uint32_t> device;
-  bool cpu = false, json = false;
+  bool cpu = false, verify = false, json = false;
   app.add_option("--size", size, "network input WIDTHxHEIGHT (multiples of 64)")
       ->capture_default_str();
   app.add_option("--runs", runs, "timed runs after one warm-up")->capture_default_str();
   app.add_option("--device", device, "Vulkan device index (default: the fastest kind present)");
   app.add_flag("--cpu", cpu, "time the CPU twin (kernels/) instead of Vulkan");
+  app.add_flag("--verify", verify,
+               "also check the device's disparity against the CPU twin on the same image (exit 1 "
+               "if it differs)");
   app.add_flag("--json", json, "one JSON object on stdout, the table on stderr");
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
-    return bench(size, runs, device, cpu, json);
+    return bench(size, runs, device, cpu, verify, json);
   } catch (const InputError& e) {
     std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
     return 2;

@@ -73,7 +73,7 @@ cnnsvo_module(gpu
 # header-only JSON only, so the benchmark binary runs where nothing but Vulkan is installed.
 cnnsvo_module(depth_core
   SOURCES depth/monodepth_graph.cpp depth/network_weights.cpp depth/disparity_to_depth.cpp
-          depth/network_plan.cpp depth/cpu_network.cpp
+          depth/network_plan.cpp depth/cpu_network.cpp depth/twin_comparison.cpp
   DEPS cnnsvo_error cnnsvo_kernels nlohmann_json::nlohmann_json)
 
 # The "vulkan" backend: the graph recorded into one command sequence (network core: Vulkan and

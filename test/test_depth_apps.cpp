@@ -166,3 +166,24 @@ TEST_F(DepthApps, BenchJsonOnStdoutWithEveryLayerByScope) {
   EXPECT_NEAR(percent, 100.0, 0.01);
   EXPECT_NE(r.err.find("verdict"), std::string::npos) << "the table belongs on stderr";
 }
+
+TEST_F(DepthApps, BenchVerifyChecksTheDeviceAgainstTheCpuTwin) {
+  if (!haveVulkan()) GTEST_SKIP() << "no Vulkan device";
+  const std::string bench = (kBin / "cnnsvo-bench-depth").string();
+  const auto r = runCommand(bench + " --size 128x64 --runs 1 --verify --json", dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json check = json::parse(r.out).at("check");
+  EXPECT_TRUE(check["passed"].get<bool>());
+  EXPECT_EQ(check["elements"], 128 * 64) << "disp1 channel 0 at the network size";
+  EXPECT_EQ(check["non_finite"], 0);
+  EXPECT_LE(check["rel_l2"].get<double>(), check["tolerance"].get<double>());
+  EXPECT_GT(check["cpu_ms"].get<double>(), 0.0) << "the twin ran";
+  EXPECT_NE(r.err.find("check against the CPU twin"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(": pass"), std::string::npos) << r.err;
+  // Without --verify there is no check; with --cpu there is nothing to check against.
+  EXPECT_FALSE(json::parse(runCommand(bench + " --size 64x64 --runs 1 --json", dir_).out).contains("check"));
+  const auto cpu = runCommand(bench + " --size 64x64 --runs 1 --cpu --verify", dir_);
+  EXPECT_EQ(cpu.exit_code, 2);
+  EXPECT_EQ(countLines(cpu.err), 1) << cpu.err;
+  EXPECT_NE(cpu.err.find("--verify"), std::string::npos) << cpu.err;
+}

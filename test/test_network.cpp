@@ -16,6 +16,7 @@
 
 #include "cnnsvo/depth/cpu_network.hpp"
 #include "cnnsvo/depth/network_plan.hpp"
+#include "cnnsvo/depth/twin_comparison.hpp"
 #include "cnnsvo/depth/vulkan_network.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/gpu/context.hpp"
@@ -80,15 +81,16 @@ void expectVulkanMatchesCpu(const gpu::Context& ctx, int w, int h, bool all_head
   const std::vector<float> gpu_disp = gpu.disparity(rgb);
 
   ASSERT_EQ(gpu_disp.size(), size_t(w) * h);
-  EXPECT_LE(relL2(gpu_disp, cpu_disp), 1e-4) << "disp1 at " << w << "x" << h;
-  ASSERT_TRUE(allFinite(gpu_disp));
+  const TwinComparison disp1 = compareWithTwin(gpu_disp, cpu_disp);
+  EXPECT_TRUE(disp1.passed()) << "disp1 at " << w << "x" << h << ": relative L2 " << disp1.rel_l2
+                              << ", " << disp1.non_finite << " not finite";
   for (float d : gpu_disp) {
     ASSERT_GT(d, 0.0f);
     ASSERT_LT(d, 0.3f);
   }
   if (!all_heads) return;
   for (int head : {graph.disp1, graph.disp2, graph.disp3, graph.disp4})
-    EXPECT_LE(relL2(gpu.downloadTensor(head), cpu.tensor(head).data), 1e-4)
+    EXPECT_TRUE(compareWithTwin(gpu.downloadTensor(head), cpu.tensor(head).data).passed())
         << graph.tensor_names[size_t(head)];
 }
 

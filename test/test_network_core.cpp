@@ -11,6 +11,7 @@
 
 #include "cnnsvo/depth/disparity_to_depth.hpp"
 #include "cnnsvo/depth/network_weights.hpp"
+#include "cnnsvo/depth/twin_comparison.hpp"
 #include "cnnsvo/error.hpp"
 
 using namespace cnnsvo;
@@ -228,6 +229,31 @@ TEST(NetworkWeights, MissingExtraAndMisShapedTensorsAreErrors) {
   NetworkWeights inf = randomWeights(g, 1);
   inf["model/encoder/Conv/biases"].values[0] = -std::numeric_limits<float>::infinity();
   expectInvalid(inf, "found -inf at element 0");
+}
+
+TEST(TwinComparison, KnownAnswersNonFiniteValuesAndSizes) {
+  // ||(0.3, 0, -0.4)|| / ||(1, 2, 2)|| = 0.5 / 3.
+  const std::vector<float> twin{1.0f, 2.0f, 2.0f};
+  TwinComparison c = compareWithTwin({1.3f, 2.0f, 1.6f}, twin);
+  EXPECT_EQ(c.elements, 3u);
+  EXPECT_NEAR(c.rel_l2, 0.5 / 3.0, 1e-7);
+  EXPECT_NEAR(c.max_abs, 0.4, 1e-7);
+  EXPECT_FALSE(c.passed());
+  EXPECT_TRUE(c.passed(0.2));
+  // Rounding-sized differences pass at the network tests' tolerance.
+  EXPECT_TRUE(compareWithTwin({1.0f + 1e-6f, 2.0f, 2.0f - 1e-6f}, twin).passed());
+  // A value no shader wrote stays NaN from the poisoning: counted, and it fails the check
+  // even though the other values agree exactly.
+  c = compareWithTwin({1.0f, std::numeric_limits<float>::quiet_NaN(), 2.0f}, twin);
+  EXPECT_EQ(c.non_finite, 1u);
+  EXPECT_EQ(c.rel_l2, 0.0);
+  EXPECT_FALSE(c.passed());
+  EXPECT_FALSE(compareWithTwin({1.0f, std::numeric_limits<float>::infinity(), 2.0f}, twin).passed());
+  c = compareWithTwin({1.0f, 2.0f}, twin);
+  EXPECT_TRUE(c.size_mismatch);
+  EXPECT_FALSE(c.passed(1e9));
+  EXPECT_TRUE(compareWithTwin({0.0f, 0.0f}, {0.0f, 0.0f}).passed());
+  EXPECT_FALSE(compareWithTwin({0.0f, 1e-3f}, {0.0f, 0.0f}).passed(1e9));
 }
 
 TEST(DisparityToDepth, KnownAnswersAndFocalScaling) {
