@@ -12,6 +12,7 @@
 #include <iostream>
 
 #include "command_line.hpp"
+#include "interrupt.hpp"
 #include "output_folder.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/depth/predictor_factory.hpp"
@@ -101,8 +102,19 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
 
   const auto gt = dataset->groundTruth();
   apps::ProgressBar bar("cnnsvo", dataset->size());
-  const apps::RunRecord record = apps::runSystem(*dataset, system_options, std::move(predictor),
-                                                 [&](size_t done) { bar.update(done); }, o.playback_rate);
+  const apps::InterruptRequest interrupt;
+  apps::RunControl control;
+  control.progress = [&](size_t done) { bar.update(done); };
+  control.playback_rate = o.playback_rate;
+  control.stop_reason = [&] {
+    if (!interrupt.requested()) return std::string();
+    apps::closeProgressLine();
+    std::cerr << "cnnsvo: " << interrupt.signalName()
+              << ": finishing the frames in hand and writing the outputs (again to quit at once)" << std::endl;
+    return "interrupted by " + interrupt.signalName();
+  };
+  const apps::RunRecord record = apps::runSystem(*dataset, system_options, std::move(predictor), control);
+  apps::closeProgressLine();
 
   // Outputs: world = the first camera.
   nlohmann::json losses = nlohmann::json::array();
@@ -151,8 +163,12 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
               << recoveries.size() - size_t(recoveries_by_depth) << " by the closest keyframe, "
               << recoveries_by_depth << " by new points from the depth prior\n";
 
+  const nlohmann::json stopped_early =
+      record.stopped_early.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.stopped_early);
   nlohmann::json log = {
       {"frames", record.reports.size()},
+      {"frames_in_dataset", record.frames_in_dataset},
+      {"stopped_early", stopped_early},
       {"keyframes", record.keyframes.size()},
       {"map_points", record.points_world.size()},
       {"mode", o.synchronous ? "synchronous" : "threaded"},
@@ -190,7 +206,10 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"depth_from_ground_truth", from_ground_truth},
                             {"mode", o.synchronous ? "synchronous" : "threaded"},
                             {"playback_rate", o.playback_rate},
-                            {"tracking_losses", losses.size()}};
+                            {"tracking_losses", losses.size()},
+                            {"frames", record.reports.size()},
+                            {"frames_in_dataset", record.frames_in_dataset},
+                            {"stopped_early", stopped_early}};
   std::vector<eval::PlotSeries> plot;
   std::string title = "cnnsvo keyframes";
   bool errors_plotted = false;
@@ -227,6 +246,17 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
               << " seeds found no positive finite depth at their pixel in the depth prior and took the SVO "
                  "prior: check the depth maps"
               << std::endl;
+  if (!record.stopped_early.empty()) {
+    const std::string kept = "the outputs hold its first " + std::to_string(record.reports.size()) + " of " +
+                             std::to_string(record.frames_in_dataset) + " frames";
+    if (record.stopped_by_input_error) {
+      std::cerr << "cnnsvo: error: " << record.stopped_early << " (the run stopped there; " << kept << ")"
+                << std::endl;
+      return 2;
+    }
+    std::cerr << "cnnsvo: " << record.stopped_early << "; " << kept << std::endl;
+    return interrupt.exitStatus();
+  }
   if (stats.depth_failures > 0) {  // the run went on with the SVO prior; the user must know
     std::cerr << "cnnsvo: error: " << stats.depth_failures
               << " depth predictions failed (those keyframes took the SVO prior); the first: "

@@ -24,6 +24,7 @@
 #include <sstream>
 
 #include "command_line.hpp"
+#include "interrupt.hpp"
 #include "output_folder.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/depth/predictor_factory.hpp"
@@ -315,6 +316,10 @@ struct SuiteState {
   std::vector<RunResult> results;
   std::map<std::string, std::string> skipped, failures, depth_names;
   int done = 0, total = 0;
+  // Asked before every frame of every run (Ctrl-C); once it answers, the suite stops, drops the
+  // run it cut short and writes the tables of the runs it finished.
+  std::function<std::string()> stop_reason;
+  std::string interrupted;
 };
 
 config::VoParameters suiteParameters(const SuiteSpec& suite) {
@@ -404,8 +409,17 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
       so.initialisation = tracking::parseInitialisation(suite.init);
       auto predictor = depth::makeDepthPredictor(spec);
       state.depth_names[seq.name] = predictor->describe();
-      RunResult r = judge(apps::runSystem(*dataset, so, std::move(predictor), {}, suite.playback_rate),
-                          gt ? &*gt : nullptr);
+      apps::RunControl control;
+      control.playback_rate = suite.playback_rate;
+      control.stop_reason = state.stop_reason;
+      apps::RunRecord record = apps::runSystem(*dataset, so, std::move(predictor), control);
+      if (record.stopped_by_input_error) throw std::runtime_error(record.stopped_early);
+      if (!record.stopped_early.empty()) {
+        state.interrupted = record.stopped_early + " during " + seq.name + " " + prior + " run " +
+                            std::to_string(k) + " (that run dropped)";
+        return;
+      }
+      RunResult r = judge(std::move(record), gt ? &*gt : nullptr);
       r.sequence = seq.name;
       r.prior = prior;
       r.run = k;
@@ -458,7 +472,8 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
   json j = {{"suite", suite.source}, {"runs", runs}, {"mode", suite.sync ? "synchronous" : "threaded"},
             {"playback_rate", suite.playback_rate},
             {"parameters", suite.params}, {"failure_rule", kFailureRule}, {"results", json::array()},
-            {"skipped", skipped}, {"errors", failures}, {"depth_priors", depth_names}};
+            {"skipped", skipped}, {"errors", failures}, {"depth_priors", depth_names},
+            {"interrupted", state.interrupted.empty() ? json(nullptr) : json(state.interrupted)}};
   for (const auto& p : suite.priors) {
     std::vector<double> t, inf, seed, upd, ba, wall;
     for (const auto& r : results)
@@ -478,6 +493,8 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
     md << "| " << p << " | " << cellOf(t, 1) << " | " << cellOf(inf, 1) << " | " << cellOf(seed, 1) << " | "
        << cellOf(upd, 2) << " | " << cellOf(ba, 1) << " | " << cellOf(wall, 1) << " |\n";
   }
+  if (!state.interrupted.empty())
+    md << "\n**Interrupted** (" << state.interrupted << "): the tables hold the runs finished before.\n";
   md << "\nDepth prior per sequence: ";
   for (const auto& [name, d] : depth_names) md << name << ": " << d << "; ";
   md << "\n";
@@ -510,7 +527,10 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     printPlan(suite, o, state.total);
     return 0;
   }
+  const apps::InterruptRequest interrupt;
+  state.stop_reason = [&] { return interrupt.requested() ? "interrupted by " + interrupt.signalName() : std::string(); };
   for (const auto& seq : suite.sequences) {
+    if (!state.interrupted.empty()) break;
     // A sequence whose files break mid-run (a corrupt image) is reported and the suite goes on,
     // so that the other sequences' results reach the tables.
     const int done_before = state.done;
@@ -529,6 +549,10 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   }
   writeTables(suite, runs, state, o);
   std::cerr << "cnnsvo-suite: wrote " << (o.out / "suite.md").string() << ", suite.json, runs/, and a PNG per sequence\n";
+  if (!state.interrupted.empty()) {
+    std::cerr << "cnnsvo-suite: " << state.interrupted << "; the tables hold the runs finished before" << std::endl;
+    return interrupt.exitStatus();
+  }
   if (!state.failures.empty()) {
     std::cerr << "cnnsvo-suite: error: " << state.failures.size() << " sequence(s) failed, the first: "
               << state.failures.begin()->first << ": " << state.failures.begin()->second << std::endl;

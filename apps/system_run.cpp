@@ -60,16 +60,28 @@ void requirePlaybackRate(double rate, const std::string& source, const std::stri
 }
 
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
-                    std::unique_ptr<depth::DepthPredictor> predictor,
-                    const std::function<void(size_t)>& progress, double playback_rate) {
+                    std::unique_ptr<depth::DepthPredictor> predictor, const RunControl& control) {
+  const double playback_rate = control.playback_rate;
   requirePlaybackRate(playback_rate, "--playback-rate", std::to_string(playback_rate));
   const auto start = std::chrono::steady_clock::now();
   RunRecord r;
+  r.frames_in_dataset = dataset.size();
   double first_timestamp = 0;
   pipeline::System system(std::make_shared<geometry::PinholeCamera>(dataset.camera()), std::move(options),
                           std::move(predictor));
   for (size_t i = 0; i < dataset.size(); ++i) {
-    const io::DatasetFrame f = dataset.frame(i);
+    if (control.stop_reason) {
+      r.stopped_early = control.stop_reason();
+      if (!r.stopped_early.empty()) break;
+    }
+    io::DatasetFrame f;
+    try {
+      f = dataset.frame(i);
+    } catch (const InputError& e) {
+      r.stopped_early = e.what();
+      r.stopped_by_input_error = true;
+      break;
+    }
     if (playback_rate > 0) {
       if (i == 0) first_timestamp = f.timestamp;
       const std::chrono::duration<double> due((f.timestamp - first_timestamp) / playback_rate);
@@ -80,7 +92,7 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
     r.reports.push_back(system.addImage(f.image, f.timestamp, context));
     r.track_ms.push_back(msSince(frame_start));
     r.times.push_back(f.timestamp);
-    if (progress) progress(i + 1);
+    if (control.progress) control.progress(i + 1);
   }
   system.finish();
   r.stats = system.stats();

@@ -24,6 +24,11 @@ struct RunRecord {
   std::vector<mapping::KeyframePose> keyframes;  // the map's keyframes at the end, by frame
   std::vector<geometry::Vec3> points_world;
   double wall_s = 0;
+  size_t frames_in_dataset = 0;
+  // Why the run ended before the dataset did (empty: it did not): the error of the frame that
+  // could not be read, or the signal that asked it to stop. What came before is all here.
+  std::string stopped_early;
+  bool stopped_by_input_error = false;
 
   int trackingLosses() const;
   io::Trajectory frameTrajectory() const;
@@ -34,14 +39,23 @@ struct RunRecord {
 // finite factor of the timestamps' pace.
 void requirePlaybackRate(double rate, const std::string& source, const std::string& field);
 
-// Feeds every frame to the system (the tracker on this thread; the depth worker and the mapper
-// on theirs unless options.synchronous), calling `progress(frames done)` after each, and
-// collects the map after finish(). `playback_rate` > 0 paces the frames by their timestamps
-// (1: as the camera delivered them, so the depth worker has the budget a vehicle gives it;
-// 2: twice as fast); 0 feeds them as fast as the tracker takes them.
+struct RunControl {
+  // Called with the number of frames done after each frame.
+  std::function<void(size_t)> progress;
+  // > 0 paces the frames by their timestamps (1: as the camera delivered them, so the depth
+  // worker has the budget a vehicle gives it; 2: twice as fast); 0: as fast as the tracker takes
+  // them.
+  double playback_rate = 0;
+  // Asked before each frame; a non-empty answer (why) ends the feeding there.
+  std::function<std::string()> stop_reason;
+};
+
+// Feeds the frames to the system (the tracker on this thread; the depth worker and the mapper
+// on theirs unless options.synchronous) and collects the map after finish(). A frame that cannot
+// be read (InputError) or a stop request ends the feeding; the frames before it are finished and
+// collected as usual and the record says why it stopped.
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
-                    std::unique_ptr<depth::DepthPredictor> predictor,
-                    const std::function<void(size_t)>& progress = {}, double playback_rate = 0);
+                    std::unique_ptr<depth::DepthPredictor> predictor, const RunControl& control = {});
 
 // The keyframe trajectory against the ground truth after Sim3 alignment; empty without ground
 // truth or with fewer than 3 keyframes.

@@ -493,6 +493,54 @@ TEST_F(Apps, MainProgramPacesTheFramesByTheirTimestamps) {
   EXPECT_NE(bad.err.find("--playback-rate"), std::string::npos) << bad.err;
 }
 
+TEST_F(Apps, MainProgramInterruptedWritesTheFramesDoneAndExitsWith130) {
+  // Ctrl-C two seconds into a paced 60-frame drive (6 s at 10 Hz): the run stops after the frame
+  // in hand, the outputs hold the frames done, the logs say why, the status is 128 + SIGINT.
+  const fs::path seq = synthDrive("--frames 60 --size 320x96");
+  ASSERT_FALSE(HasFailure());
+  const fs::path out = dir_ / "out";
+  const auto r = runCommand("timeout --preserve-status -s INT 2 " + (kBin / "cnnsvo").string() + " " +
+                                seq.string() + " --playback-rate 1 --out " + out.string(), dir_);
+  EXPECT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_NE(r.err.find("interrupted by SIGINT; the outputs hold its first "), std::string::npos) << r.err;
+  const int frames = countLines(readText(out / "frames_kitti.txt"));
+  EXPECT_GE(frames, 2);
+  EXPECT_LT(frames, 60);
+  std::ifstream log_in(out / "log.json");
+  const json log = json::parse(log_in);
+  EXPECT_EQ(log["frames"].get<int>(), frames);
+  EXPECT_EQ(log["frames_in_dataset"].get<int>(), 60);
+  EXPECT_EQ(log["stopped_early"], "interrupted by SIGINT");
+  std::ifstream summary_in(out / "summary.json");
+  EXPECT_EQ(json::parse(summary_in)["stopped_early"], "interrupted by SIGINT");
+  EXPECT_TRUE(fs::exists(out / "trajectory.png"));
+  // A run to the end says it was not stopped.
+  const auto whole = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --out " + out.string(), dir_);
+  ASSERT_EQ(whole.exit_code, 0) << whole.err;
+  std::ifstream whole_log(out / "log.json");
+  EXPECT_TRUE(json::parse(whole_log)["stopped_early"].is_null());
+}
+
+TEST_F(Apps, MainProgramAFrameThatBreaksMidRunKeepsTheFramesBeforeIt) {
+  // The 31st image is truncated: the run stops there with a one-line error naming the file,
+  // exit status 2, and the outputs of the 30 frames before it written.
+  const fs::path seq = synthDrive("--frames 40 --size 320x96");
+  ASSERT_FALSE(HasFailure());
+  const fs::path png = seq / "image_0" / "000030.png";
+  fs::resize_file(png, fs::file_size(png) / 2);
+  const fs::path out = dir_ / "out";
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --out " + out.string(), dir_);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  const std::string last_line = r.err.substr(r.err.rfind("cnnsvo: error: "));
+  EXPECT_EQ(countLines(last_line), 1) << r.err;
+  EXPECT_NE(last_line.find(png.string()), std::string::npos) << r.err;
+  EXPECT_NE(last_line.find("first 30 of 40 frames"), std::string::npos) << r.err;
+  EXPECT_EQ(countLines(readText(out / "frames_kitti.txt")), 30);
+  std::ifstream log_in(out / "log.json");
+  const json log = json::parse(log_in);
+  EXPECT_NE(log["stopped_early"].get<std::string>().find("000030.png"), std::string::npos);
+}
+
 TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(r.exit_code, 0);
@@ -619,6 +667,34 @@ TEST_F(Apps, SuiteKeepsTheOtherSequencesTablesWhenOneBreaksMidRun) {
   const std::string md((std::istreambuf_iterator<char>(in)), {});
   EXPECT_NE(md.find("| broken | error |"), std::string::npos) << md;
   EXPECT_NE(md.find("| good |"), std::string::npos) << md;
+}
+
+TEST_F(Apps, SuiteInterruptedWritesTheTablesOfTheFinishedRuns) {
+  // A paced suite of a 12-frame drive (about 1.2 s) and a 100-frame one (10 s), Ctrl-C at 4 s:
+  // the second run is cut short and dropped, the first one's results reach the tables, which
+  // say that the suite was interrupted; the status is 128 + SIGINT.
+  const fs::path synth = kBin / "cnnsvo-synth";
+  for (const auto& [name, frames] : {std::pair{"short", 12}, std::pair{"long", 100}}) {
+    const auto made = runCommand(synth.string() + " --size 320x96 --frames " + std::to_string(frames) +
+                                     " --out " + (dir_ / name).string(), dir_);
+    ASSERT_EQ(made.exit_code, 0) << made.err;
+  }
+  const auto suite = write("suite.yaml",
+                           "runs: 1\npriors: [cnn]\nsize: 320x96\nsequences:\n"
+                           "  - {name: short, dataset: " + (dir_ / "short").string() + ", depth: gt}\n"
+                           "  - {name: long, dataset: " + (dir_ / "long").string() + ", depth: gt}\n");
+  const auto r = runCommand("timeout --preserve-status -s INT 4 " + (kBin / "cnnsvo-suite").string() + " " +
+                                suite.string() + " --playback-rate 1 --json --out " + (dir_ / "out").string(),
+                            dir_);
+  EXPECT_EQ(r.exit_code, 130) << r.err;
+  const json j = json::parse(r.out);
+  ASSERT_EQ(j["results"].size(), 1u) << r.out;
+  EXPECT_EQ(j["results"][0]["sequence"], "short");
+  const std::string why = j["interrupted"].get<std::string>();
+  EXPECT_NE(why.find("SIGINT during long cnn run 1"), std::string::npos) << why;
+  std::ifstream in(dir_ / "out" / "suite.md");
+  const std::string md((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(md.find("**Interrupted**"), std::string::npos) << md;
 }
 
 TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
