@@ -1,6 +1,9 @@
 #pragma once
-// A one-line terminal progress bar with the rate in frames/s, redrawn in place on stderr
-// (at most a few times a second, so it costs nothing per frame).
+// Progress on stderr with the rate in frames/s: on a terminal a one-line bar redrawn in place (at
+// most a few times a second, so it costs nothing per frame); elsewhere a line per tenth done.
+#include <unistd.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -23,26 +26,51 @@ class ProgressBar {
  public:
   // `unit` names what is counted, for the rate ("frames" -> "frames/s").
   ProgressBar(std::string label, size_t total, std::string unit = "frames")
-      : label_(std::move(label)), unit_(std::move(unit)), total_(total) {}
+      : label_(std::move(label)), unit_(std::move(unit)), total_(total),
+        interactive_(isatty(fileno(stderr)) == 1) {}
 
   void update(size_t done) {
+    if (interactive_) redraw(done);
+    else logTenth(done);
+  }
+
+ private:
+  double rate(size_t done) const {
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    return seconds > 0.1 ? double(done) / seconds : 0.0;
+  }
+
+  // A terminal: one line, redrawn in place.
+  void redraw(size_t done) {
     const auto now = std::chrono::steady_clock::now();
     if (done < total_ && now - last_draw_ < std::chrono::milliseconds(200)) return;
     last_draw_ = now;
-    const double seconds = std::chrono::duration<double>(now - start_).count();
     const int width = 30;
     const int filled = total_ ? int(double(width) * double(done) / double(total_)) : width;
     std::fprintf(stderr, "\r%s [%s%s] %zu/%zu", label_.c_str(), std::string(size_t(filled), '#').c_str(),
                  std::string(size_t(width - filled), '.').c_str(), done, total_);
-    if (seconds > 0.1) std::fprintf(stderr, "  %.1f %s/s", double(done) / seconds, unit_.c_str());
+    if (const double r = rate(done); r > 0) std::fprintf(stderr, "  %.1f %s/s", r, unit_.c_str());
     progressLineOpen() = done < total_;
     if (!progressLineOpen()) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
 
- private:
+  // A log file or a pipe (CI, a script): a whole line at each tenth, not a redraw per frame
+  // that the file would keep as one endless line.
+  void logTenth(size_t done) {
+    const size_t tenth = total_ ? std::min<size_t>(10, done * 10 / total_) : 10;
+    if (tenth <= logged_tenths_) return;
+    logged_tenths_ = tenth;
+    std::fprintf(stderr, "%s: %zu/%zu (%zu %%)", label_.c_str(), done, total_, tenth * 10);
+    if (const double r = rate(done); r > 0) std::fprintf(stderr, ", %.1f %s/s", r, unit_.c_str());
+    std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+
   std::string label_, unit_;
   size_t total_;
+  bool interactive_;
+  size_t logged_tenths_ = 0;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point last_draw_{};
 };

@@ -493,6 +493,20 @@ TEST_F(Apps, MainProgramPacesTheFramesByTheirTimestamps) {
   EXPECT_NE(bad.err.find("--playback-rate"), std::string::npos) << bad.err;
 }
 
+TEST_F(Apps, MainProgramLogsProgressAsWholeLinesWhenStderrIsNotATerminal) {
+  // stderr is a file here (as in CI or a script's log): a line at each tenth of the frames, no
+  // carriage-return redraws that the file would keep as one line.
+  const fs::path seq = synthDrive("--frames 20 --size 320x96");
+  ASSERT_FALSE(HasFailure());
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --out " +
+                                (dir_ / "out").string(), dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err.find('\r'), std::string::npos) << r.err;
+  for (int tenth = 1; tenth <= 10; ++tenth)
+    EXPECT_NE(r.err.find("cnnsvo: " + std::to_string(2 * tenth) + "/20 (" + std::to_string(10 * tenth) + " %)"),
+              std::string::npos) << r.err;
+}
+
 TEST_F(Apps, MainProgramInterruptedWritesTheFramesDoneAndExitsWith130) {
   // Ctrl-C two seconds into a paced 60-frame drive (6 s at 10 Hz): the run stops after the frame
   // in hand, the outputs hold the frames done, the logs say why, the status is 128 + SIGINT.
