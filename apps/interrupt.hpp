@@ -3,6 +3,7 @@
 // hand, so that the frames done so far reach the output files (a KITTI sequence takes minutes;
 // losing all of it to one key press is what a user would not expect). The handler puts back the
 // default action, so a second signal ends the program at once.
+#include <atomic>
 #include <csignal>
 #include <string>
 
@@ -31,11 +32,14 @@ class InterruptRequest {
   bool requested() const { return caught() != 0; }
   std::string signalName() const { return caught() == SIGTERM ? "SIGTERM" : "SIGINT"; }
   // The shell's convention for a program ended by a signal: 128 + its number.
-  int exitStatus() const { return 128 + int(caught()); }
+  int exitStatus() const { return 128 + caught(); }
 
  private:
-  static volatile std::sig_atomic_t& caught() {
-    static volatile std::sig_atomic_t signal = 0;
+  // Lock-free, so the handler may store to it, and atomic, since the handler may run on the
+  // depth worker's or the mapper's thread while the tracker's thread reads it.
+  static std::atomic<int>& caught() {
+    static_assert(std::atomic<int>::is_always_lock_free);
+    static std::atomic<int> signal{0};
     return signal;
   }
   struct sigaction previous_int_ {}, previous_term_ {};
