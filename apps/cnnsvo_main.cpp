@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "command_line.hpp"
 #include "interrupt.hpp"
@@ -75,72 +76,41 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
   return p;
 }
 
-int run(const std::string& path, const io::DatasetOptions& dataset_options, const RunOptions& o) {
-  const auto dataset = io::openDataset(path, dataset_options);
-  if (dataset->size() < 2) throw InputError(path, "frames", "at least 2 images");
-  std::cout << dataset->name() << (o.builtin ? " (the built-in synthetic drive)" : "") << "\ncamera "
-            << dataset->camera().describe() << "\nframes " << dataset->size() << '\n';
-  const config::VoParameters params = apps::loadParameters(o.params, o.config, "cnnsvo");
-  pipeline::SystemOptions system_options;
-  system_options.parameters = params;
-  system_options.prior = mapping::parsePriorKind(o.prior);
-  system_options.synchronous = o.synchronous;
-  system_options.initialisation = tracking::parseInitialisation(o.init);
-  depth::PredictorSpec spec = o.network;
-  spec.backend = chooseBackend(o, *dataset);
-  auto predictor = depth::makeDepthPredictor(spec);
-  const bool from_ground_truth = predictor->fromGroundTruth();
-  std::cout << "depth prior: " << predictor->describe() << "; seeds start from the "
-            << (system_options.prior == mapping::PriorKind::Cnn ? "CNN" : "SVO") << " prior; parameters "
-            << o.params << (o.config.empty() ? "" : " + " + o.config) << "; first map from "
-            << (o.init == "klt" ? "KLT + homography" : "the depth prior") << "; "
-            << (o.synchronous ? "synchronous (one thread, repeatable)"
-                              : "threaded (tracking, depth worker, mapper)")
-            << (o.playback_rate > 0 ? "; frames paced at " + std::to_string(o.playback_rate) + " x their timestamps"
-                                    : std::string())
-            << '\n';
-
-  const auto gt = dataset->groundTruth();
-  apps::ProgressBar bar("cnnsvo", dataset->size());
-  const apps::InterruptRequest interrupt;
-  apps::RunControl control;
-  control.progress = [&](size_t done) { bar.update(done); };
-  control.playback_rate = o.playback_rate;
-  control.stop_reason = [&] {
-    if (!interrupt.requested()) return std::string();
-    apps::closeProgressLine();
-    std::cerr << "cnnsvo: " << interrupt.signalName()
-              << ": finishing the frames in hand and writing the outputs (again to quit at once)" << std::endl;
-    return "interrupted by " + interrupt.signalName();
-  };
-  const apps::RunRecord record = apps::runSystem(*dataset, system_options, std::move(predictor), control);
-  apps::closeProgressLine();
-
-  // Outputs: world = the first camera.
-  nlohmann::json losses = nlohmann::json::array();
-  const std::vector<double>& track_ms = record.track_ms;
-  nlohmann::json recoveries = nlohmann::json::array();
+// The frames where tracking was lost and how it recovered, as log.json lists them.
+struct TrackingEvents {
+  nlohmann::json losses = nlohmann::json::array(), recoveries = nlohmann::json::array();
   int recoveries_by_depth = 0;
+};
+
+TrackingEvents trackingEvents(const apps::RunRecord& record) {
+  TrackingEvents e;
   for (const auto& report : record.reports) {
     if (report.result == tracking::FrameResult::Failure)
-      losses.push_back({{"frame", report.frame_id}, {"stage", tracking::stageName(report.stage)},
-                        {"why", report.failure}});
+      e.losses.push_back({{"frame", report.frame_id}, {"stage", tracking::stageName(report.stage)},
+                          {"why", report.failure}});
     if (!report.relocalized()) continue;
     const bool by_depth = report.recovery == tracking::FrameReport::Recovery::DepthPrior;
-    recoveries_by_depth += by_depth;
-    recoveries.push_back({{"frame", report.frame_id}, {"by", by_depth ? "depth prior" : "closest keyframe"}});
+    e.recoveries_by_depth += by_depth;
+    e.recoveries.push_back({{"frame", report.frame_id}, {"by", by_depth ? "depth prior" : "closest keyframe"}});
   }
-  const io::Trajectory frames_traj = record.frameTrajectory();
-  const io::Trajectory kf_traj = record.keyframeTrajectory();
-  io::writeTrajectory((o.out / "frames_kitti.txt").string(), frames_traj, io::TrajectoryFormat::Kitti);
-  io::writeTrajectory((o.out / "frames_tum.txt").string(), frames_traj, io::TrajectoryFormat::Tum);
-  io::writeTrajectory((o.out / "keyframes_kitti.txt").string(), kf_traj, io::TrajectoryFormat::KittiTime);
-  io::writeTrajectory((o.out / "keyframes_tum.txt").string(), kf_traj, io::TrajectoryFormat::Tum);
-  writePly(o.out / "map.ply", record.points_world);
+  return e;
+}
 
+// The trajectories (world = the first camera) and the map.
+void writeTrajectoriesAndMap(const apps::RunRecord& record, const fs::path& out) {
+  const io::Trajectory frames = record.frameTrajectory();
+  const io::Trajectory keyframes = record.keyframeTrajectory();
+  io::writeTrajectory((out / "frames_kitti.txt").string(), frames, io::TrajectoryFormat::Kitti);
+  io::writeTrajectory((out / "frames_tum.txt").string(), frames, io::TrajectoryFormat::Tum);
+  io::writeTrajectory((out / "keyframes_kitti.txt").string(), keyframes, io::TrajectoryFormat::KittiTime);
+  io::writeTrajectory((out / "keyframes_tum.txt").string(), keyframes, io::TrajectoryFormat::Tum);
+  writePly(out / "map.ply", record.points_world);
+}
+
+void printRunSummary(const apps::RunRecord& record, const RunOptions& o, const TrackingEvents& events) {
   const pipeline::SystemStats& stats = record.stats;
   std::cout << record.reports.size() << " frames, " << record.keyframes.size() << " keyframes, "
-            << record.points_world.size() << " map points; tracking median " << cnnsvo::median(track_ms)
+            << record.points_world.size() << " map points; tracking median " << cnnsvo::median(record.track_ms)
             << " ms/frame, depth prior "
             << (stats.inference_ms.empty() ? std::string("never asked")
                                            : "median " + std::to_string(cnnsvo::median(stats.inference_ms)) + " ms/keyframe")
@@ -153,66 +123,67 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   if (!o.synchronous && stats.depth_requests_dropped > 0 && o.playback_rate <= 0)
     std::cout << "  (frames were read faster than the camera delivers them; --playback-rate 1 paces them "
                  "at their timestamps, as in the vehicle)\n";
+  const auto& losses = events.losses;
   if (losses.empty())
     std::cout << "tracking: every frame tracked\n";
   else
     std::cout << "tracking lost (X) on " << losses.size() << " frames, first at frame "
               << losses.front()["frame"] << ": " << losses.front()["why"].get<std::string>() << '\n';
+  const auto& recoveries = events.recoveries;
   if (!recoveries.empty())
     std::cout << "tracking recovered " << recoveries.size() << (recoveries.size() == 1 ? " time: " : " times: ")
-              << recoveries.size() - size_t(recoveries_by_depth) << " by the closest keyframe, "
-              << recoveries_by_depth << " by new points from the depth prior\n";
+              << recoveries.size() - size_t(events.recoveries_by_depth) << " by the closest keyframe, "
+              << events.recoveries_by_depth << " by new points from the depth prior\n";
+}
 
-  const nlohmann::json stopped_early =
-      record.stopped_early.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.stopped_early);
-  nlohmann::json log = {
-      {"frames", record.reports.size()},
-      {"frames_in_dataset", record.frames_in_dataset},
-      {"stopped_early", stopped_early},
-      {"keyframes", record.keyframes.size()},
-      {"map_points", record.points_world.size()},
-      {"mode", o.synchronous ? "synchronous" : "threaded"},
-      {"playback_rate", o.playback_rate},
-      {"initialisation", o.init},
-      {"depth_prior", depth::backendName(spec.backend)},
-      {"timings_ms",
-       {{"tracking_per_frame_median", cnnsvo::median(track_ms)},
-        {"tracking_per_frame_mean", apps::mean(track_ms)},
-        {"depth_prior_per_keyframe_median", cnnsvo::median(stats.inference_ms)},
-        {"depth_prior_calls", stats.inference_ms.size()},
-        {"seeding_per_keyframe_median", cnnsvo::median(stats.mapper.seeding_ms)},
-        {"seed_update_per_frame_median", cnnsvo::median(stats.mapper.update_ms)},
-        {"local_ba_median", cnnsvo::median(stats.mapper.ba_ms)},
-        {"local_ba_runs", stats.mapper.ba_runs}}},
-      {"depth",
-       {{"maps_applied", stats.depth_maps},
-        {"late_maps", stats.late_depth_maps},
-        {"replayed_frames", stats.replayed_frames},
-        {"requests_skipped", stats.depth_requests_dropped},
-        {"blocking_requests", stats.blocking_depth_requests},
-        {"failures", stats.depth_failures},
-        {"first_failure", stats.first_depth_failure}}},
-      {"seeds_created", stats.mapper.seeds_created},
-      {"seeds_without_depth_prior", stats.mapper.seeds_without_depth_prior},
-      {"seeds_converged", stats.mapper.seeds_converged},
-      {"tracking_losses", losses},
-      {"tracking_recoveries", recoveries}};
-  std::ofstream((o.out / "log.json").string()) << log.dump(2) << '\n';
+nlohmann::json stoppedEarly(const apps::RunRecord& record) {
+  return record.stopped_early.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.stopped_early);
+}
 
-  nlohmann::json summary = {{"dataset", dataset->name()},
-                            {"prior", o.prior},
-                            {"parameters", o.params},
-                            {"depth_prior", depth::backendName(spec.backend)},
-                            {"depth_from_ground_truth", from_ground_truth},
-                            {"mode", o.synchronous ? "synchronous" : "threaded"},
-                            {"playback_rate", o.playback_rate},
-                            {"tracking_losses", losses.size()},
-                            {"frames", record.reports.size()},
-                            {"frames_in_dataset", record.frames_in_dataset},
-                            {"stopped_early", stopped_early}};
+nlohmann::json logJson(const apps::RunRecord& record, const RunOptions& o, depth::DepthBackend backend,
+                       const TrackingEvents& events) {
+  const pipeline::SystemStats& stats = record.stats;
+  return {{"frames", record.reports.size()},
+          {"frames_in_dataset", record.frames_in_dataset},
+          {"stopped_early", stoppedEarly(record)},
+          {"keyframes", record.keyframes.size()},
+          {"map_points", record.points_world.size()},
+          {"mode", o.synchronous ? "synchronous" : "threaded"},
+          {"playback_rate", o.playback_rate},
+          {"initialisation", o.init},
+          {"depth_prior", depth::backendName(backend)},
+          {"timings_ms",
+           {{"tracking_per_frame_median", cnnsvo::median(record.track_ms)},
+            {"tracking_per_frame_mean", apps::mean(record.track_ms)},
+            {"depth_prior_per_keyframe_median", cnnsvo::median(stats.inference_ms)},
+            {"depth_prior_calls", stats.inference_ms.size()},
+            {"seeding_per_keyframe_median", cnnsvo::median(stats.mapper.seeding_ms)},
+            {"seed_update_per_frame_median", cnnsvo::median(stats.mapper.update_ms)},
+            {"local_ba_median", cnnsvo::median(stats.mapper.ba_ms)},
+            {"local_ba_runs", stats.mapper.ba_runs}}},
+          {"depth",
+           {{"maps_applied", stats.depth_maps},
+            {"late_maps", stats.late_depth_maps},
+            {"replayed_frames", stats.replayed_frames},
+            {"requests_skipped", stats.depth_requests_dropped},
+            {"blocking_requests", stats.blocking_depth_requests},
+            {"failures", stats.depth_failures},
+            {"first_failure", stats.first_depth_failure}}},
+          {"seeds_created", stats.mapper.seeds_created},
+          {"seeds_without_depth_prior", stats.mapper.seeds_without_depth_prior},
+          {"seeds_converged", stats.mapper.seeds_converged},
+          {"tracking_losses", events.losses},
+          {"tracking_recoveries", events.recoveries}};
+}
+
+// The keyframes against the ground truth (table, summary fields, errors.png) and the top view;
+// returns whether errors.png was drawn.
+bool evaluateAndPlot(const apps::RunRecord& record, const std::optional<io::Trajectory>& gt,
+                     const fs::path& out, nlohmann::json& summary) {
   std::vector<eval::PlotSeries> plot;
   std::string title = "cnnsvo keyframes";
   bool errors_plotted = false;
+  const io::Trajectory kf_traj = record.keyframeTrajectory();
   if (const auto e = apps::evaluateKeyframes(record, gt ? &*gt : nullptr)) {
     std::cout << "\nkeyframes against the ground truth (Sim3 alignment):\n";
     eval::printTable(std::cout, *e);
@@ -222,26 +193,28 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
     plot.push_back({"reference", positions(gt->poses), 60, 60, 60});
     plot.push_back({"keyframes (Sim3 aligned)", positions(e->pair.est), 200, 90, 20});
     title = "cnnsvo keyframes: ATE rmse " + std::to_string(e->ate.rmse) + " m (Sim3)";
-    eval::plotErrorAlongPath((o.out / "errors.png").string(),
+    eval::plotErrorAlongPath((out / "errors.png").string(),
                              {eval::errorCurve(e->pair, "keyframes (Sim3 aligned)", 200, 90, 20)},
                              "cnnsvo keyframes: position error after Sim3 alignment");
     errors_plotted = true;
   } else if (!kf_traj.poses.empty()) {
     plot.push_back({"keyframes", positions(kf_traj.poses), 200, 90, 20});
   } else {
-    plot.push_back({"frames (no keyframe: not initialised)", positions(frames_traj.poses), 200, 90, 20});
+    plot.push_back({"frames (no keyframe: not initialised)", positions(record.frameTrajectory().poses), 200, 90, 20});
     title = "cnnsvo: no keyframe";
   }
-  std::ofstream((o.out / "summary.json").string()) << summary.dump(2) << '\n';
-  eval::plotTopView((o.out / "trajectory.png").string(), plot, title);
-  std::cout << "wrote " << o.out.string()
-            << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
-               "log.json, summary.json, trajectory.png"
-            << (errors_plotted ? ", errors.png" : "") << "}\n";
+  eval::plotTopView((out / "trajectory.png").string(), plot, title);
+  return errors_plotted;
+}
+
+// Warnings and the exit status once every output is written: 2 for a frame that could not be
+// read or failed depth predictions, 128 + the signal for an interrupted run.
+int reportEnd(const apps::RunRecord& record, mapping::PriorKind prior, const apps::InterruptRequest& interrupt) {
   // A depth prior that is mostly NaN or non-positive where the seeds are is a broken source (the
   // seeds fall back to the SVO prior one by one, so the run itself goes on).
+  const auto& stats = record.stats;
   const auto& mapper = stats.mapper;
-  if (system_options.prior == mapping::PriorKind::Cnn && 2 * mapper.seeds_without_depth_prior > mapper.seeds_created)
+  if (prior == mapping::PriorKind::Cnn && 2 * mapper.seeds_without_depth_prior > mapper.seeds_created)
     std::cerr << "cnnsvo: warning: " << mapper.seeds_without_depth_prior << " of " << mapper.seeds_created
               << " seeds found no positive finite depth at their pixel in the depth prior and took the SVO "
                  "prior: check the depth maps"
@@ -264,6 +237,79 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
     return 2;
   }
   return 0;
+}
+
+pipeline::SystemOptions systemOptions(const RunOptions& o) {
+  pipeline::SystemOptions so;
+  so.parameters = apps::loadParameters(o.params, o.config, "cnnsvo");
+  so.prior = mapping::parsePriorKind(o.prior);
+  so.synchronous = o.synchronous;
+  so.initialisation = tracking::parseInitialisation(o.init);
+  return so;
+}
+
+void printRunHeader(const RunOptions& o, const depth::DepthPredictor& predictor, mapping::PriorKind prior) {
+  std::cout << "depth prior: " << predictor.describe() << "; seeds start from the "
+            << (prior == mapping::PriorKind::Cnn ? "CNN" : "SVO") << " prior; parameters "
+            << o.params << (o.config.empty() ? "" : " + " + o.config) << "; first map from "
+            << (o.init == "klt" ? "KLT + homography" : "the depth prior") << "; "
+            << (o.synchronous ? "synchronous (one thread, repeatable)"
+                              : "threaded (tracking, depth worker, mapper)")
+            << (o.playback_rate > 0 ? "; frames paced at " + std::to_string(o.playback_rate) + " x their timestamps"
+                                    : std::string())
+            << '\n';
+}
+
+int run(const std::string& path, const io::DatasetOptions& dataset_options, const RunOptions& o) {
+  const auto dataset = io::openDataset(path, dataset_options);
+  if (dataset->size() < 2) throw InputError(path, "frames", "at least 2 images");
+  std::cout << dataset->name() << (o.builtin ? " (the built-in synthetic drive)" : "") << "\ncamera "
+            << dataset->camera().describe() << "\nframes " << dataset->size() << '\n';
+  const pipeline::SystemOptions system_options = systemOptions(o);
+  depth::PredictorSpec spec = o.network;
+  spec.backend = chooseBackend(o, *dataset);
+  auto predictor = depth::makeDepthPredictor(spec);
+  const bool from_ground_truth = predictor->fromGroundTruth();
+  printRunHeader(o, *predictor, system_options.prior);
+  const auto gt = dataset->groundTruth();  // before the run: a bad ground-truth file costs nothing
+
+  apps::ProgressBar bar("cnnsvo", dataset->size());
+  const apps::InterruptRequest interrupt;
+  apps::RunControl control;
+  control.progress = [&](size_t done) { bar.update(done); };
+  control.playback_rate = o.playback_rate;
+  control.stop_reason = [&] {
+    if (!interrupt.requested()) return std::string();
+    apps::closeProgressLine();
+    std::cerr << "cnnsvo: " << interrupt.signalName()
+              << ": finishing the frames in hand and writing the outputs (again to quit at once)" << std::endl;
+    return "interrupted by " + interrupt.signalName();
+  };
+  const apps::RunRecord record = apps::runSystem(*dataset, system_options, std::move(predictor), control);
+  apps::closeProgressLine();
+
+  const TrackingEvents events = trackingEvents(record);
+  writeTrajectoriesAndMap(record, o.out);
+  printRunSummary(record, o, events);
+  std::ofstream((o.out / "log.json").string()) << logJson(record, o, spec.backend, events).dump(2) << '\n';
+  nlohmann::json summary = {{"dataset", dataset->name()},
+                            {"prior", o.prior},
+                            {"parameters", o.params},
+                            {"depth_prior", depth::backendName(spec.backend)},
+                            {"depth_from_ground_truth", from_ground_truth},
+                            {"mode", o.synchronous ? "synchronous" : "threaded"},
+                            {"playback_rate", o.playback_rate},
+                            {"tracking_losses", events.losses.size()},
+                            {"frames", record.reports.size()},
+                            {"frames_in_dataset", record.frames_in_dataset},
+                            {"stopped_early", stoppedEarly(record)}};
+  const bool errors_plotted = evaluateAndPlot(record, gt, o.out, summary);
+  std::ofstream((o.out / "summary.json").string()) << summary.dump(2) << '\n';
+  std::cout << "wrote " << o.out.string()
+            << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
+               "log.json, summary.json, trajectory.png"
+            << (errors_plotted ? ", errors.png" : "") << "}\n";
+  return reportEnd(record, system_options.prior, interrupt);
 }
 }  // namespace
 
