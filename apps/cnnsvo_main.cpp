@@ -7,6 +7,7 @@
 // with the simulated depth network as the prior (and says so).
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -107,6 +108,24 @@ void writeTrajectoriesAndMap(const apps::RunRecord& record, const fs::path& out)
   writePly(out / "map.ply", record.points_world);
 }
 
+// Why a threaded run's depth worker skipped keyframes, and what would give them their depth
+// maps: a network slower than the camera (lavapipe takes seconds) or frames read faster than
+// the camera delivered them.
+void printSkippedKeyframesHint(const apps::RunRecord& record, const RunOptions& o) {
+  std::vector<double> intervals_ms;
+  for (size_t i = 1; i < record.times.size(); ++i)
+    intervals_ms.push_back(1000.0 * (record.times[i] - record.times[i - 1]));
+  const double frame_ms = intervals_ms.empty() ? 0.0 : cnnsvo::median(intervals_ms);
+  const double network_ms = record.stats.inference_ms.empty() ? 0.0 : cnnsvo::median(record.stats.inference_ms);
+  if (frame_ms > 0 && network_ms > frame_ms)
+    std::cout << "  (the depth prior takes " << std::lround(network_ms) << " ms per keyframe, the camera "
+              << std::lround(frame_ms) << " ms per frame: keyframes arriving while it works take the SVO "
+              << "prior; a GPU, or --sync (every keyframe waits for its map), gives each its depth map)\n";
+  else if (o.playback_rate <= 0)
+    std::cout << "  (frames were read faster than the camera delivers them; --playback-rate 1 paces them "
+                 "at their timestamps, as in the vehicle)\n";
+}
+
 void printRunSummary(const apps::RunRecord& record, const RunOptions& o, const TrackingEvents& events) {
   const pipeline::SystemStats& stats = record.stats;
   std::cout << record.reports.size() << " frames, " << record.keyframes.size() << " keyframes, "
@@ -120,9 +139,7 @@ void printRunSummary(const apps::RunRecord& record, const RunOptions& o, const T
     std::cout << "asynchronous depth: " << stats.late_depth_maps << " depth maps arrived after later frames ("
               << stats.replayed_frames << " frames replayed), " << stats.depth_requests_dropped
               << " keyframes skipped by the network (SVO prior)\n";
-  if (!o.synchronous && stats.depth_requests_dropped > 0 && o.playback_rate <= 0)
-    std::cout << "  (frames were read faster than the camera delivers them; --playback-rate 1 paces them "
-                 "at their timestamps, as in the vehicle)\n";
+  if (!o.synchronous && stats.depth_requests_dropped > 0) printSkippedKeyframesHint(record, o);
   const auto& losses = events.losses;
   if (losses.empty())
     std::cout << "tracking: every frame tracked\n";

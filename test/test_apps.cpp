@@ -266,6 +266,20 @@ TEST_F(Apps, MainProgramRunsTheVulkanNetwork) {
   EXPECT_GE(log["timings_ms"]["depth_prior_calls"].get<int>(), 1);
   EXPECT_GT(log["timings_ms"]["depth_prior_per_keyframe_median"].get<double>(), 0.0);
   EXPECT_EQ(log["frames"].get<int>(), 6);
+  // Threaded, the network on lavapipe (hundreds of ms per keyframe) is slower than the camera's
+  // 100 ms per frame: keyframes arriving meanwhile take the SVO prior, and the run says why
+  // (the network's time against the camera's), not that the frames should be paced.
+  const auto threaded = runCommand((kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
+                                       " --builtin-frames 20 --depth vulkan --random-weights 3 --net-size 128x64 "
+                                       "--out " + (dir_ / "threaded").string(),
+                                   dir_);
+  ASSERT_EQ(threaded.exit_code, 0) << threaded.err;
+  std::ifstream threaded_log_in(dir_ / "threaded" / "log.json");
+  const json threaded_log = json::parse(threaded_log_in);
+  ASSERT_GE(threaded_log["depth"]["requests_skipped"].get<int>(), 1) << threaded.out;
+  EXPECT_NE(threaded.out.find("the depth prior takes "), std::string::npos) << threaded.out;
+  EXPECT_NE(threaded.out.find(" ms per keyframe, the camera 100 ms per frame"), std::string::npos) << threaded.out;
+  EXPECT_EQ(threaded.out.find("--playback-rate 1 paces"), std::string::npos) << threaded.out;
   // Network options are checked before anything runs.
   const auto no_weights = runCommand((kBin / "cnnsvo").string() + " --cache-dir " +
                                          (dir_ / "cache").string() + " --builtin-frames 6 --depth cpu",
