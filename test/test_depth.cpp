@@ -293,6 +293,22 @@ TEST(NetworkDepthPredictor, KnownDisparityGivesKnownDepthAtCameraSize) {
               2 * 31.28, 0.02);
 }
 
+TEST(NetworkDepthPredictor, ANonFiniteDisparityFailsThePredictionInsteadOfBecomingDepth) {
+  // One NaN (a shader that wrote nothing there, a broken device) in an otherwise good map.
+  auto net = std::make_unique<StandInNetwork>(128, 64, [](int x, int y, const auto&) {
+    return x == 5 && y == 7 ? std::numeric_limits<float>::quiet_NaN() : 0.05f;
+  });
+  depth::NetworkDepthPredictor p(std::move(net), {});
+  const cv::Mat image(64, 128, CV_8UC1, cv::Scalar(100));
+  try {
+    p.predict(image, kCamera, {});
+    FAIL() << "a NaN disparity was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("1 non-finite disparities of 8192"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("stand-in"), std::string::npos) << e.what();
+  }
+}
+
 TEST(NetworkDepthPredictor, InputIsRgbInUnitRangeAtNetworkSize) {
   auto owned = std::make_unique<StandInNetwork>(128, 64, [](int, int, const auto&) { return 0.1f; });
   StandInNetwork* net = owned.get();

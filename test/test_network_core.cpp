@@ -263,10 +263,11 @@ TEST(DisparityToDepth, KnownAnswersAndFocalScaling) {
   // Paper eq. 6: a camera with twice the focal length sees everything twice as far.
   EXPECT_NEAR(depthFromDisparity(0.02, 2 * 718.856) / depthFromDisparity(0.02, 718.856), 2.0,
               1e-12);
-  // Clamped to [1e-3, 80] m; no or negative disparity is "far".
+  // Clamped to [1e-3, 80] m; zero or negative disparity is "far"; NaN is no depth, not a depth.
   EXPECT_EQ(depthFromDisparity(1e-6, 718.856), 80.0);
   EXPECT_EQ(depthFromDisparity(0.0, 718.856), 80.0);
-  EXPECT_EQ(depthFromDisparity(std::nan(""), 718.856), 80.0);
+  EXPECT_EQ(depthFromDisparity(-0.1, 718.856), 80.0);
+  EXPECT_TRUE(std::isnan(depthFromDisparity(std::nan(""), 718.856)));
   EXPECT_EQ(depthFromDisparity(1e6, 718.856), 1e-3);
   std::vector<float> map{0.1f, 0.05f};
   disparityToDepth(map, 707.0912);  // KITTI 04-12

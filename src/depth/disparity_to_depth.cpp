@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace cnnsvo::depth {
 
 double depthFromDisparity(double disparity, double focal_current_px, const TrainingCamera& t,
                           const DepthClamp& clamp) {
-  if (!std::isfinite(disparity) || disparity <= 0) return clamp.max_m;
+  // NaN is no measurement: kept as NaN ("no depth"), never clamped into a plausible depth.
+  if (std::isnan(disparity)) return std::numeric_limits<double>::quiet_NaN();
+  if (disparity <= 0) return clamp.max_m;  // a sigmoid that underflowed: infinitely far
   const double depth = t.baseline_m * focal_current_px / (t.width_px * disparity);
   return std::clamp(depth, clamp.min_m, clamp.max_m);
 }

@@ -1,5 +1,7 @@
 #include "cnnsvo/depth/network_depth_predictor.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -54,6 +56,14 @@ cv::Mat NetworkDepthPredictor::runOnce(const cv::Mat& image) {
     throw std::runtime_error("depth network returned " + std::to_string(disp.size()) +
                              " disparities for a " + std::to_string(w) + "x" +
                              std::to_string(h) + " input");
+  // The weights are checked finite when loaded, and 0.3 * sigmoid is finite: a NaN here is a
+  // broken device or shader, which must fail the prediction (the keyframe then takes the SVO
+  // prior and the run reports it), not read as depth.
+  const auto non_finite = std::count_if(disp.begin(), disp.end(), [](float v) { return !std::isfinite(v); });
+  if (non_finite > 0)
+    throw std::runtime_error("depth network (" + network_->describe() + ") returned " +
+                             std::to_string(non_finite) + " non-finite disparities of " +
+                             std::to_string(disp.size()));
   return cv::Mat(h, w, CV_32FC1, disp.data()).clone();
 }
 

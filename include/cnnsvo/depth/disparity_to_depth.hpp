@@ -18,7 +18,8 @@ struct DepthClamp {
   double min_m = 1e-3, max_m = 80.0;
 };
 
-// z-depth in metres for one disparity; non-finite or non-positive disparity gives max depth.
+// z-depth in metres for one disparity, clamped to [min_m, max_m]; zero or negative disparity
+// (and +inf depth) is max_m, NaN stays NaN (no depth).
 double depthFromDisparity(double disparity, double focal_current_px,
                           const TrainingCamera& trained = {}, const DepthClamp& clamp = {});
 
