@@ -17,6 +17,7 @@
 #include <optional>
 
 #include "command_line.hpp"
+#include "progress_bar.hpp"
 #include "cnnsvo/depth/cpu_network.hpp"
 #include "cnnsvo/depth/twin_comparison.hpp"
 #include "cnnsvo/depth/vulkan_network.hpp"
@@ -70,6 +71,7 @@ Measurement measure(Network& net, int runs, Timings timings) {
   net.disparityFromImage(image, kernels::ResizeFilter::Bilinear);
   Measurement m;
   std::vector<std::vector<double>> per_layer;
+  apps::ProgressBar progress("timed runs", size_t(runs), "runs");  // seconds each on lavapipe
   for (int r = 0; r < runs; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     net.disparityFromImage(image, kernels::ResizeFilter::Bilinear);
@@ -79,6 +81,7 @@ Measurement measure(Network& net, int runs, Timings timings) {
     if (m.layers.empty()) m.layers = t;
     per_layer.resize(t.size());
     for (size_t i = 0; i < t.size(); ++i) per_layer[i].push_back(t[i].ms);
+    progress.update(size_t(r + 1));
   }
   for (size_t i = 0; i < m.layers.size(); ++i) m.layers[i].ms = median(per_layer[i]);
   return m;
@@ -97,6 +100,7 @@ Verification verifyAgainstCpu(depth::VulkanDisparityNetwork& gpu, const depth::N
   const auto filter = kernels::ResizeFilter::Bilinear;
   gpu.fillActivations(std::numeric_limits<float>::quiet_NaN());
   const std::vector<float> device = gpu.disparityFromImage(benchView(bgr), filter);
+  std::fprintf(stderr, "checking against the CPU twin (one thread; seconds to a minute)\n");
   depth::CpuDisparityNetwork cpu(graph, weights, "random weights");
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<float> twin = cpu.disparityFromImage(benchView(bgr), filter);

@@ -61,7 +61,7 @@ class ProgressBar {
     const size_t tenth = total_ ? std::min<size_t>(10, done * 10 / total_) : 10;
     if (tenth <= logged_tenths_) return;
     logged_tenths_ = tenth;
-    std::fprintf(stderr, "%s: %zu/%zu (%zu %%)", label_.c_str(), done, total_, tenth * 10);
+    std::fprintf(stderr, "%s: %zu/%zu (%zu %%)", label_.c_str(), done, total_, total_ ? done * 100 / total_ : 100);
     if (const double r = rate(done); r > 0) std::fprintf(stderr, ", %.1f %s/s", r, unit_.c_str());
     std::fprintf(stderr, "\n");
     std::fflush(stderr);
