@@ -26,32 +26,49 @@ using geometry::Vec3;
 
 namespace {
 
-// 7 keyframes 0.5 m apart, `n_points` points 5-30 m ahead observed exactly; the last 5
-// keyframes and all points perturbed (3 cm / 0.3 deg, 5 cm).
+// 7 keyframes 0.5 m apart and `n_points` points 5-30 m ahead, each seen by at least two of
+// them and one of the 5 core ones (so every point is in the adjustment: the benchmark's point
+// count is the BA's), observed exactly; then the last 5 keyframes and all points perturbed (3 cm / 0.3 deg, 5 cm).
 struct BaScene {
   map::Map map;
   std::vector<std::shared_ptr<map::Frame>> keyframes;
 };
 
 std::unique_ptr<BaScene> makeBaScene(int n_points, unsigned seed) {
+  constexpr int kKeyframes = 7;
   auto s = std::make_unique<BaScene>();
   auto cam = std::make_shared<geometry::PinholeCamera>(1241, 376, 718.856, 718.856, 620.5, 188);
+  std::vector<SE3> T_cam_world;
+  for (int k = 0; k < kKeyframes; ++k)
+    T_cam_world.push_back(SE3(SO3::exp(Vec3(0, 0.01 * k, 0)), Vec3(0.05 * k, 0, 0.5 * k)).inverse());
+  const auto visible = [&](const SE3& T, const Vec3& p) {
+    const Vec3 c = T * p;
+    return c.z() > 1 && cam->isInFrame(cam->project(c));
+  };
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> ux(-10, 10), uy(-3, 1.5), uz(5, 30);
   std::vector<std::shared_ptr<map::MapPoint>> points;
-  for (int i = 0; i < n_points; ++i) {
+  while (int(points.size()) < n_points) {
+    const Vec3 position(ux(rng), uy(rng), uz(rng));
+    int views = 0, core_views = 0;
+    for (int k = 0; k < kKeyframes; ++k) {
+      const bool seen = visible(T_cam_world[size_t(k)], position);
+      views += seen;
+      core_views += seen && k >= kKeyframes - 5;
+    }
+    if (views < 2 || core_views < 1) continue;  // the BA takes points its core keyframes see
     auto p = std::make_shared<map::MapPoint>();
     p->id = s->map.newPointId();
-    p->position_world = Vec3(ux(rng), uy(rng), uz(rng));
+    p->position_world = position;
     points.push_back(p);
   }
   const cv::Mat blank(376, 1241, CV_8UC1, cv::Scalar(0));
-  for (int k = 0; k < 7; ++k) {
+  for (int k = 0; k < kKeyframes; ++k) {
     auto kf = std::make_shared<map::Frame>(k, k, cam, blank, 1);
-    kf->setPose(SE3(SO3::exp(Vec3(0, 0.01 * k, 0)), Vec3(0.05 * k, 0, 0.5 * k)).inverse());
+    kf->setPose(T_cam_world[size_t(k)]);
     for (const auto& p : points) {
+      if (!visible(kf->T_cam_world(), p->position_world)) continue;
       const Vec3 c = kf->T_cam_world() * p->position_world;
-      if (c.z() <= 1 || !cam->isInFrame(cam->project(c))) continue;
       map::Feature& f = kf->addFeature(cam->project(c), 0, 1);
       f.bearing = c.normalized();
       f.point = p;
