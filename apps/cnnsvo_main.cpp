@@ -204,9 +204,13 @@ bool evaluateAndPlot(const apps::RunRecord& record, const std::optional<io::Traj
   if (const auto e = apps::evaluateKeyframes(record, gt ? &*gt : nullptr)) {
     std::cout << "\nkeyframes against the ground truth (Sim3 alignment):\n";
     eval::printTable(std::cout, *e);
-    std::cout << "keyframe ATE " << e->ate.rmse << " m, scale " << e->pair.alignment.scale << '\n';
+    // The network gives the map its scale; SE3 alignment shows how metric that made it.
+    const auto metric = apps::evaluateKeyframes(record, &*gt, eval::AlignmentKind::SE3);
+    std::cout << "keyframe ATE " << e->ate.rmse << " m, scale " << e->pair.alignment.scale
+              << "; without scale correction (SE3) " << metric->ate.rmse << " m\n";
     summary.update(eval::toJson(*e));
     summary["keyframe_ate_rmse"] = e->ate.rmse;
+    summary["keyframe_ate_rmse_se3"] = metric->ate.rmse;
     plot.push_back({"reference", positions(gt->poses), 60, 60, 60});
     plot.push_back({"keyframes (Sim3 aligned)", positions(e->pair.est), 200, 90, 20});
     title = "cnnsvo keyframes: ATE rmse " + std::to_string(e->ate.rmse) + " m (Sim3)";

@@ -105,10 +105,11 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
   return r;
 }
 
-std::optional<eval::Evaluation> evaluateKeyframes(const RunRecord& record, const io::Trajectory* ground_truth) {
+std::optional<eval::Evaluation> evaluateKeyframes(const RunRecord& record, const io::Trajectory* ground_truth,
+                                                  eval::AlignmentKind alignment) {
   if (!ground_truth || record.keyframes.size() < 3) return std::nullopt;
   eval::EvaluationOptions options;
-  options.alignment = eval::AlignmentKind::Sim3;
+  options.alignment = alignment;
   return eval::evaluate(record.keyframeTrajectory(), *ground_truth, options);
 }
 

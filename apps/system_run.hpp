@@ -57,9 +57,11 @@ struct RunControl {
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
                     std::unique_ptr<depth::DepthPredictor> predictor, const RunControl& control = {});
 
-// The keyframe trajectory against the ground truth after Sim3 alignment; empty without ground
-// truth or with fewer than 3 keyframes.
-std::optional<eval::Evaluation> evaluateKeyframes(const RunRecord& record, const io::Trajectory* ground_truth);
+// The keyframe trajectory against the ground truth after Sim3 alignment (the paper's), or SE3
+// (no scale correction: how metric the network made the map); empty without ground truth or
+// with fewer than 3 keyframes.
+std::optional<eval::Evaluation> evaluateKeyframes(const RunRecord& record, const io::Trajectory* ground_truth,
+                                                  eval::AlignmentKind alignment = eval::AlignmentKind::Sim3);
 
 double mean(const std::vector<double>& values);
 

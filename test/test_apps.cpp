@@ -195,6 +195,15 @@ TEST_F(Apps, MainProgramRunsTheVoOnTheBuiltInDriveAndCachesIt) {
   ASSERT_EQ(again.exit_code, 0) << again.err;
   EXPECT_NEAR(json::parse(again.out)["ate_rmse"].get<double>(),
               summary["keyframe_ate_rmse"].get<double>(), 1e-6);
+  // Without scale correction (SE3) the network's 8 % scale error shows: a Sim3 fit can only do
+  // better than an SE3 one, and here by far; cnnsvo-eval agrees.
+  const auto metric = eval((dir_ / "out" / "keyframes_tum.txt").string() + " " + (drive.path() / "poses.txt").string() +
+                           " --ref-times " + (drive.path() / "times.txt").string() + " --align se3 --json");
+  ASSERT_EQ(metric.exit_code, 0) << metric.err;
+  const double se3 = summary["keyframe_ate_rmse_se3"].get<double>();
+  EXPECT_NEAR(json::parse(metric.out)["ate_rmse"].get<double>(), se3, 1e-6);
+  EXPECT_GT(se3, 5 * summary["keyframe_ate_rmse"].get<double>());
+  EXPECT_NE(r.out.find("without scale correction (SE3) "), std::string::npos) << r.out;
   // Second run: the cached drive is used as it is (no rendering, same files), and the
   // synchronous mode repeats the first run bit for bit.
   const auto stamp = fs::last_write_time(drive.path() / "image_0" / "000000.png");
