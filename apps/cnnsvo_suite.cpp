@@ -241,6 +241,7 @@ struct RunResult {
   bool failed = false;
   std::string why;
   std::optional<double> ate, scale;
+  std::optional<double> ate_se3;  // without scale correction: how metric the network made the map
   double track_ms = 0, inference_ms = 0, seeding_ms = 0, update_ms = 0, ba_ms = 0, wall_s = 0;
   apps::RunRecord record;
 };
@@ -257,6 +258,7 @@ RunResult judge(apps::RunRecord record, const io::Trajectory* gt) {
   if (e) {
     r.ate = e->ate.rmse;
     r.scale = e->pair.alignment.scale;
+    r.ate_se3 = apps::evaluateKeyframes(record, gt, eval::AlignmentKind::SE3)->ate.rmse;
   }
   if (r.keyframes < 3) r.why = "no map";
   else if (record.reports.back().result == tracking::FrameResult::Failure) r.why = "lost at the end";
@@ -502,6 +504,7 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
     j["results"].push_back({{"sequence", r.sequence}, {"prior", r.prior}, {"run", r.run}, {"frames", r.frames},
                             {"keyframes", r.keyframes}, {"tracking_losses", r.losses}, {"failed", r.failed},
                             {"why", r.why}, {"keyframe_ate_rmse", r.ate ? json(*r.ate) : json(nullptr)},
+                            {"keyframe_ate_rmse_se3", r.ate_se3 ? json(*r.ate_se3) : json(nullptr)},
                             {"scale", r.scale ? json(*r.scale) : json(nullptr)},
                             {"tracking_ms_median", r.track_ms}, {"inference_ms_median", r.inference_ms},
                             {"seeding_ms_median", r.seeding_ms}, {"seed_update_ms_median", r.update_ms},

@@ -628,6 +628,8 @@ TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
   const json& cnn_clean = by_cell["curves/cnn"][0];
   EXPECT_LT(cnn_clean["keyframe_ate_rmse"].get<double>(), 0.3) << "under 1 % of the 29 m";
   EXPECT_NEAR(cnn_clean["scale"].get<double>(), 0.93, 0.05);
+  // Without scale correction the network's scale error shows (Sim3 can only fit better).
+  EXPECT_GT(cnn_clean["keyframe_ate_rmse_se3"].get<double>(), 5 * cnn_clean["keyframe_ate_rmse"].get<double>());
   for (const char* prior : {"cnn", "svo"}) {
     const json& clean = by_cell[std::string("curves/") + prior][0];
     EXPECT_FALSE(clean["failed"].get<bool>()) << clean.dump();
