@@ -10,8 +10,12 @@ mkdir -p "$out"
 
 for deb in .gl/*.deb; do dpkg -x "$deb" /; done
 ldconfig
-icd=/usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json
-if [ -f "$icd" ]; then export VK_DRIVER_FILES=$icd; fi
+# The NVIDIA driver's manifest: where the lent machines mount it, else the usual places.
+for icd in /usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json /etc/vulkan/icd.d/nvidia_icd.json \
+           /usr/share/vulkan/icd.d/nvidia_icd.json; do
+  if [ -f "$icd" ]; then export VK_DRIVER_FILES=$icd; break; fi
+done
+echo "Vulkan driver manifest: ${VK_DRIVER_FILES:-none found, the loader searches its defaults}"
 
 device-bin/cnnsvo-bench-depth --runs 20 --verify --json >"$out/bench.json" 2>"$out/bench.txt"
 rc=$?
