@@ -1,3 +1,12 @@
+# The build's version (git commit), regenerated at every build: --version of every program and
+# the "version" field of the JSON outputs, so that a figure names the build that measured it.
+set(CNNSVO_GENERATED_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
+add_custom_target(cnnsvo_build_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${CNNSVO_GENERATED_DIR}/build_version.hpp
+          -P ${CMAKE_SOURCE_DIR}/cmake/BuildVersion.cmake
+  BYPRODUCTS ${CNNSVO_GENERATED_DIR}/build_version.hpp
+  COMMENT "build version")
+
 add_executable(cnnsvo-eval cnnsvo_eval.cpp)
 target_link_libraries(cnnsvo-eval PRIVATE cnnsvo_eval CLI11::CLI11)
 
@@ -40,9 +49,15 @@ target_link_libraries(cnnsvo-convert PRIVATE cnnsvo_tf CLI11::CLI11)
 # The default suite is built into the program (it must run from any folder).
 file(READ ${CMAKE_SOURCE_DIR}/suites/default.yaml CNNSVO_DEFAULT_SUITE_YAML)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/suites/default.yaml)
-configure_file(default_suite.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/default_suite.hpp @ONLY)
+configure_file(default_suite.hpp.in ${CNNSVO_GENERATED_DIR}/default_suite.hpp @ONLY)
 add_executable(cnnsvo-suite cnnsvo_suite.cpp)
-target_include_directories(cnnsvo-suite PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_compile_definitions(cnnsvo-suite PRIVATE CNNSVO_DEFAULT_DATA_DIR="${CNNSVO_DATA_DIR}")
 target_link_libraries(cnnsvo-suite PRIVATE cnnsvo_app_runs cnnsvo_synth cnnsvo_depth yaml-cpp
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# Every program parses its command line through command_line.hpp, which reads the version.
+foreach(program cnnsvo cnnsvo-eval cnnsvo-synth cnnsvo-depth cnnsvo-bench-depth cnnsvo-bench-tracking
+        cnnsvo-bench-mapping cnnsvo-convergence cnnsvo-convert cnnsvo-suite)
+  add_dependencies(${program} cnnsvo_build_version)
+  target_include_directories(${program} PRIVATE ${CNNSVO_GENERATED_DIR})
+endforeach()

@@ -200,6 +200,7 @@ int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> d
   if (verification) printVerification(table, *verification);
   if (json) {
     nlohmann::json j = toJson(device, size, runs, m);
+    j["version"] = apps::buildVersion();
     if (verification) {
       const depth::TwinComparison& c = verification->comparison;
       j["check"] = {{"passed", c.passed()},       {"rel_l2", c.rel_l2},

@@ -180,7 +180,8 @@ int main(int argc, char** argv) {
                  cnn.updates_per_ms, cnn.updates, cnn.seeds, cnn.converged, svo.updates_per_ms, svo.updates,
                  svo.converged);
     if (json)
-      std::cout << nlohmann::json{{"ba_median_ms", median(ba_ms)},
+      std::cout << nlohmann::json{{"version", apps::buildVersion()},
+                                  {"ba_median_ms", median(ba_ms)},
                                   {"ba_autodiff_median_ms", median(autodiff_ms)},
                                   {"ba_analytic_over_autodiff", median(ratio)},
                                   {"ba_runs", runs},

@@ -270,7 +270,8 @@ int run(const Options& o) {
                                 {"mapping", o.mapping},
                                 {"prior", o.prior},
                                 {"runs", o.runs},
-                                {"per_frame", frames_json}}
+                                {"per_frame", frames_json},
+                                {"version", apps::buildVersion()}}
                      .dump()
               << std::endl;
   }

@@ -233,7 +233,8 @@ int run(const Options& o) {
     std::fprintf(out, "plot: %s\n", o.plot.c_str());
   }
   if (o.json)
-    std::cout << nlohmann::json{{"source", source.name},
+    std::cout << nlohmann::json{{"version", apps::buildVersion()},
+                                {"source", source.name},
                                 {"parameters", o.params},
                                 {"convergence_threshold", options.filter.convergence_threshold},
                                 {"convergence_relative", options.filter.relative_convergence},

@@ -160,7 +160,8 @@ nlohmann::json stoppedEarly(const apps::RunRecord& record) {
 nlohmann::json logJson(const apps::RunRecord& record, const RunOptions& o, depth::DepthBackend backend,
                        const TrackingEvents& events) {
   const pipeline::SystemStats& stats = record.stats;
-  return {{"frames", record.reports.size()},
+  return {{"version", apps::buildVersion()},
+          {"frames", record.reports.size()},
           {"frames_in_dataset", record.frames_in_dataset},
           {"stopped_early", stoppedEarly(record)},
           {"keyframes", record.keyframes.size()},
@@ -313,7 +314,8 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   writeTrajectoriesAndMap(record, o.out);
   printRunSummary(record, o, events);
   std::ofstream((o.out / "log.json").string()) << logJson(record, o, spec.backend, events).dump(2) << '\n';
-  nlohmann::json summary = {{"dataset", dataset->name()},
+  nlohmann::json summary = {{"version", apps::buildVersion()},
+                            {"dataset", dataset->name()},
                             {"prior", o.prior},
                             {"parameters", o.params},
                             {"depth_prior", depth::backendName(spec.backend)},

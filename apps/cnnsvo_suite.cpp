@@ -471,7 +471,7 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
   md << "## Runtime (median over runs of each run's median)\n\n"
      << "| prior | tracking ms/frame | depth prior ms/keyframe | seeding ms/keyframe | seed updates ms/non-keyframe | local BA ms | run s |\n"
      << "|---|---|---|---|---|---|---|\n";
-  json j = {{"suite", suite.source}, {"runs", runs}, {"mode", suite.sync ? "synchronous" : "threaded"},
+  json j = {{"version", apps::buildVersion()}, {"suite", suite.source}, {"runs", runs}, {"mode", suite.sync ? "synchronous" : "threaded"},
             {"playback_rate", suite.playback_rate},
             {"parameters", suite.params}, {"failure_rule", kFailureRule}, {"results", json::array()},
             {"skipped", skipped}, {"errors", failures}, {"depth_priors", depth_names},

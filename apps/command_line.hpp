@@ -1,6 +1,6 @@
 // Command-line parsing shared by the programs: a bad option is one line on stderr that names
 // the program and the option, and exit status 2, as every other input error (CLI11's own exit
-// prints two lines and returns codes of 100 and more).
+// prints two lines and returns codes of 100 and more). Every program gets --version.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -9,18 +9,25 @@
 #include <optional>
 #include <string>
 
+#include "build_version.hpp"  // generated at build time (cmake/BuildVersion.cmake)
+
 namespace cnnsvo::apps {
+
+// The build's version: `git describe --always --dirty` of the tree it was built from. The JSON
+// outputs carry it as "version", so that a figure names the build that measured it.
+inline std::string buildVersion() { return CNNSVO_BUILD_VERSION; }
 
 // nullopt when the program should go on; otherwise its exit status (0 after --help).
 inline std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv) {
+  std::string program = argc > 0 ? std::string(argv[0]) : app.get_name();
+  program = program.substr(program.find_last_of('/') + 1);
+  app.set_version_flag("--version", program + " " + buildVersion(), "print the build's version (git commit) and exit");
   try {
     app.parse(argc, argv);
     return std::nullopt;
-  } catch (const CLI::Success& e) {  // --help: the usage on stdout
+  } catch (const CLI::Success& e) {  // --help, --version: on stdout
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::string program = argc > 0 ? std::string(argv[0]) : app.get_name();
-    program = program.substr(program.find_last_of('/') + 1);
     std::cerr << program << ": error: " << e.what() << " (--help lists the options)" << std::endl;
     return 2;
   }

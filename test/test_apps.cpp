@@ -666,6 +666,27 @@ TEST_F(Apps, CommandLineErrorsAreOneLineWithExitStatus2) {
   EXPECT_NE(help.out.find("--kitti-segments"), std::string::npos);
 }
 
+TEST_F(Apps, EveryProgramPrintsItsBuildVersionAndTheJsonOutputsCarryIt) {
+  // `PROGRAM --version`: one line "PROGRAM VERSION" on stdout, exit 0, the same version in every
+  // program (one build) and in the JSON a benchmark prints, so that a figure names its build.
+  std::string version;
+  for (const std::string program : {"cnnsvo", "cnnsvo-eval", "cnnsvo-synth", "cnnsvo-depth", "cnnsvo-bench-depth",
+                                    "cnnsvo-bench-tracking", "cnnsvo-bench-mapping", "cnnsvo-convergence",
+                                    "cnnsvo-convert", "cnnsvo-suite"}) {
+    const auto r = runCommand((kBin / program).string() + " --version", dir_);
+    ASSERT_EQ(r.exit_code, 0) << program << ": " << r.err;
+    ASSERT_EQ(countLines(r.out), 1) << r.out;
+    ASSERT_EQ(r.out.rfind(program + " ", 0), 0u) << r.out;
+    const std::string v = r.out.substr(program.size() + 1, r.out.size() - program.size() - 2);
+    EXPECT_FALSE(v.empty()) << program;
+    if (version.empty()) version = v;
+    EXPECT_EQ(v, version) << program;
+  }
+  const auto bench = runCommand((kBin / "cnnsvo-bench-mapping").string() + " --runs 1 --points 50 --json", dir_);
+  ASSERT_EQ(bench.exit_code, 0) << bench.err;
+  EXPECT_EQ(json::parse(bench.out)["version"], version);
+}
+
 TEST_F(Apps, AnOutputFolderThatIsAFileFailsBeforeTheRun) {
   const fs::path file = write("results", "keep me\n");
   for (const std::string& cmd :
