@@ -84,7 +84,11 @@ int main(int argc, char** argv) {
                                "position error: ATE rmse " + std::to_string(e.ate.rmse) + " m");
       (json ? std::cerr : std::cout) << "error plot written to " << error_plot << '\n';
     }
-    if (json) std::cout << eval::toJson(e).dump(2) << std::endl;
+    if (json) {
+      nlohmann::json j = eval::toJson(e);
+      j["version"] = apps::buildVersion();
+      std::cout << j.dump(2) << std::endl;
+    }
   } catch (const std::exception& ex) {
     std::cerr << "cnnsvo-eval: error: " << ex.what() << std::endl;
     return 2;

@@ -50,7 +50,8 @@ void bench(const synth::SyntheticDrive& drive, int frames, bool json) {
                "(%zu surfaces in the scene; per frame: ray casting, texture, image formation)\n",
                drive.scene().surfaces.size());
   if (json)
-    std::cout << nlohmann::json{{"machine", cpuName()},
+    std::cout << nlohmann::json{{"version", apps::buildVersion()},
+                                {"machine", cpuName()},
                                 {"threads", 1},
                                 {"size", size},
                                 {"supersampling", ssaa},
