@@ -28,6 +28,11 @@ using Result = cnnsvo::test::CommandResult;
 const fs::path kBin = CNNSVO_BIN_DIR;
 const fs::path kData = CNNSVO_DATA_DIR;
 
+std::string readText(const fs::path& path) {
+  std::ifstream in(path);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
 class Apps : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -51,15 +56,32 @@ class Apps : public ::testing::Test {
     EXPECT_EQ(synth.exit_code, 0) << synth.err;
     return seq;
   }
+  // Runs `command` in the background and sends it SIGINT once its stderr shows `marker` (a
+  // progress line, a finished run): a Ctrl-C at a known point of the run, not after a fixed
+  // time that a busy machine may spend before the first frame. The result's err is the
+  // command's stderr; its exit code the command's.
+  Result interruptOnceStderrShows(const std::string& command, const std::string& marker) {
+    const fs::path err = dir_ / "interrupted_stderr.txt";
+    const fs::path script = write("interrupt.sh",
+        command + " 2>" + err.string() + " &\n"
+        "pid=$!\n"
+        "n=0\n"
+        "until grep -qF '" + marker + "' " + err.string() + " 2>/dev/null; do\n"
+        "  kill -0 $pid 2>/dev/null || break\n"
+        "  n=$((n + 1)); [ $n -gt 2400 ] && break\n"  // two minutes
+        "  sleep 0.05\n"
+        "done\n"
+        "kill -INT $pid\n"
+        "wait $pid\n");
+    Result r = runCommand("sh " + script.string(), dir_);
+    r.err = readText(err);
+    return r;
+  }
   fs::path dir_;
 };
 
 const std::string kIdentityKitti = "1 0 0 0 0 1 0 0 0 0 1 0\n";
 
-std::string readText(const fs::path& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 }  // namespace
 
 TEST_F(Apps, EvalJsonOnStdoutTableOnStderr) {
@@ -531,17 +553,18 @@ TEST_F(Apps, MainProgramLogsProgressAsWholeLinesWhenStderrIsNotATerminal) {
 }
 
 TEST_F(Apps, MainProgramInterruptedWritesTheFramesDoneAndExitsWith130) {
-  // Ctrl-C two seconds into a paced 60-frame drive (6 s at 10 Hz): the run stops after the frame
-  // in hand, the outputs hold the frames done, the logs say why, the status is 128 + SIGINT.
+  // Ctrl-C once a tenth of a paced 60-frame drive (6 s at 10 Hz) is done: the run stops after
+  // the frame in hand, the outputs hold the frames done, the logs say why, the status is
+  // 128 + SIGINT.
   const fs::path seq = synthDrive("--frames 60 --size 320x96");
   ASSERT_FALSE(HasFailure());
   const fs::path out = dir_ / "out";
-  const auto r = runCommand("timeout --preserve-status -s INT 2 " + (kBin / "cnnsvo").string() + " " +
-                                seq.string() + " --playback-rate 1 --out " + out.string(), dir_);
+  const auto r = interruptOnceStderrShows(
+      (kBin / "cnnsvo").string() + " " + seq.string() + " --playback-rate 1 --out " + out.string(), "(10 %)");
   EXPECT_EQ(r.exit_code, 130) << r.err;
   EXPECT_NE(r.err.find("interrupted by SIGINT; the outputs hold its first "), std::string::npos) << r.err;
   const int frames = countLines(readText(out / "frames_kitti.txt"));
-  EXPECT_GE(frames, 2);
+  EXPECT_GE(frames, 6);
   EXPECT_LT(frames, 60);
   std::ifstream log_in(out / "log.json");
   const json log = json::parse(log_in);
@@ -730,9 +753,9 @@ TEST_F(Apps, SuiteKeepsTheOtherSequencesTablesWhenOneBreaksMidRun) {
 }
 
 TEST_F(Apps, SuiteInterruptedWritesTheTablesOfTheFinishedRuns) {
-  // A paced suite of a 12-frame drive (about 1.2 s) and a 100-frame one (10 s), Ctrl-C at 4 s:
-  // the second run is cut short and dropped, the first one's results reach the tables, which
-  // say that the suite was interrupted; the status is 128 + SIGINT.
+  // A paced suite of a 12-frame drive (about 1.2 s) and a 100-frame one (10 s), Ctrl-C once the
+  // first run is reported: the second run is cut short and dropped, the first one's results
+  // reach the tables, which say that the suite was interrupted; the status is 128 + SIGINT.
   const fs::path synth = kBin / "cnnsvo-synth";
   for (const auto& [name, frames] : {std::pair{"short", 12}, std::pair{"long", 100}}) {
     const auto made = runCommand(synth.string() + " --size 320x96 --frames " + std::to_string(frames) +
@@ -743,9 +766,9 @@ TEST_F(Apps, SuiteInterruptedWritesTheTablesOfTheFinishedRuns) {
                            "runs: 1\npriors: [cnn]\nsize: 320x96\nsequences:\n"
                            "  - {name: short, dataset: " + (dir_ / "short").string() + ", depth: gt}\n"
                            "  - {name: long, dataset: " + (dir_ / "long").string() + ", depth: gt}\n");
-  const auto r = runCommand("timeout --preserve-status -s INT 4 " + (kBin / "cnnsvo-suite").string() + " " +
-                                suite.string() + " --playback-rate 1 --json --out " + (dir_ / "out").string(),
-                            dir_);
+  const auto r = interruptOnceStderrShows((kBin / "cnnsvo-suite").string() + " " + suite.string() +
+                                              " --playback-rate 1 --json --out " + (dir_ / "out").string(),
+                                          "[1/2] short cnn run 1:");
   EXPECT_EQ(r.exit_code, 130) << r.err;
   const json j = json::parse(r.out);
   ASSERT_EQ(j["results"].size(), 1u) << r.out;

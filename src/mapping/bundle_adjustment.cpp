@@ -25,10 +25,13 @@ geometry::SE3 poseFrom(const std::array<double, 6>& p) {
                        geometry::Vec3(p[3], p[4], p[5]));
 }
 
+// One observation in the problem: keyframe `pose` (an index into the poses) sees point
+// `point` (an index into the points) as its feature `feature`. Indices, not pointers into
+// maps, so that building a thousand-point problem costs little next to solving it.
 struct Residual {
-  map::Frame* keyframe;
+  size_t pose;
   int feature;
-  map::MapPoint* point;
+  size_t point;
 };
 
 double rms(const std::vector<double>& sq) {
@@ -38,7 +41,20 @@ double rms(const std::vector<double>& sq) {
   return std::sqrt(s / double(sq.size()));
 }
 
-using Poses = std::map<map::Frame*, std::array<double, 6>>;
+struct PoseBlock {
+  map::Frame* keyframe;
+  std::array<double, 6> parameters;
+};
+using Poses = std::vector<PoseBlock>;
+
+// The index of `keyframe`'s pose, added at its first observation (a handful of keyframes:
+// a linear search is the cheapest lookup).
+size_t poseIndex(Poses& poses, map::Frame* keyframe) {
+  for (size_t k = 0; k < poses.size(); ++k)
+    if (poses[k].keyframe == keyframe) return k;
+  poses.push_back({keyframe, poseParameters(keyframe->T_cam_world())});
+  return poses.size() - 1;
+}
 
 // The keyframes whose poses stay fixed: the observers outside the core; with none (the first
 // keyframes of a map) the oldest core keyframe, and from three keyframes on the second oldest
@@ -51,9 +67,9 @@ using Poses = std::map<map::Frame*, std::array<double, 6>>;
 std::set<const map::Frame*> heldKeyframes(const Poses& poses, const std::set<const map::Frame*>& core) {
   std::vector<const map::Frame*> by_age;
   std::set<const map::Frame*> held;
-  for (const auto& kv : poses) {
-    by_age.push_back(kv.first);
-    if (!core.count(kv.first)) held.insert(kv.first);
+  for (const PoseBlock& pose : poses) {
+    by_age.push_back(pose.keyframe);
+    if (!core.count(pose.keyframe)) held.insert(pose.keyframe);
   }
   std::sort(by_age.begin(), by_age.end(), [](const map::Frame* a, const map::Frame* b) { return a->id() < b->id(); });
   if (held.empty()) {
@@ -76,59 +92,73 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   for (const auto& kf : core) core_set.insert(kf.get());
 
   // Points of the core keyframes, each once, in a fixed order (their ids).
-  std::map<int, std::shared_ptr<map::MapPoint>> points;
+  std::map<int, std::shared_ptr<map::MapPoint>> core_points;
   for (const auto& kf : core)
     for (const map::Feature& f : kf->features())
-      if (f.observesMapPoint()) points.emplace(f.point->id, f.point);
+      if (f.observesMapPoint()) core_points.emplace(f.point->id, f.point);
 
   // Copies of the parameters: the map is read here and written once at the end.
   Poses poses;
-  std::map<map::MapPoint*, std::array<double, 3>> xyz;
+  std::vector<map::MapPoint*> points;
+  std::vector<std::array<double, 3>> xyz;
+  std::vector<int> observations_in_problem;
   std::vector<Residual> residuals;
-  for (const auto& [id, point] : points) {
+  points.reserve(core_points.size());
+  xyz.reserve(core_points.size());
+  for (const auto& [id, point] : core_points) {
+    const size_t i = points.size();
     int in_problem = 0;
     for (const map::Observation& o : point->observations) {
       if (!core_set.count(o.keyframe) && !map.contains(o.keyframe)) continue;
-      poses.emplace(o.keyframe, poseParameters(o.keyframe->T_cam_world()));
-      residuals.push_back({o.keyframe, o.feature, point.get()});
+      residuals.push_back({poseIndex(poses, o.keyframe), o.feature, i});
       ++in_problem;
     }
     if (in_problem == 0) continue;
     const geometry::Vec3& p = point->position_world;
-    xyz.emplace(point.get(), std::array<double, 3>{p.x(), p.y(), p.z()});
+    points.push_back(point.get());
+    xyz.push_back({p.x(), p.y(), p.z()});
+    observations_in_problem.push_back(in_problem);
   }
   if (residuals.empty()) return result;
 
-  // One Huber loss for every residual (the problem does not own it).
+  const auto featureOf = [&](const Residual& r) -> map::Feature& {
+    return poses[r.pose].keyframe->features()[size_t(r.feature)];
+  };
+  const auto unitPlane = [&](const Residual& r) {
+    const map::Feature& f = featureOf(r);
+    return geometry::Vec2(f.bearing.head<2>() / f.bearing.z());
+  };
+
+  // One Huber loss for every residual; the cost functions live in a vector declared before
+  // the problem, which owns neither and is destroyed first.
   ceres::HuberLoss huber(options.huber_px);
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs;
+  costs.reserve(residuals.size());
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-  std::map<map::MapPoint*, int> observations_in_problem;
   for (const Residual& r : residuals) {
-    const map::Feature& f = r.keyframe->features()[size_t(r.feature)];
-    const geometry::Vec2 uv = f.bearing.head<2>() / f.bearing.z();
-    const double fx = r.keyframe->camera().fx();
-    ceres::CostFunction* cost =
-        options.automatic_differentiation
-            ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<ReprojectionError, 2, 6, 3>(
-                  new ReprojectionError(uv, fx)))
-            : new ReprojectionCost(uv, fx);
-    problem.AddResidualBlock(cost, &huber, poses[r.keyframe].data(), xyz[r.point].data());
-    ++observations_in_problem[r.point];
+    const double fx = poses[r.pose].keyframe->camera().fx();
+    if (options.automatic_differentiation)
+      costs.emplace_back(new ceres::AutoDiffCostFunction<ReprojectionError, 2, 6, 3>(
+          new ReprojectionError(unitPlane(r), fx)));
+    else
+      costs.emplace_back(new ReprojectionCost(unitPlane(r), fx));
+    problem.AddResidualBlock(costs.back().get(), &huber, poses[r.pose].parameters.data(), xyz[r.point].data());
   }
   const std::set<const map::Frame*> held = heldKeyframes(poses, core_set);
-  for (auto& [kf, p] : poses)
-    if (held.count(kf)) {
-      problem.SetParameterBlockConstant(p.data());
+  for (PoseBlock& pose : poses)
+    if (held.count(pose.keyframe)) {
+      problem.SetParameterBlockConstant(pose.parameters.data());
       ++result.fixed_keyframes;
     } else {
       ++result.optimized_keyframes;
     }
-  for (auto& [point, p] : xyz) {
+  for (size_t i = 0; i < points.size(); ++i) {
     ++result.points;
-    if (observations_in_problem[point] < 2) {  // depth along the ray is unconstrained
-      problem.SetParameterBlockConstant(p.data());
+    if (observations_in_problem[i] < 2) {  // depth along the ray is unconstrained
+      problem.SetParameterBlockConstant(xyz[i].data());
       ++result.fixed_points;
     }
   }
@@ -138,10 +168,9 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
     std::vector<double> sq;
     sq.reserve(residuals.size());
     for (const Residual& r : residuals) {
-      const map::Feature& f = r.keyframe->features()[size_t(r.feature)];
-      const ReprojectionError e(f.bearing.head<2>() / f.bearing.z(), r.keyframe->camera().fx());
+      const ReprojectionError e(unitPlane(r), poses[r.pose].keyframe->camera().fx());
       double res[2];
-      e(poses[r.keyframe].data(), xyz[r.point].data(), res);
+      e(poses[r.pose].parameters.data(), xyz[r.point].data(), res);
       sq.push_back(res[0] * res[0] + res[1] * res[1]);
     }
     return sq;
@@ -153,6 +182,13 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   so.max_num_iterations = options.max_iterations;
   so.num_threads = options.threads;
   so.logging_type = ceres::SILENT;
+  // The points are eliminated first (the Schur complement leaves the poses' small dense
+  // system): said here, Ceres does not search the problem's graph for that ordering, which
+  // took a third of its preprocessing (docs/BENCHMARKS.md, fifteenth session).
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (auto& p : xyz) ordering->AddElementToGroup(p.data(), 0);
+  for (PoseBlock& pose : poses) ordering->AddElementToGroup(pose.parameters.data(), 1);
+  so.linear_solver_ordering = ordering;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   result.iterations = int(summary.iterations.size());
@@ -164,16 +200,17 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   const std::vector<double> sq = squaredErrors();
   result.final_rms_px = rms(sq);
   // Write back, then drop the observations that are still outliers.
-  for (auto& [kf, p] : poses)
-    if (!held.count(kf)) kf->setPose(poseFrom(p));
-  for (auto& [point, p] : xyz) point->position_world = geometry::Vec3(p[0], p[1], p[2]);
+  for (const PoseBlock& pose : poses)
+    if (!held.count(pose.keyframe)) pose.keyframe->setPose(poseFrom(pose.parameters));
+  for (size_t i = 0; i < points.size(); ++i) points[i]->position_world = geometry::Vec3(xyz[i][0], xyz[i][1], xyz[i][2]);
   const double limit2 = options.outlier_px * options.outlier_px;
   for (size_t i = 0; i < residuals.size(); ++i) {
     if (sq[i] <= limit2) continue;
     const Residual& r = residuals[i];
-    r.keyframe->features()[size_t(r.feature)].point.reset();
-    r.point->removeObservation(r.keyframe);
-    if (r.point->observations.empty()) r.point->type = map::PointType::Deleted;
+    map::MapPoint* point = points[r.point];
+    featureOf(r).point.reset();
+    point->removeObservation(poses[r.pose].keyframe);
+    if (point->observations.empty()) point->type = map::PointType::Deleted;
     ++result.outliers_removed;
   }
   result.solve_ms =
