@@ -248,7 +248,19 @@ TEST(BundleAdjustment, GrossOutliersAreRemovedAndTheRestStillConverges) {
   perturb(s, 2);
   mapping::BundleAdjustmentOptions o;
   o.max_iterations = 30;
+  std::vector<size_t> observations_before;
+  for (const auto& p : s.points) observations_before.push_back(p->observations.size());
   const auto r = mapping::localBundleAdjustment(lastFive(s), s.map, o);
+  // A point that lost observations is deleted once fewer than two are left (SVO
+  // removePtFrameRef), and only then.
+  int deleted = 0;
+  for (size_t i = 0; i < s.points.size(); ++i) {
+    const auto& p = *s.points[i];
+    if (p.observations.size() == observations_before[i]) continue;
+    EXPECT_EQ(p.type == map::PointType::Deleted, p.observations.size() < 2) << "point " << i;
+    deleted += p.type == map::PointType::Deleted;
+  }
+  std::cout << deleted << " points deleted\n";
   int removed_corrupted = 0, removed_clean = 0;
   for (int k = 2; k < 7; ++k) {
     const auto& features = s.keyframes[size_t(k)]->features();

@@ -151,6 +151,25 @@ TEST(FeatureAlignment, HalvingAReversingStepEndsTheTwoCycleOfAnOvershootingPatch
   EXPECT_LT((damped - truth).norm(), 0.05);
 }
 
+TEST(FeatureAlignment, APatchWithoutTextureInSomeDirectionIsNotAMatch) {
+  // A vertical ramp edge (intensity by x only) fixes u but not v; a flat patch fixes neither.
+  // align2D refuses both, as rpg_svo's non-finite inverse of the singular H does, instead of
+  // reporting convergence wherever it started; along the edge's normal align1D still aligns.
+  cv::Mat edge(64, 80, CV_8UC1);
+  for (int y = 0; y < edge.rows; ++y)
+    for (int x = 0; x < edge.cols; ++x)
+      edge.at<uchar>(y, x) = cv::saturate_cast<uchar>(128 + 100 * std::tanh((x - 40.3) / 3.0));
+  const WarpedPatch edge_patch = patchAt(edge, Vec2(40.3, 30), Eigen::Matrix2d::Identity());
+  Vec2 start(40.8, 31.0);
+  EXPECT_FALSE(tracking::align2D(edge, edge_patch, start));
+  ASSERT_TRUE(tracking::align1D(edge, edge_patch, Vec2(1, 0), start));
+  EXPECT_NEAR(start.x(), 40.3, 0.05);
+  const cv::Mat flat(64, 80, CV_8UC1, cv::Scalar(90));
+  const WarpedPatch flat_patch = patchAt(flat, Vec2(40, 30), Eigen::Matrix2d::Identity());
+  Vec2 anywhere(41.2, 29.5);
+  EXPECT_FALSE(tracking::align2D(flat, flat_patch, anywhere));
+}
+
 TEST(FeatureAlignment, FailsOutsideTheImage) {
   const cv::Mat ref = smoothTexture(100, 80, 4);
   const WarpedPatch patch = patchAt(ref, Vec2(50, 40), Eigen::Matrix2d::Identity());

@@ -109,6 +109,31 @@ TEST(Map, RemovingAKeyframeDeletesPointsLeftWithOneObservation) {
   EXPECT_EQ(p->type, map::PointType::Deleted);
 }
 
+TEST(Map, RemovingAKeyframeDeletesTheCandidatesItAnchored) {
+  // A candidate (a converged seed) is observed only by its seed's keyframe; without it the point
+  // has no observation, and a later keyframe would promote it to a map point seen once
+  // (rpg_svo removes a deleted frame's candidates). Another keyframe's candidate stays.
+  const auto cam = smallCamera();
+  map::Map m;
+  const auto anchor = [&](int id, const Vec3& centre) {
+    auto p = std::make_shared<map::MapPoint>();
+    p->position_world = centre + Vec3(0.2, 0.1, 9);
+    auto kf = observingFrame(id, SE3(SO3(), centre), p, cam);
+    m.addKeyframe(kf);
+    p->type = map::PointType::Candidate;  // as the depth filter makes them: after the keyframe
+    m.candidates().push_back(p);
+    return std::pair{kf, p};
+  };
+  const auto [first, gone] = anchor(0, Vec3(0, 0, 0));
+  const auto [second, kept] = anchor(1, Vec3(1, 0, 0));
+  m.removeKeyframe(first.get());
+  EXPECT_EQ(gone->type, map::PointType::Deleted);
+  EXPECT_EQ(kept->type, map::PointType::Candidate);
+  m.pruneCandidates();
+  ASSERT_EQ(m.candidates().size(), 1u);
+  EXPECT_EQ(m.candidates().front(), kept);
+}
+
 TEST(Map, OverlappingKeyframesAreThoseWithAVisibleKeyPointClosestFirst) {
   const auto cam = smallCamera();
   map::Map m;
@@ -455,6 +480,23 @@ TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
   const auto& second = r.frames[1].report;
   EXPECT_EQ(second.result, tracking::FrameResult::Failure) << "the case this test is about";
   EXPECT_NE(second.failure.find("initialisation restarted"), std::string::npos) << second.failure;
+  // Frame 1 is then the map's one keyframe and keeps the features and points the restart gave
+  // it (they were once cleared as a lost frame's, leaving the map's first keyframe empty).
+  tracking::FrameHandlerOptions handler_options;
+  handler_options.parameters = config::cnnSvoParameters();
+  handler_options.tracking_only = true;
+  tracking::FrameHandler handler(std::make_shared<geometry::PinholeCamera>(options.camera), handler_options,
+                                 [&](const map::Frame& f) { return simulated.degrade(frames[size_t(f.id())].depth, f.id()); });
+  handler.addImage(frames[0].image, 0.0);
+  const auto restarted = handler.addImage(frames[1].image, 1.0);
+  ASSERT_NE(restarted.failure.find("initialisation restarted"), std::string::npos) << restarted.failure;
+  ASSERT_EQ(handler.map().size(), 1u);
+  const map::Frame& first = *handler.map().keyframes().front();
+  EXPECT_EQ(first.id(), 1);
+  int with_points = 0;
+  for (const map::Feature& f : first.features()) with_points += f.observesMapPoint();
+  EXPECT_EQ(with_points, restarted.new_points);
+  EXPECT_GE(with_points, 100);
   // Every failure restarts at once, so none follows another; measured in this tracking-only run
   // (no depth filter): frames 1 and 5 lost, the others tracked.
   int tracked = 0;

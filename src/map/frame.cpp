@@ -1,5 +1,7 @@
 #include "cnnsvo/map/frame.hpp"
 
+#include <cmath>
+
 #include <algorithm>
 #include <stdexcept>
 #include <string>
@@ -37,8 +39,12 @@ int Frame::pointCount() const {
 std::optional<Frame::SceneDepth> Frame::sceneDepth() const {
   std::vector<double> z;
   for (const Feature& f : features_)
-    if (f.point && f.point->type != PointType::Deleted)
-      z.push_back((T_cam_world_ * f.point->position_world).z());
+    if (f.point && f.point->type != PointType::Deleted) {
+      // A point behind the camera (moved there by BA) would make the minimum, and with it the
+      // seeds' z_range = 1 / d_min, negative.
+      const double depth = (T_cam_world_ * f.point->position_world).z();
+      if (depth > 0 && std::isfinite(depth)) z.push_back(depth);
+    }
   if (z.empty()) return std::nullopt;
   std::nth_element(z.begin(), z.begin() + long(z.size() / 2), z.end());
   SceneDepth d;

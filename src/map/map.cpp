@@ -28,8 +28,10 @@ void Map::removeKeyframe(const Frame* keyframe) {
   for (const Feature& f : (*it)->features()) {
     if (!f.point) continue;
     f.point->removeObservation(keyframe);
-    if (f.point->observations.size() < 2 && f.point->type != PointType::Candidate)
-      f.point->type = PointType::Deleted;
+    // A candidate has one observation, in the keyframe whose seed it was: it goes with it
+    // (rpg_svo removeFrameCandidates); a map point goes with fewer than two.
+    const size_t needed = f.point->type == PointType::Candidate ? 1 : 2;
+    if (f.point->observations.size() < needed) f.point->type = PointType::Deleted;
   }
   keyframes_.erase(it);
 }

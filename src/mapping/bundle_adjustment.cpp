@@ -124,6 +124,8 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   const auto featureOf = [&](const Residual& r) -> map::Feature& {
     return poses[r.pose].keyframe->features()[size_t(r.feature)];
   };
+  // Unit weights at every pyramid level (SVO's information is 1 / 2^level): the matcher aligns
+  // each feature on the finest level it can, as for the pose optimisation (frame_handler.cpp).
   const auto unitPlane = [&](const Residual& r) {
     const map::Feature& f = featureOf(r);
     return geometry::Vec2(f.bearing.head<2>() / f.bearing.z());
@@ -210,7 +212,8 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
     map::MapPoint* point = points[r.point];
     featureOf(r).point.reset();
     point->removeObservation(poses[r.pose].keyframe);
-    if (point->observations.empty()) point->type = map::PointType::Deleted;
+    // As when a keyframe goes (SVO removePtFrameRef): one observation left cannot place it.
+    if (point->observations.size() < 2) point->type = map::PointType::Deleted;
     ++result.outliers_removed;
   }
   result.solve_ms =

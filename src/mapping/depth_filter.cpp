@@ -81,6 +81,15 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
   const double px_error_angle = pixelErrorAngle(cam.fx());
   std::vector<Seed> kept;
   kept.reserve(seeds_.size());
+  // Whether the map still holds a seed's keyframe, asked once per keyframe (the seeds come
+  // from a handful).
+  std::vector<std::pair<const map::Frame*, bool>> in_map;
+  const auto inMap = [&](const map::Frame* kf) {
+    for (const auto& [k, held] : in_map)
+      if (k == kf) return held;
+    in_map.emplace_back(kf, map.contains(kf));
+    return in_map.back().second;
+  };
   for (Seed& s : seeds_) {
     if (newest_only && s.batch_id != batch_counter_) {
       kept.push_back(s);
@@ -93,6 +102,10 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
     const auto kf = keyframeOf(s);
     if (!kf || kf->id() == frame.id()) {  // a keyframe does not measure its own seeds
       kept.push_back(s);
+      continue;
+    }
+    if (!inMap(kf.get())) {  // the map dropped its keyframe: it could anchor no point
+      ++stats.dropped;
       continue;
     }
     const geometry::SE3 T_ref_cur = kf->T_cam_world() * frame.T_world_cam();
@@ -121,8 +134,10 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
       continue;
     }
     if (converged(s, options_.convergence_threshold, options_.relative_convergence)) {
-      promote(s, map);
-      ++stats.converged;
+      if (promote(s, map))
+        ++stats.converged;
+      else
+        ++stats.dropped;
       continue;
     }
     kept.push_back(s);
@@ -139,11 +154,11 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
   return stats;
 }
 
-void DepthFilter::promote(const Seed& s, map::Map& map) {
+bool DepthFilter::promote(const Seed& s, map::Map& map) {
   const auto kf = keyframeOf(s);
   // A keyframe the map dropped (its size limit) no longer anchors points: its observations
   // would outlive it.
-  if (!map.contains(kf.get())) return;
+  if (!map.contains(kf.get())) return false;
   map::Feature& f = kf->addFeature(s.px, s.level, 0.0);
   auto point = std::make_shared<map::MapPoint>();
   point->id = map.newPointId();
@@ -153,6 +168,7 @@ void DepthFilter::promote(const Seed& s, map::Map& map) {
   f.point = point;
   map.candidates().push_back(point);
   converged_.push_back({s, point});
+  return true;
 }
 
 }  // namespace cnnsvo::mapping

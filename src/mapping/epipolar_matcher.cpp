@@ -66,8 +66,10 @@ std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, cons
     // Short segment: align directly from its midpoint.
     px_level = image::levelFromBase(Vec2(0.5 * (px_a + px_b)), level);
   } else {
+    // Compared before the conversion: an end point just in front of the camera makes the
+    // segment longer than an int can count.
+    if (!(match.epi_length_px / options.step_px <= options.max_epi_search_steps)) return std::nullopt;
     const int n_steps = int(match.epi_length_px / options.step_px);
-    if (n_steps > options.max_epi_search_steps) return std::nullopt;
     // The 8x8 reference patch as bytes for the integer ZMSSD.
     unsigned char ref_patch[64];
     for (int y = 0; y < 8; ++y)

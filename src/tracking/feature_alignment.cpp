@@ -34,6 +34,11 @@ bool alignPatch(const cv::Mat& image, const WarpedPatch& patch,
       H += J * J.transpose();
     }
   const auto H_ldlt = H.ldlt();
+  // A patch without texture in some direction (flat, or one straight edge) has a singular H:
+  // rpg_svo's inverse is then not finite and the match refused, where the LDLT would solve
+  // quietly with no motion along that direction and report convergence.
+  const auto pivots = H_ldlt.vectorD();
+  if (H_ldlt.info() != Eigen::Success || !(pivots.minCoeff() > 1e-9 * pivots.maxCoeff())) return false;
   double offset = 0.0;  // current image minus patch, estimated
   geometry::Vec2 estimate = px;
   geometry::Vec2 last_step = geometry::Vec2::Zero();  // the previous position update

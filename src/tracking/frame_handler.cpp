@@ -97,7 +97,9 @@ FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
     case Stage::Default: report = processFrame(frame); break;
     case Stage::Relocalizing: report = relocalize(frame); break;
   }
-  if (report.result == FrameResult::Failure) frame->features().clear();  // nothing to align to
+  // A lost frame's matches are nothing to align to; but a frame that failed the second-frame
+  // stage and restarted the initialisation is the new first keyframe, with its own features.
+  if (report.result == FrameResult::Failure && !frame->isKeyframe()) frame->features().clear();
   if (report.result == FrameResult::NoKeyframe && on_frame) on_frame(frame);
   report.frame_id = frame->id();
   report.T_world_cam = frame->T_world_cam();
@@ -268,6 +270,9 @@ FrameReport FrameHandler::restartInitialisation(const std::shared_ptr<map::Frame
   // The first keyframe is out of reach or could not be tracked: start again from this frame at
   // its estimated pose (the world stays the first camera).
   map_ = map::Map();
+  // Its matches from the failed tracking are of the discarded map's points, whose observations
+  // name the discarded keyframes: the new first keyframe starts with its own features only.
+  frame->features().clear();
   stage_ = Stage::FirstFrame;
   last_frame_ = frame;  // processFirstFrame keeps the last pose: this frame's own
   return processFirstFrame(frame);

@@ -15,7 +15,7 @@ class Map {
   // their points.
   void addKeyframe(std::shared_ptr<Frame> keyframe);
   // Removes a keyframe and its observations; points left with fewer than two observations
-  // (and not candidates) are deleted (SVO removePtFrameRef).
+  // are deleted (SVO removePtFrameRef), and so are the candidates it anchored.
   void removeKeyframe(const Frame* keyframe);
   // Removes the keyframe farthest from `position_world` (SVO's map size limit).
   void removeFarthestKeyframe(const geometry::Vec3& position_world);

@@ -3,8 +3,8 @@
 // twoViewBA): keyframe poses and their points refined on unit-plane reprojection errors
 // (measured in pixels, i.e. times the focal length) with a Huber loss; keyframes outside the
 // core that observe the points enter as fixed; afterwards observations whose error exceeds
-// the threshold are removed (the feature drops its point; a point left without observations
-// is deleted). The problem is built from a copy of the parameters and written back at the end,
+// the threshold are removed (the feature drops its point; a point left with fewer than two
+// observations is deleted). The problem is built from a copy of the parameters and written back at the end,
 // so the map is touched only briefly (the system issue holds its lock around that).
 #include <memory>
 #include <vector>

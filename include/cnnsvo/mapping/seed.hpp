@@ -45,7 +45,11 @@ double pixelErrorAngle(double focal_px);
 
 // Measurement uncertainty tau [m] of a depth z along the reference bearing f triangulated with
 // the relative pose T_ref_cur (law of sines, rpg_svo computeTau): how much z grows when the
-// current ray turns by px_error_angle.
+// current ray turns by px_error_angle. Where the rays meet at less than that angle the depth has
+// no upper bound and the law of sines turns tau negative (the depth filter then fuses the
+// measurement as more certain, not less); kept as rpg_svo has it: infinite tau (an outlier to
+// the filter), skipping the update, or an inverse-depth bound measured worse on five rendered
+// drives (docs/BENCHMARKS.md, fifteenth session).
 double computeTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z,
                   double px_error_angle);
 
