@@ -134,6 +134,22 @@ TEST(Map, RemovingAKeyframeDeletesTheCandidatesItAnchored) {
   EXPECT_EQ(m.candidates().front(), kept);
 }
 
+TEST(Map, AResetMapKeepsCountingPointIds) {
+  // A restarted initialisation empties the map; the points it makes next must not reuse the
+  // ids of points that may still be referenced (BA keys its points by id).
+  const auto cam = smallCamera();
+  map::Map m;
+  auto p = std::make_shared<map::MapPoint>();
+  p->position_world = Vec3(0, 0, 9);
+  m.addKeyframe(observingFrame(0, SE3(), p, cam));
+  m.candidates().push_back(std::make_shared<map::MapPoint>());
+  const int before = m.newPointId();
+  m.reset();
+  EXPECT_TRUE(m.empty());
+  EXPECT_TRUE(m.candidates().empty());
+  EXPECT_GT(m.newPointId(), before);
+}
+
 TEST(Map, OverlappingKeyframesAreThoseWithAVisibleKeyPointClosestFirst) {
   const auto cam = smallCamera();
   map::Map m;
@@ -232,6 +248,12 @@ TEST(Reprojector, ACandidateIsTriedOncePerFrameAndLosesThreeWhenOutOfView) {
   EXPECT_EQ(point->n_failed_reproj, 1);
   EXPECT_EQ(seen->n_failed_reproj, 1);
   EXPECT_EQ(unseen->n_failed_reproj, 3);
+  // A second attempt on the same frame (relocalisation tracks a frame twice: the closest
+  // keyframe's alignment, then the depth-prior recovery) tries the map point again; it was
+  // once skipped as already projected for this frame.
+  const auto again = tracking::Reprojector(320, 240).reprojectMap(*frame, m);
+  EXPECT_EQ(again.trials, 2);
+  EXPECT_EQ(point->n_failed_reproj, 2);
 }
 
 TEST(MapPoint, QualityBookkeepingPromotesAndDeletes) {

@@ -92,6 +92,7 @@ TEST(BoundedQueue, ManyProducersAndConsumersDeliverEveryItemExactlyOnce) {
 
 // ---------------------------------------------------------------- the system
 
+#include "cnnsvo/depth/depth_predictor.hpp"
 #include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/eval/alignment.hpp"
 #include "cnnsvo/error.hpp"
@@ -263,6 +264,20 @@ TEST(System, PureSvoNeedsNoDepthAtAll) {
   EXPECT_THROW(runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(), 64, 40, bad), InputError);
 }
 
+TEST(System, AThreadedKltStartReplaysNoFrameOfUnknownPose) {
+  // While SVO's KLT start waits for its second view, the frames keep the first frame's pose as
+  // a placeholder. They were once handed to the mapper as tracked frames, and the threaded
+  // mapper replayed them to the first keyframe's seeds: measurements without a baseline. With
+  // the SVO prior no depth map is late, so a threaded run replays nothing at all.
+  pipeline::SystemOptions o;
+  o.prior = mapping::PriorKind::Svo;
+  o.initialisation = tracking::Initialisation::KltHomography;
+  const SystemRun r = runSystem(false, std::make_unique<depth::SimulatedDepthPredictor>(), 64, 40, o);
+  ASSERT_GE(r.stats.keyframes, 3);
+  EXPECT_EQ(r.stats.replayed_frames, 0);
+  EXPECT_EQ(r.stats.mapper.depth_before_keyframe, 0);
+}
+
 TEST(System, AFailedPredictionCostsItsKeyframeOnlyTheCnnPrior) {
   FailingPredictor::failures = 0;
   const SystemRun r = runSystem(true, std::make_unique<FailingPredictor>());
@@ -293,11 +308,24 @@ TEST(System, ThreadedRunTracksAndLosesNoKeyframe) {
   // Every keyframe was seeded: with its depth map, or with the SVO prior when its request was
   // dropped (counted).
   EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+  // The simulated network answers in milliseconds, yet no depth map overtook its keyframe.
+  EXPECT_EQ(r.stats.mapper.depth_before_keyframe, 0);
   EXPECT_GT(r.stats.mapper.seeds_converged, 100);
   // No accuracy bound here: how far the threaded run drifts depends on how the threads
   // interleave on the machine (its ATE over all frames, extrapolated ones included: under 2 % in
   // the runs here, 5.1 % once under ThreadSanitizer); the synchronous test bounds the accuracy
   // of the same stages.
+}
+
+TEST(System, AnInstantDepthMapDoesNotOvertakeItsKeyframe) {
+  // The ground truth as the depth prior comes back at once: the worker's depth event for a
+  // keyframe was once queued while the tracker was still finishing the frame, before the
+  // keyframe's own event, so the mapper made its seeds before the keyframe's BA and before it
+  // measured the older seeds. The mapper counts every depth map that comes first.
+  const SystemRun r = runSystem(false, depth::makeGroundTruthDepth());
+  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+  EXPECT_GT(r.stats.keyframes, 5);
+  EXPECT_EQ(r.stats.mapper.depth_before_keyframe, 0);
 }
 
 TEST(System, ASlowNetworkDoesNotStopTrackingAndLateDepthIsReplayed) {

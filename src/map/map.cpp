@@ -36,6 +36,11 @@ void Map::removeKeyframe(const Frame* keyframe) {
   keyframes_.erase(it);
 }
 
+void Map::reset() {
+  keyframes_.clear();
+  candidates_.clear();
+}
+
 bool Map::contains(const Frame* keyframe) const {
   return std::any_of(keyframes_.begin(), keyframes_.end(),
                      [&](const auto& k) { return k.get() == keyframe; });

@@ -1,5 +1,6 @@
 #include "cnnsvo/mapping/mapper.hpp"
 
+#include <algorithm>
 #include <chrono>
 
 namespace cnnsvo::mapping {
@@ -39,6 +40,7 @@ void Mapper::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::
 
 void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
   ++stats_.keyframes;
+  last_added_keyframe_ = std::max(last_added_keyframe_, keyframe->id());
   if (options_.ba.max_iterations > 0 && map_.size() >= 2) {
     const auto r = localBundleAdjustment(coreKeyframes(keyframe, map_, options_.core_n_kfs), map_, options_.ba);
     ++stats_.ba_runs;
@@ -52,6 +54,7 @@ void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
 void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth,
                            const std::vector<std::shared_ptr<map::Frame>>& frames_since) {
   const auto start = std::chrono::steady_clock::now();
+  if (keyframe->id() > last_added_keyframe_) ++stats_.depth_before_keyframe;
   const auto scene = keyframe->sceneDepth();
   // Without tracked points (should not happen after initialisation) the prior has no scale.
   const double median = scene ? scene->median : 10.0, min = scene ? scene->min : 1.0;

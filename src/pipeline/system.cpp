@@ -36,7 +36,8 @@ System::~System() { stop(/*drain=*/false); }
 tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
                                        const depth::FrameContext& context) {
   if (finished_) throw std::logic_error("System::addImage after finish()");
-  recent_inputs_.push_back(Input{frames_, image, context});  // frame ids count the images from 0
+  const cv::Mat own = image.clone();  // see system.hpp: the threads outlive the caller's buffer
+  recent_inputs_.push_back(Input{frames_, own, context});  // frame ids count the images from 0
   while (recent_inputs_.size() > std::max<std::size_t>(options_.replay_frames, 2)) recent_inputs_.pop_front();
   ++frames_;
   tracking::FrameReport report;
@@ -44,7 +45,7 @@ tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
     std::unique_lock<std::mutex> lock(map_mutex_);
     tracker_lock_ = &lock;
     try {
-      report = handler_.addImage(image, timestamp);
+      report = handler_.addImage(own, timestamp);
     } catch (...) {
       tracker_lock_ = nullptr;
       throw;
@@ -60,6 +61,14 @@ tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
 void System::flushOutbox() {
   for (auto& event : outbox_) mapper_queue_.push(std::move(event));
   outbox_.clear();
+  // Now that the mapper has the keyframes, the worker may answer for them.
+  for (auto& request : keyframe_requests_) {
+    std::optional<DepthRequest> dropped;
+    depth_queue_.push(std::move(request), &dropped);
+    // The network is behind: the skipped keyframe still gets seeds, with the SVO prior.
+    if (dropped && dropped->frame) mapper_queue_.push(DepthEvent{dropped->frame, cv::Mat(), nullptr});
+  }
+  keyframe_requests_.clear();
 }
 
 // The tracker needs this frame's depth prior now: computed on this thread in synchronous mode,
@@ -80,8 +89,10 @@ cv::Mat System::depthNow(const map::Frame& frame) {
     // A waiting keyframe request made room for this one: that keyframe takes the SVO prior.
     if (dropped && dropped->frame) send(DepthEvent{dropped->frame, cv::Mat(), nullptr});
     // The map is released while the network works: the depth worker may have to wait for the
-    // mapper, which needs the map. Nothing the tracker holds is touched meanwhile (it asks for
-    // depth before it uses the map).
+    // mapper, which needs the map. The mapper may apply queued events meanwhile (seed updates,
+    // candidates promoted into keyframes): the tracker asks for depth before it reprojects the
+    // map (a first frame, a re-seeding), or, for the second keyframe, after the keyframe joined
+    // the map, where those events only add to it.
     if (tracker_lock_) tracker_lock_->unlock();
     std::exception_ptr error;
     try {
@@ -142,7 +153,8 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
     return;
   }
   send(KeyframeEvent{keyframe});
-  if (keyframes_ <= 2) {
+  // The map's own count, not this run's: a restarted initialisation starts a first map again.
+  if (handler_.map().size() <= 2) {
     // The first map: its depth now (the first keyframe's was computed for the tracker), and
     // the tracker waits after this frame until the mapper applied it.
     const cv::Mat depth = !cnn ? cv::Mat() : have_depth ? last_blocking_depth_.second : depthNow(*keyframe);
@@ -152,11 +164,8 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
   } else if (!cnn || have_depth) {
     send(DepthEvent{keyframe, cnn ? last_blocking_depth_.second : cv::Mat(), nullptr});
   } else {
-    std::optional<DepthRequest> dropped;
     const Input& input = inputOf(keyframe->id());
-    depth_queue_.push(DepthRequest{keyframe, input.image, input.context, nullptr}, &dropped);
-    // The network is behind: the skipped keyframe still gets seeds, with the SVO prior.
-    if (dropped && dropped->frame) send(DepthEvent{dropped->frame, cv::Mat(), nullptr});
+    keyframe_requests_.push_back(DepthRequest{keyframe, input.image, input.context, nullptr});
   }
 }
 

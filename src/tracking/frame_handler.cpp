@@ -100,7 +100,9 @@ FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
   // A lost frame's matches are nothing to align to; but a frame that failed the second-frame
   // stage and restarted the initialisation is the new first keyframe, with its own features.
   if (report.result == FrameResult::Failure && !frame->isKeyframe()) frame->features().clear();
-  if (report.result == FrameResult::NoKeyframe && on_frame) on_frame(frame);
+  // Tracked frames measure the seeds; the frames of a KLT start before its two views are solved
+  // have no pose yet (the first frame's, as a placeholder) and no map to be tracked against.
+  if (report.result == FrameResult::NoKeyframe && on_frame && !map_.empty()) on_frame(frame);
   report.frame_id = frame->id();
   report.T_world_cam = frame->T_world_cam();
   report.times.pyramid_ms = pyramid_ms;
@@ -256,20 +258,22 @@ SparseAlignmentResult FrameHandler::alignFirstStep(const map::Frame& kf, const m
   // from forward steps along the keyframe's optical axis (metric: the first map's depth is the
   // depth prior's) and keeps the result with the lowest photometric error.
   constexpr double kForwardSteps_m[] = {0.0, 0.5, 1.0, 2.0, 3.0};
-  std::optional<SparseAlignmentResult> best;
+  std::optional<SparseAlignmentResult> best, from_prior;
   for (const double step : kForwardSteps_m) {
     const SE3 start = SE3(geometry::SO3(), geometry::Vec3(0, 0, -step)) * T_cur_kf_prior;
     SparseAlignmentResult r = relocalization_aligner_.align(kf, frame, start);
+    if (!from_prior) from_prior = r;
     const bool usable = r.features_used >= std::max(1, (best ? best->features_used : 0) / 2);
     if (usable && (!best || r.final_rms < best->final_rms)) best = r;
   }
-  return *best;
+  // No start kept a patch in the image: the prior's attempt, whose few features fail the caller.
+  return best ? *best : *from_prior;
 }
 
 FrameReport FrameHandler::restartInitialisation(const std::shared_ptr<map::Frame>& frame) {
   // The first keyframe is out of reach or could not be tracked: start again from this frame at
   // its estimated pose (the world stays the first camera).
-  map_ = map::Map();
+  map_.reset();
   // Its matches from the failed tracking are of the discarded map's points, whose observations
   // name the discarded keyframes: the new first keyframe starts with its own features only.
   frame->features().clear();

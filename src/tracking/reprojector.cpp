@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <numeric>
 #include <random>
+#include <unordered_set>
 
 namespace cnnsvo::tracking {
 
@@ -42,12 +43,15 @@ ReprojectionResult Reprojector::reprojectMap(map::Frame& frame, map::Map& map) c
 
   const auto keyframes = map.overlappingKeyframes(frame, options_.max_keyframes);
   result.overlapping_keyframes = int(keyframes.size());
+  // Each point once per call, however many of the keyframes see it. Per call, not per frame
+  // (SVO marks the point with the frame id): relocalisation tracks one frame twice, and the
+  // second attempt must see the old map too.
+  std::unordered_set<const map::MapPoint*> projected;
   for (const auto& kf : keyframes)
     for (const map::Feature& f : kf->features()) {
       // Candidates come from the map's list below, once.
       if (!f.observesMapPoint()) continue;
-      if (f.point->last_projected_frame == frame.id()) continue;  // seen through another KF
-      f.point->last_projected_frame = frame.id();
+      if (!projected.insert(f.point.get()).second) continue;  // seen through another keyframe
       project(f.point);
     }
   for (const auto& c : map.candidates()) {

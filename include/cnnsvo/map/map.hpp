@@ -17,6 +17,9 @@ class Map {
   // Removes a keyframe and its observations; points left with fewer than two observations
   // are deleted (SVO removePtFrameRef), and so are the candidates it anchored.
   void removeKeyframe(const Frame* keyframe);
+  // Drops every keyframe and candidate (a restarted initialisation); point ids go on counting,
+  // so that an id names one point over the whole run (BA orders its points by id).
+  void reset();
   // Removes the keyframe farthest from `position_world` (SVO's map size limit).
   void removeFarthestKeyframe(const geometry::Vec3& position_world);
 

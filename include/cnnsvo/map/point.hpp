@@ -32,7 +32,6 @@ struct MapPoint {
   PointType type = PointType::Unknown;
   std::vector<Observation> observations;
   int n_succeeded_reproj = 0, n_failed_reproj = 0;
-  int last_projected_frame = -1;        // a point is projected once per frame
   int last_structure_optim_frame = -1;  // oldest first in structure optimisation
 
   // The observation whose viewing ray (keyframe centre -> point) is closest in angle to the

@@ -27,6 +27,9 @@ struct MapperStats {
   int keyframes = 0, frames = 0, seeds_created = 0, seeds_converged = 0, refeed_updates = 0;
   int seeds_without_depth_prior = 0;  // CNN prior: no valid depth at the seed's pixel (SVO prior)
   int ba_runs = 0, ba_outliers_removed = 0, replayed_frames = 0;
+  // Depth maps that came before their keyframe's keyframeAdded: the order the threaded system
+  // must keep was broken (the seeds then miss the keyframe's BA and its matches of older seeds).
+  int depth_before_keyframe = 0;
   std::vector<double> ba_ms;      // per run
   std::vector<double> seeding_ms; // per keyframeDepth: new seeds, re-fed keyframes, replay
   std::vector<double> update_ms;  // per addFrame: every seed measured in the frame
@@ -59,6 +62,7 @@ class Mapper {
   MapperOptions options_;
   DepthFilter filter_;
   std::vector<std::shared_ptr<map::Frame>> recent_keyframes_;  // newest last, core_n_kfs_df
+  int last_added_keyframe_ = -1;  // id of the newest keyframe keyframeAdded has seen
   MapperStats stats_;
 };
 

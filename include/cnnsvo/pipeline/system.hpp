@@ -77,6 +77,8 @@ class System {
 
   // Tracks one grey image. `context` is what the predictor may need for this frame (the
   // simulated network's ground truth, a file's depth); it travels with keyframe requests.
+  // The image is copied: the depth worker and the mapper read it later, while the caller may
+  // already be filling its buffer with the next frame.
   tracking::FrameReport addImage(const cv::Mat& image, double timestamp,
                                  const depth::FrameContext& context);
   // Drains the depth worker and the mapper, joins the threads. Idempotent.
@@ -130,6 +132,9 @@ class System {
   // Tracker side (caller's thread only).
   std::unique_lock<std::mutex>* tracker_lock_ = nullptr;  // held while a frame is processed
   std::vector<MapperEvent> outbox_;
+  // Keyframes' depth requests, queued for the worker after the outbox: a fast predictor's depth
+  // event must not reach the mapper before the keyframe's own.
+  std::vector<DepthRequest> keyframe_requests_;
   // The images (and predictor contexts) of the newest frames by frame id: a depth request may
   // be for the frame being tracked, the one before (re-seeding), or a first keyframe some
   // frames back (the KLT initialisation makes its first frame a keyframe only at the second).
