@@ -134,10 +134,8 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
       continue;
     }
     if (converged(s, options_.convergence_threshold, options_.relative_convergence)) {
-      if (promote(s, map))
-        ++stats.converged;
-      else
-        ++stats.dropped;
+      promote(s, map);
+      ++stats.converged;
       continue;
     }
     kept.push_back(s);
@@ -154,11 +152,10 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
   return stats;
 }
 
-bool DepthFilter::promote(const Seed& s, map::Map& map) {
+void DepthFilter::promote(const Seed& s, map::Map& map) {
+  // The seed's keyframe is in the map: updateSeeds dropped the seeds of those it no longer holds
+  // (a point's observation must not outlive its keyframe).
   const auto kf = keyframeOf(s);
-  // A keyframe the map dropped (its size limit) no longer anchors points: its observations
-  // would outlive it.
-  if (!map.contains(kf.get())) return false;
   map::Feature& f = kf->addFeature(s.px, s.level, 0.0);
   auto point = std::make_shared<map::MapPoint>();
   point->id = map.newPointId();
@@ -168,7 +165,6 @@ bool DepthFilter::promote(const Seed& s, map::Map& map) {
   f.point = point;
   map.candidates().push_back(point);
   converged_.push_back({s, point});
-  return true;
 }
 
 }  // namespace cnnsvo::mapping

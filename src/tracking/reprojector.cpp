@@ -47,6 +47,9 @@ ReprojectionResult Reprojector::reprojectMap(map::Frame& frame, map::Map& map) c
   // (SVO marks the point with the frame id): relocalisation tracks one frame twice, and the
   // second attempt must see the old map too.
   std::unordered_set<const map::MapPoint*> projected;
+  size_t features = 0;
+  for (const auto& kf : keyframes) features += kf->features().size();
+  projected.reserve(features);  // one allocation per frame, not a rehash per growth
   for (const auto& kf : keyframes)
     for (const map::Feature& f : kf->features()) {
       // Candidates come from the map's list below, once.

@@ -74,7 +74,7 @@ class DepthFilter {
 
  private:
   std::shared_ptr<map::Frame> keyframeOf(const Seed& s) const;
-  bool promote(const Seed& s, map::Map& map);  // false: its keyframe left the map
+  void promote(const Seed& s, map::Map& map);
 
   DepthFilterOptions options_;
   std::vector<Seed> seeds_;
