@@ -297,12 +297,40 @@ TEST(ReprojectionCost, AnalyticJacobiansEqualAutomaticDifferentiation) {
     double r_analytic[2], r_auto[2], Ja_pose[12], Ja_point[6], Jd_pose[12], Jd_point[6];
     double* Ja[2] = {Ja_pose, Ja_point};
     double* Jd[2] = {Jd_pose, Jd_point};
-    mapping::ReprojectionCost(obs, 718.0).Evaluate(params, r_analytic, Ja);
     ceres::AutoDiffCostFunction<mapping::ReprojectionError, 2, 6, 3> automatic(
         new mapping::ReprojectionError(obs, 718.0));
     automatic.Evaluate(params, r_auto, Jd);
-    for (int i = 0; i < 2; ++i) EXPECT_NEAR(r_analytic[i], r_auto[i], 1e-9);
-    for (int i = 0; i < 12; ++i) EXPECT_NEAR(Ja_pose[i], Jd_pose[i], 1e-6 * (1 + std::abs(Jd_pose[i]))) << k << " " << i;
-    for (int i = 0; i < 6; ++i) EXPECT_NEAR(Ja_point[i], Jd_point[i], 1e-9 * (1 + std::abs(Jd_point[i]))) << k << " " << i;
+    // The cost alone, with its pose's terms shared, and with shared terms of another pose
+    // (stale: the cost must not use them).
+    mapping::PoseTerms shared, stale;
+    shared.computeFor(pose);
+    const double other[6] = {w.x() + 0.1, w.y(), w.z(), 0, 0, 0};
+    stale.computeFor(other);
+    const mapping::PoseTerms* const cases[] = {nullptr, &shared, &stale};
+    for (const mapping::PoseTerms* terms : cases) {
+      std::fill(std::begin(Ja_pose), std::end(Ja_pose), std::nan(""));  // unwritten: fails
+      std::fill(std::begin(Ja_point), std::end(Ja_point), std::nan(""));
+      mapping::ReprojectionCost(obs, 718.0, terms).Evaluate(params, r_analytic, Ja);
+      for (int i = 0; i < 2; ++i) EXPECT_NEAR(r_analytic[i], r_auto[i], 1e-9);
+      for (int i = 0; i < 12; ++i) EXPECT_NEAR(Ja_pose[i], Jd_pose[i], 1e-6 * (1 + std::abs(Jd_pose[i]))) << k << " " << i;
+      for (int i = 0; i < 6; ++i) EXPECT_NEAR(Ja_point[i], Jd_point[i], 1e-9 * (1 + std::abs(Jd_point[i]))) << k << " " << i;
+    }
   }
+}
+
+TEST(ReprojectionCost, ReadsTheSharedTermsWhenTheyAreForItsPose) {
+  // Shared terms for the pose being evaluated are used as they are: poisoned ones (a rotation
+  // of zeros) change the residual, which shows the cost reads them and computes nothing itself.
+  const double pose[6] = {0.1, -0.2, 0.05, 0.3, 0.1, 0.2}, point[3] = {1.0, -0.5, 6.0};
+  const double* params[2] = {pose, point};
+  mapping::PoseTerms terms;
+  terms.computeFor(pose);
+  double r_right[2], r_poisoned[2];
+  mapping::ReprojectionCost(geometry::Vec2(0.1, 0.0), 718.0, &terms).Evaluate(params, r_right, nullptr);
+  terms.R.setZero();
+  mapping::ReprojectionCost(geometry::Vec2(0.1, 0.0), 718.0, &terms).Evaluate(params, r_poisoned, nullptr);
+  const double tx = 0.3 / 0.2, ty = 0.1 / 0.2;  // p = t when R = 0
+  EXPECT_NEAR(r_poisoned[0], 718.0 * (tx - 0.1), 1e-9);
+  EXPECT_NEAR(r_poisoned[1], 718.0 * ty, 1e-9);
+  EXPECT_GT(std::abs(r_right[0] - r_poisoned[0]), 1.0);
 }

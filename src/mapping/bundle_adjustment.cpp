@@ -44,15 +44,31 @@ double rms(const std::vector<double>& sq) {
 struct PoseBlock {
   map::Frame* keyframe;
   std::array<double, 6> parameters;
+  PoseTerms terms;  // R and J_l at `parameters`, shared by the pose's residuals
 };
 using Poses = std::vector<PoseBlock>;
+
+// Brings every pose's terms to the point Ceres is about to evaluate: a few poses, where the
+// residuals would compute them thousands of times (a fifth of the evaluation time,
+// docs/BENCHMARKS.md, sixteenth session).
+class PoseTermsUpdate final : public ceres::EvaluationCallback {
+ public:
+  explicit PoseTermsUpdate(Poses& poses) : poses_(poses) {}
+  void PrepareForEvaluation(bool /*evaluate_jacobians*/, bool /*new_evaluation_point*/) override {
+    for (PoseBlock& pose : poses_)
+      if (!pose.terms.areFor(pose.parameters.data())) pose.terms.computeFor(pose.parameters.data());
+  }
+
+ private:
+  Poses& poses_;
+};
 
 // The index of `keyframe`'s pose, added at its first observation (a handful of keyframes:
 // a linear search is the cheapest lookup).
 size_t poseIndex(Poses& poses, map::Frame* keyframe) {
   for (size_t k = 0; k < poses.size(); ++k)
     if (poses[k].keyframe == keyframe) return k;
-  poses.push_back({keyframe, poseParameters(keyframe->T_cam_world())});
+  poses.push_back({keyframe, poseParameters(keyframe->T_cam_world()), {}});
   return poses.size() - 1;
 }
 
@@ -136,7 +152,9 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   ceres::HuberLoss huber(options.huber_px);
   std::vector<std::unique_ptr<ceres::CostFunction>> costs;
   costs.reserve(residuals.size());
+  PoseTermsUpdate pose_terms_update(poses);  // `poses` is complete: its terms stay put
   ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &pose_terms_update;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
@@ -146,7 +164,7 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
       costs.emplace_back(new ceres::AutoDiffCostFunction<ReprojectionError, 2, 6, 3>(
           new ReprojectionError(unitPlane(r), fx)));
     else
-      costs.emplace_back(new ReprojectionCost(unitPlane(r), fx));
+      costs.emplace_back(new ReprojectionCost(unitPlane(r), fx, &poses[r.pose].terms));
     problem.AddResidualBlock(costs.back().get(), &huber, poses[r.pose].parameters.data(), xyz[r.point].data());
   }
   const std::set<const map::Frame*> held = heldKeyframes(poses, core_set);

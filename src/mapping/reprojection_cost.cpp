@@ -22,13 +22,25 @@ Mat3 leftJacobianSO3(const Vec3& w) {
   return Mat3::Identity() + a * W + b * W * W;
 }
 
+void PoseTerms::computeFor(const double* pose) {
+  w = Vec3(pose[0], pose[1], pose[2]);
+  double R_data[9];
+  ceres::AngleAxisToRotationMatrix(pose, ceres::ColumnMajorAdapter3x3(R_data));
+  R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::ColMajor>>(R_data);
+  J_l = leftJacobianSO3(w);
+}
+
 bool ReprojectionCost::Evaluate(double const* const* parameters, double* residuals,
                                 double** jacobians) const {
   const double* pose = parameters[0];
   const double* point = parameters[1];
-  double R_data[9];
-  ceres::AngleAxisToRotationMatrix(pose, ceres::ColumnMajorAdapter3x3(R_data));
-  const Mat3 R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::ColMajor>>(R_data);
+  PoseTerms own;
+  const PoseTerms* terms = shared_;
+  if (!terms || !terms->areFor(pose)) {
+    own.computeFor(pose);
+    terms = &own;
+  }
+  const Mat3& R = terms->R;
   const Vec3 X(point[0], point[1], point[2]);
   const Vec3 RX = R * X;
   const Vec3 p = RX + Vec3(pose[3], pose[4], pose[5]);
@@ -41,7 +53,7 @@ bool ReprojectionCost::Evaluate(double const* const* parameters, double* residua
       0.0, f_ * inv_z, -f_ * p.y() * inv_z * inv_z;
   if (jacobians[0]) {
     Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> J(jacobians[0]);
-    J.leftCols<3>() = d_p * (-geometry::hat(RX)) * leftJacobianSO3(Vec3(pose[0], pose[1], pose[2]));
+    J.leftCols<3>() = d_p * (-geometry::hat(RX)) * terms->J_l;
     J.rightCols<3>() = d_p;
   }
   if (jacobians[1]) {

@@ -11,6 +11,8 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <limits>
+
 #include "cnnsvo/geometry/so3.hpp"
 
 namespace cnnsvo::mapping {
@@ -32,14 +34,30 @@ struct ReprojectionError {
   double f;
 };
 
+// What every residual of one pose needs of its rotation: R(w) and J_l(w), each costing a sine
+// and a cosine. The bundle adjustment computes them once per pose and evaluation point (a
+// ceres::EvaluationCallback) instead of once per residual. `w` says which rotation they are of.
+struct PoseTerms {
+  static constexpr double kUnset = std::numeric_limits<double>::quiet_NaN();
+  geometry::Vec3 w = geometry::Vec3::Constant(kUnset);  // NaN: for no pose
+  geometry::Mat3 R = geometry::Mat3::Constant(kUnset), J_l = geometry::Mat3::Constant(kUnset);
+  void computeFor(const double* pose);
+  bool areFor(const double* pose) const { return w.x() == pose[0] && w.y() == pose[1] && w.z() == pose[2]; }
+};
+
 class ReprojectionCost final : public ceres::SizedCostFunction<2, 6, 3> {
  public:
-  ReprojectionCost(const geometry::Vec2& unit_plane, double focal) : obs_(unit_plane), f_(focal) {}
+  // `shared`: the pose's terms kept up to date by the caller, or null. Terms that are not for
+  // the pose being evaluated are not used (the cost computes its own), so a stale cache slows
+  // the cost down and never makes it wrong.
+  ReprojectionCost(const geometry::Vec2& unit_plane, double focal, const PoseTerms* shared = nullptr)
+      : obs_(unit_plane), f_(focal), shared_(shared) {}
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   geometry::Vec2 obs_;
   double f_;
+  const PoseTerms* shared_;
 };
 
 // J_l(w) of SO(3) (exact; a series near w = 0).
