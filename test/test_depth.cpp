@@ -285,12 +285,16 @@ TEST(NetworkDepthPredictor, KnownDisparityGivesKnownDepthAtCameraSize) {
   ASSERT_EQ(d.size(), cv::Size(1241, 376));
   EXPECT_NEAR(d.at<float>(0, 0), 0.54 * 718.856 / (1241 * 0.01), 1e-3);  // 31.28 m
   EXPECT_NEAR(d.at<float>(375, 1240), 31.28, 0.01);
-  // Another focal length: paper eq. 6, applied once.
-  const geometry::PinholeCamera longer(620, 188, 2 * 718.856, 2 * 718.856, 310, 94);
+  // The same camera at half the resolution: the same depth (the network sees both at 512 px).
+  const geometry::PinholeCamera half(620, 188, 718.856 * 620 / 1241, 718.856 * 188 / 376, 303.6, 92.6);
+  EXPECT_NEAR(p.predict(cv::Mat(188, 620, CV_8UC1, cv::Scalar(0)), half, {}).at<float>(50, 50), 31.28, 0.01);
+  // A longer lens (the focal length of the full-size image on the half-size one): paper eq. 6,
+  // applied once, twice the depth.
+  const geometry::PinholeCamera longer(620, 188, 718.856, 718.856, 310, 94);
   auto net2 = std::make_unique<StandInNetwork>(512, 256, [](int, int, const auto&) { return 0.01f; });
   depth::NetworkDepthPredictor p2(std::move(net2), {});
   EXPECT_NEAR(p2.predict(cv::Mat(188, 620, CV_8UC1, cv::Scalar(0)), longer, {}).at<float>(50, 50),
-              2 * 31.28, 0.02);
+              0.54 * 718.856 / (620 * 0.01), 0.02);  // 62.6 m
 }
 
 TEST(NetworkDepthPredictor, ANonFiniteDisparityFailsThePredictionInsteadOfBecomingDepth) {

@@ -257,19 +257,24 @@ TEST(TwinComparison, KnownAnswersNonFiniteValuesAndSizes) {
 }
 
 TEST(DisparityToDepth, KnownAnswersAndFocalScaling) {
+  const CameraWidthScale kitti{718.856, 1241};
   // KITTI 00-02: depth = 0.54 * 718.856 / (1241 * disp) = 0.3128 / disp.
-  EXPECT_NEAR(depthFromDisparity(0.1, 718.856), 0.54 * 718.856 / 124.1, 1e-12);
-  EXPECT_NEAR(depthFromDisparity(0.01, 718.856), 31.28, 0.01);
-  // Paper eq. 6: a camera with twice the focal length sees everything twice as far.
-  EXPECT_NEAR(depthFromDisparity(0.02, 2 * 718.856) / depthFromDisparity(0.02, 718.856), 2.0,
+  EXPECT_NEAR(depthFromDisparity(0.1, kitti), 0.54 * 718.856 / 124.1, 1e-12);
+  EXPECT_NEAR(depthFromDisparity(0.01, kitti), 31.28, 0.01);
+  // Paper eq. 6: a camera with twice the focal length (at the same width) sees everything
+  // twice as far.
+  EXPECT_NEAR(depthFromDisparity(0.02, {2 * 718.856, 1241}) / depthFromDisparity(0.02, kitti), 2.0,
+              1e-12);
+  // The same camera at half the resolution (focal length and width halved) is the same camera.
+  EXPECT_NEAR(depthFromDisparity(0.02, {718.856 / 2, 1241.0 / 2}), depthFromDisparity(0.02, kitti),
               1e-12);
   // Clamped to [1e-3, 80] m; zero or negative disparity is "far"; NaN is no depth, not a depth.
-  EXPECT_EQ(depthFromDisparity(1e-6, 718.856), 80.0);
-  EXPECT_EQ(depthFromDisparity(0.0, 718.856), 80.0);
-  EXPECT_EQ(depthFromDisparity(-0.1, 718.856), 80.0);
-  EXPECT_TRUE(std::isnan(depthFromDisparity(std::nan(""), 718.856)));
-  EXPECT_EQ(depthFromDisparity(1e6, 718.856), 1e-3);
+  EXPECT_EQ(depthFromDisparity(1e-6, kitti), 80.0);
+  EXPECT_EQ(depthFromDisparity(0.0, kitti), 80.0);
+  EXPECT_EQ(depthFromDisparity(-0.1, kitti), 80.0);
+  EXPECT_TRUE(std::isnan(depthFromDisparity(std::nan(""), kitti)));
+  EXPECT_EQ(depthFromDisparity(1e6, kitti), 1e-3);
   std::vector<float> map{0.1f, 0.05f};
-  disparityToDepth(map, 707.0912);  // KITTI 04-12
-  EXPECT_NEAR(map[1], 0.54 * 707.0912 / (1241 * 0.05), 1e-5);
+  disparityToDepth(map, {707.0912, 1226});  // KITTI 04-12
+  EXPECT_NEAR(map[1], 0.54 * 707.0912 / (1226 * 0.05), 1e-5);
 }

@@ -81,10 +81,11 @@ cv::Mat NetworkDepthPredictor::predict(const cv::Mat& image, const geometry::Pin
   cv::Mat at_camera;
   cv::resize(disparity, at_camera, cv::Size(camera.width(), camera.height()), 0, 0,
              cv::INTER_LINEAR);
+  const CameraWidthScale scale{camera.fx(), double(camera.width())};
   for (int y = 0; y < at_camera.rows; ++y)
     for (int x = 0; x < at_camera.cols; ++x) {
       float& v = at_camera.at<float>(y, x);
-      v = float(depthFromDisparity(v, camera.fx(), options_.trained, options_.clamp));
+      v = float(depthFromDisparity(v, scale, options_.training, options_.clamp));
     }
   return at_camera;
 }

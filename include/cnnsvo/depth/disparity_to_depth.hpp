@@ -1,17 +1,30 @@
 #pragma once
 // Disparity of the monodepth network (channel 0 of disp1, a fraction of the image width) to
-// metric z-depth for the user's camera. The network was trained on KITTI 00-02 stereo:
-// d_trained = baseline * f_trained / (W_trained * disp); paper eq. 6 rescales to the current
-// focal length, d = d_trained * f_current / f_trained. Together one formula,
-// d = baseline * f_current / (W_trained * disp): the focal ratio is applied once.
+// metric z-depth for the user's camera. The network was trained on KITTI stereo: for the
+// training camera d_trained = baseline * f_trained / (W_trained * disp). Paper eq. 6 rescales
+// by the ratio of the focal lengths, d = d_trained * f_current / f_trained, and the ratio is of
+// focal lengths at one image width: the network sees every camera resized to its own input
+// width, so a camera's scale is f / W, its focal length in image widths. With those,
+//   d = d_trained * (f_current / W_current) / (f_trained / W_trained)
+//     = baseline * f_current / (W_current * disp):
+// the training camera's focal length and width cancel, and the depth of a camera does not
+// change with the resolution its images come in (KITTI 00-02 at 1241 px: CNN-SVO's
+// 0.3128 / disp; at half size, the same). The focal length in pixels alone would halve the
+// depth of a half-size image.
 #include <vector>
 
 namespace cnnsvo::depth {
 
-struct TrainingCamera {
+// The stereo rig the network learnt its disparities from (KITTI's colour cameras).
+struct NetworkTraining {
   double baseline_m = 0.54;
-  double focal_px = 718.856;
-  double width_px = 1241;
+};
+
+// The camera a disparity map is converted for: focal length and width in pixels of the same
+// image (only their ratio matters).
+struct CameraWidthScale {
+  double focal_px;
+  double width_px;
 };
 
 struct DepthClamp {
@@ -20,11 +33,11 @@ struct DepthClamp {
 
 // z-depth in metres for one disparity, clamped to [min_m, max_m]; zero or negative disparity
 // (and +inf depth) is max_m, NaN stays NaN (no depth).
-double depthFromDisparity(double disparity, double focal_current_px,
-                          const TrainingCamera& trained = {}, const DepthClamp& clamp = {});
+double depthFromDisparity(double disparity, const CameraWidthScale& camera,
+                          const NetworkTraining& training = {}, const DepthClamp& clamp = {});
 
 // In place over a map of disparities.
-void disparityToDepth(std::vector<float>& values, double focal_current_px,
-                      const TrainingCamera& trained = {}, const DepthClamp& clamp = {});
+void disparityToDepth(std::vector<float>& values, const CameraWidthScale& camera,
+                      const NetworkTraining& training = {}, const DepthClamp& clamp = {});
 
 }  // namespace cnnsvo::depth

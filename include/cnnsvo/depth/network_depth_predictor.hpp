@@ -3,7 +3,7 @@
 // camera image of any size -> RGB float [0, 1] at the network size (bilinear, or area) ->
 // network -> channel 0 of disp1 (a fraction of the image width) -> optional flip
 // post-processing -> resized back to the camera size (bilinear, on disparity) -> metric
-// z-depth d = baseline * f_current / (W_trained * disp) (disparity_to_depth.hpp).
+// z-depth d = baseline * f_current / (W_current * disp) (disparity_to_depth.hpp).
 #include <memory>
 #include <vector>
 
@@ -16,7 +16,7 @@ namespace cnnsvo::depth {
 struct NetworkPredictorOptions {
   kernels::ResizeFilter resize = kernels::ResizeFilter::Bilinear;
   bool flip = false;  // monodepth's post_process_disparity: also run the mirrored image
-  TrainingCamera trained;
+  NetworkTraining training;
   DepthClamp clamp;
 };
 
