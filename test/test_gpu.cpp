@@ -570,6 +570,31 @@ TEST_F(GpuTest, ChainedDispatchesWithBarriersMatchTwinsAndAreTimed) {
   if (!seq.timestampsSupported()) std::cout << "  (timestamps unsupported on this queue)\n";
 }
 
+// A reads P and writes Q; B writes P (a write after A's read: an execution barrier); C reads Q.
+// The barrier before B is the last one before C, so it must also make A's write of Q visible.
+TEST_F(GpuTest, ABarrierForAWriteAfterReadAlsoMakesTheEarlierWritesVisible) {
+  k::Tensor p0(3, 4, 6), r(3, 2, 3);
+  fillUniform(p0.data, 11, -1, 1);
+  fillUniform(r.data, 12, -1, 1);
+  const auto expect_s = k::upsampleNearest2x(k::upsampleNearest2x(p0));
+  const auto expect_p = k::upsampleNearest2x(r);
+  const auto bp = upload(p0.data), br = upload(r.data);
+  const auto bq = poisoned(3 * 8 * 12), bs = poisoned(expect_s.size());
+  const auto sp = gpu::TensorSlice::whole(bp, 3, 4, 6), sr = gpu::TensorSlice::whole(br, 3, 2, 3);
+  const auto sq = gpu::TensorSlice::whole(bq, 3, 8, 12), ss = gpu::TensorSlice::whole(bs, 3, 16, 24);
+  gpu::CommandSequence seq(*ctx_);
+  seq.begin();
+  ops_->upsampleNearest2x(seq, sp, sq, "A: P -> Q");
+  ops_->upsampleNearest2x(seq, sr, sp, "B: R -> P");
+  ops_->upsampleNearest2x(seq, sq, ss, "C: Q -> S");
+  seq.end();
+  EXPECT_EQ(seq.barrierCount(), 1u) << "B waits for A's read; C's input was covered by that barrier";
+  EXPECT_EQ(seq.bufferBarrierCount(), 1u) << "A's write of Q made visible to C";
+  seq.submit();
+  EXPECT_EQ(alloc_->downloadFloats(bs), expect_s.data) << "C read Q as A wrote it";
+  EXPECT_EQ(alloc_->downloadFloats(bp), expect_p.data) << "B wrote P after A read it";
+}
+
 TEST_F(GpuTest, StagedBuffersFeedShaders) {
   // map_device_local = false: device-local buffers are reached only through staging copies.
   gpu::AllocatorOptions o;

@@ -124,6 +124,7 @@ void CommandSequence::begin() {
   names_.clear();
   timings_.clear();
   barriers_ = 0;
+  buffer_barriers_ = 0;
   check(vkResetCommandBuffer(cmd_, 0), "vkResetCommandBuffer");
   VkCommandBufferBeginInfo bi{};
   bi.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
@@ -176,24 +177,26 @@ void CommandSequence::dispatch(const ComputePipeline& pipeline, std::span<const 
     if (wr) writes.push_back(r);
   }
   if (need_memory || need_execution) {
+    // Every pending write is made visible, whatever hazard called the barrier: the pending
+    // lists are cleared below, so a write left out here would reach a later reader unseen.
     std::vector<VkBufferMemoryBarrier> mb;
-    if (need_memory)
-      for (const auto& w : pending_writes_) {
-        VkBufferMemoryBarrier m{};
-        m.sType = VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER;
-        m.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-        m.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
-        m.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-        m.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-        m.buffer = w.buffer;
-        m.offset = w.offset;
-        m.size = w.size;
-        mb.push_back(m);
-      }
+    for (const auto& w : pending_writes_) {
+      VkBufferMemoryBarrier m{};
+      m.sType = VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER;
+      m.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+      m.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+      m.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+      m.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+      m.buffer = w.buffer;
+      m.offset = w.offset;
+      m.size = w.size;
+      mb.push_back(m);
+    }
     vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr,
                          static_cast<std::uint32_t>(mb.size()), mb.data(), 0, nullptr);
     ++barriers_;
+    buffer_barriers_ += mb.size();
     pending_writes_.clear();
     pending_reads_.clear();
   }

@@ -4,7 +4,8 @@
 // Barriers are derived from what each dispatch declares it reads and writes: before a dispatch
 // that reads or writes a range written since the last barrier (RAW, WAW), a compute->compute
 // buffer memory barrier; before one that writes a range read since then (WAR), an execution
-// barrier. The end of the sequence makes every shader write visible to the host. Timestamps are
+// barrier. Either barrier makes every write since the last one visible (the next dispatches
+// are ordered after it). The end of the sequence makes every shader write visible to the host. Timestamps are
 // written around every dispatch (a named entry each) when the queue supports them.
 // A recorded sequence can be submitted many times (benchmarks re-run it without re-recording).
 #include <vulkan/vulkan.h>
@@ -61,6 +62,8 @@ class CommandSequence {
   bool recording() const { return recording_; }
   std::size_t dispatchCount() const { return names_.size(); }
   std::size_t barrierCount() const { return barriers_; }
+  // Buffer memory barriers in those (one per earlier write a barrier made visible).
+  std::size_t bufferBarrierCount() const { return buffer_barriers_; }
   bool timestampsSupported() const { return query_pool_ != VK_NULL_HANDLE; }
   // Per dispatch of the last submit(), in recording order; empty when timestamps are unsupported.
   const std::vector<DispatchTiming>& timings() const { return timings_; }
@@ -89,7 +92,7 @@ class CommandSequence {
   std::vector<Range> pending_writes_, pending_reads_;
   std::vector<std::string> names_;
   std::vector<DispatchTiming> timings_;
-  std::size_t barriers_ = 0;
+  std::size_t barriers_ = 0, buffer_barriers_ = 0;
   bool recording_ = false, recorded_ = false;
   bool in_flight_ = false;  // submitted and not yet seen complete (a timed-out wait)
 };
