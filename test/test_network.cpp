@@ -249,6 +249,24 @@ TEST_F(VulkanNetworkTest, CameraImagePathRunsInputPreparationOnTheDevice) {
   }
 }
 
+TEST_F(VulkanNetworkTest, AnImageThePreparationRefusesLeavesTheNetworkUsable) {
+  // A 80x shrink is more taps than input_prep.comp takes: that recording throws half way. The
+  // next image, of the layout recorded before it, must be recorded again and run.
+  const NetworkGraph g = buildMonodepthResnet50(64, 64);
+  VulkanDisparityNetwork net(*ctx_, g, randomWeights(g, kSeed));
+  std::vector<std::uint8_t> grey(size_t(301) * 97), wide(size_t(64 * 80) * 64, 7);
+  for (size_t i = 0; i < grey.size(); ++i) grey[i] = std::uint8_t((i * 2654435761u) >> 24);
+  const kernels::ImageU8View image{grey.data(), 301, 97, 301, kernels::PixelOrder::Grey};
+  const kernels::ImageU8View refused{wide.data(), 64 * 80, 64, 64 * 80, kernels::PixelOrder::Grey};
+  const auto first = net.disparityFromImage(image, kernels::ResizeFilter::Area);
+  EXPECT_THROW(net.disparityFromImage(refused, kernels::ResizeFilter::Area), std::invalid_argument);
+  net.fillActivations(std::numeric_limits<float>::quiet_NaN());
+  EXPECT_EQ(net.disparityFromImage(image, kernels::ResizeFilter::Area), first);
+  EXPECT_THROW(net.disparityFromImage(refused, kernels::ResizeFilter::Area), std::invalid_argument);
+  EXPECT_EQ(net.disparity(kernels::prepareInput(image, 64, 64, kernels::ResizeFilter::Area).data).size(),
+            first.size()) << "the float path runs after a refused image too";
+}
+
 TEST_F(VulkanNetworkTest, MisShapedWeightsAreRejectedBeforeTheDeviceIsUsed) {
   const NetworkGraph g = buildMonodepthResnet50(64, 64);
   NetworkWeights w = randomWeights(g, kSeed);

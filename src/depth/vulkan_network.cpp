@@ -86,6 +86,9 @@ gpu::Buffer VulkanDisparityNetwork::channelRange(int id, int channel, int channe
 }
 
 void VulkanDisparityNetwork::record(const std::optional<ImageLayout>& image) {
+  // Incomplete until end(): a recording that throws half way (an image the input preparation
+  // refuses) leaves none, and the next run records again whatever its layout.
+  recording_complete_ = false;
   sequence_.begin();
   flops_.clear();
   if (image) {
@@ -93,9 +96,10 @@ void VulkanDisparityNetwork::record(const std::optional<ImageLayout>& image) {
                       image->order, image->filter, slice(graph_.input), "prepare_input");
     flops_.push_back(0.0);
   }
-  recorded_image_ = image;
   for (size_t i = 0; i < graph_.ops.size(); ++i) recordOp(graph_.ops[i], i);
   sequence_.end();
+  recorded_image_ = image;
+  recording_complete_ = true;
 }
 
 void VulkanDisparityNetwork::recordOp(const Op& op, std::size_t index) {
@@ -125,7 +129,7 @@ std::vector<float> VulkanDisparityNetwork::disparity(const std::vector<float>& r
     throw std::invalid_argument("VulkanDisparityNetwork: input has " + std::to_string(rgb.size()) +
                                 " values, expected 3 x " + std::to_string(in.height) + " x " +
                                 std::to_string(in.width));
-  if (recorded_image_) record(std::nullopt);
+  if (!recording_complete_ || recorded_image_) record(std::nullopt);
   allocator_.upload(storage_[size_t(graph_.input)], rgb);
   sequence_.submit();
   return downloadDisparity();
@@ -137,7 +141,7 @@ std::vector<float> VulkanDisparityNetwork::disparityFromImage(const kernels::Ima
   const std::size_t bytes = (std::size_t(image.height) - 1) * image.stride +
                             std::size_t(image.width) * std::size_t(image.channels());
   const ImageLayout layout{image.width, image.height, image.stride, image.order, filter};
-  if (recorded_image_ != layout) {
+  if (!recording_complete_ || recorded_image_ != layout) {
     // The bump allocator frees nothing before destruction: grow only (a camera keeps its size).
     if (image_bytes_.size < bytes)
       image_bytes_ = allocator_.allocate(bytes, gpu::MemoryKind::HostVisible);

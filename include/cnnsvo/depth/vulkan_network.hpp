@@ -83,6 +83,7 @@ class VulkanDisparityNetwork : public DisparityNetwork {
   std::vector<double> flops_;           // per recorded dispatch
   gpu::Buffer image_bytes_;             // host-visible upload of the 8-bit camera image
   std::optional<ImageLayout> recorded_image_;  // what the current recording prepares from
+  bool recording_complete_ = false;            // false: no usable recording (record() threw)
 };
 
 }  // namespace cnnsvo::depth
