@@ -194,6 +194,11 @@ TEST(NetworkWeights, MalformedFilesAreRejectedWithTheirReason) {
   expectRejected(safetensorsBytes(R"({"a":{"dtype":"F32","shape":[3],"data_offsets":[0,8]}})", data),
                  "spanning 12 bytes");
   expectRejected(safetensorsBytes(ok_header, data.substr(0, 4)), "truncated");
+  // 2^62 + 1 elements: count * 4 wraps to 4 bytes, which the offsets claim.
+  expectRejected(safetensorsBytes(R"({"a":{"dtype":"F32","shape":[4611686018427387905],"data_offsets":[0,4]}})", data),
+                 "fewer than 2^64 bytes");
+  expectRejected(safetensorsBytes(R"({"a":{"dtype":"F32","shape":[4294967296,4294967296],"data_offsets":[0,0]}})", data),
+                 "fewer than 2^64 bytes");
   expectRejected(safetensorsBytes(
                      R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"b":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})",
                      data),

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <set>
@@ -23,6 +25,18 @@ std::string shapeText(const std::vector<std::int64_t>& shape) {
 std::int64_t elementCount(const std::vector<std::int64_t>& shape) {
   std::int64_t n = 1;
   for (auto d : shape) n *= d;
+  return n;
+}
+
+// The element count of a file's tensor, or nothing when it exceeds `limit`: checked before
+// each product, so a corrupt shape cannot overflow into a count that looks plausible.
+std::optional<std::uint64_t> elementCountWithin(const std::vector<std::int64_t>& shape, std::uint64_t limit) {
+  std::uint64_t n = 1;
+  for (auto d : shape) {
+    const auto u = std::uint64_t(d);
+    if (u != 0 && n > limit / u) return std::nullopt;
+    n *= u;
+  }
   return n;
 }
 
@@ -87,7 +101,10 @@ NetworkWeights readSafetensors(const std::string& path) {
     if (dtype == "F32") element_size = 4;
     else if (dtype == "F16") element_size = 2;
     else throw InputError(path, name, "dtype F32 or F16, found " + dtype);
-    const auto count = std::uint64_t(elementCount(t.shape));
+    const auto within = elementCountWithin(t.shape, std::numeric_limits<std::uint64_t>::max() / element_size);
+    if (!within)
+      throw InputError(path, name, "a shape of fewer than 2^64 bytes, found " + shapeText(t.shape));
+    const std::uint64_t count = *within;
     if (end < begin || end - begin != count * element_size)
       throw InputError(path, name,
                        "data_offsets spanning " + std::to_string(count * element_size) +
