@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
+#include <sstream>
 
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/error_plot.hpp"
@@ -224,6 +225,32 @@ TEST(Segments, UnscaledStraightDriveHasKnownError) {
   EXPECT_EQ(e.segments->count, count);
   EXPECT_NEAR(e.segments->translation_percent, 100.0 * sum / double(count), 1e-9);
   EXPECT_NEAR(e.segments->rotation_deg_per_100m, 0.0, 1e-12);
+}
+
+TEST(Segments, ADriveShorterThanTheShortestSegmentHasNoScoreNotAPerfectOne) {
+  // 50 poses 0.8 m apart (39 m): no 100 m segment, and no RPE pair 1000 frames apart.
+  io::Trajectory ref, est;
+  for (int i = 0; i < 50; ++i) {
+    ref.poses.emplace_back(SO3::exp({0, 0.01 * i, 0}), Vec3(0.1 * std::sin(0.1 * i), 0, 0.8 * i));
+    est.poses.push_back(ref.poses.back());
+    ref.frame_indices.push_back(i);
+  }
+  est.frame_indices = ref.frame_indices;
+  const auto e = run(est, ref, eval::AlignmentKind::Sim3, true, 1000.0);
+  ASSERT_TRUE(e.segments && e.rpe);
+  EXPECT_EQ(e.segments->count, 0u);
+  EXPECT_TRUE(std::isnan(e.segments->translation_percent));
+  EXPECT_TRUE(std::isnan(e.segments->rotation_deg_per_100m));
+  EXPECT_TRUE(e.segments->per_length.empty());
+  EXPECT_EQ(e.rpe->translation.count, 0u);
+  EXPECT_TRUE(std::isnan(e.rpe->translation.rmse) && std::isnan(e.rpe->rotation_deg.max));
+  const nlohmann::json j = nlohmann::json::parse(eval::toJson(e).dump());  // as a script reads it
+  EXPECT_TRUE(j["segments"]["translation_percent"].is_null()) << j.dump();
+  EXPECT_TRUE(j["rpe"]["translation_m"]["rmse"].is_null()) << j.dump();
+  std::ostringstream table;
+  eval::printTable(table, e);
+  EXPECT_NE(table.str().find("KITTI segments  none"), std::string::npos) << table.str();
+  EXPECT_NE(table.str().find("no pose pairs (delta 1000 frames)"), std::string::npos) << table.str();
 }
 
 // ---- the reference trajectories: numbers from tools/reference/eval_reference_values.txt ----

@@ -43,13 +43,14 @@ KittiSegmentResult kittiSegmentErrors(const AlignedPair& pair, const io::Traject
   KittiSegmentResult result;
   result.count = segments.size();
   const double to_deg_per_100m = 180.0 / M_PI * 100.0;
-  for (const auto& s : segments) {
-    result.translation_percent += s.t_err;
-    result.rotation_deg_per_100m += s.r_err;
-  }
   if (!segments.empty()) {
-    result.translation_percent *= 100.0 / double(segments.size());
-    result.rotation_deg_per_100m *= to_deg_per_100m / double(segments.size());
+    double t = 0, r = 0;
+    for (const auto& s : segments) {
+      t += s.t_err;
+      r += s.r_err;
+    }
+    result.translation_percent = t * 100.0 / double(segments.size());
+    result.rotation_deg_per_100m = r * to_deg_per_100m / double(segments.size());
   }
   for (size_t li = 0; li < std::size(kLengths); ++li) {
     SegmentLengthError e;

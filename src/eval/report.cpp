@@ -47,22 +47,30 @@ void printTable(std::ostream& out, const Evaluation& e) {
     std::ostringstream delta;
     delta << " (delta " << std::defaultfloat << r.delta << ' ' << unitName(r.unit) << ")";
     const std::string tag = delta.str();
-    out << "RPE t [m]      " << std::setw(10) << r.translation.rmse << ' ' << std::setw(10)
-        << r.translation.mean << ' ' << std::setw(10) << r.translation.median << ' '
-        << std::setw(10) << r.translation.max << tag << ", " << r.translation.count << " pairs\n";
-    out << "RPE R [deg]    " << std::setw(10) << r.rotation_deg.rmse << ' ' << std::setw(10)
-        << r.rotation_deg.mean << ' ' << std::setw(10) << r.rotation_deg.median << ' '
-        << std::setw(10) << r.rotation_deg.max << tag << '\n';
+    if (r.translation.count == 0) {
+      out << "RPE            no pose pairs" << tag << " in the estimate\n";
+    } else {
+      out << "RPE t [m]      " << std::setw(10) << r.translation.rmse << ' ' << std::setw(10)
+          << r.translation.mean << ' ' << std::setw(10) << r.translation.median << ' '
+          << std::setw(10) << r.translation.max << tag << ", " << r.translation.count << " pairs\n";
+      out << "RPE R [deg]    " << std::setw(10) << r.rotation_deg.rmse << ' ' << std::setw(10)
+          << r.rotation_deg.mean << ' ' << std::setw(10) << r.rotation_deg.median << ' '
+          << std::setw(10) << r.rotation_deg.max << tag << '\n';
+    }
   }
   if (e.segments) {
     const auto& s = *e.segments;
-    out << "\nKITTI segments  length [m]  count  t_err [%]  r_err [deg/100m]\n";
+    if (s.count == 0)
+      out << "\nKITTI segments  none: no 100 m of the reference with an estimated pose at both ends\n";
+    else
+      out << "\nKITTI segments  length [m]  count  t_err [%]  r_err [deg/100m]\n";
     for (const auto& l : s.per_length)
       out << "                " << std::setw(10) << std::setprecision(0) << l.length << ' '
           << std::setw(6) << l.count << ' ' << std::setw(10) << std::setprecision(4)
           << l.translation_percent << ' ' << std::setw(17) << l.rotation_deg_per_100m << '\n';
-    out << "                       all " << std::setw(6) << s.count << ' ' << std::setw(10)
-        << s.translation_percent << ' ' << std::setw(17) << s.rotation_deg_per_100m << '\n';
+    if (s.count > 0)
+      out << "                       all " << std::setw(6) << s.count << ' ' << std::setw(10)
+          << s.translation_percent << ' ' << std::setw(17) << s.rotation_deg_per_100m << '\n';
   }
   out.flags(flags);
 }

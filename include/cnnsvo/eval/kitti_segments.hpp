@@ -1,6 +1,7 @@
 #pragma once
 // The KITTI odometry devkit's segment errors (translation %, rotation deg/100 m over
 // 100..800 m), computed after the chosen alignment (Sim3 for monocular estimates).
+#include <limits>
 #include <vector>
 
 #include "cnnsvo/eval/metrics.hpp"
@@ -16,8 +17,9 @@ struct SegmentLengthError {
 
 struct KittiSegmentResult {
   size_t count = 0;
-  double translation_percent = 0;        // mean over all segments of t_err / length * 100
-  double rotation_deg_per_100m = 0;      // mean of r_err / length, in deg / 100 m
+  // NaN (JSON null) without a segment: a trajectory shorter than 100 m has no score, not 0 %.
+  double translation_percent = std::numeric_limits<double>::quiet_NaN();  // mean of t_err / length * 100
+  double rotation_deg_per_100m = std::numeric_limits<double>::quiet_NaN();  // mean of r_err / length, deg / 100 m
   std::vector<SegmentLengthError> per_length;  // lengths with at least one segment
 };
 

@@ -1,6 +1,7 @@
 #pragma once
 // Trajectory error metrics as the field computes them: absolute trajectory error (evo APE,
 // translation part), relative pose error (evo RPE) and the KITTI devkit's segment errors.
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -11,11 +12,14 @@
 
 namespace cnnsvo::eval {
 
+// Statistics of no values are NaN (JSON null), never a perfect 0.
 struct ErrorStats {
+  static constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
   size_t count = 0;
-  double rmse = 0, mean = 0, median = 0, max = 0, min = 0;
+  double rmse = kNone, mean = kNone, median = kNone, max = kNone, min = kNone;
 };
-// median as numpy: the mean of the two middle values for an even count. Empty input -> count 0.
+// median as numpy: the mean of the two middle values for an even count. Empty input -> count 0
+// and NaN statistics.
 ErrorStats computeStats(std::vector<double> values);
 
 enum class DeltaUnit { Frames, Metres };
