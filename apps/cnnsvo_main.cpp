@@ -12,6 +12,7 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <sstream>
 
 #include "command_line.hpp"
 #include "interrupt.hpp"
@@ -63,12 +64,22 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
   return backend;
 }
 
-void writePly(const fs::path& path, const std::vector<geometry::Vec3>& points) {
+// The whole of `text` in `path`, or an InputError naming it (not writable, or the disk full:
+// a truncated file must not pass for a complete one).
+void writeText(const fs::path& path, const std::string& text) {
   std::ofstream out(path);
   if (!out) throw InputError(path.string(), "file", "a writable file");
-  out << "ply\nformat ascii 1.0\nelement vertex " << points.size()
+  out << text;
+  out.close();
+  if (!out) throw InputError(path.string(), "file", "a complete write (is the disk full?)");
+}
+
+void writePly(const fs::path& path, const std::vector<geometry::Vec3>& points) {
+  std::ostringstream ply;
+  ply << "ply\nformat ascii 1.0\nelement vertex " << points.size()
       << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
-  for (const auto& p : points) out << float(p.x()) << ' ' << float(p.y()) << ' ' << float(p.z()) << '\n';
+  for (const auto& p : points) ply << float(p.x()) << ' ' << float(p.y()) << ' ' << float(p.z()) << '\n';
+  writeText(path, ply.str());
 }
 
 std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
@@ -194,19 +205,34 @@ nlohmann::json logJson(const apps::RunRecord& record, const RunOptions& o, depth
           {"tracking_recoveries", events.recoveries}};
 }
 
-// The keyframes against the ground truth (table, summary fields, errors.png) and the top view;
-// returns whether errors.png was drawn.
-bool evaluateAndPlot(const apps::RunRecord& record, const std::optional<io::Trajectory>& gt,
-                     const fs::path& out, nlohmann::json& summary) {
+// What evaluateAndPlot did: whether errors.png was written, and why the keyframes could not be
+// evaluated against the ground truth (empty when they were, or there was none).
+struct EvaluationOutcome {
+  bool errors_plotted = false;
+  std::string error;
+};
+
+// The keyframes against the ground truth, if any: table, summary fields, errors.png; then the
+// top view. A ground truth that cannot be aligned with the keyframes (fewer than three within
+// its time span, a collinear path) is reported and the run's outputs are written all the same.
+EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::optional<io::Trajectory>& gt,
+                                  const fs::path& out, nlohmann::json& summary) {
   std::vector<eval::PlotSeries> plot;
   std::string title = "cnnsvo keyframes";
-  bool errors_plotted = false;
+  EvaluationOutcome outcome;
   const io::Trajectory kf_traj = record.keyframeTrajectory();
-  if (const auto e = apps::evaluateKeyframes(record, gt ? &*gt : nullptr)) {
+  std::optional<eval::Evaluation> evaluation, metric;
+  try {
+    evaluation = apps::evaluateKeyframes(record, gt ? &*gt : nullptr);
+    // The network gives the map its scale; SE3 alignment shows how metric that made it.
+    if (evaluation) metric = apps::evaluateKeyframes(record, &*gt, eval::AlignmentKind::SE3);
+  } catch (const InputError& e) {
+    outcome.error = std::string("keyframes not evaluated: ") + e.what();
+    summary["evaluation_error"] = outcome.error;
+  }
+  if (const auto& e = evaluation; e && metric) {
     std::cout << "\nkeyframes against the ground truth (Sim3 alignment):\n";
     eval::printTable(std::cout, *e);
-    // The network gives the map its scale; SE3 alignment shows how metric that made it.
-    const auto metric = apps::evaluateKeyframes(record, &*gt, eval::AlignmentKind::SE3);
     std::cout << "keyframe ATE " << e->ate.rmse << " m, scale " << e->pair.alignment.scale
               << "; without scale correction (SE3) " << metric->ate.rmse << " m\n";
     summary.update(eval::toJson(*e));
@@ -218,7 +244,7 @@ bool evaluateAndPlot(const apps::RunRecord& record, const std::optional<io::Traj
     eval::plotErrorAlongPath((out / "errors.png").string(),
                              {eval::errorCurve(e->pair, "keyframes (Sim3 aligned)", 200, 90, 20)},
                              "cnnsvo keyframes: position error after Sim3 alignment");
-    errors_plotted = true;
+    outcome.errors_plotted = true;
   } else if (!kf_traj.poses.empty()) {
     plot.push_back({"keyframes", positions(kf_traj.poses), 200, 90, 20});
   } else {
@@ -226,7 +252,7 @@ bool evaluateAndPlot(const apps::RunRecord& record, const std::optional<io::Traj
     title = "cnnsvo: no keyframe";
   }
   eval::plotTopView((out / "trajectory.png").string(), plot, title);
-  return errors_plotted;
+  return outcome;
 }
 
 // Warnings and the exit status once every output is written: 2 for a frame that could not be
@@ -313,7 +339,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   const TrackingEvents events = trackingEvents(record);
   writeTrajectoriesAndMap(record, o.out);
   printRunSummary(record, o, events);
-  std::ofstream((o.out / "log.json").string()) << logJson(record, o, spec.backend, events).dump(2) << '\n';
+  writeText(o.out / "log.json", logJson(record, o, spec.backend, events).dump(2) + '\n');
   nlohmann::json summary = {{"version", apps::buildVersion()},
                             {"dataset", dataset->name()},
                             {"prior", o.prior},
@@ -326,13 +352,16 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"frames", record.reports.size()},
                             {"frames_in_dataset", record.frames_in_dataset},
                             {"stopped_early", stoppedEarly(record)}};
-  const bool errors_plotted = evaluateAndPlot(record, gt, o.out, summary);
-  std::ofstream((o.out / "summary.json").string()) << summary.dump(2) << '\n';
+  const EvaluationOutcome evaluation = evaluateAndPlot(record, gt, o.out, summary);
+  writeText(o.out / "summary.json", summary.dump(2) + '\n');
   std::cout << "wrote " << o.out.string()
             << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
                "log.json, summary.json, trajectory.png"
-            << (errors_plotted ? ", errors.png" : "") << "}\n";
-  return reportEnd(record, system_options.prior, interrupt);
+            << (evaluation.errors_plotted ? ", errors.png" : "") << "}\n";
+  const int status = reportEnd(record, system_options.prior, interrupt);
+  if (evaluation.error.empty()) return status;
+  std::cerr << "cnnsvo: error: " << evaluation.error << " (the run's outputs are written)" << std::endl;
+  return status == 0 ? 2 : status;
 }
 }  // namespace
 

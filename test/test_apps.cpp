@@ -601,6 +601,30 @@ TEST_F(Apps, MainProgramAFrameThatBreaksMidRunKeepsTheFramesBeforeIt) {
   EXPECT_NE(log["stopped_early"].get<std::string>().find("000030.png"), std::string::npos);
 }
 
+TEST_F(Apps, MainProgramAGroundTruthThatCannotBeAlignedStillGetsEveryOutput) {
+  // A ground truth of two poses: the keyframes cannot be aligned with it (three needed). The
+  // error is one line and the exit status 2, and every output of the run is written anyway,
+  // summary.json with the reason.
+  const fs::path seq = synthDrive("--frames 12");
+  ASSERT_FALSE(HasFailure());
+  const fs::path gt = dir_ / "two_poses_tum.txt";
+  std::ofstream(gt) << "0 0 0 0 0 0 0 1\n0.1 0 0 1 0 0 0 1\n";
+  const fs::path out = dir_ / "out";
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --ground-truth " +
+                                gt.string() + " --out " + out.string(), dir_);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  const std::string last_line = r.err.substr(r.err.rfind("cnnsvo: error: "));
+  EXPECT_EQ(countLines(last_line), 1) << r.err;
+  EXPECT_NE(last_line.find("at least 3"), std::string::npos) << r.err;
+  for (const char* f : {"frames_kitti.txt", "keyframes_tum.txt", "map.ply", "log.json", "trajectory.png"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  std::ifstream summary_in(out / "summary.json");
+  const json summary = json::parse(summary_in);
+  EXPECT_NE(summary["evaluation_error"].get<std::string>().find("at least 3"), std::string::npos);
+  EXPECT_FALSE(summary.contains("keyframe_ate_rmse"));
+  EXPECT_EQ(summary["frames"].get<int>(), 12);
+}
+
 TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(r.exit_code, 0);

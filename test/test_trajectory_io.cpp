@@ -217,6 +217,11 @@ TEST_F(TrajectoryIoTest, WriteRequiresTimesAndIndicesAndAWritablePath) {
   EXPECT_CONTAINS(
       inputErrorOf([&] { cnnsvo::io::writeTrajectory(unwritable, t, TrajectoryFormat::Kitti); }),
       unwritable);
+  // A full disk: the open succeeds and the buffered write fails when it is flushed.
+  if (std::filesystem::exists("/dev/full")) {
+    EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::writeTrajectory("/dev/full", t, TrajectoryFormat::Kitti); }),
+                    "disk full");
+  }
 }
 
 TEST_F(TrajectoryIoTest, AttachTimesByLineOrFrameIndex) {

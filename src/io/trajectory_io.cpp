@@ -210,7 +210,8 @@ void writeTrajectory(const std::string& path, const Trajectory& traj, Trajectory
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) out << Rt(r, c) << ((r == 2 && c == 3) ? '\n' : ' ');
   }
-  if (!out) throw InputError(path, "", "a writable file (write failed)");
+  out.close();  // the last buffer is written here: a full disk fails now, not silently later
+  if (!out) throw InputError(path, "", "a writable file (write failed; is the disk full?)");
 }
 
 }  // namespace cnnsvo::io

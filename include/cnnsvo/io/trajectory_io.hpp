@@ -41,8 +41,11 @@ Trajectory readTrajectory(const std::string& path,
 void writeTrajectory(const std::string& path, const Trajectory& trajectory,
                      TrajectoryFormat format);
 
-// Attaches a one-column times file (KITTI times.txt) to a trajectory without times; the
-// counts must agree. Throws InputError otherwise.
+// Attaches a one-column times file (KITTI times.txt) to a trajectory without times: plain KITTI
+// pose i takes line i (so a file of the first frames of a sequence, a run that stopped early,
+// takes the first times), kitti-index pose k the line of its frame index. InputError when a
+// pose has no line. A plain KITTI file of some frames only (keyframes) cannot be stamped this
+// way: it says nothing of which frames; such files carry their times (kitti-time, TUM).
 void attachTimes(Trajectory& trajectory, const std::string& times_path);
 
 }  // namespace cnnsvo::io
