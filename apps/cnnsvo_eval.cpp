@@ -69,6 +69,12 @@ int main(int argc, char** argv) {
     const eval::Evaluation e = eval::evaluate(est, ref, options);
 
     eval::printTable(json ? std::cerr : std::cout, e);
+    // The figures first: a plot that cannot be written must not take them with it.
+    if (json) {
+      nlohmann::json j = eval::toJson(e);
+      j["version"] = apps::buildVersion();
+      std::cout << j.dump(2) << std::endl;
+    }
     if (!plot.empty()) {
       eval::plotTopView(plot,
                         {{"reference", positions(ref.poses), 60, 60, 60},
@@ -83,11 +89,6 @@ int main(int argc, char** argv) {
                                                  200, 90, 20)},
                                "position error: ATE rmse " + std::to_string(e.ate.rmse) + " m");
       (json ? std::cerr : std::cout) << "error plot written to " << error_plot << '\n';
-    }
-    if (json) {
-      nlohmann::json j = eval::toJson(e);
-      j["version"] = apps::buildVersion();
-      std::cout << j.dump(2) << std::endl;
     }
   } catch (const std::exception& ex) {
     std::cerr << "cnnsvo-eval: error: " << ex.what() << std::endl;

@@ -98,6 +98,13 @@ TEST_F(Apps, EvalJsonOnStdoutTableOnStderr) {
   EXPECT_NEAR(j["segments"]["translation_percent"].get<double>(), 2.8841128183314737, 1e-5);
   EXPECT_EQ(j["segments"]["per_length"].size(), 8u);
   EXPECT_NE(r.err.find("KITTI segments"), std::string::npos) << "table belongs on stderr";
+  // A plot that cannot be written is an error, and the figures computed before it stay on stdout.
+  const auto unplotted = eval((kData / "trajectories/kittiodomeval_example0_09.txt").string() + " " +
+                              (kData / "kitti_gt/09.txt").string() + " --json --plot " +
+                              (dir_ / "no_such_folder" / "top.png").string());
+  EXPECT_EQ(unplotted.exit_code, 2) << unplotted.err;
+  EXPECT_NE(unplotted.err.find("no_such_folder"), std::string::npos) << unplotted.err;
+  EXPECT_NEAR(json::parse(unplotted.out)["ate_rmse"].get<double>(), 8.386617408318923, 1e-5);
 }
 
 TEST_F(Apps, EvalPlotIsAPngTopView) {
