@@ -807,6 +807,19 @@ TEST(FolderDataset, SortsImagesByNameWithDefaultTimes) {
   EXPECT_DOUBLE_EQ(timed->frame(1).timestamp, 10.75);
 }
 
+TEST(FolderDataset, UnpaddedFrameNumbersKeepTheirOrder) {
+  // 1, 2, ..., 12 without leading zeros: as strings 10, 11 and 12 would come before 2.
+  TempDir dir;
+  for (int i = 1; i <= 12; ++i) writeImage(dir / ("frame" + std::to_string(i) + ".png"), greyPattern(40, 30, i));
+  writeText(dir / "cam.yaml", cameraYaml(40, 30, 100, 20, 15));
+  DatasetOptions options;
+  options.format = DatasetFormat::Folder;
+  options.camera_yaml = dir / "cam.yaml";
+  const auto ds = openDataset(dir.str(), options);
+  ASSERT_EQ(ds->size(), 12u);
+  for (int i = 0; i < 12; ++i) EXPECT_TRUE(sameImage(ds->frame(size_t(i)).image, greyPattern(40, 30, i + 1))) << i;
+}
+
 TEST(FolderDataset, DepthDirAndGroundTruthOptions) {
   TempDir dir;
   writeImage(dir / "f0.png", greyPattern(40, 30, 0));

@@ -1,8 +1,10 @@
-// A plain folder of images (*.png, *.jpg, *.jpeg, *.pgm, sorted by name) with a camera YAML;
-// timestamps from times.txt when present, else index * 0.1 s.
+// A plain folder of images (*.png, *.jpg, *.jpeg, *.pgm, in the natural order of their names:
+// frame2 before frame10) with a camera YAML; timestamps from times.txt when present, else
+// index * 0.1 s.
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <string_view>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -24,6 +26,36 @@ bool isImageFile(const fs::path& p) {
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm";
+}
+
+// Natural order: runs of digits compare as numbers, the rest character by character, so
+// unpadded frame numbers (1.png, 2.png, 10.png) keep their order; equal numbers written with
+// more leading zeros come after, and the names decide ties.
+bool naturalLess(const std::string& a, const std::string& b) {
+  const auto digit = [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; };
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (digit(a[i]) && digit(b[j])) {
+      size_t ie = i, je = j;
+      while (ie < a.size() && digit(a[ie])) ++ie;
+      while (je < b.size() && digit(b[je])) ++je;
+      size_t iz = i, jz = j;  // past the leading zeros
+      while (iz + 1 < ie && a[iz] == '0') ++iz;
+      while (jz + 1 < je && b[jz] == '0') ++jz;
+      const std::string_view na(a.data() + iz, ie - iz), nb(b.data() + jz, je - jz);
+      if (na.size() != nb.size()) return na.size() < nb.size();
+      if (na != nb) return na < nb;
+      if (ie - i != je - j) return ie - i < je - j;
+      i = ie;
+      j = je;
+    } else {
+      if (a[i] != b[j]) return a[i] < b[j];
+      ++i;
+      ++j;
+    }
+  }
+  if ((i < a.size()) != (j < b.size())) return j < b.size();
+  return a < b;
 }
 
 // Grey files stay grey, colour files give BGR (and their grey version in the frame).
@@ -49,7 +81,7 @@ std::unique_ptr<Dataset> makeFolderDataset(const std::string& dir, const Dataset
   if (ec) throw InputError(dir, "image folder", "a readable folder");
   if (files.empty())
     throw InputError(dir, "images", "at least one *.png, *.jpg, *.jpeg or *.pgm file");
-  std::sort(files.begin(), files.end());
+  std::sort(files.begin(), files.end(), naturalLess);
   auto camera = requireCameraYaml(dir, options, "image folder");
 
   std::vector<FrameEntry> frames(files.size());
