@@ -522,6 +522,24 @@ TEST(RobotCarDataset, DemosaicsCropsSkipsAndTimesRelativeToFirstKeptFrame) {
   EXPECT_TRUE(sameImage(f.image, grey));
 }
 
+TEST(RobotCarDataset, AnOverlongTimestampNamesItsLine) {
+  TempDir dir;
+  makeRobotCar(dir.str(), 3, gbrgMosaic(linearColour(40, 24)));
+  writeText(dir / "stereo.timestamps", "1418381798076682 1\n14183817980766820000 1\n1418381798201682 1\n");
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  options.crop_width = 32;
+  options.crop_height = 16;
+  options.skip_frames = 0;
+  try {
+    openDataset(dir.str(), options);
+    ADD_FAILURE() << "a 20-digit timestamp was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("stereo.timestamps:2"), std::string::npos) << e.what();
+  }
+}
+
 TEST(RobotCarDataset, DefaultSkipIs200Frames) {
   TempDir dir;
   makeRobotCar(dir.str(), 203, gbrgMosaic(linearColour(40, 24)));

@@ -261,6 +261,12 @@ TEST_F(TrajectoryIoTest, MalformedNumberNamesFileAndLine) {
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTextTable(p); }), "column 2");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTextTable(fs::path(p).parent_path().string()); }),
                   "found a folder");
+  // A number below the normal range is a number (strtod's ERANGE for underflow); one beyond
+  // the largest double is not.
+  const std::string tiny = tmp.write("tiny.txt", "1e-310 2\n");
+  EXPECT_EQ(cnnsvo::io::readTextTable(tiny).rows.at(0).values.at(0), std::strtod("1e-310", nullptr));
+  const std::string huge = tmp.write("huge.txt", "1 1e999\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTextTable(huge); }), huge + ":1");
 }
 
 TEST_F(TrajectoryIoTest, WrongColumnCountNamesFileAndLine) {

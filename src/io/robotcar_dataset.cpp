@@ -39,9 +39,10 @@ std::string findTimestampsFile(const std::string& dir) {
                                  : "stereo.timestamps when the folder has several *.timestamps files");
 }
 
+// Up to 18 digits: every such number fits a long long (RobotCar's microseconds have 16).
 bool isIntegerToken(const std::string& token) {
-  return !token.empty() && std::all_of(token.begin(), token.end(),
-                                       [](char c) { return c >= '0' && c <= '9'; });
+  return !token.empty() && token.size() <= 18 &&
+         std::all_of(token.begin(), token.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
 
 class RobotCarDataset : public ListedDataset {
@@ -133,7 +134,7 @@ std::unique_ptr<Dataset> makeRobotCarDataset(const std::string& dir,
   for (const auto& row : table.rows) {
     if (!isIntegerToken(row.tokens[0]))
       throw InputError(stamps_path + ":" + std::to_string(row.line), "timestamp",
-                       "an integer timestamp in microseconds, found '" + row.tokens[0] + "'");
+                       "an integer timestamp in microseconds (at most 18 digits), found '" + row.tokens[0] + "'");
     FrameEntry entry;
     entry.file_number = static_cast<int>(frames.size());
     entry.image_path = joinPath(image_dir, row.tokens[0] + ".png");

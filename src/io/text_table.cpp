@@ -26,11 +26,14 @@ std::vector<std::string> splitFields(const std::string& line) {
   return fields;
 }
 
+// A whole token that is a finite-magnitude number; one too small for a normal double (1e-310,
+// ERANGE too) is kept as strtod rounds it, one too large is refused.
 bool parseNumber(const std::string& token, double& value) {
   errno = 0;
   char* end = nullptr;
   value = std::strtod(token.c_str(), &end);
-  return end == token.c_str() + token.size() && errno != ERANGE;
+  const bool overflow = errno == ERANGE && std::isinf(value);
+  return end == token.c_str() + token.size() && !overflow;
 }
 }  // namespace
 
