@@ -223,6 +223,7 @@ TEST(Segments, UnscaledStraightDriveHasKnownError) {
       }
   const auto e = run(est, ref, eval::AlignmentKind::None, true);
   EXPECT_EQ(e.segments->count, count);
+  EXPECT_EQ(e.segments->possible, count) << "every frame estimated: every segment counts";
   EXPECT_NEAR(e.segments->translation_percent, 100.0 * sum / double(count), 1e-9);
   EXPECT_NEAR(e.segments->rotation_deg_per_100m, 0.0, 1e-12);
 }
@@ -239,6 +240,7 @@ TEST(Segments, ADriveShorterThanTheShortestSegmentHasNoScoreNotAPerfectOne) {
   const auto e = run(est, ref, eval::AlignmentKind::Sim3, true, 1000.0);
   ASSERT_TRUE(e.segments && e.rpe);
   EXPECT_EQ(e.segments->count, 0u);
+  EXPECT_EQ(e.segments->possible, 0u);
   EXPECT_TRUE(std::isnan(e.segments->translation_percent));
   EXPECT_TRUE(std::isnan(e.segments->rotation_deg_per_100m));
   EXPECT_TRUE(e.segments->per_length.empty());
@@ -265,6 +267,7 @@ TEST(ReferenceData, KittiOrbSe3MatchesEvoAndDevkit) {  // case A, se3
   expectRel(e.ate.median, 1.065624769555858, "ate median");
   expectRel(e.ate.max, 3.587949120678979, "ate max");
   EXPECT_EQ(e.segments->count, 3283u);
+  EXPECT_EQ(e.segments->possible, 3283u);
   expectRel(e.segments->translation_percent, 0.6997286638583291, "t_err");
   expectRel(e.segments->rotation_deg_per_100m, 0.25333023483301037, "r_err");
   ASSERT_EQ(e.segments->per_length.size(), 8u);
@@ -373,6 +376,10 @@ TEST(ReferenceData, CnnSvoKeyframesOnKitti00) {  // case F: TUM keyframes vs KIT
   expectRel(e.ate.rmse, 16.24153005284515, "ate rmse");
   expectRel(e.ate.max, 37.81525696012371, "ate max");
   EXPECT_EQ(e.segments->count, 750u);
+  EXPECT_EQ(e.segments->possible, 3283u) << "KITTI 00's segments; the keyframes hold 750";
+  std::ostringstream table;
+  eval::printTable(table, e);
+  EXPECT_NE(table.str().find("750 of the reference's 3283 segments"), std::string::npos) << table.str();
   expectRel(e.segments->translation_percent, 2.4607237964858433, "t_err");
   expectRel(e.segments->rotation_deg_per_100m, 0.9091633339386171, "r_err");
 }

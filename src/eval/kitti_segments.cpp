@@ -20,6 +20,7 @@ KittiSegmentResult kittiSegmentErrors(const AlignedPair& pair, const io::Traject
   for (size_t k = 0; k < pair.association.size(); ++k)
     est_of_ref[pair.association.ref[k]] = static_cast<long>(k);
 
+  KittiSegmentResult result;
   struct Segment { double t_err, r_err; size_t length_index; };
   std::vector<Segment> segments;
   for (size_t first = 0; first < ref.size(); first += kStepSize) {
@@ -28,6 +29,7 @@ KittiSegmentResult kittiSegmentErrors(const AlignedPair& pair, const io::Traject
                                         dist[first] + kLengths[li]);
       if (end == dist.end()) continue;
       const size_t last = static_cast<size_t>(end - dist.begin());
+      ++result.possible;
       if (est_of_ref[first] < 0 || est_of_ref[last] < 0) continue;
       // The devkit's general 4x4 inverses: with 7-digit rotation matrices, R^T instead would
       // move the rotation errors by 1e-3 (acos is ill-conditioned near zero).
@@ -40,7 +42,6 @@ KittiSegmentResult kittiSegmentErrors(const AlignedPair& pair, const io::Traject
     }
   }
 
-  KittiSegmentResult result;
   result.count = segments.size();
   const double to_deg_per_100m = 180.0 / M_PI * 100.0;
   if (!segments.empty()) {

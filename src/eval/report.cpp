@@ -71,6 +71,9 @@ void printTable(std::ostream& out, const Evaluation& e) {
     if (s.count > 0)
       out << "                       all " << std::setw(6) << s.count << ' ' << std::setw(10)
           << s.translation_percent << ' ' << std::setw(17) << s.rotation_deg_per_100m << '\n';
+    if (s.count < s.possible)
+      out << "                (" << s.count << " of the reference's " << s.possible
+          << " segments: the others do not start and end at estimated poses)\n";
   }
   out.flags(flags);
 }
@@ -102,6 +105,7 @@ nlohmann::json toJson(const Evaluation& e) {
                          {"translation_percent", l.translation_percent},
                          {"rotation_deg_per_100m", l.rotation_deg_per_100m}});
     j["segments"] = {{"count", e.segments->count},
+                     {"possible", e.segments->possible},
                      {"translation_percent", e.segments->translation_percent},
                      {"rotation_deg_per_100m", e.segments->rotation_deg_per_100m},
                      {"per_length", lengths}};

@@ -17,6 +17,9 @@ struct SegmentLengthError {
 
 struct KittiSegmentResult {
   size_t count = 0;
+  // The reference's segments, estimated at both ends or not: a keyframe trajectory is judged on
+  // the segments that start and end at keyframes, count of possible.
+  size_t possible = 0;
   // NaN (JSON null) without a segment: a trajectory shorter than 100 m has no score, not 0 %.
   double translation_percent = std::numeric_limits<double>::quiet_NaN();  // mean of t_err / length * 100
   double rotation_deg_per_100m = std::numeric_limits<double>::quiet_NaN();  // mean of r_err / length, deg / 100 m
