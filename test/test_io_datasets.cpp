@@ -184,6 +184,16 @@ std::vector<long long> makeRobotCar(const std::string& dir, int n, const cv::Mat
   return stamps;
 }
 
+// The options of a makeRobotCar folder: a 32x16 camera YAML written beside it, cropped to it.
+DatasetOptions robotCarOptions(const TempDir& dir) {
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  options.crop_width = 32;
+  options.crop_height = 16;
+  return options;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -497,11 +507,7 @@ TEST(RobotCarDataset, DemosaicsCropsSkipsAndTimesRelativeToFirstKeptFrame) {
   TempDir dir;
   const cv::Mat truth = linearColour(40, 24);
   makeRobotCar(dir.str(), 5, gbrgMosaic(truth));
-  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
-  DatasetOptions options;
-  options.camera_yaml = dir / "cam.yaml";
-  options.crop_width = 32;
-  options.crop_height = 16;
+  DatasetOptions options = robotCarOptions(dir);
   options.skip_frames = 2;
   const auto ds = openDataset(dir.str(), options);  // detected from stereo/centre
   EXPECT_EQ(ds->name().rfind("Oxford RobotCar", 0), 0u) << ds->name();
@@ -526,11 +532,7 @@ TEST(RobotCarDataset, AnOverlongTimestampNamesItsLine) {
   TempDir dir;
   makeRobotCar(dir.str(), 3, gbrgMosaic(linearColour(40, 24)));
   writeText(dir / "stereo.timestamps", "1418381798076682 1\n14183817980766820000 1\n1418381798201682 1\n");
-  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
-  DatasetOptions options;
-  options.camera_yaml = dir / "cam.yaml";
-  options.crop_width = 32;
-  options.crop_height = 16;
+  DatasetOptions options = robotCarOptions(dir);
   options.skip_frames = 0;
   try {
     openDataset(dir.str(), options);
@@ -543,11 +545,7 @@ TEST(RobotCarDataset, AnOverlongTimestampNamesItsLine) {
 TEST(RobotCarDataset, DefaultSkipIs200Frames) {
   TempDir dir;
   makeRobotCar(dir.str(), 203, gbrgMosaic(linearColour(40, 24)));
-  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
-  DatasetOptions options;
-  options.camera_yaml = dir / "cam.yaml";
-  options.crop_width = 32;
-  options.crop_height = 16;
+  DatasetOptions options = robotCarOptions(dir);
   const auto ds = openDataset(dir.str(), options);
   ASSERT_EQ(ds->size(), 3u);
   EXPECT_EQ(ds->frame(0).file_number, 200);
@@ -561,11 +559,7 @@ TEST(RobotCarDataset, AcceptsAlreadyProcessedImages) {
   const cv::Mat grey = greyPattern(32, 16);
   const std::string second = dir / ("stereo/centre/" + std::to_string(1418381798076682LL + 62500) + ".png");
   writeImage(second, grey);
-  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
-  DatasetOptions options;
-  options.camera_yaml = dir / "cam.yaml";
-  options.crop_width = 32;
-  options.crop_height = 16;
+  DatasetOptions options = robotCarOptions(dir);
   options.skip_frames = 0;
   const auto ds = openDataset(dir.str(), options);
   EXPECT_TRUE(sameImage(ds->frame(0).color, bgr(cv::Rect(4, 4, 32, 16))));  // only cropped
@@ -643,11 +637,7 @@ TEST(RobotCarDataset, RealGroundTruthFileAssociatesByTime) {
     writeImage(dir / ("stereo/centre/" + std::to_string(t) + ".png"), raw);
   }
   writeText(dir / "stereo.timestamps", text);
-  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
-  DatasetOptions options;
-  options.camera_yaml = dir / "cam.yaml";
-  options.crop_width = 32;
-  options.crop_height = 16;
+  DatasetOptions options = robotCarOptions(dir);
   options.skip_frames = 0;
   options.ground_truth = gt;
   const auto ds = openDataset(dir.str(), options);
@@ -675,11 +665,7 @@ TEST(RobotCarDataset, CameraYamlIsRequiredAndMustHaveTheCropSize) {
 TEST(RobotCarDataset, ImageSmallerThanCropIsAnError) {
   TempDir dir;
   makeRobotCar(dir.str(), 1, gbrgMosaic(linearColour(30, 24)));
-  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
-  DatasetOptions options;
-  options.camera_yaml = dir / "cam.yaml";
-  options.crop_width = 32;
-  options.crop_height = 16;
+  DatasetOptions options = robotCarOptions(dir);
   options.skip_frames = 0;
   const auto ds = openDataset(dir.str(), options);
   EXPECT_INPUT_ERROR_MENTIONS(ds->frame(0), "1418381798076682.png");
