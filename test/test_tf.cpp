@@ -148,6 +148,19 @@ TEST(ProtobufWire, MalformedMessagesAreErrors) {
   EXPECT_HAS(inputErrorOf([&] { WireReader("\x08\x96", "m.pb").next(f); }), "m.pb");
   EXPECT_HAS(inputErrorOf([&] { WireReader("\x12\x09short", "m.pb").next(f); }), "more bytes");
   EXPECT_HAS(inputErrorOf([&] { WireReader("\x0b", "m.pb").next(f); }), "wire type");  // group
+  // Field number 2^32 + 1: beyond protobuf's 2^29 - 1, not truncated into field 1.
+  std::string huge_field;
+  putVarint(huge_field, ((std::uint64_t(1) << 32) + 1) << 3);
+  putVarint(huge_field, 1);
+  EXPECT_HAS(inputErrorOf([&] { WireReader(huge_field, "m.pb").next(f); }), "field number");
+}
+
+TEST(TensorShapes, AShapeBeyondTheElementLimitIsRefusedBeforeAnythingIsAllocated) {
+  // [2^62] would wrap its byte count to 0; [2^20, 2^20] is 2^40 elements of a splat constant.
+  EXPECT_HAS(inputErrorOf([&] { parseTensorShape(tensorShapeProto({std::int64_t(1) << 62}), "g.pb"); }), "2^28");
+  EXPECT_HAS(inputErrorOf([&] { parseTensorShape(tensorShapeProto({1 << 20, 1 << 20}), "g.pb"); }), "2^28");
+  EXPECT_EQ(parseTensorShape(tensorShapeProto({3, 3, 512, 512}), "g.pb"), (std::vector<std::int64_t>{3, 3, 512, 512}));
+  EXPECT_EQ(parseTensorShape(tensorShapeProto({0, std::int64_t(1) << 40}), "g.pb").size(), 2u) << "no elements";
 }
 
 TEST(LeveldbTable, PrefixCompressionRestartsAndBlocks) {
@@ -183,6 +196,24 @@ TEST(LeveldbTable, CorruptTablesAreErrors) {
   bad_block[10] ^= 0x40;  // inside the data block
   EXPECT_HAS(inputErrorOf([&] { readLeveldbTable(bad_block, "v.index"); }), "CRC-32C");
   EXPECT_HAS(inputErrorOf([&] { readLeveldbTable(good.substr(0, 30), "v.index"); }), "48 bytes");
+  // An index handle of size 2^64 - 5: size + trailer wraps to 0.
+  std::string footer;
+  putVarint(footer, 0);
+  putVarint(footer, 0);  // metaindex
+  putVarint(footer, 0);
+  putVarint(footer, ~std::uint64_t(0) - 4);  // index
+  footer.resize(40, '\0');
+  putFixed64(footer, kTableMagic);
+  EXPECT_HAS(inputErrorOf([&] { readLeveldbTable(std::string(16, 'x') + footer, "w.index"); }), "within the file");
+  // A block entry whose key and value lengths wrap (1 + 2^64 - 1 = 0).
+  std::string block;
+  putVarint(block, 0);
+  putVarint(block, 1);
+  putVarint(block, ~std::uint64_t(0));
+  block += "k";
+  putFixed32(block, 0);  // restart offset 0
+  putFixed32(block, 1);  // one restart
+  EXPECT_HAS(inputErrorOf([&] { parseTableBlock(block, "b.index"); }), "within the block");
 }
 
 // --- the real TensorFlow files ---------------------------------------------------------------
@@ -303,6 +334,13 @@ TEST(RealTensorFlowFiles, SavedModelFolderListsVariablesThenConstants) {
   EXPECT_EQ(identifyModelFiles(prefix).bundle_prefix, prefix);
   EXPECT_EQ(identifyModelFiles(prefix + ".index").bundle_prefix, prefix);
   EXPECT_HAS(inputErrorOf([] { identifyModelFiles("/nonexistent/model"); }), "/nonexistent/model");
+  // saved_model.pb named from inside its folder: the folder is ".".
+  const fs::path before = fs::current_path();
+  fs::current_path(kTf / "saved_model_half_plus_three");
+  const ModelFiles bare = identifyModelFiles("saved_model.pb");
+  fs::current_path(before);
+  EXPECT_EQ(bare.format, ModelFormat::SavedModel);
+  EXPECT_EQ(bare.bundle_prefix, "./variables/variables");
 }
 
 TEST(TensorBundle, StringTensorsAndTheirTwoChecksums) {
@@ -330,6 +368,12 @@ TEST(TensorBundle, StringTensorsAndTheirTwoChecksums) {
   bad.back() ^= 0x01;  // the last string's last byte
   writeFile(shard, bad);
   EXPECT_HAS(inputErrorOf([&] { bundle.read(bundle.entries()[1]); }), "CRC-32C");
+  // A string tensor whose shape claims more strings than its bytes can hold lengths for (each
+  // takes a byte at least): refused before a vector of 2^27 lengths is made.
+  const std::string many = (dir / "many").string();
+  writeBundle(many, {{"names", DataType::String, {std::int64_t(1) << 27}, bytes, crc}}, 1);
+  const TensorBundle many_bundle(many);
+  EXPECT_HAS(inputErrorOf([&] { many_bundle.read(many_bundle.entries()[0]); }), "string lengths within");
 }
 
 // --- synthetic monodepth-shaped files --------------------------------------------------------

@@ -35,7 +35,8 @@ std::string blockName(const char* kind, const BlockHandle& h) {
 std::string readBlock(std::string_view file, const BlockHandle& h, const char* kind,
                       const std::string& source) {
   const std::string where = blockName(kind, h);
-  if (h.offset > file.size() || h.size + kBlockTrailerSize > file.size() - h.offset)
+  if (h.offset > file.size() || h.size > file.size() - h.offset ||
+      file.size() - h.offset - h.size < kBlockTrailerSize)  // no sum that can wrap
     throw InputError(source, where,
                      std::to_string(h.size) + " bytes and a trailer within the file of " +
                          std::to_string(file.size()) + " bytes (truncated?)");
@@ -79,7 +80,7 @@ TableEntries parseTableBlock(std::string_view block, const std::string& source) 
       throw InputError(source, "block entry at " + std::to_string(pos),
                        at_restart ? "a whole key at a restart point"
                                   : "a shared prefix no longer than the previous key");
-    if (unshared + value_size > entries_end - pos)
+    if (unshared > entries_end - pos || value_size > entries_end - pos - unshared)
       throw InputError(source, "block entry at " + std::to_string(pos),
                        "key and value within the block");
     key.resize(shared);

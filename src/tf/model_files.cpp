@@ -47,7 +47,10 @@ ModelFiles identifyModelFiles(const std::string& input) {
   }
   if (endsWith(input, ".pb") && fs::is_regular_file(input)) {
     const bool saved_model = fs::path(input).filename() == "saved_model.pb";
-    if (saved_model) return identifyModelFiles(fs::path(input).parent_path().string());
+    if (saved_model) {  // its folder ("." for a bare file name) holds the variables
+      const fs::path folder = fs::path(input).parent_path();
+      return identifyModelFiles(folder.empty() ? std::string(".") : folder.string());
+    }
     m.format = ModelFormat::FrozenGraph;
     m.graph_path = input;
     return m;

@@ -46,12 +46,17 @@ std::uint64_t WireReader::readVarint(const char* what) {
   }
 }
 
+namespace {
+constexpr std::uint64_t kMaxFieldNumber = (std::uint64_t(1) << 29) - 1;  // protobuf's limit
+}  // namespace
+
 bool WireReader::next(WireField& field) {
   if (pos_ >= data_.size()) return false;
   const std::uint64_t key = readVarint("field key");
+  if ((key >> 3) == 0 || (key >> 3) > kMaxFieldNumber)  // not truncated into a valid one
+    throw InputError(source_, "field key", "a field number from 1 to 2^29 - 1");
   field.number = std::uint32_t(key >> 3);
   const auto type = std::uint32_t(key & 7);
-  if (field.number == 0) throw InputError(source_, "field key", "a field number above 0");
   const std::string name = fieldName(field.number);
   auto need = [&](std::uint64_t n) {
     if (n > data_.size() - pos_)

@@ -127,6 +127,20 @@ std::vector<std::int64_t> parseTensorShape(std::string_view message, const std::
     if (size < 0)
       throw InputError(source, "tensor_shape", "known dimensions, found " + std::to_string(size));
     shape.push_back(size);
+    // Checked as it grows: Tensor::elements() and every byte count after it cannot overflow,
+    // and a corrupt shape is refused before anything is allocated for it.
+    std::int64_t n = 1;
+    for (const auto d : shape)
+      if (d != 0 && n > kMaxTensorElements / d) {
+        n = -1;
+        break;
+      } else {
+        n *= d;
+      }
+    if (n < 0)
+      throw InputError(source, "tensor_shape",
+                       "at most 2^28 elements (the converter's limit; monodepth's largest tensor has "
+                       "2.4 million), found " + shapeText(shape));
   }
   return shape;
 }

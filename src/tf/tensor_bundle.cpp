@@ -25,7 +25,10 @@ BundleEntry parseEntry(const std::string& name, std::string_view value, const st
     switch (f.number) {
       case 1: e.dtype = DataType(int(f.value)); break;
       case 2: e.shape = parseTensorShape(f.bytes, where); break;
-      case 3: e.shard_id = int(f.value); break;
+      case 3:
+        if (f.value > 99999) throw InputError(where, "shard_id", "at most 99999, found " + std::to_string(f.value));
+        e.shard_id = int(f.value);
+        break;
       case 4: e.offset = f.value; break;
       case 5: e.size = f.value; break;
       case 6:
@@ -44,6 +47,9 @@ BundleEntry parseEntry(const std::string& name, std::string_view value, const st
 std::vector<std::string> decodeStrings(std::string_view bytes, std::size_t count, const BundleEntry& e,
                                        const std::string& path) {
   const std::string where = path + ": " + e.name;
+  if (count > bytes.size())  // each length takes at least one varint byte
+    throw InputError(path, e.name, std::to_string(count) + " string lengths within the entry's " +
+                                       std::to_string(bytes.size()) + " bytes");
   std::size_t pos = 0;
   std::vector<std::uint64_t> lengths(count);
   std::uint32_t crc = 0;
@@ -92,12 +98,12 @@ TensorBundle::TensorBundle(std::string prefix) : prefix_(std::move(prefix)) {
       WireReader reader(value, index_path + ": BundleHeaderProto");
       WireField f;
       while (reader.next(f)) {
-        if (f.number == 1) num_shards_ = int(f.value);
+        if (f.number == 1) num_shards_ = f.value > 99999 ? -1 : int(f.value);
         if (f.number == 2 && f.value != 0)
           throw InputError(index_path, "endianness", "a little-endian bundle (LITTLE = 0)");
       }
       if (num_shards_ < 1)
-        throw InputError(index_path, "num_shards", "at least 1, found " + std::to_string(num_shards_));
+        throw InputError(index_path, "num_shards", "1 to 99999 (five digits in the shard names)");
       continue;
     }
     entries_.push_back(parseEntry(key, value, index_path));

@@ -41,6 +41,8 @@ std::string shapeText(const std::vector<std::int64_t>& shape);
 
 // TensorShapeProto {repeated Dim dim = 2 {int64 size = 1; string name = 2}; bool unknown_rank = 3}.
 // Throws InputError for an unknown rank or a negative (unknown) dimension.
+// The most elements a tensor may have here (1 GiB of floats); a larger shape is an InputError.
+inline constexpr std::int64_t kMaxTensorElements = std::int64_t(1) << 28;
 std::vector<std::int64_t> parseTensorShape(std::string_view message, const std::string& source);
 
 // TensorProto {dtype = 1, tensor_shape = 2, tensor_content = 4, float_val = 5, double_val = 6,
