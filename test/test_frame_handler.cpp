@@ -340,7 +340,7 @@ TEST(VoParameters, CnnSvoIsTheDefaultAndVoKittiYamlReadsBackTheSameValues) {
   for (const auto& w : warnings) EXPECT_NE(w.find("not used"), std::string::npos) << w;
 }
 
-TEST(VoParameters, UnknownKeysWarnAndBadValuesNameTheKey) {
+TEST(VoParameters, UnknownKeysAreErrorsWithTheNearestNameAndBadValuesNameTheKey) {
   cnnsvo::test::TempDir dir;
   const auto write = [&](const std::string& text) {
     std::ofstream(dir.path() / "p.yaml") << text;
@@ -348,13 +348,35 @@ TEST(VoParameters, UnknownKeysWarnAndBadValuesNameTheKey) {
   };
   std::vector<std::string> warnings;
   const auto p = config::loadVoParameters(
-      write("max_fts: 150\nmax_ftz: 3\nsparse_img_align_plane_patches: true\n"),
+      write("max_fts: 150\nsparse_img_align_plane_patches: true\ntrace_dir: /tmp\n"),
       config::cnnSvoParameters(), warnings);
   EXPECT_EQ(p.max_fts, 150);
   EXPECT_TRUE(p.sparse_img_align_plane_patches);
   EXPECT_FALSE(config::cnnSvoParameters().sparse_img_align_plane_patches);
-  ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_NE(warnings[0].find("max_ftz is not a known parameter"), std::string::npos);
+  ASSERT_EQ(warnings.size(), 1u) << "rpg_svo's keys this system does not use are named";
+  EXPECT_NE(warnings[0].find("trace_dir is not used"), std::string::npos);
+  // A misspelt key would leave the default the user meant to change: an error naming the
+  // nearest known name.
+  const auto errorOf = [&](const std::string& text) {
+    try {
+      config::loadVoParameters(write(text), config::cnnSvoParameters(), warnings);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_NE(errorOf("max_fts: 150\nmax_n_kf: 10\n").find("max_n_kf: expected a known parameter (did you mean max_n_kfs?)"),
+            std::string::npos) << errorOf("max_n_kf: 10\n");
+  EXPECT_NE(errorOf("frobnicate: 1\n").find("frobnicate: expected a known parameter"), std::string::npos);
+  EXPECT_NE(errorOf("max_fts: 150\nmax_fts: 160\n").find("appears twice"), std::string::npos);
+  EXPECT_NE(errorOf("? [a, b]\n: 1\n").find("a parameter name"), std::string::npos) << errorOf("? [a, b]\n: 1\n");
+  // Combinations that cannot track: more matches needed than a frame may track; a keyframe
+  // threshold every frame meets.
+  EXPECT_NE(errorOf("max_fts: 40\n").find("quality_min_fts"), std::string::npos);
+  EXPECT_NE(errorOf("max_fts: 100\n").find("min_num_features_kf"), std::string::npos);
+  // Comments only: nothing changed.
+  EXPECT_EQ(config::loadVoParameters(write("# nothing\n"), config::cnnSvoParameters(), warnings).max_fts,
+            config::cnnSvoParameters().max_fts);
   try {
     config::loadVoParameters(write("grid_size: wide\n"), config::cnnSvoParameters(), warnings);
     ADD_FAILURE() << "a word for an integer was accepted";

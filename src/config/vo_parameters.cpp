@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -71,6 +72,34 @@ const std::set<std::string>& ignoredKeys() {
   return s;
 }
 
+// Levenshtein distance: the known name nearest a misspelt one.
+std::size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1])});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// "a known parameter (did you mean max_fts?)" for a key neither used nor known.
+std::string unknownKeyExpectation(const std::string& key) {
+  std::string nearest;
+  std::size_t best = 3;  // suggest only what a typo or two away
+  for (const auto& [name, setter] : setters())
+    if (const std::size_t d = editDistance(key, name); d < best) {
+      best = d;
+      nearest = name;
+    }
+  return "a known parameter" + (nearest.empty() ? std::string() : " (did you mean " + nearest + "?)");
+}
+
 }  // namespace
 
 VoParameters cnnSvoParameters() { return VoParameters{}; }
@@ -112,17 +141,30 @@ VoParameters loadVoParameters(const std::string& path, const VoParameters& base,
   } catch (const YAML::Exception& e) {
     throw InputError(path, "YAML", std::string("valid YAML (") + e.what() + ")");
   }
-  if (!root.IsMap()) throw InputError(path, "top level", "a map of parameter names to values");
   VoParameters p = base;
+  if (root.IsNull()) {  // comments only: nothing overridden
+    validate(p, path);
+    return p;
+  }
+  if (!root.IsMap()) throw InputError(path, "top level", "a map of parameter names to values");
+  std::set<std::string> seen;
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    const auto it = setters().find(key);
-    if (it == setters().end()) {
-      warnings.push_back(path + ": " + key +
-                         (ignoredKeys().count(key) ? " is not used by cnnsvo (ignored)"
-                                                   : " is not a known parameter (ignored)"));
+    std::string key;
+    try {
+      key = kv.first.as<std::string>();
+    } catch (const YAML::Exception&) {
+      throw InputError(path, "key " + YAML::Dump(kv.first), "a parameter name");
+    }
+    if (!seen.insert(key).second) throw InputError(path, key, "one value (the key appears twice)");
+    // rpg_svo's and CNN-SVO's keys this system has no use for are named and skipped; anything
+    // else is a typo or a file for another program, and silently ignoring it would run with
+    // a default the user meant to change.
+    if (ignoredKeys().count(key)) {
+      warnings.push_back(path + ": " + key + " is not used by cnnsvo (ignored)");
       continue;
     }
+    const auto it = setters().find(key);
+    if (it == setters().end()) throw InputError(path, key, unknownKeyExpectation(key));
     try {
       it->second(p, kv.second);
     } catch (const YAML::Exception&) {
@@ -153,6 +195,11 @@ void validate(const VoParameters& p, const std::string& source) {
   require(p.fast_threshold > 0, "fast_threshold", "positive");
   require(p.triang_min_corner_score >= 0, "triang_min_corner_score", "0 or more");
   require(p.max_fts > 0, "max_fts", "positive");
+  // A frame tracks at most max_fts points: fewer allowed than needed fails every frame.
+  require(p.quality_min_fts <= p.max_fts, "quality_min_fts", "at most max_fts (a frame tracks no more)");
+  // And a keyframe is taken below min_num_features_kf matches: at max_fts or more, every frame.
+  require(p.min_num_features_kf < p.max_fts, "min_num_features_kf",
+          "below max_fts (else every frame becomes a keyframe)");
   require(p.klt_min_level >= 0 && p.klt_max_level >= p.klt_min_level && p.klt_max_level <= 8,
           "klt_max_level", "klt_min_level <= klt_max_level <= 8");
   require(p.sparse_img_align_iter > 0, "sparse_img_align_iter", "positive");
