@@ -194,3 +194,11 @@ TEST(FeatureDetection, ThresholdCapAndOccupiedCells) {
   for (const auto& f : top) grid.occupy(f.px);
   for (const auto& f : detectFeatures(p, o, grid)) EXPECT_FALSE(grid.occupied(grid.cellOf(f.px)));
 }
+
+TEST(FeatureDetection, AGridOfNoSizeIsAnErrorNotADivisionByZero) {
+  EXPECT_THROW(FeatureGrid(100, 50, 0), std::invalid_argument);
+  EXPECT_THROW(FeatureGrid(0, 50, 25), std::invalid_argument);
+  const FeatureGrid grid(101, 50, 25);  // a partial cell at the right border
+  EXPECT_EQ(grid.cols(), 5);
+  EXPECT_EQ(grid.rows(), 2);
+}

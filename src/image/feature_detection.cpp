@@ -7,14 +7,20 @@
 
 namespace cnnsvo::image {
 
-FeatureGrid::FeatureGrid(int width, int height, int cell_size)
-    : cell_size_(cell_size),
-      cols_((width + cell_size - 1) / cell_size),
-      rows_((height + cell_size - 1) / cell_size),
-      occupied_(size_t(cols_) * size_t(rows_), false) {
+namespace {
+// Checked before the grid's members are computed from it (a zero cell size divides by zero).
+int checkedCellSize(int width, int height, int cell_size) {
   if (cell_size < 1 || width < 1 || height < 1)
     throw std::invalid_argument("feature grid: positive sizes expected");
+  return cell_size;
 }
+}  // namespace
+
+FeatureGrid::FeatureGrid(int width, int height, int cell_size)
+    : cell_size_(checkedCellSize(width, height, cell_size)),
+      cols_((width + cell_size_ - 1) / cell_size_),
+      rows_((height + cell_size_ - 1) / cell_size_),
+      occupied_(size_t(cols_) * size_t(rows_), false) {}
 
 int FeatureGrid::cellOf(const geometry::Vec2& px) const {
   const int cx = std::clamp(int(px.x() / cell_size_), 0, cols_ - 1);
