@@ -79,10 +79,20 @@ T get(const YAML::Node& node, const std::string& key, const std::string& where, 
   }
 }
 
-void warnUnknown(const YAML::Node& node, const std::set<std::string>& known, const std::string& where) {
+// A key the suite does not know is a typo (or a file for another program): an error, where
+// ignoring it would run the suite without what the user asked for.
+void rejectUnknown(const YAML::Node& node, const std::set<std::string>& known, const std::string& where) {
   for (const auto& kv : node) {
-    const auto key = kv.first.as<std::string>();
-    if (!known.count(key)) std::cerr << "cnnsvo-suite: warning: " << where << ": unknown key " << key << " (ignored)\n";
+    std::string key;
+    try {
+      key = kv.first.as<std::string>();
+    } catch (const YAML::Exception&) {
+      throw InputError(where, "key " + YAML::Dump(kv.first), "a name");
+    }
+    if (known.count(key)) continue;
+    std::string names;
+    for (const auto& k : known) names += (names.empty() ? "" : ", ") + k;
+    throw InputError(where, key, "one of the known keys (" + names + ")");
   }
 }
 
@@ -93,7 +103,7 @@ SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
   const std::string at = where + ": sequence " + (s.name.empty() ? "?" : s.name);
   if (s.name.empty() || s.name.find_first_of("/\\ ") != std::string::npos)
     throw InputError(at, "name", "a name without spaces or slashes (it names the output files)");
-  warnUnknown(n, {"name", "trajectory", "path", "first", "frames", "faults", "size", "seed", "dataset",
+  rejectUnknown(n, {"name", "trajectory", "path", "first", "frames", "faults", "size", "seed", "dataset",
                   "format", "camera", "ground_truth", "depth_dir", "depth"}, at);
   s.trajectory = get<std::string>(n, "trajectory", at, "");
   s.path = get<std::string>(n, "path", at, "");
@@ -135,7 +145,7 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   if (!root.IsMap()) throw InputError(source, "", "a map with a list of sequences");
   SuiteSpec s;
   s.source = source;
-  warnUnknown(root, {"runs", "priors", "depth", "params", "config", "size", "weights", "random_weights",
+  rejectUnknown(root, {"runs", "priors", "depth", "params", "config", "size", "weights", "random_weights",
                      "net_size", "sync", "playback_rate", "init", "sequences"}, source);
   s.runs = get<int>(root, "runs", source, 5);
   if (root["priors"]) s.priors = get<std::vector<std::string>>(root, "priors", source, {});
@@ -247,7 +257,8 @@ struct RunResult {
 };
 
 constexpr const char* kFailureRule =
-    "X: the map never formed (< 3 keyframes), tracking was lost at the end, or on more than 20 % of the frames";
+    "X: the map never formed (< 3 keyframes), tracking was lost at the end, or on more than 20 % of the frames; "
+    "n/a: the runs went through, with no ground truth to judge them by";
 
 RunResult judge(apps::RunRecord record, const io::Trajectory* gt) {
   RunResult r;
@@ -291,7 +302,8 @@ std::string cell(const std::vector<const RunResult*>& runs, bool scale) {
     else if (scale ? r->scale.has_value() : r->ate.has_value()) values.push_back(scale ? *r->scale : *r->ate);
   }
   if (runs.empty()) return "-";
-  if (2 * failed > int(runs.size()) || values.empty()) return "X";
+  if (2 * failed > int(runs.size())) return "X";
+  if (values.empty()) return failed ? "X" : "n/a";  // ran, but nothing to judge by (no ground truth)
   std::string text = fixed(cnnsvo::median(values), 3);
   if (failed) text += " (" + std::to_string(failed) + "X)";
   return text;
@@ -433,11 +445,28 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
       state.results.push_back(std::move(r));
     }
   }
-  if (gt) plotSequence(seq, suite, state.results, *gt, o);
+  // The runs are done and judged: a plot that cannot be drawn or written loses only itself.
+  if (!gt) return;
+  try {
+    plotSequence(seq, suite, state.results, *gt, o);
+  } catch (const std::exception& e) {
+    apps::closeProgressLine();
+    std::cerr << "cnnsvo-suite: warning: " << seq.name << ": no plot: " << e.what() << "\n";
+  }
 }
 
 // Tables: markdown on stdout (stderr with --json), JSON in the output folder (and stdout).
-void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, const Options& o) {
+// The whole of `text` in `path`, or an InputError naming it.
+void writeText(const fs::path& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  out.close();
+  if (!out) throw InputError(path.string(), "file", "a complete write (not writable, or the disk full)");
+}
+
+// suite.md and suite.json in the output folder; `print`: on stdout too (the end of the suite).
+// Saved after every sequence, so that a crash in a later one keeps the tables of those done.
+void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, const Options& o, bool print) {
   const auto& results = state.results;
   const auto& skipped = state.skipped;
   const auto& failures = state.failures;
@@ -509,8 +538,9 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
                             {"tracking_ms_median", r.track_ms}, {"inference_ms_median", r.inference_ms},
                             {"seeding_ms_median", r.seeding_ms}, {"seed_update_ms_median", r.update_ms},
                             {"local_ba_ms_median", r.ba_ms}, {"wall_s", r.wall_s}});
-  std::ofstream(o.out / "suite.md") << md.str();
-  std::ofstream(o.out / "suite.json") << j.dump(2) << '\n';
+  writeText(o.out / "suite.md", md.str());
+  writeText(o.out / "suite.json", j.dump(2) + '\n');
+  if (!print) return;
   (o.json ? std::cerr : std::cout) << md.str();
   if (o.json) std::cout << j.dump() << std::endl;
 }
@@ -549,8 +579,9 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
                     results.end());
       state.done = done_before + int(suite.priors.size()) * runs;
     }
+    writeTables(suite, runs, state, o, false);
   }
-  writeTables(suite, runs, state, o);
+  writeTables(suite, runs, state, o, true);
   std::cerr << "cnnsvo-suite: wrote " << (o.out / "suite.md").string() << ", suite.json, runs/, and a PNG per sequence\n";
   if (!state.interrupted.empty()) {
     std::cerr << "cnnsvo-suite: " << state.interrupted << "; the tables hold the runs finished before" << std::endl;

@@ -811,6 +811,20 @@ TEST_F(Apps, SuiteInterruptedWritesTheTablesOfTheFinishedRuns) {
   EXPECT_NE(md.find("**Interrupted**"), std::string::npos) << md;
 }
 
+TEST_F(Apps, SuiteCellsOfASequenceWithoutGroundTruthAreNotApplicableNotFailed) {
+  const fs::path seq = synthDrive("--frames 12");
+  ASSERT_FALSE(HasFailure());
+  fs::remove(seq / "poses.txt");
+  const auto suite = write("nogt.yaml", "runs: 1\npriors: [cnn]\nsync: true\nsequences:\n  - {name: nogt, dataset: " +
+                                            seq.string() + "}\n");
+  const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --out " +
+                                (dir_ / "out").string(), dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string md = readText(dir_ / "out" / "suite.md");
+  EXPECT_NE(md.find("| nogt | n/a |"), std::string::npos) << md;
+  EXPECT_EQ(md.find("| nogt | X |"), std::string::npos) << md;
+}
+
 TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
   // The built-in suite parses and names its drives (nothing is run).
   const auto plan = runCommand((kBin / "cnnsvo-suite").string() + " --dry-run", dir_);
@@ -838,7 +852,10 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
             "frame range"},
            {"sequences:\n  - {name: a, trajectory: " + write("nan.txt", "1 0 0 nan 0 1 0 0 0 0 1 0\n").string() +
                 "}\n", "finite"},
-           {"playback_rate: -1\nsequences:\n  - {name: a, path: curves}\n", "playback_rate"}}) {
+           {"playback_rate: -1\nsequences:\n  - {name: a, path: curves}\n", "playback_rate"},
+           // A misspelt key would run without what it asked for.
+           {"run: 3\nsequences:\n  - {name: a, path: curves}\n", "run: expected one of the known keys"},
+           {"sequences:\n  - {name: a, path: curves, frame: 20}\n", "frame: expected one of the known keys"}}) {
     const auto file = write("bad.yaml", text);
     const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + file.string() + " --dry-run", dir_);
     EXPECT_EQ(r.exit_code, 2) << text;
