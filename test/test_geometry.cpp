@@ -497,7 +497,7 @@ TEST(PinholeCamera, DistortionJacobianMatchesNumericalDifferentiation) {
   for (int k = 0; k < 5; ++k) {
     Distortion d;
     double* coeff[5] = {&d.k1, &d.k2, &d.p1, &d.p2, &d.k3};
-    *coeff[k] = 0.3;
+    *coeff[k] = k == 2 || k == 3 ? 0.05 : 0.3;  // tangential 0.3 folds the image: no camera
     const PinholeCamera single(752, 480, 458.0, 457.0, 367.2, 248.4, d);
     const auto dist1 = [&](const Vec2& xy) -> Vec2 {
       const Vec2 px = single.projectUnitPlane(xy);
@@ -605,6 +605,18 @@ TEST(PinholeCamera, ConstructorRejectsBadParameters) {
     EXPECT_NE(std::string(e.what()).find("fx"), std::string::npos) << e.what();
   }
   EXPECT_NO_THROW(PinholeCamera(640, 480, 500, 500, 320, 240));
+  // Barrel distortion so strong that the image folds back (the distorted radius peaks at 0.27
+  // on the unit plane, the corners lie at 0.8): no ray for the border pixels.
+  Distortion fold;
+  fold.k1 = -2.0;
+  try {
+    PinholeCamera(640, 480, 500, 500, 320, 240, fold);
+    ADD_FAILURE() << "a folding distortion accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("cam_d0..cam_d4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("can be undone"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(distortedCamera());  // a real lens's strong barrel: invertible
 }
 
 }  // namespace

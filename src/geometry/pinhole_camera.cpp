@@ -26,6 +26,27 @@ PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double
   require(std::isfinite(d.k1) && std::isfinite(d.k2) && std::isfinite(d.p1) &&
               std::isfinite(d.p2) && std::isfinite(d.k3),
           "cam_d0..cam_d4", "finite distortion coefficients");
+  requireInvertibleDistortion();
+}
+
+// Coefficients that fold the image back on itself (the distorted radius stops growing inside
+// the frame) have no inverse there: undistortion would return some other ray, silently. Every
+// pixel of the border (the farthest from the centre) must map back to itself.
+void PinholeCamera::requireInvertibleDistortion() const {
+  if (distortion_.isZero()) return;
+  const double w = width_ - 1.0, h = height_ - 1.0;
+  for (int i = 0; i <= 16; ++i) {
+    const double t = i / 16.0;
+    for (const Vec2& px : {Vec2(t * w, 0), Vec2(t * w, h), Vec2(0, t * h), Vec2(w, t * h)}) {
+      const Vec2 back = projectUnitPlane(unprojectToUnitPlane(px));
+      if (!back.allFinite() || (back - px).norm() > 1e-3) {
+        std::ostringstream where;
+        where << "distortion coefficients that can be undone over the image (pixel " << px.x() << ", " << px.y()
+              << " has no undistorted ray)";
+        require(false, "cam_d0..cam_d4", where.str());
+      }
+    }
+  }
 }
 
 Vec2 PinholeCamera::distort(const Vec2& xy) const {

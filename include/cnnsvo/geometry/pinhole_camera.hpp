@@ -54,6 +54,7 @@ class PinholeCamera {
 
  private:
   Vec2 distort(const Vec2& xy) const;
+  void requireInvertibleDistortion() const;  // std::invalid_argument naming cam_d0..cam_d4
 
   int width_, height_;
   double fx_, fy_, cx_, cy_;
