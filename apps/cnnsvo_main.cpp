@@ -64,22 +64,12 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
   return backend;
 }
 
-// The whole of `text` in `path`, or an InputError naming it (not writable, or the disk full:
-// a truncated file must not pass for a complete one).
-void writeText(const fs::path& path, const std::string& text) {
-  std::ofstream out(path);
-  if (!out) throw InputError(path.string(), "file", "a writable file");
-  out << text;
-  out.close();
-  if (!out) throw InputError(path.string(), "file", "a complete write (is the disk full?)");
-}
-
 void writePly(const fs::path& path, const std::vector<geometry::Vec3>& points) {
   std::ostringstream ply;
   ply << "ply\nformat ascii 1.0\nelement vertex " << points.size()
       << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
   for (const auto& p : points) ply << float(p.x()) << ' ' << float(p.y()) << ' ' << float(p.z()) << '\n';
-  writeText(path, ply.str());
+  apps::writeTextFile(path, ply.str());
 }
 
 std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
@@ -339,7 +329,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   const TrackingEvents events = trackingEvents(record);
   writeTrajectoriesAndMap(record, o.out);
   printRunSummary(record, o, events);
-  writeText(o.out / "log.json", logJson(record, o, spec.backend, events).dump(2) + '\n');
+  apps::writeTextFile(o.out / "log.json", logJson(record, o, spec.backend, events).dump(2) + '\n');
   nlohmann::json summary = {{"version", apps::buildVersion()},
                             {"dataset", dataset->name()},
                             {"prior", o.prior},
@@ -353,7 +343,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"frames_in_dataset", record.frames_in_dataset},
                             {"stopped_early", stoppedEarly(record)}};
   const EvaluationOutcome evaluation = evaluateAndPlot(record, gt, o.out, summary);
-  writeText(o.out / "summary.json", summary.dump(2) + '\n');
+  apps::writeTextFile(o.out / "summary.json", summary.dump(2) + '\n');
   std::cout << "wrote " << o.out.string()
             << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
                "log.json, summary.json, trajectory.png"

@@ -456,14 +456,6 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
 }
 
 // Tables: markdown on stdout (stderr with --json), JSON in the output folder (and stdout).
-// The whole of `text` in `path`, or an InputError naming it.
-void writeText(const fs::path& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  out.close();
-  if (!out) throw InputError(path.string(), "file", "a complete write (not writable, or the disk full)");
-}
-
 // suite.md and suite.json in the output folder; `print`: on stdout too (the end of the suite).
 // Saved after every sequence, so that a crash in a later one keeps the tables of those done.
 void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, const Options& o, bool print) {
@@ -538,8 +530,8 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
                             {"tracking_ms_median", r.track_ms}, {"inference_ms_median", r.inference_ms},
                             {"seeding_ms_median", r.seeding_ms}, {"seed_update_ms_median", r.update_ms},
                             {"local_ba_ms_median", r.ba_ms}, {"wall_s", r.wall_s}});
-  writeText(o.out / "suite.md", md.str());
-  writeText(o.out / "suite.json", j.dump(2) + '\n');
+  apps::writeTextFile(o.out / "suite.md", md.str());
+  apps::writeTextFile(o.out / "suite.json", j.dump(2) + '\n');
   if (!print) return;
   (o.json ? std::cerr : std::cout) << md.str();
   if (o.json) std::cout << j.dump() << std::endl;
