@@ -124,7 +124,8 @@ Frames readFrames(const Options& o) {
   Frames f;
   f.source = dataset->name();
   f.camera = dataset->camera();
-  const size_t count = std::min(dataset->size(), size_t(std::max(o.frames, 0)));
+  if (dataset->size() == 0) throw InputError(o.dataset, "frames", "at least one frame");
+  const size_t count = std::min(dataset->size(), size_t(o.frames));
   apps::ProgressBar bar("reading", count);
   for (size_t i = 0; i < count; ++i) {
     apps::GroundTruthFrame d = apps::readGroundTruthFrame(*dataset, i, o.dataset);
@@ -140,6 +141,7 @@ Frames readFrames(const Options& o) {
 int run(const Options& o) {
   const config::VoParameters params = apps::loadParameters(o.params, o.config, "cnnsvo-bench-tracking");
   if (o.runs < 1) throw InputError("--runs", std::to_string(o.runs), "at least 1");
+  if (o.frames < 1) throw InputError("--frames", std::to_string(o.frames), "at least 1 frame");
   // Every frame is loaded (rendered) once, before the runs: that is not what is measured.
   const Frames frames = o.dataset.empty() ? renderFrames(o) : readFrames(o);
   const auto camera = std::make_shared<geometry::PinholeCamera>(frames.camera);
@@ -191,7 +193,10 @@ int run(const Options& o) {
   FILE* out = o.json ? stderr : stdout;
   std::fprintf(out, "cnnsvo-bench-tracking: %d frames %s, parameters %s%s%s, %s\n", sequence.count,
                frames.source.c_str(), o.params.c_str(), o.config.empty() ? "" : " + ", o.config.c_str(),
-               o.mapping ? ("depth filter with the " + o.prior + " prior (simulated network)").c_str()
+               o.mapping ? ("depth filter with the " + o.prior + " prior (" +
+                            (frames.prior_depth.empty() || frames.prior_depth[0].empty() ? "simulated network"
+                                                                                         : "the dataset's depth/") +
+                            ")").c_str()
                          : "tracking only (exact depth)");
   std::fprintf(out, "%-6s %-13s %-9s %7s %7s %9s %9s %8s\n", "frame", "stage", "result", "sparse",
                "matches", "err [mm]", "rot [deg]", "ms");
@@ -293,8 +298,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--speed", o.speed, "cruising speed of the parametric path [m/s]")
       ->capture_default_str();
-  app.add_option("--trajectory", o.trajectory, "KITTI poses file to drive along (instead of --path)");
-  app.add_option("--first", o.first, "first frame taken from --trajectory");
+  auto* trajectory_opt = app.add_option("--trajectory", o.trajectory, "KITTI poses file to drive along (instead of --path)");
+  app.add_option("--first", o.first, "first frame taken from --trajectory")->needs(trajectory_opt);
   app.add_option("--params", o.params, "parameter set: cnnsvo or svo")->capture_default_str();
   app.add_option("--config", o.config, "YAML file of parameters (vo_kitti.yaml names)");
   app.add_option("--faults", o.faults, "exposure faults, e.g. blank:40-45,overexpose:46-48");

@@ -96,6 +96,8 @@ int run(const Options& o) {
   // The outputs' folder must exist before the network runs (seconds on the CPU), not after.
   const std::filesystem::path folder = std::filesystem::path(o.stem).parent_path();
   std::error_code ec;
+  if (std::filesystem::path(o.stem).filename().empty() || std::filesystem::is_directory(o.stem, ec))
+    throw InputError("--out", o.stem, "a file stem (STEM.npy, STEM_depth16.png, ...), not a folder");
   if (!folder.empty() && !std::filesystem::is_directory(folder, ec))
     throw InputError("--out", o.stem, "a stem in an existing folder (" + folder.string() + " is not one)");
   cv::Mat image = io::readImage(o.image, true);

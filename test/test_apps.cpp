@@ -720,6 +720,32 @@ TEST_F(Apps, CommandLineErrorsAreOneLineWithExitStatus2) {
   EXPECT_NE(help.out.find("--kitti-segments"), std::string::npos);
 }
 
+TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
+  const fs::path seq = synthDrive("--frames 12");
+  ASSERT_FALSE(HasFailure());
+  const auto refused = [&](const std::string& cmd, const std::string& option) {
+    const auto r = runCommand((kBin / cmd).string(), dir_);
+    EXPECT_EQ(r.exit_code, 2) << cmd << ": " << r.err;
+    EXPECT_NE(r.err.find(option), std::string::npos) << cmd << ": " << r.err;
+    EXPECT_EQ(countLines(r.err), 1) << cmd << ": " << r.err;
+  };
+  // A dataset run of no frames reported a 0 ms median as a success.
+  refused("cnnsvo-bench-tracking " + seq.string() + " --frames 0", "--frames");
+  refused("cnnsvo-bench-tracking --first 3 --frames 5", "--first");  // needs --trajectory
+  // The renderer refused supersampling 0 only after the output folder was half written.
+  refused("cnnsvo-synth --supersampling 0 --frames 2 --size 64x32 --out " + (dir_ / "half").string(), "--supersampling");
+  EXPECT_FALSE(fs::exists(dir_ / "half"));
+  // A folder as the output stem wrote hidden files (.npy) into it.
+  fs::create_directories(dir_ / "outdir");
+  refused("cnnsvo-depth " + (seq / "image_0" / "000000.png").string() + " --cpu --random-weights 1 --net-size 128x64 -o " +
+              (dir_ / "outdir").string() + "/",
+          "not a folder");
+  // A depth/ folder without some frame's map mixed the network's priors with simulated ones.
+  fs::create_directories(seq / "depth");
+  fs::copy_file(seq / "depth_gt" / "depth_0.npy", seq / "depth" / "depth_0.npy");  // frame 0's only
+  refused("cnnsvo-bench-tracking " + seq.string() + " --frames 12 --mapping", "depth prior");
+}
+
 TEST_F(Apps, EveryProgramPrintsItsBuildVersionAndTheJsonOutputsCarryIt) {
   // `PROGRAM --version`: one line "PROGRAM VERSION" on stdout, exit 0, the same version in every
   // program (one build) and in the JSON a benchmark prints, so that a figure names its build.

@@ -912,6 +912,15 @@ TEST(DepthMapIo, TruncatedNpyIsAnError) {
   EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
   fs::resize_file(dir / "t.npy", 30);  // inside the header
   EXPECT_INPUT_ERROR_MENTIONS(readNpy(dir / "t.npy"), "t.npy");
+  // Shapes no file could hold: a 23-digit dimension (std::stoll threw out_of_range), and one
+  // whose byte count would wrap.
+  const std::vector<float> four = {1, 2, 3, 4};
+  writeRawNpy(dir / "huge.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (99999999999999999999999, 2), }",
+              rawBytes(four));
+  EXPECT_NE(inputErrorOf([&] { readNpy(dir / "huge.npy"); }).find("18 digits"), std::string::npos);
+  writeRawNpy(dir / "wrap.npy", "{'descr': '<f8', 'fortran_order': False, 'shape': (2147483647, 2147483647), }",
+              rawBytes(four));
+  EXPECT_NE(inputErrorOf([&] { readNpy(dir / "wrap.npy"); }).find("fit in the file"), std::string::npos);
 }
 
 TEST(DepthMapIo, WrongDtypeOrLayoutIsAnError) {

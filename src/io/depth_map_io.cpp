@@ -62,6 +62,8 @@ std::vector<long long> parseShape(const std::string& header, const std::string& 
     if (std::isdigit(static_cast<unsigned char>(c))) {
       number += c;
     } else if (c == ',' || c == ')') {
+      if (number.size() > 18)  // beyond any int, and beyond what std::stoll takes
+        throw InputError(path, "shape", "dimensions of at most 18 digits, found " + number);
       if (!number.empty()) shape.push_back(std::stoll(number));
       number.clear();
     } else if (!std::isspace(static_cast<unsigned char>(c)) && c != 'L') {
@@ -144,8 +146,13 @@ cv::Mat readNpy(const std::string& path) {
   const int rows = static_cast<int>(shape[0]), cols = static_cast<int>(shape[1]);
 
   const size_t data_start = header_start + header_len;
-  const size_t expected = static_cast<size_t>(rows) * static_cast<size_t>(cols) * item_size;
   const size_t found = bytes.size() - data_start;
+  // rows * cols < 2^62 cannot wrap; times the item size it could, past any file's size.
+  if (static_cast<size_t>(rows) * static_cast<size_t>(cols) > found)
+    throw InputError(path, "data size", "a shape whose values fit in the file's " + std::to_string(found) +
+                                            " data bytes, found (" + std::to_string(rows) + ", " +
+                                            std::to_string(cols) + ") (file is truncated)");
+  const size_t expected = static_cast<size_t>(rows) * static_cast<size_t>(cols) * item_size;
   if (found != expected)
     throw InputError(path, "data size",
                      std::to_string(expected) + " bytes for shape (" + std::to_string(rows) +
