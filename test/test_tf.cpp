@@ -161,6 +161,7 @@ TEST(TensorShapes, AShapeBeyondTheElementLimitIsRefusedBeforeAnythingIsAllocated
   EXPECT_HAS(inputErrorOf([&] { parseTensorShape(tensorShapeProto({1 << 20, 1 << 20}), "g.pb"); }), "2^28");
   EXPECT_EQ(parseTensorShape(tensorShapeProto({3, 3, 512, 512}), "g.pb"), (std::vector<std::int64_t>{3, 3, 512, 512}));
   EXPECT_EQ(parseTensorShape(tensorShapeProto({0, std::int64_t(1) << 40}), "g.pb").size(), 2u) << "no elements";
+  EXPECT_EQ(parseTensorShape(tensorShapeProto({std::int64_t(1) << 40, 0}), "g.pb").size(), 2u) << "in any order";
 }
 
 TEST(LeveldbTable, PrefixCompressionRestartsAndBlocks) {

@@ -28,13 +28,15 @@ std::int64_t elementCount(const std::vector<std::int64_t>& shape) {
   return n;
 }
 
-// The element count of a file's tensor, or nothing when it exceeds `limit`: checked before
-// each product, so a corrupt shape cannot overflow into a count that looks plausible.
+// The element count of a file's tensor (its dimensions non-negative), or nothing when it
+// exceeds `limit`: checked before each product, so a corrupt shape cannot overflow into a
+// count that looks plausible. A zero dimension makes it 0, whatever the others.
 std::optional<std::uint64_t> elementCountWithin(const std::vector<std::int64_t>& shape, std::uint64_t limit) {
+  if (std::find(shape.begin(), shape.end(), 0) != shape.end()) return 0;
   std::uint64_t n = 1;
   for (auto d : shape) {
     const auto u = std::uint64_t(d);
-    if (u != 0 && n > limit / u) return std::nullopt;
+    if (n > limit / u) return std::nullopt;
     n *= u;
   }
   return n;

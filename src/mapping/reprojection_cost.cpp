@@ -1,6 +1,7 @@
 #include "cnnsvo/mapping/reprojection_cost.hpp"
 
 #include <cmath>
+#include <optional>
 
 namespace cnnsvo::mapping {
 
@@ -34,11 +35,13 @@ bool ReprojectionCost::Evaluate(double const* const* parameters, double* residua
                                 double** jacobians) const {
   const double* pose = parameters[0];
   const double* point = parameters[1];
-  PoseTerms own;
-  const PoseTerms* terms = shared_;
-  if (!terms || !terms->areFor(pose)) {
-    own.computeFor(pose);
-    terms = &own;
+  // The shared terms when they are this pose's; else its own (constructed only then: this
+  // runs for every residual of every iteration).
+  std::optional<PoseTerms> own;
+  const PoseTerms* terms = shared_ && shared_->areFor(pose) ? shared_ : nullptr;
+  if (!terms) {
+    own.emplace().computeFor(pose);
+    terms = &*own;
   }
   const Mat3& R = terms->R;
   const Vec3 X(point[0], point[1], point[2]);

@@ -1,5 +1,6 @@
 #include "cnnsvo/tf/tensor.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cstring>
 
@@ -110,6 +111,20 @@ std::vector<float> Tensor::floats(const std::string& source) const {
   return out;
 }
 
+namespace {
+// Whether the shape has at most kMaxTensorElements elements, multiplied without overflow (a
+// shape with a zero dimension has none, whatever the others).
+bool withinElementLimit(const std::vector<std::int64_t>& shape) {
+  if (std::find(shape.begin(), shape.end(), 0) != shape.end()) return true;
+  std::int64_t n = 1;
+  for (const auto d : shape) {
+    if (n > kMaxTensorElements / d) return false;
+    n *= d;
+  }
+  return true;
+}
+}  // namespace
+
 std::vector<std::int64_t> parseTensorShape(std::string_view message, const std::string& source) {
   std::vector<std::int64_t> shape;
   WireReader reader(message, source + ": TensorShapeProto");
@@ -127,21 +142,13 @@ std::vector<std::int64_t> parseTensorShape(std::string_view message, const std::
     if (size < 0)
       throw InputError(source, "tensor_shape", "known dimensions, found " + std::to_string(size));
     shape.push_back(size);
-    // Checked as it grows: Tensor::elements() and every byte count after it cannot overflow,
-    // and a corrupt shape is refused before anything is allocated for it.
-    std::int64_t n = 1;
-    for (const auto d : shape)
-      if (d != 0 && n > kMaxTensorElements / d) {
-        n = -1;
-        break;
-      } else {
-        n *= d;
-      }
-    if (n < 0)
-      throw InputError(source, "tensor_shape",
-                       "at most 2^28 elements (the converter's limit; monodepth's largest tensor has "
-                       "2.4 million), found " + shapeText(shape));
   }
+  // Checked here, so that Tensor::elements() and every byte count after it cannot overflow and
+  // a corrupt shape is refused before anything is allocated for it.
+  if (!withinElementLimit(shape))
+    throw InputError(source, "tensor_shape",
+                     "at most 2^28 elements (the converter's limit; monodepth's largest tensor has "
+                     "2.4 million), found " + shapeText(shape));
   return shape;
 }
 
