@@ -155,6 +155,42 @@ class FailingPredictor : public depth::SimulatedDepthPredictor {
   static inline std::atomic<int> failures{0};
 };
 
+// The simulated network, slow (50 ms), counting the predictions whose context holds the depth
+// -1 (a buffer the caller overwrote after addImage).
+class PoisonCountingPredictor : public depth::SimulatedDepthPredictor {
+ public:
+  cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
+                  const depth::FrameContext& frame) override {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    ++predictions;
+    if (cv::countNonZero(frame.ground_truth_depth == -1.f) > 0) ++poisoned;
+    return SimulatedDepthPredictor::predict(image, camera, frame);
+  }
+  static inline std::atomic<int> poisoned{0}, predictions{0};
+};
+
+// Answers frames whose index is 3 mod 5 with a depth map of the wrong size, as a broken
+// backend might (the first two frames are answered well).
+class WrongSizePredictor : public depth::SimulatedDepthPredictor {
+ public:
+  cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
+                  const depth::FrameContext& frame) override {
+    if (frame.frame_index % 5 == 3) return cv::Mat(1, 1, CV_32FC1, cv::Scalar(5.f));
+    return SimulatedDepthPredictor::predict(image, camera, frame);
+  }
+};
+
+// Fails on every frame but the first, whose depth the first map needs; the first map's second
+// keyframe included.
+class FailsAfterTheFirstFramePredictor : public depth::SimulatedDepthPredictor {
+ public:
+  cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
+                  const depth::FrameContext& frame) override {
+    if (frame.frame_index > 0) throw InputError(frame.source, "frame " + std::to_string(frame.frame_index), "frame 0");
+    return SimulatedDepthPredictor::predict(image, camera, frame);
+  }
+};
+
 struct SystemRun {
   std::vector<tracking::FrameReport> reports;
   pipeline::SystemStats stats;
@@ -364,4 +400,56 @@ TEST(System, FullQueuesSlowTheProducersDownWithoutDeadlock) {
   const SystemRun r = run.get();
   EXPECT_EQ(r.stats.frames, 40);
   EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+}
+
+TEST(System, ADepthMapOfTheWrongSizeIsAFailedPredictionInBothModes) {
+  // The map once reached the mapper, whose InputError ended the threaded process
+  // (std::terminate) and the synchronous run; it is a failed prediction now: counted, named,
+  // and its keyframe seeded with the SVO prior.
+  for (const bool synchronous : {true, false}) {
+    SCOPED_TRACE(synchronous ? "synchronous" : "threaded");
+    const SystemRun r = runSystem(synchronous, std::make_unique<WrongSizePredictor>(), 64, 20);
+    ASSERT_EQ(r.reports.size(), 20u);
+    EXPECT_GT(r.stats.depth_failures, 0);
+    EXPECT_NE(r.stats.first_depth_failure.find("CV_32FC1 of 1241x376"), std::string::npos)
+        << r.stats.first_depth_failure;
+    EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+  }
+}
+
+TEST(System, AFailedPredictionForTheFirstMapsSecondKeyframeCostsOnlyItsPrior) {
+  // The threaded system waits for the second keyframe's depth (the first map); its failure
+  // escaped addImage there, with the keyframe's events left unsent. As in synchronous mode,
+  // the keyframe now takes the SVO prior and the run goes on.
+  for (const bool synchronous : {true, false}) {
+    SCOPED_TRACE(synchronous ? "synchronous" : "threaded");
+    SystemRun r;
+    ASSERT_NO_THROW(r = runSystem(synchronous, std::make_unique<FailsAfterTheFirstFramePredictor>(), 64, 20));
+    EXPECT_GE(r.stats.keyframes, 2);
+    EXPECT_GE(r.stats.depth_failures, 1);
+    EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes) << "every keyframe seeded, the failed ones with the SVO prior";
+    EXPECT_NE(r.reports[1].result, tracking::FrameResult::Failure);
+  }
+}
+
+TEST(System, TheCallersContextBuffersMayBeReusedAtOnce) {
+  // The depth worker reads a keyframe's context (here the simulated network's ground truth)
+  // later, on its own thread; the caller may overwrite its buffer as soon as addImage returns
+  // (here with -1, a depth no drive has). The system keeps its own copy: the network never
+  // reads the overwritten buffer.
+  const Drive& d = drive(20);
+  pipeline::SystemOptions o;
+  PoisonCountingPredictor::poisoned = 0;
+  PoisonCountingPredictor::predictions = 0;
+  pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
+                          std::make_unique<PoisonCountingPredictor>());
+  std::vector<cv::Mat> buffers(20);
+  for (int i = 0; i < 20; ++i) {
+    d.frames[size_t(i)].depth.copyTo(buffers[size_t(i)]);
+    system.addImage(d.frames[size_t(i)].image, 0.1 * i, depth::FrameContext{i, buffers[size_t(i)], {}, "drive", {}});
+    buffers[size_t(i)].setTo(-1.f);
+  }
+  system.finish();
+  EXPECT_GE(PoisonCountingPredictor::predictions.load(), 3);
+  EXPECT_EQ(PoisonCountingPredictor::poisoned.load(), 0) << "predictions that read an overwritten buffer";
 }

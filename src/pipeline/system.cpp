@@ -36,8 +36,14 @@ System::~System() { stop(/*drain=*/false); }
 tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
                                        const depth::FrameContext& context) {
   if (finished_) throw std::logic_error("System::addImage after finish()");
-  const cv::Mat own = image.clone();  // see system.hpp: the threads outlive the caller's buffer
-  recent_inputs_.push_back(Input{frames_, own, context});  // frame ids count the images from 0
+  rethrowMapperError();
+  // See system.hpp: the threads outlive the caller's buffers, the context's images included.
+  const cv::Mat own = image.clone();
+  depth::FrameContext own_context = context;
+  own_context.ground_truth_depth = context.ground_truth_depth.clone();
+  own_context.file_depth = context.file_depth.clone();
+  own_context.color = context.color.clone();
+  recent_inputs_.push_back(Input{frames_, own, std::move(own_context)});  // frame ids count the images from 0
   while (recent_inputs_.size() > std::max<std::size_t>(options_.replay_frames, 2)) recent_inputs_.pop_front();
   ++frames_;
   tracking::FrameReport report;
@@ -47,7 +53,11 @@ tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
     try {
       report = handler_.addImage(own, timestamp);
     } catch (...) {
+      // What the frame already sent still reaches the mapper and the worker (its keyframe is
+      // in the map), after the lock: a full queue must not block while holding it.
       tracker_lock_ = nullptr;
+      lock.unlock();
+      flushOutbox();
       throw;
     }
     tracker_lock_ = nullptr;
@@ -120,6 +130,13 @@ cv::Mat System::predict(const cv::Mat& image, const depth::FrameContext& context
   const auto start = std::chrono::steady_clock::now();
   try {
     cv::Mat depth = predictor_->predict(image, *camera_, context);
+    // Checked here, on the worker's thread, so that a wrong map is a failed prediction (its
+    // keyframe takes the SVO prior) and not an error in the mapper's thread.
+    if (!depth.empty() && (depth.type() != CV_32FC1 || depth.cols != camera_->width() || depth.rows != camera_->height()))
+      throw InputError(context.source, "depth map of frame " + std::to_string(context.frame_index),
+                       "CV_32FC1 of " + std::to_string(camera_->width()) + "x" + std::to_string(camera_->height()) +
+                           " from the depth predictor (got " + std::to_string(depth.cols) + "x" +
+                           std::to_string(depth.rows) + ", type " + std::to_string(depth.type()) + ")");
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     std::lock_guard<std::mutex> lock(timing_mutex_);
@@ -157,7 +174,12 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
   if (handler_.map().size() <= 2) {
     // The first map: its depth now (the first keyframe's was computed for the tracker), and
     // the tracker waits after this frame until the mapper applied it.
-    const cv::Mat depth = !cnn ? cv::Mat() : have_depth ? last_blocking_depth_.second : depthNow(*keyframe);
+    cv::Mat depth;
+    try {
+      if (cnn) depth = have_depth ? last_blocking_depth_.second : depthNow(*keyframe);
+    } catch (const std::exception&) {
+      depth = cv::Mat();  // counted by predict(); the keyframe takes the SVO prior, as in synchronous mode
+    }
     auto applied = std::make_shared<std::promise<void>>();
     first_map_ = applied->get_future();
     send(DepthEvent{keyframe, depth, applied});
@@ -195,9 +217,35 @@ void System::depthLoop() {
 
 void System::mapperLoop() {
   while (auto event = mapper_queue_.pop()) {
-    std::lock_guard<std::mutex> lock(map_mutex_);
-    apply(*event);
+    if (mapper_failed_.load()) {  // the mapper stopped: only release who waits
+      if (const auto* d = std::get_if<DepthEvent>(&*event); d && d->applied)
+        d->applied->set_exception(mapperError());
+      continue;
+    }
+    try {
+      std::lock_guard<std::mutex> lock(map_mutex_);
+      apply(*event);
+    } catch (...) {
+      // An exception here would end the process (std::terminate); the tracker's caller hears
+      // of it instead, at its next addImage or finish().
+      {
+        std::lock_guard<std::mutex> lock(error_mutex_);
+        mapper_error_ = std::current_exception();
+      }
+      mapper_failed_ = true;
+      if (const auto* d = std::get_if<DepthEvent>(&*event); d && d->applied)
+        d->applied->set_exception(mapperError());
+    }
   }
+}
+
+std::exception_ptr System::mapperError() const {
+  std::lock_guard<std::mutex> lock(error_mutex_);
+  return mapper_error_;
+}
+
+void System::rethrowMapperError() const {
+  if (mapper_failed_.load()) std::rethrow_exception(mapperError());
 }
 
 void System::apply(const MapperEvent& event) {
@@ -221,7 +269,10 @@ void System::apply(const MapperEvent& event) {
   }
 }
 
-void System::finish() { stop(/*drain=*/true); }
+void System::finish() {
+  stop(/*drain=*/true);
+  rethrowMapperError();
+}
 
 void System::stop(bool drain) {
   if (finished_) return;

@@ -3,7 +3,8 @@
 // DepthWorker thread (the network, or any DepthPredictor), whose depth maps reach the Mapper
 // thread through its queue; the Mapper thread also updates the seeds with every tracked frame
 // and runs local BA. Tracking never waits for the network, except when the tracker itself needs
-// a depth prior now (the first frame, and re-seeding after a loss).
+// a depth prior now (the first frame, and re-seeding after a loss) and for the first map's
+// second keyframe, whose seeds the mapper makes before tracking goes on.
 //
 // Queues and their policies when full:
 //   depth requests  capacity depth_queue_capacity (1), DropOldest: when the network falls
@@ -16,8 +17,10 @@
 // A depth map that arrives after later frames is applied to its keyframe's seeds, which are then
 // updated with the frames tracked since (kept in a bounded buffer of replay_frames).
 // A prediction that fails (throws) for a keyframe is counted and that keyframe takes the SVO
-// prior, in both modes; one the tracker itself waits for (the first frame, re-seeding) fails
-// addImage with the predictor's error.
+// prior, in both modes (the first map's second keyframe too); one the tracker itself needs
+// (the first frame, re-seeding) fails addImage with the predictor's error. A depth map of the
+// wrong type or size is such a failure (checked on the worker's thread). An error in the
+// mapper's thread stops the mapping and is rethrown by the next addImage or finish().
 //
 // The map is shared: the tracker holds its lock while it processes a frame, the mapper while it
 // applies one event; the network runs outside it. Nobody waits while holding it: the tracker
@@ -77,11 +80,12 @@ class System {
 
   // Tracks one grey image. `context` is what the predictor may need for this frame (the
   // simulated network's ground truth, a file's depth); it travels with keyframe requests.
-  // The image is copied: the depth worker and the mapper read it later, while the caller may
-  // already be filling its buffer with the next frame.
+  // The image and the context's images are copied: the depth worker and the mapper read them
+  // later, while the caller may already be filling its buffers with the next frame.
   tracking::FrameReport addImage(const cv::Mat& image, double timestamp,
                                  const depth::FrameContext& context);
-  // Drains the depth worker and the mapper, joins the threads. Idempotent.
+  // Drains the depth worker and the mapper, joins the threads. Idempotent. Rethrows the
+  // mapper thread's error, if it had one (as addImage does).
   void finish();
 
   // After finish(): the map and the figures (the map is not locked: no thread runs any more).
@@ -112,6 +116,8 @@ class System {
   void onFrame(const std::shared_ptr<map::Frame>& frame);
   void depthLoop();
   void mapperLoop();
+  std::exception_ptr mapperError() const;
+  void rethrowMapperError() const;  // the mapper thread's error, if it had one
   void apply(const MapperEvent& event);
   void stop(bool drain);
 
@@ -155,6 +161,10 @@ class System {
   std::vector<double> inference_ms_;
   int depth_failures_ = 0;
   std::string first_depth_failure_;
+  // The mapper thread's first error: it then stops mapping, and addImage and finish rethrow it.
+  mutable std::mutex error_mutex_;
+  std::exception_ptr mapper_error_;
+  std::atomic<bool> mapper_failed_{false};
 };
 
 }  // namespace cnnsvo::pipeline
