@@ -77,6 +77,23 @@ void perturb(Scene& s, unsigned seed) {
   for (auto& p : s.points) p->position_world += Vec3(n(rng), n(rng), n(rng)) * 0.05;
 }
 
+// Features and observations agree both ways: every observation's feature holds its point, and
+// every feature's point lists that feature among its observations.
+void expectConsistent(const Scene& s) {
+  for (const auto& p : s.points)
+    for (const map::Observation& o : p->observations)
+      EXPECT_EQ(o.keyframe->features()[size_t(o.feature)].point.get(), p.get()) << "point " << p->id;
+  for (const auto& kf : s.keyframes)
+    for (int i = 0; i < int(kf->features().size()); ++i) {
+      const auto& point = kf->features()[size_t(i)].point;
+      if (!point) continue;
+      const auto& obs = point->observations;
+      EXPECT_TRUE(std::any_of(obs.begin(), obs.end(), [&](const map::Observation& o) {
+        return o.keyframe == kf.get() && o.feature == i;
+      })) << "keyframe " << kf->id() << " feature " << i;
+    }
+}
+
 }  // namespace
 
 TEST(BundleAdjustment, PerturbedPosesAndPointsConvergeBackAndFixedKeyframesStayFixed) {
@@ -272,6 +289,7 @@ TEST(BundleAdjustment, GrossOutliersAreRemovedAndTheRestStillConverges) {
   EXPECT_GE(removed_corrupted, int(0.9 * double(corrupted.size())));
   EXPECT_LE(removed_clean, int(0.01 * s.observations));
   EXPECT_EQ(r.outliers_removed, removed_corrupted + removed_clean);
+  expectConsistent(s);
   for (int k = 2; k < 7; ++k) {
     const SE3 d = s.keyframes[size_t(k)]->T_cam_world() * s.true_T_cam_world[size_t(k)].inverse();
     EXPECT_LT(d.translation().norm(), 5e-3) << "keyframe " << k;
@@ -333,4 +351,62 @@ TEST(ReprojectionCost, ReadsTheSharedTermsWhenTheyAreForItsPose) {
   EXPECT_NEAR(r_poisoned[0], 718.0 * (tx - 0.1), 1e-9);
   EXPECT_NEAR(r_poisoned[1], 718.0 * ty, 1e-9);
   EXPECT_GT(std::abs(r_right[0] - r_poisoned[0]), 1.0);
+}
+
+TEST(BundleAdjustment, HeldKeyframesAreHeldInTheSolveNotOnlyInTheWriteBack) {
+  // The two keyframes outside the core are put 5 cm off their true relative pose: held, they
+  // leave the exact observations a residual no pose of the core can remove; were they free,
+  // Ceres would move them back and the error would vanish.
+  Scene s = makeScene();
+  s.keyframes[1]->setPose(SE3(SO3(), Vec3(0.05, 0, 0)) * s.keyframes[1]->T_cam_world());
+  const SE3 held0 = s.keyframes[0]->T_cam_world(), held1 = s.keyframes[1]->T_cam_world();
+  mapping::BundleAdjustmentOptions o;
+  o.max_iterations = 30;
+  o.outlier_px = 1e9;  // keep every observation: the residual is the point
+  const auto r = mapping::localBundleAdjustment(lastFive(s), s.map, o);
+  std::cout << "rms " << r.initial_rms_px << " -> " << r.final_rms_px << " px\n";
+  EXPECT_EQ(r.fixed_keyframes, 2);
+  EXPECT_GT(r.final_rms_px, 0.05) << "the held keyframes' offset stays in the residuals";
+  EXPECT_EQ(s.keyframes[0]->T_cam_world().matrix(), held0.matrix());
+  EXPECT_EQ(s.keyframes[1]->T_cam_world().matrix(), held1.matrix());
+}
+
+TEST(BundleAdjustment, APointBehindACameraLosesThoseObservations) {
+  // A point mirrored through keyframe 4's centre reprojects there onto its own pixel (a zero
+  // error) while it lies behind the camera. No observation of a point behind its keyframe may
+  // survive, and a point left with fewer than two is deleted.
+  Scene s = makeScene();
+  const auto& kf4 = s.keyframes[4];
+  std::shared_ptr<map::MapPoint> mirrored;
+  for (const map::Feature& f : kf4->features())
+    if (f.point && f.point->observations.size() >= 5) { mirrored = f.point; break; }
+  ASSERT_TRUE(mirrored);
+  const Vec3 centre = kf4->T_world_cam().translation();
+  mirrored->position_world = centre - (mirrored->position_world - centre);
+  mapping::BundleAdjustmentOptions o;
+  o.max_iterations = 30;
+  const auto r = mapping::localBundleAdjustment(lastFive(s), s.map, o);
+  EXPECT_GE(r.outliers_removed, 5);
+  EXPECT_EQ(mirrored->type, map::PointType::Deleted);
+  for (const auto& p : s.points)
+    for (const map::Observation& ob : p->observations)
+      EXPECT_GT((ob.keyframe->T_cam_world() * p->position_world).z(), 0)
+          << "point " << p->id << " behind keyframe " << ob.keyframe->id();
+  expectConsistent(s);
+  EXPECT_LT(r.final_rms_px, 1e-3) << "the other points are untouched by it";
+}
+
+TEST(ReprojectionCost, APointAtOrBehindTheCameraHasNoResidual) {
+  // Its mirror image through the centre reprojects onto the same pixel: both forms refuse it,
+  // so Ceres rejects a step that would put a point there.
+  const double pose[6] = {0, 0, 0, 0, 0, 0};
+  const mapping::ReprojectionCost cost(Vec2(0.1, 0.2), 500);
+  const mapping::ReprojectionError error(Vec2(0.1, 0.2), 500);
+  double residual[2];
+  for (const Vec3& X : {Vec3(0.1, 0.2, 1.0), Vec3(-0.1, -0.2, -1.0), Vec3(0.1, 0.2, 0.0)}) {
+    const double* parameters[2] = {pose, X.data()};
+    const bool in_front = X.z() > 0;
+    EXPECT_EQ(cost.Evaluate(parameters, residual, nullptr), in_front) << X.transpose();
+    EXPECT_EQ(error(pose, X.data(), residual), in_front) << X.transpose();
+  }
 }

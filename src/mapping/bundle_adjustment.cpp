@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -34,11 +36,13 @@ struct Residual {
   size_t point;
 };
 
+// Over the finite squared errors (a point behind its camera has none).
 double rms(const std::vector<double>& sq) {
-  if (sq.empty()) return 0;
   double s = 0;
-  for (double v : sq) s += v;
-  return std::sqrt(s / double(sq.size()));
+  int n = 0;
+  for (double v : sq)
+    if (std::isfinite(v)) s += v, ++n;
+  return n ? std::sqrt(s / n) : 0.0;
 }
 
 struct PoseBlock {
@@ -119,6 +123,12 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   std::vector<std::array<double, 3>> xyz;
   std::vector<int> observations_in_problem;
   std::vector<Residual> residuals;
+  struct Behind {
+    std::shared_ptr<map::MapPoint> point;
+    map::Frame* keyframe;
+    int feature;
+  };
+  std::vector<Behind> behind;
   points.reserve(core_points.size());
   xyz.reserve(core_points.size());
   for (const auto& [id, point] : core_points) {
@@ -126,6 +136,12 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
     int in_problem = 0;
     for (const map::Observation& o : point->observations) {
       if (!core_set.count(o.keyframe) && !map.contains(o.keyframe)) continue;
+      // Behind the camera (a step of an earlier BA, a wrong match): no residual to start from,
+      // and an outlier to remove.
+      if (!((o.keyframe->T_cam_world() * point->position_world).z() > 0)) {
+        behind.push_back({point, o.keyframe, o.feature});
+        continue;
+      }
       residuals.push_back({poseIndex(poses, o.keyframe), o.feature, i});
       ++in_problem;
     }
@@ -135,6 +151,16 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
     xyz.push_back({p.x(), p.y(), p.z()});
     observations_in_problem.push_back(in_problem);
   }
+  // An observation of a point behind its keyframe's camera is dropped as an outlier of the
+  // reprojection error would be.
+  const auto removeObservation = [&](map::MapPoint& point, map::Frame& keyframe, int feature) {
+    keyframe.features()[size_t(feature)].point.reset();
+    point.removeObservation(&keyframe);
+    // As when a keyframe goes (SVO removePtFrameRef): one observation left cannot place it.
+    if (point.observations.size() < 2) point.type = map::PointType::Deleted;
+    ++result.outliers_removed;
+  };
+  for (const Behind& b : behind) removeObservation(*b.point, *b.keyframe, b.feature);
   if (residuals.empty()) return result;
 
   const auto featureOf = [&](const Residual& r) -> map::Feature& {
@@ -190,8 +216,9 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
     for (const Residual& r : residuals) {
       const ReprojectionError e(unitPlane(r), poses[r.pose].keyframe->camera().fx());
       double res[2];
-      e(poses[r.pose].parameters.data(), xyz[r.point].data(), res);
-      sq.push_back(res[0] * res[0] + res[1] * res[1]);
+      sq.push_back(e(poses[r.pose].parameters.data(), xyz[r.point].data(), res)
+                       ? res[0] * res[0] + res[1] * res[1]
+                       : std::numeric_limits<double>::infinity());
     }
     return sq;
   };
@@ -227,24 +254,11 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   for (size_t i = 0; i < residuals.size(); ++i) {
     if (sq[i] <= limit2) continue;
     const Residual& r = residuals[i];
-    map::MapPoint* point = points[r.point];
-    featureOf(r).point.reset();
-    point->removeObservation(poses[r.pose].keyframe);
-    // As when a keyframe goes (SVO removePtFrameRef): one observation left cannot place it.
-    if (point->observations.size() < 2) point->type = map::PointType::Deleted;
-    ++result.outliers_removed;
+    removeObservation(*points[r.point], *poses[r.pose].keyframe, r.feature);
   }
   result.solve_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return result;
-}
-
-BundleAdjustmentResult twoViewBundleAdjustment(const std::shared_ptr<map::Frame>& first,
-                                               const std::shared_ptr<map::Frame>& second,
-                                               const map::Map& map,
-                                               const BundleAdjustmentOptions& options) {
-  (void)first;  // fixed: it enters the problem as an observing keyframe outside the core
-  return localBundleAdjustment({second}, map, options);
 }
 
 std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,

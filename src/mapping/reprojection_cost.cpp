@@ -47,6 +47,7 @@ bool ReprojectionCost::Evaluate(double const* const* parameters, double* residua
   const Vec3 X(point[0], point[1], point[2]);
   const Vec3 RX = R * X;
   const Vec3 p = RX + Vec3(pose[3], pose[4], pose[5]);
+  if (!(p.z() > 0)) return false;
   const double inv_z = 1.0 / p.z();
   residuals[0] = f_ * (p.x() * inv_z - obs_.x());
   residuals[1] = f_ * (p.y() * inv_z - obs_.y());

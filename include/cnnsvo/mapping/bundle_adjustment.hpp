@@ -37,17 +37,12 @@ struct BundleAdjustmentResult {
 // points are held fixed (with none, the oldest two core keyframes; the oldest alone in a
 // two-keyframe map), and so are the keyframes that hold a depth-prior recovery's gauge
 // (map::Frame::holdsGauge). A point seen by a single keyframe of the problem has no depth
-// constraint and is held fixed.
+// constraint and is held fixed. An observation of a point behind its keyframe's camera, before
+// or after, is removed as an outlier (no step may take a point behind a camera). SVO's twoViewBA
+// after the first map is this on the second keyframe: with two keyframes the older is held.
 BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core,
                                              const map::Map& map,
                                              const BundleAdjustmentOptions& options = {});
-
-// SVO's twoViewBA after the first map: the first keyframe fixed, the second and the points
-// refined.
-BundleAdjustmentResult twoViewBundleAdjustment(const std::shared_ptr<map::Frame>& first,
-                                               const std::shared_ptr<map::Frame>& second,
-                                               const map::Map& map,
-                                               const BundleAdjustmentOptions& options = {});
 
 // The core keyframes for a new keyframe: itself and its closest overlapping keyframes, n in all.
 std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,

@@ -26,6 +26,7 @@ struct ReprojectionError {
     p[0] += pose[3];
     p[1] += pose[4];
     p[2] += pose[5];
+    if (!(p[2] > T(0))) return false;  // behind the camera: see ReprojectionCost
     residual[0] = T(f) * (p[0] / p[2] - T(obs.x()));
     residual[1] = T(f) * (p[1] / p[2] - T(obs.y()));
     return true;
@@ -45,6 +46,8 @@ struct PoseTerms {
   bool areFor(const double* pose) const { return w.x() == pose[0] && w.y() == pose[1] && w.z() == pose[2]; }
 };
 
+// A point at or behind the camera has no reprojection (its mirror image through the centre
+// reprojects to the same pixel): the cost then fails, so Ceres rejects the step that put it there.
 class ReprojectionCost final : public ceres::SizedCostFunction<2, 6, 3> {
  public:
   // `shared`: the pose's terms kept up to date by the caller, or null. Terms that are not for
