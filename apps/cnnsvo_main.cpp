@@ -136,6 +136,10 @@ void printRunSummary(const apps::RunRecord& record, const RunOptions& o, const T
                                            : "median " + std::to_string(cnnsvo::median(stats.inference_ms)) + " ms/keyframe")
             << (stats.mapper.ba_runs ? ", local BA median " + std::to_string(cnnsvo::median(stats.mapper.ba_ms)) + " ms" : "")
             << '\n';
+  if (!o.synchronous && !stats.map_wait_ms.empty())
+    std::cout << "the tracker waited for the map's lock: median "
+              << cnnsvo::median(stats.map_wait_ms) << " ms, longest "
+              << *std::max_element(stats.map_wait_ms.begin(), stats.map_wait_ms.end()) << " ms per frame\n";
   if (!o.synchronous)
     std::cout << "asynchronous depth: " << stats.late_depth_maps << " depth maps arrived after later frames ("
               << stats.replayed_frames << " frames replayed), " << stats.depth_requests_dropped

@@ -688,3 +688,53 @@ TEST(FrameHandlerInitialisation, TheFirstMapHasTheDepthPriorsScale) {
   EXPECT_NEAR(point_scale, 1.08, 0.03);
   EXPECT_NEAR(motion_scale, 1.08, 0.05);
 }
+
+TEST(FrameHandlerInitialisation, AFirstKeyframeNeedsAsManyPointsAsTheSecondFrameMustKeep) {
+  // CNN-SVO accepts a first keyframe of 100 points and then needs 120 of them in view: a first
+  // keyframe of 100-119 points restarted the map on every following frame. The first frame of
+  // the drive has n points with depth: init_min_tracked n accepts it, n + 1 refuses it.
+  const RenderedDrive& d = test::renderDrive(2);
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  const auto depthOf = [&](const map::Frame& f) { return d.frames[size_t(f.id())].depth; };
+  tracking::FrameHandlerOptions options;
+  options.parameters = config::cnnSvoParameters();
+  int n = 0;
+  {
+    tracking::FrameHandler handler(cam, options, depthOf);
+    const auto first = handler.addImage(d.frames[0].image, 0.0);
+    ASSERT_EQ(first.result, tracking::FrameResult::Keyframe);
+    n = first.new_points;
+  }
+  ASSERT_GT(n, 120);
+  for (const int needed : {n, n + 1}) {
+    options.parameters.init_min_tracked = needed;
+    tracking::FrameHandler handler(cam, options, depthOf);
+    const auto first = handler.addImage(d.frames[0].image, 0.0);
+    EXPECT_EQ(first.result == tracking::FrameResult::Keyframe, needed <= n) << "init_min_tracked " << needed;
+    EXPECT_EQ(handler.map().size(), needed <= n ? 1u : 0u);
+    if (needed > n) {
+      EXPECT_NE(first.failure.find("need " + std::to_string(n + 1)), std::string::npos) << first.failure;
+    }
+  }
+}
+
+TEST(FrameHandlerInitialisation, TheSecondFrameCountsOnlyLivePointsOfTheFirstKeyframe) {
+  // Points of the first keyframe deleted meanwhile (by the reprojector's failures, or BA) once
+  // counted towards the 120 in view the first map needs, so the frame was tracked against the
+  // 50 left, lost, and only then restarted the map. All but 50 deleted: the second frame
+  // restarts the map from itself at once, as a new first keyframe and not a lost frame.
+  const RenderedDrive& d = test::renderDrive(2);
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  tracking::FrameHandlerOptions options;
+  options.parameters = config::cnnSvoParameters();
+  tracking::FrameHandler handler(cam, options, [&](const map::Frame& f) { return d.frames[size_t(f.id())].depth; });
+  ASSERT_EQ(handler.addImage(d.frames[0].image, 0.0).result, tracking::FrameResult::Keyframe);
+  int live = 0;
+  for (const map::Feature& f : handler.map().keyframes().front()->features())
+    if (f.point && ++live > 50) f.point->type = map::PointType::Deleted;
+  ASSERT_GT(live, 150);
+  const auto second = handler.addImage(d.frames[1].image, 0.1);
+  EXPECT_EQ(second.result, tracking::FrameResult::Keyframe) << second.failure;
+  ASSERT_EQ(handler.map().size(), 1u);
+  EXPECT_EQ(handler.map().keyframes().front()->id(), 1) << "the first map restarted from frame 1";
+}

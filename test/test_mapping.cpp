@@ -645,6 +645,20 @@ TEST_F(RenderedSeeds, ReFedKeyframesGiveTheFirstUpdateTheirLongerBaseline) {
   EXPECT_EQ(refed.cnn.seeds, following.cnn.seeds) << "the same keyframes, the same seeds";
   EXPECT_EQ(refed.cnn.curve[0].mean_abs_error, following.cnn.curve[0].mean_abs_error) << "the same priors";
   EXPECT_LT(refed.cnn.curve[1].mean_abs_error, 0.8 * following.cnn.curve[1].mean_abs_error);
+  // A seed may take up to 5 + 5 updates: the histogram and the curves run that far, each seed
+  // in the bin of its own count (seeds after 6-10 updates were once filed under 5), so the
+  // histogram's median is the reported one.
+  for (const mapping::PriorConvergence* p : {&refed.cnn, &refed.svo}) {
+    ASSERT_EQ(p->updates_histogram.size(), 10u);
+    EXPECT_EQ(p->curve.size(), 11u);
+    std::vector<int> counts;
+    for (size_t k = 0; k < p->updates_histogram.size(); ++k) counts.insert(counts.end(), size_t(p->updates_histogram[k]), int(k) + 1);
+    ASSERT_EQ(int(counts.size()), p->converged);
+    if (counts.empty()) continue;
+    const double median = counts.size() % 2 ? counts[counts.size() / 2]
+                                            : 0.5 * (counts[counts.size() / 2 - 1] + counts[counts.size() / 2]);
+    EXPECT_EQ(median, p->median_updates);
+  }
   o.refeed_keyframes = 22;
   EXPECT_THROW(mapping::runConvergenceExperiment(
                    *scene_->camera, frames, [&](int i) { return convergenceFrame(*scene_, i); }, o),

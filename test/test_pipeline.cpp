@@ -169,27 +169,35 @@ class PoisonCountingPredictor : public depth::SimulatedDepthPredictor {
   static inline std::atomic<int> poisoned{0}, predictions{0};
 };
 
-// Answers frames whose index is 3 mod 5 with a depth map of the wrong size, as a broken
-// backend might (the first two frames are answered well).
+// Answers its third prediction (a keyframe's, after the first map's two) with a depth map of
+// the wrong size, as a broken backend might.
 class WrongSizePredictor : public depth::SimulatedDepthPredictor {
  public:
   cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
                   const depth::FrameContext& frame) override {
-    if (frame.frame_index % 5 == 3) return cv::Mat(1, 1, CV_32FC1, cv::Scalar(5.f));
+    if (++calls_ == 3) return cv::Mat(1, 1, CV_32FC1, cv::Scalar(5.f));
     return SimulatedDepthPredictor::predict(image, camera, frame);
   }
+
+ private:
+  std::atomic<int> calls_{0};
 };
 
-// Fails on every frame but the first, whose depth the first map needs; the first map's second
-// keyframe included.
-class FailsAfterTheFirstFramePredictor : public depth::SimulatedDepthPredictor {
+// Fails its second prediction: the first map's second keyframe's (the first is frame 0's,
+// which the tracker needs).
+class FailsTheSecondPredictionPredictor : public depth::SimulatedDepthPredictor {
  public:
   cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
                   const depth::FrameContext& frame) override {
-    if (frame.frame_index > 0) throw InputError(frame.source, "frame " + std::to_string(frame.frame_index), "frame 0");
+    if (++calls_ == 2) throw InputError(frame.source, "frame " + std::to_string(frame.frame_index), "a frame the test accepts");
     return SimulatedDepthPredictor::predict(image, camera, frame);
   }
+
+ private:
+  std::atomic<int> calls_{0};
 };
+
+const std::size_t kDefaultQueue = pipeline::SystemOptions{}.mapper_queue_capacity;
 
 struct SystemRun {
   std::vector<tracking::FrameReport> reports;
@@ -201,7 +209,7 @@ struct SystemRun {
 };
 
 SystemRun runSystem(bool synchronous, std::unique_ptr<depth::DepthPredictor> predictor,
-                    std::size_t mapper_queue_capacity = 64, int frames = 40,
+                    std::size_t mapper_queue_capacity = pipeline::SystemOptions{}.mapper_queue_capacity, int frames = 40,
                     pipeline::SystemOptions o = {}) {
   const Drive& d = drive(frames);
   o.synchronous = synchronous;
@@ -259,8 +267,8 @@ TEST(System, SynchronousHundredFramesKeepTheTruePriorScaleAndRepeat) {
   // out at the true scale. Keyframes of the map at the end, Sim3 aligned to the truth.
   depth::SimulatedDepthOptions unbiased;
   unbiased.scale = 1.0;
-  const SystemRun a = runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(unbiased), 64, 100);
-  const SystemRun b = runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(unbiased), 64, 100);
+  const SystemRun a = runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(unbiased), kDefaultQueue, 100);
+  const SystemRun b = runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(unbiased), kDefaultQueue, 100);
   ASSERT_EQ(a.reports.size(), 100u);
   std::printf("measured: %zu keyframes, keyframe ATE %.4f %% of the path, scale %.4f\n",
               a.keyframe_positions.size(), 100 * a.kf_ate_fraction, a.kf_scale);
@@ -282,7 +290,7 @@ TEST(System, PureSvoNeedsNoDepthAtAll) {
   o.prior = mapping::PriorKind::Svo;
   o.initialisation = tracking::Initialisation::KltHomography;
   FailingPredictor::failures = 0;
-  const SystemRun r = runSystem(true, std::make_unique<FailingPredictor>(), 64, 40, o);
+  const SystemRun r = runSystem(true, std::make_unique<FailingPredictor>(), kDefaultQueue, 40, o);
   EXPECT_TRUE(r.stats.inference_ms.empty());
   EXPECT_EQ(r.stats.depth_failures, 0);
   EXPECT_EQ(FailingPredictor::failures.load(), 0);
@@ -297,7 +305,7 @@ TEST(System, PureSvoNeedsNoDepthAtAll) {
   // The CNN prior cannot seed a map of arbitrary scale: refused before anything runs.
   pipeline::SystemOptions bad;
   bad.initialisation = tracking::Initialisation::KltHomography;
-  EXPECT_THROW(runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(), 64, 40, bad), InputError);
+  EXPECT_THROW(runSystem(true, std::make_unique<depth::SimulatedDepthPredictor>(), kDefaultQueue, 40, bad), InputError);
 }
 
 TEST(System, AThreadedKltStartReplaysNoFrameOfUnknownPose) {
@@ -308,7 +316,7 @@ TEST(System, AThreadedKltStartReplaysNoFrameOfUnknownPose) {
   pipeline::SystemOptions o;
   o.prior = mapping::PriorKind::Svo;
   o.initialisation = tracking::Initialisation::KltHomography;
-  const SystemRun r = runSystem(false, std::make_unique<depth::SimulatedDepthPredictor>(), 64, 40, o);
+  const SystemRun r = runSystem(false, std::make_unique<depth::SimulatedDepthPredictor>(), kDefaultQueue, 40, o);
   ASSERT_GE(r.stats.keyframes, 3);
   EXPECT_EQ(r.stats.replayed_frames, 0);
   EXPECT_EQ(r.stats.mapper.depth_before_keyframe, 0);
@@ -408,9 +416,9 @@ TEST(System, ADepthMapOfTheWrongSizeIsAFailedPredictionInBothModes) {
   // and its keyframe seeded with the SVO prior.
   for (const bool synchronous : {true, false}) {
     SCOPED_TRACE(synchronous ? "synchronous" : "threaded");
-    const SystemRun r = runSystem(synchronous, std::make_unique<WrongSizePredictor>(), 64, 20);
+    const SystemRun r = runSystem(synchronous, std::make_unique<WrongSizePredictor>(), kDefaultQueue, 20);
     ASSERT_EQ(r.reports.size(), 20u);
-    EXPECT_GT(r.stats.depth_failures, 0);
+    EXPECT_EQ(r.stats.depth_failures, 1);
     EXPECT_NE(r.stats.first_depth_failure.find("CV_32FC1 of 1241x376"), std::string::npos)
         << r.stats.first_depth_failure;
     EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
@@ -424,9 +432,9 @@ TEST(System, AFailedPredictionForTheFirstMapsSecondKeyframeCostsOnlyItsPrior) {
   for (const bool synchronous : {true, false}) {
     SCOPED_TRACE(synchronous ? "synchronous" : "threaded");
     SystemRun r;
-    ASSERT_NO_THROW(r = runSystem(synchronous, std::make_unique<FailsAfterTheFirstFramePredictor>(), 64, 20));
+    ASSERT_NO_THROW(r = runSystem(synchronous, std::make_unique<FailsTheSecondPredictionPredictor>(), kDefaultQueue, 20));
     EXPECT_GE(r.stats.keyframes, 2);
-    EXPECT_GE(r.stats.depth_failures, 1);
+    EXPECT_EQ(r.stats.depth_failures, 1);
     EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes) << "every keyframe seeded, the failed ones with the SVO prior";
     EXPECT_NE(r.reports[1].result, tracking::FrameResult::Failure);
   }

@@ -27,15 +27,6 @@ geometry::SE3 poseFrom(const std::array<double, 6>& p) {
                        geometry::Vec3(p[3], p[4], p[5]));
 }
 
-// One observation in the problem: keyframe `pose` (an index into the poses) sees point
-// `point` (an index into the points) as its feature `feature`. Indices, not pointers into
-// maps, so that building a thousand-point problem costs little next to solving it.
-struct Residual {
-  size_t pose;
-  int feature;
-  size_t point;
-};
-
 // Over the finite squared errors (a point behind its camera has none).
 double rms(const std::vector<double>& sq) {
   double s = 0;
@@ -46,7 +37,7 @@ double rms(const std::vector<double>& sq) {
 }
 
 struct PoseBlock {
-  map::Frame* keyframe;
+  std::shared_ptr<map::Frame> keyframe;  // kept alive while the tracker may drop it from the map
   std::array<double, 6> parameters;
   PoseTerms terms;  // R and J_l at `parameters`, shared by the pose's residuals
 };
@@ -67,13 +58,15 @@ class PoseTermsUpdate final : public ceres::EvaluationCallback {
   Poses& poses_;
 };
 
-// The index of `keyframe`'s pose, added at its first observation (a handful of keyframes:
-// a linear search is the cheapest lookup).
-size_t poseIndex(Poses& poses, map::Frame* keyframe) {
-  for (size_t k = 0; k < poses.size(); ++k)
-    if (poses[k].keyframe == keyframe) return k;
-  poses.push_back({keyframe, poseParameters(keyframe->T_cam_world()), {}});
-  return poses.size() - 1;
+// The keyframe an observation names, as the map or the core holds it.
+std::shared_ptr<map::Frame> sharedKeyframe(const map::Frame* keyframe,
+                                           const std::vector<std::shared_ptr<map::Frame>>& core,
+                                           const map::Map& map) {
+  for (const auto& kf : core)
+    if (kf.get() == keyframe) return kf;
+  for (const auto& kf : map.keyframes())
+    if (kf.get() == keyframe) return kf;
+  return nullptr;
 }
 
 // The keyframes whose poses stay fixed: the observers outside the core; with none (the first
@@ -88,8 +81,8 @@ std::set<const map::Frame*> heldKeyframes(const Poses& poses, const std::set<con
   std::vector<const map::Frame*> by_age;
   std::set<const map::Frame*> held;
   for (const PoseBlock& pose : poses) {
-    by_age.push_back(pose.keyframe);
-    if (!core.count(pose.keyframe)) held.insert(pose.keyframe);
+    by_age.push_back(pose.keyframe.get());
+    if (!core.count(pose.keyframe.get())) held.insert(pose.keyframe.get());
   }
   std::sort(by_age.begin(), by_age.end(), [](const map::Frame* a, const map::Frame* b) { return a->id() < b->id(); });
   if (held.empty()) {
@@ -101,34 +94,81 @@ std::set<const map::Frame*> heldKeyframes(const Poses& poses, const std::set<con
   return held;
 }
 
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
 }  // namespace
 
-BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core,
-                                             const map::Map& map,
-                                             const BundleAdjustmentOptions& options) {
+// The problem, with copies of everything it reads of the map.
+struct LocalBundleAdjustment::State {
+  BundleAdjustmentOptions options;
   BundleAdjustmentResult result;
-  const auto t0 = std::chrono::steady_clock::now();
+  // One observation in the problem: keyframe `pose` (an index into the poses) sees point
+  // `point` (an index into the points) as its feature `feature`, at `unit_plane`. Indices, not
+  // pointers into maps, so that building a thousand-point problem costs little next to solving
+  // it; the observation is copied, so the solve reads nothing of the map.
+  struct Residual {
+    size_t pose;
+    int feature;
+    size_t point;
+    geometry::Vec2 unit_plane;
+    double fx;
+  };
+  // An observation of a point behind its keyframe's camera: an outlier, with no residual.
+  struct Behind {
+    std::shared_ptr<map::MapPoint> point;
+    std::shared_ptr<map::Frame> keyframe;
+    int feature;
+  };
+  Poses poses;
+  std::vector<std::shared_ptr<map::MapPoint>> points;
+  std::vector<std::array<double, 3>> xyz;
+  std::vector<int> observations_in_problem;
+  std::vector<Residual> residuals;
+  std::vector<Behind> behind;
+  std::set<const map::Frame*> held;
+  std::vector<double> final_squared_errors;
+  // Declared before the problem, which owns none of them and is destroyed first.
+  std::unique_ptr<ceres::HuberLoss> huber;
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs;
+  std::unique_ptr<PoseTermsUpdate> pose_terms_update;
+  std::unique_ptr<ceres::Problem> problem;
+
+  size_t poseIndex(const std::shared_ptr<map::Frame>& keyframe) {
+    for (size_t k = 0; k < poses.size(); ++k)
+      if (poses[k].keyframe == keyframe) return k;
+    poses.push_back({keyframe, poseParameters(keyframe->T_cam_world()), {}});
+    return poses.size() - 1;
+  }
+
+  std::vector<double> squaredErrors() const {
+    std::vector<double> sq;
+    sq.reserve(residuals.size());
+    for (const Residual& r : residuals) {
+      const ReprojectionError e(r.unit_plane, r.fx);
+      double res[2];
+      sq.push_back(e(poses[r.pose].parameters.data(), xyz[r.point].data(), res)
+                       ? res[0] * res[0] + res[1] * res[1]
+                       : std::numeric_limits<double>::infinity());
+    }
+    return sq;
+  }
+
+  void read(const std::vector<std::shared_ptr<map::Frame>>& core, const map::Map& map);
+  void buildProblem();
+};
+
+void LocalBundleAdjustment::State::read(const std::vector<std::shared_ptr<map::Frame>>& core,
+                                        const map::Map& map) {
   std::set<const map::Frame*> core_set;
   for (const auto& kf : core) core_set.insert(kf.get());
-
   // Points of the core keyframes, each once, in a fixed order (their ids).
   std::map<int, std::shared_ptr<map::MapPoint>> core_points;
   for (const auto& kf : core)
     for (const map::Feature& f : kf->features())
       if (f.observesMapPoint()) core_points.emplace(f.point->id, f.point);
-
-  // Copies of the parameters: the map is read here and written once at the end.
-  Poses poses;
-  std::vector<map::MapPoint*> points;
-  std::vector<std::array<double, 3>> xyz;
-  std::vector<int> observations_in_problem;
-  std::vector<Residual> residuals;
-  struct Behind {
-    std::shared_ptr<map::MapPoint> point;
-    map::Frame* keyframe;
-    int feature;
-  };
-  std::vector<Behind> behind;
   points.reserve(core_points.size());
   xyz.reserve(core_points.size());
   for (const auto& [id, point] : core_points) {
@@ -136,67 +176,50 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
     int in_problem = 0;
     for (const map::Observation& o : point->observations) {
       if (!core_set.count(o.keyframe) && !map.contains(o.keyframe)) continue;
+      const std::shared_ptr<map::Frame> kf = sharedKeyframe(o.keyframe, core, map);
+      if (!kf) continue;
       // Behind the camera (a step of an earlier BA, a wrong match): no residual to start from,
       // and an outlier to remove.
-      if (!((o.keyframe->T_cam_world() * point->position_world).z() > 0)) {
-        behind.push_back({point, o.keyframe, o.feature});
+      if (!((kf->T_cam_world() * point->position_world).z() > 0)) {
+        behind.push_back({point, kf, o.feature});
         continue;
       }
-      residuals.push_back({poseIndex(poses, o.keyframe), o.feature, i});
+      const map::Feature& f = kf->features()[size_t(o.feature)];
+      // Unit weights at every pyramid level (SVO's information is 1 / 2^level): the matcher
+      // aligns each feature on the finest level it can, as for the pose optimisation.
+      residuals.push_back({poseIndex(kf), o.feature, i, f.bearing.head<2>() / f.bearing.z(), kf->camera().fx()});
       ++in_problem;
     }
     if (in_problem == 0) continue;
     const geometry::Vec3& p = point->position_world;
-    points.push_back(point.get());
+    points.push_back(point);
     xyz.push_back({p.x(), p.y(), p.z()});
     observations_in_problem.push_back(in_problem);
   }
-  // An observation of a point behind its keyframe's camera is dropped as an outlier of the
-  // reprojection error would be.
-  const auto removeObservation = [&](map::MapPoint& point, map::Frame& keyframe, int feature) {
-    keyframe.features()[size_t(feature)].point.reset();
-    point.removeObservation(&keyframe);
-    // As when a keyframe goes (SVO removePtFrameRef): one observation left cannot place it.
-    if (point.observations.size() < 2) point.type = map::PointType::Deleted;
-    ++result.outliers_removed;
-  };
-  for (const Behind& b : behind) removeObservation(*b.point, *b.keyframe, b.feature);
-  if (residuals.empty()) return result;
+  if (!residuals.empty()) held = heldKeyframes(poses, core_set);
+}
 
-  const auto featureOf = [&](const Residual& r) -> map::Feature& {
-    return poses[r.pose].keyframe->features()[size_t(r.feature)];
-  };
-  // Unit weights at every pyramid level (SVO's information is 1 / 2^level): the matcher aligns
-  // each feature on the finest level it can, as for the pose optimisation (frame_handler.cpp).
-  const auto unitPlane = [&](const Residual& r) {
-    const map::Feature& f = featureOf(r);
-    return geometry::Vec2(f.bearing.head<2>() / f.bearing.z());
-  };
-
-  // One Huber loss for every residual; the cost functions live in a vector declared before
-  // the problem, which owns neither and is destroyed first.
-  ceres::HuberLoss huber(options.huber_px);
-  std::vector<std::unique_ptr<ceres::CostFunction>> costs;
+void LocalBundleAdjustment::State::buildProblem() {
+  // One Huber loss for every residual.
+  huber = std::make_unique<ceres::HuberLoss>(options.huber_px);
   costs.reserve(residuals.size());
-  PoseTermsUpdate pose_terms_update(poses);  // `poses` is complete: its terms stay put
+  pose_terms_update = std::make_unique<PoseTermsUpdate>(poses);  // `poses` is complete: its terms stay put
   ceres::Problem::Options problem_options;
-  problem_options.evaluation_callback = &pose_terms_update;
+  problem_options.evaluation_callback = pose_terms_update.get();
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
+  problem = std::make_unique<ceres::Problem>(problem_options);
   for (const Residual& r : residuals) {
-    const double fx = poses[r.pose].keyframe->camera().fx();
     if (options.automatic_differentiation)
       costs.emplace_back(new ceres::AutoDiffCostFunction<ReprojectionError, 2, 6, 3>(
-          new ReprojectionError(unitPlane(r), fx)));
+          new ReprojectionError(r.unit_plane, r.fx)));
     else
-      costs.emplace_back(new ReprojectionCost(unitPlane(r), fx, &poses[r.pose].terms));
-    problem.AddResidualBlock(costs.back().get(), &huber, poses[r.pose].parameters.data(), xyz[r.point].data());
+      costs.emplace_back(new ReprojectionCost(r.unit_plane, r.fx, &poses[r.pose].terms));
+    problem->AddResidualBlock(costs.back().get(), huber.get(), poses[r.pose].parameters.data(), xyz[r.point].data());
   }
-  const std::set<const map::Frame*> held = heldKeyframes(poses, core_set);
   for (PoseBlock& pose : poses)
-    if (held.count(pose.keyframe)) {
-      problem.SetParameterBlockConstant(pose.parameters.data());
+    if (held.count(pose.keyframe.get())) {
+      problem->SetParameterBlockConstant(pose.parameters.data());
       ++result.fixed_keyframes;
     } else {
       ++result.optimized_keyframes;
@@ -204,61 +227,95 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
   for (size_t i = 0; i < points.size(); ++i) {
     ++result.points;
     if (observations_in_problem[i] < 2) {  // depth along the ray is unconstrained
-      problem.SetParameterBlockConstant(xyz[i].data());
+      problem->SetParameterBlockConstant(xyz[i].data());
       ++result.fixed_points;
     }
   }
   result.residuals = int(residuals.size());
+}
 
-  const auto squaredErrors = [&]() {
-    std::vector<double> sq;
-    sq.reserve(residuals.size());
-    for (const Residual& r : residuals) {
-      const ReprojectionError e(unitPlane(r), poses[r.pose].keyframe->camera().fx());
-      double res[2];
-      sq.push_back(e(poses[r.pose].parameters.data(), xyz[r.point].data(), res)
-                       ? res[0] * res[0] + res[1] * res[1]
-                       : std::numeric_limits<double>::infinity());
-    }
-    return sq;
-  };
-  result.initial_rms_px = rms(squaredErrors());
+LocalBundleAdjustment::LocalBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core,
+                                             const map::Map& map, const BundleAdjustmentOptions& options)
+    : state_(std::make_unique<State>()) {
+  const auto start = Clock::now();
+  state_->options = options;
+  state_->read(core, map);
+  state_->result.solve_ms += msSince(start);
+}
+
+LocalBundleAdjustment::~LocalBundleAdjustment() = default;
+
+void LocalBundleAdjustment::solve() {
+  State& s = *state_;
+  if (s.residuals.empty() || s.problem) return;
+  const auto start = Clock::now();
+  s.buildProblem();
+  s.result.initial_rms_px = rms(s.squaredErrors());
 
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
-  so.max_num_iterations = options.max_iterations;
-  so.num_threads = options.threads;
+  so.max_num_iterations = s.options.max_iterations;
+  so.num_threads = s.options.threads;
   so.logging_type = ceres::SILENT;
   // The points are eliminated first (the Schur complement leaves the poses' small dense
   // system): said here, Ceres does not search the problem's graph for that ordering, which
   // took a third of its preprocessing (docs/BENCHMARKS.md, fifteenth session).
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (auto& p : xyz) ordering->AddElementToGroup(p.data(), 0);
-  for (PoseBlock& pose : poses) ordering->AddElementToGroup(pose.parameters.data(), 1);
+  for (auto& p : s.xyz) ordering->AddElementToGroup(p.data(), 0);
+  for (PoseBlock& pose : s.poses) ordering->AddElementToGroup(pose.parameters.data(), 1);
   so.linear_solver_ordering = ordering;
   ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  result.iterations = int(summary.iterations.size());
-  result.preprocessor_ms = 1e3 * summary.preprocessor_time_in_seconds;
-  result.jacobian_ms = 1e3 * summary.jacobian_evaluation_time_in_seconds;
-  result.residual_ms = 1e3 * summary.residual_evaluation_time_in_seconds;
-  result.linear_solver_ms = 1e3 * summary.linear_solver_time_in_seconds;
+  ceres::Solve(so, s.problem.get(), &summary);
+  s.result.iterations = int(summary.iterations.size());
+  s.result.preprocessor_ms = 1e3 * summary.preprocessor_time_in_seconds;
+  s.result.jacobian_ms = 1e3 * summary.jacobian_evaluation_time_in_seconds;
+  s.result.residual_ms = 1e3 * summary.residual_evaluation_time_in_seconds;
+  s.result.linear_solver_ms = 1e3 * summary.linear_solver_time_in_seconds;
+  s.final_squared_errors = s.squaredErrors();
+  s.result.final_rms_px = rms(s.final_squared_errors);
+  s.result.solve_ms += msSince(start);
+}
 
-  const std::vector<double> sq = squaredErrors();
-  result.final_rms_px = rms(sq);
-  // Write back, then drop the observations that are still outliers.
-  for (const PoseBlock& pose : poses)
-    if (!held.count(pose.keyframe)) pose.keyframe->setPose(poseFrom(pose.parameters));
-  for (size_t i = 0; i < points.size(); ++i) points[i]->position_world = geometry::Vec3(xyz[i][0], xyz[i][1], xyz[i][2]);
-  const double limit2 = options.outlier_px * options.outlier_px;
-  for (size_t i = 0; i < residuals.size(); ++i) {
-    if (sq[i] <= limit2) continue;
-    const Residual& r = residuals[i];
-    removeObservation(*points[r.point], *poses[r.pose].keyframe, r.feature);
+BundleAdjustmentResult LocalBundleAdjustment::writeBack(const map::Map& map) {
+  State& s = *state_;
+  const auto start = Clock::now();
+  // Drops an observation, unless the map changed it meanwhile: its keyframe left the map, or
+  // the feature no longer holds the point.
+  const auto removeObservation = [&](map::MapPoint& point, map::Frame& keyframe, int feature) {
+    map::Feature& f = keyframe.features()[size_t(feature)];
+    if (!map.contains(&keyframe) || f.point.get() != &point) return;
+    f.point.reset();
+    point.removeObservation(&keyframe);
+    // As when a keyframe goes (SVO removePtFrameRef): one observation left cannot place it.
+    if (point.observations.size() < 2) point.type = map::PointType::Deleted;
+    ++s.result.outliers_removed;
+  };
+  if (s.problem) {
+    for (const PoseBlock& pose : s.poses)
+      if (!s.held.count(pose.keyframe.get()) && map.contains(pose.keyframe.get()))
+        pose.keyframe->setPose(poseFrom(pose.parameters));
+    for (size_t i = 0; i < s.points.size(); ++i)
+      if (s.points[i]->type != map::PointType::Deleted)
+        s.points[i]->position_world = geometry::Vec3(s.xyz[i][0], s.xyz[i][1], s.xyz[i][2]);
+    // The observations that are still outliers.
+    const double limit2 = s.options.outlier_px * s.options.outlier_px;
+    for (size_t i = 0; i < s.residuals.size(); ++i) {
+      if (s.final_squared_errors[i] <= limit2) continue;
+      const State::Residual& r = s.residuals[i];
+      removeObservation(*s.points[r.point], *s.poses[r.pose].keyframe, r.feature);
+    }
   }
-  result.solve_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  return result;
+  for (const State::Behind& b : s.behind) removeObservation(*b.point, *b.keyframe, b.feature);
+  s.result.solve_ms += msSince(start);
+  return s.result;
+}
+
+BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core,
+                                             const map::Map& map,
+                                             const BundleAdjustmentOptions& options) {
+  LocalBundleAdjustment ba(core, map, options);
+  ba.solve();
+  return ba.writeBack(map);
 }
 
 std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,

@@ -132,8 +132,7 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
     const auto truth = truthOf(c.seed);
     if (!truth) continue;
     ++tally.converged;
-    const int k = std::clamp(c.seed.updates, 1, int(tally.histogram.size()));
-    ++tally.histogram[size_t(k - 1)];
+    ++tally.histogram[size_t(c.seed.updates - 1)];  // 1 .. re-fed keyframes + following frames
     tally.updates.push_back(c.seed.updates);
     const double e = relativeError(c.seed, *truth);
     tally.errors.push_back(e);
@@ -245,7 +244,9 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
                          " (re-fed keyframes, a reference keyframe and its updates)");
 
   const auto cam = std::make_shared<geometry::PinholeCamera>(camera);
-  Tally cnn(options.updates), svo(options.updates);
+  // A seed measures every re-fed keyframe and every following frame: that many updates at most.
+  const int most_updates = options.refeed_keyframes + options.updates;
+  Tally cnn(most_updates), svo(most_updates);
   ConvergenceReport report;
   for (size_t n = 0; n < references.size(); ++n) {
     const int ref = references[n];

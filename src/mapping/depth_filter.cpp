@@ -26,6 +26,10 @@ PriorKind parsePriorKind(const std::string& name) {
 
 DepthFilter::DepthFilter(DepthFilterOptions options) : options_(options) {}
 
+std::unique_lock<std::mutex> DepthFilter::lockMap() const {
+  return map_mutex_ ? std::unique_lock<std::mutex>(*map_mutex_) : std::unique_lock<std::mutex>();
+}
+
 std::shared_ptr<map::Frame> DepthFilter::keyframeOf(const Seed& s) const {
   for (const auto& kf : keyframes_)
     if (kf->id() == s.keyframe_id) return kf;
@@ -40,8 +44,11 @@ int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double
                      "CV_32FC1 of " + std::to_string(cam.width()) + "x" + std::to_string(cam.height()));
   ++batch_counter_;
   image::FeatureGrid grid(cam.width(), cam.height(), options_.cell_size);
-  for (const map::Feature& f : keyframe->features())
-    if (f.point) grid.occupy(f.px);
+  {
+    const auto lock = lockMap();  // the keyframe's features are the map's
+    for (const map::Feature& f : keyframe->features())
+      if (f.point) grid.occupy(f.px);
+  }
   for (const geometry::Vec2& px : matched_in_keyframe_[keyframe->id()]) grid.occupy(px);
   // This keyframe's matches are used; those of keyframes before it can no longer be.
   matched_in_keyframe_.erase(matched_in_keyframe_.begin(), matched_in_keyframe_.upper_bound(keyframe->id()));
@@ -82,14 +89,19 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
   std::vector<Seed> kept;
   kept.reserve(seeds_.size());
   // Whether the map still holds a seed's keyframe, asked once per keyframe (the seeds come
-  // from a handful).
+  // from a handful) under the map's lock; the searches then read only the frames' images and
+  // poses, which the tracker no longer writes (and BA writes on this thread).
   std::vector<std::pair<const map::Frame*, bool>> in_map;
+  {
+    const auto lock = lockMap();
+    for (const auto& kf : keyframes_) in_map.emplace_back(kf.get(), map.contains(kf.get()));
+  }
   const auto inMap = [&](const map::Frame* kf) {
     for (const auto& [k, held] : in_map)
       if (k == kf) return held;
-    in_map.emplace_back(kf, map.contains(kf));
-    return in_map.back().second;
+    return false;
   };
+  std::vector<Seed> converged_now;
   for (Seed& s : seeds_) {
     if (newest_only && s.batch_id != batch_counter_) {
       kept.push_back(s);
@@ -134,13 +146,24 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
       continue;
     }
     if (converged(s, options_.convergence_threshold, options_.relative_convergence)) {
-      promote(s, map);
-      ++stats.converged;
+      converged_now.push_back(s);
       continue;
     }
     kept.push_back(s);
   }
   seeds_ = std::move(kept);
+  if (!converged_now.empty()) {
+    const auto lock = lockMap();
+    for (const Seed& s : converged_now) {
+      // The tracker may have dropped the keyframe during the searches.
+      if (map.contains(keyframeOf(s).get())) {
+        promote(s, map);
+        ++stats.converged;
+      } else {
+        ++stats.dropped;
+      }
+    }
+  }
   // Keyframes whose seeds are all gone are released.
   keyframes_.erase(std::remove_if(keyframes_.begin(), keyframes_.end(),
                                   [&](const auto& kf) {

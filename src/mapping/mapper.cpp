@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 
 namespace cnnsvo::mapping {
 
@@ -33,52 +34,93 @@ MapperOptions mapperOptions(const config::VoParameters& p, PriorKind prior) {
 Mapper::Mapper(map::Map& map, MapperOptions options)
     : map_(map), options_(options), filter_(options.filter) {}
 
+void Mapper::shareMap(std::mutex* map_mutex) {
+  map_mutex_ = map_mutex;
+  filter_.shareMap(map_mutex);
+}
+
+std::unique_lock<std::mutex> Mapper::lockMap() const {
+  return map_mutex_ ? std::unique_lock<std::mutex>(*map_mutex_) : std::unique_lock<std::mutex>();
+}
+
+MapperStats Mapper::stats() const {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  return stats_;
+}
+
 void Mapper::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth) {
   keyframeAdded(keyframe);
   keyframeDepth(keyframe, depth);
 }
 
 void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
-  ++stats_.keyframes;
   last_added_keyframe_ = std::max(last_added_keyframe_, keyframe->id());
-  if (options_.ba.max_iterations > 0 && map_.size() >= 2) {
-    const auto r = localBundleAdjustment(coreKeyframes(keyframe, map_, options_.core_n_kfs), map_, options_.ba);
-    ++stats_.ba_runs;
-    stats_.ba_outliers_removed += r.outliers_removed;
-    stats_.ba_ms.push_back(r.solve_ms);
+  std::optional<BundleAdjustmentResult> ba;
+  if (options_.ba.max_iterations > 0) {
+    // The map is locked to read the problem and to write the result, not while Ceres solves.
+    std::unique_ptr<LocalBundleAdjustment> problem;
+    {
+      const auto lock = lockMap();
+      if (map_.size() >= 2)
+        problem = std::make_unique<LocalBundleAdjustment>(coreKeyframes(keyframe, map_, options_.core_n_kfs),
+                                                          map_, options_.ba);
+    }
+    if (problem) {
+      problem->solve();
+      const auto lock = lockMap();
+      ba = problem->writeBack(map_);
+    }
   }
   // The keyframe measures the older seeds first (SVO updateSeeds before initializeSeeds).
-  stats_.seeds_converged += filter_.updateSeeds(*keyframe, map_).converged;
+  const int converged = filter_.updateSeeds(*keyframe, map_).converged;
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  ++stats_.keyframes;
+  if (ba) {
+    ++stats_.ba_runs;
+    stats_.ba_outliers_removed += ba->outliers_removed;
+    stats_.ba_ms.push_back(ba->solve_ms);
+  }
+  stats_.seeds_converged += converged;
 }
 
 void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv::Mat& depth,
                            const std::vector<std::shared_ptr<map::Frame>>& frames_since) {
   const auto start = std::chrono::steady_clock::now();
-  if (keyframe->id() > last_added_keyframe_) ++stats_.depth_before_keyframe;
-  const auto scene = keyframe->sceneDepth();
+  const bool before_keyframe = keyframe->id() > last_added_keyframe_;
+  std::optional<map::Frame::SceneDepth> scene;
+  {
+    const auto lock = lockMap();  // the points' positions are the map's
+    scene = keyframe->sceneDepth();
+  }
   // Without tracked points (should not happen after initialisation) the prior has no scale.
   const double median = scene ? scene->median : 10.0, min = scene ? scene->min : 1.0;
-  stats_.seeds_created += filter_.addKeyframe(keyframe, median, 0.5 * min, depth);
-  stats_.seeds_without_depth_prior = filter_.seedsWithoutDepthPrior();
+  const int created = filter_.addKeyframe(keyframe, median, 0.5 * min, depth);
+  int converged = 0, refeed_updates = 0;
   for (const auto& previous : recent_keyframes_) {
     const auto s = filter_.updateSeeds(*previous, map_, /*newest_only=*/true);
-    stats_.seeds_converged += s.converged;
-    stats_.refeed_updates += s.updated;
+    converged += s.converged;
+    refeed_updates += s.updated;
   }
-  for (const auto& f : frames_since) {
-    stats_.seeds_converged += filter_.updateSeeds(*f, map_, /*newest_only=*/true).converged;
-    ++stats_.replayed_frames;
-  }
+  for (const auto& f : frames_since) converged += filter_.updateSeeds(*f, map_, /*newest_only=*/true).converged;
   recent_keyframes_.push_back(keyframe);
   while (int(recent_keyframes_.size()) > options_.core_n_kfs_df)
     recent_keyframes_.erase(recent_keyframes_.begin());
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  stats_.depth_before_keyframe += before_keyframe;
+  stats_.seeds_created += created;
+  stats_.seeds_without_depth_prior = filter_.seedsWithoutDepthPrior();
+  stats_.seeds_converged += converged;
+  stats_.refeed_updates += refeed_updates;
+  stats_.replayed_frames += int(frames_since.size());
   stats_.seeding_ms.push_back(msSince(start));
 }
 
 void Mapper::addFrame(const std::shared_ptr<map::Frame>& frame) {
   const auto start = std::chrono::steady_clock::now();
+  const int converged = filter_.updateSeeds(*frame, map_).converged;
+  std::lock_guard<std::mutex> lock(stats_mutex_);
   ++stats_.frames;
-  stats_.seeds_converged += filter_.updateSeeds(*frame, map_).converged;
+  stats_.seeds_converged += converged;
   stats_.update_ms.push_back(msSince(start));
 }
 

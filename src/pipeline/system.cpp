@@ -26,6 +26,7 @@ System::System(std::shared_ptr<const geometry::PinholeCamera> camera, SystemOpti
   handler_.on_keyframe = [this](const std::shared_ptr<map::Frame>& kf) { onKeyframe(kf); };
   handler_.on_frame = [this](const std::shared_ptr<map::Frame>& f) { onFrame(f); };
   if (!options_.synchronous) {
+    mapper_.shareMap(&map_mutex_);  // it locks the map for its reads and writes only
     depth_thread_ = std::thread([this] { depthLoop(); });
     mapper_thread_ = std::thread([this] { mapperLoop(); });
   }
@@ -48,7 +49,12 @@ tracking::FrameReport System::addImage(const cv::Mat& image, double timestamp,
   ++frames_;
   tracking::FrameReport report;
   {
+    const auto asked = std::chrono::steady_clock::now();
     std::unique_lock<std::mutex> lock(map_mutex_);
+    {
+      std::lock_guard<std::mutex> timing_lock(timing_mutex_);
+      map_wait_ms_.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - asked).count());
+    }
     tracker_lock_ = &lock;
     try {
       report = handler_.addImage(own, timestamp);
@@ -223,7 +229,6 @@ void System::mapperLoop() {
       continue;
     }
     try {
-      std::lock_guard<std::mutex> lock(map_mutex_);
       apply(*event);
     } catch (...) {
       // An exception here would end the process (std::terminate); the tracker's caller hears
@@ -301,6 +306,7 @@ SystemStats System::stats() const {
   s.replayed_frames = s.mapper.replayed_frames;
   std::lock_guard<std::mutex> timing_lock(timing_mutex_);
   s.inference_ms = inference_ms_;
+  s.map_wait_ms = map_wait_ms_;
   s.depth_failures = depth_failures_;
   s.first_depth_failure = first_depth_failure_;
   return s;

@@ -125,9 +125,12 @@ FrameReport FrameHandler::processFirstFrame(const std::shared_ptr<map::Frame>& f
   frame->setPose(last_frame_ ? last_frame_->T_cam_world() : SE3());
   const int n = addPointsFromDepth(*frame);
   report.new_points = n;
-  if (n < options_.first_frame_min_features)
+  // At least as many as the second frame must keep in view (CNN-SVO: 100 here and 120 there,
+  // so a first keyframe of 100-119 points could only fail, restart and fail again).
+  const int needed = std::max(options_.first_frame_min_features, options_.parameters.init_min_tracked);
+  if (n < needed)
     return failure(report, "first frame: " + std::to_string(n) + " features with depth, need " +
-                               std::to_string(options_.first_frame_min_features));
+                               std::to_string(needed));
   map_.addKeyframe(frame);
   first_keyframe_ = frame;
   stage_ = Stage::SecondFrame;
@@ -208,7 +211,7 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
   // CNN-SVO's acceptance: points still in view with a 10 px margin, and their displacement.
   std::vector<double> disparity;
   for (const map::Feature& f : kf.features()) {
-    if (!f.point) continue;
+    if (!f.observesMapPoint()) continue;  // not a deleted point, nor a converged seed's anchor
     const geometry::Vec3 c = frame->T_cam_world() * f.point->position_world;
     if (c.z() <= 0) continue;
     const geometry::Vec2 px = camera_->project(c);

@@ -41,7 +41,9 @@ std::vector<ReferencePatch> referencePatches(const map::Frame& ref, int level, b
   const double scale = 1.0 / double(1 << level);
   std::vector<ReferencePatch> patches;
   for (const map::Feature& f : ref.features()) {
-    if (!f.point) continue;
+    // Not a deleted point (an outlier of BA or of the reprojection) nor a candidate's anchor
+    // (SVO adds that feature only when the candidate is promoted).
+    if (!f.observesMapPoint()) continue;
     const Vec2 centre = image::levelFromBase(f.px, level);
     const double x0 = centre.x() - kPatchHalf, y0 = centre.y() - kPatchHalf;
     // Gradients reach one pixel beyond the patch.

@@ -4,8 +4,9 @@
 // (measured in pixels, i.e. times the focal length) with a Huber loss; keyframes outside the
 // core that observe the points enter as fixed; afterwards observations whose error exceeds
 // the threshold are removed (the feature drops its point; a point left with fewer than two
-// observations is deleted). The problem is built from a copy of the parameters and written back at the end,
-// so the map is touched only briefly (the system issue holds its lock around that).
+// observations is deleted). The problem is built from a copy of what it reads of the map and
+// written back at the end, so a map shared with the tracker is locked only for those two steps
+// (LocalBundleAdjustment), not while Ceres solves.
 #include <memory>
 #include <vector>
 
@@ -27,7 +28,7 @@ struct BundleAdjustmentResult {
   int optimized_keyframes = 0, fixed_keyframes = 0, points = 0, fixed_points = 0;
   int residuals = 0, outliers_removed = 0, iterations = 0;
   double initial_rms_px = 0, final_rms_px = 0;  // over all residuals, before/after
-  double solve_ms = 0;
+  double solve_ms = 0;  // the three steps, not the waits for the map between them
   // Where Ceres spent its time (Solver::Summary): building the problem's program, Jacobian
   // and residual evaluations, and the Schur-complement solves.
   double preprocessor_ms = 0, jacobian_ms = 0, residual_ms = 0, linear_solver_ms = 0;
@@ -43,6 +44,26 @@ struct BundleAdjustmentResult {
 BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core,
                                              const map::Map& map,
                                              const BundleAdjustmentOptions& options = {});
+
+// The same in three steps, for a map the tracker goes on using meanwhile: the constructor reads
+// the map (hold its lock), solve() touches nothing of it (release the lock), writeBack() writes
+// the poses, the points and the outlier removal (hold it again) and returns the result. What
+// the tracker changed meanwhile is respected: a keyframe that left the map is not written, a
+// point it deleted is not moved, an observation whose feature it dropped is not removed again.
+class LocalBundleAdjustment {
+ public:
+  LocalBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core, const map::Map& map,
+                        const BundleAdjustmentOptions& options = {});
+  ~LocalBundleAdjustment();
+  LocalBundleAdjustment(const LocalBundleAdjustment&) = delete;
+  LocalBundleAdjustment& operator=(const LocalBundleAdjustment&) = delete;
+  void solve();
+  BundleAdjustmentResult writeBack(const map::Map& map);
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
 
 // The core keyframes for a new keyframe: itself and its closest overlapping keyframes, n in all.
 std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,

@@ -67,12 +67,14 @@ struct DepthBinConvergence {
 struct PriorConvergence {
   int seeds = 0;                       // seeds with a single true depth
   int converged = 0;                   // of those, converged within `updates` frames
-  std::vector<int> updates_histogram;  // [k - 1]: converged after k updates, k = 1..updates
+  // [k - 1]: converged after k updates, k = 1 .. refeed_keyframes + updates (a seed measures the
+  // re-fed keyframes and the following frames)
+  std::vector<int> updates_histogram;
   double median_updates = 0;           // over the converged seeds
   double wrong_fraction = 0;           // converged seeds with error > wrong_error
   double accurate_fraction = 0;        // converged seeds with error <= accurate_error
   double median_converged_error = 0;
-  std::vector<ConvergenceCurvePoint> curve;  // k = 0..updates
+  std::vector<ConvergenceCurvePoint> curve;  // k = 0 .. refeed_keyframes + updates
   std::vector<DepthBinConvergence> by_depth; // converged seeds by true depth
 };
 

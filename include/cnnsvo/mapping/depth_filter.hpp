@@ -4,9 +4,12 @@
 // from a depth prior (the CNN's depth at the feature, or SVO's scene-depth prior); every later
 // frame updates every seed by an epipolar search; a seed whose inverse-depth deviation falls
 // under z_range / threshold becomes a candidate map point; seeds die after max_n_kfs keyframes.
-// Deterministic and single-threaded: the mapping thread (issue 7) calls it in order.
+// Deterministic and single-threaded: the mapping thread (issue 7) calls it in order. The map
+// may be shared with a tracker (shareMap): the filter then locks it only to read the keyframes'
+// features and membership and to promote converged seeds, not during the epipolar searches.
 #include <map>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -51,6 +54,8 @@ struct ConvergedSeed {
 class DepthFilter {
  public:
   explicit DepthFilter(DepthFilterOptions options = {});
+  // The mutex a tracker holds while it uses the map (none: the map is this thread's alone).
+  void shareMap(std::mutex* map_mutex) { map_mutex_ = map_mutex; }
 
   // New seeds for `keyframe` in the cells not holding one of its features with a point or a
   // match of an older seed (from updateSeeds with this keyframe);
@@ -74,6 +79,7 @@ class DepthFilter {
 
  private:
   std::shared_ptr<map::Frame> keyframeOf(const Seed& s) const;
+  std::unique_lock<std::mutex> lockMap() const;  // owns nothing when the map is not shared
   void promote(const Seed& s, map::Map& map);
 
   DepthFilterOptions options_;
@@ -87,6 +93,7 @@ class DepthFilter {
   int batch_counter_ = 0;
   int next_seed_id_ = 0;
   int seeds_without_depth_prior_ = 0;
+  std::mutex* map_mutex_ = nullptr;
 };
 
 }  // namespace cnnsvo::mapping

@@ -48,8 +48,8 @@ std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, cons
 int zmssd8x8(const unsigned char* a, int a_stride, const unsigned char* b, int b_stride);
 
 // Depth along f_ref of the point seen along f_ref from the reference and f_cur from the current
-// camera (two-ray least squares, rpg_svo depthFromTriangulation); empty when the rays are
-// (nearly) parallel.
+// camera (two-ray least squares, rpg_svo depthFromTriangulation, its distance where the rays
+// meet behind: see the source); empty when the rays are (nearly) parallel.
 std::optional<double> depthFromTriangulation(const geometry::SE3& T_cur_ref,
                                              const geometry::Vec3& f_ref,
                                              const geometry::Vec3& f_cur);

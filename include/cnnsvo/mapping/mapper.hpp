@@ -6,6 +6,7 @@
 // in order (CNN-SVO re-feeds them through a queue the thread may clear: a race it does not
 // have here).
 #include <memory>
+#include <mutex>
 
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/mapping/bundle_adjustment.hpp"
@@ -54,11 +55,21 @@ class Mapper {
   // A tracked frame that is not a keyframe.
   void addFrame(const std::shared_ptr<map::Frame>& frame);
 
+  // The map is shared with a tracker that holds `map_mutex` while it uses it (none: the map is
+  // this thread's alone). The mapper then locks it only to read what it needs and to write its
+  // results (promoted seeds, BA's poses, points and outliers), not while it searches epipolar
+  // lines or Ceres solves, so the tracker waits for milliseconds, not for a BA.
+  void shareMap(std::mutex* map_mutex);
+
   const DepthFilter& depthFilter() const { return filter_; }
-  const MapperStats& stats() const { return stats_; }
+  MapperStats stats() const;  // a copy: another thread may read it during a run
 
  private:
+  std::unique_lock<std::mutex> lockMap() const;  // owns nothing when the map is not shared
+
   map::Map& map_;
+  std::mutex* map_mutex_ = nullptr;
+  mutable std::mutex stats_mutex_;
   MapperOptions options_;
   DepthFilter filter_;
   std::vector<std::shared_ptr<map::Frame>> recent_keyframes_;  // newest last, core_n_kfs_df

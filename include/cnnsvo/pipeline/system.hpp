@@ -12,8 +12,8 @@
 //                   always works on the newest keyframe (a longer queue would only serve stale
 //                   ones); the skipped keyframe gets seeds with the SVO prior (counted in
 //                   depth_requests_dropped);
-//   mapper events   capacity mapper_queue_capacity, Block: no frame or depth map is lost; a
-//                   tracker that outruns the mapper waits for it.
+//   mapper events   capacity mapper_queue_capacity (4), Block: no frame or depth map is lost;
+//                   a tracker that outruns the mapper waits for it.
 // A depth map that arrives after later frames is applied to its keyframe's seeds, which are then
 // updated with the frames tracked since (kept in a bounded buffer of replay_frames).
 // A prediction that fails (throws) for a keyframe is counted and that keyframe takes the SVO
@@ -22,11 +22,13 @@
 // wrong type or size is such a failure (checked on the worker's thread). An error in the
 // mapper's thread stops the mapping and is rethrown by the next addImage or finish().
 //
-// The map is shared: the tracker holds its lock while it processes a frame, the mapper while it
-// applies one event; the network runs outside it. Nobody waits while holding it: the tracker
-// sends its mapper events after the frame (an outbox), and releases the lock while it waits for
-// a depth map; the mapper pops before it locks. So a full queue slows a producer down but
-// cannot deadlock the three threads.
+// The map is shared: the tracker holds its lock while it processes a frame; the mapper takes it
+// only for short reads and writes (Mapper::shareMap: the keyframes' features, promoted seeds,
+// BA's problem and its write-back), not while it searches epipolar lines or Ceres solves; the
+// network runs outside it. Nobody waits while holding it: the tracker sends its mapper events
+// after the frame (an outbox), and releases the lock while it waits for a depth map; the mapper
+// pops before it locks. So a full queue slows a producer down but cannot deadlock the three
+// threads.
 //
 // Synchronous mode runs the same stages in order on the caller's thread: bit-for-bit repeatable.
 // finish() (or the destructor) drains both queues and joins the threads.
@@ -52,7 +54,10 @@ struct SystemOptions {
   mapping::PriorKind prior = mapping::PriorKind::Cnn;
   bool synchronous = false;
   std::size_t depth_queue_capacity = 1;
-  std::size_t mapper_queue_capacity = 64;
+  // Events the tracker may run ahead of the mapper: the map it tracks against lags by at most
+  // as many frames. Unpaced, a tracker that never waited lost the mapper by tens of frames
+  // (docs/BENCHMARKS.md, seventeenth session); at the camera's pace the queue stays short.
+  std::size_t mapper_queue_capacity = 4;
   std::size_t replay_frames = 30;
   tracking::Initialisation initialisation = tracking::Initialisation::DepthPrior;
 };
@@ -67,6 +72,7 @@ struct SystemStats {
   int depth_failures = 0;           // predictions that threw (the keyframe took the SVO prior)
   std::string first_depth_failure;  // its message
   std::vector<double> inference_ms; // per prediction, in the order they finished
+  std::vector<double> map_wait_ms;  // per frame: how long the tracker waited for the map's lock
   mapping::MapperStats mapper;
 };
 
@@ -157,8 +163,8 @@ class System {
   std::deque<std::shared_ptr<map::Frame>> recent_frames_;
   // Counters written by several threads.
   std::atomic<int> frames_{0}, keyframes_{0}, depth_maps_{0}, late_{0}, blocking_{0};
-  mutable std::mutex timing_mutex_;  // guards the three below
-  std::vector<double> inference_ms_;
+  mutable std::mutex timing_mutex_;  // guards the four below
+  std::vector<double> inference_ms_, map_wait_ms_;
   int depth_failures_ = 0;
   std::string first_depth_failure_;
   // The mapper thread's first error: it then stops mapping, and addImage and finish rethrow it.

@@ -88,7 +88,9 @@ struct FrameHandlerOptions {
   // New keyframes get points from the depth source (features in free cells), instead of from
   // the depth filter: tracking judged alone.
   bool tracking_only = false;
-  int first_frame_min_features = 100;  // SVO / CNN-SVO: at least 100 features with points
+  // SVO / CNN-SVO: at least 100 features with points; and at least init_min_tracked, which the
+  // second frame must keep in view.
+  int first_frame_min_features = 100;
   int detector_max_features = 200;     // new features per detection (max_fts caps matches)
   int relocalization_min_tracked = 30; // SVO: sparse alignment must keep more than 30
   int pose_min_observations = 20;      // pose optimisation must keep at least 20
