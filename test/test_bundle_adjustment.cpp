@@ -83,7 +83,8 @@ void expectConsistent(const Scene& s) {
   for (const auto& p : s.points)
     for (const map::Observation& o : p->observations)
       EXPECT_EQ(o.keyframe->features()[size_t(o.feature)].point.get(), p.get()) << "point " << p->id;
-  for (const auto& kf : s.keyframes)
+  for (const auto& kf : s.keyframes) {
+    if (!s.map.contains(kf.get())) continue;  // a keyframe the map dropped keeps its features
     for (int i = 0; i < int(kf->features().size()); ++i) {
       const auto& point = kf->features()[size_t(i)].point;
       if (!point) continue;
@@ -92,6 +93,7 @@ void expectConsistent(const Scene& s) {
         return o.keyframe == kf.get() && o.feature == i;
       })) << "keyframe " << kf->id() << " feature " << i;
     }
+  }
 }
 
 }  // namespace
@@ -409,4 +411,41 @@ TEST(ReprojectionCost, APointAtOrBehindTheCameraHasNoResidual) {
     EXPECT_EQ(cost.Evaluate(parameters, residual, nullptr), in_front) << X.transpose();
     EXPECT_EQ(error(pose, X.data(), residual), in_front) << X.transpose();
   }
+}
+
+TEST(BundleAdjustment, TheWriteBackRespectsWhatTheTrackerChangedDuringTheSolve) {
+  // The mapper solves without the map's lock: meanwhile the tracker may drop a core keyframe
+  // (the map's size limit) and delete a point (its reprojection failures). The write-back then
+  // leaves both alone and removes only outliers that are still observations.
+  Scene s = makeScene();
+  auto& features = s.keyframes[3]->features();
+  for (int i = 0; i < int(features.size()); i += 40)  // gross outliers in keyframe 3
+    features[size_t(i)].bearing = s.camera->unproject(s.camera->project(features[size_t(i)].bearing) + Vec2(15, -5));
+  perturb(s, 4);
+  mapping::BundleAdjustmentOptions o;
+  o.max_iterations = 30;
+  mapping::LocalBundleAdjustment ba(lastFive(s), s.map, o);
+  ba.solve();
+  // The tracker's turn.
+  const auto dropped = s.keyframes[6];
+  const SE3 dropped_pose = dropped->T_cam_world();
+  s.map.removeKeyframe(dropped.get());
+  std::shared_ptr<map::MapPoint> deleted;
+  for (const map::Feature& f : s.keyframes[4]->features())
+    if (f.point && f.point->observations.size() >= 3) { deleted = f.point; break; }
+  ASSERT_TRUE(deleted);
+  deleted->type = map::PointType::Deleted;
+  const Vec3 deleted_at = deleted->position_world;
+  const auto r = ba.writeBack(s.map);
+  EXPECT_EQ(dropped->T_cam_world().matrix(), dropped_pose.matrix()) << "a keyframe the map dropped is not written";
+  EXPECT_EQ(deleted->position_world, deleted_at) << "a deleted point is not moved";
+  for (int k = 2; k < 6; ++k) {
+    const SE3 d = s.keyframes[size_t(k)]->T_cam_world() * s.true_T_cam_world[size_t(k)].inverse();
+    EXPECT_LT(d.translation().norm(), 5e-3) << "keyframe " << k << " is written";
+  }
+  EXPECT_GT(r.outliers_removed, 5);
+  int removed_in_3 = 0;
+  for (const map::Feature& f : s.keyframes[3]->features()) removed_in_3 += !f.point;
+  EXPECT_GE(r.outliers_removed, removed_in_3);
+  expectConsistent(s);
 }
