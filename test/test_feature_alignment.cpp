@@ -118,9 +118,13 @@ TEST(FeatureAlignment, Align1DMovesOnlyAlongTheDirection) {
   EXPECT_LT((estimate - (px + shift)).norm(), 0.05);
   // Started off the line, it stays off by the same perpendicular amount.
   const Vec2 normal(-dir.y(), dir.x());
-  Vec2 off = px + shift + 0.3 * normal + 1.0 * dir;
-  tracking::align1D(cur, patch, dir, off);
+  const Vec2 start = px + shift + 0.3 * normal + 1.0 * dir;
+  Vec2 off = start;
+  // It must converge (a failed alignment leaves the estimate where it started, which would
+  // pass the perpendicular check for nothing) and come back along the line.
+  ASSERT_TRUE(tracking::align1D(cur, patch, dir, off));
   EXPECT_NEAR((off - (px + shift)).dot(normal), 0.3, 1e-9);
+  EXPECT_LT(std::abs((off - (px + shift)).dot(dir)), 0.3) << "moved from 1 px along the line to near the truth";
 }
 
 TEST(FeatureAlignment, HalvingAReversingStepEndsTheTwoCycleOfAnOvershootingPatch) {

@@ -738,3 +738,27 @@ TEST(FrameHandlerInitialisation, TheSecondFrameCountsOnlyLivePointsOfTheFirstKey
   ASSERT_EQ(handler.map().size(), 1u);
   EXPECT_EQ(handler.map().keyframes().front()->id(), 1) << "the first map restarted from frame 1";
 }
+
+TEST(FrameHandlerInitialisation, BlankFramesDoNotWaitForTheNetwork) {
+  // While the frames are blank, the tracker is lost and asks for a depth prior to start again;
+  // it once asked the network for every blank frame (each a blocking inference) and then found
+  // no corner to put a point on. Now it asks only for frames with enough corners.
+  const RenderedDrive d = test::renderDrive(12, 10.0, "blank:4-7");
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  tracking::FrameHandlerOptions options;
+  options.parameters = config::cnnSvoParameters();
+  int requests = 0, blank_requests = 0;
+  tracking::FrameHandler handler(cam, options, [&](const map::Frame& f) {
+    ++requests;
+    cv::Scalar mean, stddev;
+    cv::meanStdDev(f.image(0), mean, stddev);
+    blank_requests += stddev[0] < 1.0;
+    return d.frames[size_t(f.id())].depth;
+  });
+  int lost = 0;
+  for (int i = 0; i < 12; ++i) lost += handler.addImage(d.frames[size_t(i)].image, 0.1 * i).result == tracking::FrameResult::Failure;
+  std::printf("measured: %d frames lost, %d depth requests\n", lost, requests);
+  EXPECT_GE(lost, 4) << "the case this test is about: lost while blank";
+  EXPECT_GE(requests, 2) << "the first frame, and the recovery after the blank frames";
+  EXPECT_EQ(blank_requests, 0);
+}

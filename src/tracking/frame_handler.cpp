@@ -123,11 +123,11 @@ FrameReport FrameHandler::processFirstFrame(const std::shared_ptr<map::Frame>& f
   report.stage = Stage::FirstFrame;
   // World = this camera; a frame before it (blank, no depth) keeps the identity too.
   frame->setPose(last_frame_ ? last_frame_->T_cam_world() : SE3());
-  const int n = addPointsFromDepth(*frame);
-  report.new_points = n;
   // At least as many as the second frame must keep in view (CNN-SVO: 100 here and 120 there,
   // so a first keyframe of 100-119 points could only fail, restart and fail again).
   const int needed = std::max(options_.first_frame_min_features, options_.parameters.init_min_tracked);
+  const int n = addPointsFromDepth(*frame, needed);
+  report.new_points = n;
   if (n < needed)
     return failure(report, "first frame: " + std::to_string(n) + " features with depth, need " +
                                std::to_string(needed));
@@ -326,7 +326,7 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
   // points from its depth prior, becomes a keyframe, and the frame is tracked against it.
   if (last_frame_ && !last_frame_->isKeyframe()) {
     last_frame_->features().clear();
-    const int n = addPointsFromDepth(*last_frame_);
+    const int n = addPointsFromDepth(*last_frame_, options_.parameters.init_min_tracked + 1);
     report.new_points = n;
     if (n > options_.parameters.init_min_tracked) {
       // This keyframe and the next fix the gauge of the map that starts here (the depth
@@ -460,14 +460,8 @@ void FrameHandler::makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameR
   report.times.keyframe_ms = msSince(t_keyframe);
 }
 
-int FrameHandler::addPointsFromDepth(map::Frame& frame) {
+int FrameHandler::addPointsFromDepth(map::Frame& frame, int min_points) {
   if (!depth_) return 0;
-  const cv::Mat depth = depth_(frame);
-  if (depth.empty()) return 0;
-  if (depth.type() != CV_32FC1 || depth.cols != camera_->width() || depth.rows != camera_->height())
-    throw InputError("depth prior of frame " + std::to_string(frame.id()), "depth map",
-                     "CV_32FC1 of " + std::to_string(camera_->width()) + "x" +
-                         std::to_string(camera_->height()));
   image::FeatureGrid grid(camera_->width(), camera_->height(), options_.parameters.grid_size);
   for (const map::Feature& f : frame.features())
     if (f.point) grid.occupy(f.px);
@@ -476,8 +470,18 @@ int FrameHandler::addPointsFromDepth(map::Frame& frame) {
   // levels it can track.
   image::DetectorOptions detector = detectorOptions(options_.parameters, options_.detector_max_features);
   detector.levels = std::min(detector.levels, kRefusedMagnificationLevels);
+  const std::vector<image::Corner> corners = image::detectFeatures(frame.pyramid(), detector, grid);
+  // Too few corners to be enough points (a blank or over-exposed frame): the tracker would wait
+  // for the network for nothing.
+  if (int(corners.size()) < min_points) return 0;
+  const cv::Mat depth = depth_(frame);
+  if (depth.empty()) return 0;
+  if (depth.type() != CV_32FC1 || depth.cols != camera_->width() || depth.rows != camera_->height())
+    throw InputError("depth prior of frame " + std::to_string(frame.id()), "depth map",
+                     "CV_32FC1 of " + std::to_string(camera_->width()) + "x" +
+                         std::to_string(camera_->height()));
   int n = 0;
-  for (const image::Corner& c : image::detectFeatures(frame.pyramid(), detector, grid)) {
+  for (const image::Corner& c : corners) {
     const int u = std::clamp(int(std::lround(c.px.x())), 0, depth.cols - 1);
     const int v = std::clamp(int(std::lround(c.px.y())), 0, depth.rows - 1);
     const float z = depth.at<float>(v, u);

@@ -34,6 +34,10 @@ struct DepthFilterOptions {
   int detector_levels = 4;
   int fast_threshold = 20;
   double min_corner_score = 30;
+  // Seeds a keyframe gets at most, the best corners first: max_fts, as the tracker's detector.
+  // SVO and CNN-SVO seed every free cell's corner; without the cap one of ten runs changed (five
+  // rendered drives, both priors), and the tests' smaller scenes lost the re-fed keyframes' and
+  // the CNN prior's lead (docs/BENCHMARKS.md, seventeenth session).
   int max_new_seeds = 200;
   EpipolarMatcherOptions matcher;
 };

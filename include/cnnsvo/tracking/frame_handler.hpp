@@ -136,7 +136,8 @@ class FrameHandler {
                     bool keyframe_when_thin = false);
   void makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameReport& report);
   // Features in the free cells of `frame` with points from its depth prior; returns how many.
-  int addPointsFromDepth(map::Frame& frame);
+  // With fewer than `min_points` corners in those cells it asks for no depth and adds none.
+  int addPointsFromDepth(map::Frame& frame, int min_points = 0);
   int removeOutliersAfterPoseOptimization(map::Frame& frame, FrameReport& report);
   bool needKeyframe(const map::Frame& frame, int matches) const;
 
