@@ -762,3 +762,26 @@ TEST(FrameHandlerInitialisation, BlankFramesDoNotWaitForTheNetwork) {
   EXPECT_GE(requests, 2) << "the first frame, and the recovery after the blank frames";
   EXPECT_EQ(blank_requests, 0);
 }
+
+TEST(FrameHandlerInitialisation, AKltMapIsNeverRecoveredFromTheDepthPrior) {
+  // SVO's KLT start gives the map an arbitrary scale (median depth 1); a recovery from the
+  // network's metric depth after a loss would continue it at another scale. Lost on blank
+  // frames, the tracker relocalises against the closest keyframe only: the depth prior is never
+  // asked for.
+  const RenderedDrive d = test::renderDrive(24, 10.0, "blank:14-16");
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  tracking::FrameHandlerOptions options;
+  options.parameters = config::cnnSvoParameters();
+  options.initialisation = tracking::Initialisation::KltHomography;
+  int requests = 0;
+  tracking::FrameHandler handler(cam, options, [&](const map::Frame& f) {
+    ++requests;
+    return d.frames[size_t(f.id())].depth;
+  });
+  int lost = 0;
+  for (int i = 0; i < 24; ++i) lost += handler.addImage(d.frames[size_t(i)].image, 0.1 * i).result == tracking::FrameResult::Failure;
+  std::printf("measured: %d frames lost, %zu keyframes\n", lost, handler.map().size());
+  ASSERT_GE(handler.map().size(), 2u) << "the KLT start made a map";
+  EXPECT_GE(lost, 3) << "the case this test is about: lost while blank";
+  EXPECT_EQ(requests, 0);
+}

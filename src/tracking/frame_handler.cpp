@@ -323,8 +323,10 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
     }
   }
   // CNN-SVO: once features can be seen again, the last frame (at its extrapolated pose) gets
-  // points from its depth prior, becomes a keyframe, and the frame is tracked against it.
-  if (last_frame_ && !last_frame_->isKeyframe()) {
+  // points from its depth prior, becomes a keyframe, and the frame is tracked against it. Not in
+  // a map from SVO's KLT start: its scale is arbitrary, and points at the network's scale would
+  // start a second map of another scale (SVO relocalises against the closest keyframe only).
+  if (options_.initialisation == Initialisation::DepthPrior && last_frame_ && !last_frame_->isKeyframe()) {
     last_frame_->features().clear();
     const int n = addPointsFromDepth(*last_frame_, options_.parameters.init_min_tracked + 1);
     report.new_points = n;
