@@ -361,6 +361,7 @@ TEST_F(Apps, TrackingBenchmarkJsonHasTheMedianThe95thPercentileAndTheBreakdown) 
 }
 
 // cnnsvo-convergence's JSON as the issue names it, consistent with itself, and its PNG.
+// `updates`: the most updates a seed can take (re-fed keyframes + following frames).
 void expectConvergenceJson(const json& j, int updates) {
   for (const char* prior : {"cnn", "svo"}) {
     SCOPED_TRACE(prior);
@@ -445,7 +446,7 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   EXPECT_EQ(rj.at("reference_keyframes").get<int>(), 2);
   EXPECT_EQ(rj.at("refeed_keyframes").get<int>(), 3);
   EXPECT_EQ(j.at("refeed_keyframes").get<int>(), 0) << "the paper's protocol by default";
-  expectConvergenceJson(rj, 4);
+  expectConvergenceJson(rj, 3 + 4);  // a seed measures the 3 re-fed keyframes and 4 frames
 
   // A simulated network without its errors: the CNN prior starts at the truth but for the
   // blur across depth edges and the 80 m clamp (default network: 9 % mean error).
