@@ -15,6 +15,7 @@
 #include "cnnsvo/image/feature_detection.hpp"
 #include "cnnsvo/mapping/convergence_experiment.hpp"
 #include "cnnsvo/mapping/depth_filter.hpp"
+#include "cnnsvo/mapping/mapper.hpp"
 #include "rendered_drive.hpp"
 #include "cnnsvo/statistics.hpp"
 
@@ -835,5 +836,74 @@ TEST(MonocularVo, ADepthPriorRecoveryKeepsTheMapsScale) {
     const double truth = (frames[i].T_world_cam_true.translation() - frames[i - 1].T_world_cam_true.translation()).norm();
     std::cout << "frame " << i << ": step " << step / truth << " of the true one\n";
     EXPECT_NEAR(step / truth, 1.08, 0.1) << "frame " << i;
+  }
+}
+
+TEST_F(RenderedSeeds, SeedsLiveForMaxNKfsKeyframesAndDieWithTheirKeyframe) {
+  // Issue 6's seed life cycle, as rpg_svo counts it: a keyframe's seeds are updated by the
+  // frames up to the 4th keyframe after it (max_n_kfs 3; that keyframe measures them before
+  // its own seeds raise the count) and dropped at the next update; the seeds of a keyframe the
+  // map removes are dropped at the next update (no point may be anchored in a removed keyframe).
+  mapping::DepthFilterOptions o;
+  o.convergence_threshold = 1e9;  // nothing converges: the count is the life cycle's alone
+  mapping::DepthFilter filter(o);
+  map::Map map;
+  const auto seedsOf = [&](int keyframe_id) {
+    return std::count_if(filter.seeds().begin(), filter.seeds().end(),
+                         [&](const mapping::Seed& s) { return s.keyframe_id == keyframe_id; });
+  };
+  // Keyframes at frames 10, 11, ...: each measures the older seeds, then gets its own.
+  std::vector<std::shared_ptr<map::Frame>> keyframes;
+  const auto addKeyframe = [&](int frame) {
+    auto kf = scene_->frame(frame);
+    map.addKeyframe(kf);
+    filter.updateSeeds(*kf, map);
+    filter.addKeyframe(kf, 15.0, 2.0, cv::Mat());
+    keyframes.push_back(kf);
+  };
+  addKeyframe(10);
+  const auto first = seedsOf(10);
+  ASSERT_GT(first, 50);
+  for (int frame = 11; frame <= 14; ++frame) addKeyframe(frame);  // the 4 keyframes after it
+  EXPECT_EQ(seedsOf(10), first) << "alive through max_n_kfs keyframes";
+  const auto after = filter.updateSeeds(*scene_->frame(15), map);
+  EXPECT_EQ(seedsOf(10), 0);
+  EXPECT_GE(after.dropped, int(first));
+  EXPECT_GT(seedsOf(11), 0);
+  // The map drops keyframe 12: its seeds go at the next frame, the others stay.
+  const auto of12 = seedsOf(12), of13 = seedsOf(13);
+  ASSERT_GT(of12, 0);
+  map.removeKeyframe(keyframes[2].get());
+  const auto stats = filter.updateSeeds(*scene_->frame(16), map);
+  EXPECT_EQ(seedsOf(12), 0);
+  EXPECT_EQ(seedsOf(13), of13);
+  EXPECT_GE(stats.dropped, int(of12));
+  EXPECT_EQ(stats.converged, 0);
+}
+
+TEST_F(RenderedSeeds, TheMapperReFeedsThePreviousKeyframesToNewSeeds) {
+  // Issue 6 item 4: a new keyframe's seeds are measured at once by the core_n_kfs_df (5)
+  // keyframes before it, oldest first; with 0 by the following frames only. Keyframes at
+  // frames 10-16, the SVO prior, no BA.
+  for (const int refeed : {5, 0}) {
+    SCOPED_TRACE(refeed);
+    map::Map map;
+    mapping::MapperOptions o;
+    o.core_n_kfs_df = refeed;
+    o.ba.max_iterations = 0;
+    mapping::Mapper mapper(map, o);
+    for (int frame = 10; frame <= 16; ++frame) {
+      auto kf = scene_->frame(frame);
+      map.addKeyframe(kf);
+      mapper.addKeyframe(kf, cv::Mat());
+    }
+    const mapping::MapperStats stats = mapper.stats();
+    EXPECT_EQ(stats.keyframes, 7);
+    EXPECT_GT(stats.seeds_created, 7 * 50);
+    if (refeed > 0) {
+      EXPECT_GT(stats.refeed_updates, stats.seeds_created / 2) << "most new seeds measured by an older keyframe";
+    } else {
+      EXPECT_EQ(stats.refeed_updates, 0);
+    }
   }
 }

@@ -461,3 +461,22 @@ TEST(System, TheCallersContextBuffersMayBeReusedAtOnce) {
   EXPECT_GE(PoisonCountingPredictor::predictions.load(), 3);
   EXPECT_EQ(PoisonCountingPredictor::poisoned.load(), 0) << "predictions that read an overwritten buffer";
 }
+
+TEST(System, DestroyedMidRunWithoutFinishItStopsItsThreads) {
+  // A caller that stops early (an exception, Ctrl-C) destroys the system without finish():
+  // the threads must stop without draining everything and without hanging (a watchdog fails
+  // the test instead), with a slow network still working on a keyframe.
+  const Drive& d = drive(20);
+  auto run = std::async(std::launch::async, [&] {
+    pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), pipeline::SystemOptions{},
+                            std::make_unique<SlowPredictor>(200));
+    for (int i = 0; i < 12; ++i)
+      system.addImage(d.frames[size_t(i)].image, 0.1 * i, depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}});
+    return system.stats().frames;
+  });
+  if (run.wait_for(std::chrono::seconds(120)) != std::future_status::ready) {
+    ADD_FAILURE() << "the system's destructor did not return: a thread hangs";
+    std::_Exit(1);
+  }
+  EXPECT_EQ(run.get(), 12);
+}
