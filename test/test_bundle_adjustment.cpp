@@ -436,9 +436,21 @@ TEST(BundleAdjustment, TheWriteBackRespectsWhatTheTrackerChangedDuringTheSolve) 
   ASSERT_TRUE(deleted);
   deleted->type = map::PointType::Deleted;
   const Vec3 deleted_at = deleted->position_world;
+  // And refines another point (structure optimisation): BA's step is added to where it is now.
+  std::shared_ptr<map::MapPoint> refined;
+  for (const map::Feature& f : s.keyframes[5]->features())
+    if (f.point && f.point != deleted && f.point->observations.size() >= 3) { refined = f.point; break; }
+  ASSERT_TRUE(refined);
+  const Vec3 read_at = refined->position_world, nudge(0.05, -0.05, 0.1);
+  refined->position_world += nudge;
   const auto r = ba.writeBack(s.map);
   EXPECT_EQ(dropped->T_cam_world().matrix(), dropped_pose.matrix()) << "a keyframe the map dropped is not written";
   EXPECT_EQ(deleted->position_world, deleted_at) << "a deleted point is not moved";
+  // Its true position plus the tracker's nudge: BA moved it from read_at to the truth.
+  const size_t refined_index = size_t(std::find(s.points.begin(), s.points.end(), refined) - s.points.begin());
+  // (BA brings this problem's points to within about 1 cm of the truth; the nudge is 12 cm.)
+  EXPECT_LT((refined->position_world - (s.true_points[refined_index] + nudge)).norm(), 0.03)
+      << "BA's step on top of the tracker's refinement (read at " << read_at.transpose() << ")";
   for (int k = 2; k < 6; ++k) {
     const SE3 d = s.keyframes[size_t(k)]->T_cam_world() * s.true_T_cam_world[size_t(k)].inverse();
     EXPECT_LT(d.translation().norm(), 5e-3) << "keyframe " << k << " is written";

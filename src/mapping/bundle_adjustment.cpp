@@ -125,6 +125,7 @@ struct LocalBundleAdjustment::State {
   Poses poses;
   std::vector<std::shared_ptr<map::MapPoint>> points;
   std::vector<std::array<double, 3>> xyz;
+  std::vector<geometry::Vec3> read_positions;  // the points' positions when the problem was read
   std::vector<int> observations_in_problem;
   std::vector<Residual> residuals;
   std::vector<Behind> behind;
@@ -194,6 +195,7 @@ void LocalBundleAdjustment::State::read(const std::vector<std::shared_ptr<map::F
     const geometry::Vec3& p = point->position_world;
     points.push_back(point);
     xyz.push_back({p.x(), p.y(), p.z()});
+    read_positions.push_back(p);
     observations_in_problem.push_back(in_problem);
   }
   if (!residuals.empty()) held = heldKeyframes(poses, core_set);
@@ -282,8 +284,9 @@ BundleAdjustmentResult LocalBundleAdjustment::writeBack(const map::Map& map) {
   // Drops an observation, unless the map changed it meanwhile: its keyframe left the map, or
   // the feature no longer holds the point.
   const auto removeObservation = [&](map::MapPoint& point, map::Frame& keyframe, int feature) {
+    if (!map.contains(&keyframe)) return;
     map::Feature& f = keyframe.features()[size_t(feature)];
-    if (!map.contains(&keyframe) || f.point.get() != &point) return;
+    if (f.point.get() != &point) return;
     f.point.reset();
     point.removeObservation(&keyframe);
     // As when a keyframe goes (SVO removePtFrameRef): one observation left cannot place it.
@@ -294,9 +297,11 @@ BundleAdjustmentResult LocalBundleAdjustment::writeBack(const map::Map& map) {
     for (const PoseBlock& pose : s.poses)
       if (!s.held.count(pose.keyframe.get()) && map.contains(pose.keyframe.get()))
         pose.keyframe->setPose(poseFrom(pose.parameters));
+    // BA's step, added to where the point is now: the tracker's structure optimisation may have
+    // moved it during the solve, and that refinement is kept (a held point takes no step).
     for (size_t i = 0; i < s.points.size(); ++i)
       if (s.points[i]->type != map::PointType::Deleted)
-        s.points[i]->position_world = geometry::Vec3(s.xyz[i][0], s.xyz[i][1], s.xyz[i][2]);
+        s.points[i]->position_world += geometry::Vec3(s.xyz[i][0], s.xyz[i][1], s.xyz[i][2]) - s.read_positions[i];
     // The observations that are still outliers.
     const double limit2 = s.options.outlier_px * s.options.outlier_px;
     for (size_t i = 0; i < s.residuals.size(); ++i) {

@@ -90,7 +90,9 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
   kept.reserve(seeds_.size());
   // Whether the map still holds a seed's keyframe, asked once per keyframe (the seeds come
   // from a handful) under the map's lock; the searches then read only the frames' images and
-  // poses, which the tracker no longer writes (and BA writes on this thread).
+  // poses: the tracker writes no frame it has handed to the mapper (a frame is sent once it is
+  // tracked or made a keyframe; only lost frames, never sent, are changed later), and BA writes
+  // keyframe poses on this thread.
   std::vector<std::pair<const map::Frame*, bool>> in_map;
   {
     const auto lock = lockMap();

@@ -49,7 +49,8 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
 // the map (hold its lock), solve() touches nothing of it (release the lock), writeBack() writes
 // the poses, the points and the outlier removal (hold it again) and returns the result. What
 // the tracker changed meanwhile is respected: a keyframe that left the map is not written, a
-// point it deleted is not moved, an observation whose feature it dropped is not removed again.
+// point it deleted is not moved, a point it moved gets BA's step added to its new position, an
+// observation whose feature it dropped is not removed again.
 class LocalBundleAdjustment {
  public:
   LocalBundleAdjustment(const std::vector<std::shared_ptr<map::Frame>>& core, const map::Map& map,

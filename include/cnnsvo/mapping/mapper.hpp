@@ -61,6 +61,7 @@ class Mapper {
   // lines or Ceres solves, so the tracker waits for milliseconds, not for a BA.
   void shareMap(std::mutex* map_mutex);
 
+  // The filter's state: for a mapper without a thread of its own, or after the thread ended.
   const DepthFilter& depthFilter() const { return filter_; }
   MapperStats stats() const;  // a copy: another thread may read it during a run
 
