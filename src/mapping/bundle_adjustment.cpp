@@ -11,6 +11,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 
 namespace cnnsvo::mapping {
@@ -137,10 +138,15 @@ struct LocalBundleAdjustment::State {
   std::unique_ptr<PoseTermsUpdate> pose_terms_update;
   std::unique_ptr<ceres::Problem> problem;
 
-  size_t poseIndex(const std::shared_ptr<map::Frame>& keyframe) {
+  // The pose of a keyframe already in the problem (a handful: a linear search).
+  std::optional<size_t> findPose(const map::Frame* keyframe) const {
     for (size_t k = 0; k < poses.size(); ++k)
-      if (poses[k].keyframe == keyframe) return k;
-    poses.push_back({keyframe, poseParameters(keyframe->T_cam_world()), {}});
+      if (poses[k].keyframe.get() == keyframe) return k;
+    return std::nullopt;
+  }
+  size_t addPose(std::shared_ptr<map::Frame> keyframe) {
+    const std::array<double, 6> parameters = poseParameters(keyframe->T_cam_world());
+    poses.push_back({std::move(keyframe), parameters, {}});
     return poses.size() - 1;
   }
 
@@ -176,19 +182,23 @@ void LocalBundleAdjustment::State::read(const std::vector<std::shared_ptr<map::F
     const size_t i = points.size();
     int in_problem = 0;
     for (const map::Observation& o : point->observations) {
-      if (!core_set.count(o.keyframe) && !map.contains(o.keyframe)) continue;
-      const std::shared_ptr<map::Frame> kf = sharedKeyframe(o.keyframe, core, map);
-      if (!kf) continue;
+      // A keyframe met before is in the problem; a new one must be in the core or the map, and
+      // its shared pointer is looked up once (its pose joins with its first residual).
+      const std::optional<size_t> known = findPose(o.keyframe);
+      if (!known && !core_set.count(o.keyframe) && !map.contains(o.keyframe)) continue;
+      const auto shared = [&] { return known ? poses[*known].keyframe : sharedKeyframe(o.keyframe, core, map); };
       // Behind the camera (a step of an earlier BA, a wrong match): no residual to start from,
       // and an outlier to remove.
-      if (!((kf->T_cam_world() * point->position_world).z() > 0)) {
-        behind.push_back({point, kf, o.feature});
+      if (!((o.keyframe->T_cam_world() * point->position_world).z() > 0)) {
+        behind.push_back({point, shared(), o.feature});
         continue;
       }
-      const map::Feature& f = kf->features()[size_t(o.feature)];
+      const size_t pose = known ? *known : addPose(shared());
+      const map::Frame& kf = *poses[pose].keyframe;
+      const map::Feature& f = kf.features()[size_t(o.feature)];
       // Unit weights at every pyramid level (SVO's information is 1 / 2^level): the matcher
       // aligns each feature on the finest level it can, as for the pose optimisation.
-      residuals.push_back({poseIndex(kf), o.feature, i, f.bearing.head<2>() / f.bearing.z(), kf->camera().fx()});
+      residuals.push_back({pose, o.feature, i, f.bearing.head<2>() / f.bearing.z(), kf.camera().fx()});
       ++in_problem;
     }
     if (in_problem == 0) continue;

@@ -26,10 +26,6 @@ PriorKind parsePriorKind(const std::string& name) {
 
 DepthFilter::DepthFilter(DepthFilterOptions options) : options_(options) {}
 
-std::unique_lock<std::mutex> DepthFilter::lockMap() const {
-  return map_mutex_ ? std::unique_lock<std::mutex>(*map_mutex_) : std::unique_lock<std::mutex>();
-}
-
 std::shared_ptr<map::Frame> DepthFilter::keyframeOf(const Seed& s) const {
   for (const auto& kf : keyframes_)
     if (kf->id() == s.keyframe_id) return kf;
@@ -45,7 +41,7 @@ int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double
   ++batch_counter_;
   image::FeatureGrid grid(cam.width(), cam.height(), options_.cell_size);
   {
-    const auto lock = lockMap();  // the keyframe's features are the map's
+    const auto lock = map::lockIfShared(map_mutex_);  // the keyframe's features are the map's
     for (const map::Feature& f : keyframe->features())
       if (f.point) grid.occupy(f.px);
   }
@@ -95,7 +91,7 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
   // keyframe poses on this thread.
   std::vector<std::pair<const map::Frame*, bool>> in_map;
   {
-    const auto lock = lockMap();
+    const auto lock = map::lockIfShared(map_mutex_);
     for (const auto& kf : keyframes_) in_map.emplace_back(kf.get(), map.contains(kf.get()));
   }
   const auto inMap = [&](const map::Frame* kf) {
@@ -155,7 +151,7 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
   }
   seeds_ = std::move(kept);
   if (!converged_now.empty()) {
-    const auto lock = lockMap();
+    const auto lock = map::lockIfShared(map_mutex_);
     for (const Seed& s : converged_now) {
       // The tracker may have dropped the keyframe during the searches.
       if (map.contains(keyframeOf(s).get())) {

@@ -39,10 +39,6 @@ void Mapper::shareMap(std::mutex* map_mutex) {
   filter_.shareMap(map_mutex);
 }
 
-std::unique_lock<std::mutex> Mapper::lockMap() const {
-  return map_mutex_ ? std::unique_lock<std::mutex>(*map_mutex_) : std::unique_lock<std::mutex>();
-}
-
 MapperStats Mapper::stats() const {
   std::lock_guard<std::mutex> lock(stats_mutex_);
   return stats_;
@@ -60,14 +56,14 @@ void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
     // The map is locked to read the problem and to write the result, not while Ceres solves.
     std::unique_ptr<LocalBundleAdjustment> problem;
     {
-      const auto lock = lockMap();
+      const auto lock = map::lockIfShared(map_mutex_);
       if (map_.size() >= 2)
         problem = std::make_unique<LocalBundleAdjustment>(coreKeyframes(keyframe, map_, options_.core_n_kfs),
                                                           map_, options_.ba);
     }
     if (problem) {
       problem->solve();
-      const auto lock = lockMap();
+      const auto lock = map::lockIfShared(map_mutex_);
       ba = problem->writeBack(map_);
     }
   }
@@ -89,7 +85,7 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
   const bool before_keyframe = keyframe->id() > last_added_keyframe_;
   std::optional<map::Frame::SceneDepth> scene;
   {
-    const auto lock = lockMap();  // the points' positions are the map's
+    const auto lock = map::lockIfShared(map_mutex_);  // the points' positions are the map's
     scene = keyframe->sceneDepth();
   }
   // Without tracked points (should not happen after initialisation) the prior has no scale.

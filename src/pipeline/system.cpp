@@ -223,24 +223,21 @@ void System::depthLoop() {
 
 void System::mapperLoop() {
   while (auto event = mapper_queue_.pop()) {
-    if (mapper_failed_.load()) {  // the mapper stopped: only release who waits
-      if (const auto* d = std::get_if<DepthEvent>(&*event); d && d->applied)
-        d->applied->set_exception(mapperError());
-      continue;
-    }
-    try {
-      apply(*event);
-    } catch (...) {
-      // An exception here would end the process (std::terminate); the tracker's caller hears
-      // of it instead, at its next addImage or finish().
-      {
+    std::exception_ptr error = mapperError();
+    if (!error) {
+      try {
+        apply(*event);
+        continue;
+      } catch (...) {
+        // An exception here would end the process (std::terminate); the tracker's caller hears
+        // of it instead, at its next addImage or finish().
+        error = std::current_exception();
         std::lock_guard<std::mutex> lock(error_mutex_);
-        mapper_error_ = std::current_exception();
+        mapper_error_ = error;
       }
-      mapper_failed_ = true;
-      if (const auto* d = std::get_if<DepthEvent>(&*event); d && d->applied)
-        d->applied->set_exception(mapperError());
     }
+    // The mapper has stopped: whoever waits for this event is released with its error.
+    if (const auto* d = std::get_if<DepthEvent>(&*event); d && d->applied) d->applied->set_exception(error);
   }
 }
 
@@ -250,7 +247,7 @@ std::exception_ptr System::mapperError() const {
 }
 
 void System::rethrowMapperError() const {
-  if (mapper_failed_.load()) std::rethrow_exception(mapperError());
+  if (const std::exception_ptr error = mapperError()) std::rethrow_exception(error);
 }
 
 void System::apply(const MapperEvent& event) {

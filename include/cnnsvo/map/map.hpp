@@ -3,6 +3,7 @@
 // (converged seeds not yet observed by a keyframe) (rpg_svo map.h). Single-threaded here; the
 // system issue puts it behind the mapping thread's lock.
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include "cnnsvo/map/frame.hpp"
@@ -48,5 +49,11 @@ class Map {
   std::vector<std::shared_ptr<MapPoint>> candidates_;
   int next_point_id_ = 0;
 };
+
+// The lock of a map shared between threads (the tracker's mutex), or none: a lock that owns
+// nothing when `map_mutex` is null (the map is one thread's alone).
+inline std::unique_lock<std::mutex> lockIfShared(std::mutex* map_mutex) {
+  return map_mutex ? std::unique_lock<std::mutex>(*map_mutex) : std::unique_lock<std::mutex>();
+}
 
 }  // namespace cnnsvo::map

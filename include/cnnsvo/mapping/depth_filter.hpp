@@ -83,7 +83,6 @@ class DepthFilter {
 
  private:
   std::shared_ptr<map::Frame> keyframeOf(const Seed& s) const;
-  std::unique_lock<std::mutex> lockMap() const;  // owns nothing when the map is not shared
   void promote(const Seed& s, map::Map& map);
 
   DepthFilterOptions options_;

@@ -66,8 +66,6 @@ class Mapper {
   MapperStats stats() const;  // a copy: another thread may read it during a run
 
  private:
-  std::unique_lock<std::mutex> lockMap() const;  // owns nothing when the map is not shared
-
   map::Map& map_;
   std::mutex* map_mutex_ = nullptr;
   mutable std::mutex stats_mutex_;

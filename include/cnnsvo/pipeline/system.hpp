@@ -170,7 +170,6 @@ class System {
   // The mapper thread's first error: it then stops mapping, and addImage and finish rethrow it.
   mutable std::mutex error_mutex_;
   std::exception_ptr mapper_error_;
-  std::atomic<bool> mapper_failed_{false};
 };
 
 }  // namespace cnnsvo::pipeline
