@@ -128,14 +128,14 @@ double layerSum(const std::vector<depth::LayerTiming>& layers) {
 double gflops(const depth::LayerTiming& l) { return l.ms > 0 ? l.flops / (l.ms * 1e6) : 0.0; }
 
 void printTable(FILE* out, const std::string& device, const std::string& size, int runs,
-                const Measurement& m) {
+                const std::string& conv3x3, const Measurement& m) {
   const double sum = layerSum(m.layers), med = median(m.run_ms);
   std::fprintf(out,
                "cnnsvo-bench-depth: monodepth ResNet50 %s, random weights (seed %u), %d run%s "
                "after 1 warm-up\n",
                size.c_str(), kWeightSeed, runs, runs == 1 ? "" : "s");
-  std::fprintf(out, "machine: %s\ndevice: %s\ninput: %s\n", cpuName().c_str(), device.c_str(),
-               inputDescription().c_str());
+  std::fprintf(out, "machine: %s\ndevice: %s\ninput: %s\n3x3 stride-1 convolutions: %s\n",
+               cpuName().c_str(), device.c_str(), inputDescription().c_str(), conv3x3.c_str());
   std::fprintf(out, "%-4s %-24s %10s %9s %7s\n", "#", "layer", "ms", "GFLOP/s", "%");
   for (size_t i = 0; i < m.layers.size(); ++i) {
     const auto& l = m.layers[i];
@@ -157,7 +157,7 @@ void printTable(FILE* out, const std::string& device, const std::string& size, i
 }
 
 nlohmann::json toJson(const std::string& device, const std::string& size, int runs,
-                      const Measurement& m) {
+                      const std::string& conv3x3, const Measurement& m) {
   const double sum = layerSum(m.layers);
   nlohmann::json layers = nlohmann::json::array();
   for (const auto& l : m.layers)
@@ -167,12 +167,18 @@ nlohmann::json toJson(const std::string& device, const std::string& size, int ru
                       {"percent", sum > 0 ? 100.0 * l.ms / sum : 0.0}});
   return {{"device", device}, {"machine", cpuName()},          {"size", size},
           {"runs", runs},     {"median_ms", median(m.run_ms)}, {"budget_ms", kBudgetMs},
-          {"input", inputDescription()}, {"layers", layers}};
+          {"input", inputDescription()}, {"conv3x3", conv3x3}, {"layers", layers}};
 }
 
 int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> device_index,
-          bool cpu, bool verify, bool json) {
+          bool cpu, bool verify, bool json, const std::string& conv3x3_text) {
   if (cpu && verify) throw InputError("--verify", "with --cpu", "a Vulkan run to check (drop --cpu)");
+  if (conv3x3_text != "winograd" && conv3x3_text != "direct")
+    throw InputError("--conv3x3", conv3x3_text, "winograd or direct");
+  // The CPU twin always convolves directly.
+  const std::string conv3x3 = cpu ? "direct" : conv3x3_text;
+  const auto algorithm =
+      conv3x3 == "winograd" ? gpu::ConvAlgorithm::Winograd : gpu::ConvAlgorithm::Direct;
   if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
   const auto [w, h] = apps::parseSize(size_text, "--size");
   const depth::NetworkGraph graph = depth::buildMonodepthResnet50(w, h);
@@ -191,15 +197,15 @@ int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> d
     options.print_device = false;  // named in the table header instead
     gpu::Context context(options);
     device = gpu::describe(context.deviceInfo());
-    depth::VulkanDisparityNetwork net(context, graph, weights, "random weights");
+    depth::VulkanDisparityNetwork net(context, graph, weights, "random weights", algorithm);
     m = measure(net, runs, [](const depth::VulkanDisparityNetwork& n) { return n.timings(); });
     if (verify) verification = verifyAgainstCpu(net, graph, weights);
   }
   FILE* table = json ? stderr : stdout;
-  printTable(table, device, size, runs, m);
+  printTable(table, device, size, runs, conv3x3, m);
   if (verification) printVerification(table, *verification);
   if (json) {
-    nlohmann::json j = toJson(device, size, runs, m);
+    nlohmann::json j = toJson(device, size, runs, conv3x3, m);
     j["version"] = apps::buildVersion();
     if (verification) {
       const depth::TwinComparison& c = verification->comparison;
@@ -220,6 +226,7 @@ int main(int argc, char** argv) {
   int runs = 3;
   std::optional<std::uint32_t> device;
   bool cpu = false, verify = false, json = false;
+  std::string conv3x3 = "winograd";
   app.add_option("--size", size, "network input WIDTHxHEIGHT (multiples of 64)")
       ->capture_default_str();
   app.add_option("--runs", runs, "timed runs after one warm-up")->capture_default_str();
@@ -228,10 +235,13 @@ int main(int argc, char** argv) {
   app.add_flag("--verify", verify,
                "also check the device's disparity against the CPU twin on the same image (exit 1 "
                "if it differs)");
+  app.add_option("--conv3x3", conv3x3,
+                 "3x3 stride-1 convolutions on Vulkan: winograd (F(2x2,3x3)) or direct")
+      ->capture_default_str();
   app.add_flag("--json", json, "one JSON object on stdout, the table on stderr");
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
-    return bench(size, runs, device, cpu, verify, json);
+    return bench(size, runs, device, cpu, verify, json, conv3x3);
   } catch (const InputError& e) {
     std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
     return 2;

@@ -78,6 +78,16 @@ inline float elu(float v) { return v > 0.0f ? v : std::exp(v) - 1.0f; }
 inline float sigmoid03(float v) { return 0.3f / (1.0f + std::exp(-v)); }
 }  // namespace
 
+float applyEpilogue(Epilogue e, float v, float residual) {
+  switch (e) {
+    case Epilogue::None: return v;
+    case Epilogue::Elu: return elu(v);
+    case Epilogue::Sigmoid03: return sigmoid03(v);
+    case Epilogue::ResidualElu: return elu(v + residual);
+  }
+  return v;
+}
+
 void conv2d(const Tensor& in, const ConvWeights& w, int stride, Epilogue epilogue,
             const Tensor* residual, Tensor& out, int out_c_offset) {
   w.validate();
@@ -121,14 +131,8 @@ void conv2d(const Tensor& in, const ConvWeights& w, int stride, Epilogue epilogu
     const float b = w.bias[co];
     for (std::size_t i = 0; i < acc.size(); ++i) {
       // bias added after the sum, as in the shader (which starts from 0 and adds bias last)
-      float v = acc[i] + b;
-      switch (epilogue) {
-        case Epilogue::None: break;
-        case Epilogue::Elu: v = elu(v); break;
-        case Epilogue::Sigmoid03: v = sigmoid03(v); break;
-        case Epilogue::ResidualElu: v = elu(v + residual->data[residual->index(co, 0, 0) + i]); break;
-      }
-      dst[i] = v;
+      const float r = residual ? residual->data[residual->index(co, 0, 0) + i] : 0.0f;
+      dst[i] = applyEpilogue(epilogue, acc[i] + b, r);
     }
   }
 }

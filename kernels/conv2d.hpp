@@ -24,6 +24,9 @@ enum class Epilogue : std::uint32_t {
 
 const char* epilogueName(Epilogue e);
 
+// The epilogue applied to v = conv + bias; `residual` is used by ResidualElu only.
+float applyEpilogue(Epilogue e, float v, float residual = 0.0f);
+
 inline int convPadding(int kernel) { return (kernel - 1) / 2; }
 // floor((in + 2p - k) / s) + 1; throws std::invalid_argument when that is < 1.
 int convOutputSize(int in, int kernel, int stride);

@@ -22,6 +22,10 @@
 // The output is written at channel offset out_c_offset of a tensor with out_c_total channels
 // (free concatenation); the residual (EPILOGUE 3) is read at channel offset res_c_offset of a
 // tensor with the output's height and width.
+// Batches (gl_WorkGroupID.z = z): independent convolutions with the same shape, batch z reading
+// input channels shifted by z * in_batch_c, weights by z * wt_batch texels and writing output
+// channels shifted by z * out_batch_c. Winograd's sixteen 1x1 products (winograd.hpp) are one
+// such dispatch; an ordinary convolution is batch 0 alone.
 layout(local_size_x_id = 0, local_size_y = 1, local_size_z = 1) in;
 layout(constant_id = 1) const int K = 3;         // kernel size (1, 3, 7)
 layout(constant_id = 2) const int S = 1;         // stride (1, 2)
@@ -40,6 +44,7 @@ layout(push_constant) uniform Params {
   int in_w, in_h, cin, in_c_offset;
   int out_w, out_h, cout, out_c_offset, out_c_total;
   int res_c_offset;
+  int in_batch_c, out_batch_c, wt_batch;
 } p;
 
 void main() {
@@ -51,7 +56,9 @@ void main() {
   const int oy = idx / xgroups;
   const int ox0 = (idx - oy * xgroups) * PX;
   const int plane = p.in_w * p.in_h;
-  const int in_base = p.in_c_offset * plane;
+  const int z = int(gl_WorkGroupID.z);
+  const int in_base = (p.in_c_offset + z * p.in_batch_c) * plane;
+  const int out_c = p.out_c_offset + z * p.out_batch_c;  // this batch's first output channel
 
   vec4 acc0[PX];
   vec4 acc1[PX];
@@ -72,7 +79,7 @@ void main() {
         m[j] = (ix >= 0 && ix < p.in_w) ? 1.0 : 0.0;
         off[j] = row + clamp(ix, 0, p.in_w - 1);  // always a valid address; masked below
       }
-      int wi = ((blk * K + ky) * K + kx) * p.cin * 2;
+      int wi = z * p.wt_batch + ((blk * K + ky) * K + kx) * p.cin * 2;
       for (int ci = 0; ci < p.cin; ++ci) {
         const vec4 w0 = texelFetch(wt, wi);
         const vec4 w1 = texelFetch(wt, wi + 1);
@@ -99,7 +106,7 @@ void main() {
     const int pix = oy * p.out_w + ox;
     for (int c = 0; c < 8; ++c) {
       const int co = blk * 8 + c;
-      if (co >= p.cout || p.out_c_offset + co >= p.out_c_total) break;
+      if (co >= p.cout || out_c + co >= p.out_c_total) break;
       float r = v[c];
       if (EPILOGUE == 3) r += res[(p.res_c_offset + co) * out_plane + pix];
       if (EPILOGUE == 1 || EPILOGUE == 3) {
@@ -107,7 +114,7 @@ void main() {
       } else if (EPILOGUE == 2) {
         r = 0.3 / (1.0 + exp(-r));
       }
-      y[(p.out_c_offset + co) * out_plane + pix] = r;
+      y[(out_c + co) * out_plane + pix] = r;
     }
   }
 }

@@ -55,7 +55,8 @@ cnnsvo_module(pipeline
 # twin of every shader in shaders/.
 add_library(cnnsvo_kernels STATIC
   ${CMAKE_SOURCE_DIR}/kernels/conv2d.cpp ${CMAKE_SOURCE_DIR}/kernels/maxpool.cpp
-  ${CMAKE_SOURCE_DIR}/kernels/upsample.cpp ${CMAKE_SOURCE_DIR}/kernels/input_prep.cpp)
+  ${CMAKE_SOURCE_DIR}/kernels/upsample.cpp ${CMAKE_SOURCE_DIR}/kernels/input_prep.cpp
+  ${CMAKE_SOURCE_DIR}/kernels/winograd.cpp)
 target_include_directories(cnnsvo_kernels PUBLIC ${CMAKE_SOURCE_DIR})
 
 include(${CMAKE_SOURCE_DIR}/cmake/EmbedShaders.cmake)
@@ -63,7 +64,9 @@ cnnsvo_embed_shaders(CNNSVO_EMBEDDED_SHADERS
   OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/embedded_shaders.cpp
   SHADERS ${CMAKE_SOURCE_DIR}/shaders/conv2d.comp ${CMAKE_SOURCE_DIR}/shaders/maxpool.comp
           ${CMAKE_SOURCE_DIR}/shaders/upsample_nearest.comp
-          ${CMAKE_SOURCE_DIR}/shaders/input_prep.comp)
+          ${CMAKE_SOURCE_DIR}/shaders/input_prep.comp
+          ${CMAKE_SOURCE_DIR}/shaders/winograd_input.comp
+          ${CMAKE_SOURCE_DIR}/shaders/winograd_output.comp)
 cnnsvo_module(gpu
   SOURCES gpu/context.cpp gpu/buffer.cpp gpu/shaders.cpp gpu/pipeline.cpp gpu/command.cpp
           gpu/ops.cpp ${CNNSVO_EMBEDDED_SHADERS}

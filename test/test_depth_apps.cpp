@@ -165,6 +165,26 @@ TEST_F(DepthApps, BenchJsonOnStdoutWithEveryLayerByScope) {
   }
   EXPECT_NEAR(percent, 100.0, 0.01);
   EXPECT_NE(r.err.find("verdict"), std::string::npos) << "the table belongs on stderr";
+  EXPECT_EQ(j["conv3x3"], "winograd") << "the default algorithm of the 3x3 stride-1 layers";
+}
+
+TEST_F(DepthApps, BenchTimesEitherConvolutionAlgorithmAndChecksBoth) {
+  if (!haveVulkan()) GTEST_SKIP() << "no Vulkan device";
+  const std::string bench = (kBin / "cnnsvo-bench-depth").string();
+  const auto r = runCommand(bench + " --size 64x64 --runs 1 --conv3x3 direct --verify --json", dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["conv3x3"], "direct");
+  EXPECT_TRUE(j.at("check")["passed"].get<bool>());
+  // One row per layer whatever the algorithm (a Winograd layer's three dispatches are summed).
+  const json w = json::parse(runCommand(bench + " --size 64x64 --runs 1 --json", dir_).out);
+  ASSERT_EQ(w["layers"].size(), j["layers"].size());
+  for (size_t i = 0; i < w["layers"].size(); ++i)
+    EXPECT_EQ(w["layers"][i]["name"], j["layers"][i]["name"]) << i;
+  const auto bad = runCommand(bench + " --size 64x64 --runs 1 --conv3x3 fft", dir_);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_EQ(countLines(bad.err), 1) << bad.err;
+  EXPECT_NE(bad.err.find("--conv3x3"), std::string::npos) << bad.err;
 }
 
 TEST_F(DepthApps, BenchVerifyChecksTheDeviceAgainstTheCpuTwin) {

@@ -27,6 +27,7 @@
 #include "kernels/maxpool.hpp"
 #include "kernels/upsample.hpp"
 #include "kernels/input_prep.hpp"
+#include "kernels/winograd.hpp"
 
 namespace gpu = cnnsvo::gpu;
 namespace k = cnnsvo::kernels;
@@ -320,21 +321,19 @@ TEST_P(GpuConv, MatchesCpuTwin) {
     res_s = gpu::TensorSlice::whole(upload(res.data), static_cast<std::uint32_t>(c.cout),
                                     static_cast<std::uint32_t>(oh), static_cast<std::uint32_t>(ow));
 
-  // Both workgroup orders of conv2d.comp, each on a freshly poisoned output.
-  for (const auto order : {gpu::ConvDispatchOrder::PixelGroupsInner, gpu::ConvDispatchOrder::BlocksInner}) {
-    SCOPED_TRACE(order == gpu::ConvDispatchOrder::BlocksInner ? "output blocks inner" : "pixel groups inner");
+  // Runs `l` on a freshly poisoned output: its channels equal the twin's, the others untouched.
+  // Returns the dispatches recorded.
+  const auto runAndCheck = [&](const gpu::ConvLayer& l, const gpu::WinogradScratch* scratch) {
     alloc_->upload(out_buf, std::vector<float>(static_cast<std::size_t>(out_total) * out_plane, poison()));
-    ops_->setConvDispatchOrder(order);
     gpu::CommandSequence seq(*ctx_);
     seq.begin();
-    ops_->conv2d(seq, layer, in_s, out_s, with_res ? &res_s : nullptr, "conv");
+    ops_->conv2d(seq, l, in_s, out_s, with_res ? &res_s : nullptr, "conv", scratch);
     seq.end();
     seq.submit();
     const auto got = alloc_->downloadFloats(out_buf);
-
     const float* written = got.data() + static_cast<std::size_t>(c.out_extra_before) * out_plane;
     const double err = relL2(written, expect.data.data(), expect.size());
-    EXPECT_TRUE(err <= 1e-5) << "relative L2 error " << err;
+    EXPECT_TRUE(err <= 1e-5) << "relative L2 error against the direct twin " << err;
     std::size_t untouched = 0, outside = 0;
     for (std::size_t i = 0; i < static_cast<std::size_t>(out_total) * out_plane; ++i) {
       const auto ch = static_cast<int>(i / out_plane);
@@ -343,7 +342,35 @@ TEST_P(GpuConv, MatchesCpuTwin) {
       untouched += isPoison(got[i]);
     }
     EXPECT_EQ(untouched, outside) << "bytes outside the written channel range changed";
+    return seq.dispatchCount();
+  };
+
+  // Both workgroup orders of conv2d.comp.
+  for (const auto order : {gpu::ConvDispatchOrder::PixelGroupsInner, gpu::ConvDispatchOrder::BlocksInner}) {
+    SCOPED_TRACE(order == gpu::ConvDispatchOrder::BlocksInner ? "output blocks inner" : "pixel groups inner");
+    ops_->setConvDispatchOrder(order);
+    EXPECT_EQ(runAndCheck(layer, nullptr), 1u);
   }
+  if (!k::winogradApplies(c.kernel, c.stride)) return;
+
+  // Winograd F(2x2, 3x3): the same output, and each of its three passes equal to its twin
+  // (scratch and output poisoned, so an element a pass leaves unwritten fails).
+  SCOPED_TRACE("winograd");
+  const auto wl = gpu::uploadConvLayer(*alloc_, w, 1, c.epilogue, gpu::MemoryKind::DeviceLocal,
+                                       gpu::ConvAlgorithm::Winograd);
+  const auto v_floats = gpu::winogradScratchFloats(static_cast<std::uint32_t>(c.cin),
+                                                   static_cast<std::uint32_t>(oh), static_cast<std::uint32_t>(ow));
+  const auto m_floats = gpu::winogradScratchFloats(static_cast<std::uint32_t>(c.cout),
+                                                   static_cast<std::uint32_t>(oh), static_cast<std::uint32_t>(ow));
+  // Scratch larger than this layer needs, as in the network (shared by all layers).
+  const gpu::WinogradScratch scratch{poisoned(v_floats + 100), poisoned(m_floats + 100)};
+  EXPECT_EQ(runAndCheck(wl, &scratch), 3u);
+  const k::Tensor V = k::winogradInputTransform(in);
+  const k::Tensor M = k::winogradBatchedProduct(V, k::winogradFilterTransform(w), c.cin, c.cout);
+  const auto got_v = alloc_->downloadFloats(scratch.transformed_input);
+  const auto got_m = alloc_->downloadFloats(scratch.products);
+  EXPECT_LE(relL2(got_v.data(), V.data.data(), V.size()), 1e-6) << "input transform";
+  EXPECT_LE(relL2(got_m.data(), M.data.data(), M.size()), 1e-5) << "batched products";
 }
 
 using E = k::Epilogue;
@@ -368,7 +395,9 @@ INSTANTIATE_TEST_SUITE_P(
         ConvCase{17, 2, 33, 17, 3, 1, E::Sigmoid03, 64, 3},
         ConvCase{5, 3, 7, 5, 1, 2, E::ResidualElu, 1, 0},
         // input read from a channel slice
-        ConvCase{5, 9, 13, 9, 3, 2, E::Elu, 0, 0, 3}),
+        ConvCase{5, 9, 13, 9, 3, 2, E::Elu, 0, 0, 3},
+        ConvCase{7, 9, 11, 7, 3, 1, E::ResidualElu, 2, 1, 3},
+        ConvCase{3, 8, 2, 1, 3, 1, E::None, 0, 0, 1}),
     [](const ::testing::TestParamInfo<ConvCase>& i) { return "case" + std::to_string(i.index); });
 
 struct SpatialCase {
@@ -641,6 +670,25 @@ TEST_F(GpuTest, ShapeMismatchesAreRejectedBeforeRecording) {
                std::invalid_argument);  // buffer too small for the stated shape
   EXPECT_THROW(gpu::uploadConvLayer(*alloc_, randomWeights(5, 4, 8, 1), 1, E::None),
                std::invalid_argument);  // kernel 5 unsupported
+  for (const auto& [kernel, stride] : {std::pair{3, 2}, std::pair{1, 1}, std::pair{7, 1}})
+    EXPECT_THROW(gpu::uploadConvLayer(*alloc_, randomWeights(kernel, 4, 8, 1), stride, E::None,
+                                      gpu::MemoryKind::DeviceLocal, gpu::ConvAlgorithm::Winograd),
+                 std::invalid_argument)
+        << "Winograd F(2x2, 3x3) for a " << kernel << "x" << kernel << " stride-" << stride;
+  const auto W = gpu::uploadConvLayer(*alloc_, randomWeights(3, 4, 8, 1), 1, E::None,
+                                      gpu::MemoryKind::DeviceLocal, gpu::ConvAlgorithm::Winograd);
+  const auto out9 = gpu::TensorSlice::whole(alloc_->allocateFloats(8 * 9 * 9), 8, 9, 9);
+  const gpu::WinogradScratch enough{alloc_->allocateFloats(16 * 4 * 25),
+                                    alloc_->allocateFloats(16 * 8 * 25)};
+  ops_->conv2d(seq, W, in, out9, nullptr, "x", &enough);  // the shapes themselves are right
+  EXPECT_EQ(seq.dispatchCount(), 3u);
+  seq.begin();  // discard
+  EXPECT_THROW(ops_->conv2d(seq, W, in, out9, nullptr, "x"), std::invalid_argument)
+      << "a Winograd layer without scratch";
+  const gpu::WinogradScratch small{alloc_->allocateFloats(16 * 4 * 25 / 2),
+                                   alloc_->allocateFloats(16 * 8 * 25)};
+  EXPECT_THROW(ops_->conv2d(seq, W, in, out9, nullptr, "x", &small), std::invalid_argument)
+      << "scratch for half of 16 x 4 channels x 25 tiles";
   EXPECT_EQ(seq.dispatchCount(), 0u);
   seq.end();
 }
@@ -649,7 +697,7 @@ TEST_F(GpuTest, BindingsMustMatchThePipelinesDescriptorKinds) {
   // conv2d.comp reads bindings 0 and 1 as texel buffers: a storage buffer there, a texel view
   // elsewhere, or a writable texel buffer is refused when recording, before Vulkan sees it.
   gpu::PipelineCache cache(*ctx_);
-  const auto& pipe = cache.get(gpu::PipelineDesc{"conv2d", 5, 40, {64, 3, 1, 0}, 0b11});
+  const auto& pipe = cache.get(gpu::PipelineDesc{"conv2d", 5, 52, {64, 3, 1, 0}, 0b11});
   const auto b = alloc_->allocateFloats(64);
   const std::array<std::int32_t, 10> push{};
   using gpu::Access, gpu::Binding, gpu::TexelFormat;
@@ -669,7 +717,8 @@ TEST_F(GpuTest, BindingsMustMatchThePipelinesDescriptorKinds) {
 // ---------------------------------------------------------------- measurement (not a test)
 
 // Run with: test_gpu --gtest_also_run_disabled_tests --gtest_filter='*DISABLED_Conv3x3*'
-TEST(GpuBenchmark, DISABLED_Conv3x3_256to256_32x16) {
+// Times one 3x3 stride-1 layer both ways (direct, Winograd with its three passes apart).
+void timeConv3x3(int C, int W, int H) {
   std::unique_ptr<gpu::Context> ctx;
   try {
     ctx = std::make_unique<gpu::Context>(gpu::ContextOptions{});
@@ -678,39 +727,51 @@ TEST(GpuBenchmark, DISABLED_Conv3x3_256to256_32x16) {
   }
   gpu::BufferAllocator alloc(*ctx);
   gpu::Operations ops(*ctx);
-  const int C = 256, W = 32, H = 16, runs = 5;
+  const int runs = 5;
   k::Tensor x(C, H, W);
   fillUniform(x.data, 1, -1, 1);
   const auto w = randomWeights(3, C, C, 2);
-  const auto L = gpu::uploadConvLayer(alloc, w, 1, E::Elu);
   const auto bx = alloc.allocateFloats(x.size());
   alloc.upload(bx, x.data);
   const auto bo = alloc.allocateFloats(x.size());
-  gpu::CommandSequence seq(*ctx);
-  seq.begin();
-  ops.conv2d(seq, L, gpu::TensorSlice::whole(bx, C, H, W), gpu::TensorSlice::whole(bo, C, H, W),
-             nullptr, "conv3x3");
-  seq.end();
-  seq.submit();  // warm-up
-  std::vector<double> gpu_ms, wall_ms;
-  for (int r = 0; r < runs; ++r) {
-    const auto t0 = std::chrono::steady_clock::now();
-    seq.submit();
-    wall_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-    if (seq.timestampsSupported()) gpu_ms.push_back(seq.timings()[0].ms);
-  }
-  std::sort(wall_ms.begin(), wall_ms.end());
-  std::sort(gpu_ms.begin(), gpu_ms.end());
-  const double flop = 2.0 * H * W * 9.0 * C * C;
-  const double ms = gpu_ms.empty() ? wall_ms[runs / 2] : gpu_ms[runs / 2];
-  std::cout << "conv 3x3 " << C << "->" << C << " at " << W << "x" << H << " on "
-            << ctx->deviceInfo().name << ": median of " << runs << " " << ms << " ms ("
-            << (gpu_ms.empty() ? "wall" : "timestamps") << "), wall median " << wall_ms[runs / 2]
-            << " ms, " << flop / (ms * 1e6) << " GFLOP/s\n";
-  // The result is right as well.
+  const auto scratch_floats = gpu::winogradScratchFloats(std::uint32_t(C), std::uint32_t(H), std::uint32_t(W));
+  const gpu::WinogradScratch scratch{alloc.allocateFloats(scratch_floats), alloc.allocateFloats(scratch_floats)};
   const auto expect = k::conv2d(x, w, 1, E::Elu);
-  const auto got = alloc.downloadFloats(bo);
-  EXPECT_TRUE(relL2(got.data(), expect.data.data(), expect.size()) <= 1e-5);
+  const double flop = 2.0 * H * W * 9.0 * C * C;
+  for (const auto algorithm : {gpu::ConvAlgorithm::Direct, gpu::ConvAlgorithm::Winograd}) {
+    const auto L = gpu::uploadConvLayer(alloc, w, 1, E::Elu, gpu::MemoryKind::DeviceLocal, algorithm);
+    gpu::CommandSequence seq(*ctx);
+    seq.begin();
+    ops.conv2d(seq, L, gpu::TensorSlice::whole(bx, std::uint32_t(C), std::uint32_t(H), std::uint32_t(W)),
+               gpu::TensorSlice::whole(bo, std::uint32_t(C), std::uint32_t(H), std::uint32_t(W)), nullptr,
+               "conv3x3", &scratch);
+    seq.end();
+    seq.submit();  // warm-up
+    std::vector<std::vector<double>> pass_ms(seq.dispatchCount());
+    std::vector<double> total_ms;
+    for (int r = 0; r < runs; ++r) {
+      seq.submit();
+      if (!seq.timestampsSupported()) GTEST_SKIP() << "no timestamps";
+      for (size_t i = 0; i < seq.timings().size(); ++i) pass_ms[i].push_back(seq.timings()[i].ms);
+      total_ms.push_back(seq.totalMs());
+    }
+    for (auto& v : pass_ms) std::sort(v.begin(), v.end());
+    std::sort(total_ms.begin(), total_ms.end());
+    const double ms = total_ms[runs / 2];
+    std::cout << "conv 3x3 " << C << "->" << C << " at " << W << "x" << H << " on "
+              << ctx->deviceInfo().name << ", "
+              << (algorithm == gpu::ConvAlgorithm::Winograd ? "winograd" : "direct") << ": median of "
+              << runs << " " << ms << " ms, " << flop / (ms * 1e6) << " GFLOP/s (direct count)";
+    if (pass_ms.size() == 3)
+      std::cout << "; passes " << pass_ms[0][runs / 2] << " / " << pass_ms[1][runs / 2] << " / "
+                << pass_ms[2][runs / 2] << " ms";
+    std::cout << "\n";
+    const auto got = alloc.downloadFloats(bo);
+    EXPECT_TRUE(relL2(got.data(), expect.data.data(), expect.size()) <= 1e-5);
+  }
 }
+
+TEST(GpuBenchmark, DISABLED_Conv3x3_256to256_32x16) { timeConv3x3(256, 32, 16); }
+TEST(GpuBenchmark, DISABLED_Conv3x3_64to64_128x64) { timeConv3x3(64, 128, 64); }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include "kernels/conv2d.hpp"
 #include "kernels/maxpool.hpp"
 #include "kernels/upsample.hpp"
+#include "kernels/winograd.hpp"
 
 namespace k = cnnsvo::kernels;
 
@@ -211,4 +212,61 @@ TEST(KernelsUpsample, DuplicatesEachValueIntoA2x2Block) {
     EXPECT_EQ(out.data[out.index(3, 0, 0) + i], 7.0f);
   }
   EXPECT_THROW(k::upsampleNearest2x(in, out, 3), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------- Winograd F(2x2, 3x3)
+
+TEST(KernelsWinograd, FilterTransformOfAllOnesKnownAnswer) {
+  // G 1 = (1, 1.5, 0.5, 1), so U = G g G^T of the all-ones 3x3 filter is that vector's outer
+  // product with itself.
+  const std::vector<float> U = k::winogradFilterTransform(ones3x3());
+  const float g1[4] = {1.0f, 1.5f, 0.5f, 1.0f};
+  ASSERT_EQ(U.size(), 16u);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) EXPECT_FLOAT_EQ(U[static_cast<std::size_t>(4 * i + j)], g1[i] * g1[j]) << i << j;
+  EXPECT_THROW(k::winogradFilterTransform(k::ConvWeights(1, 1, 1)), std::invalid_argument);
+}
+
+TEST(KernelsWinograd, InputTransformOfTheRampKnownAnswer) {
+  // Tile (0, 0) of the 4x4 ramp covers rows / columns -1..2: the patch d has a zero first row
+  // and column and d(r, c) = 4 (r - 1) + c for r, c >= 1. B^T d B by hand:
+  //   B^T d = rows (d0 - d2, d1 + d2, d2 - d1, d1 - d3) = (-(0 5 6 7), (0 6 8 10), (0 4 4 4), (0 -8 -8 -8))
+  // then the same on the columns of each row.
+  const k::Tensor V = k::winogradInputTransform(ramp4x4());
+  ASSERT_EQ(V.channels, 16);
+  ASSERT_EQ(V.width, 4);  // 2 x 2 tiles
+  const float expected[16] = {6, -11, -1, 2, -8, 14, 2, -4, -4, 8, 0, 0, 8, -16, 0, 0};
+  for (int e = 0; e < 16; ++e) EXPECT_FLOAT_EQ(V.at(e, 0, 0), expected[e]) << "element " << e;
+}
+
+TEST(KernelsWinograd, ThreeStepsEqualTheDirectConvolution) {
+  // Odd and even sizes (the last tiles cut off), a 1x1 image, every epilogue, an output slice.
+  struct Case { int cin, cout, h, w; k::Epilogue e; int offset; };
+  for (const Case c : {Case{1, 1, 4, 4, k::Epilogue::None, 0}, Case{3, 5, 7, 9, k::Epilogue::Elu, 0},
+                       Case{8, 3, 1, 1, k::Epilogue::Sigmoid03, 2}, Case{6, 4, 5, 2, k::Epilogue::ResidualElu, 1},
+                       Case{16, 9, 12, 10, k::Epilogue::Elu, 3}}) {
+    SCOPED_TRACE(k::shapeString(c.cin, c.h, c.w) + " -> " + std::to_string(c.cout));
+    k::Tensor in(c.cin, c.h, c.w);
+    k::ConvWeights w(3, c.cin, c.cout);
+    for (std::size_t i = 0; i < in.size(); ++i) in.data[i] = std::sin(0.37f * static_cast<float>(i) + 0.1f);
+    for (std::size_t i = 0; i < w.hwio.size(); ++i) w.hwio[i] = 0.4f * std::cos(1.3f * static_cast<float>(i));
+    for (int i = 0; i < c.cout; ++i) w.bias[static_cast<std::size_t>(i)] = 0.05f * static_cast<float>(i) - 0.1f;
+    k::Tensor res(c.cout, c.h, c.w);
+    for (std::size_t i = 0; i < res.size(); ++i) res.data[i] = std::cos(0.21f * static_cast<float>(i));
+    const k::Tensor* r = c.e == k::Epilogue::ResidualElu ? &res : nullptr;
+    k::Tensor direct(c.offset + c.cout + 1, c.h, c.w, 7.0f), winograd = direct;
+    k::conv2d(in, w, 1, c.e, r, direct, c.offset);
+    k::conv3x3Winograd(in, w, c.e, r, winograd, c.offset);
+    double num = 0, den = 0;
+    for (std::size_t i = 0; i < direct.size(); ++i) {
+      num += std::pow(double(winograd.data[i]) - direct.data[i], 2);
+      den += double(direct.data[i]) * direct.data[i];
+    }
+    EXPECT_LE(std::sqrt(num / den), 1e-6) << "relative L2 against the direct convolution";
+    // channels outside the slice keep their value
+    EXPECT_EQ(winograd.at(c.offset + c.cout, 0, 0), 7.0f);
+    if (c.offset > 0) {
+      EXPECT_EQ(winograd.at(0, 0, 0), 7.0f);
+    }
+  }
 }

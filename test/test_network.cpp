@@ -20,6 +20,7 @@
 #include "cnnsvo/depth/vulkan_network.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/gpu/context.hpp"
+#include "kernels/winograd.hpp"
 
 using namespace cnnsvo;
 using namespace cnnsvo::depth;
@@ -67,8 +68,21 @@ bool allFinite(const std::vector<float>& v) {
 
 class VulkanNetworkTest : public cnnsvo::test::ValidatedVulkanTest {};
 
-// The Vulkan executor against the CPU twin on one input; returns the Vulkan disp1 channel 0.
-void expectVulkanMatchesCpu(const gpu::Context& ctx, int w, int h, bool all_heads) {
+// Dispatches of the whole network recorded without input preparation: one per executed op,
+// three per Winograd convolution (input transform, products, output transform).
+std::size_t recordedDispatches(const NetworkGraph& g, gpu::ConvAlgorithm conv3x3) {
+  std::size_t n = 0;
+  for (const Op* op : executedOps(g))
+    n += op->kind == OpKind::Conv && conv3x3 == gpu::ConvAlgorithm::Winograd &&
+                 kernels::winogradApplies(op->kernel, op->stride)
+             ? 3
+             : 1;
+  return n;
+}
+
+// The Vulkan executor against the CPU twin (direct convolutions) on one input.
+void expectVulkanMatchesCpu(const gpu::Context& ctx, int w, int h, bool all_heads,
+                            gpu::ConvAlgorithm conv3x3) {
   const NetworkGraph graph = buildMonodepthResnet50(w, h);
   const NetworkWeights weights = randomWeights(graph, kSeed);
   const std::vector<float> rgb = testImage(w, h);
@@ -76,7 +90,7 @@ void expectVulkanMatchesCpu(const gpu::Context& ctx, int w, int h, bool all_head
   CpuDisparityNetwork cpu(graph, weights, "randomWeights");
   const std::vector<float> cpu_disp = cpu.disparity(rgb);
 
-  VulkanDisparityNetwork gpu(ctx, graph, weights, "randomWeights");
+  VulkanDisparityNetwork gpu(ctx, graph, weights, "randomWeights", conv3x3);
   gpu.fillActivations(std::numeric_limits<float>::quiet_NaN());
   const std::vector<float> gpu_disp = gpu.disparity(rgb);
 
@@ -199,15 +213,22 @@ TEST(CpuNetwork, MisShapedOrMissingWeightsAndWrongInputsAreRejected) {
 // ---------------------------------------------------------------- Vulkan executor
 
 TEST_F(VulkanNetworkTest, MatchesCpuAt128x64OnAllFourHeads) {
-  expectVulkanMatchesCpu(*ctx_, 128, 64, true);
+  expectVulkanMatchesCpu(*ctx_, 128, 64, true, gpu::ConvAlgorithm::Winograd);
 }
 
-TEST_F(VulkanNetworkTest, MatchesCpuAt256x128) { expectVulkanMatchesCpu(*ctx_, 256, 128, false); }
+TEST_F(VulkanNetworkTest, MatchesCpuAt256x128) {
+  expectVulkanMatchesCpu(*ctx_, 256, 128, false, gpu::ConvAlgorithm::Winograd);
+}
+
+TEST_F(VulkanNetworkTest, MatchesCpuWithDirectConvolutionsOnly) {
+  expectVulkanMatchesCpu(*ctx_, 128, 64, true, gpu::ConvAlgorithm::Direct);
+}
 
 TEST_F(VulkanNetworkTest, OneRecordingReSubmittedPerInputWithTimingsPerLayer) {
   const NetworkGraph g = buildMonodepthResnet50(128, 64);
   VulkanDisparityNetwork net(*ctx_, g, randomWeights(g, kSeed));
-  EXPECT_EQ(net.dispatchCount(), executedOps(g).size()) << "the whole network in one sequence";
+  EXPECT_EQ(net.dispatchCount(), recordedDispatches(g, gpu::ConvAlgorithm::Winograd))
+      << "the whole network in one sequence";
   const auto a = testImage(128, 64, 0.0f), b = testImage(128, 64, 1.5f);
   const auto disp_a = net.disparity(a);
   const auto disp_b = net.disparity(b);
@@ -236,10 +257,11 @@ TEST_F(VulkanNetworkTest, CameraImagePathRunsInputPreparationOnTheDevice) {
     const auto prepared = kernels::prepareInput(image, 128, 64, filter).data;
     net.fillActivations(std::numeric_limits<float>::quiet_NaN());
     const auto from_image = net.disparityFromImage(image, filter);
-    EXPECT_EQ(net.dispatchCount(), executedOps(g).size() + 1);
+    EXPECT_EQ(net.dispatchCount(), recordedDispatches(g, gpu::ConvAlgorithm::Winograd) + 1);
     EXPECT_LE(relL2(net.downloadTensor(g.input), prepared), 1e-6) << "prepared on the device";
     const auto from_floats = net.disparity(prepared);
-    EXPECT_EQ(net.dispatchCount(), executedOps(g).size()) << "re-recorded without preparation";
+    EXPECT_EQ(net.dispatchCount(), recordedDispatches(g, gpu::ConvAlgorithm::Winograd))
+        << "re-recorded without preparation";
     EXPECT_LE(relL2(from_image, from_floats), 1e-5);
   }
   if (ctx_->timestampsSupported()) {

@@ -1,13 +1,21 @@
 #include "cnnsvo/depth/vulkan_network.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace cnnsvo::depth {
 
 namespace {
-// Every executed op plus the input preparation.
-std::uint32_t dispatchesNeeded(const NetworkGraph& graph) {
-  return std::uint32_t(executedOps(graph).size()) + 1;
+bool usesWinograd(const Op& op, gpu::ConvAlgorithm conv3x3) {
+  return op.kind == OpKind::Conv && conv3x3 == gpu::ConvAlgorithm::Winograd &&
+         kernels::winogradApplies(op.kernel, op.stride);
+}
+
+// Every executed op (a Winograd convolution three times) plus the input preparation.
+std::uint32_t dispatchesNeeded(const NetworkGraph& graph, gpu::ConvAlgorithm conv3x3) {
+  std::uint32_t n = 1;
+  for (const Op* op : executedOps(graph)) n += usesWinograd(*op, conv3x3) ? 3 : 1;
+  return n;
 }
 
 // Validation runs before the member initializers that touch the device, so a bad file costs
@@ -21,13 +29,15 @@ NetworkGraph validated(NetworkGraph graph, const NetworkWeights& weights,
 
 VulkanDisparityNetwork::VulkanDisparityNetwork(const gpu::Context& context, NetworkGraph graph,
                                                const NetworkWeights& weights,
-                                               const std::string& source)
+                                               const std::string& source,
+                                               gpu::ConvAlgorithm conv3x3)
     : ctx_(context),
       graph_(validated(std::move(graph), weights, source)),
       placement_(placeTensors(graph_)),
       allocator_(context),
       ops_(context),
-      sequence_(context, dispatchesNeeded(graph_)) {
+      sequence_(context, dispatchesNeeded(graph_, conv3x3)),
+      conv3x3_(conv3x3) {
   uploadWeights(weights);
   allocateTensors();
   record(std::nullopt);
@@ -50,8 +60,10 @@ void VulkanDisparityNetwork::uploadWeights(const NetworkWeights& weights) {
   for (size_t i = 0; i < graph_.ops.size(); ++i) {
     const Op& op = graph_.ops[i];
     if (op.kind != OpKind::Conv) continue;
-    layers_[i] = gpu::uploadConvLayer(allocator_, convolutionWeights(op, graph_, weights),
-                                      op.stride, op.epilogue);
+    layers_[i] = gpu::uploadConvLayer(
+        allocator_, convolutionWeights(op, graph_, weights), op.stride, op.epilogue,
+        gpu::MemoryKind::DeviceLocal,
+        usesWinograd(op, conv3x3_) ? gpu::ConvAlgorithm::Winograd : gpu::ConvAlgorithm::Direct);
   }
 }
 
@@ -60,6 +72,21 @@ void VulkanDisparityNetwork::allocateTensors() {
   for (size_t t = 0; t < graph_.tensors.size(); ++t)
     if (placement_[t].isStorage(int(t)))
       storage_[t] = allocator_.allocateFloats(size_t(graph_.tensors[t].elements()));
+  // One scratch pair, as large as the largest Winograd layer needs.
+  std::size_t v_floats = 0, m_floats = 0;
+  for (const Op& op : graph_.ops) {
+    if (!usesWinograd(op, conv3x3_)) continue;
+    const TensorShape& in = graph_.tensors[size_t(op.inputs.front())];
+    const TensorShape& out = graph_.tensors[size_t(op.output)];
+    v_floats = std::max(v_floats, gpu::winogradScratchFloats(std::uint32_t(in.channels),
+                                                             std::uint32_t(out.height),
+                                                             std::uint32_t(out.width)));
+    m_floats = std::max(m_floats, gpu::winogradScratchFloats(std::uint32_t(out.channels),
+                                                             std::uint32_t(out.height),
+                                                             std::uint32_t(out.width)));
+  }
+  if (v_floats > 0)
+    winograd_scratch_ = {allocator_.allocateFloats(v_floats), allocator_.allocateFloats(m_floats)};
 }
 
 gpu::TensorSlice VulkanDisparityNetwork::slice(int id) const {
@@ -108,7 +135,7 @@ void VulkanDisparityNetwork::recordOp(const Op& op, std::size_t index) {
     case OpKind::Conv: {
       const gpu::TensorSlice residual = op.residual >= 0 ? slice(op.residual) : gpu::TensorSlice{};
       ops_.conv2d(sequence_, layers_[index], in, out, op.residual >= 0 ? &residual : nullptr,
-                  timingName(op));
+                  timingName(op), &winograd_scratch_);
       break;
     }
     case OpKind::MaxPool:
@@ -160,9 +187,15 @@ std::vector<float> VulkanDisparityNetwork::downloadDisparity() const {
 }
 
 std::vector<LayerTiming> VulkanDisparityNetwork::timings() const {
+  // An op's dispatches are consecutive and share its name (ops' names are unique).
   std::vector<LayerTiming> out;
-  const auto& t = sequence_.timings();
-  for (size_t i = 0; i < t.size(); ++i) out.push_back({t[i].name, t[i].ms, flops_[i]});
+  for (const gpu::DispatchTiming& t : sequence_.timings()) {
+    if (!out.empty() && out.back().name == t.name) {
+      out.back().ms += t.ms;
+      continue;
+    }
+    out.push_back({t.name, t.ms, flops_.at(out.size())});
+  }
   return out;
 }
 

@@ -1,6 +1,7 @@
 #include "cnnsvo/gpu/ops.hpp"
 
 #include <array>
+#include <vector>
 #include <stdexcept>
 
 #include "kernels/maxpool.hpp"
@@ -45,14 +46,20 @@ bool convBlocksInner(const ConvLayer& layer, const TensorSlice& in, std::uint32_
 }  // namespace
 
 ConvLayer uploadConvLayer(BufferAllocator& allocator, const kernels::ConvWeights& w, int stride,
-                          kernels::Epilogue epilogue, MemoryKind kind) {
+                          kernels::Epilogue epilogue, MemoryKind kind, ConvAlgorithm algorithm) {
   if (w.kernel != 1 && w.kernel != 3 && w.kernel != 7)
     throw std::invalid_argument("uploadConvLayer: kernel " + std::to_string(w.kernel) +
                                 " (supported: 1, 3, 7)");
   if (stride != 1 && stride != 2)
     throw std::invalid_argument("uploadConvLayer: stride " + std::to_string(stride) +
                                 " (supported: 1, 2)");
-  const auto packed = kernels::packConvWeightsBlocked(w);
+  const bool winograd = algorithm == ConvAlgorithm::Winograd;
+  if (winograd && !kernels::winogradApplies(w.kernel, stride))
+    throw std::invalid_argument("uploadConvLayer: Winograd needs a 3x3 stride-1 convolution, got " +
+                                std::to_string(w.kernel) + "x" + std::to_string(w.kernel) +
+                                " stride " + std::to_string(stride));
+  const auto packed = winograd ? kernels::packWinogradWeightsBlocked(w)
+                               : kernels::packConvWeightsBlocked(w);
   const auto bias = kernels::packConvBiasBlocked(w);
   ConvLayer l;
   l.kernel = w.kernel;
@@ -60,11 +67,22 @@ ConvLayer uploadConvLayer(BufferAllocator& allocator, const kernels::ConvWeights
   l.cin = w.cin;
   l.cout = w.cout;
   l.epilogue = epilogue;
+  l.algorithm = algorithm;
   l.weights = allocator.allocateFloats(packed.size(), kind);
   l.bias = allocator.allocateFloats(bias.size(), kind);
   allocator.upload(l.weights, packed);
   allocator.upload(l.bias, bias);
+  if (winograd) {
+    l.zero_bias = allocator.allocateFloats(bias.size(), kind);
+    allocator.upload(l.zero_bias, std::vector<float>(bias.size(), 0.0f));
+  }
   return l;
+}
+
+std::size_t winogradScratchFloats(std::uint32_t channels, std::uint32_t height, std::uint32_t width) {
+  const auto tiles = kernels::winogradTiles(static_cast<int>(height), static_cast<int>(width));
+  return static_cast<std::size_t>(kernels::kWinogradElements) * channels *
+         static_cast<std::size_t>(tiles.count());
 }
 
 Operations::Operations(const Context& context, std::uint32_t local_size)
@@ -76,7 +94,8 @@ Operations::Operations(const Context& context, std::uint32_t local_size)
 }
 
 void Operations::conv2d(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
-                        const TensorSlice& out, const TensorSlice* residual, std::string name) {
+                        const TensorSlice& out, const TensorSlice* residual, std::string name,
+                        const WinogradScratch* scratch) {
   const std::string op = "conv2d " + name;
   validateSlice(in, op, "input");
   validateSlice(out, op, "output");
@@ -101,32 +120,118 @@ void Operations::conv2d(CommandSequence& seq, const ConvLayer& layer, const Tens
       throw std::invalid_argument(op + ": residual is " + shapeOf(*residual) +
                                   ", expected the output's shape");
   }
+  if (layer.algorithm == ConvAlgorithm::Direct) {
+    conv2dDirect(seq, layer, in, out, residual, std::move(name));
+    return;
+  }
+  const VkDeviceSize need_in = winogradScratchFloats(in.count(), oh, ow) * sizeof(float);
+  const VkDeviceSize need_out = winogradScratchFloats(out.count(), oh, ow) * sizeof(float);
+  if (!scratch || !scratch->transformed_input || !scratch->products ||
+      scratch->transformed_input.size < need_in || scratch->products.size < need_out)
+    throw std::invalid_argument(op + ": a Winograd layer needs scratch of " +
+                                std::to_string(need_in) + " and " + std::to_string(need_out) +
+                                " bytes");
+  conv2dWinograd(seq, layer, in, out, residual, *scratch, name);
+}
 
+namespace {
+// One dispatch of conv2d.comp: `batches` convolutions of one shape (see the shader).
+struct ConvPass {
+  std::uint32_t kernel = 1, stride = 1;
+  kernels::Epilogue epilogue = kernels::Epilogue::None;
+  int cin = 0, cout = 0;
+  Buffer weights, bias;
+  std::uint32_t batches = 1;
+  std::int32_t in_batch_c = 0, out_batch_c = 0, wt_batch_texels = 0;
+};
+}  // namespace
+
+void Operations::conv2dDirect(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
+                              const TensorSlice& out, const TensorSlice* residual,
+                              std::string name) {
+  const std::uint32_t oh = out.height, ow = out.width;
   const std::uint32_t pixel_groups = ceilDiv(ceilDiv(ow, kConvPixelsPerInvocation) * oh, local_size_);
   const auto blocks = static_cast<std::uint32_t>(kernels::convOutputBlocks(layer.cout));
   const bool blocks_inner = conv_order_ == ConvDispatchOrder::Auto
                                 ? convBlocksInner(layer, in, pixel_groups, blocks)
                                 : conv_order_ == ConvDispatchOrder::BlocksInner;
+  // Winograd's product pass is this dispatch with K = 1 and 16 batches (conv2dWinograd).
+  const bool batched = layer.algorithm == ConvAlgorithm::Winograd;
+  const std::uint32_t kernel = batched ? 1u : static_cast<std::uint32_t>(layer.kernel);
+  const std::uint32_t batches = batched ? kernels::kWinogradElements : 1u;
+  const std::int32_t wt_batch = batched ? static_cast<std::int32_t>(blocks) * layer.cin * 2 : 0;
   const ComputePipeline& pipe = cache_.get(PipelineDesc{
-      "conv2d", 5, 10 * sizeof(std::int32_t),
-      {local_size_, static_cast<std::uint32_t>(layer.kernel), static_cast<std::uint32_t>(layer.stride),
-       static_cast<std::uint32_t>(layer.epilogue), blocks_inner ? 1u : 0u},
+      "conv2d", 5, 13 * sizeof(std::int32_t),
+      {local_size_, kernel, static_cast<std::uint32_t>(layer.stride),
+       static_cast<std::uint32_t>(batched ? kernels::Epilogue::None : layer.epilogue),
+       blocks_inner ? 1u : 0u},
       kConvTexelBindings});
-  const std::array<std::int32_t, 10> push{
+  const std::array<std::int32_t, 13> push{
       static_cast<std::int32_t>(in.width),          static_cast<std::int32_t>(in.height),
       layer.cin,                                    static_cast<std::int32_t>(in.channel_offset),
       static_cast<std::int32_t>(ow),                static_cast<std::int32_t>(oh),
       layer.cout,                                   static_cast<std::int32_t>(out.channel_offset),
       static_cast<std::int32_t>(out.channels_total),
-      residual ? static_cast<std::int32_t>(residual->channel_offset) : 0};
+      residual ? static_cast<std::int32_t>(residual->channel_offset) : 0,
+      batched ? layer.cin : 0,                      batched ? layer.cout : 0,
+      wt_batch};
   const std::array<Binding, 5> bindings{
       Binding{in.buffer, Access::Read, TexelFormat::R32Float},
       Binding{layer.weights, Access::Read, TexelFormat::Rgba32Float},
-      Binding{layer.bias, Access::Read}, Binding{out.buffer, Access::Write},
+      Binding{batched ? layer.zero_bias : layer.bias, Access::Read},
+      Binding{out.buffer, Access::Write},
       // an unused residual binding still needs a buffer: the input, read-only
       Binding{residual ? residual->buffer : in.buffer, Access::Read}};
   seq.dispatch(pipe, bindings, push.data(), sizeof(push), blocks_inner ? blocks : pixel_groups,
-               blocks_inner ? pixel_groups : blocks, 1, std::move(name));
+               blocks_inner ? pixel_groups : blocks, batches, std::move(name));
+}
+
+void Operations::conv2dWinograd(CommandSequence& seq, const ConvLayer& layer,
+                                const TensorSlice& in, const TensorSlice& out,
+                                const TensorSlice* residual, const WinogradScratch& scratch,
+                                const std::string& name) {
+  const auto tiles = kernels::winogradTiles(static_cast<int>(out.height), static_cast<int>(out.width));
+  const auto tile_count = static_cast<std::uint32_t>(tiles.count());
+  const auto cin = static_cast<std::uint32_t>(layer.cin), cout = static_cast<std::uint32_t>(layer.cout);
+  const std::uint32_t E = kernels::kWinogradElements;
+  // V and M as tensors of 16 * C channels of 1 x tiles: the product pass is a 1x1 convolution.
+  Buffer v = scratch.transformed_input, m = scratch.products;
+  v.size = winogradScratchFloats(cin, out.height, out.width) * sizeof(float);
+  m.size = winogradScratchFloats(cout, out.height, out.width) * sizeof(float);
+  const TensorSlice v_slice{v, E * cin, 1, tile_count, 0, cin};
+  const TensorSlice m_slice{m, E * cout, 1, tile_count, 0, cout};
+
+  {  // 1. input transform
+    const ComputePipeline& pipe =
+        cache_.get(PipelineDesc{"winograd_input", 2, 6 * sizeof(std::int32_t), {local_size_}, 0b1});
+    const std::array<std::int32_t, 6> push{
+        static_cast<std::int32_t>(in.width), static_cast<std::int32_t>(in.height),
+        layer.cin,                           static_cast<std::int32_t>(in.channel_offset),
+        tiles.tiles_x,                       tiles.tiles_y};
+    const std::array<Binding, 2> bindings{Binding{in.buffer, Access::Read, TexelFormat::R32Float},
+                                          Binding{v, Access::Write}};
+    seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(tile_count, local_size_), cin,
+                 1, name);
+  }
+  // 2. the sixteen products, one batched dispatch of conv2d.comp
+  conv2dDirect(seq, layer, v_slice, m_slice, nullptr, name);
+  {  // 3. output transform, bias, epilogue
+    const ComputePipeline& pipe = cache_.get(PipelineDesc{
+        "winograd_output", 4, 8 * sizeof(std::int32_t),
+        {local_size_, static_cast<std::uint32_t>(layer.epilogue)}, 0b1});
+    const std::array<std::int32_t, 8> push{
+        static_cast<std::int32_t>(out.width),          static_cast<std::int32_t>(out.height),
+        layer.cout,                                    static_cast<std::int32_t>(out.channel_offset),
+        static_cast<std::int32_t>(out.channels_total),
+        residual ? static_cast<std::int32_t>(residual->channel_offset) : 0,
+        tiles.tiles_x,                                 tiles.tiles_y};
+    const std::array<Binding, 4> bindings{
+        Binding{m, Access::Read, TexelFormat::R32Float}, Binding{layer.bias, Access::Read},
+        Binding{out.buffer, Access::Write},
+        Binding{residual ? residual->buffer : m, Access::Read}};
+    seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(tile_count, local_size_), cout,
+                 1, name);
+  }
 }
 
 void Operations::maxpool3x3s2(CommandSequence& seq, const TensorSlice& in, const TensorSlice& out,

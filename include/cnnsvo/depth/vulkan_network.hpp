@@ -26,9 +26,11 @@ namespace cnnsvo::depth {
 class VulkanDisparityNetwork : public DisparityNetwork {
  public:
   // Validates `weights` against `graph` (InputError naming `source` and the tensor) before
-  // touching the device. `context` must outlive this object.
+  // touching the device. `context` must outlive this object. `conv3x3`: how the 3x3 stride-1
+  // convolutions (most of the network's work) are computed; the others are always Direct.
   VulkanDisparityNetwork(const gpu::Context& context, NetworkGraph graph,
-                         const NetworkWeights& weights, const std::string& source = "weights");
+                         const NetworkWeights& weights, const std::string& source = "weights",
+                         gpu::ConvAlgorithm conv3x3 = gpu::ConvAlgorithm::Winograd);
 
   std::string describe() const override;
   int inputWidth() const override;
@@ -40,8 +42,9 @@ class VulkanDisparityNetwork : public DisparityNetwork {
   std::vector<float> disparityFromImage(const kernels::ImageU8View& image,
                                         kernels::ResizeFilter filter) override;
 
-  // Per dispatch of the last run (ms from timestamps; empty when the queue has none), in
-  // recording order, with each op's flops.
+  // Per executed op of the last run (ms from timestamps, the sum of the op's dispatches: a
+  // Winograd convolution has three; empty when the queue has none), in recording order, with
+  // each op's flops (a direct convolution's count, whatever the algorithm).
   std::vector<LayerTiming> timings() const;
   std::size_t dispatchCount() const { return sequence_.dispatchCount(); }
 
@@ -80,6 +83,8 @@ class VulkanDisparityNetwork : public DisparityNetwork {
   gpu::CommandSequence sequence_;
   std::vector<gpu::ConvLayer> layers_;  // indexed by op; default for non-convs
   std::vector<gpu::Buffer> storage_;    // indexed by tensor id; unset unless a storage
+  gpu::ConvAlgorithm conv3x3_;
+  gpu::WinogradScratch winograd_scratch_;  // shared by every Winograd layer
   std::vector<double> flops_;           // per recorded dispatch
   gpu::Buffer image_bytes_;             // host-visible upload of the 8-bit camera image
   std::optional<ImageLayout> recorded_image_;  // what the current recording prepares from

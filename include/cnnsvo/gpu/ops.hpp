@@ -15,6 +15,7 @@
 #include "cnnsvo/gpu/pipeline.hpp"
 #include "kernels/conv2d.hpp"
 #include "kernels/input_prep.hpp"
+#include "kernels/winograd.hpp"
 
 namespace cnnsvo::gpu {
 
@@ -33,16 +34,34 @@ struct TensorSlice {
   }
 };
 
-// A convolution's weights on the device, in the blocked layout of
-// kernels::packConvWeightsBlocked, with its fixed stride and epilogue.
+// How a convolution is computed: Direct (conv2d.comp, any kernel and stride) or Winograd
+// F(2x2, 3x3) (3x3 stride 1 only; kernels/winograd.hpp): input transform, sixteen batched 1x1
+// products in conv2d.comp, output transform; 2.25x fewer multiply-accumulates.
+enum class ConvAlgorithm { Direct, Winograd };
+
+// A convolution's weights on the device with its fixed stride and epilogue. Direct: weights in
+// the blocked layout of kernels::packConvWeightsBlocked. Winograd: the transformed filters of
+// kernels::packWinogradWeightsBlocked, and zero_bias for the product pass (the bias is added
+// after the output transform).
 struct ConvLayer {
   int kernel = 0, stride = 1, cin = 0, cout = 0;
   kernels::Epilogue epilogue = kernels::Epilogue::None;
-  Buffer weights, bias;
+  ConvAlgorithm algorithm = ConvAlgorithm::Direct;
+  Buffer weights, bias, zero_bias;
 };
+// Winograd for a kernel other than 3x3 stride 1 is std::invalid_argument.
 ConvLayer uploadConvLayer(BufferAllocator& allocator, const kernels::ConvWeights& w, int stride,
                           kernels::Epilogue epilogue,
-                          MemoryKind kind = MemoryKind::DeviceLocal);
+                          MemoryKind kind = MemoryKind::DeviceLocal,
+                          ConvAlgorithm algorithm = ConvAlgorithm::Direct);
+
+// Where a Winograd convolution keeps its transformed input V (16 * cin x tiles floats) and its
+// products M (16 * cout x tiles); reused by every layer of a recording (the command sequence
+// orders the reuse with barriers). winogradScratchFloats gives either size.
+struct WinogradScratch {
+  Buffer transformed_input, products;
+};
+std::size_t winogradScratchFloats(std::uint32_t channels, std::uint32_t height, std::uint32_t width);
 
 // The order in which a convolution's workgroups run (conv2d.comp, BLOCKS_INNER): Auto picks,
 // per layer, the one that moves fewer bytes; the forced orders exist for tests and experiments.
@@ -55,9 +74,11 @@ class Operations {
 
   // out = epilogue(conv(in) + bias [+ residual]); in.count() == cin, out.count() == cout,
   // out is convOutputSize(...) of in; residual (ResidualElu only) has out's height/width and
-  // cout channels. Shapes are checked (std::invalid_argument).
+  // cout channels. A Winograd layer needs `scratch` with room for this layer and records three
+  // dispatches, all named `name`. Shapes are checked (std::invalid_argument).
   void conv2d(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
-              const TensorSlice& out, const TensorSlice* residual, std::string name);
+              const TensorSlice& out, const TensorSlice* residual, std::string name,
+              const WinogradScratch* scratch = nullptr);
   void maxpool3x3s2(CommandSequence& seq, const TensorSlice& in, const TensorSlice& out,
                     std::string name);
   void upsampleNearest2x(CommandSequence& seq, const TensorSlice& in, const TensorSlice& out,
@@ -74,6 +95,12 @@ class Operations {
   std::uint32_t localSize() const { return local_size_; }
 
  private:
+  void conv2dDirect(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
+                    const TensorSlice& out, const TensorSlice* residual, std::string name);
+  void conv2dWinograd(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
+                      const TensorSlice& out, const TensorSlice* residual,
+                      const WinogradScratch& scratch, const std::string& name);
+
   const Context& ctx_;
   PipelineCache cache_;
   std::uint32_t local_size_;
