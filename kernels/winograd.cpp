@@ -110,7 +110,7 @@ std::vector<float> packWinogradWeightsBlocked(const ConvWeights& w) {
 
 Tensor winogradInputTransform(const Tensor& in) {
   const WinogradTiles tiles = winogradTiles(in.height, in.width);
-  Tensor V(kWinogradElements * in.channels, 1, tiles.count());
+  Tensor V(kWinogradElements * in.channels, 1, tiles.padded());  // padding columns stay 0
   for (int ci = 0; ci < in.channels; ++ci)
     for (int ty = 0; ty < tiles.tiles_y; ++ty)
       for (int tx = 0; tx < tiles.tiles_x; ++tx) {
@@ -154,7 +154,7 @@ void winogradOutputTransform(const Tensor& M, const std::vector<float>& bias, Ep
   requireTransformed(M, "M");
   const int cout = M.channels / kWinogradElements;
   const WinogradTiles tiles = winogradTiles(out.height, out.width);
-  if (M.width != tiles.count() || static_cast<int>(bias.size()) < cout || out_c_offset < 0 ||
+  if (M.width != tiles.padded() || static_cast<int>(bias.size()) < cout || out_c_offset < 0 ||
       out.channels < out_c_offset + cout)
     throw std::invalid_argument("winogradOutputTransform: M is " +
                                 shapeString(M.channels, M.height, M.width) + ", output " +

@@ -17,8 +17,10 @@
 // e = 4 * i + j indexes the 4x4 transformed tile (row i, column j). Tiles t = ty * tiles_x + tx
 // cover the output in 2x2 blocks, the last row / column of tiles cut off at an odd size.
 //
-// V and M are Tensors of 16 * cin (16 * cout) channels of height 1 and width T: batch e is the
-// channel slice [e * cin, (e + 1) * cin), so the product is conv2d's 1x1 case on each slice.
+// V and M are Tensors of 16 * cin (16 * cout) channels of height 1 and width T4 = T rounded up
+// to a multiple of 4 (the columns past T are zero): batch e is the channel slice
+// [e * cin, (e + 1) * cin), so the product is conv2d's 1x1 case on each slice, and its shader
+// reads 4 tiles of a channel as one aligned vec4.
 #include <vector>
 
 #include "kernels/conv2d.hpp"
@@ -35,6 +37,7 @@ inline bool winogradApplies(int kernel, int stride) { return kernel == 3 && stri
 struct WinogradTiles {
   int tiles_y = 0, tiles_x = 0;
   int count() const { return tiles_y * tiles_x; }
+  int padded() const { return (count() + 3) / 4 * 4; }  // T4: columns of V and M
 };
 // Tiles covering an out_h x out_w output (= the input's size at stride 1).
 WinogradTiles winogradTiles(int out_h, int out_w);
@@ -46,9 +49,9 @@ std::vector<float> winogradFilterTransform(const ConvWeights& w);
 // (packConvWeightsBlocked of a 1x1 kernel): batch e starts at e * convOutputBlocks(cout) * cin * 8.
 std::vector<float> packWinogradWeightsBlocked(const ConvWeights& w);
 
-// Step 1: V (16 * in.channels x 1 x T) from the whole of `in`.
+// Step 1: V (16 * in.channels x 1 x T4) from the whole of `in`.
 Tensor winogradInputTransform(const Tensor& in);
-// Step 2: M (16 * cout x 1 x T) from V and U (winogradFilterTransform), accumulating over ci in
+// Step 2: M (16 * cout x 1 x T4) from V and U (winogradFilterTransform), accumulating over ci in
 // order, as the shader does.
 Tensor winogradBatchedProduct(const Tensor& V, const std::vector<float>& U, int cin, int cout);
 // Step 3: out[out_c_offset + co] = epilogue(A^T M A + bias[co] (+ residual[co])) over the

@@ -31,10 +31,14 @@ layout(constant_id = 1) const int K = 3;         // kernel size (1, 3, 7)
 layout(constant_id = 2) const int S = 1;         // stride (1, 2)
 layout(constant_id = 3) const int EPILOGUE = 0;  // 0 none, 1 elu, 2 0.3*sigmoid, 3 residual+elu
 layout(constant_id = 4) const int BLOCKS_INNER = 0;  // output blocks along x (see above)
+// 1: a 1x1 stride-1 convolution over rows of a multiple of 4 pixels, its input viewed as
+// RGBA32F: an invocation's 4 pixels of one channel are one aligned texel, one fetch instead of
+// four (on lavapipe each fetch costs far more than the 8 multiply-adds it feeds).
+layout(constant_id = 5) const int INPUT_VEC4 = 0;
 const int PAD = (K - 1) / 2;
 const int PX = 4;  // output pixels per invocation (along x)
 
-layout(set = 0, binding = 0) uniform samplerBuffer x;   // R32F view
+layout(set = 0, binding = 0) uniform samplerBuffer x;   // R32F view (RGBA32F: INPUT_VEC4)
 layout(set = 0, binding = 1) uniform samplerBuffer wt;  // RGBA32F view
 layout(std430, set = 0, binding = 2) readonly buffer Bias { vec4 bias[]; };
 layout(std430, set = 0, binding = 3) writeonly buffer Output { float y[]; };
@@ -67,7 +71,27 @@ void main() {
     acc1[j] = vec4(0.0);
   }
 
-  for (int ky = 0; ky < K; ++ky) {
+  if (INPUT_VEC4 != 0) {
+    int off4 = (in_base + oy * p.in_w + ox0) / 4;
+    const int plane4 = plane / 4;
+    int wi = z * p.wt_batch + blk * p.cin * 2;
+    for (int ci = 0; ci < p.cin; ++ci) {
+      const vec4 w0 = texelFetch(wt, wi);
+      const vec4 w1 = texelFetch(wt, wi + 1);
+      wi += 2;
+      const vec4 v = texelFetch(x, off4);
+      off4 += plane4;
+      acc0[0] += v.x * w0;
+      acc1[0] += v.x * w1;
+      acc0[1] += v.y * w0;
+      acc1[1] += v.y * w1;
+      acc0[2] += v.z * w0;
+      acc1[2] += v.z * w1;
+      acc0[3] += v.w * w0;
+      acc1[3] += v.w * w1;
+    }
+  }
+  for (int ky = 0; ky < (INPUT_VEC4 != 0 ? 0 : K); ++ky) {
     const int iy = oy * S - PAD + ky;
     if (iy < 0 || iy >= p.in_h) continue;  // zero padding row
     const int row = in_base + iy * p.in_w;

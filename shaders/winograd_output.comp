@@ -3,7 +3,8 @@
 // (step 2, the batched 1x1 pass of conv2d.comp), plus bias, then the fused epilogue of
 // conv2d.comp (none, elu, 0.3*sigmoid, residual+elu). C++ twin: kernels/winograd.cpp
 // winogradOutputTransform (same terms in the same order).
-// Input M: [16][cout][tiles] through a texel buffer; output: channels [out_c_offset, + cout) of
+// Input M: [16][cout][tiles4] through a texel buffer (tiles4: tiles rounded up to a multiple of
+// 4; the padding columns are not read); output: channels [out_c_offset, + cout) of
 // an out_c_total x out_h x out_w tensor (free concatenation); residual: channels
 // [res_c_offset, + cout) of a tensor with the output's height and width.
 // Dispatch: x = ceil(tiles / local_size_x), y = cout. One invocation per (tile, channel).
@@ -18,7 +19,7 @@ layout(std430, set = 0, binding = 3) readonly buffer Residual { float res[]; };
 layout(push_constant) uniform Params {
   int out_w, out_h, cout, out_c_offset, out_c_total;
   int res_c_offset;
-  int tiles_x, tiles_y;
+  int tiles_x, tiles_y, tiles4;
 } p;
 
 void main() {
@@ -29,10 +30,10 @@ void main() {
   const int ty = t / p.tiles_x;
   const int tx = t - ty * p.tiles_x;
 
-  const int plane = p.cout * tiles;  // distance between consecutive elements e
+  const int plane = p.cout * p.tiles4;  // distance between consecutive elements e
   float a[8];  // A^T m
   for (int c = 0; c < 4; ++c) {
-    const int i = c * plane + co * tiles + t;
+    const int i = c * plane + co * p.tiles4 + t;
     const float m0 = texelFetch(m, i).r, m1 = texelFetch(m, i + 4 * plane).r;
     const float m2 = texelFetch(m, i + 8 * plane).r, m3 = texelFetch(m, i + 12 * plane).r;
     a[0 + c] = m0 + m1 + m2;

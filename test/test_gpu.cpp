@@ -397,7 +397,10 @@ INSTANTIATE_TEST_SUITE_P(
         // input read from a channel slice
         ConvCase{5, 9, 13, 9, 3, 2, E::Elu, 0, 0, 3},
         ConvCase{7, 9, 11, 7, 3, 1, E::ResidualElu, 2, 1, 3},
-        ConvCase{3, 8, 2, 1, 3, 1, E::None, 0, 0, 1}),
+        ConvCase{3, 8, 2, 1, 3, 1, E::None, 0, 0, 1},
+        // 1x1 stride 1 over rows of whole texels: the input read as vec4
+        ConvCase{24, 17, 12, 5, 1, 1, E::ResidualElu, 3, 2, 5},
+        ConvCase{8, 8, 4, 1, 1, 1, E::None}),
     [](const ::testing::TestParamInfo<ConvCase>& i) { return "case" + std::to_string(i.index); });
 
 struct SpatialCase {
@@ -678,17 +681,18 @@ TEST_F(GpuTest, ShapeMismatchesAreRejectedBeforeRecording) {
   const auto W = gpu::uploadConvLayer(*alloc_, randomWeights(3, 4, 8, 1), 1, E::None,
                                       gpu::MemoryKind::DeviceLocal, gpu::ConvAlgorithm::Winograd);
   const auto out9 = gpu::TensorSlice::whole(alloc_->allocateFloats(8 * 9 * 9), 8, 9, 9);
-  const gpu::WinogradScratch enough{alloc_->allocateFloats(16 * 4 * 25),
-                                    alloc_->allocateFloats(16 * 8 * 25)};
+  const gpu::WinogradScratch enough{alloc_->allocateFloats(gpu::winogradScratchFloats(4, 9, 9)),
+                                    alloc_->allocateFloats(gpu::winogradScratchFloats(8, 9, 9))};
   ops_->conv2d(seq, W, in, out9, nullptr, "x", &enough);  // the shapes themselves are right
   EXPECT_EQ(seq.dispatchCount(), 3u);
   seq.begin();  // discard
   EXPECT_THROW(ops_->conv2d(seq, W, in, out9, nullptr, "x"), std::invalid_argument)
       << "a Winograd layer without scratch";
-  const gpu::WinogradScratch small{alloc_->allocateFloats(16 * 4 * 25 / 2),
-                                   alloc_->allocateFloats(16 * 8 * 25)};
+  EXPECT_EQ(gpu::winogradScratchFloats(4, 9, 9), 16u * 4 * 28) << "25 tiles, 28 columns";
+  const gpu::WinogradScratch small{alloc_->allocateFloats(16 * 4 * 25),
+                                   alloc_->allocateFloats(gpu::winogradScratchFloats(8, 9, 9))};
   EXPECT_THROW(ops_->conv2d(seq, W, in, out9, nullptr, "x", &small), std::invalid_argument)
-      << "scratch for half of 16 x 4 channels x 25 tiles";
+      << "scratch without the padding columns";
   EXPECT_EQ(seq.dispatchCount(), 0u);
   seq.end();
 }

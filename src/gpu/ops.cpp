@@ -82,7 +82,7 @@ ConvLayer uploadConvLayer(BufferAllocator& allocator, const kernels::ConvWeights
 std::size_t winogradScratchFloats(std::uint32_t channels, std::uint32_t height, std::uint32_t width) {
   const auto tiles = kernels::winogradTiles(static_cast<int>(height), static_cast<int>(width));
   return static_cast<std::size_t>(kernels::kWinogradElements) * channels *
-         static_cast<std::size_t>(tiles.count());
+         static_cast<std::size_t>(tiles.padded());
 }
 
 Operations::Operations(const Context& context, std::uint32_t local_size)
@@ -160,11 +160,15 @@ void Operations::conv2dDirect(CommandSequence& seq, const ConvLayer& layer, cons
   const std::uint32_t kernel = batched ? 1u : static_cast<std::uint32_t>(layer.kernel);
   const std::uint32_t batches = batched ? kernels::kWinogradElements : 1u;
   const std::int32_t wt_batch = batched ? static_cast<std::int32_t>(blocks) * layer.cin * 2 : 0;
+  // conv2d.comp's INPUT_VEC4: 1x1 stride 1 over rows of whole texels (every channel plane and
+  // pixel group then starts on a texel), the buffer a whole number of texels.
+  const bool input_vec4 = kernel == 1 && layer.stride == 1 &&
+                          in.width % kConvPixelsPerInvocation == 0 && in.buffer.size % 16 == 0;
   const ComputePipeline& pipe = cache_.get(PipelineDesc{
       "conv2d", 5, 13 * sizeof(std::int32_t),
       {local_size_, kernel, static_cast<std::uint32_t>(layer.stride),
        static_cast<std::uint32_t>(batched ? kernels::Epilogue::None : layer.epilogue),
-       blocks_inner ? 1u : 0u},
+       blocks_inner ? 1u : 0u, input_vec4 ? 1u : 0u},
       kConvTexelBindings});
   const std::array<std::int32_t, 13> push{
       static_cast<std::int32_t>(in.width),          static_cast<std::int32_t>(in.height),
@@ -176,7 +180,7 @@ void Operations::conv2dDirect(CommandSequence& seq, const ConvLayer& layer, cons
       batched ? layer.cin : 0,                      batched ? layer.cout : 0,
       wt_batch};
   const std::array<Binding, 5> bindings{
-      Binding{in.buffer, Access::Read, TexelFormat::R32Float},
+      Binding{in.buffer, Access::Read, input_vec4 ? TexelFormat::Rgba32Float : TexelFormat::R32Float},
       Binding{layer.weights, Access::Read, TexelFormat::Rgba32Float},
       Binding{batched ? layer.zero_bias : layer.bias, Access::Read},
       Binding{out.buffer, Access::Write},
@@ -192,39 +196,42 @@ void Operations::conv2dWinograd(CommandSequence& seq, const ConvLayer& layer,
                                 const std::string& name) {
   const auto tiles = kernels::winogradTiles(static_cast<int>(out.height), static_cast<int>(out.width));
   const auto tile_count = static_cast<std::uint32_t>(tiles.count());
+  const auto columns = static_cast<std::uint32_t>(tiles.padded());
   const auto cin = static_cast<std::uint32_t>(layer.cin), cout = static_cast<std::uint32_t>(layer.cout);
   const std::uint32_t E = kernels::kWinogradElements;
   // V and M as tensors of 16 * C channels of 1 x tiles: the product pass is a 1x1 convolution.
   Buffer v = scratch.transformed_input, m = scratch.products;
   v.size = winogradScratchFloats(cin, out.height, out.width) * sizeof(float);
   m.size = winogradScratchFloats(cout, out.height, out.width) * sizeof(float);
-  const TensorSlice v_slice{v, E * cin, 1, tile_count, 0, cin};
-  const TensorSlice m_slice{m, E * cout, 1, tile_count, 0, cout};
+  const TensorSlice v_slice{v, E * cin, 1, columns, 0, cin};
+  const TensorSlice m_slice{m, E * cout, 1, columns, 0, cout};
 
   {  // 1. input transform
     const ComputePipeline& pipe =
-        cache_.get(PipelineDesc{"winograd_input", 2, 6 * sizeof(std::int32_t), {local_size_}, 0b1});
-    const std::array<std::int32_t, 6> push{
+        cache_.get(PipelineDesc{"winograd_input", 2, 7 * sizeof(std::int32_t), {local_size_}, 0b1});
+    const std::array<std::int32_t, 7> push{
         static_cast<std::int32_t>(in.width), static_cast<std::int32_t>(in.height),
         layer.cin,                           static_cast<std::int32_t>(in.channel_offset),
-        tiles.tiles_x,                       tiles.tiles_y};
+        tiles.tiles_x,                       tiles.tiles_y,
+        tiles.padded()};
     const std::array<Binding, 2> bindings{Binding{in.buffer, Access::Read, TexelFormat::R32Float},
                                           Binding{v, Access::Write}};
-    seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(tile_count, local_size_), cin,
-                 1, name);
+    seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(columns, local_size_), cin, 1,
+                 name);
   }
   // 2. the sixteen products, one batched dispatch of conv2d.comp
   conv2dDirect(seq, layer, v_slice, m_slice, nullptr, name);
   {  // 3. output transform, bias, epilogue
     const ComputePipeline& pipe = cache_.get(PipelineDesc{
-        "winograd_output", 4, 8 * sizeof(std::int32_t),
+        "winograd_output", 4, 9 * sizeof(std::int32_t),
         {local_size_, static_cast<std::uint32_t>(layer.epilogue)}, 0b1});
-    const std::array<std::int32_t, 8> push{
+    const std::array<std::int32_t, 9> push{
         static_cast<std::int32_t>(out.width),          static_cast<std::int32_t>(out.height),
         layer.cout,                                    static_cast<std::int32_t>(out.channel_offset),
         static_cast<std::int32_t>(out.channels_total),
         residual ? static_cast<std::int32_t>(residual->channel_offset) : 0,
-        tiles.tiles_x,                                 tiles.tiles_y};
+        tiles.tiles_x,                                 tiles.tiles_y,
+        tiles.padded()};
     const std::array<Binding, 4> bindings{
         Binding{m, Access::Read, TexelFormat::R32Float}, Binding{layer.bias, Access::Read},
         Binding{out.buffer, Access::Write},
