@@ -51,6 +51,19 @@ layout(push_constant) uniform Params {
   int in_batch_c, out_batch_c, wt_batch;
 } p;
 
+// Output channel co (of this batch) at pixel pix: the residual, the epilogue, the store; nothing
+// for the padding channels of the last block.
+void store(int co, int pix, int out_c, int out_plane, float r) {
+  if (co >= p.cout || out_c + co >= p.out_c_total) return;
+  if (EPILOGUE == 3) r += res[(p.res_c_offset + co) * out_plane + pix];
+  if (EPILOGUE == 1 || EPILOGUE == 3) {
+    r = r > 0.0 ? r : exp(r) - 1.0;
+  } else if (EPILOGUE == 2) {
+    r = 0.3 / (1.0 + exp(-r));
+  }
+  y[(out_c + co) * out_plane + pix] = r;
+}
+
 void main() {
   const int xgroups = (p.out_w + PX - 1) / PX;
   const int group = int(BLOCKS_INNER != 0 ? gl_WorkGroupID.y : gl_WorkGroupID.x);
@@ -118,27 +131,26 @@ void main() {
     }
   }
 
+  // Every index below is a constant after unrolling: an array indexed by a loop variable that
+  // survives (a loop with a break is not unrolled) becomes per-lane stack stores on lavapipe.
   const vec4 b0 = bias[2 * blk];
   const vec4 b1 = bias[2 * blk + 1];
   const int out_plane = p.out_w * p.out_h;
   for (int j = 0; j < PX; ++j) {
     const int ox = ox0 + j;
-    if (ox >= p.out_w) break;
-    const vec4 v0 = acc0[j] + b0;
-    const vec4 v1 = acc1[j] + b1;
-    const float v[8] = float[8](v0.x, v0.y, v0.z, v0.w, v1.x, v1.y, v1.z, v1.w);
-    const int pix = oy * p.out_w + ox;
-    for (int c = 0; c < 8; ++c) {
-      const int co = blk * 8 + c;
-      if (co >= p.cout || out_c + co >= p.out_c_total) break;
-      float r = v[c];
-      if (EPILOGUE == 3) r += res[(p.res_c_offset + co) * out_plane + pix];
-      if (EPILOGUE == 1 || EPILOGUE == 3) {
-        r = r > 0.0 ? r : exp(r) - 1.0;
-      } else if (EPILOGUE == 2) {
-        r = 0.3 / (1.0 + exp(-r));
-      }
-      y[(out_c + co) * out_plane + pix] = r;
+    if (ox < p.out_w) {
+      const vec4 v0 = acc0[j] + b0;
+      const vec4 v1 = acc1[j] + b1;
+      const int pix = oy * p.out_w + ox;
+      const int co = blk * 8;
+      store(co + 0, pix, out_c, out_plane, v0.x);
+      store(co + 1, pix, out_c, out_plane, v0.y);
+      store(co + 2, pix, out_c, out_plane, v0.z);
+      store(co + 3, pix, out_c, out_plane, v0.w);
+      store(co + 4, pix, out_c, out_plane, v1.x);
+      store(co + 5, pix, out_c, out_plane, v1.y);
+      store(co + 6, pix, out_c, out_plane, v1.z);
+      store(co + 7, pix, out_c, out_plane, v1.w);
     }
   }
 }

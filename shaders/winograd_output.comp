@@ -22,6 +22,20 @@ layout(push_constant) uniform Params {
   int tiles_x, tiles_y, tiles4;
 } p;
 
+// Output (co, oy, ox): the residual, the epilogue, the store; nothing outside the image (the
+// last tiles of an odd size).
+void store(int co, int oy, int ox, int out_plane, float v) {
+  if (oy >= p.out_h || ox >= p.out_w) return;
+  const int pix = oy * p.out_w + ox;
+  if (EPILOGUE == 3) v += res[(p.res_c_offset + co) * out_plane + pix];
+  if (EPILOGUE == 1 || EPILOGUE == 3) {
+    v = v > 0.0 ? v : exp(v) - 1.0;
+  } else if (EPILOGUE == 2) {
+    v = 0.3 / (1.0 + exp(-v));
+  }
+  y[(p.out_c_offset + co) * out_plane + pix] = v;
+}
+
 void main() {
   const int tiles = p.tiles_x * p.tiles_y;
   const int t = int(gl_GlobalInvocationID.x);
@@ -39,25 +53,12 @@ void main() {
     a[0 + c] = m0 + m1 + m2;
     a[4 + c] = m1 - m2 - m3;
   }
+  // Constant indices only (see conv2d.comp's epilogue): no array indexed by a surviving loop.
   const float b = bias[co];
   const int out_plane = p.out_w * p.out_h;
-  for (int r = 0; r < 2; ++r) {
-    const int oy = 2 * ty + r;
-    if (oy >= p.out_h) break;
-    const float v2[2] = float[2](a[4 * r + 0] + a[4 * r + 1] + a[4 * r + 2],
-                                 a[4 * r + 1] - a[4 * r + 2] - a[4 * r + 3]);
-    for (int c = 0; c < 2; ++c) {
-      const int ox = 2 * tx + c;
-      if (ox >= p.out_w) break;
-      const int pix = oy * p.out_w + ox;
-      float v = v2[c] + b;
-      if (EPILOGUE == 3) v += res[(p.res_c_offset + co) * out_plane + pix];
-      if (EPILOGUE == 1 || EPILOGUE == 3) {
-        v = v > 0.0 ? v : exp(v) - 1.0;
-      } else if (EPILOGUE == 2) {
-        v = 0.3 / (1.0 + exp(-v));
-      }
-      y[(p.out_c_offset + co) * out_plane + pix] = v;
-    }
-  }
+  const int oy = 2 * ty, ox = 2 * tx;
+  store(co, oy, ox, out_plane, a[0] + a[1] + a[2] + b);
+  store(co, oy, ox + 1, out_plane, a[1] - a[2] - a[3] + b);
+  store(co, oy + 1, ox, out_plane, a[4] + a[5] + a[6] + b);
+  store(co, oy + 1, ox + 1, out_plane, a[5] - a[6] - a[7] + b);
 }

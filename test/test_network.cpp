@@ -69,14 +69,19 @@ bool allFinite(const std::vector<float>& v) {
 class VulkanNetworkTest : public cnnsvo::test::ValidatedVulkanTest {};
 
 // Dispatches of the whole network recorded without input preparation: one per executed op,
-// three per Winograd convolution (input transform, products, output transform).
+// three per Winograd convolution (input transform, products, output transform), which the
+// executor uses for the 3x3 stride-1 convolutions with at least 32 output channels.
 std::size_t recordedDispatches(const NetworkGraph& g, gpu::ConvAlgorithm conv3x3) {
-  std::size_t n = 0;
-  for (const Op* op : executedOps(g))
-    n += op->kind == OpKind::Conv && conv3x3 == gpu::ConvAlgorithm::Winograd &&
-                 kernels::winogradApplies(op->kernel, op->stride)
-             ? 3
-             : 1;
+  std::size_t n = 0, winograd = 0;
+  for (const Op* op : executedOps(g)) {
+    const bool w = op->kind == OpKind::Conv && conv3x3 == gpu::ConvAlgorithm::Winograd &&
+                   kernels::winogradApplies(op->kernel, op->stride) &&
+                   g.tensors[size_t(op->output)].channels >= 32;
+    n += w ? 3 : 1;
+    winograd += w;
+  }
+  // 28 3x3 stride-1 convolutions, less the 4 disparity heads and the two 16-channel decoder convs
+  EXPECT_EQ(winograd, conv3x3 == gpu::ConvAlgorithm::Winograd ? 22u : 0u);
   return n;
 }
 

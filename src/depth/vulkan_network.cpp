@@ -6,15 +6,23 @@
 namespace cnnsvo::depth {
 
 namespace {
-bool usesWinograd(const Op& op, gpu::ConvAlgorithm conv3x3) {
+// Winograd's transforms cost in proportion to cin + cout per pixel, its savings to cin * cout:
+// with few output channels (the decoder's full-resolution layers, 16, and the 2-channel
+// disparity heads, which also fill only a quarter of conv2d.comp's 8-channel block) the direct
+// convolution is faster. Measured on lavapipe (docs/BENCHMARKS.md, eighteenth session):
+// cout 2 and 16 lose (1.2-1.9x slower), cout 32 breaks even or wins, 64 and more win.
+constexpr int kWinogradMinOutputChannels = 32;
+
+bool usesWinograd(const Op& op, const NetworkGraph& graph, gpu::ConvAlgorithm conv3x3) {
   return op.kind == OpKind::Conv && conv3x3 == gpu::ConvAlgorithm::Winograd &&
-         kernels::winogradApplies(op.kernel, op.stride);
+         kernels::winogradApplies(op.kernel, op.stride) &&
+         graph.tensors[size_t(op.output)].channels >= kWinogradMinOutputChannels;
 }
 
 // Every executed op (a Winograd convolution three times) plus the input preparation.
 std::uint32_t dispatchesNeeded(const NetworkGraph& graph, gpu::ConvAlgorithm conv3x3) {
   std::uint32_t n = 1;
-  for (const Op* op : executedOps(graph)) n += usesWinograd(*op, conv3x3) ? 3 : 1;
+  for (const Op* op : executedOps(graph)) n += usesWinograd(*op, graph, conv3x3) ? 3 : 1;
   return n;
 }
 
@@ -63,7 +71,8 @@ void VulkanDisparityNetwork::uploadWeights(const NetworkWeights& weights) {
     layers_[i] = gpu::uploadConvLayer(
         allocator_, convolutionWeights(op, graph_, weights), op.stride, op.epilogue,
         gpu::MemoryKind::DeviceLocal,
-        usesWinograd(op, conv3x3_) ? gpu::ConvAlgorithm::Winograd : gpu::ConvAlgorithm::Direct);
+        usesWinograd(op, graph_, conv3x3_) ? gpu::ConvAlgorithm::Winograd
+                                           : gpu::ConvAlgorithm::Direct);
   }
 }
 
@@ -75,7 +84,7 @@ void VulkanDisparityNetwork::allocateTensors() {
   // One scratch pair, as large as the largest Winograd layer needs.
   std::size_t v_floats = 0, m_floats = 0;
   for (const Op& op : graph_.ops) {
-    if (!usesWinograd(op, conv3x3_)) continue;
+    if (!usesWinograd(op, graph_, conv3x3_)) continue;
     const TensorShape& in = graph_.tensors[size_t(op.inputs.front())];
     const TensorShape& out = graph_.tensors[size_t(op.output)];
     v_floats = std::max(v_floats, gpu::winogradScratchFloats(std::uint32_t(in.channels),

@@ -27,7 +27,8 @@ class VulkanDisparityNetwork : public DisparityNetwork {
  public:
   // Validates `weights` against `graph` (InputError naming `source` and the tensor) before
   // touching the device. `context` must outlive this object. `conv3x3`: how the 3x3 stride-1
-  // convolutions (most of the network's work) are computed; the others are always Direct.
+  // convolutions with 32 or more output channels (half of the network's work) are computed;
+  // the others are always Direct (Winograd does not pay with fewer channels).
   VulkanDisparityNetwork(const gpu::Context& context, NetworkGraph graph,
                          const NetworkWeights& weights, const std::string& source = "weights",
                          gpu::ConvAlgorithm conv3x3 = gpu::ConvAlgorithm::Winograd);
