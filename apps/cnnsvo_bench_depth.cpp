@@ -61,6 +61,7 @@ kernels::ImageU8View benchView(const std::vector<std::uint8_t>& bgr) {
 struct Measurement {
   std::vector<double> run_ms;              // wall time of each timed run
   std::vector<depth::LayerTiming> layers;  // per layer: median ms over the runs
+  std::uint64_t device_bytes = 0;          // Vulkan: device memory the network holds (0: CPU)
 };
 
 // One warm-up, then `runs` timed runs; `timings` gives the per-layer times of the last run.
@@ -148,6 +149,9 @@ void printTable(FILE* out, const std::string& device, const std::string& size, i
                sum > 0 ? flops / (sum * 1e6) : 0.0);
   std::fprintf(out, "median of %d run%s (image upload + network + download, wall): %.1f ms\n", runs,
                runs == 1 ? "" : "s", med);
+  if (m.device_bytes > 0)
+    std::fprintf(out, "device memory: %.1f MiB (weights, activations, scratch, image upload)\n",
+                 double(m.device_bytes) / (1024.0 * 1024.0));
   if (med <= kBudgetMs)
     std::fprintf(out, "verdict: within the %.0f ms budget (%.1f ms to spare)\n", kBudgetMs,
                  kBudgetMs - med);
@@ -167,7 +171,8 @@ nlohmann::json toJson(const std::string& device, const std::string& size, int ru
                       {"percent", sum > 0 ? 100.0 * l.ms / sum : 0.0}});
   return {{"device", device}, {"machine", cpuName()},          {"size", size},
           {"runs", runs},     {"median_ms", median(m.run_ms)}, {"budget_ms", kBudgetMs},
-          {"input", inputDescription()}, {"conv3x3", conv3x3}, {"layers", layers}};
+          {"input", inputDescription()}, {"conv3x3", conv3x3}, {"device_bytes", m.device_bytes},
+          {"layers", layers}};
 }
 
 int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> device_index,
@@ -199,6 +204,7 @@ int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> d
     device = gpu::describe(context.deviceInfo());
     depth::VulkanDisparityNetwork net(context, graph, weights, "random weights", algorithm);
     m = measure(net, runs, [](const depth::VulkanDisparityNetwork& n) { return n.timings(); });
+    m.device_bytes = net.deviceBytes();
     if (verify) verification = verifyAgainstCpu(net, graph, weights);
   }
   FILE* table = json ? stderr : stdout;

@@ -166,6 +166,8 @@ TEST_F(DepthApps, BenchJsonOnStdoutWithEveryLayerByScope) {
   EXPECT_NEAR(percent, 100.0, 0.01);
   EXPECT_NE(r.err.find("verdict"), std::string::npos) << "the table belongs on stderr";
   EXPECT_EQ(j["conv3x3"], "winograd") << "the default algorithm of the 3x3 stride-1 layers";
+  // at least the weights: 58,452,008 float parameters
+  EXPECT_GE(j["device_bytes"].get<double>(), 58452008.0 * 4);
 }
 
 TEST_F(DepthApps, BenchTimesEitherConvolutionAlgorithmAndChecksBoth) {
