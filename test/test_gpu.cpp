@@ -267,6 +267,7 @@ struct ConvCase {
   k::Epilogue epilogue;
   int out_extra_before = 0, out_extra_after = 0;  // channels of the output buffer not written
   int in_extra_before = 0;                        // input is a channel slice of a larger tensor
+  int res_extra_before = 0;                       // residual is a channel slice of a larger tensor
 };
 
 std::string caseName(const ConvCase& c) {
@@ -274,7 +275,7 @@ std::string caseName(const ConvCase& c) {
          "x" + std::to_string(c.height) + " k" + std::to_string(c.kernel) + " s" +
          std::to_string(c.stride) + " " + k::epilogueName(c.epilogue) + " out+" +
          std::to_string(c.out_extra_before) + "/" + std::to_string(c.out_extra_after) + " in+" +
-         std::to_string(c.in_extra_before);
+         std::to_string(c.in_extra_before) + " res+" + std::to_string(c.res_extra_before);
 }
 
 void PrintTo(const ConvCase& c, std::ostream* os) { *os << caseName(c); }
@@ -317,9 +318,16 @@ TEST_P(GpuConv, MatchesCpuTwin) {
                          static_cast<std::uint32_t>(ow), static_cast<std::uint32_t>(c.out_extra_before),
                          static_cast<std::uint32_t>(c.cout)};
   gpu::TensorSlice res_s;
-  if (with_res)
-    res_s = gpu::TensorSlice::whole(upload(res.data), static_cast<std::uint32_t>(c.cout),
-                                    static_cast<std::uint32_t>(oh), static_cast<std::uint32_t>(ow));
+  if (with_res) {  // channels [res_extra_before, +cout) of a larger tensor (extra channels random)
+    std::vector<float> res_big(static_cast<std::size_t>(c.res_extra_before + c.cout) * res.plane());
+    fillUniform(res_big, seed + 40, -9, 9);
+    std::copy(res.data.begin(), res.data.end(),
+              res_big.begin() + static_cast<long>(c.res_extra_before * res.plane()));
+    res_s = gpu::TensorSlice{upload(res_big), static_cast<std::uint32_t>(c.res_extra_before + c.cout),
+                             static_cast<std::uint32_t>(oh), static_cast<std::uint32_t>(ow),
+                             static_cast<std::uint32_t>(c.res_extra_before),
+                             static_cast<std::uint32_t>(c.cout)};
+  }
 
   // Runs `l` on a freshly poisoned output: its channels equal the twin's, the others untouched.
   // Returns the dispatches recorded.
@@ -364,7 +372,11 @@ TEST_P(GpuConv, MatchesCpuTwin) {
                                                    static_cast<std::uint32_t>(oh), static_cast<std::uint32_t>(ow));
   // Scratch larger than this layer needs, as in the network (shared by all layers).
   const gpu::WinogradScratch scratch{poisoned(v_floats + 100), poisoned(m_floats + 100)};
-  EXPECT_EQ(runAndCheck(wl, &scratch), 3u);
+  for (const auto order : {gpu::ConvDispatchOrder::Auto, gpu::ConvDispatchOrder::PixelGroupsInner,
+                           gpu::ConvDispatchOrder::BlocksInner}) {  // of the products pass
+    ops_->setConvDispatchOrder(order);
+    EXPECT_EQ(runAndCheck(wl, &scratch), 3u);
+  }
   const k::Tensor V = k::winogradInputTransform(in);
   const k::Tensor M = k::winogradBatchedProduct(V, k::winogradFilterTransform(w), c.cin, c.cout);
   const auto got_v = alloc_->downloadFloats(scratch.transformed_input);
@@ -396,10 +408,11 @@ INSTANTIATE_TEST_SUITE_P(
         ConvCase{5, 3, 7, 5, 1, 2, E::ResidualElu, 1, 0},
         // input read from a channel slice
         ConvCase{5, 9, 13, 9, 3, 2, E::Elu, 0, 0, 3},
-        ConvCase{7, 9, 11, 7, 3, 1, E::ResidualElu, 2, 1, 3},
+        ConvCase{7, 9, 11, 7, 3, 1, E::ResidualElu, 2, 1, 3, 4},
+        ConvCase{40, 33, 9, 6, 3, 1, E::ResidualElu, 0, 0, 0, 7},
         ConvCase{3, 8, 2, 1, 3, 1, E::None, 0, 0, 1},
         // 1x1 stride 1 over rows of whole texels: the input read as vec4
-        ConvCase{24, 17, 12, 5, 1, 1, E::ResidualElu, 3, 2, 5},
+        ConvCase{24, 17, 12, 5, 1, 1, E::ResidualElu, 3, 2, 5, 3},
         ConvCase{8, 8, 4, 1, 1, 1, E::None}),
     [](const ::testing::TestParamInfo<ConvCase>& i) { return "case" + std::to_string(i.index); });
 
@@ -697,24 +710,58 @@ TEST_F(GpuTest, ShapeMismatchesAreRejectedBeforeRecording) {
   seq.end();
 }
 
+TEST_F(GpuTest, StorageBuffersPastTheDevicesRangeAreRefused) {
+  // A binding's range is checked against maxStorageBufferRange before Vulkan sees it (a driver
+  // that enforces the limit would otherwise read or write past what the shader can address).
+  gpu::PipelineCache cache(*ctx_);
+  const auto& pipe = cache.get(gpu::PipelineDesc{"maxpool", 2, 32, {64}});
+  const auto in = alloc_->allocateFloats(4 * 4), out = alloc_->allocateFloats(4);
+  gpu::Buffer huge = out;  // never dereferenced: the check comes first
+  huge.size = VkDeviceSize(ctx_->limits().maxStorageBufferRange) + 16;
+  const std::array<std::int32_t, 8> push{4, 4, 1, 0, 2, 2, 0, 1};
+  const std::array<gpu::Binding, 2> too_big{gpu::Binding{in, gpu::Access::Read},
+                                            gpu::Binding{huge, gpu::Access::Write}};
+  const std::array<gpu::Binding, 2> right{gpu::Binding{in, gpu::Access::Read},
+                                          gpu::Binding{out, gpu::Access::Write}};
+  gpu::CommandSequence seq(*ctx_);
+  seq.begin();
+  EXPECT_THROW(seq.dispatch(pipe, too_big, push.data(), sizeof(push), 1, 1, 1, "x"),
+               std::invalid_argument);
+  EXPECT_NO_THROW(seq.dispatch(pipe, right, push.data(), sizeof(push), 1, 1, 1, "x"));
+  seq.end();
+  // Winograd's transformed input is about 4x the layer's input: the network's layers at
+  // 512x256 fit, a 98-channel layer at 2560x1280 (819,200 tiles) is past the limits.
+  EXPECT_TRUE(gpu::winogradFits(*ctx_, 98, 32, 128, 256));
+  EXPECT_TRUE(gpu::winogradFits(*ctx_, 2048, 512, 8, 16));
+  const std::size_t v_bytes = gpu::winogradScratchFloats(98, 1280, 2560) * sizeof(float);
+  EXPECT_GT(v_bytes, VkDeviceSize(1) << 32) << "past any 32-bit range";
+  EXPECT_FALSE(gpu::winogradFits(*ctx_, 98, 32, 1280, 2560));
+}
+
 TEST_F(GpuTest, BindingsMustMatchThePipelinesDescriptorKinds) {
   // conv2d.comp reads bindings 0 and 1 as texel buffers: a storage buffer there, a texel view
   // elsewhere, or a writable texel buffer is refused when recording, before Vulkan sees it.
   gpu::PipelineCache cache(*ctx_);
   const auto& pipe = cache.get(gpu::PipelineDesc{"conv2d", 5, 52, {64, 3, 1, 0}, 0b11});
   const auto b = alloc_->allocateFloats(64);
-  const std::array<std::int32_t, 10> push{};
+  const std::array<std::int32_t, 13> push{};
   using gpu::Access, gpu::Binding, gpu::TexelFormat;
   const Binding tex{b, Access::Read, TexelFormat::R32Float}, buf{b, Access::Read};
   const std::array<Binding, 5> storage_at_0{buf, tex, buf, Binding{b, Access::Write}, buf};
   const std::array<Binding, 5> texel_at_2{tex, tex, tex, Binding{b, Access::Write}, buf};
   const std::array<Binding, 5> writable_texel{Binding{b, Access::ReadWrite, TexelFormat::R32Float},
                                               tex, buf, Binding{b, Access::Write}, buf};
+  const Binding rgba{b, Access::Read, TexelFormat::Rgba32Float};
+  const std::array<Binding, 5> right{tex, rgba, buf, Binding{b, Access::Write}, buf};
   gpu::CommandSequence seq(*ctx_);
   seq.begin();
   for (const auto* set : {&storage_at_0, &texel_at_2, &writable_texel})
-    EXPECT_THROW(seq.dispatch(pipe, *set, push.data(), 40, 1, 1, 1, "x"), std::invalid_argument);
+    EXPECT_THROW(seq.dispatch(pipe, *set, push.data(), sizeof(push), 1, 1, 1, "x"),
+                 std::invalid_argument);
   EXPECT_EQ(seq.dispatchCount(), 0u);
+  // The same call with the right kinds is accepted: the refusals above are the bindings'.
+  EXPECT_NO_THROW(seq.dispatch(pipe, right, push.data(), sizeof(push), 1, 1, 1, "x"));
+  EXPECT_EQ(seq.dispatchCount(), 1u);
   seq.end();
 }
 

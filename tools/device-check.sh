@@ -25,6 +25,8 @@ cat "$out/bench.txt"
 # The same network with direct 3x3 convolutions, for the Winograd / direct ratio on this GPU.
 device-bin/cnnsvo-bench-depth --runs 20 --conv3x3 direct --json >"$out/bench_direct.json" \
   2>"$out/bench_direct.txt"
-echo "direct 3x3: exit status $?" >>"$out/bench_direct.txt"
+rc_direct=$?
+echo "direct 3x3: exit status $rc_direct" >>"$out/bench_direct.txt"
 tail -n 3 "$out/bench_direct.txt"
-exit $rc
+[ $rc -ne 0 ] && exit $rc
+exit $rc_direct

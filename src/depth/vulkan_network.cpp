@@ -13,16 +13,23 @@ namespace {
 // cout 2 and 16 lose (1.2-1.9x slower), cout 32 breaks even or wins, 64 and more win.
 constexpr int kWinogradMinOutputChannels = 32;
 
-bool usesWinograd(const Op& op, const NetworkGraph& graph, gpu::ConvAlgorithm conv3x3) {
-  return op.kind == OpKind::Conv && conv3x3 == gpu::ConvAlgorithm::Winograd &&
-         kernels::winogradApplies(op.kernel, op.stride) &&
-         graph.tensors[size_t(op.output)].channels >= kWinogradMinOutputChannels;
+bool usesWinograd(const Op& op, const NetworkGraph& graph, gpu::ConvAlgorithm conv3x3,
+                  const gpu::Context& context) {
+  if (op.kind != OpKind::Conv || conv3x3 != gpu::ConvAlgorithm::Winograd ||
+      !kernels::winogradApplies(op.kernel, op.stride))
+    return false;
+  const TensorShape& in = graph.tensors[size_t(op.inputs.front())];
+  const TensorShape& out = graph.tensors[size_t(op.output)];
+  return out.channels >= kWinogradMinOutputChannels &&
+         gpu::winogradFits(context, std::uint32_t(in.channels), std::uint32_t(out.channels),
+                           std::uint32_t(out.height), std::uint32_t(out.width));
 }
 
 // Every executed op (a Winograd convolution three times) plus the input preparation.
-std::uint32_t dispatchesNeeded(const NetworkGraph& graph, gpu::ConvAlgorithm conv3x3) {
+std::uint32_t dispatchesNeeded(const NetworkGraph& graph, gpu::ConvAlgorithm conv3x3,
+                               const gpu::Context& context) {
   std::uint32_t n = 1;
-  for (const Op* op : executedOps(graph)) n += usesWinograd(*op, graph, conv3x3) ? 3 : 1;
+  for (const Op* op : executedOps(graph)) n += usesWinograd(*op, graph, conv3x3, context) ? 3 : 1;
   return n;
 }
 
@@ -44,7 +51,7 @@ VulkanDisparityNetwork::VulkanDisparityNetwork(const gpu::Context& context, Netw
       placement_(placeTensors(graph_)),
       allocator_(context),
       ops_(context),
-      sequence_(context, dispatchesNeeded(graph_, conv3x3)),
+      sequence_(context, dispatchesNeeded(graph_, conv3x3, context)),
       conv3x3_(conv3x3) {
   uploadWeights(weights);
   allocateTensors();
@@ -71,7 +78,7 @@ void VulkanDisparityNetwork::uploadWeights(const NetworkWeights& weights) {
     layers_[i] = gpu::uploadConvLayer(
         allocator_, convolutionWeights(op, graph_, weights), op.stride, op.epilogue,
         gpu::MemoryKind::DeviceLocal,
-        usesWinograd(op, graph_, conv3x3_) ? gpu::ConvAlgorithm::Winograd
+        usesWinograd(op, graph_, conv3x3_, ctx_) ? gpu::ConvAlgorithm::Winograd
                                            : gpu::ConvAlgorithm::Direct);
   }
 }
@@ -84,7 +91,7 @@ void VulkanDisparityNetwork::allocateTensors() {
   // One scratch pair, as large as the largest Winograd layer needs.
   std::size_t v_floats = 0, m_floats = 0;
   for (const Op& op : graph_.ops) {
-    if (!usesWinograd(op, graph_, conv3x3_)) continue;
+    if (!usesWinograd(op, graph_, conv3x3_, ctx_)) continue;
     const TensorShape& in = graph_.tensors[size_t(op.inputs.front())];
     const TensorShape& out = graph_.tensors[size_t(op.output)];
     v_floats = std::max(v_floats, gpu::winogradScratchFloats(std::uint32_t(in.channels),
@@ -219,9 +226,11 @@ std::vector<float> VulkanDisparityNetwork::downloadTensor(int id) const {
 }
 
 void VulkanDisparityNetwork::fillActivations(float value) {
-  for (size_t t = 0; t < storage_.size(); ++t)
-    if (storage_[t])
-      allocator_.upload(storage_[t], std::vector<float>(storage_[t].floats(), value));
+  std::vector<gpu::Buffer> buffers = storage_;
+  buffers.push_back(winograd_scratch_.transformed_input);
+  buffers.push_back(winograd_scratch_.products);
+  for (const gpu::Buffer& b : buffers)
+    if (b) allocator_.upload(b, std::vector<float>(b.floats(), value));
 }
 
 }  // namespace cnnsvo::depth

@@ -168,6 +168,11 @@ void CommandSequence::dispatch(const ComputePipeline& pipeline, std::span<const 
                                   (b.texel == TexelFormat::None ? " is a texel buffer"
                                                                 : " is a storage buffer"));
     if (b.texel != TexelFormat::None) checkTexelBinding(b, name);
+    if (b.texel == TexelFormat::None && b.buffer.size > ctx_.limits().maxStorageBufferRange)
+      throw std::invalid_argument(name + ": a storage buffer of " + std::to_string(b.buffer.size) +
+                                  " bytes at binding " + std::to_string(i) +
+                                  " (the device takes at most " +
+                                  std::to_string(ctx_.limits().maxStorageBufferRange) + ")");
     const Range r{b.buffer.buffer, b.buffer.offset, b.buffer.size};
     const bool rd = b.access != Access::Write, wr = b.access != Access::Read;
     for (const auto& w : pending_writes_) need_memory = need_memory || w.overlaps(r);

@@ -79,6 +79,17 @@ ConvLayer uploadConvLayer(BufferAllocator& allocator, const kernels::ConvWeights
   return l;
 }
 
+bool winogradFits(const Context& context, std::uint32_t cin, std::uint32_t cout,
+                  std::uint32_t height, std::uint32_t width) {
+  // V is written as a storage buffer and read as RGBA32F texels (the product pass's vec4
+  // input), M written as a storage buffer and read as R32F texels (the output transform).
+  const auto& lim = context.limits();
+  const std::size_t v = winogradScratchFloats(cin, height, width);
+  const std::size_t m = winogradScratchFloats(cout, height, width);
+  return v * sizeof(float) <= lim.maxStorageBufferRange && m * sizeof(float) <= lim.maxStorageBufferRange &&
+         v / 4 <= lim.maxTexelBufferElements && m <= lim.maxTexelBufferElements;
+}
+
 std::size_t winogradScratchFloats(std::uint32_t channels, std::uint32_t height, std::uint32_t width) {
   const auto tiles = kernels::winogradTiles(static_cast<int>(height), static_cast<int>(width));
   return static_cast<std::size_t>(kernels::kWinogradElements) * channels *
@@ -184,8 +195,8 @@ void Operations::conv2dDirect(CommandSequence& seq, const ConvLayer& layer, cons
       Binding{layer.weights, Access::Read, TexelFormat::Rgba32Float},
       Binding{batched ? layer.zero_bias : layer.bias, Access::Read},
       Binding{out.buffer, Access::Write},
-      // an unused residual binding still needs a buffer: the input, read-only
-      Binding{residual ? residual->buffer : in.buffer, Access::Read}};
+      // an unused residual binding still needs a buffer: the (small) bias, read-only
+      Binding{residual ? residual->buffer : layer.bias, Access::Read}};
   seq.dispatch(pipe, bindings, push.data(), sizeof(push), blocks_inner ? blocks : pixel_groups,
                blocks_inner ? pixel_groups : blocks, batches, std::move(name));
 }
@@ -235,7 +246,7 @@ void Operations::conv2dWinograd(CommandSequence& seq, const ConvLayer& layer,
     const std::array<Binding, 4> bindings{
         Binding{m, Access::Read, TexelFormat::R32Float}, Binding{layer.bias, Access::Read},
         Binding{out.buffer, Access::Write},
-        Binding{residual ? residual->buffer : m, Access::Read}};
+        Binding{residual ? residual->buffer : layer.bias, Access::Read}};
     seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(tile_count, local_size_), cout,
                  1, name);
   }

@@ -27,8 +27,9 @@ class VulkanDisparityNetwork : public DisparityNetwork {
  public:
   // Validates `weights` against `graph` (InputError naming `source` and the tensor) before
   // touching the device. `context` must outlive this object. `conv3x3`: how the 3x3 stride-1
-  // convolutions with 32 or more output channels (half of the network's work) are computed;
-  // the others are always Direct (Winograd does not pay with fewer channels).
+  // convolutions with 32 or more output channels (half of the network's work) are computed
+  // where their transformed tensors fit the device's buffer limits; the others are always
+  // Direct (Winograd does not pay with fewer channels).
   VulkanDisparityNetwork(const gpu::Context& context, NetworkGraph graph,
                          const NetworkWeights& weights, const std::string& source = "weights",
                          gpu::ConvAlgorithm conv3x3 = gpu::ConvAlgorithm::Winograd);
@@ -50,7 +51,8 @@ class VulkanDisparityNetwork : public DisparityNetwork {
   std::size_t dispatchCount() const { return sequence_.dispatchCount(); }
 
   // For tests: a tensor of the last run (its channel slice, C x H x W), and filling every
-  // activation buffer with `value` (NaN poisoning: an element no shader writes stays NaN).
+  // activation and scratch buffer with `value` (NaN poisoning: an element no shader writes
+  // stays NaN).
   std::vector<float> downloadTensor(int id) const;
   void fillActivations(float value);
 
@@ -86,7 +88,7 @@ class VulkanDisparityNetwork : public DisparityNetwork {
   std::vector<gpu::Buffer> storage_;    // indexed by tensor id; unset unless a storage
   gpu::ConvAlgorithm conv3x3_;
   gpu::WinogradScratch winograd_scratch_;  // shared by every Winograd layer
-  std::vector<double> flops_;           // per recorded dispatch
+  std::vector<double> flops_;           // per recorded op (a Winograd layer: one, for 3 dispatches)
   gpu::Buffer image_bytes_;             // host-visible upload of the 8-bit camera image
   std::optional<ImageLayout> recorded_image_;  // what the current recording prepares from
   bool recording_complete_ = false;            // false: no usable recording (record() threw)

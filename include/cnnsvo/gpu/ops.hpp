@@ -62,6 +62,11 @@ struct WinogradScratch {
   Buffer transformed_input, products;
 };
 std::size_t winogradScratchFloats(std::uint32_t channels, std::uint32_t height, std::uint32_t width);
+// Whether a Winograd layer of this shape (output height x width) stays within the device's
+// buffer limits (maxStorageBufferRange, maxTexelBufferElements): its V and M are about 4x its
+// input and output, so a large input size can pass them where the direct path does not.
+bool winogradFits(const Context& context, std::uint32_t cin, std::uint32_t cout,
+                  std::uint32_t height, std::uint32_t width);
 
 // The order in which a convolution's workgroups run (conv2d.comp, BLOCKS_INNER): Auto picks,
 // per layer, the one that moves fewer bytes; the forced orders exist for tests and experiments.
