@@ -145,18 +145,8 @@ void Operations::conv2d(CommandSequence& seq, const ConvLayer& layer, const Tens
   conv2dWinograd(seq, layer, in, out, residual, *scratch, name);
 }
 
-namespace {
-// One dispatch of conv2d.comp: `batches` convolutions of one shape (see the shader).
-struct ConvPass {
-  std::uint32_t kernel = 1, stride = 1;
-  kernels::Epilogue epilogue = kernels::Epilogue::None;
-  int cin = 0, cout = 0;
-  Buffer weights, bias;
-  std::uint32_t batches = 1;
-  std::int32_t in_batch_c = 0, out_batch_c = 0, wt_batch_texels = 0;
-};
-}  // namespace
-
+// One dispatch of conv2d.comp: a Direct layer's convolution, or a Winograd layer's products
+// pass (its 16 batches of 1x1 products over the transformed tiles, conv2dWinograd).
 void Operations::conv2dDirect(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
                               const TensorSlice& out, const TensorSlice* residual,
                               std::string name) {
