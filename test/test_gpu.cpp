@@ -372,17 +372,20 @@ TEST_P(GpuConv, MatchesCpuTwin) {
                                                    static_cast<std::uint32_t>(oh), static_cast<std::uint32_t>(ow));
   // Scratch larger than this layer needs, as in the network (shared by all layers).
   const gpu::WinogradScratch scratch{poisoned(v_floats + 100), poisoned(m_floats + 100)};
-  for (const auto order : {gpu::ConvDispatchOrder::Auto, gpu::ConvDispatchOrder::PixelGroupsInner,
-                           gpu::ConvDispatchOrder::BlocksInner}) {  // of the products pass
-    ops_->setConvDispatchOrder(order);
-    EXPECT_EQ(runAndCheck(wl, &scratch), 3u);
-  }
   const k::Tensor V = k::winogradInputTransform(in);
   const k::Tensor M = k::winogradBatchedProduct(V, k::winogradFilterTransform(w), c.cin, c.cout);
-  const auto got_v = alloc_->downloadFloats(scratch.transformed_input);
-  const auto got_m = alloc_->downloadFloats(scratch.products);
-  EXPECT_LE(relL2(got_v.data(), V.data.data(), V.size()), 1e-6) << "input transform";
-  EXPECT_LE(relL2(got_m.data(), M.data.data(), M.size()), 1e-5) << "batched products";
+  for (const auto order : {gpu::ConvDispatchOrder::Auto, gpu::ConvDispatchOrder::PixelGroupsInner,
+                           gpu::ConvDispatchOrder::BlocksInner}) {  // of the products pass
+    SCOPED_TRACE(order == gpu::ConvDispatchOrder::Auto ? "auto order" : "forced order");
+    ops_->setConvDispatchOrder(order);
+    for (const auto& b : {scratch.transformed_input, scratch.products})
+      alloc_->upload(b, std::vector<float>(b.floats(), poison()));
+    EXPECT_EQ(runAndCheck(wl, &scratch), 3u);
+    const auto got_v = alloc_->downloadFloats(scratch.transformed_input);
+    const auto got_m = alloc_->downloadFloats(scratch.products);
+    EXPECT_LE(relL2(got_v.data(), V.data.data(), V.size()), 1e-6) << "input transform";
+    EXPECT_LE(relL2(got_m.data(), M.data.data(), M.size()), 1e-5) << "batched products";
+  }
 }
 
 using E = k::Epilogue;
@@ -600,6 +603,8 @@ TEST_F(GpuTest, ChainedDispatchesWithBarriersMatchTwinsAndAreTimed) {
   EXPECT_GE(seq.barrierCount(), 4u);
   EXPECT_LT(seq.barrierCount(), 6u) << "two independent upsamplings need no barrier between them";
   for (int run = 0; run < 2; ++run) {  // a recorded sequence can be resubmitted
+    for (const auto& b : {b1, bp, bu, bc, bo})  // every result is this run's
+      alloc_->upload(b, std::vector<float>(b.floats(), poison()));
     seq.submit();
     const auto got = alloc_->downloadFloats(bo);
     const double err = relL2(got.data(), expect.data.data(), expect.size());
@@ -671,19 +676,30 @@ TEST_F(GpuTest, ShapeMismatchesAreRejectedBeforeRecording) {
   const auto L = gpu::uploadConvLayer(*alloc_, w, 2, E::None);
   const auto b = alloc_->allocateFloats(4 * 9 * 9);
   const auto o = alloc_->allocateFloats(8 * 5 * 5);
+  const auto o9 = alloc_->allocateFloats(8 * 9 * 9);
   gpu::CommandSequence seq(*ctx_);
   seq.begin();
   const auto in = gpu::TensorSlice::whole(b, 4, 9, 9);
-  EXPECT_THROW(ops_->conv2d(seq, L, in, gpu::TensorSlice::whole(o, 8, 9, 9), nullptr, "x"),
-               std::invalid_argument);  // wrong output size for stride 2
-  EXPECT_THROW(ops_->conv2d(seq, L, gpu::TensorSlice::whole(b, 3, 9, 9),
-                            gpu::TensorSlice::whole(o, 8, 5, 5), nullptr, "x"),
-               std::invalid_argument);  // wrong cin
-  EXPECT_THROW(ops_->conv2d(seq, L, in, gpu::TensorSlice::whole(o, 8, 5, 5), &in, "x"),
-               std::invalid_argument);  // residual without the residual epilogue
-  EXPECT_THROW(ops_->conv2d(seq, L, gpu::TensorSlice::whole(b, 40, 9, 9),
-                            gpu::TensorSlice::whole(o, 8, 5, 5), nullptr, "x"),
-               std::invalid_argument);  // buffer too small for the stated shape
+  const auto out = gpu::TensorSlice::whole(o, 8, 5, 5);
+  // Each call has exactly one thing wrong, and the refusal names it.
+  const auto refused = [&](const gpu::TensorSlice& i, const gpu::TensorSlice& u,
+                           const gpu::TensorSlice* r, const std::string& reason) {
+    try {
+      ops_->conv2d(seq, L, i, u, r, "x");
+      ADD_FAILURE() << "accepted; expected a refusal for: " << reason;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(reason), std::string::npos) << e.what();
+    }
+  };
+  refused(in, gpu::TensorSlice::whole(o9, 8, 9, 9), nullptr, "expected 8 channels of 5x5");
+  refused(gpu::TensorSlice::whole(b, 3, 9, 9), out, nullptr, "the layer expects 4 channels");
+  const auto res = gpu::TensorSlice::whole(o9, 8, 5, 5);  // the output's shape
+  refused(in, out, &res, "a residual is given exactly with the residual+elu epilogue");
+  // 4 of 40 channels: the layer's cin, but the buffer holds only 4 x 9 x 9 floats
+  refused(gpu::TensorSlice{b, 40, 9, 9, 0, 4}, out, nullptr, "input buffer has");
+  ops_->conv2d(seq, L, in, out, nullptr, "x");  // and the right call is recorded
+  EXPECT_EQ(seq.dispatchCount(), 1u);
+  seq.begin();  // discard
   EXPECT_THROW(gpu::uploadConvLayer(*alloc_, randomWeights(5, 4, 8, 1), 1, E::None),
                std::invalid_argument);  // kernel 5 unsupported
   for (const auto& [kernel, stride] : {std::pair{3, 2}, std::pair{1, 1}, std::pair{7, 1}})

@@ -2,6 +2,8 @@
 // resize (INTER_LINEAR, INTER_AREA) as an independent oracle for the resize weights.
 #include <gtest/gtest.h>
 
+#include <string>
+
 #include <cstdint>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -133,9 +135,12 @@ TEST(InputPreparation, BadViewsAreRejected) {
   EXPECT_THROW(k::prepareInput(k::ImageU8View{px, 2, 2, 5, k::PixelOrder::Rgb},
                                k::ResizeFilter::Bilinear, out),
                std::invalid_argument);
-  EXPECT_THROW(k::prepareInput(k::ImageU8View{px, 2, 2, 2, k::PixelOrder(7)},
-                               k::ResizeFilter::Bilinear, out),
-               std::invalid_argument);
+  try {  // a row of 2 x 3 bytes would fit: only the order is wrong
+    k::prepareInput(k::ImageU8View{px, 2, 2, 6, k::PixelOrder(7)}, k::ResizeFilter::Bilinear, out);
+    ADD_FAILURE() << "pixel order 7 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("pixel order"), std::string::npos) << e.what();
+  }
   k::Tensor two(2, 2, 2);
   EXPECT_THROW(k::prepareInput(k::ImageU8View{px, 2, 2, 2, k::PixelOrder::Grey},
                                k::ResizeFilter::Bilinear, two),
