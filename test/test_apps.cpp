@@ -264,9 +264,9 @@ TEST_F(Apps, MainProgramThreadedByDefault) {
   std::ifstream in(dir_ / "out" / "summary.json");
   const json summary = json::parse(in);
   EXPECT_LE(summary["tracking_losses"].get<int>(), 8);
-  if (summary.contains("keyframe_ate_rmse")) {  // measured 0.0125-0.016 m on 2 cores
-    EXPECT_LT(summary["keyframe_ate_rmse"].get<double>(), 0.4) << "under 1 % of the 39 m path";
-  }
+  ASSERT_TRUE(summary.contains("keyframe_ate_rmse")) << "the built-in drive has ground truth";
+  // measured 0.0125-0.016 m on 2 cores
+  EXPECT_LT(summary["keyframe_ate_rmse"].get<double>(), 0.4) << "under 1 % of the 39 m path";
 }
 
 TEST_F(Apps, MainProgramLogsHowTrackingRecoveredAfterBlankFrames) {
@@ -708,13 +708,18 @@ TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
 }
 
 TEST_F(Apps, CommandLineErrorsAreOneLineWithExitStatus2) {
-  for (const std::string cmd : {"cnnsvo-eval a.txt b.txt --frobnicate", "cnnsvo-bench-mapping --points abc",
-                                "cnnsvo --depth magic", "cnnsvo-depth x.png --resize cubic -o y",
-                                "cnnsvo-suite --runs"}) {
+  // Each command's only fault is its last option, which the message must name.
+  for (const auto& [cmd, option] :
+       {std::pair<std::string, std::string>{"cnnsvo-eval a.txt b.txt --frobnicate", "--frobnicate"},
+        {"cnnsvo-bench-mapping --points abc", "--points"},
+        {"cnnsvo --depth magic", "--depth"},
+        {"cnnsvo-depth x.png --resize cubic -o y", "--resize"},
+        {"cnnsvo-suite --runs", "--runs"}}) {
     const auto r = runCommand((kBin / cmd).string(), dir_);
     EXPECT_EQ(r.exit_code, 2) << cmd;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << cmd << ": " << r.err;
     EXPECT_EQ(r.err.rfind(cmd.substr(0, cmd.find(' ')) + ": error: ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(option), std::string::npos) << cmd << ": " << r.err;
   }
   const auto help = runCommand((kBin / "cnnsvo-eval").string() + " --help", dir_);
   EXPECT_EQ(help.exit_code, 0);

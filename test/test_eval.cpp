@@ -94,8 +94,12 @@ TEST(Umeyama, ReflectionIsNotReturned) {
 }
 
 TEST(Umeyama, RejectsFewerThanThreePoints) {
-  EXPECT_THROW(eval::umeyama({{0, 0, 0}, {1, 0, 0}}, {{0, 0, 0}, {1, 0, 0}}, true),
-               std::invalid_argument);
+  try {  // (two points are also collinear: the message tells which check refused them)
+    eval::umeyama({{0, 0, 0}, {1, 0, 0}}, {{0, 0, 0}, {1, 0, 0}}, true);
+    ADD_FAILURE() << "two points accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("at least 3"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Umeyama, RejectsCollinearPoints) {

@@ -572,7 +572,7 @@ TEST(RobotCarDataset, UndistortionSamplesTheDistortedPixel) {
   TempDir dir;
   const cv::Mat truth = linearColour(40, 24);
   makeRobotCar(dir.str(), 1, gbrgMosaic(truth));
-  writeText(dir / "cam.yaml", cameraYaml(32, 16, 40, 16, 8, -0.2));
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, 40, 16, 8, -0.5));
   DatasetOptions options;
   options.camera_yaml = dir / "cam.yaml";
   options.crop_width = 32;
@@ -582,19 +582,22 @@ TEST(RobotCarDataset, UndistortionSamplesTheDistortedPixel) {
   const auto ds = openDataset(dir.str(), options);
   EXPECT_TRUE(ds->camera().distortion().isZero());  // the images are undistorted now
   const cv::Mat out = ds->frame(0).color;
-  const PinholeCamera distorted(32, 16, 40, 40, 16, 8, {-0.2, 0, 0, 0, 0});
+  const PinholeCamera distorted(32, 16, 40, 40, 16, 8, {-0.5, 0, 0, 0, 0});
   // Output pixel (u, v) shows the raw image at the distorted position (+ crop offset 4, 4);
-  // the raw colour is linear, so its value there is known in closed form.
-  for (auto [u, v] : {std::pair{2, 2}, std::pair{29, 13}, std::pair{16, 8}, std::pair{5, 12}}) {
+  // the raw colour is linear, so its value there is known in closed form. Away from the centre
+  // the distortion moves the sampled pixel by about a pixel or more (2 grey levels), so an
+  // image left distorted fails the 1-level bound.
+  for (auto [u, v] : {std::pair{1, 1}, std::pair{30, 14}, std::pair{16, 8}, std::pair{1, 14}, std::pair{30, 1}}) {
     const auto px = distorted.projectUnitPlane({(u - 16.0) / 40.0, (v - 8.0) / 40.0});
+    if (u != 16) {
+      EXPECT_GT(std::hypot(px.x() - u, px.y() - v), 0.9) << u << "," << v;
+    }
     const double x = px.x() + 4, y = px.y() + 4;
     const cv::Vec3b got = out.at<cv::Vec3b>(v, u);
     EXPECT_NEAR(got[0], 2 * x + 10, 1.01) << u << "," << v;
     EXPECT_NEAR(got[1], 3 * y + 20, 1.01) << u << "," << v;
     EXPECT_NEAR(got[2], x + y + 60, 1.01) << u << "," << v;
   }
-  // The distortion is large at the corner: the pixel moved.
-  EXPECT_GT(std::abs(distorted.projectUnitPlane({-16.0 / 40, -8.0 / 40}).x() - 0.0), 0.5);
 }
 
 TEST(RobotCarDataset, GroundTruthByTimeAndByOrder) {

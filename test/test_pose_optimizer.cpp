@@ -66,7 +66,9 @@ TEST(PoseOptimizer, RecoversThePoseWithTwentyPercentGrossOutliers) {
 
 TEST(PoseOptimizer, WithoutOutliersTheOptimumIsTheTruthUpToNoise) {
   const Scene s = makeScene(0.0, 2);
-  const auto r = tracking::optimizePose(s.T_cam_world, s.obs, kFocal);
+  cnnsvo::geometry::Vec6 xi;  // start 2 cm and about 0.6 deg away from the truth
+  xi << 0.02, -0.01, 0.015, 0.005, -0.008, 0.004;
+  const auto r = tracking::optimizePose(SE3::exp(xi) * s.T_cam_world, s.obs, kFocal);
   const SE3 error = r.T_cam_world * s.T_cam_world.inverse();
   EXPECT_LT(error.translation().norm(), 0.01);
   EXPECT_EQ(r.outliers, 0);
@@ -75,7 +77,9 @@ TEST(PoseOptimizer, WithoutOutliersTheOptimumIsTheTruthUpToNoise) {
 
 TEST(PoseOptimizer, PointsBehindTheCameraAreOutliers) {
   Scene s = makeScene(0.0, 3);
-  s.obs[0].point_world = s.T_cam_world.inverse() * Vec3(0, 0, -5);
+  // The point mirrored through the camera centre: it projects onto its own observation (0 px
+  // error), so only the depth test can make it an outlier.
+  s.obs[0].point_world = s.T_cam_world.inverse() * (-(s.T_cam_world * s.obs[0].point_world));
   const auto r = tracking::optimizePose(s.T_cam_world, s.obs, kFocal);
   EXPECT_FALSE(r.inlier[0]);
   EXPECT_EQ(r.outliers, 1);

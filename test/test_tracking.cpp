@@ -358,10 +358,13 @@ TEST(SparseImageAlignment, CountsTheFeaturesWhosePatchStaysInTheCurrentImage) {
 TEST(SparseImageAlignment, WithoutPointsNothingChanges) {
   FramePair p = renderPair(320, 96, 5);
   for (auto& f : p.ref->features()) f.point.reset();
-  const auto result = tracking::SparseImageAligner().align(*p.ref, *p.cur, SE3());
+  cnnsvo::geometry::Vec6 xi;  // a start that is not the identity: it must come back unchanged
+  xi << 0.1, -0.05, 0.3, 0.01, 0.02, -0.03;
+  const SE3 start = SE3::exp(xi);
+  const auto result = tracking::SparseImageAligner().align(*p.ref, *p.cur, start);
   EXPECT_EQ(result.features_used, 0);
   EXPECT_EQ(result.iterations, 0);
-  EXPECT_LT(result.T_cur_ref.log().norm(), 1e-15);
+  EXPECT_LT((result.T_cur_ref * start.inverse()).log().norm(), 1e-15);
 }
 
 TEST(FeatureMatcher, MatchesFineFeaturesAtTheirProjectionAndRefusesCoarsePatchesMagnifiedFourfold) {

@@ -346,7 +346,7 @@ TEST_F(TrajectoryIoTest, AttachTimesWithTooFewTimes) {
   Trajectory t = cnnsvo::io::readTrajectory(poses);
   const std::string msg = inputErrorOf([&] { cnnsvo::io::attachTimes(t, times); });
   EXPECT_CONTAINS(msg, times);
-  EXPECT_CONTAINS(msg, "3");
+  EXPECT_CONTAINS(msg, "at least 3 times");
   EXPECT_FALSE(t.hasTimes());  // left unchanged
   const std::string two_columns = tmp.write("two_columns.txt", "0.0 1\n0.1 2\n0.2 3\n");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::attachTimes(t, two_columns); }),
