@@ -103,29 +103,30 @@ void main() {
       acc0[3] += v.w * w0;
       acc1[3] += v.w * w1;
     }
-  }
-  for (int ky = 0; ky < (INPUT_VEC4 != 0 ? 0 : K); ++ky) {
-    const int iy = oy * S - PAD + ky;
-    if (iy < 0 || iy >= p.in_h) continue;  // zero padding row
-    const int row = in_base + iy * p.in_w;
-    for (int kx = 0; kx < K; ++kx) {
-      int off[PX];
-      float m[PX];  // 1 inside the image, 0 in the zero padding
-      for (int j = 0; j < PX; ++j) {
-        const int ix = (ox0 + j) * S - PAD + kx;
-        m[j] = (ix >= 0 && ix < p.in_w) ? 1.0 : 0.0;
-        off[j] = row + clamp(ix, 0, p.in_w - 1);  // always a valid address; masked below
-      }
-      int wi = z * p.wt_batch + ((blk * K + ky) * K + kx) * p.cin * 2;
-      for (int ci = 0; ci < p.cin; ++ci) {
-        const vec4 w0 = texelFetch(wt, wi);
-        const vec4 w1 = texelFetch(wt, wi + 1);
-        wi += 2;
+  } else {
+    for (int ky = 0; ky < K; ++ky) {
+      const int iy = oy * S - PAD + ky;
+      if (iy < 0 || iy >= p.in_h) continue;  // zero padding row
+      const int row = in_base + iy * p.in_w;
+      for (int kx = 0; kx < K; ++kx) {
+        int off[PX];
+        float m[PX];  // 1 inside the image, 0 in the zero padding
         for (int j = 0; j < PX; ++j) {
-          const float v = texelFetch(x, off[j]).r * m[j];  // inputs are finite
-          off[j] += plane;
-          acc0[j] += v * w0;
-          acc1[j] += v * w1;
+          const int ix = (ox0 + j) * S - PAD + kx;
+          m[j] = (ix >= 0 && ix < p.in_w) ? 1.0 : 0.0;
+          off[j] = row + clamp(ix, 0, p.in_w - 1);  // always a valid address; masked below
+        }
+        int wi = z * p.wt_batch + ((blk * K + ky) * K + kx) * p.cin * 2;
+        for (int ci = 0; ci < p.cin; ++ci) {
+          const vec4 w0 = texelFetch(wt, wi);
+          const vec4 w1 = texelFetch(wt, wi + 1);
+          wi += 2;
+          for (int j = 0; j < PX; ++j) {
+            const float v = texelFetch(x, off[j]).r * m[j];  // inputs are finite
+            off[j] += plane;
+            acc0[j] += v * w0;
+            acc1[j] += v * w1;
+          }
         }
       }
     }

@@ -90,8 +90,9 @@ void VulkanDisparityNetwork::allocateTensors() {
       storage_[t] = allocator_.allocateFloats(size_t(graph_.tensors[t].elements()));
   // One scratch pair, as large as the largest Winograd layer needs.
   std::size_t v_floats = 0, m_floats = 0;
-  for (const Op& op : graph_.ops) {
-    if (!usesWinograd(op, graph_, conv3x3_, ctx_)) continue;
+  for (size_t i = 0; i < graph_.ops.size(); ++i) {
+    if (layers_[i].algorithm != gpu::ConvAlgorithm::Winograd) continue;  // as uploaded
+    const Op& op = graph_.ops[i];
     const TensorShape& in = graph_.tensors[size_t(op.inputs.front())];
     const TensorShape& out = graph_.tensors[size_t(op.output)];
     v_floats = std::max(v_floats, gpu::winogradScratchFloats(std::uint32_t(in.channels),

@@ -132,24 +132,15 @@ void Operations::conv2d(CommandSequence& seq, const ConvLayer& layer, const Tens
                                   ", expected the output's shape");
   }
   if (layer.algorithm == ConvAlgorithm::Direct) {
-    conv2dDirect(seq, layer, in, out, residual, std::move(name));
+    conv2dPass(seq, layer, in, out, residual, std::move(name));
     return;
   }
-  const VkDeviceSize need_in = winogradScratchFloats(in.count(), oh, ow) * sizeof(float);
-  const VkDeviceSize need_out = winogradScratchFloats(out.count(), oh, ow) * sizeof(float);
-  if (!scratch || !scratch->transformed_input || !scratch->products ||
-      scratch->transformed_input.size < need_in || scratch->products.size < need_out)
-    throw std::invalid_argument(op + ": a Winograd layer needs scratch of " +
-                                std::to_string(need_in) + " and " + std::to_string(need_out) +
-                                " bytes");
+  if (!scratch) throw std::invalid_argument(op + ": a Winograd layer needs scratch");
   conv2dWinograd(seq, layer, in, out, residual, *scratch, name);
 }
 
-// One dispatch of conv2d.comp: a Direct layer's convolution, or a Winograd layer's products
-// pass (its 16 batches of 1x1 products over the transformed tiles, conv2dWinograd).
-void Operations::conv2dDirect(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
-                              const TensorSlice& out, const TensorSlice* residual,
-                              std::string name) {
+void Operations::conv2dPass(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
+                            const TensorSlice& out, const TensorSlice* residual, std::string name) {
   const std::uint32_t oh = out.height, ow = out.width;
   const std::uint32_t pixel_groups = ceilDiv(ceilDiv(ow, kConvPixelsPerInvocation) * oh, local_size_);
   const auto blocks = static_cast<std::uint32_t>(kernels::convOutputBlocks(layer.cout));
@@ -201,9 +192,16 @@ void Operations::conv2dWinograd(CommandSequence& seq, const ConvLayer& layer,
   const auto cin = static_cast<std::uint32_t>(layer.cin), cout = static_cast<std::uint32_t>(layer.cout);
   const std::uint32_t E = kernels::kWinogradElements;
   // V and M as tensors of 16 * C channels of 1 x tiles: the product pass is a 1x1 convolution.
+  // This layer's part of the shared scratch, the ranges its dispatches declare.
   Buffer v = scratch.transformed_input, m = scratch.products;
-  v.size = winogradScratchFloats(cin, out.height, out.width) * sizeof(float);
-  m.size = winogradScratchFloats(cout, out.height, out.width) * sizeof(float);
+  const VkDeviceSize v_bytes = winogradScratchFloats(cin, out.height, out.width) * sizeof(float);
+  const VkDeviceSize m_bytes = winogradScratchFloats(cout, out.height, out.width) * sizeof(float);
+  if (!v || !m || v.size < v_bytes || m.size < m_bytes)
+    throw std::invalid_argument("conv2d " + name + ": a Winograd layer needs scratch of " +
+                                std::to_string(v_bytes) + " and " + std::to_string(m_bytes) +
+                                " bytes");
+  v.size = v_bytes;
+  m.size = m_bytes;
   const TensorSlice v_slice{v, E * cin, 1, columns, 0, cin};
   const TensorSlice m_slice{m, E * cout, 1, columns, 0, cout};
 
@@ -214,14 +212,14 @@ void Operations::conv2dWinograd(CommandSequence& seq, const ConvLayer& layer,
         static_cast<std::int32_t>(in.width), static_cast<std::int32_t>(in.height),
         layer.cin,                           static_cast<std::int32_t>(in.channel_offset),
         tiles.tiles_x,                       tiles.tiles_y,
-        tiles.padded()};
+        static_cast<std::int32_t>(columns)};
     const std::array<Binding, 2> bindings{Binding{in.buffer, Access::Read, TexelFormat::R32Float},
                                           Binding{v, Access::Write}};
     seq.dispatch(pipe, bindings, push.data(), sizeof(push), ceilDiv(columns, local_size_), cin, 1,
                  name);
   }
   // 2. the sixteen products, one batched dispatch of conv2d.comp
-  conv2dDirect(seq, layer, v_slice, m_slice, nullptr, name);
+  conv2dPass(seq, layer, v_slice, m_slice, nullptr, name);
   {  // 3. output transform, bias, epilogue
     const ComputePipeline& pipe = cache_.get(PipelineDesc{
         "winograd_output", 4, 9 * sizeof(std::int32_t),
@@ -232,7 +230,7 @@ void Operations::conv2dWinograd(CommandSequence& seq, const ConvLayer& layer,
         static_cast<std::int32_t>(out.channels_total),
         residual ? static_cast<std::int32_t>(residual->channel_offset) : 0,
         tiles.tiles_x,                                 tiles.tiles_y,
-        tiles.padded()};
+        static_cast<std::int32_t>(columns)};
     const std::array<Binding, 4> bindings{
         Binding{m, Access::Read, TexelFormat::R32Float}, Binding{layer.bias, Access::Read},
         Binding{out.buffer, Access::Write},

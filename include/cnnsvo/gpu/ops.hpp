@@ -100,8 +100,10 @@ class Operations {
   std::uint32_t localSize() const { return local_size_; }
 
  private:
-  void conv2dDirect(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
-                    const TensorSlice& out, const TensorSlice* residual, std::string name);
+  // One dispatch of conv2d.comp: a Direct layer's convolution, or a Winograd layer's products
+  // pass over its transformed tiles (called by conv2dWinograd).
+  void conv2dPass(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
+                  const TensorSlice& out, const TensorSlice* residual, std::string name);
   void conv2dWinograd(CommandSequence& seq, const ConvLayer& layer, const TensorSlice& in,
                       const TensorSlice& out, const TensorSlice* residual,
                       const WinogradScratch& scratch, const std::string& name);
