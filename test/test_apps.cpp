@@ -306,14 +306,20 @@ TEST_F(Apps, MainProgramRunsTheVulkanNetwork) {
   EXPECT_EQ(log["frames"].get<int>(), 6);
   // Threaded, the network on lavapipe (hundreds of ms per keyframe) is slower than the camera's
   // 100 ms per frame: keyframes arriving meanwhile take the SVO prior, and the run says why
-  // (the network's time against the camera's), not that the frames should be paced.
+  // (the network's time against the camera's), not that the frames should be paced. Where the
+  // random depth loses tracking, each recovery from the depth prior runs the network on the
+  // tracker's thread and the tracker keeps the network's pace (weights 3: 12-14 of 20 frames
+  // lost, 224 ms per frame); weights 7 keep tracking, so the tracker outruns the network.
   const auto threaded = runCommand((kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
-                                       " --builtin-frames 20 --depth vulkan --random-weights 3 --net-size 128x64 "
+                                       " --builtin-frames 20 --depth vulkan --random-weights 7 --net-size 128x64 "
                                        "--out " + (dir_ / "threaded").string(),
                                    dir_);
   ASSERT_EQ(threaded.exit_code, 0) << threaded.err;
   std::ifstream threaded_log_in(dir_ / "threaded" / "log.json");
   const json threaded_log = json::parse(threaded_log_in);
+  ASSERT_LT(threaded_log["timings_ms"]["tracking_per_frame_median"].get<double>(),
+            threaded_log["timings_ms"]["depth_prior_per_keyframe_median"].get<double>())
+      << "the tracker kept the network's pace (lost, recovering from the depth prior): " << threaded.out;
   ASSERT_GE(threaded_log["depth"]["requests_skipped"].get<int>(), 1) << threaded.out;
   EXPECT_NE(threaded.out.find("the depth prior takes "), std::string::npos) << threaded.out;
   EXPECT_NE(threaded.out.find(" ms per keyframe, the camera 100 ms per frame"), std::string::npos) << threaded.out;

@@ -97,6 +97,30 @@ TEST(Seed, TauMatchesAGeometricConstruction) {
   EXPECT_NEAR(mapping::computeTau(b, f, 15.0, angle), 1.6230379348734587, 1e-8);
 }
 
+TEST(Seed, InverseDepthTauMatchesAGeometricConstructionAlsoNearTheFocusOfExpansion) {
+  const double angle = mapping::pixelErrorAngle(718.856);
+  // tools/reference/seed_reference.py inverse_tau_geometric: |1/z - 1/l| with l where the
+  // turned ray meets the reference ray.
+  const SE3 sideways(SO3(), Vec3(1.0, 0.0, 0.0));
+  EXPECT_NEAR(mapping::inverseDepthTau(sideways, Vec3(0, 0, 1), 10.0, angle), 0.0014048154387185513, 1e-12);
+  const Vec3 f = Vec3(0.3, 0.1, 0.948683298050514).normalized();
+  const SE3 oblique(SO3::exp(Vec3(0.01, -0.02, 0.03)), Vec3(0.2, -0.05, 1.0));
+  EXPECT_NEAR(mapping::inverseDepthTau(oblique, f, 15.0, angle), 0.0065091910044051543, 1e-12);
+  // 2 m forwards past a point 63 m away 30 px / 29 px from the focus of expansion: the rays
+  // meet at just under one pixel angle, so one pixel moves the depth to infinity and beyond,
+  // an inverse-depth error of about 1/z. rpg_svo's 0.5 (1/(z - tau) - 1/(z + tau)) gives
+  // 2.8e-4 / 8.2e-4 here (a depth known to 1.8 % / 5 %).
+  const SE3 forwards(SO3(), Vec3(0.0, 0.0, 2.0));
+  const double fx = 718.856;
+  EXPECT_NEAR(mapping::inverseDepthTau(forwards, Vec3(30 / fx, 0, 1).normalized(), 63.0, angle),
+              0.016161388291120848, 1e-9);
+  EXPECT_NEAR(mapping::inverseDepthTau(forwards, Vec3(29 / fx, 0, 1).normalized(), 63.0, angle),
+              0.016736909186349506, 1e-9);
+  // Within a pixel angle of the focus of expansion the turned ray passes the baseline: no
+  // depth information at all.
+  EXPECT_TRUE(std::isinf(mapping::inverseDepthTau(forwards, Vec3(0.5 / fx, 0, 1).normalized(), 63.0, angle)));
+}
+
 TEST(Seed, PriorsAndTheSearchInterval) {
   const auto svo = mapping::svoPrior(12.0, 2.0);
   EXPECT_DOUBLE_EQ(svo.mu, 1 / 12.0);
@@ -814,13 +838,15 @@ TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly)
 }
 
 TEST(MonocularVo, ADepthPriorRecoveryKeepsTheMapsScale) {
-  // The benchmark's scene 34 with SVO's seed prior: frame 6 is lost (too few converged seeds),
-  // frame 7 is recovered on points from frame 6's depth prior. The recovery keyframe shares a
-  // few points with the older map; left free, local BA lets those few drag the new part of the
-  // map (scene 34: a step of 1.21 times the true one at frame 7; scene 11, used until the first
-  // map took the corners the tracker can match, went on at 2.6 times the true speed). Held
-  // (Frame::holdsGauge), every step keeps the map's scale: the depth prior's, 1.08 here.
-  const test::RenderedDrive d = test::renderBenchmarkScene(34, 10);
+  // The benchmark's scene 46 with SVO's seed prior: frame 4 is lost,
+  // frame 5 is recovered on points from frame 4's depth prior, and every step after it keeps
+  // the map's scale: the depth prior's, 1.08 here. The recovery keyframe shares a few points
+  // with the older map; left free, local BA let those few drag the new part of the map (scene
+  // 34, used until the seeds' one-pixel error in inverse depth kept its frames tracked: a step
+  // of 1.21 times the true one; scene 11 went on at 2.6 times the true speed). Here the steps
+  // stay within 0.1 of 1.08 either way; BundleAdjustment.KeyframesHoldingARecoverysGaugeStayFixed
+  // checks that the recovery's keyframes hold the gauge (Frame::holdsGauge).
+  const test::RenderedDrive d = test::renderBenchmarkScene(46, 10);
   const depth::SimulatedDepthPredictor simulated;
   const tracking::SequenceAccess seq = simulatedSequence(d, simulated);
   const mapping::VoRun run = mapping::runMonocularVo(std::make_shared<geometry::PinholeCamera>(d.options.camera),

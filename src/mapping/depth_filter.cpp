@@ -136,8 +136,7 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
     }
     if (frame.isKeyframe() && !newest_only) matched_in_keyframe_[frame.id()].push_back(match->px_cur);
     const double z = match->depth;
-    const double tau = computeTau(T_ref_cur, s.bearing, z, px_error_angle);
-    const double tau_inv = 0.5 * (1.0 / std::max(1e-7, z - tau) - 1.0 / (z + tau));
+    const double tau_inv = inverseDepthTau(T_ref_cur, s.bearing, z, px_error_angle);
     if (updateSeed(s, 1.0 / z, tau_inv * tau_inv)) ++stats.updated;
     if (!std::isfinite(s.searchMinDepth())) {
       ++stats.dropped;

@@ -37,8 +37,9 @@ std::optional<double> depthFromTriangulation(const geometry::SE3& T_cur_ref, con
   // rpg_svo's fabs: a solution behind both cameras is kept at its distance. Moving forwards,
   // the rays to a far point near the focus of expansion diverge by less than the pixel's noise
   // (solutions 2-120 m behind in the matcher's test); refusing them cost 3 of 553 true matches
-  // there and the CNN prior's lead in the rendered VO test, while computeTau gives such a
-  // measurement of one pixel's parallax little weight (docs/BENCHMARKS.md, seventeenth session).
+  // there and the CNN prior's lead in the rendered VO test, while the filter gives such a
+  // measurement of one pixel's parallax little weight (inverseDepthTau; docs/BENCHMARKS.md,
+  // seventeenth and nineteenth sessions).
   return std::abs(lambda(0));
 }
 

@@ -56,6 +56,19 @@ def tau_geometric(t, f, z, angle):
     return l - z
 
 
+def inverse_tau_geometric(t, f, z, angle):
+    """The one-pixel error in inverse depth: |1/z - 1/(z + tau)| from the same construction
+    (the turned ray's intersection l = z + tau is negative where it meets the reference ray
+    behind the camera; 1/l passes through 0 there, continuously)."""
+    return abs(1.0 / z - 1.0 / (z + tau_geometric(t, f, z, angle)))
+
+
+def inverse_tau_rpg_svo(t, f, z, angle):
+    """rpg_svo's conversion of tau to inverse depth, for comparison."""
+    tau = tau_geometric(t, f, z, angle)
+    return 0.5 * (1.0 / max(1e-7, z - tau) - 1.0 / (z + tau))
+
+
 if __name__ == "__main__":
     cases = [
         # a, b, mu, sigma2, z_range, x, tau2
@@ -72,3 +85,14 @@ if __name__ == "__main__":
         n = math.sqrt(sum(v * v for v in f))
         f = tuple(v / n for v in f)
         print("tau", t, f, z, "->", "%.17g" % tau_geometric(t, f, z, angle))
+    # inverse-depth tau: the two cases above (sideways and oblique, parallax of many pixels),
+    # then driving 2 m forwards past a point 63 m away, 30 px and 29 px from the focus of
+    # expansion (parallax just under one pixel: z + tau far past infinity).
+    for t, f, z in [((1.0, 0.0, 0.0), (0.0, 0.0, 1.0), 10.0),
+                    ((0.2, -0.05, 1.0), (0.3, 0.1, 0.948683298050514), 15.0),
+                    ((0.0, 0.0, 2.0), (30 / fx, 0.0, 1.0), 63.0),
+                    ((0.0, 0.0, 2.0), (29 / fx, 0.0, 1.0), 63.0)]:
+        n = math.sqrt(sum(v * v for v in f))
+        f = tuple(v / n for v in f)
+        print("inverse tau", t, f, z, "->", "%.17g" % inverse_tau_geometric(t, f, z, angle),
+              "rpg_svo %.17g" % inverse_tau_rpg_svo(t, f, z, angle))

@@ -45,13 +45,21 @@ double pixelErrorAngle(double focal_px);
 
 // Measurement uncertainty tau [m] of a depth z along the reference bearing f triangulated with
 // the relative pose T_ref_cur (law of sines, rpg_svo computeTau): how much z grows when the
-// current ray turns by px_error_angle. Where the rays meet at less than that angle the depth has
-// no upper bound and the law of sines turns tau negative (the depth filter then fuses the
-// measurement as more certain, not less); kept as rpg_svo has it: infinite tau (an outlier to
-// the filter), skipping the update, or an inverse-depth bound measured worse on five rendered
-// drives (docs/BENCHMARKS.md, fifteenth session).
+// current ray turns by px_error_angle. Where the rays meet at less than that angle z + tau is
+// past infinity and tau is negative: use inverseDepthTau for the filter.
 double computeTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z,
                   double px_error_angle);
+
+// The same one-pixel error in inverse depth, |1/z - 1/(z + tau)|: the measurement's standard
+// deviation the depth filter fuses. rpg_svo converts tau as 0.5 (1/(z - tau) - 1/(z + tau)),
+// equal to first order, which collapses towards 0 when the parallax is near one pixel (z + tau
+// far past infinity on the negative side): driving forwards, far points near the focus of
+// expansion were fused as nearly certain from a sub-pixel epipolar segment and converged 5-17 %
+// off a perfect prior (docs/BENCHMARKS.md, nineteenth session). Here the inverse depth of the
+// turned ray is computed directly, which stays finite through infinity; infinite (no weight)
+// only where the turned ray passes the baseline.
+double inverseDepthTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z,
+                       double px_error_angle);
 
 // Fuses the inverse-depth measurement x with variance tau2 (the exact rpg_svo update, with the
 // uniform outlier density 1/z_range). Returns false (seed unchanged) when the update is not
