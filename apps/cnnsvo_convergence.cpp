@@ -41,6 +41,7 @@ namespace {
 struct Options {
   std::string dataset, size = "1241x376", path = "curves", params = "cnnsvo", config, plot;
   int frames = 100, every = 10, updates = 5, refeed = 0;
+  bool frames_given = false;  // --frames on a dataset: its first frames only
   double speed = 10.0;
   std::uint32_t seed = 1;
   bool json = false;
@@ -65,7 +66,7 @@ Source openSource(const Options& o) {
     s.dataset = io::openDataset(o.dataset);
     s.name = s.dataset->name();
     s.camera = s.dataset->camera();
-    s.count = int(s.dataset->size());
+    s.count = o.frames_given ? std::min(o.frames, int(s.dataset->size())) : int(s.dataset->size());
     const io::Dataset& d = *s.dataset;
     s.read = [&d, simulated, path = o.dataset](int i) {
       const apps::GroundTruthFrame f = apps::readGroundTruthFrame(d, size_t(i), path);
@@ -213,9 +214,13 @@ int run(const Options& o) {
       source.camera, source.count, source.read, options, [&](int done, int) { progress.update(size_t(done)); });
 
   FILE* out = o.json ? stderr : stdout;
-  std::fprintf(out, "cnnsvo-convergence: %s; %d reference keyframes, %d previous keyframes re-fed and "
+  std::fprintf(out, "cnnsvo-convergence: %s; %d reference keyframes%s, %d previous keyframes re-fed and "
                "%d following frames each; parameters %s (convergence: sigma < %s / %g)\n",
-               source.name.c_str(), report.reference_keyframes, o.refeed, o.updates, o.params.c_str(),
+               source.name.c_str(), report.reference_keyframes,
+               report.skipped_references > 0
+                   ? (" (" + std::to_string(report.skipped_references) + " left out: no corner with ground-truth depth)").c_str()
+                   : "",
+               o.refeed, o.updates, o.params.c_str(),
                options.filter.relative_convergence ? "mu" : "z_range", options.filter.convergence_threshold);
   std::fprintf(out, "seeds: those whose 8x8 patch at their level has one true depth (within 2 %%); "
                "the others have no single truth to judge\n");
@@ -239,6 +244,7 @@ int run(const Options& o) {
                                 {"convergence_threshold", options.filter.convergence_threshold},
                                 {"convergence_relative", options.filter.relative_convergence},
                                 {"reference_keyframes", report.reference_keyframes},
+                                {"skipped_references", report.skipped_references},
                                 {"updates", o.updates},
                                 {"refeed_keyframes", o.refeed},
                                 {"simulated_network",
@@ -260,7 +266,9 @@ int main(int argc, char** argv) {
   app.add_option("DATASET", o.dataset,
                  "folder with ground-truth poses and depth_gt/ (cnnsvo-synth); default: a drive "
                  "rendered in memory");
-  app.add_option("--frames", o.frames, "frames of the rendered drive")->capture_default_str();
+  auto* frames_option =
+      app.add_option("--frames", o.frames, "frames of the rendered drive, or the first frames of DATASET")
+          ->capture_default_str();
   app.add_option("--size", o.size, "image WIDTHxHEIGHT of the rendered drive")->capture_default_str();
   app.add_option("--path", o.path, "rendered drive's path: straight, curves or stop-and-go")
       ->capture_default_str();
@@ -288,6 +296,7 @@ int main(int argc, char** argv) {
   app.add_option("--plot", o.plot, "write the figure to this PNG");
   app.add_flag("--json", o.json, "one JSON object on stdout, the table on stderr");
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
+  o.frames_given = frames_option->count() > 0;
   try {
     return run(o);
   } catch (const std::exception& e) {

@@ -17,6 +17,7 @@
 #include <optional>
 
 #include "command_line.hpp"
+#include "output_folder.hpp"
 #include "cnnsvo/depth/cpu_network.hpp"
 #include "cnnsvo/depth/network_depth_predictor.hpp"
 #include "cnnsvo/depth/vulkan_network.hpp"
@@ -117,10 +118,15 @@ int run(const Options& o) {
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
-  io::writeNpy(o.stem + ".npy", depth);
-  writePng(o.stem + "_depth16.png", depth16(depth));
-  writePng(o.stem + "_color.png", colorMap(depth));
-  io::writeNpy(o.stem + "_disp.npy", predictor.lastDisparity());
+  // The four files as a set: a write that fails leaves an earlier run's set as it was.
+  const std::string name = std::filesystem::path(o.stem).filename().string();
+  apps::OutputSet out(folder.empty() ? std::filesystem::path(".") : folder,
+                      {name + ".npy", name + "_depth16.png", name + "_color.png", name + "_disp.npy"});
+  io::writeNpy(out.path(name + ".npy").string(), depth);
+  writePng(out.path(name + "_depth16.png").string(), depth16(depth));
+  writePng(out.path(name + "_color.png").string(), colorMap(depth));
+  io::writeNpy(out.path(name + "_disp.npy").string(), predictor.lastDisparity());
+  out.commit();
   std::cout << "cnnsvo-depth: " << o.image << " -> " << o.stem << ".npy " << depth.cols << "x"
             << depth.rows << " (camera fx " << camera.fx() << "), " << ms << " ms\n";
   return 0;

@@ -98,15 +98,20 @@ TrackingEvents trackingEvents(const apps::RunRecord& record) {
   return e;
 }
 
+// Every file a run writes into --out (errors.png only where there is a ground truth).
+const std::vector<std::string> kOutputs = {"keyframes_tum.txt", "keyframes_kitti.txt", "frames_tum.txt",
+                                           "frames_kitti.txt",  "map.ply",             "log.json",
+                                           "summary.json",      "trajectory.png",      "errors.png"};
+
 // The trajectories (world = the first camera) and the map.
-void writeTrajectoriesAndMap(const apps::RunRecord& record, const fs::path& out) {
+void writeTrajectoriesAndMap(const apps::RunRecord& record, apps::OutputSet& out) {
   const io::Trajectory frames = record.frameTrajectory();
   const io::Trajectory keyframes = record.keyframeTrajectory();
-  io::writeTrajectory((out / "frames_kitti.txt").string(), frames, io::TrajectoryFormat::Kitti);
-  io::writeTrajectory((out / "frames_tum.txt").string(), frames, io::TrajectoryFormat::Tum);
-  io::writeTrajectory((out / "keyframes_kitti.txt").string(), keyframes, io::TrajectoryFormat::KittiTime);
-  io::writeTrajectory((out / "keyframes_tum.txt").string(), keyframes, io::TrajectoryFormat::Tum);
-  writePly(out / "map.ply", record.points_world);
+  io::writeTrajectory(out.path("frames_kitti.txt").string(), frames, io::TrajectoryFormat::Kitti);
+  io::writeTrajectory(out.path("frames_tum.txt").string(), frames, io::TrajectoryFormat::Tum);
+  io::writeTrajectory(out.path("keyframes_kitti.txt").string(), keyframes, io::TrajectoryFormat::KittiTime);
+  io::writeTrajectory(out.path("keyframes_tum.txt").string(), keyframes, io::TrajectoryFormat::Tum);
+  writePly(out.path("map.ply"), record.points_world);
 }
 
 // Why a threaded run's depth worker skipped keyframes, and what would give them their depth
@@ -210,7 +215,7 @@ struct EvaluationOutcome {
 // top view. A ground truth that cannot be aligned with the keyframes (fewer than three within
 // its time span, a collinear path) is reported and the run's outputs are written all the same.
 EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::optional<io::Trajectory>& gt,
-                                  const fs::path& out, nlohmann::json& summary) {
+                                  apps::OutputSet& out, nlohmann::json& summary) {
   std::vector<eval::PlotSeries> plot;
   std::string title = "cnnsvo keyframes";
   EvaluationOutcome outcome;
@@ -235,7 +240,7 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
     plot.push_back({"reference", positions(gt->poses), 60, 60, 60});
     plot.push_back({"keyframes (Sim3 aligned)", positions(e->pair.est), 200, 90, 20});
     title = "cnnsvo keyframes: ATE rmse " + std::to_string(e->ate.rmse) + " m (Sim3)";
-    eval::plotErrorAlongPath((out / "errors.png").string(),
+    eval::plotErrorAlongPath(out.path("errors.png").string(),
                              {eval::errorCurve(e->pair, "keyframes (Sim3 aligned)", 200, 90, 20)},
                              "cnnsvo keyframes: position error after Sim3 alignment");
     outcome.errors_plotted = true;
@@ -245,7 +250,7 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
     plot.push_back({"frames (no keyframe: not initialised)", positions(record.frameTrajectory().poses), 200, 90, 20});
     title = "cnnsvo: no keyframe";
   }
-  eval::plotTopView((out / "trajectory.png").string(), plot, title);
+  eval::plotTopView(out.path("trajectory.png").string(), plot, title);
   return outcome;
 }
 
@@ -331,9 +336,10 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   apps::closeProgressLine();
 
   const TrackingEvents events = trackingEvents(record);
-  writeTrajectoriesAndMap(record, o.out);
+  apps::OutputSet out(o.out, kOutputs);
+  writeTrajectoriesAndMap(record, out);
   printRunSummary(record, o, events);
-  apps::writeTextFile(o.out / "log.json", logJson(record, o, spec.backend, events).dump(2) + '\n');
+  apps::writeTextFile(out.path("log.json"), logJson(record, o, spec.backend, events).dump(2) + '\n');
   nlohmann::json summary = {{"version", apps::buildVersion()},
                             {"dataset", dataset->name()},
                             {"prior", o.prior},
@@ -346,8 +352,9 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"frames", record.reports.size()},
                             {"frames_in_dataset", record.frames_in_dataset},
                             {"stopped_early", stoppedEarly(record)}};
-  const EvaluationOutcome evaluation = evaluateAndPlot(record, gt, o.out, summary);
-  apps::writeTextFile(o.out / "summary.json", summary.dump(2) + '\n');
+  const EvaluationOutcome evaluation = evaluateAndPlot(record, gt, out, summary);
+  apps::writeTextFile(out.path("summary.json"), summary.dump(2) + '\n');
+  out.commit();
   std::cout << "wrote " << o.out.string()
             << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
                "log.json, summary.json, trajectory.png"

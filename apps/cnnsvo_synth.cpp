@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 
@@ -63,6 +64,17 @@ void bench(const synth::SyntheticDrive& drive, int frames, bool json) {
                      .dump()
               << std::endl;
 }
+
+// A sequence is written into a new or empty folder: over an earlier one it would replace some
+// files and leave others (a longer drive's images beyond the new one's count), a folder that
+// neither run wrote and no reader accepts.
+void requireNoSequenceIn(const std::string& out) {
+  std::error_code ec;
+  if (!std::filesystem::exists(out, ec)) return;
+  if (!std::filesystem::is_directory(out, ec)) throw InputError("--out", out, "a folder (it is an existing file)");
+  if (!std::filesystem::is_empty(out, ec))
+    throw InputError("--out", out, "a new or empty folder (it holds files; remove them or choose another folder)");
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -100,6 +112,7 @@ int main(int argc, char** argv) {
   try {
     const cv::Size wh = synth::parseImageSize(size);
     if (out.empty() && !run_bench) throw InputError("--out", "", "an output folder (or --bench)");
+    if (!run_bench) requireNoSequenceIn(out);
     if (frames < 1) throw InputError("--frames", std::to_string(frames), "at least 1 frame");
     if (ssaa < 1 || ssaa > 8) throw InputError("--supersampling", std::to_string(ssaa), "1 to 8 rays per pixel side");
     if (!(noise >= 0)) throw InputError("--noise", std::to_string(noise), "a sigma >= 0");

@@ -1,10 +1,13 @@
 #pragma once
 // The output folder is made (or checked) before a program starts its work, so that a path that
 // cannot hold results fails at once with a one-line error, not after a whole run.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <stdexcept>
 #include <system_error>
+#include <vector>
 
 #include "cnnsvo/error.hpp"
 
@@ -29,5 +32,57 @@ inline void writeTextFile(const std::filesystem::path& path, const std::string& 
   out.close();
   if (!out) throw InputError(path.string(), "file", "a complete write (is the disk full?)");
 }
+
+// The files one run writes into a folder, as a set: each is written under a temporary name
+// beside its final one (".incoming-" + name, same folder, so the move is a rename), and only
+// when every one is complete does commit() move them into place and remove the set's other
+// names (an earlier run's errors.png, say, that this run has no reason to write). A write that
+// fails, or a run that is killed while writing, leaves the earlier run's files as they were;
+// its own temporary files are removed, or replaced by the next run.
+class OutputSet {
+ public:
+  // `names`: every file a run of the program may write into `folder`.
+  OutputSet(std::filesystem::path folder, std::vector<std::string> names)
+      : folder_(std::move(folder)), names_(std::move(names)) {
+    for (const auto& name : names_) std::filesystem::remove(incoming(name), ignored_);
+  }
+  OutputSet(const OutputSet&) = delete;
+  OutputSet& operator=(const OutputSet&) = delete;
+  ~OutputSet() {
+    if (committed_) return;
+    for (const auto& name : written_) std::filesystem::remove(incoming(name), ignored_);
+  }
+
+  // Where to write `name` now; it joins the set moved into place by commit().
+  std::filesystem::path path(const std::string& name) {
+    if (std::find(names_.begin(), names_.end(), name) == names_.end())
+      throw std::logic_error("OutputSet: " + name + " is not one of the program's outputs");
+    if (std::find(written_.begin(), written_.end(), name) == written_.end()) written_.push_back(name);
+    return incoming(name);
+  }
+
+  void commit() {
+    namespace fs = std::filesystem;
+    for (const auto& name : written_)  // all or none: a folder in a file's place fails before any moves
+      if (std::error_code ec; fs::is_directory(folder_ / name, ec))
+        throw InputError((folder_ / name).string(), "file", "a file the run can replace (it is a folder)");
+    for (const auto& name : written_) {
+      std::error_code ec;
+      fs::rename(incoming(name), folder_ / name, ec);
+      if (ec) throw InputError((folder_ / name).string(), "file", "a file that can be replaced (" + ec.message() + ")");
+    }
+    for (const auto& name : names_)
+      if (std::find(written_.begin(), written_.end(), name) == written_.end()) fs::remove(folder_ / name, ignored_);
+    committed_ = true;
+  }
+
+ private:
+  std::filesystem::path incoming(const std::string& name) const { return folder_ / (".incoming-" + name); }
+
+  std::filesystem::path folder_;
+  std::vector<std::string> names_, written_;
+  bool committed_ = false;
+  mutable std::error_code ignored_;  // a leftover that cannot be removed is overwritten later
+};
 
 }  // namespace cnnsvo::apps

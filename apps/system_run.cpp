@@ -24,6 +24,22 @@ io::Trajectory trajectoryOf(const std::vector<geometry::SE3>& poses, const std::
 double msSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
+
+// Waits until `due_s` seconds after `start` in naps of at most 0.1 s, so that a stop (Ctrl-C)
+// is seen at once however far apart the frames' times are. Returns the stop's reason, or empty
+// when the time came.
+std::string waitUntil(std::chrono::steady_clock::time_point start, double due_s, const RunControl& control) {
+  constexpr double kNapS = 0.1;
+  for (;;) {
+    if (control.stop_reason) {
+      std::string reason = control.stop_reason();
+      if (!reason.empty()) return reason;
+    }
+    const double left_s = due_s - msSince(start) / 1000.0;
+    if (left_s <= 0) return {};
+    std::this_thread::sleep_for(std::chrono::duration<double>(std::min(left_s, kNapS)));
+  }
+}
 }  // namespace
 
 int RunRecord::trackingLosses() const {
@@ -55,8 +71,8 @@ io::Trajectory RunRecord::keyframeTrajectory() const {
 }
 
 void requirePlaybackRate(double rate, const std::string& source, const std::string& field) {
-  if (!(rate >= 0) || !std::isfinite(rate))
-    throw InputError(source, field, "0 (as fast as possible) or a positive factor");
+  if (!std::isfinite(rate) || !(rate == 0 || rate >= kMinPlaybackRate))
+    throw InputError(source, field, "0 (as fast as possible) or a factor of at least 0.001");
 }
 
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
@@ -84,8 +100,8 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
     }
     if (playback_rate > 0) {
       if (i == 0) first_timestamp = f.timestamp;
-      const std::chrono::duration<double> due((f.timestamp - first_timestamp) / playback_rate);
-      std::this_thread::sleep_until(start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(due));
+      r.stopped_early = waitUntil(start, (f.timestamp - first_timestamp) / playback_rate, control);
+      if (!r.stopped_early.empty()) break;
     }
     const depth::FrameContext context{f.index, f.depth_gt, f.depth, f.image_path, f.color};
     const auto frame_start = std::chrono::steady_clock::now();

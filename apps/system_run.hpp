@@ -35,8 +35,12 @@ struct RunRecord {
   io::Trajectory keyframeTrajectory() const;
 };
 
-// Throws InputError(source, field, ...) unless `rate` is 0 (as fast as possible) or a positive,
-// finite factor of the timestamps' pace.
+// The slowest playback: a thousandth of the camera's pace (slower gains nothing, and a factor
+// near 0 would make the waits overflow).
+constexpr double kMinPlaybackRate = 1e-3;
+
+// Throws InputError(source, field, ...) unless `rate` is 0 (as fast as possible) or a finite
+// factor of the timestamps' pace of at least kMinPlaybackRate.
 void requirePlaybackRate(double rate, const std::string& source, const std::string& field);
 
 struct RunControl {

@@ -72,7 +72,13 @@ class Apps : public ::testing::Test {
         "  sleep 0.05\n"
         "done\n"
         "kill -INT $pid\n"
-        "wait $pid\n");
+        // A run that does not stop within a minute is killed (status 137): the test fails, not hangs.
+        "( sleep 60; kill -KILL $pid ) >/dev/null 2>&1 &\n"
+        "watchdog=$!\n"
+        "wait $pid\n"
+        "status=$?\n"
+        "kill $watchdog 2>/dev/null\n"
+        "exit $status\n");
     Result r = runCommand("sh " + script.string(), dir_);
     r.err = readText(err);
     return r;
@@ -339,7 +345,7 @@ TEST_F(Apps, MainProgramRunsTheVulkanNetwork) {
 
 TEST_F(Apps, TrackingBenchmarkJsonHasTheMedianThe95thPercentileAndTheBreakdown) {
   const auto r = runCommand((kBin / "cnnsvo-bench-tracking").string() +
-                                " --frames 12 --size 320x96 --speed 2 --runs 2 --json",
+                                " --frames 12 --size 768x256 --speed 2 --runs 2 --json",
                             dir_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json j = json::parse(r.out);  // stdout is exactly one JSON object
@@ -481,7 +487,27 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   const json dj = json::parse(d.out);
   EXPECT_EQ(dj.at("reference_keyframes").get<int>(), 2);  // frames 0 and 4
   EXPECT_EQ(dj.at("convergence_threshold").get<double>(), 200.0);
+  EXPECT_EQ(dj.at("skipped_references").get<int>(), 0);
   expectConvergenceJson(dj, 3);
+  // --frames on a dataset takes its first frames: 7 leave room for the updates of frame 0 only.
+  const auto first = runCommand((kBin / "cnnsvo-convergence").string() + " " + seq.string() +
+                                    " --every 4 --updates 3 --frames 7 --json",
+                                dir_);
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  EXPECT_EQ(json::parse(first.out).at("reference_keyframes").get<int>(), 1);
+  // A blank reference frame seeds nothing: it is left out and counted, not an error.
+  const fs::path blank = dir_ / "blank";
+  const auto made = runCommand((kBin / "cnnsvo-synth").string() + " --frames 8 --size 480x144 --faults blank:4-4 --out " +
+                                   blank.string(), dir_);
+  ASSERT_EQ(made.exit_code, 0) << made.err;
+  const auto b = runCommand((kBin / "cnnsvo-convergence").string() + " " + blank.string() +
+                                " --every 4 --updates 3 --json",
+                            dir_);
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  const json bj = json::parse(b.out);
+  EXPECT_EQ(bj.at("reference_keyframes").get<int>(), 1);
+  EXPECT_EQ(bj.at("skipped_references").get<int>(), 1);
+  EXPECT_NE(b.err.find("1 left out: no corner with ground-truth depth"), std::string::npos) << b.err;
 
   // Without ground-truth depth the experiment cannot judge seeds: a one-line error naming it.
   fs::remove_all(seq / "depth_gt");
@@ -531,7 +557,7 @@ TEST_F(Apps, MainProgramPacesTheFramesByTheirTimestamps) {
   // --playback-rate 1 feeds the frames as the camera delivered them (10 Hz): 12 frames take at
   // least 1.1 s, and the threaded run's depth worker (a few ms per small map) skips none; at
   // 4 x they take at least a quarter of that. A negative rate is refused.
-  const fs::path seq = synthDrive("--frames 12 --size 320x96");
+  const fs::path seq = synthDrive("--frames 12 --size 768x256");
   ASSERT_FALSE(HasFailure());
   for (const double rate : {1.0, 4.0}) {
     const auto start = std::chrono::steady_clock::now();
@@ -555,7 +581,7 @@ TEST_F(Apps, MainProgramPacesTheFramesByTheirTimestamps) {
 TEST_F(Apps, MainProgramLogsProgressAsWholeLinesWhenStderrIsNotATerminal) {
   // stderr is a file here (as in CI or a script's log): a line at each tenth of the frames, no
   // carriage-return redraws that the file would keep as one line.
-  const fs::path seq = synthDrive("--frames 20 --size 320x96");
+  const fs::path seq = synthDrive("--frames 20 --size 768x256");
   ASSERT_FALSE(HasFailure());
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --out " +
                                 (dir_ / "out").string(), dir_);
@@ -570,7 +596,7 @@ TEST_F(Apps, MainProgramInterruptedWritesTheFramesDoneAndExitsWith130) {
   // Ctrl-C once a tenth of a paced 60-frame drive (6 s at 10 Hz) is done: the run stops after
   // the frame in hand, the outputs hold the frames done, the logs say why, the status is
   // 128 + SIGINT.
-  const fs::path seq = synthDrive("--frames 60 --size 320x96");
+  const fs::path seq = synthDrive("--frames 60 --size 768x256");
   ASSERT_FALSE(HasFailure());
   const fs::path out = dir_ / "out";
   const auto r = interruptOnceStderrShows(
@@ -595,10 +621,32 @@ TEST_F(Apps, MainProgramInterruptedWritesTheFramesDoneAndExitsWith130) {
   EXPECT_TRUE(json::parse(whole_log)["stopped_early"].is_null());
 }
 
+TEST_F(Apps, MainProgramPacedAcrossALongGapStopsAtOnceWhenInterrupted) {
+  // The recording pauses for 11 days after its 10th frame: a paced run waits for the 11th, and
+  // Ctrl-C during that wait stops it at once with the 10 frames done (it slept through the
+  // signal until the frame's time; interruptOnceStderrShows kills a run that does not stop).
+  const fs::path seq = synthDrive("--frames 20 --size 768x256");
+  ASSERT_FALSE(HasFailure());
+  std::string times;
+  for (int i = 0; i < 20; ++i) times += std::to_string(0.1 * i + (i >= 10 ? 1e6 : 0.0)) + "\n";
+  write(seq.filename().string() + "/times.txt", times);
+  const fs::path out = dir_ / "out";
+  const auto r = interruptOnceStderrShows((kBin / "cnnsvo").string() + " " + seq.string() +
+                                              " --playback-rate 1 --out " + out.string(),
+                                          "(50 %)");
+  EXPECT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_EQ(countLines(readText(out / "frames_kitti.txt")), 10) << r.err;
+  // Rates too slow to mean anything (and whose waits would overflow) are refused.
+  const auto crawl = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --playback-rate 1e-300", dir_);
+  EXPECT_EQ(crawl.exit_code, 2) << crawl.err;
+  EXPECT_NE(crawl.err.find("--playback-rate"), std::string::npos) << crawl.err;
+  EXPECT_NE(crawl.err.find("at least 0.001"), std::string::npos) << crawl.err;
+}
+
 TEST_F(Apps, MainProgramAFrameThatBreaksMidRunKeepsTheFramesBeforeIt) {
   // The 31st image is truncated: the run stops there with a one-line error naming the file,
   // exit status 2, and the outputs of the 30 frames before it written.
-  const fs::path seq = synthDrive("--frames 40 --size 320x96");
+  const fs::path seq = synthDrive("--frames 40 --size 768x256");
   ASSERT_FALSE(HasFailure());
   const fs::path png = seq / "image_0" / "000030.png";
   fs::resize_file(png, fs::file_size(png) / 2);
@@ -613,6 +661,40 @@ TEST_F(Apps, MainProgramAFrameThatBreaksMidRunKeepsTheFramesBeforeIt) {
   std::ifstream log_in(out / "log.json");
   const json log = json::parse(log_in);
   EXPECT_NE(log["stopped_early"].get<std::string>().find("000030.png"), std::string::npos);
+}
+
+TEST_F(Apps, MainProgramWritesItsOutputsAsASet) {
+  // A run with ground truth writes errors.png; a later run without it into the same folder
+  // takes it away with the rest of the earlier set. A run that cannot write one file (a folder
+  // in map.ply's place) fails with exit status 2 and leaves the earlier run's files as they
+  // were, with none of its temporary ones.
+  const fs::path seq = synthDrive("--frames 12");
+  ASSERT_FALSE(HasFailure());
+  const fs::path out = dir_ / "out";
+  const std::string run = (kBin / "cnnsvo").string() + " " + seq.string() + " --sync --out " + out.string();
+  ASSERT_EQ(runCommand(run, dir_).exit_code, 0);
+  EXPECT_TRUE(fs::exists(out / "errors.png"));
+  fs::rename(seq / "poses.txt", dir_ / "poses.txt");
+  const auto without_gt = runCommand(run, dir_);
+  ASSERT_EQ(without_gt.exit_code, 0) << without_gt.err;
+  EXPECT_FALSE(fs::exists(out / "errors.png")) << "an earlier run's plot beside this run's outputs";
+  EXPECT_TRUE(json::parse(readText(out / "summary.json"))["keyframe_ate_rmse"].is_null());
+  const std::string log_before = readText(out / "log.json"), summary_before = readText(out / "summary.json");
+  fs::rename(dir_ / "poses.txt", seq / "poses.txt");  // this run would evaluate and plot again
+  fs::remove(out / "map.ply");
+  fs::create_directory(out / "map.ply");
+  const auto blocked = runCommand(run, dir_);
+  EXPECT_EQ(blocked.exit_code, 2) << blocked.err;
+  const size_t error_at = blocked.err.rfind("cnnsvo: error: ");
+  ASSERT_NE(error_at, std::string::npos) << blocked.err;
+  const std::string error_line = blocked.err.substr(error_at);
+  EXPECT_NE(error_line.find("map.ply"), std::string::npos) << error_line;
+  EXPECT_EQ(countLines(error_line), 1) << error_line;
+  EXPECT_EQ(readText(out / "log.json"), log_before);
+  EXPECT_EQ(readText(out / "summary.json"), summary_before);
+  EXPECT_FALSE(fs::exists(out / "errors.png"));
+  for (const auto& entry : fs::directory_iterator(out))
+    EXPECT_EQ(entry.path().filename().string().rfind(".incoming-", 0), std::string::npos) << entry.path();
 }
 
 TEST_F(Apps, MainProgramAGroundTruthThatCannotBeAlignedStillGetsEveryOutput) {
@@ -782,7 +864,7 @@ TEST_F(Apps, EveryProgramPrintsItsBuildVersionAndTheJsonOutputsCarryIt) {
 TEST_F(Apps, AnOutputFolderThatIsAFileFailsBeforeTheRun) {
   const fs::path file = write("results", "keep me\n");
   for (const std::string& cmd :
-       {(kBin / "cnnsvo").string() + " --builtin-frames 5 --builtin-size 320x96 --cache-dir " +
+       {(kBin / "cnnsvo").string() + " --builtin-frames 5 --builtin-size 768x256 --cache-dir " +
             (dir_ / "cache").string() + " --sync --out " + file.string(),
         (kBin / "cnnsvo-suite").string() + " --out " + (file / "sub").string()}) {
     const auto r = runCommand(cmd, dir_);
@@ -799,11 +881,11 @@ TEST_F(Apps, SuiteKeepsTheOtherSequencesTablesWhenOneBreaksMidRun) {
   // A dataset whose sixth image is truncated passes the up-front checks (its camera and first
   // image read) and breaks during its run: the suite reports it, runs the next sequence, writes
   // the tables with "error" in its row, and exits 2.
-  const fs::path drive = synthDrive("--frames 12 --size 320x96");
+  const fs::path drive = synthDrive("--frames 12 --size 768x256");
   const fs::path png = drive / "image_0" / "000005.png";
   fs::resize_file(png, fs::file_size(png) / 2);
   const auto suite = write("suite.yaml",
-                           "runs: 1\npriors: [cnn]\nsync: true\nsize: 320x96\nsequences:\n"
+                           "runs: 1\npriors: [cnn]\nsync: true\nsize: 768x256\nsequences:\n"
                            "  - {name: broken, dataset: " + drive.string() + ", depth: gt}\n"
                            "  - {name: good, path: straight, frames: 12}\n");
   const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --json --cache-dir " +
@@ -827,12 +909,12 @@ TEST_F(Apps, SuiteInterruptedWritesTheTablesOfTheFinishedRuns) {
   // reach the tables, which say that the suite was interrupted; the status is 128 + SIGINT.
   const fs::path synth = kBin / "cnnsvo-synth";
   for (const auto& [name, frames] : {std::pair{"short", 12}, std::pair{"long", 100}}) {
-    const auto made = runCommand(synth.string() + " --size 320x96 --frames " + std::to_string(frames) +
+    const auto made = runCommand(synth.string() + " --size 768x256 --frames " + std::to_string(frames) +
                                      " --out " + (dir_ / name).string(), dir_);
     ASSERT_EQ(made.exit_code, 0) << made.err;
   }
   const auto suite = write("suite.yaml",
-                           "runs: 1\npriors: [cnn]\nsize: 320x96\nsequences:\n"
+                           "runs: 1\npriors: [cnn]\nsize: 768x256\nsequences:\n"
                            "  - {name: short, dataset: " + (dir_ / "short").string() + ", depth: gt}\n"
                            "  - {name: long, dataset: " + (dir_ / "long").string() + ", depth: gt}\n");
   const auto r = interruptOnceStderrShows((kBin / "cnnsvo-suite").string() + " " + suite.string() +

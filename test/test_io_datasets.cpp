@@ -542,6 +542,15 @@ TEST(RobotCarDataset, AnOverlongTimestampNamesItsLine) {
   }
 }
 
+TEST(RobotCarDataset, ATimestampOutOfOrderNamesItsLine) {
+  TempDir dir;
+  makeRobotCar(dir.str(), 3, gbrgMosaic(linearColour(40, 24)));
+  writeText(dir / "stereo.timestamps", "1418381798076682 1\n1418381798201682 1\n1418381798139182 1\n");
+  DatasetOptions options = robotCarOptions(dir);
+  options.skip_frames = 0;
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options), "stereo.timestamps:3: timestamp");
+}
+
 TEST(RobotCarDataset, DefaultSkipIs200Frames) {
   TempDir dir;
   makeRobotCar(dir.str(), 203, gbrgMosaic(linearColour(40, 24)));
@@ -729,6 +738,19 @@ TEST(TumDataset, MalformedRgbLineNamesFileAndLine) {
   EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options), "rgb.txt:3");
 }
 
+TEST(TumDataset, ARepeatedOrEarlierTimestampNamesItsLine) {
+  TempDir dir;
+  writeImage(dir / "rgb/a.png", colourPattern(40, 30));
+  writeImage(dir / "rgb/b.png", colourPattern(40, 30, 1));
+  writeText(dir / "cam.yaml", cameraYaml(40, 30, 517.3, 20, 15));
+  DatasetOptions options;
+  options.camera_yaml = dir / "cam.yaml";
+  writeText(dir / "rgb.txt", "1.5 rgb/a.png\n1.5 rgb/b.png\n");
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options), "rgb.txt:2: timestamp");
+  writeText(dir / "rgb.txt", "# a list sorted the wrong way\n2.0 rgb/b.png\n1.0 rgb/a.png\n");
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options), "rgb.txt:3: timestamp");
+}
+
 // ---------------------------------------------------------------------------------------------
 // EuRoC
 
@@ -784,6 +806,17 @@ TEST(EurocDataset, BadSensorYamlNamesTheFileAndKey) {
   const std::string msg = inputErrorOf([&] { openDataset(dir.str()); });
   EXPECT_NE(msg.find("sensor.yaml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("intrinsics"), std::string::npos) << msg;
+}
+
+TEST(EurocDataset, ATimestampOutOfOrderNamesItsLine) {
+  TempDir dir;
+  const std::string cam0 = dir / "mav0/cam0";
+  writeText(cam0 + "/sensor.yaml", "%YAML:1.0\n---\nresolution: [40, 30]\ncamera_model: pinhole\n"
+                                   "intrinsics: [50, 50, 20, 15]\n");
+  writeText(cam0 + "/data.csv", "#timestamp [ns],filename\n2,2.png\n1,1.png\n");
+  writeImage(cam0 + "/data/1.png", greyPattern(40, 30));
+  writeImage(cam0 + "/data/2.png", greyPattern(40, 30, 1));
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str()), "data.csv:3: timestamp");
 }
 
 // ---------------------------------------------------------------------------------------------

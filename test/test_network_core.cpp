@@ -132,12 +132,22 @@ TEST(MonodepthGraph, ConcatOrderAndHeads) {
   }
 }
 
-TEST(MonodepthGraph, AnyMultipleOf64AndNothingElse) {
+TEST(MonodepthGraph, AnyMultipleOf64UpTo4096AndNothingElse) {
   const NetworkGraph small = buildMonodepthResnet50(128, 64);
   EXPECT_EQ(small.tensors[size_t(small.disp1)], (TensorShape{2, 64, 128}));
   EXPECT_EQ(small.parameterCount(), 58452008);  // weights do not depend on the size
+  const NetworkGraph widest = buildMonodepthResnet50(4096, 64);
+  EXPECT_EQ(widest.tensors[size_t(widest.disp1)], (TensorShape{2, 64, 4096}));
   EXPECT_THROW(buildMonodepthResnet50(500, 256), std::invalid_argument);
   EXPECT_THROW(buildMonodepthResnet50(512, 0), std::invalid_argument);
+  // 64000x64000 ended in std::bad_alloc on the CPU path instead of naming the size.
+  try {
+    buildMonodepthResnet50(64000, 64000);
+    ADD_FAILURE() << "64000x64000 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("up to 4096"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(buildMonodepthResnet50(4160, 256), std::invalid_argument);
 }
 
 TEST(NetworkWeights, RandomWeightsAreDeterministicValidAndHeScaled) {

@@ -291,6 +291,15 @@ TEST_F(TrajectoryIoTest, NaNInTumNamesFileAndLine) {
                   inf + ":2");
 }
 
+TEST_F(TrajectoryIoTest, TimesMustIncreaseLineByLine) {
+  EXPECT_EQ(cnnsvo::io::readTimes(tmp.write("ok.txt", "0.0\n# gap\n0.1\n5.0\n")).size(), 3u);
+  const std::string same = tmp.write("same.txt", "0.0\n0.1\n0.1\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTimes(same); }), same + ":3: timestamp");
+  const std::string earlier = tmp.write("earlier.txt", "0.2\n\n0.1\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTimes(earlier); }), earlier + ":3: timestamp");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTimes(earlier); }), "previous line's 0.2, found 0.1");
+}
+
 TEST_F(TrajectoryIoTest, EmptyAndCommentOnlyFiles) {
   const std::string empty = tmp.write("empty.txt", "");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(empty); }), empty);

@@ -136,10 +136,12 @@ class GraphBuilder {
 }  // namespace
 
 NetworkGraph buildMonodepthResnet50(int width, int height) {
-  if (width <= 0 || height <= 0 || width % 64 || height % 64)
+  // Up to 4096 a side, far past any camera the network is for: beyond, a typo would end in an
+  // allocation failure instead of this message.
+  if (width <= 0 || height <= 0 || width % 64 || height % 64 || width > 4096 || height > 4096)
     throw std::invalid_argument("network input size " + std::to_string(width) + "x" +
                                 std::to_string(height) +
-                                ": expected positive multiples of 64 (e.g. 512x256)");
+                                ": expected positive multiples of 64 up to 4096 (e.g. 512x256)");
   GraphBuilder g;
   const int x = g.tensor("input", {3, height, width});
   g.graph.input = x;

@@ -14,6 +14,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/io/text_table.hpp"
 #include "cnnsvo/io/camera_files.hpp"
 #include "datasets_internal.hpp"
 #include "yaml_fields.hpp"
@@ -93,6 +94,7 @@ std::vector<FrameEntry> readCameraCsv(const std::string& path, const std::string
     if (stamp.empty() || end != stamp.c_str() + stamp.size() || errno == ERANGE || ns < 0)
       throw InputError(where, "timestamp", "an integer in nanoseconds, found '" + stamp + "'");
     if (file.empty()) throw InputError(where, "filename", "an image file name");
+    if (!frames.empty()) requireLaterTime(frames.back().timestamp, static_cast<double>(ns) * 1e-9, where);
     FrameEntry entry;
     entry.file_number = static_cast<int>(frames.size());
     entry.timestamp = static_cast<double>(ns) * 1e-9;  // as readTrajectory's EuRoC reader

@@ -135,10 +135,13 @@ std::unique_ptr<Dataset> makeRobotCarDataset(const std::string& dir,
     if (!isIntegerToken(row.tokens[0]))
       throw InputError(stamps_path + ":" + std::to_string(row.line), "timestamp",
                        "an integer timestamp in microseconds (at most 18 digits), found '" + row.tokens[0] + "'");
+    const long long stamp_us = std::stoll(row.tokens[0]);
+    if (!stamps_us.empty())
+      requireLaterTime(double(stamps_us.back()), double(stamp_us), stamps_path + ":" + std::to_string(row.line));
     FrameEntry entry;
     entry.file_number = static_cast<int>(frames.size());
     entry.image_path = joinPath(image_dir, row.tokens[0] + ".png");
-    stamps_us.push_back(std::stoll(row.tokens[0]));
+    stamps_us.push_back(stamp_us);
     frames.push_back(std::move(entry));
   }
   const int skip = options.skip_frames < 0 ? kDefaultSkipFrames : options.skip_frames;

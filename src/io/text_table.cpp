@@ -5,6 +5,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
 
 #include "cnnsvo/error.hpp"
 
@@ -92,8 +94,18 @@ std::vector<double> readTimes(const std::string& path) {
   requireColumns(table, 1, "timestamp");
   std::vector<double> times;
   times.reserve(table.rows.size());
-  for (const auto& row : table.rows) times.push_back(row.values[0]);
+  for (const auto& row : table.rows) {
+    if (!times.empty()) requireLaterTime(times.back(), row.values[0], path + ":" + std::to_string(row.line));
+    times.push_back(row.values[0]);
+  }
   return times;
+}
+
+void requireLaterTime(double previous, double time, const std::string& where) {
+  if (time > previous) return;
+  std::ostringstream expected;
+  expected << std::setprecision(16) << "a time after the previous line's " << previous << ", found " << time;
+  throw InputError(where, "timestamp", expected.str());
 }
 
 }  // namespace cnnsvo::io

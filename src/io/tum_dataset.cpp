@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/io/text_table.hpp"
 #include "datasets_internal.hpp"
 
 namespace cnnsvo::io::detail {
@@ -34,6 +35,7 @@ std::vector<FrameEntry> readRgbList(const std::string& dir, const std::string& p
     const double t = std::strtod(stamp.c_str(), &end);
     if (end != stamp.c_str() + stamp.size() || errno == ERANGE || !std::isfinite(t))
       throw InputError(where, "timestamp", "a number in seconds, found '" + stamp + "'");
+    if (!frames.empty()) requireLaterTime(frames.back().timestamp, t, where);
     FrameEntry entry;
     entry.file_number = static_cast<int>(frames.size());
     entry.timestamp = t;

@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "cnnsvo/error.hpp"
@@ -48,8 +49,9 @@ void checkFrame(const ConvergenceFrame& f, const geometry::PinholeCamera& camera
 // would hold there: the filter's seed detector on the keyframe. The minimum over every pixel would
 // be the road at the image's bottom corners, nearer than any tracked point, and loosen the
 // absolute convergence test (z_range = 1 / d_min) beyond what the mapper applies.
-std::pair<double, double> sceneDepth(const map::Frame& keyframe, const cv::Mat& depth_gt,
-                                     const DepthFilterOptions& filter, int index) {
+// Empty where no corner has a ground-truth depth.
+std::optional<std::pair<double, double>> sceneDepth(const map::Frame& keyframe, const cv::Mat& depth_gt,
+                                                    const DepthFilterOptions& filter) {
   const image::DetectorOptions d = seedDetectorOptions(filter);
   const image::FeatureGrid grid(depth_gt.cols, depth_gt.rows, d.cell_size);
   std::vector<double> z;
@@ -57,10 +59,8 @@ std::pair<double, double> sceneDepth(const map::Frame& keyframe, const cv::Mat& 
     const float depth = depth_gt.at<float>(int(std::lround(c.px.y())), int(std::lround(c.px.x())));
     if (std::isfinite(depth) && depth > 0) z.push_back(depth);
   }
-  if (z.empty())
-    throw InputError("frame " + std::to_string(index), "ground-truth depth",
-                     "some finite positive depth at its corners");
-  return {median(z), 0.5 * *std::min_element(z.begin(), z.end())};
+  if (z.empty()) return std::nullopt;
+  return std::pair{median(z), 0.5 * *std::min_element(z.begin(), z.end())};
 }
 
 std::shared_ptr<map::Frame> makeFrame(int index, const std::shared_ptr<geometry::PinholeCamera>& camera,
@@ -75,7 +75,7 @@ double relativeSigma(const Seed& s) { return std::sqrt(s.sigma2) / s.mu; }
 
 // One prior on one reference keyframe: the mapper's filter (convergence) and the same seeds
 // with the convergence test off (the error and sigma curves).
-void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
+void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference, std::pair<double, double> scene_depth,
               const std::vector<std::shared_ptr<map::Frame>>& previous,
               const std::vector<std::shared_ptr<map::Frame>>& following,
               const std::shared_ptr<geometry::PinholeCamera>& camera, const ConvergenceOptions& options,
@@ -90,7 +90,7 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference,
   DepthFilter live(live_options);
   map::Map live_map;
   const auto live_kf = makeFrame(ref, camera, reference);  // promotion adds features to it
-  const auto [depth_median, depth_min] = sceneDepth(*live_kf, reference.depth_gt, options.filter, ref);
+  const auto [depth_median, depth_min] = scene_depth;
   live_map.addKeyframe(live_kf);
   live.addKeyframe(live_kf, depth_median, depth_min, prior_depth);
   for (const Seed& s : live.seeds()) tally.seeds += truthOf(s).has_value();
@@ -252,6 +252,12 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
     const int ref = references[n];
     const ConvergenceFrame reference = read(ref);
     checkFrame(reference, camera, ref, true);
+    const auto scene_depth = sceneDepth(*makeFrame(ref, cam, reference), reference.depth_gt, options.filter);
+    if (!scene_depth) {
+      ++report.skipped_references;
+      if (progress) progress(int(n) + 1, int(references.size()));
+      continue;
+    }
     std::vector<std::shared_ptr<map::Frame>> previous, following;
     for (int i = options.refeed_keyframes; i >= 1; --i) {
       const ConvergenceFrame f = read(ref - i);
@@ -263,11 +269,15 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
       checkFrame(f, camera, ref + i, false);
       following.push_back(makeFrame(ref + i, cam, f));
     }
-    runPrior(PriorKind::Cnn, ref, reference, previous, following, cam, options, cnn);
-    runPrior(PriorKind::Svo, ref, reference, previous, following, cam, options, svo);
+    runPrior(PriorKind::Cnn, ref, reference, *scene_depth, previous, following, cam, options, cnn);
+    runPrior(PriorKind::Svo, ref, reference, *scene_depth, previous, following, cam, options, svo);
     ++report.reference_keyframes;
     if (progress) progress(int(n) + 1, int(references.size()));
   }
+  if (report.reference_keyframes == 0)
+    throw InputError("convergence experiment", "reference keyframes",
+                     "one with corners of known ground-truth depth (all " + std::to_string(references.size()) +
+                         " had none: blank frames?)");
   report.cnn = summarise(cnn, options);
   report.svo = summarise(svo, options);
   return report;

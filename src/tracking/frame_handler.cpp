@@ -82,6 +82,22 @@ FrameHandler::FrameHandler(std::shared_ptr<const geometry::PinholeCamera> camera
       relocalization_aligner_(alignmentOptions(options_.parameters, 30)),
       klt_init_(options_.parameters, options_.detector_max_features) {
   config::validate(options_.parameters, "VO parameters");
+  // One feature per grid cell: a grid of fewer cells than the first map needs points could
+  // never start one (every frame would be lost).
+  const image::FeatureGrid grid(camera_->width(), camera_->height(), options_.parameters.grid_size);
+  if (grid.cols() * grid.rows() < firstFrameMinFeatures())
+    throw InputError("VO parameters", "grid_size",
+                     "cells small enough for " + std::to_string(firstFrameMinFeatures()) +
+                         " features (one per cell) in a " + std::to_string(camera_->width()) + "x" +
+                         std::to_string(camera_->height()) + " image, found " +
+                         std::to_string(options_.parameters.grid_size) + " px cells: " +
+                         std::to_string(grid.cols() * grid.rows()) + " cells");
+}
+
+int FrameHandler::firstFrameMinFeatures() const {
+  // At least as many as the second frame must keep in view (CNN-SVO: 100 here and 120 there,
+  // so a first keyframe of 100-119 points could only fail, restart and fail again).
+  return std::max(options_.first_frame_min_features, options_.parameters.init_min_tracked);
 }
 
 FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
@@ -123,14 +139,17 @@ FrameReport FrameHandler::processFirstFrame(const std::shared_ptr<map::Frame>& f
   report.stage = Stage::FirstFrame;
   // World = this camera; a frame before it (blank, no depth) keeps the identity too.
   frame->setPose(last_frame_ ? last_frame_->T_cam_world() : SE3());
-  // At least as many as the second frame must keep in view (CNN-SVO: 100 here and 120 there,
-  // so a first keyframe of 100-119 points could only fail, restart and fail again).
-  const int needed = std::max(options_.first_frame_min_features, options_.parameters.init_min_tracked);
-  const int n = addPointsFromDepth(*frame, needed);
+  const int needed = firstFrameMinFeatures();
+  int corners = 0;
+  const int n = addPointsFromDepth(*frame, needed, &corners);
   report.new_points = n;
-  if (n < needed)
-    return failure(report, "first frame: " + std::to_string(n) + " features with depth, need " +
+  if (corners < needed)
+    return failure(report, "first frame: " + std::to_string(corners) + " corners in " +
+                               std::to_string(options_.parameters.grid_size) + " px grid cells, need " +
                                std::to_string(needed));
+  if (n < needed)
+    return failure(report, "first frame: " + std::to_string(n) + " of " + std::to_string(corners) +
+                               " corners with depth, need " + std::to_string(needed));
   map_.addKeyframe(frame);
   first_keyframe_ = frame;
   stage_ = Stage::SecondFrame;
@@ -462,8 +481,8 @@ void FrameHandler::makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameR
   report.times.keyframe_ms = msSince(t_keyframe);
 }
 
-int FrameHandler::addPointsFromDepth(map::Frame& frame, int min_points) {
-  if (!depth_) return 0;
+int FrameHandler::addPointsFromDepth(map::Frame& frame, int min_points, int* corners_found) {
+  if (corners_found) *corners_found = 0;
   image::FeatureGrid grid(camera_->width(), camera_->height(), options_.parameters.grid_size);
   for (const map::Feature& f : frame.features())
     if (f.point) grid.occupy(f.px);
@@ -473,9 +492,10 @@ int FrameHandler::addPointsFromDepth(map::Frame& frame, int min_points) {
   image::DetectorOptions detector = detectorOptions(options_.parameters, options_.detector_max_features);
   detector.levels = std::min(detector.levels, kRefusedMagnificationLevels);
   const std::vector<image::Corner> corners = image::detectFeatures(frame.pyramid(), detector, grid);
+  if (corners_found) *corners_found = int(corners.size());
   // Too few corners to be enough points (a blank or over-exposed frame): the tracker would wait
   // for the network for nothing.
-  if (int(corners.size()) < min_points) return 0;
+  if (int(corners.size()) < min_points || !depth_) return 0;
   const cv::Mat depth = depth_(frame);
   if (depth.empty()) return 0;
   if (depth.type() != CV_32FC1 || depth.cols != camera_->width() || depth.rows != camera_->height())

@@ -26,7 +26,12 @@ TextTable readTextTable(const std::string& path, bool csv_header = false);
 // Checks that every row has `columns` values; throws InputError naming the first bad line.
 void requireColumns(const TextTable& table, size_t columns, const std::string& what);
 
-// Reads a one-column times file (KITTI times.txt).
+// Reads a one-column times file (KITTI times.txt); the times must increase line by line.
 std::vector<double> readTimes(const std::string& path);
+
+// Frame times come in the order the camera took them: a time at or before the previous one
+// (a sorted-wrong or duplicated list) throws InputError(where, "timestamp", ...). `where` is
+// the file and line.
+void requireLaterTime(double previous, double time, const std::string& where);
 
 }  // namespace cnnsvo::io

@@ -80,6 +80,9 @@ struct PriorConvergence {
 
 struct ConvergenceReport {
   int reference_keyframes = 0;
+  // References left out: no corner with a ground-truth depth (a blank or over-exposed frame
+  // seeds nothing, so there is nothing to measure).
+  int skipped_references = 0;
   PriorConvergence cnn, svo;
 };
 

@@ -137,7 +137,10 @@ class FrameHandler {
   void makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameReport& report);
   // Features in the free cells of `frame` with points from its depth prior; returns how many.
   // With fewer than `min_points` corners in those cells it asks for no depth and adds none.
-  int addPointsFromDepth(map::Frame& frame, int min_points = 0);
+  // `corners_found`: how many corners it found there.
+  int addPointsFromDepth(map::Frame& frame, int min_points = 0, int* corners_found = nullptr);
+  // Points the first keyframe needs.
+  int firstFrameMinFeatures() const;
   int removeOutliersAfterPoseOptimization(map::Frame& frame, FrameReport& report);
   bool needKeyframe(const map::Frame& frame, int matches) const;
 
