@@ -75,9 +75,6 @@ cv::Mat colorMap(const cv::Mat& depth) {
   return color;
 }
 
-void writePng(const std::string& path, const cv::Mat& image) {
-  if (!cv::imwrite(path, image)) throw InputError(path, "", "a writable PNG path");
-}
 
 std::unique_ptr<depth::DisparityNetwork> makeNetwork(const Options& o,
                                                      std::unique_ptr<gpu::Context>& context) {
@@ -122,10 +119,11 @@ int run(const Options& o) {
   const std::string name = std::filesystem::path(o.stem).filename().string();
   apps::OutputSet out(folder.empty() ? std::filesystem::path(".") : folder,
                       {name + ".npy", name + "_depth16.png", name + "_color.png", name + "_disp.npy"});
-  io::writeNpy(out.path(name + ".npy").string(), depth);
-  writePng(out.path(name + "_depth16.png").string(), depth16(depth));
-  writePng(out.path(name + "_color.png").string(), colorMap(depth));
-  io::writeNpy(out.path(name + "_disp.npy").string(), predictor.lastDisparity());
+  out.write(name + ".npy", [&](const std::filesystem::path& p) { io::writeNpy(p.string(), depth); });
+  out.write(name + "_depth16.png", [&](const std::filesystem::path& p) { io::writePng(p.string(), depth16(depth)); });
+  out.write(name + "_color.png", [&](const std::filesystem::path& p) { io::writePng(p.string(), colorMap(depth)); });
+  out.write(name + "_disp.npy",
+            [&](const std::filesystem::path& p) { io::writeNpy(p.string(), predictor.lastDisparity()); });
   out.commit();
   std::cout << "cnnsvo-depth: " << o.image << " -> " << o.stem << ".npy " << depth.cols << "x"
             << depth.rows << " (camera fx " << camera.fx() << "), " << ms << " ms\n";

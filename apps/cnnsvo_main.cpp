@@ -107,11 +107,14 @@ const std::vector<std::string> kOutputs = {"keyframes_tum.txt", "keyframes_kitti
 void writeTrajectoriesAndMap(const apps::RunRecord& record, apps::OutputSet& out) {
   const io::Trajectory frames = record.frameTrajectory();
   const io::Trajectory keyframes = record.keyframeTrajectory();
-  io::writeTrajectory(out.path("frames_kitti.txt").string(), frames, io::TrajectoryFormat::Kitti);
-  io::writeTrajectory(out.path("frames_tum.txt").string(), frames, io::TrajectoryFormat::Tum);
-  io::writeTrajectory(out.path("keyframes_kitti.txt").string(), keyframes, io::TrajectoryFormat::KittiTime);
-  io::writeTrajectory(out.path("keyframes_tum.txt").string(), keyframes, io::TrajectoryFormat::Tum);
-  writePly(out.path("map.ply"), record.points_world);
+  const auto trajectory = [&](const std::string& name, const io::Trajectory& t, io::TrajectoryFormat format) {
+    out.write(name, [&](const fs::path& path) { io::writeTrajectory(path.string(), t, format); });
+  };
+  trajectory("frames_kitti.txt", frames, io::TrajectoryFormat::Kitti);
+  trajectory("frames_tum.txt", frames, io::TrajectoryFormat::Tum);
+  trajectory("keyframes_kitti.txt", keyframes, io::TrajectoryFormat::KittiTime);
+  trajectory("keyframes_tum.txt", keyframes, io::TrajectoryFormat::Tum);
+  out.write("map.ply", [&](const fs::path& path) { writePly(path, record.points_world); });
 }
 
 // Why a threaded run's depth worker skipped keyframes, and what would give them their depth
@@ -240,9 +243,10 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
     plot.push_back({"reference", positions(gt->poses), 60, 60, 60});
     plot.push_back({"keyframes (Sim3 aligned)", positions(e->pair.est), 200, 90, 20});
     title = "cnnsvo keyframes: ATE rmse " + std::to_string(e->ate.rmse) + " m (Sim3)";
-    eval::plotErrorAlongPath(out.path("errors.png").string(),
-                             {eval::errorCurve(e->pair, "keyframes (Sim3 aligned)", 200, 90, 20)},
-                             "cnnsvo keyframes: position error after Sim3 alignment");
+    out.write("errors.png", [&](const fs::path& path) {
+      eval::plotErrorAlongPath(path.string(), {eval::errorCurve(e->pair, "keyframes (Sim3 aligned)", 200, 90, 20)},
+                               "cnnsvo keyframes: position error after Sim3 alignment");
+    });
     outcome.errors_plotted = true;
   } else if (!kf_traj.poses.empty()) {
     plot.push_back({"keyframes", positions(kf_traj.poses), 200, 90, 20});
@@ -250,7 +254,7 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
     plot.push_back({"frames (no keyframe: not initialised)", positions(record.frameTrajectory().poses), 200, 90, 20});
     title = "cnnsvo: no keyframe";
   }
-  eval::plotTopView(out.path("trajectory.png").string(), plot, title);
+  out.write("trajectory.png", [&](const fs::path& path) { eval::plotTopView(path.string(), plot, title); });
   return outcome;
 }
 
@@ -339,7 +343,8 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   apps::OutputSet out(o.out, kOutputs);
   writeTrajectoriesAndMap(record, out);
   printRunSummary(record, o, events);
-  apps::writeTextFile(out.path("log.json"), logJson(record, o, spec.backend, events).dump(2) + '\n');
+  const std::string log = logJson(record, o, spec.backend, events).dump(2) + '\n';
+  out.write("log.json", [&](const fs::path& path) { apps::writeTextFile(path, log); });
   nlohmann::json summary = {{"version", apps::buildVersion()},
                             {"dataset", dataset->name()},
                             {"prior", o.prior},
@@ -353,7 +358,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"frames_in_dataset", record.frames_in_dataset},
                             {"stopped_early", stoppedEarly(record)}};
   const EvaluationOutcome evaluation = evaluateAndPlot(record, gt, out, summary);
-  apps::writeTextFile(out.path("summary.json"), summary.dump(2) + '\n');
+  out.write("summary.json", [&](const fs::path& path) { apps::writeTextFile(path, summary.dump(2) + '\n'); });
   out.commit();
   std::cout << "wrote " << o.out.string()
             << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
@@ -433,6 +438,8 @@ int main(int argc, char** argv) {
     if (builtin) {
       synth::BuiltinDriveSpec spec;
       const cv::Size size = synth::parseImageSize(builtin_size, "--builtin-size");
+      if (size.width < 16)  // read back as a KITTI sequence, cropped to a multiple of 16
+        throw InputError("--builtin-size", builtin_size, "at least 16 px wide");
       spec.width = size.width;
       spec.height = size.height;
       if (builtin_frames < 2)

@@ -38,7 +38,8 @@ inline void writeTextFile(const std::filesystem::path& path, const std::string& 
 // when every one is complete does commit() move them into place and remove the set's other
 // names (an earlier run's errors.png, say, that this run has no reason to write). A write that
 // fails, or a run that is killed while writing, leaves the earlier run's files as they were;
-// its own temporary files are removed, or replaced by the next run.
+// its own temporary files are removed (killed outright, it leaves them, hidden, for the next
+// run into the folder to remove).
 class OutputSet {
  public:
   // `names`: every file a run of the program may write into `folder`.
@@ -53,23 +54,34 @@ class OutputSet {
     for (const auto& name : written_) std::filesystem::remove(incoming(name), ignored_);
   }
 
-  // Where to write `name` now; it joins the set moved into place by commit().
-  std::filesystem::path path(const std::string& name) {
+  // Writes `name` by `write_to(path)` into its temporary file; it joins the set moved into place
+  // by commit(). An InputError of the writer names `name` in the folder, not the temporary file.
+  template <class Writer>
+  void write(const std::string& name, Writer&& write_to) {
     if (std::find(names_.begin(), names_.end(), name) == names_.end())
       throw std::logic_error("OutputSet: " + name + " is not one of the program's outputs");
     if (std::find(written_.begin(), written_.end(), name) == written_.end()) written_.push_back(name);
-    return incoming(name);
+    try {
+      write_to(incoming(name));
+    } catch (const InputError& e) {
+      throw InputError((folder_ / name).string(), e.field(), e.expected());
+    }
   }
 
+  // Renames file by file: a folder in a file's place is found before any moves; a rename that
+  // fails after others (a disk error, the process killed in these microseconds) leaves those
+  // already moved beside the earlier run's others, and says which it could not replace.
   void commit() {
     namespace fs = std::filesystem;
-    for (const auto& name : written_)  // all or none: a folder in a file's place fails before any moves
+    for (const auto& name : written_)
       if (std::error_code ec; fs::is_directory(folder_ / name, ec))
         throw InputError((folder_ / name).string(), "file", "a file the run can replace (it is a folder)");
     for (const auto& name : written_) {
       std::error_code ec;
       fs::rename(incoming(name), folder_ / name, ec);
-      if (ec) throw InputError((folder_ / name).string(), "file", "a file that can be replaced (" + ec.message() + ")");
+      if (ec)
+        throw InputError((folder_ / name).string(), "file",
+                         "a file that can be replaced (" + ec.message() + "; the files before it in the set were)");
     }
     for (const auto& name : names_)
       if (std::find(written_.begin(), written_.end(), name) == written_.end()) fs::remove(folder_ / name, ignored_);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -78,7 +79,9 @@ void requirePlaybackRate(double rate, const std::string& source, const std::stri
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
                     std::unique_ptr<depth::DepthPredictor> predictor, const RunControl& control) {
   const double playback_rate = control.playback_rate;
-  requirePlaybackRate(playback_rate, "--playback-rate", std::to_string(playback_rate));
+  std::ostringstream rate_text;
+  rate_text << playback_rate;  // 1e-07, not to_string's 0.000000 beside "at least 0.001"
+  requirePlaybackRate(playback_rate, "--playback-rate", rate_text.str());
   const auto start = std::chrono::steady_clock::now();
   RunRecord r;
   r.frames_in_dataset = dataset.size();

@@ -695,6 +695,15 @@ TEST_F(Apps, MainProgramWritesItsOutputsAsASet) {
   EXPECT_FALSE(fs::exists(out / "errors.png"));
   for (const auto& entry : fs::directory_iterator(out))
     EXPECT_EQ(entry.path().filename().string().rfind(".incoming-", 0), std::string::npos) << entry.path();
+  // A write that fails names the output, not the temporary file it was writing (here one that
+  // cannot be created: a folder holding a file is in its place).
+  fs::remove(out / "map.ply");
+  fs::create_directories(out / ".incoming-log.json" / "in_the_way");
+  const auto unwritable = runCommand(run, dir_);
+  EXPECT_EQ(unwritable.exit_code, 2) << unwritable.err;
+  const std::string log_error = unwritable.err.substr(std::min(unwritable.err.rfind("cnnsvo: error: "), unwritable.err.size()));
+  EXPECT_NE(log_error.find((out / "log.json").string() + ": file"), std::string::npos) << unwritable.err;
+  EXPECT_EQ(readText(out / "log.json"), log_before);
 }
 
 TEST_F(Apps, MainProgramAGroundTruthThatCannotBeAlignedStillGetsEveryOutput) {
@@ -826,6 +835,10 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   // A dataset run of no frames reported a 0 ms median as a success.
   refused("cnnsvo-bench-tracking " + seq.string() + " --frames 0", "--frames");
   refused("cnnsvo-bench-tracking --first 3 --frames 5", "--first");  // needs --trajectory
+  // Read back as KITTI (cropped to a multiple of 16) an 8 px drive had no width left, and the
+  // error named the cache's calib.txt.
+  refused("cnnsvo --builtin-size 8x8 --builtin-frames 3 --sync --cache-dir " + (dir_ / "cache").string() +
+              " --out " + (dir_ / "tiny").string(), "--builtin-size");
   // The renderer refused supersampling 0 only after the output folder was half written.
   refused("cnnsvo-synth --supersampling 0 --frames 2 --size 64x32 --out " + (dir_ / "half").string(), "--supersampling");
   EXPECT_FALSE(fs::exists(dir_ / "half"));

@@ -918,6 +918,16 @@ TEST(DepthMapIo, NpyFloat32RoundTripWithNoDepthAsNaN) {
     }
 }
 
+TEST(DepthMapIo, AFullDiskIsAnErrorNotAShortFile) {
+  // /dev/full takes the open and fails the writes with ENOSPC, which a stream sees only when it
+  // flushes: the last buffer, flushed at close, must be checked too (a 4x4 map fits in it).
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this machine";
+  const cv::Mat depth(4, 4, CV_32FC1, cv::Scalar(7.5f));
+  EXPECT_INPUT_ERROR_MENTIONS(cnnsvo::io::writeNpy("/dev/full", depth), "/dev/full");
+  cv::Mat image(4, 4, CV_8UC1, cv::Scalar(100));
+  EXPECT_INPUT_ERROR_MENTIONS(cnnsvo::io::writePng("/dev/full", image), "/dev/full");
+}
+
 TEST(DepthMapIo, NpyFloat64AndVersion2AreRead) {
   TempDir dir;
   const std::vector<double> v = {1.25, 0.0, 3.5, std::numeric_limits<double>::quiet_NaN(), 7.0, 1e-3};

@@ -417,6 +417,19 @@ TEST_F(TrajectoryIoTest, LoadKittiCalib) {
   }
   EXPECT_EQ(cnnsvo::io::loadKittiCalib(calib, 0, 1226, 370).width(), 1216);
   EXPECT_EQ(cnnsvo::io::loadKittiCalib(calib, 0, 1216, 370).width(), 1216);
+  // A skew, or a third row other than (0 0 1), is no pinhole camera: refused, not ignored.
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{"P0: 7.188560000000e+02 0.000000000000e+00",
+                                                                     "P0: 7.188560000000e+02 3.000000000000e+02"},
+                                 {"0.000000000000e+00 0.000000000000e+00 1.000000000000e+00 0.000000000000e+00\nP1",
+                                  "0.000000000000e+00 5.000000000000e+00 1.000000000000e+00 0.000000000000e+00\nP1"}}) {
+    std::string text = kKitti00Calib;
+    ASSERT_NE(text.find(from), std::string::npos) << from;
+    text.replace(text.find(from), from.size(), to);
+    const std::string bad = tmp.write("calib_bad_p0.txt", text);
+    EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(bad, 0, 1241, 376); }), bad + ":1: P0:");
+  }
+  // Narrower than 16 px the crop leaves nothing: the width is named, not a camera field.
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(calib, 0, 15, 8); }), "image width");
 
   // Missing P2 line.
   std::string without_p2 = kKitti00Calib;

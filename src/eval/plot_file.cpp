@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/io/image_loading.hpp"
 
 namespace cnnsvo::eval {
 
@@ -72,14 +73,6 @@ void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv:
   }
 }
 
-void writePlot(const std::string& path, const cv::Mat& image) {
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, image);
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
-  if (!ok) throw InputError(path, "plot", "a writable .png path");
-}
+void writePlot(const std::string& path, const cv::Mat& image) { io::writePng(path, image, "plot"); }
 
 }  // namespace cnnsvo::eval

@@ -82,6 +82,15 @@ geometry::PinholeCamera loadKittiCalib(const std::string& path, int camera_index
     if (p.size() != 12 || !s.eof())
       throw InputError(path + ":" + std::to_string(line_no), key,
                        "12 numbers of a 3x4 projection matrix");
+    // [fx 0 cx tx; 0 fy cy ty; 0 0 1 tz]: a skew or a third row other than (0 0 1) is no
+    // pinhole camera (P2 and P3 of KITTI carry a baseline in the last column only).
+    if (p[1] != 0 || p[4] != 0 || p[8] != 0 || p[9] != 0 || p[10] != 1)
+      throw InputError(path + ":" + std::to_string(line_no), key,
+                       "a pinhole projection [fx 0 cx tx; 0 fy cy ty; 0 0 1 tz] (no skew)");
+    if (image_width < 16)
+      throw InputError(path, "image width",
+                       "at least 16 px (KITTI images are cropped to a multiple of 16), found " +
+                           std::to_string(image_width));
     const int width = image_width - image_width % 16;
     return makeCamera(path, width, image_height, p[0], p[5], p[2], p[6], {});
   }

@@ -201,6 +201,7 @@ void writeNpy(const std::string& path, const cv::Mat& depth) {
   for (int r = 0; r < depth.rows; ++r)
     out.write(reinterpret_cast<const char*>(depth.ptr<float>(r)),
               static_cast<std::streamsize>(depth.cols * sizeof(float)));
+  out.close();  // the last buffer too: a full disk must not leave a short file that looks whole
   if (!out) throw InputError(path, "", "a writable file (write failed)");
 }
 

@@ -72,4 +72,20 @@ cv::Mat fitImageToCamera(const cv::Mat& image, const geometry::PinholeCamera& ca
                    "the right), found " + sizeText(image.cols, image.rows));
 }
 
+void writePng(const std::string& path, const cv::Mat& image, const std::string& what) {
+  std::vector<unsigned char> png;
+  bool encoded = false;
+  try {
+    encoded = cv::imencode(".png", image, png);
+  } catch (const cv::Exception&) {
+    encoded = false;
+  }
+  if (!encoded) throw InputError(path, what, "an image PNG can hold (8 or 16 bit, 1, 3 or 4 channels)");
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw InputError(path, what, "a writable .png path");
+  out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+  out.close();
+  if (!out) throw InputError(path, what, "a complete write (is the disk full?)");
+}
+
 }  // namespace cnnsvo::io

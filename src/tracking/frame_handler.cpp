@@ -483,6 +483,7 @@ void FrameHandler::makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameR
 
 int FrameHandler::addPointsFromDepth(map::Frame& frame, int min_points, int* corners_found) {
   if (corners_found) *corners_found = 0;
+  if (!depth_ && !corners_found) return 0;  // nothing to add, nobody asking for the count
   image::FeatureGrid grid(camera_->width(), camera_->height(), options_.parameters.grid_size);
   for (const map::Feature& f : frame.features())
     if (f.point) grid.occupy(f.px);

@@ -19,6 +19,11 @@ cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& f
 // Throws InputError for a missing or undecodable file.
 cv::Mat readImage(const std::string& path, bool color);
 
+// Encodes `image` as PNG and writes the whole of it to `path`, or throws InputError(path, what,
+// ...): the file is closed and checked before this returns, so a full disk cannot leave a
+// truncated PNG that passes for a complete one (cv::imwrite does not check its close).
+void writePng(const std::string& path, const cv::Mat& image, const std::string& what = "PNG");
+
 // Crops on the right when wider; throws InputError(path, "image size", ...) otherwise.
 cv::Mat fitImageToCamera(const cv::Mat& image, const geometry::PinholeCamera& camera,
                          const std::string& path);
