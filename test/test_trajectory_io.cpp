@@ -527,6 +527,16 @@ TEST_F(TrajectoryIoTest, LoadCameraYamlErrors) {
 
   const std::string missing = tmp.file("nowhere.yaml");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadCameraYaml(missing); }), missing);
+
+  // A misspelt camera key (the distortion would be silently 0) and a repeated one are refused;
+  // keys of other names are the file's own.
+  const std::string misspelt = tmp.write("k1.yaml", kGoodYaml + "cam_k1: -0.3\n");
+  msg = inputErrorOf([&] { cnnsvo::io::loadCameraYaml(misspelt); });
+  EXPECT_CONTAINS(msg, misspelt + ": cam_k1");
+  EXPECT_CONTAINS(msg, "cam_d0");
+  const std::string twice = tmp.write("twice.yaml", kGoodYaml + "cam_fx: 500\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadCameraYaml(twice); }), twice + ": cam_fx: expected each key once");
+  EXPECT_NO_THROW(cnnsvo::io::loadCameraYaml(tmp.write("other.yaml", kGoodYaml + "rate_hz: 20\n")));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <vector>
 
@@ -14,6 +15,26 @@ namespace cnnsvo::io {
 
 namespace {
 using detail::requireYamlKey;
+
+// Each cam_* key once and known: a misspelt distortion key (cam_k1 for cam_d0) would otherwise
+// leave the camera undistorted without a word, and of a repeated key one value is silently
+// lost. Other keys are the file's own business (rpg_svo's files carry comments and more).
+void requireKnownCameraKeys(const YAML::Node& root, const std::string& path) {
+  static const std::set<std::string> kKnown = {"cam_model", "cam_width", "cam_height", "cam_fx", "cam_fy",
+                                               "cam_cx",    "cam_cy",    "cam_d0",     "cam_d1", "cam_d2",
+                                               "cam_d3",    "cam_d4"};
+  std::set<std::string> seen;
+  for (const auto& entry : root) {
+    if (!entry.first.IsScalar()) throw InputError(path, "", "a YAML map with cam_* keys");
+    const std::string key = entry.first.as<std::string>();
+    if (!seen.insert(key).second) throw InputError(path, key, "each key once (it appears twice)");
+    if (key.rfind("cam_", 0) == 0 && !kKnown.count(key)) {
+      std::string names;
+      for (const auto& k : kKnown) names += (names.empty() ? "" : ", ") + k;
+      throw InputError(path, key, "one of the camera keys (" + names + ")");
+    }
+  }
+}
 
 double readOptional(const YAML::Node& root, const std::string& path, const std::string& key) {
   return root[key] ? requireYamlKey<double>(root, path, key, "a number") : 0.0;
@@ -43,6 +64,7 @@ geometry::PinholeCamera loadCameraYaml(const std::string& path) {
                      "valid YAML (" + e.msg + ")");
   }
   if (!root.IsMap()) throw InputError(path, "", "a YAML map with cam_* keys");
+  requireKnownCameraKeys(root, path);
   if (root["cam_model"]) {
     const auto model = requireYamlKey<std::string>(root, path, "cam_model", "a camera model name");
     if (model != "Pinhole")
