@@ -61,6 +61,14 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
     throw InputError(dataset.name(), "depth_gt", "ground-truth depth maps (SEQ/depth_gt/) for --depth " + name);
   if (backend == depth::DepthBackend::Files && first.depth.empty())
     throw InputError(dataset.name(), "depth", "depth maps (SEQ/depth/ or --depth-dir) for --depth files");
+  // Network options without the network: the run would not use them, and the user meant to.
+  const bool network = backend == depth::DepthBackend::Vulkan || backend == depth::DepthBackend::Cpu;
+  const char* unused = !o.network.weights.empty() ? "--weights"
+                       : o.network.random_seed    ? "--random-weights"
+                       : o.network.device         ? "--device"
+                                                  : nullptr;
+  if (!network && unused)
+    throw InputError(unused, "", "--depth vulkan or cpu (the depth prior of this run is " + name + ")");
   return backend;
 }
 

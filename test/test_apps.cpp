@@ -839,6 +839,10 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   // error named the cache's calib.txt.
   refused("cnnsvo --builtin-size 8x8 --builtin-frames 3 --sync --cache-dir " + (dir_ / "cache").string() +
               " --out " + (dir_ / "tiny").string(), "--builtin-size");
+  // Network options where the depth prior is no network (here the simulated one) went unused.
+  refused("cnnsvo " + seq.string() + " --sync --weights " + (dir_ / "w.safetensors").string() + " --out " +
+              (dir_ / "unused").string(), "--weights");
+  refused("cnnsvo " + seq.string() + " --sync --depth gt --device 0 --out " + (dir_ / "unused").string(), "--device");
   // The renderer refused supersampling 0 only after the output folder was half written.
   refused("cnnsvo-synth --supersampling 0 --frames 2 --size 64x32 --out " + (dir_ / "half").string(), "--supersampling");
   EXPECT_FALSE(fs::exists(dir_ / "half"));
