@@ -214,13 +214,13 @@ int run(const Options& o) {
       source.camera, source.count, source.read, options, [&](int done, int) { progress.update(size_t(done)); });
 
   FILE* out = o.json ? stderr : stdout;
+  const std::string skipped =
+      report.skipped_references > 0
+          ? " (" + std::to_string(report.skipped_references) + " left out: no corner with ground-truth depth)"
+          : "";
   std::fprintf(out, "cnnsvo-convergence: %s; %d reference keyframes%s, %d previous keyframes re-fed and "
                "%d following frames each; parameters %s (convergence: sigma < %s / %g)\n",
-               source.name.c_str(), report.reference_keyframes,
-               report.skipped_references > 0
-                   ? (" (" + std::to_string(report.skipped_references) + " left out: no corner with ground-truth depth)").c_str()
-                   : "",
-               o.refeed, o.updates, o.params.c_str(),
+               source.name.c_str(), report.reference_keyframes, skipped.c_str(), o.refeed, o.updates, o.params.c_str(),
                options.filter.relative_convergence ? "mu" : "z_range", options.filter.convergence_threshold);
   std::fprintf(out, "seeds: those whose 8x8 patch at their level has one true depth (within 2 %%); "
                "the others have no single truth to judge\n");

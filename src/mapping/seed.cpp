@@ -24,43 +24,42 @@ double pixelErrorAngle(double focal_px) { return 2.0 * std::atan(1.0 / (2.0 * fo
 
 namespace {
 
-// The triangle of the two camera centres and the point f z (reference frame): the baseline's
-// length, alpha at the reference centre (between f and t) and beta at the current centre
-// (between the ray to the point and the baseline back to the reference), as rpg_svo's
-// computeTau; the angle at the point is pi - alpha - beta.
-struct Triangle {
-  double baseline, alpha, beta;
+// The triangle of the two camera centres and the point f z (reference frame) with the current
+// ray turned by `angle` away from the baseline, as rpg_svo's computeTau: the baseline's length,
+// beta+ at the current centre (between the turned ray and the baseline back to the reference)
+// and gamma+ = pi - alpha - beta+ where the turned ray meets the reference ray (alpha, at the
+// reference centre between f and t, does not turn).
+struct TurnedTriangle {
+  double baseline, beta_plus, gamma_plus;
 };
 
-Triangle triangleOf(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z) {
+TurnedTriangle turnedTriangle(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z, double angle) {
   const geometry::Vec3 t = T_ref_cur.translation();
   const geometry::Vec3 a = f * z - t;
   const double t_norm = t.norm(), a_norm = a.norm();
-  return {t_norm, std::acos(std::clamp(f.dot(t) / t_norm, -1.0, 1.0)),
-          std::acos(std::clamp(a.dot(-t) / (t_norm * a_norm), -1.0, 1.0))};
+  const double alpha = std::acos(std::clamp(f.dot(t) / t_norm, -1.0, 1.0));
+  const double beta = std::acos(std::clamp(a.dot(-t) / (t_norm * a_norm), -1.0, 1.0));
+  const double beta_plus = beta + angle;
+  return {t_norm, beta_plus, M_PI - alpha - beta_plus};
 }
 
 }  // namespace
 
 double computeTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z,
                   double px_error_angle) {
-  const Triangle tri = triangleOf(T_ref_cur, f, z);
-  const double beta_plus = tri.beta + px_error_angle;
-  const double gamma_plus = M_PI - tri.alpha - beta_plus;
-  const double z_plus = tri.baseline * std::sin(beta_plus) / std::sin(gamma_plus);
+  const TurnedTriangle tri = turnedTriangle(T_ref_cur, f, z, px_error_angle);
+  const double z_plus = tri.baseline * std::sin(tri.beta_plus) / std::sin(tri.gamma_plus);
   return z_plus - z;
 }
 
 double inverseDepthTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z,
                        double px_error_angle) {
-  const Triangle tri = triangleOf(T_ref_cur, f, z);
-  const double beta_plus = tri.beta + px_error_angle;
-  const double gamma_plus = M_PI - tri.alpha - beta_plus;
-  // The law of sines for 1 / z+: finite and continuous where z+ passes infinity (gamma_plus
+  const TurnedTriangle tri = turnedTriangle(T_ref_cur, f, z, px_error_angle);
+  // The law of sines for 1 / z+: finite and continuous where z+ passes infinity (gamma+
   // crosses 0 and turns negative: the turned ray meets the reference ray behind the camera).
-  const double sin_beta_plus = std::sin(beta_plus);
+  const double sin_beta_plus = std::sin(tri.beta_plus);
   if (!(sin_beta_plus > 0)) return std::numeric_limits<double>::infinity();  // turned past the baseline
-  const double inv_z_plus = std::sin(gamma_plus) / (tri.baseline * sin_beta_plus);
+  const double inv_z_plus = std::sin(tri.gamma_plus) / (tri.baseline * sin_beta_plus);
   return std::abs(1.0 / z - inv_z_plus);
 }
 

@@ -85,13 +85,13 @@ FrameHandler::FrameHandler(std::shared_ptr<const geometry::PinholeCamera> camera
   // One feature per grid cell: a grid of fewer cells than the first map needs points could
   // never start one (every frame would be lost).
   const image::FeatureGrid grid(camera_->width(), camera_->height(), options_.parameters.grid_size);
-  if (grid.cols() * grid.rows() < firstFrameMinFeatures())
+  const int cells = grid.cols() * grid.rows(), needed = firstFrameMinFeatures();
+  if (cells < needed)
     throw InputError("VO parameters", "grid_size",
-                     "cells small enough for " + std::to_string(firstFrameMinFeatures()) +
-                         " features (one per cell) in a " + std::to_string(camera_->width()) + "x" +
-                         std::to_string(camera_->height()) + " image, found " +
-                         std::to_string(options_.parameters.grid_size) + " px cells: " +
-                         std::to_string(grid.cols() * grid.rows()) + " cells");
+                     "cells small enough for " + std::to_string(needed) + " features (one per cell) in a " +
+                         std::to_string(camera_->width()) + "x" + std::to_string(camera_->height()) +
+                         " image, found " + std::to_string(options_.parameters.grid_size) + " px cells: " +
+                         std::to_string(cells) + " cells");
 }
 
 int FrameHandler::firstFrameMinFeatures() const {
