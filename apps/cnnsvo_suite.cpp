@@ -20,6 +20,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <regex>
 #include <set>
 #include <sstream>
 
@@ -395,10 +396,27 @@ void writeRunTrajectories(const RunResult& r, const fs::path& run_dir) {
                       io::TrajectoryFormat::Kitti);
 }
 
+// An earlier suite's outputs of the sequence (its plots, its runs' folders, of either prior):
+// removed when this suite reaches the sequence, so that the folder shows no plot or run beside
+// tables that say "skipped", "error" or fewer runs. Sequences the suite does not reach (Ctrl-C)
+// keep theirs.
+void removeEarlierOutputs(const SequenceSpec& seq, const Options& o) {
+  std::error_code ec;
+  for (const std::string& name : {seq.name + ".png", seq.name + "_errors.png"}) fs::remove(o.out / name, ec);
+  const std::string prefix = seq.name + "-";
+  const std::regex prior_and_run("(cnn|svo)-[0-9]+");
+  for (const auto& entry : fs::directory_iterator(o.out / "runs", ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) == 0 && std::regex_match(name.substr(prefix.size()), prior_and_run))
+      fs::remove_all(entry.path(), ec);
+  }
+}
+
 // Every prior's runs of one sequence, each run's trajectories under runs/; throws when the
 // sequence's files break.
 void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::VoParameters& params, int runs,
                  const Options& o, SuiteState& state) {
+  removeEarlierOutputs(seq, o);
   std::string why;
   const auto prepared = prepareSequence(seq, suite, o, why);
   if (!prepared) {
@@ -583,6 +601,17 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     std::cerr << "cnnsvo-suite: error: " << state.failures.size() << " sequence(s) failed, the first: "
               << state.failures.begin()->first << ": " << state.failures.begin()->second << std::endl;
     return 2;
+  }
+  // Skipping a sequence whose files are elsewhere lets one suite serve machines with different
+  // data; a suite that ran nothing at all (a wrong --data-dir, say) is an error.
+  if (!state.skipped.empty()) {
+    const bool all = state.skipped.size() == suite.sequences.size();
+    std::cerr << "cnnsvo-suite: " << (all ? "error: every sequence" : "warning: " + std::to_string(state.skipped.size()) +
+                                                                          " of " + std::to_string(suite.sequences.size()) +
+                                                                          " sequences")
+              << " skipped for a missing file, the first: " << state.skipped.begin()->first << ": "
+              << state.skipped.begin()->second << std::endl;
+    if (all) return 2;
   }
   return 0;
 }

@@ -757,6 +757,11 @@ TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
                            "  - name: not-there\n"
                            "    trajectory: no_such_poses.txt\n"
                            "    frames: 30\n");
+  // An earlier suite's outputs in the folder: the plot of the sequence now skipped, a fifth run
+  // of a sequence now run twice, and a file of no sequence.
+  fs::create_directories(dir_ / "out" / "runs" / "curves-svo-5");
+  fs::create_directories(dir_ / "out" / "runs" / "not-there-cnn-1");
+  for (const char* name : {"not-there.png", "not-there_errors.png", "notes.txt"}) std::ofstream(dir_ / "out" / name) << "earlier";
   const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --json --cache-dir " +
                                 (dir_ / "cache").string() + " --out " + (dir_ / "out").string() +
                                 " --data-dir " + dir_.string(),
@@ -802,6 +807,34 @@ TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
   EXPECT_TRUE(fs::exists(dir_ / "out" / "curves.png"));
   EXPECT_TRUE(fs::exists(dir_ / "out" / "curves_errors.png"));
   EXPECT_TRUE(fs::exists(dir_ / "out" / "runs" / "curves-svo-2" / "keyframes_tum.txt"));
+  // What the tables no longer hold is gone; what no sequence names stays.
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "runs" / "curves-svo-5"));
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "runs" / "not-there-cnn-1"));
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "not-there.png"));
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "not-there_errors.png"));
+  EXPECT_EQ(readText(dir_ / "out" / "notes.txt"), "earlier");
+  EXPECT_NE(r.err.find("warning: 1 of 3 sequences skipped for a missing file, the first: not-there: "), std::string::npos)
+      << r.err;
+}
+
+TEST_F(Apps, ASuiteWhoseEverySequenceIsSkippedIsAnError) {
+  // A wrong --data-dir leaves every trajectory missing: the tables say so and the exit status is 2.
+  const auto suite = write("suite.yaml",
+                           "runs: 1\n"
+                           "sequences:\n"
+                           "  - name: a\n"
+                           "    trajectory: kitti_gt/00.txt\n"
+                           "    frames: 30\n"
+                           "  - name: b\n"
+                           "    trajectory: kitti_gt/05.txt\n"
+                           "    frames: 30\n");
+  const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --out " +
+                                (dir_ / "out").string() + " --data-dir " + (dir_ / "nowhere").string(),
+                            dir_);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("error: every sequence skipped for a missing file, the first: a: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("nowhere"), std::string::npos) << r.err;
+  EXPECT_NE(readText(dir_ / "out" / "suite.md").find("| b | skipped | skipped |"), std::string::npos);
 }
 
 TEST_F(Apps, CommandLineErrorsAreOneLineWithExitStatus2) {

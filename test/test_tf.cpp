@@ -588,6 +588,16 @@ TEST(MonodepthConversion, CorruptInputsAreOneLineErrors) {
   EXPECT_HAS(msg, "tensor_content of 256 bytes");
   oneLine(msg);
 
+  // An empty frozen graph (a download cut at its start) is no model of 0 tensors.
+  writeFile(dir / "empty.pb", "");
+  msg = convert((dir / "empty.pb").string());
+  EXPECT_HAS(msg, "empty.pb");
+  EXPECT_HAS(msg, "at least one node");
+  oneLine(msg);
+  msg = inputErrorOf([&] { forEachTensor(identifyModelFiles((dir / "empty.pb").string()),
+                                         [](const std::string&) { return true; }, [](Tensor&&, TensorOrigin) {}); });
+  EXPECT_HAS(msg, "the graph is empty");
+
   // Not a model at all.
   msg = convert((dir / "nothing").string());
   EXPECT_HAS(msg, "checkpoint prefix");

@@ -57,6 +57,11 @@ GraphContents parseGraphDef(std::string_view graph_def, const std::string& sourc
     }
     contents.nodes.push_back(std::move(node));
   }
+  // Every byte string without field 1 parses as a GraphDef of no nodes (an empty file, say):
+  // listed as "0 tensors" it would pass for a model that holds nothing.
+  if (contents.nodes.empty())
+    throw InputError(source, "GraphDef", "a graph with at least one node (it has none" +
+                                             std::string(graph_def.empty() ? ": the graph is empty)" : ")"));
   return contents;
 }
 

@@ -21,7 +21,7 @@ struct GraphContents {
 };
 
 // Parses a GraphDef message; `source` names the file for errors (a malformed message, a Const
-// node without a tensor value).
+// node without a tensor value, a graph of no nodes).
 GraphContents parseGraphDef(std::string_view graph_def, const std::string& source);
 
 // The GraphDef messages of every MetaGraphDef in a SavedModel message (at least one, else
