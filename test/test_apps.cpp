@@ -433,6 +433,32 @@ TEST_F(Apps, UnderTheRelativeConvergenceTestTheDefaultDriveMeetsIssue6sConvergen
   EXPECT_GE(cnn.at("accurate_fraction").get<double>(), 0.95);
 }
 
+TEST_F(Apps, WithAnExactDepthPriorTheIssuesOwnTestMeetsIssue6sConvergenceAcceptance) {
+  // The same acceptance under CNN-SVO's test (sigma < z_range / 50) with a depth prior that has
+  // no error of its own: the >= 95 % within 2 % then says that the filter keeps a right prior
+  // right (wrong matches pull seeds away), not how much of a network's error a seed converged at
+  // its first match keeps (measured: CNN 317 converged, median 1, 95.9 % within 2 %, 2.8 % wrong;
+  // SVO median 3; 95.9-99.3 % over scenes 1-6, docs/BENCHMARKS.md).
+  const auto r = runCommand((kBin / "cnnsvo-convergence").string() +
+                                " --network-scale 1 --network-smooth 0 --network-noise 0 --json",
+                            dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_FALSE(j.at("convergence_relative").get<bool>());
+  EXPECT_EQ(j.at("convergence_threshold").get<double>(), 50.0);
+  const json& cnn = j.at("cnn");
+  const json& svo = j.at("svo");
+  std::cout << "CNN prior: " << cnn.at("converged") << " converged, median " << cnn.at("median_updates")
+            << " updates, " << 100 * cnn.at("accurate_fraction").get<double>() << " % within 2 %, "
+            << 100 * cnn.at("wrong_fraction").get<double>() << " % wrong; SVO prior: median "
+            << svo.at("median_updates") << " updates\n";
+  ASSERT_GT(cnn.at("converged").get<int>(), 200);
+  EXPECT_LE(cnn.at("median_updates").get<double>(), 3.0);
+  EXPECT_GE(svo.at("median_updates").get<double>(), cnn.at("median_updates").get<double>() + 2);
+  EXPECT_GE(cnn.at("accurate_fraction").get<double>(), 0.95);
+  EXPECT_LE(cnn.at("wrong_fraction").get<double>(), 0.05);
+}
+
 TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   const fs::path png = dir_ / "convergence.png";
   const auto r = runCommand((kBin / "cnnsvo-convergence").string() +
