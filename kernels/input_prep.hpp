@@ -13,7 +13,7 @@
 //     pixel weighted by the length it overlaps divided by scale (OpenCV INTER_AREA when
 //     shrinking). An axis that is magnified (scale < 1) has no area to average and uses the
 //     bilinear weights.
-// The scale is computed in float, as the shader does, so both take the same taps.
+// The scale is computed in float on the host and handed to the shader, so both take the same taps.
 #include <cstddef>
 #include <cstdint>
 

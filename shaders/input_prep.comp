@@ -14,6 +14,9 @@ layout(push_constant) uniform Params {
   int src_w, src_h, src_stride, order;  // order: 0 grey, 1 RGB, 2 BGR (kernels::PixelOrder)
   int dst_w, dst_h, out_c_offset, out_c_total;
   int resize_filter;                    // 0 bilinear, 1 area (kernels::ResizeFilter)
+  // src / dst per axis, divided on the host as the twin divides: a GPU's division may be off by
+  // 2.5 ulp (Vulkan's bound), which moves a floor() boundary and so the taps.
+  float scale_x, scale_y;
 } p;
 
 const int kMaxTaps = 64;  // per axis: the area box of a 63x shrink
@@ -22,8 +25,7 @@ float byteAt(int k) { return float((bytes[k >> 2] >> (8 * (k & 3))) & 0xffu); }
 
 // Taps of output index o along an axis of src source pixels shrunk/grown to dst (the twin's
 // axisTaps): first index, count, and weights in w.
-void axisTaps(int o, int src, int dst, out int first, out int count, out float w[kMaxTaps]) {
-  precise float scale = float(src) / float(dst);
+void axisTaps(int o, int src, float scale, out int first, out int count, out float w[kMaxTaps]) {
   if (p.resize_filter == 1 && scale >= 1.0) {
     precise float begin = float(o) * scale;
     precise float end = float(o + 1) * scale;
@@ -51,8 +53,8 @@ void main() {
   const int ox = idx - oy * p.dst_w;
   int fy, ny, fx, nx;
   float wy[kMaxTaps], wx[kMaxTaps];
-  axisTaps(oy, p.src_h, p.dst_h, fy, ny, wy);
-  axisTaps(ox, p.src_w, p.dst_w, fx, nx, wx);
+  axisTaps(oy, p.src_h, p.scale_y, fy, ny, wy);
+  axisTaps(ox, p.src_w, p.scale_x, fx, nx, wx);
   const int nc = p.order == 0 ? 1 : 3;
   const int plane = p.dst_w * p.dst_h;
   for (int c = 0; c < 3; ++c) {

@@ -195,6 +195,21 @@ TEST_F(GpuTest, ValidationMessagesAreCounted) {
   EXPECT_EQ(ctx_->validationMessageCount(), 0u);
 }
 
+TEST_F(GpuTest, AMissingBarrierIsAValidationMessage) {
+  // lavapipe runs commands one after another, so a missing barrier changes no result here:
+  // synchronization validation must report it (two fills of one buffer, no barrier between).
+  if (!ctx_->validationEnabled()) GTEST_SKIP() << "VK_LAYER_KHRONOS_validation not installed";
+  const auto b = alloc_->allocateFloats(64);
+  ctx_->submitAndWait([&](VkCommandBuffer cmd) {
+    vkCmdFillBuffer(cmd, b.buffer, b.offset, b.size, 0u);
+    vkCmdFillBuffer(cmd, b.buffer, b.offset, b.size, 1u);
+  });
+  const auto messages = ctx_->validationMessages();
+  ctx_->clearValidationMessages();
+  ASSERT_FALSE(messages.empty()) << "no synchronization validation";
+  EXPECT_NE(messages.front().find("SYNC-HAZARD-WRITE-AFTER-WRITE"), std::string::npos) << messages.front();
+}
+
 TEST_F(GpuTest, SubAllocationIsAlignedAndDisjoint) {
   // Every range can be bound as a storage buffer and viewed as a texel buffer.
   const VkDeviceSize align = std::max(ctx_->limits().minStorageBufferOffsetAlignment,
@@ -258,6 +273,85 @@ TEST_F(GpuTest, UploadDownloadRoundTripMappedAndStaged) {
           << "map_device_local " << map;
     }
   }
+}
+
+namespace {
+// A device's memory as vkGetPhysicalDeviceMemoryProperties reports it: heaps (bytes), types
+// (flags, heap).
+VkPhysicalDeviceMemoryProperties memoryTable(const std::vector<VkDeviceSize>& heaps,
+                                             const std::vector<std::pair<VkMemoryPropertyFlags, std::uint32_t>>& types) {
+  VkPhysicalDeviceMemoryProperties m{};
+  m.memoryHeapCount = std::uint32_t(heaps.size());
+  for (size_t i = 0; i < heaps.size(); ++i) m.memoryHeaps[i].size = heaps[i];
+  m.memoryTypeCount = std::uint32_t(types.size());
+  for (size_t i = 0; i < types.size(); ++i) m.memoryTypes[i] = {types[i].first, types[i].second};
+  return m;
+}
+constexpr VkMemoryPropertyFlags kDev = VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT;
+constexpr VkMemoryPropertyFlags kHost = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+constexpr VkMemoryPropertyFlags kCached = VK_MEMORY_PROPERTY_HOST_CACHED_BIT;
+}  // namespace
+
+TEST(GpuMemory, DeviceLocalBlocksTakeTheLargestHeapOnADiscreteGpuAndMappedMemoryWhereItIsTheHosts) {
+  constexpr VkDeviceSize GiB = 1ull << 30, MiB = 1ull << 20;
+  const auto discrete = VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU;
+  // A discrete NVIDIA GPU without resizable BAR: VRAM (heap 0), system memory (heap 1) and the
+  // 256 MiB BAR window (heap 2), whose type is the only device-local host-visible one.
+  const auto no_rebar = memoryTable({80 * GiB, 64 * GiB, 256 * MiB},
+                                    {{0, 1}, {kDev, 0}, {kHost, 1}, {kHost | kCached, 1}, {kDev | kHost, 2}});
+  for (const bool map : {true, false}) {
+    EXPECT_EQ(gpu::deviceLocalMemoryType(no_rebar, 0x1f, discrete, map), 1u) << "not the 256 MiB window";
+  }
+  // With resizable BAR the host-visible type lies in VRAM's heap: the hidden one is still taken.
+  const auto rebar = memoryTable({80 * GiB, 64 * GiB}, {{kDev | kHost, 0}, {kDev, 0}, {kHost | kCached, 1}});
+  EXPECT_EQ(gpu::deviceLocalMemoryType(rebar, 0x7, discrete, true), 1u);
+  // Only the types a buffer allows count.
+  EXPECT_EQ(gpu::deviceLocalMemoryType(no_rebar, 0x1f & ~(1u << 1), discrete, true), 4u);
+  EXPECT_EQ(gpu::deviceLocalMemoryType(no_rebar, 0x0c, discrete, true), std::nullopt) << "no device-local type";
+  // An integrated GPU (one heap, the host's): the mapped type, unless mapping is turned off.
+  const auto integrated = memoryTable({16 * GiB}, {{kDev, 0}, {kDev | kHost, 0}, {kDev | kHost | kCached, 0}});
+  EXPECT_EQ(gpu::deviceLocalMemoryType(integrated, 0x7, VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU, true), 1u);
+  EXPECT_EQ(gpu::deviceLocalMemoryType(integrated, 0x7, VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU, false), 0u);
+  // lavapipe: one type with every flag.
+  const auto lavapipe = memoryTable({24 * GiB}, {{kDev | kHost | kCached, 0}});
+  EXPECT_EQ(gpu::deviceLocalMemoryType(lavapipe, 0x1, VK_PHYSICAL_DEVICE_TYPE_CPU, true), 0u);
+}
+
+TEST(GpuContext, ATimedOutSubmissionLeavesWhatItMayStillUseAndTheProgramGoesOn) {
+  // A zero timeout cannot see a 1 GFLOP convolution finish: the submission times out, the
+  // context says it is hung, and the sequence, pipelines, buffers and device are left to the
+  // driver (freeing them under running work is undefined; waiting for it could hang).
+  gpu::ContextOptions options;
+  options.fence_timeout_ns = 0;
+  options.print_device = false;
+  std::unique_ptr<gpu::Context> ctx;
+  try {
+    ctx = std::make_unique<gpu::Context>(options);
+  } catch (const gpu::NoDeviceError& e) {
+    GTEST_SKIP() << e.what();
+  }
+  {
+    gpu::BufferAllocator alloc(*ctx);
+    gpu::Operations ops(*ctx);
+    const int C = 128, W = 64, H = 64;
+    k::Tensor x(C, H, W);
+    fillUniform(x.data, 1, -1, 1);
+    const auto bx = alloc.allocateFloats(x.size());
+    const auto bo = alloc.allocateFloats(x.size());
+    if (!bx.mapped) GTEST_SKIP() << "uploads to this device are submissions themselves";
+    alloc.upload(bx, x.data);
+    const auto L = gpu::uploadConvLayer(alloc, randomWeights(3, C, C, 2), 1, k::Epilogue::Elu, gpu::MemoryKind::DeviceLocal,
+                                        gpu::ConvAlgorithm::Direct);
+    gpu::CommandSequence seq(*ctx);
+    seq.begin();
+    ops.conv2d(seq, L, gpu::TensorSlice::whole(bx, std::uint32_t(C), std::uint32_t(H), std::uint32_t(W)),
+               gpu::TensorSlice::whole(bo, std::uint32_t(C), std::uint32_t(H), std::uint32_t(W)), nullptr, "conv3x3");
+    seq.end();
+    EXPECT_FALSE(ctx->hung());
+    EXPECT_THROW(seq.submit(), gpu::TimeoutError);
+    EXPECT_TRUE(ctx->hung());
+  }
+  ctx.reset();  // returns at once, whatever the queue still runs
 }
 
 // ---------------------------------------------------------------- operations vs twins

@@ -294,6 +294,33 @@ TEST_F(VulkanNetworkTest, AnImageThePreparationRefusesLeavesTheNetworkUsable) {
             first.size()) << "the float path runs after a refused image too";
 }
 
+TEST_F(VulkanNetworkTest, TheStagedPathOfADiscreteGpuGivesTheMappedPathsDisparity) {
+  // A discrete GPU's device-local memory is not mapped: weights, the per-frame input and the
+  // disparity go through staging copies. Forced on lavapipe, both entry points must give the
+  // mapped path's disparity bit for bit, from activations poisoned through staging too.
+  const NetworkGraph g = buildMonodepthResnet50(128, 64);
+  const NetworkWeights weights = randomWeights(g, kSeed);
+  gpu::AllocatorOptions staged;
+  staged.map_device_local = false;
+  VulkanDisparityNetwork mapped_net(*ctx_, g, weights);
+  VulkanDisparityNetwork staged_net(*ctx_, g, weights, "randomWeights", gpu::ConvAlgorithm::Winograd, staged);
+  const auto rgb = testImage(128, 64);
+  std::vector<std::uint8_t> grey(size_t(301) * 97);
+  for (size_t i = 0; i < grey.size(); ++i) grey[i] = std::uint8_t((i * 2654435761u) >> 24);
+  const kernels::ImageU8View image{grey.data(), 301, 97, 301, kernels::PixelOrder::Grey};
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  mapped_net.fillActivations(nan);
+  staged_net.fillActivations(nan);
+  const auto staged_disp = staged_net.disparity(rgb);
+  ASSERT_TRUE(allFinite(staged_disp));
+  EXPECT_EQ(staged_disp, mapped_net.disparity(rgb));
+  staged_net.fillActivations(nan);
+  const auto staged_image = staged_net.disparityFromImage(image, kernels::ResizeFilter::Area);
+  ASSERT_TRUE(allFinite(staged_image));
+  EXPECT_EQ(staged_image, mapped_net.disparityFromImage(image, kernels::ResizeFilter::Area));
+  EXPECT_EQ(staged_net.downloadTensor(g.disp2), mapped_net.downloadTensor(g.disp2));
+}
+
 TEST_F(VulkanNetworkTest, MisShapedWeightsAreRejectedBeforeTheDeviceIsUsed) {
   const NetworkGraph g = buildMonodepthResnet50(64, 64);
   NetworkWeights w = randomWeights(g, kSeed);

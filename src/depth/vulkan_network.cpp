@@ -45,11 +45,12 @@ NetworkGraph validated(NetworkGraph graph, const NetworkWeights& weights,
 VulkanDisparityNetwork::VulkanDisparityNetwork(const gpu::Context& context, NetworkGraph graph,
                                                const NetworkWeights& weights,
                                                const std::string& source,
-                                               gpu::ConvAlgorithm conv3x3)
+                                               gpu::ConvAlgorithm conv3x3,
+                                               const gpu::AllocatorOptions& memory)
     : ctx_(context),
       graph_(validated(std::move(graph), weights, source)),
       placement_(placeTensors(graph_)),
-      allocator_(context),
+      allocator_(context, memory),
       ops_(context),
       sequence_(context, dispatchesNeeded(graph_, conv3x3, context)),
       conv3x3_(conv3x3) {

@@ -14,16 +14,20 @@ constexpr VkBufferUsageFlags kUsage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
                                       VK_BUFFER_USAGE_TRANSFER_DST_BIT;
 VkDeviceSize alignUp(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * a; }
 
+}  // namespace
+
 // A standalone host-visible buffer for staging copies.
-struct Staging {
+struct BufferAllocator::Staging {
+  const Context& ctx;
   VkDevice device = VK_NULL_HANDLE;
   VkBuffer buffer = VK_NULL_HANDLE;
   VkDeviceMemory memory = VK_NULL_HANDLE;
+  VkDeviceSize size = 0;
   void* mapped = nullptr;
-  Staging(const Context& ctx, VkDeviceSize size) : device(ctx.device()) {
+  Staging(const Context& context, VkDeviceSize bytes) : ctx(context), device(context.device()), size(bytes) {
     VkBufferCreateInfo bci{};
     bci.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
-    bci.size = size;
+    bci.size = bytes;
     bci.usage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
     bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
     check(vkCreateBuffer(device, &bci, nullptr, &buffer), "vkCreateBuffer (staging)");
@@ -54,9 +58,10 @@ struct Staging {
     buffer = VK_NULL_HANDLE;
     memory = VK_NULL_HANDLE;
   }
-  ~Staging() { release(); }
+  ~Staging() {
+    if (!ctx.hung()) release();  // a timed-out copy may still use it
+  }
 };
-}  // namespace
 
 BufferAllocator::BufferAllocator(const Context& context, const AllocatorOptions& options)
     : ctx_(context), options_(options) {
@@ -69,7 +74,8 @@ BufferAllocator::BufferAllocator(const Context& context, const AllocatorOptions&
 BufferAllocator::~BufferAllocator() { reset(); }
 
 void BufferAllocator::reset() {
-  for (auto& b : blocks_) destroyBlock(b);
+  if (!ctx_.hung())  // else work that timed out may still use the blocks: they stay
+    for (auto& b : blocks_) destroyBlock(b);
   blocks_.clear();
 }
 
@@ -85,22 +91,41 @@ void BufferAllocator::destroyBlock(Block& b) {
   b = Block{};
 }
 
-// The largest heap of the device: a block beyond it can never be allocated, and asking the
-// driver for one is at best an error and at worst (some drivers, validation) undefined.
-VkDeviceSize largestHeap(const Context& ctx) {
-  VkDeviceSize most = 0;
-  const auto& mp = ctx.memoryProperties();
-  for (std::uint32_t i = 0; i < mp.memoryHeapCount; ++i)
-    most = std::max(most, mp.memoryHeaps[i].size);
-  return most;
+namespace {
+constexpr VkMemoryPropertyFlags kHostCoherent =
+    VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+
+// Integrated GPUs and CPU devices (lavapipe) have no memory of their own: mapping theirs costs
+// nothing. On a discrete GPU a mapped device-local type is a window over the bus.
+bool sharesTheHostsMemory(VkPhysicalDeviceType device) {
+  return device == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU || device == VK_PHYSICAL_DEVICE_TYPE_CPU;
+}
+}  // namespace
+
+std::optional<std::uint32_t> deviceLocalMemoryType(const VkPhysicalDeviceMemoryProperties& memory,
+                                                   std::uint32_t type_bits, VkPhysicalDeviceType device,
+                                                   bool map) {
+  const auto flags = [&](std::uint32_t i) { return memory.memoryTypes[i].propertyFlags; };
+  const auto heapSize = [&](std::uint32_t i) { return memory.memoryHeaps[memory.memoryTypes[i].heapIndex].size; };
+  std::vector<std::uint32_t> candidates;
+  for (std::uint32_t i = 0; i < memory.memoryTypeCount; ++i)
+    if ((type_bits & (1u << i)) && (flags(i) & VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT)) candidates.push_back(i);
+  if (candidates.empty()) return std::nullopt;
+  if (map && sharesTheHostsMemory(device))
+    for (const std::uint32_t i : candidates)
+      if ((flags(i) & kHostCoherent) == kHostCoherent) return i;
+  std::uint32_t best = candidates.front();
+  for (const std::uint32_t i : candidates) {
+    const bool larger = heapSize(i) > heapSize(best);
+    const bool hidden_in_as_large = heapSize(i) == heapSize(best) &&
+                                    !(flags(i) & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) &&
+                                    (flags(best) & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT);
+    if (larger || hidden_in_as_large) best = i;
+  }
+  return best;
 }
 
 BufferAllocator::Block BufferAllocator::createBlock(VkDeviceSize size, MemoryKind kind) {
-  if (size > largestHeap(ctx_))
-    throw OutOfMemoryError("allocating a " + std::to_string(size >> 20) + " MiB block: the device's "
-                           "largest memory heap has " + std::to_string(largestHeap(ctx_) >> 20) +
-                           " MiB",
-                           VK_ERROR_OUT_OF_DEVICE_MEMORY);
   Block b;
   b.kind = kind;
   b.size = size;
@@ -113,19 +138,26 @@ BufferAllocator::Block BufferAllocator::createBlock(VkDeviceSize size, MemoryKin
   VkMemoryRequirements req{};
   vkGetBufferMemoryRequirements(ctx_.device(), b.buffer, &req);
 
-  constexpr VkMemoryPropertyFlags host =
-      VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
-  std::optional<std::uint32_t> type;
-  if (kind == MemoryKind::DeviceLocal)
-    type = ctx_.findMemoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT,
-                               options_.map_device_local ? host : 0);
-  else
-    type = ctx_.findMemoryType(req.memoryTypeBits, host, VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
+  const auto& memory = ctx_.memoryProperties();
+  const std::optional<std::uint32_t> type =
+      kind == MemoryKind::DeviceLocal
+          ? deviceLocalMemoryType(memory, req.memoryTypeBits, ctx_.deviceInfo().type, options_.map_device_local)
+          : ctx_.findMemoryType(req.memoryTypeBits, kHostCoherent, VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
   if (!type) {
     destroyBlock(b);
     throw VulkanError(std::string("no suitable memory type for a ") +
                       (kind == MemoryKind::DeviceLocal ? "device-local" : "host-visible") +
                       " buffer");
+  }
+  // A block beyond its heap can never be allocated, and asking the driver for one is at best
+  // an error and at worst (some drivers, validation) undefined.
+  const VkDeviceSize heap = memory.memoryHeaps[memory.memoryTypes[*type].heapIndex].size;
+  if (req.size > heap) {
+    destroyBlock(b);
+    throw OutOfMemoryError("allocating a " + std::to_string(size >> 20) + " MiB " +
+                               (kind == MemoryKind::DeviceLocal ? "device-local" : "host-visible") +
+                               " block: its memory heap has " + std::to_string(heap >> 20) + " MiB",
+                           VK_ERROR_OUT_OF_DEVICE_MEMORY);
   }
   VkMemoryAllocateInfo mai{};
   mai.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
@@ -133,9 +165,9 @@ BufferAllocator::Block BufferAllocator::createBlock(VkDeviceSize size, MemoryKin
   mai.memoryTypeIndex = *type;
   VkResult r = vkAllocateMemory(ctx_.device(), &mai, nullptr, &b.memory);
   if (r == VK_SUCCESS) r = vkBindBufferMemory(ctx_.device(), b.buffer, b.memory, 0);
-  const VkMemoryPropertyFlags flags = ctx_.memoryProperties().memoryTypes[*type].propertyFlags;
-  const bool map = (flags & host) == host &&
-                   (kind == MemoryKind::HostVisible || options_.map_device_local);
+  const bool map = (memory.memoryTypes[*type].propertyFlags & kHostCoherent) == kHostCoherent &&
+                   (kind == MemoryKind::HostVisible ||
+                    (options_.map_device_local && sharesTheHostsMemory(ctx_.deviceInfo().type)));
   if (r == VK_SUCCESS && map) r = vkMapMemory(ctx_.device(), b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped);
   if (r != VK_SUCCESS) {
     destroyBlock(b);
@@ -193,7 +225,12 @@ void BufferAllocator::download(const Buffer& src, void* data, std::size_t bytes)
 void BufferAllocator::copyViaStaging(const Buffer& device_buffer, void* host, std::size_t bytes,
                                      bool to_device) const {
   if (bytes == 0) return;
-  Staging staging(ctx_, bytes);
+  const std::lock_guard<std::mutex> lock(staging_mutex_);
+  if (!staging_ || staging_->size < bytes) {
+    staging_.reset();
+    staging_ = std::make_unique<Staging>(ctx_, bytes);
+  }
+  const Staging& staging = *staging_;
   if (to_device) std::memcpy(staging.mapped, host, bytes);
   ctx_.submitAndWait([&](VkCommandBuffer cmd) {
     // Earlier compute work on the buffer (write-after-read / read-after-write) -> transfer.

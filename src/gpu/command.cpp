@@ -44,7 +44,8 @@ CommandSequence::CommandSequence(const Context& context, std::uint32_t max_dispa
 
 CommandSequence::~CommandSequence() {
   const VkDevice dev = ctx_.device();
-  // A submission that timed out may still run: wait (bounded) before freeing what it uses.
+  // A submission that timed out may still run: what it uses stays (Context::hung).
+  if (ctx_.hung()) return;
   if (in_flight_) vkWaitForFences(dev, 1, &fence_, VK_TRUE, ctx_.fenceTimeoutNs());
   for (auto p : pools_) vkDestroyDescriptorPool(dev, p, nullptr);
   for (auto v : views_) vkDestroyBufferView(dev, v, nullptr);

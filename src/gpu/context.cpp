@@ -129,11 +129,20 @@ VkInstance createBareInstance(const std::vector<const char*>& layers,
   return inst;
 }
 
+// A driver that is installed while its GPU is absent or its kernel module does not match (the
+// usual NVIDIA case) answers VK_ERROR_INITIALIZATION_FAILED: no device, with the fix.
+void checkDevicePresent(VkResult r, const char* what) {
+  if (r == VK_ERROR_INITIALIZATION_FAILED)
+    throw NoDeviceError(std::string("no usable Vulkan device (") + what + ": " + resultName(r) + "): " +
+                        kNoDeviceFix);
+  check(r, what);
+}
+
 std::vector<VkPhysicalDevice> physicalDevices(VkInstance inst) {
   std::uint32_t n = 0;
-  check(vkEnumeratePhysicalDevices(inst, &n, nullptr), "vkEnumeratePhysicalDevices");
+  checkDevicePresent(vkEnumeratePhysicalDevices(inst, &n, nullptr), "vkEnumeratePhysicalDevices");
   std::vector<VkPhysicalDevice> v(n);
-  if (n) check(vkEnumeratePhysicalDevices(inst, &n, v.data()), "vkEnumeratePhysicalDevices");
+  if (n) checkDevicePresent(vkEnumeratePhysicalDevices(inst, &n, v.data()), "vkEnumeratePhysicalDevices");
   v.resize(n);
   return v;
 }
@@ -212,8 +221,22 @@ Context::Context(const ContextOptions& options) : options_(options) {
   mci.pfnUserCallback = &Context::debugCallback;
   mci.pUserData = this;
 
+  // Synchronization validation too: lavapipe runs dispatches one after another, so a missing
+  // barrier gives right results here and wrong ones on a GPU; the layer reports the hazard.
+  const VkValidationFeatureEnableEXT sync_validation = VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
+  VkValidationFeaturesEXT features{};
+  features.sType = VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT;
+  features.enabledValidationFeatureCount = 1;
+  features.pEnabledValidationFeatures = &sync_validation;
+  const bool sync = !layers.empty() &&
+                    instanceExtensionAvailable(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME, kValidationLayer);
+  if (sync) {
+    extensions.push_back(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME);
+    features.pNext = want_messenger ? &mci : nullptr;
+  }
+  const void* next = sync ? static_cast<const void*>(&features) : want_messenger ? static_cast<const void*>(&mci) : nullptr;
   // Also chained at creation, so vkCreateInstance/vkDestroyInstance are validated too.
-  instance_ = createBareInstance(layers, extensions, want_messenger ? &mci : nullptr);
+  instance_ = createBareInstance(layers, extensions, next);
   try {
     if (want_messenger) {
       auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
@@ -267,7 +290,7 @@ Context::Context(const ContextOptions& options) : options_(options) {
     dci.sType = VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO;
     dci.queueCreateInfoCount = 1;
     dci.pQueueCreateInfos = &qci;
-    check(vkCreateDevice(physical_, &dci, nullptr, &device_), "vkCreateDevice");
+    checkDevicePresent(vkCreateDevice(physical_, &dci, nullptr, &device_), "vkCreateDevice");
     vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
 
     VkCommandPoolCreateInfo pci{};
@@ -287,6 +310,12 @@ Context::Context(const ContextOptions& options) : options_(options) {
 Context::~Context() { destroy(); }
 
 void Context::destroy() {
+  if (hung_) {
+    // vkDeviceWaitIdle would wait for the hung work without a bound, and destroying the device
+    // (or the instance under it) while work runs is undefined: both go with the process.
+    std::cerr << "gpu: a submission timed out; the device is left to the driver\n";
+    return;
+  }
   if (device_) {
     vkDeviceWaitIdle(device_);
     if (command_pool_) vkDestroyCommandPool(device_, command_pool_, nullptr);
@@ -340,9 +369,11 @@ std::optional<std::uint32_t> Context::findMemoryType(std::uint32_t type_bits,
 
 void Context::waitFence(VkFence fence, const char* what) const {
   const VkResult r = vkWaitForFences(device_, 1, &fence, VK_TRUE, options_.fence_timeout_ns);
-  if (r == VK_TIMEOUT)
+  if (r == VK_TIMEOUT) {
+    hung_ = true;
     throw TimeoutError(std::string(what) + ": the GPU did not finish within " +
                        std::to_string(options_.fence_timeout_ns / 1'000'000'000ull) + " s");
+  }
   check(r, what);
 }
 
@@ -377,7 +408,7 @@ void Context::submitAndWait(const std::function<void(VkCommandBuffer)>& record) 
     waitFence(fence, "one-shot submission");
   } catch (...) {
     // A timed-out command buffer may still be pending: do not free it under the GPU.
-    if (fence && vkGetFenceStatus(device_, fence) == VK_NOT_READY) throw;
+    if (hung_ || (fence && vkGetFenceStatus(device_, fence) == VK_NOT_READY)) throw;
     cleanup();
     throw;
   }

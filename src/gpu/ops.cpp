@@ -310,16 +310,21 @@ void Operations::prepareInput(CommandSequence& seq, const Buffer& image_bytes, i
     throw std::invalid_argument(op + ": shrinking " + std::to_string(width) + "x" +
                                 std::to_string(height) + " to " + std::to_string(out.width) + "x" +
                                 std::to_string(out.height) + " needs more than 64 taps per axis");
-  const ComputePipeline& pipe =
-      cache_.get(PipelineDesc{"input_prep", 2, 9 * sizeof(std::int32_t), {local_size_}});
-  const std::array<std::int32_t, 9> push{
-      width, height, static_cast<std::int32_t>(stride), static_cast<std::int32_t>(order),
-      static_cast<std::int32_t>(out.width), static_cast<std::int32_t>(out.height),
-      static_cast<std::int32_t>(out.channel_offset), static_cast<std::int32_t>(out.channels_total),
-      static_cast<std::int32_t>(filter)};
+  struct Push {  // input_prep.comp's Params
+    std::array<std::int32_t, 9> sizes;
+    float scale_x, scale_y;  // as kernels/input_prep.cpp computes them
+  };
+  static_assert(sizeof(Push) == 11 * 4);
+  const Push push{{width, height, static_cast<std::int32_t>(stride), static_cast<std::int32_t>(order),
+                   static_cast<std::int32_t>(out.width), static_cast<std::int32_t>(out.height),
+                   static_cast<std::int32_t>(out.channel_offset), static_cast<std::int32_t>(out.channels_total),
+                   static_cast<std::int32_t>(filter)},
+                  float(width) / float(out.width),
+                  float(height) / float(out.height)};
+  const ComputePipeline& pipe = cache_.get(PipelineDesc{"input_prep", 2, sizeof(Push), {local_size_}});
   const std::array<Binding, 2> bindings{Binding{image_bytes, Access::Read},
                                         Binding{out.buffer, Access::Write}};
-  seq.dispatch(pipe, bindings, push.data(), sizeof(push),
+  seq.dispatch(pipe, bindings, &push, sizeof(push),
                ceilDiv(out.width * out.height, local_size_), 1, 1, std::move(name));
 }
 

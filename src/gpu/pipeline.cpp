@@ -82,6 +82,7 @@ ComputePipeline::ComputePipeline(const Context& context, PipelineDesc desc)
 }
 
 ComputePipeline::~ComputePipeline() {
+  if (ctx_.hung()) return;  // a timed-out submission may still run it
   const VkDevice dev = ctx_.device();
   vkDestroyPipeline(dev, pipeline_, nullptr);
   vkDestroyPipelineLayout(dev, layout_, nullptr);

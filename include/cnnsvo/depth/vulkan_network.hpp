@@ -29,10 +29,13 @@ class VulkanDisparityNetwork : public DisparityNetwork {
   // touching the device. `context` must outlive this object. `conv3x3`: how the 3x3 stride-1
   // convolutions with 32 or more output channels (half of the network's work) are computed
   // where their transformed tensors fit the device's buffer limits; the others are always
-  // Direct (Winograd does not pay with fewer channels).
+  // Direct (Winograd does not pay with fewer channels). `memory`: the allocator's options
+  // (map_device_local = false gives lavapipe a discrete GPU's path: staged weights, staged
+  // per-frame input and readback).
   VulkanDisparityNetwork(const gpu::Context& context, NetworkGraph graph,
                          const NetworkWeights& weights, const std::string& source = "weights",
-                         gpu::ConvAlgorithm conv3x3 = gpu::ConvAlgorithm::Winograd);
+                         gpu::ConvAlgorithm conv3x3 = gpu::ConvAlgorithm::Winograd,
+                         const gpu::AllocatorOptions& memory = {});
 
   std::string describe() const override;
   int inputWidth() const override;

@@ -11,6 +11,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
 #include <vector>
 
 #include "cnnsvo/gpu/context.hpp"
@@ -35,10 +38,21 @@ struct Buffer {
 
 struct AllocatorOptions {
   VkDeviceSize block_size = 64ull << 20;  // larger requests get a dedicated block
-  // Map device-local memory when the device makes it host-visible (lavapipe, integrated GPUs)
-  // so uploads are a memcpy. false forces the staging path (tests it on lavapipe).
+  // Map device-local memory where the device's memory is the host's (lavapipe, integrated
+  // GPUs) so uploads are a memcpy. false forces the staging path (tests it on lavapipe). A
+  // discrete GPU always takes the staging path (see deviceLocalMemoryType).
   bool map_device_local = true;
 };
+
+// The memory type of device-local blocks among `type_bits` (nullopt: none is device-local).
+// Where the device's memory is the host's (integrated GPU, CPU) and `map` asks for it, a
+// host-visible coherent one. Otherwise the type in the largest device-local heap, and of those
+// one the host cannot see: a discrete GPU without resizable BAR also offers a host-visible
+// device-local type, but in a 256 MiB window of its memory that cannot hold the network's
+// 700 MiB, and reads through it are uncached.
+std::optional<std::uint32_t> deviceLocalMemoryType(const VkPhysicalDeviceMemoryProperties& memory,
+                                                   std::uint32_t type_bits, VkPhysicalDeviceType device,
+                                                   bool map);
 
 class BufferAllocator {
  public:
@@ -89,6 +103,11 @@ class BufferAllocator {
   AllocatorOptions options_;
   VkDeviceSize alignment_ = 16;
   std::vector<Block> blocks_;
+  // The staging buffer of the copies to and from unmapped buffers, kept (grown when a copy
+  // needs more): a discrete GPU reads each frame's disparity back through it.
+  struct Staging;
+  mutable std::unique_ptr<Staging> staging_;
+  mutable std::mutex staging_mutex_;
 };
 
 }  // namespace cnnsvo::gpu

@@ -2,6 +2,7 @@
 // Vulkan instance, physical device selection, one compute queue and a command pool.
 #include <vulkan/vulkan.h>
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -81,6 +82,10 @@ class Context {
   void submitAndWait(const std::function<void(VkCommandBuffer)>& record) const;
   // Waits for `fence` with the context's timeout; maps device loss / timeout to exceptions.
   void waitFence(VkFence fence, const char* what) const;
+  // A submission did not finish within the timeout: its work may still run, so nothing it may
+  // use is freed from then on (buffers, command buffers, the device are left to the driver at
+  // exit) and nothing waits on the device without a bound.
+  bool hung() const { return hung_; }
 
  private:
   void destroy();
@@ -103,6 +108,7 @@ class Context {
 
   mutable std::mutex messages_mutex_;
   std::vector<std::string> messages_;
+  mutable std::atomic<bool> hung_{false};
 };
 
 }  // namespace cnnsvo::gpu
