@@ -5,16 +5,19 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <thread>
 #include <vector>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../apps/interrupt.hpp"
 #include "run_command.hpp"
 
 using json = nlohmann::json;
@@ -645,6 +648,31 @@ TEST_F(Apps, MainProgramInterruptedWritesTheFramesDoneAndExitsWith130) {
   ASSERT_EQ(whole.exit_code, 0) << whole.err;
   std::ifstream whole_log(out / "log.json");
   EXPECT_TRUE(json::parse(whole_log)["stopped_early"].is_null());
+}
+
+TEST(InterruptRequest, ASignalRepeatedWithinASecondIsTheSameRequestALaterOneQuits) {
+  // GNU timeout sends SIGTERM to the program and then to its process group: a repeat in quick
+  // succession must not take the default action, which quits before the outputs are written.
+  // A second signal a second or more later (a user's second Ctrl-C) still quits at once.
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(
+      {
+        const cnnsvo::apps::InterruptRequest interrupt;
+        std::raise(SIGTERM);
+        std::raise(SIGTERM);
+        if (!interrupt.requested() || interrupt.signalName() != "SIGTERM" || interrupt.exitStatus() != 143) std::_Exit(1);
+        std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+        std::raise(SIGINT);
+        std::_Exit(2);  // not reached: the late signal takes the default action
+      },
+      ::testing::KilledBySignal(SIGINT), "");
+  {
+    const cnnsvo::apps::InterruptRequest interrupt;
+    std::raise(SIGINT);
+    std::raise(SIGINT);
+    EXPECT_TRUE(interrupt.requested());
+    EXPECT_EQ(interrupt.exitStatus(), 130);
+  }
 }
 
 TEST_F(Apps, MainProgramPacedAcrossALongGapStopsAtOnceWhenInterrupted) {
