@@ -90,11 +90,13 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
 struct TrackingEvents {
   nlohmann::json losses = nlohmann::json::array(), recoveries = nlohmann::json::array();
   int recoveries_by_depth = 0;
+  std::vector<int> restarts;  // frames the first map was started again from
 };
 
 TrackingEvents trackingEvents(const apps::RunRecord& record) {
   TrackingEvents e;
   for (const auto& report : record.reports) {
+    if (report.initialisation_restarted) e.restarts.push_back(report.frame_id);
     if (report.result == tracking::FrameResult::Failure)
       e.losses.push_back({{"frame", report.frame_id}, {"stage", tracking::stageName(report.stage)},
                           {"why", report.failure}});
@@ -172,6 +174,23 @@ void printRunSummary(const apps::RunRecord& record, const RunOptions& o, const T
     std::cout << "tracking recovered " << recoveries.size() << (recoveries.size() == 1 ? " time: " : " times: ")
               << recoveries.size() - size_t(events.recoveries_by_depth) << " by the closest keyframe, "
               << events.recoveries_by_depth << " by new points from the depth prior\n";
+  if (!events.restarts.empty())
+    std::cout << "the first map was started again " << events.restarts.size()
+              << (events.restarts.size() == 1 ? " time" : " times") << ", first at frame " << events.restarts.front()
+              << ", last at frame " << events.restarts.back() << " (its earlier keyframes are not in the outputs)\n";
+}
+
+// A run whose map never got past its first keyframe gives no trajectory to speak of, however
+// many frames it "tracked": said on stderr, where a script's log shows it.
+void warnWithoutAMap(const apps::RunRecord& record, const TrackingEvents& events) {
+  if (record.reports.empty() || record.keyframes.size() >= 2) return;
+  std::cerr << "cnnsvo: warning: no map: " << record.keyframes.size() << " keyframe(s) after "
+            << record.reports.size() << " frames";
+  if (!events.restarts.empty())
+    std::cerr << "; the first map was started again on " << events.restarts.size() << " frames (it needs "
+              << "init_min_tracked points still in view; small images have too few corners)";
+  if (!events.losses.empty()) std::cerr << "; the last loss: " << events.losses.back()["why"].get<std::string>();
+  std::cerr << std::endl;
 }
 
 nlohmann::json stoppedEarly(const apps::RunRecord& record) {
@@ -212,7 +231,8 @@ nlohmann::json logJson(const apps::RunRecord& record, const RunOptions& o, depth
           {"seeds_without_depth_prior", stats.mapper.seeds_without_depth_prior},
           {"seeds_converged", stats.mapper.seeds_converged},
           {"tracking_losses", events.losses},
-          {"tracking_recoveries", events.recoveries}};
+          {"tracking_recoveries", events.recoveries},
+          {"initialisation_restarts", events.restarts}};
 }
 
 // What evaluateAndPlot did: whether errors.png was written, and why the keyframes could not be
@@ -257,6 +277,9 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
     });
     outcome.errors_plotted = true;
   } else if (!kf_traj.poses.empty()) {
+    if (gt && outcome.error.empty())
+      summary["evaluation_skipped"] = std::to_string(kf_traj.poses.size()) +
+                                      " keyframe(s): the Sim3 alignment needs at least 3";
     plot.push_back({"keyframes", positions(kf_traj.poses), 200, 90, 20});
   } else {
     plot.push_back({"frames (no keyframe: not initialised)", positions(record.frameTrajectory().poses), 200, 90, 20});
@@ -362,6 +385,8 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"mode", o.synchronous ? "synchronous" : "threaded"},
                             {"playback_rate", o.playback_rate},
                             {"tracking_losses", events.losses.size()},
+                            {"initialisation_restarts", events.restarts.size()},
+                            {"keyframes", record.keyframes.size()},
                             {"frames", record.reports.size()},
                             {"frames_in_dataset", record.frames_in_dataset},
                             {"stopped_early", stoppedEarly(record)}};
@@ -372,6 +397,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
             << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
                "log.json, summary.json, trajectory.png"
             << (evaluation.errors_plotted ? ", errors.png" : "") << "}\n";
+  warnWithoutAMap(record, events);
   const int status = reportEnd(record, system_options.prior, interrupt);
   if (evaluation.error.empty()) return status;
   std::cerr << "cnnsvo: error: " << evaluation.error << " (the run's outputs are written)" << std::endl;

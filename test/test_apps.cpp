@@ -784,6 +784,31 @@ TEST_F(Apps, MainProgramAGroundTruthThatCannotBeAlignedStillGetsEveryOutput) {
   EXPECT_EQ(summary["frames"].get<int>(), 12);
 }
 
+TEST_F(Apps, MainProgramSaysSoWhenTheFirstMapNeverGetsGoing) {
+  // At 768x256 the rendered curves drive gives its first keyframe about 130 points; 1 m on, fewer
+  // than the 120 that CNN-SVO's first map needs stay in view, and the map starts again from each
+  // frame (measured: 25 times in 40 frames, 1 keyframe). The run must say so: a warning, the
+  // restarts in log.json and summary.json, and why there is no ATE.
+  const fs::path out = dir_ / "out";
+  const auto r = runCommand((kBin / "cnnsvo").string() + " --builtin-size 768x256 --builtin-frames 40 --sync --cache-dir " +
+                                (dir_ / "cache").string() + " --out " + out.string(),
+                            dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("cnnsvo: warning: no map: 1 keyframe(s) after 40 frames; the first map was started again on "),
+            std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("the first map was started again "), std::string::npos) << r.out;
+  std::ifstream log_in(out / "log.json");
+  const json log = json::parse(log_in);
+  ASSERT_GE(log.at("initialisation_restarts").size(), 10u);
+  EXPECT_LT(log.at("initialisation_restarts").front().get<int>(), log.at("initialisation_restarts").back().get<int>());
+  std::ifstream summary_in(out / "summary.json");
+  const json summary = json::parse(summary_in);
+  EXPECT_EQ(summary.at("initialisation_restarts").get<size_t>(), log.at("initialisation_restarts").size());
+  EXPECT_EQ(summary.at("keyframes").get<int>(), 1);
+  EXPECT_FALSE(summary.contains("keyframe_ate_rmse"));
+  EXPECT_EQ(summary.at("evaluation_skipped"), "1 keyframe(s): the Sim3 alignment needs at least 3");
+}
+
 TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(r.exit_code, 0);

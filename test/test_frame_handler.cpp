@@ -534,6 +534,9 @@ TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
   handler.addImage(frames[0].image, 0.0);
   const auto restarted = handler.addImage(frames[1].image, 1.0);
   ASSERT_NE(restarted.failure.find("initialisation restarted"), std::string::npos) << restarted.failure;
+  EXPECT_TRUE(restarted.initialisation_restarted);
+  EXPECT_TRUE(second.initialisation_restarted);
+  EXPECT_FALSE(r.frames[0].report.initialisation_restarted);
   ASSERT_EQ(handler.map().size(), 1u);
   const map::Frame& first = *handler.map().keyframes().front();
   EXPECT_EQ(first.id(), 1);
@@ -547,6 +550,7 @@ TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
   for (size_t i = 2; i < r.frames.size(); ++i) {
     const bool lost = r.frames[i].report.result == tracking::FrameResult::Failure;
     tracked += !lost;
+    if (lost) EXPECT_TRUE(r.frames[i].report.initialisation_restarted) << "frame " << i << ": each loss restarts";
     if (lost) {
       EXPECT_NE(r.frames[i - 1].report.result, tracking::FrameResult::Failure) << "frames " << i - 1 << "-" << i;
       EXPECT_NE(r.frames[i].report.failure.find("initialisation restarted"), std::string::npos)

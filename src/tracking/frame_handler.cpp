@@ -184,6 +184,7 @@ FrameReport FrameHandler::processSecondFrameKlt(const std::shared_ptr<map::Frame
   if (r.kind == KltInitResult::Kind::Failure) {
     // SVO resets: this frame starts the tracks again.
     const FrameReport restarted = restartInitialisation(frame);
+    report.initialisation_restarted = true;
     return failure(report, r.why + (restarted.result == FrameResult::Failure
                                         ? "; restarting failed too: " + restarted.failure
                                         : "; initialisation restarted from this frame"));
@@ -262,6 +263,7 @@ FrameReport FrameHandler::processSecondFrame(const std::shared_ptr<map::Frame>& 
     frame->setPose(aligned.T_cur_ref * kf.T_cam_world());
     const FrameReport restarted = restartInitialisation(frame);
     tracked.new_points = restarted.new_points;
+    tracked.initialisation_restarted = true;
     tracked.failure += restarted.result == FrameResult::Failure
                            ? "; restarting the initialisation failed too: " + restarted.failure
                            : "; initialisation restarted from this frame";
@@ -301,7 +303,9 @@ FrameReport FrameHandler::restartInitialisation(const std::shared_ptr<map::Frame
   frame->features().clear();
   stage_ = Stage::FirstFrame;
   last_frame_ = frame;  // processFirstFrame keeps the last pose: this frame's own
-  return processFirstFrame(frame);
+  FrameReport report = processFirstFrame(frame);
+  report.initialisation_restarted = true;
+  return report;
 }
 
 FrameReport FrameHandler::processFrame(const std::shared_ptr<map::Frame>& frame) {

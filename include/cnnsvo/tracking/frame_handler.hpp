@@ -69,6 +69,9 @@ struct FrameReport {
   enum class Recovery { None, ClosestKeyframe, DepthPrior } recovery = Recovery::None;
   bool relocalized() const { return recovery != Recovery::None; }
   std::string failure;              // why, when result == Failure
+  // The first map was given up on this frame and started again from it (too few points still in
+  // view, a failed second view): the keyframes before it are gone from the map.
+  bool initialisation_restarted = false;
   StageTimes times;
 };
 
