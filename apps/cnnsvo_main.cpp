@@ -48,14 +48,21 @@ struct RunOptions {
   double playback_rate = 0;  // 0: as fast as possible
   fs::path out;
   bool builtin = false;
+  bool net_size_given = false, depth_dir_given = false;  // options that only some backends use
 };
 
 // The backend of the depth prior, checked against what the dataset has.
 depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& dataset) {
   const io::DatasetFrame first = dataset.frame(0);
+  // SVO without any network: its seeds take the SVO prior and its first map comes from KLT, so
+  // no depth is ever asked, and a dataset without depth maps runs as it is.
+  const bool asks_no_depth = o.prior == "svo" && o.init == "klt";
   std::string name = o.depth;
-  if (name.empty()) name = !first.depth_gt.empty() ? "simulated" : "files";
+  if (name.empty()) name = asks_no_depth ? "none" : !first.depth_gt.empty() ? "simulated" : "files";
   const depth::DepthBackend backend = depth::parseDepthBackend(name);
+  if (backend == depth::DepthBackend::None && !asks_no_depth)
+    throw InputError("--depth", "none", "--prior svo with --init klt (the CNN prior and the depth "
+                     "initialisation need a depth prior)");
   if ((backend == depth::DepthBackend::Simulated || backend == depth::DepthBackend::GroundTruth) &&
       first.depth_gt.empty())
     throw InputError(dataset.name(), "depth_gt", "ground-truth depth maps (SEQ/depth_gt/) for --depth " + name);
@@ -66,9 +73,12 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
   const char* unused = !o.network.weights.empty() ? "--weights"
                        : o.network.random_seed    ? "--random-weights"
                        : o.network.device         ? "--device"
+                       : o.net_size_given         ? "--net-size"
                                                   : nullptr;
   if (!network && unused)
     throw InputError(unused, "", "--depth vulkan or cpu (the depth prior of this run is " + name + ")");
+  if (o.depth_dir_given && backend != depth::DepthBackend::Files)
+    throw InputError("--depth-dir", "", "--depth files (the depth prior of this run is " + name + ")");
   return backend;
 }
 
@@ -423,9 +433,10 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "output folder")->capture_default_str();
   app.add_option("--depth", ro.depth,
                  "depth prior: vulkan or cpu (the monodepth network; --weights or --random-weights), "
-                 "simulated (ground truth degraded like a CNN), gt, files (SEQ/depth or --depth-dir); "
-                 "default simulated where SEQ/depth_gt exists, else files")
-      ->check(CLI::IsMember({"vulkan", "cpu", "simulated", "gt", "files"}));
+                 "simulated (ground truth degraded like a CNN), gt, files (SEQ/depth or --depth-dir), "
+                 "none (only --prior svo --init klt, which ask no depth); default none for --prior svo "
+                 "--init klt, else simulated where SEQ/depth_gt exists, else files")
+      ->check(CLI::IsMember({"vulkan", "cpu", "simulated", "gt", "files", "none"}));
   std::string net_size = "512x256";
   std::uint32_t random_seed = 0;
   auto* weights_opt = app.add_option("--weights", ro.network.weights,
@@ -433,7 +444,8 @@ int main(int argc, char** argv) {
   auto* seed_opt = app.add_option("--random-weights", random_seed,
                                   "deterministic random network weights from SEED (no trained file)");
   weights_opt->excludes(seed_opt);
-  app.add_option("--net-size", net_size, "network input size WxH, multiples of 64")->capture_default_str();
+  auto* net_size_opt =
+      app.add_option("--net-size", net_size, "network input size WxH, multiples of 64")->capture_default_str();
   std::uint32_t device = 0;
   auto* device_opt = app.add_option("--device", device, "Vulkan device index (default: the best one)");
   app.add_option("--init", ro.init,
@@ -489,6 +501,8 @@ int main(int argc, char** argv) {
     ro.builtin = builtin;
     if (*seed_opt) ro.network.random_seed = random_seed;
     if (*device_opt) ro.network.device = device;
+    ro.net_size_given = net_size_opt->count() > 0;
+    ro.depth_dir_given = !depth_dir.empty();
     std::tie(ro.network.net_width, ro.network.net_height) = apps::parseSize(net_size, "--net-size");
     return run(dataset, options, ro);
   } catch (const std::exception& ex) {

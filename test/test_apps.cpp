@@ -955,6 +955,12 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   refused("cnnsvo " + seq.string() + " --sync --weights " + (dir_ / "w.safetensors").string() + " --out " +
               (dir_ / "unused").string(), "--weights");
   refused("cnnsvo " + seq.string() + " --sync --depth gt --device 0 --out " + (dir_ / "unused").string(), "--device");
+  refused("cnnsvo " + seq.string() + " --sync --net-size 512x256 --out " + (dir_ / "unused").string(), "--net-size");
+  refused("cnnsvo " + seq.string() + " --sync --depth gt --depth-dir " + (seq / "depth_gt").string() + " --out " +
+              (dir_ / "unused").string(), "--depth-dir");
+  // No depth prior where the run needs one: the CNN prior, the depth initialisation.
+  refused("cnnsvo " + seq.string() + " --sync --depth none --out " + (dir_ / "unused").string(), "--depth");
+  refused("cnnsvo " + seq.string() + " --sync --depth none --prior svo --out " + (dir_ / "unused").string(), "--depth");
   // The renderer refused supersampling 0 only after the output folder was half written.
   refused("cnnsvo-synth --supersampling 0 --frames 2 --size 64x32 --out " + (dir_ / "half").string(), "--supersampling");
   EXPECT_FALSE(fs::exists(dir_ / "half"));
@@ -967,6 +973,30 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   fs::create_directories(seq / "depth");
   fs::copy_file(seq / "depth_gt" / "depth_0.npy", seq / "depth" / "depth_0.npy");  // frame 0's only
   refused("cnnsvo-bench-tracking " + seq.string() + " --frames 12 --mapping", "depth prior");
+}
+
+TEST_F(Apps, SvoWithoutANetworkRunsOnADatasetWithoutDepthMaps) {
+  // --prior svo --init klt asks no depth prior: a folder of images without depth/ or depth_gt/
+  // runs as it is (it once demanded depth maps for the default --depth files).
+  const fs::path seq = synthDrive("--frames 30 --size 768x256");
+  ASSERT_FALSE(HasFailure());
+  fs::remove_all(seq / "depth_gt");
+  const fs::path out = dir_ / "out";
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --prior svo --init klt --sync --out " +
+                                out.string(), dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("depth prior: none (the SVO prior and the KLT first map use no depth)"), std::string::npos) << r.out;
+  std::ifstream log_in(out / "log.json");
+  const json log = json::parse(log_in);
+  EXPECT_EQ(log.at("depth_prior"), "none");
+  EXPECT_EQ(log.at("timings_ms").at("depth_prior_calls").get<int>(), 0);
+  EXPECT_EQ(log.at("depth").at("failures").get<int>(), 0);
+  EXPECT_GE(log.at("keyframes").get<int>(), 2) << "the KLT first map started";
+  // The default without --init klt still needs depth maps, and says where.
+  const auto needs = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --prior svo --sync --out " +
+                                    (dir_ / "needs").string(), dir_);
+  EXPECT_EQ(needs.exit_code, 2);
+  EXPECT_NE(needs.err.find("depth maps (SEQ/depth/ or --depth-dir)"), std::string::npos) << needs.err;
 }
 
 TEST_F(Apps, EveryProgramPrintsItsBuildVersionAndTheJsonOutputsCarryIt) {

@@ -1,5 +1,7 @@
 #include "cnnsvo/depth/depth_predictor.hpp"
 
+#include <stdexcept>
+
 #include "cnnsvo/error.hpp"
 #include "frame_depth.hpp"
 
@@ -11,7 +13,8 @@ DepthBackend parseDepthBackend(const std::string& name) {
   if (name == "files") return DepthBackend::Files;
   if (name == "simulated") return DepthBackend::Simulated;
   if (name == "gt") return DepthBackend::GroundTruth;
-  throw InputError("--depth", name, "one of vulkan, cpu, files, simulated, gt");
+  if (name == "none") return DepthBackend::None;
+  throw InputError("--depth", name, "one of vulkan, cpu, files, simulated, gt, none");
 }
 
 namespace detail {
@@ -43,6 +46,7 @@ std::string backendName(DepthBackend backend) {
     case DepthBackend::Files: return "files";
     case DepthBackend::Simulated: return "simulated";
     case DepthBackend::GroundTruth: return "gt";
+    case DepthBackend::None: return "none";
   }
   return "?";
 }
@@ -73,9 +77,19 @@ class FileDepth : public DepthPredictor {
         .clone();
   }
 };
+
+class NoDepth : public DepthPredictor {
+ public:
+  std::string describe() const override { return "none (the SVO prior and the KLT first map use no depth)"; }
+  bool fromGroundTruth() const override { return false; }
+  cv::Mat predict(const cv::Mat&, const geometry::PinholeCamera&, const FrameContext& frame) override {
+    throw std::logic_error("frame " + std::to_string(frame.frame_index) + ": a depth prior was asked of --depth none");
+  }
+};
 }  // namespace
 
 std::unique_ptr<DepthPredictor> makeGroundTruthDepth() { return std::make_unique<GroundTruthDepth>(); }
 std::unique_ptr<DepthPredictor> makeFileDepth() { return std::make_unique<FileDepth>(); }
+std::unique_ptr<DepthPredictor> makeNoDepth() { return std::make_unique<NoDepth>(); }
 
 }  // namespace cnnsvo::depth

@@ -47,6 +47,7 @@ std::unique_ptr<DepthPredictor> makeDepthPredictor(const PredictorSpec& spec) {
     case DepthBackend::Simulated: return std::make_unique<SimulatedDepthPredictor>();
     case DepthBackend::GroundTruth: return makeGroundTruthDepth();
     case DepthBackend::Files: return makeFileDepth();
+    case DepthBackend::None: return makeNoDepth();
     case DepthBackend::Cpu:
     case DepthBackend::Vulkan: break;
   }

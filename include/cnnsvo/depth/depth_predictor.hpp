@@ -21,8 +21,9 @@ struct FrameContext {
                                // network (trained on colour) reads it instead of the grey image
 };
 
-enum class DepthBackend { Vulkan, Cpu, Files, Simulated, GroundTruth };
-// "vulkan", "cpu", "files", "simulated", "gt"; throws InputError otherwise.
+// None: a run that asks no depth (the SVO prior with SVO's KLT first map).
+enum class DepthBackend { Vulkan, Cpu, Files, Simulated, GroundTruth, None };
+// "vulkan", "cpu", "files", "simulated", "gt", "none"; throws InputError otherwise.
 DepthBackend parseDepthBackend(const std::string& name);
 std::string backendName(DepthBackend backend);
 
@@ -43,5 +44,7 @@ class DepthPredictor {
 std::unique_ptr<DepthPredictor> makeGroundTruthDepth();
 // files: the frame's depth map from SEQ/depth (or --depth-dir) as is.
 std::unique_ptr<DepthPredictor> makeFileDepth();
+// none: for a run that never asks (predict() is a logic error).
+std::unique_ptr<DepthPredictor> makeNoDepth();
 
 }  // namespace cnnsvo::depth
