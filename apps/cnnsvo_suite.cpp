@@ -111,6 +111,17 @@ SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
   s.dataset = get<std::string>(n, "dataset", at, "");
   if (int(!s.trajectory.empty()) + int(!s.path.empty()) + int(!s.dataset.empty()) != 1)
     throw InputError(at, "trajectory / path / dataset", "exactly one of them");
+  // A key the sequence's kind does not read would be ignored without a word (a dataset runs all
+  // its frames as they are; a rendered drive has its own camera and truth).
+  const auto refuse = [&](std::initializer_list<const char*> keys, const std::string& expected) {
+    for (const char* key : keys)
+      if (n[key]) throw InputError(at, key, expected);
+  };
+  if (!s.dataset.empty())
+    refuse({"first", "frames", "faults", "size", "seed"}, "a key of a rendered drive (trajectory or path), not of a dataset");
+  else
+    refuse({"format", "camera", "ground_truth", "depth_dir"}, "a key of a dataset sequence, not of a rendered drive");
+  if (!s.path.empty()) refuse({"first"}, "a key of a trajectory drive (a path starts at its beginning)");
   s.first = get<int>(n, "first", at, 0);
   s.frames = get<int>(n, "frames", at, 150);
   if (s.first < 0 || s.frames < 10) throw InputError(at, "first / frames", "first >= 0 and at least 10 frames");
@@ -152,6 +163,8 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   if (root["priors"]) s.priors = get<std::vector<std::string>>(root, "priors", source, {});
   for (const auto& p : s.priors)
     if (p != "cnn" && p != "svo") throw InputError(source, "priors", "a list of cnn and svo, found " + p);
+  if (std::set<std::string>(s.priors.begin(), s.priors.end()).size() != s.priors.size())
+    throw InputError(source, "priors", "each prior once (a repeat would pool its runs and overwrite their folders)");
   if (s.priors.empty()) throw InputError(source, "priors", "at least one of cnn, svo");
   s.depth = get<std::string>(root, "depth", source, s.depth);
   depth::parseDepthBackend(s.depth);
@@ -175,6 +188,10 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
     s.sequences.push_back(parseSequence(n, source));
     if (!names.insert(s.sequences.back().name).second)
       throw InputError(source, "sequence " + s.sequences.back().name, "a name used once");
+    const std::string& depth = s.sequences.back().depth.empty() ? s.depth : s.sequences.back().depth;
+    if (depth == "none" && (s.init != "klt" || s.priors != std::vector<std::string>{"svo"}))
+      throw InputError(source, "depth none (sequence " + s.sequences.back().name + ")",
+                       "priors [svo] and init klt, which ask no depth");
   }
   return s;
 }
@@ -355,7 +372,7 @@ void printPlan(const SuiteSpec& suite, const Options& o, int total_runs) {
         : !seq.trajectory.empty() ? resolve(seq.trajectory, o.data_dir).string() + " from frame " + std::to_string(seq.first)
                                   : "path " + seq.path;
     const bool missing = missingFile(seq, o).has_value();
-    std::cout << seq.name << ": " << what << ", " << seq.frames << " frames"
+    std::cout << seq.name << ": " << what << ", " << (seq.dataset.empty() ? std::to_string(seq.frames) : "all its") << " frames"
               << (seq.faults.empty() ? "" : ", faults " + seq.faults) << ", depth "
               << (seq.depth.empty() ? suite.depth : seq.depth) << (missing ? "  [missing: would be skipped]" : "")
               << "\n";
@@ -592,7 +609,8 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     writeTables(suite, runs, state, o, false);
   }
   writeTables(suite, runs, state, o, true);
-  std::cerr << "cnnsvo-suite: wrote " << (o.out / "suite.md").string() << ", suite.json, runs/, and a PNG per sequence\n";
+  std::cerr << "cnnsvo-suite: wrote " << (o.out / "suite.md").string()
+            << ", suite.json, runs/, and the plots of each sequence with ground truth\n";
   if (!state.interrupted.empty()) {
     std::cerr << "cnnsvo-suite: " << state.interrupted << "; the tables hold the runs finished before" << std::endl;
     return interrupt.exitStatus();

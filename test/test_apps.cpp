@@ -1134,7 +1134,14 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
            {"playback_rate: -1\nsequences:\n  - {name: a, path: curves}\n", "playback_rate"},
            // A misspelt key would run without what it asked for.
            {"run: 3\nsequences:\n  - {name: a, path: curves}\n", "run: expected one of the known keys"},
-           {"sequences:\n  - {name: a, path: curves, frame: 20}\n", "frame: expected one of the known keys"}}) {
+           {"sequences:\n  - {name: a, path: curves, frame: 20}\n", "frame: expected one of the known keys"},
+           // A key the sequence's kind would ignore, a prior twice, no depth where one is needed.
+           {"sequences:\n  - {name: a, dataset: /x, frames: 20}\n", "frames: expected a key of a rendered drive"},
+           {"sequences:\n  - {name: a, path: curves, camera: c.yaml}\n", "camera: expected a key of a dataset"},
+           {"sequences:\n  - {name: a, path: curves, first: 5}\n", "first: expected a key of a trajectory drive"},
+           {"priors: [cnn, cnn]\nsequences:\n  - {name: a, path: curves}\n", "priors: expected each prior once"},
+           {"depth: none\nsequences:\n  - {name: a, path: curves}\n", "priors [svo] and init klt"},
+           {"priors: [svo]\nsequences:\n  - {name: a, path: curves, depth: none}\n", "priors [svo] and init klt"}}) {
     const auto file = write("bad.yaml", text);
     const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + file.string() + " --dry-run", dir_);
     EXPECT_EQ(r.exit_code, 2) << text;
