@@ -4,6 +4,7 @@
 // with --json, one JSON object on stdout.
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <optional>
 #include <cmath>
 #include <iostream>
 #include <string>
@@ -27,6 +28,7 @@
 using namespace cnnsvo;
 
 namespace {
+using json = nlohmann::json;
 
 struct Options {
   int frames = 100, runs = 1, first = 0;
@@ -206,12 +208,23 @@ int run(const Options& o) {
                  f.report.sparse_alignment_features, f.report.reprojected_matches,
                  f.translation_error_m * 1000, f.rotation_error_deg, f.ms,
                  f.report.failure.empty() ? "" : "  ", f.report.failure.c_str());
+  // Figures of no tracked frame are none, not zero: a run that lost every frame must not read
+  // as a perfect one.
+  const auto mm = [](std::optional<double> m) {
+    char text[32];
+    if (!m) return std::string("-");
+    std::snprintf(text, sizeof text, "%.1f mm", *m * 1000);
+    return std::string(text);
+  };
+  const std::optional<double> median_error = errors.empty() ? std::nullopt : std::optional(median(errors));
+  const std::optional<double> max_error =
+      errors.empty() ? std::nullopt : std::optional(*std::max_element(errors.begin(), errors.end()));
   std::fprintf(out,
-               "path %.1f m, keyframes %d (%.0f %%), failures %d, translation error median "
-               "%.1f mm, max %.1f mm, final %.1f mm (%.2f %% of the path)\n",
+               "path %.1f m, keyframes %d (%.0f %%), failures %d; translation error of the %zu tracked frames: "
+               "median %s, max %s; final frame %.1f mm (%.2f %% of the path)\n",
                last.path_length_m, last.keyframes, 100.0 * last.keyframes / std::max(1, sequence.count),
-               last.failures, median(errors) * 1000, last.max_translation_error_m * 1000,
-               final_error * 1000, last.path_length_m > 0 ? 100 * final_error / last.path_length_m : 0.0);
+               last.failures, errors.size(), mm(median_error).c_str(), mm(max_error).c_str(), final_error * 1000,
+               last.path_length_m > 0 ? 100 * final_error / last.path_length_m : 0.0);
   // Monocular with a network prior: the map takes the prior's scale. ATE after Sim3 alignment
   // of every tracked frame, and the scale that alignment found.
   std::vector<geometry::Vec3> est, ref;
@@ -220,18 +233,22 @@ int run(const Options& o) {
       est.push_back(f.report.T_world_cam.translation());
       ref.push_back(f.T_world_cam_true.translation());
     }
-  double ate_sim3 = 0, sim3_scale = 1;
+  std::optional<double> ate_sim3, sim3_scale;
+  std::string no_ate = "fewer than 3 tracked frames";
   if (est.size() >= 3) {
     try {
       const eval::PositionError e = eval::alignedPositionError(est, ref, true);
       ate_sim3 = e.rmse;
       sim3_scale = e.alignment.scale;
-    } catch (const std::invalid_argument&) {  // a straight path: rotation undetermined
+    } catch (const std::invalid_argument& e) {  // a straight path: rotation undetermined
+      no_ate = e.what();
     }
   }
-  std::fprintf(out, "ATE (Sim3, tracked frames) %.1f mm (%.3f %% of the path), scale %.4f\n",
-               ate_sim3 * 1000, last.path_length_m > 0 ? 100 * ate_sim3 / last.path_length_m : 0.0,
-               sim3_scale);
+  if (ate_sim3)
+    std::fprintf(out, "ATE (Sim3, tracked frames) %.1f mm (%.3f %% of the path), scale %.4f\n", *ate_sim3 * 1000,
+                 last.path_length_m > 0 ? 100 * *ate_sim3 / last.path_length_m : 0.0, *sim3_scale);
+  else
+    std::fprintf(out, "ATE (Sim3, tracked frames): none (%s)\n", no_ate.c_str());
   std::fprintf(out, "tracking time per frame (one thread; median over %d run%s of each run's figure):\n",
                o.runs, o.runs == 1 ? "" : "s");
   std::fprintf(out, "  %-17s %9s %9s\n", "component", "median ms", "p95 ms");
@@ -264,14 +281,15 @@ int run(const Options& o) {
                                 {"keyframes", last.keyframes},
                                 {"failures", last.failures},
                                 {"path_length_m", last.path_length_m},
-                                {"median_translation_error_m", median(errors)},
-                                {"max_translation_error_m", last.max_translation_error_m},
+                                {"tracked_frames", errors.size()},
+                                {"median_translation_error_m", median_error ? json(*median_error) : json(nullptr)},
+                                {"max_translation_error_m", max_error ? json(*max_error) : json(nullptr)},
                                 {"final_translation_error_m", final_error},
                                 {"median_ms", total.median_ms},
                                 {"p95_ms", total.p95_ms},
                                 {"breakdown", breakdown},
-                                {"ate_sim3_m", ate_sim3},
-                                {"sim3_scale", sim3_scale},
+                                {"ate_sim3_m", ate_sim3 ? json(*ate_sim3) : json(nullptr)},
+                                {"sim3_scale", sim3_scale ? json(*sim3_scale) : json(nullptr)},
                                 {"mapping", o.mapping},
                                 {"prior", o.prior},
                                 {"runs", o.runs},

@@ -346,6 +346,20 @@ TEST_F(Apps, MainProgramRunsTheVulkanNetwork) {
   EXPECT_NE(bad_size.err.find("--net-size"), std::string::npos) << bad_size.err;
 }
 
+TEST_F(Apps, TrackingBenchmarkOfADriveWithNothingTrackedHasNoErrorFigures) {
+  // Every frame blank: no frame is tracked, so there is no median error and no ATE; they were
+  // printed as 0.0 mm and scale 1.0, a perfect run.
+  const auto r = runCommand((kBin / "cnnsvo-bench-tracking").string() + " --frames 10 --size 768x256 --faults blank:0-9 --json",
+                            dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j.at("failures").get<int>(), 10);
+  EXPECT_EQ(j.at("tracked_frames").get<int>(), 0);
+  for (const char* key : {"median_translation_error_m", "max_translation_error_m", "ate_sim3_m", "sim3_scale"})
+    EXPECT_TRUE(j.at(key).is_null()) << key << ": " << j.at(key);
+  EXPECT_NE(r.err.find("ATE (Sim3, tracked frames): none (fewer than 3 tracked frames)"), std::string::npos) << r.err;
+}
+
 TEST_F(Apps, TrackingBenchmarkJsonHasTheMedianThe95thPercentileAndTheBreakdown) {
   const auto r = runCommand((kBin / "cnnsvo-bench-tracking").string() +
                                 " --frames 12 --size 768x256 --speed 2 --runs 2 --json",
@@ -560,15 +574,19 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
 TEST_F(Apps, TrackingBenchmarkRunsOnADatasetFolderAsOnTheSameDriveInMemory) {
   // The same drive twice: written by cnnsvo-synth and read back as DATASET, and rendered in
   // memory. Tracking on both gives the same figures up to the files' rounding of the poses.
-  const fs::path seq = synthDrive("--frames 10 --size 640x192");
+  // (At 640x192 the first frame has too few corners and nothing was tracked: the figures agreed
+  // as nulls, once as zeros.)
+  const fs::path seq = synthDrive("--frames 10 --size 1241x376");
   ASSERT_FALSE(HasFailure());
   const auto from_folder = runCommand((kBin / "cnnsvo-bench-tracking").string() + " " + seq.string() + " --json", dir_);
   ASSERT_EQ(from_folder.exit_code, 0) << from_folder.err;
-  const auto in_memory = runCommand((kBin / "cnnsvo-bench-tracking").string() + " --frames 10 --size 640x192 --json", dir_);
+  const auto in_memory = runCommand((kBin / "cnnsvo-bench-tracking").string() + " --frames 10 --size 1241x376 --json", dir_);
   ASSERT_EQ(in_memory.exit_code, 0) << in_memory.err;
   const json a = json::parse(from_folder.out), b = json::parse(in_memory.out);
   EXPECT_NE(a.at("source").get<std::string>().find("drive"), std::string::npos);
-  EXPECT_EQ(a.at("size"), "640x192");
+  EXPECT_EQ(a.at("size"), "1232x376") << "the KITTI reader crops to a multiple of 16";
+  ASSERT_GE(a.at("tracked_frames").get<int>(), 8);
+  ASSERT_GE(b.at("tracked_frames").get<int>(), 8);
   EXPECT_EQ(a.at("per_frame").size(), 10u);
   EXPECT_EQ(a.at("keyframes"), b.at("keyframes"));
   EXPECT_EQ(a.at("failures"), b.at("failures"));
