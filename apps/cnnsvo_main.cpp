@@ -352,12 +352,12 @@ void printRunHeader(const RunOptions& o, const depth::DepthPredictor& predictor,
             << '\n';
 }
 
-int run(const std::string& path, const io::DatasetOptions& dataset_options, const RunOptions& o) {
+int run(const std::string& path, const io::DatasetOptions& dataset_options, const RunOptions& o,
+        const pipeline::SystemOptions& system_options) {
   const auto dataset = io::openDataset(path, dataset_options);
   if (dataset->size() < 2) throw InputError(path, "frames", "at least 2 images");
   std::cout << dataset->name() << (o.builtin ? " (the built-in synthetic drive)" : "") << "\ncamera "
             << dataset->camera().describe() << "\nframes " << dataset->size() << '\n';
-  const pipeline::SystemOptions system_options = systemOptions(o);
   depth::PredictorSpec spec = o.network;
   spec.backend = chooseBackend(o, *dataset);
   auto predictor = depth::makeDepthPredictor(spec);
@@ -481,6 +481,7 @@ int main(int argc, char** argv) {
     options.depth_dir = depth_dir;
     apps::prepareOutputFolder(out, "--out");  // before any work, so a bad path costs nothing
     const bool builtin = dataset.empty();
+    const pipeline::SystemOptions system_options = systemOptions(ro);  // the parameters read once
     if (builtin) {
       synth::BuiltinDriveSpec spec;
       const cv::Size size = synth::parseImageSize(builtin_size, "--builtin-size");
@@ -488,6 +489,11 @@ int main(int argc, char** argv) {
         throw InputError("--builtin-size", builtin_size, "at least 16 px wide");
       spec.width = size.width;
       spec.height = size.height;
+      // The grid the run will refuse, refused before the drive is rendered (read back as KITTI,
+      // the width is cropped to a multiple of 16).
+      tracking::requireGridForTheFirstMap(
+          size.width / 16 * 16, size.height,
+          tracking::FrameHandlerOptions{system_options.parameters, system_options.initialisation});
       if (builtin_frames < 2)
         throw InputError("--builtin-frames", std::to_string(builtin_frames), "at least 2");
       spec.frames = builtin_frames;
@@ -504,7 +510,7 @@ int main(int argc, char** argv) {
     ro.net_size_given = net_size_opt->count() > 0;
     ro.depth_dir_given = !depth_dir.empty();
     std::tie(ro.network.net_width, ro.network.net_height) = apps::parseSize(net_size, "--net-size");
-    return run(dataset, options, ro);
+    return run(dataset, options, ro, system_options);
   } catch (const std::exception& ex) {
     apps::closeProgressLine();
     std::cerr << "cnnsvo: error: " << ex.what() << std::endl;

@@ -969,6 +969,11 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   // error named the cache's calib.txt.
   refused("cnnsvo --builtin-size 8x8 --builtin-frames 3 --sync --cache-dir " + (dir_ / "cache").string() +
               " --out " + (dir_ / "tiny").string(), "--builtin-size");
+  // A drive whose grid cannot hold the first map's features is refused before it is rendered
+  // (300 frames were rendered into the cache first).
+  refused("cnnsvo --builtin-size 64x64 --cache-dir " + (dir_ / "cache64").string() + " --out " + (dir_ / "tiny").string(),
+          "grid_size");
+  EXPECT_FALSE(fs::exists(dir_ / "cache64"));
   // Network options where the depth prior is no network (here the simulated one) went unused.
   refused("cnnsvo " + seq.string() + " --sync --weights " + (dir_ / "w.safetensors").string() + " --out " +
               (dir_ / "unused").string(), "--weights");

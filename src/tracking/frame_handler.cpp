@@ -82,23 +82,29 @@ FrameHandler::FrameHandler(std::shared_ptr<const geometry::PinholeCamera> camera
       relocalization_aligner_(alignmentOptions(options_.parameters, 30)),
       klt_init_(options_.parameters, options_.detector_max_features) {
   config::validate(options_.parameters, "VO parameters");
+  requireGridForTheFirstMap(camera_->width(), camera_->height(), options_);
+}
+
+int firstFrameMinFeatures(const FrameHandlerOptions& options) {
+  // At least as many as the second frame must keep in view (CNN-SVO: 100 here and 120 there,
+  // so a first keyframe of 100-119 points could only fail, restart and fail again).
+  return std::max(options.first_frame_min_features, options.parameters.init_min_tracked);
+}
+
+void requireGridForTheFirstMap(int width, int height, const FrameHandlerOptions& options) {
   // One feature per grid cell: a grid of fewer cells than the first map needs points could
   // never start one (every frame would be lost).
-  const image::FeatureGrid grid(camera_->width(), camera_->height(), options_.parameters.grid_size);
-  const int cells = grid.cols() * grid.rows(), needed = firstFrameMinFeatures();
+  const image::FeatureGrid grid(width, height, options.parameters.grid_size);
+  const int cells = grid.cols() * grid.rows(), needed = firstFrameMinFeatures(options);
   if (cells < needed)
     throw InputError("VO parameters", "grid_size",
                      "cells small enough for " + std::to_string(needed) + " features (one per cell) in a " +
-                         std::to_string(camera_->width()) + "x" + std::to_string(camera_->height()) +
-                         " image, found " + std::to_string(options_.parameters.grid_size) + " px cells: " +
-                         std::to_string(cells) + " cells");
+                         std::to_string(width) + "x" + std::to_string(height) + " image, found " +
+                         std::to_string(options.parameters.grid_size) + " px cells: " + std::to_string(cells) +
+                         " cells");
 }
 
-int FrameHandler::firstFrameMinFeatures() const {
-  // At least as many as the second frame must keep in view (CNN-SVO: 100 here and 120 there,
-  // so a first keyframe of 100-119 points could only fail, restart and fail again).
-  return std::max(options_.first_frame_min_features, options_.parameters.init_min_tracked);
-}
+int FrameHandler::firstFrameMinFeatures() const { return tracking::firstFrameMinFeatures(options_); }
 
 FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
   const config::VoParameters& p = options_.parameters;

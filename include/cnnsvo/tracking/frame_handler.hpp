@@ -99,6 +99,14 @@ struct FrameHandlerOptions {
   int pose_min_observations = 20;      // pose optimisation must keep at least 20
 };
 
+// The features the first frame needs: first_frame_min_features, and no fewer than the second
+// frame must keep in view (init_min_tracked).
+int firstFrameMinFeatures(const FrameHandlerOptions& options);
+// InputError naming grid_size when a width x height image's grid has fewer cells than the first
+// map needs features (one per cell: every frame would be lost). The constructor checks it;
+// a program can before it renders or reads anything.
+void requireGridForTheFirstMap(int width, int height, const FrameHandlerOptions& options);
+
 class FrameHandler {
  public:
   FrameHandler(std::shared_ptr<const geometry::PinholeCamera> camera, FrameHandlerOptions options,
