@@ -107,28 +107,30 @@ Source openSource(const Options& o) {
 }
 
 nlohmann::json priorJson(const mapping::PriorConvergence& p) {
+  // A statistic of no seeds is none (null), not 0: an empty depth bin is no perfect one.
+  const auto of = [](int count, double value) { return count > 0 ? nlohmann::json(value) : nlohmann::json(nullptr); };
   nlohmann::json curve = nlohmann::json::array(), error = nlohmann::json::array(),
                  sigma = nlohmann::json::array();
   for (const auto& c : p.curve) {
-    curve.push_back({{"updates", c.updates}, {"seeds", c.seeds}, {"mean_abs_error", c.mean_abs_error},
-                     {"mean_sigma", c.mean_sigma}});
-    error.push_back(c.mean_abs_error);
-    sigma.push_back(c.mean_sigma);
+    curve.push_back({{"updates", c.updates}, {"seeds", c.seeds}, {"mean_abs_error", of(c.seeds, c.mean_abs_error)},
+                     {"mean_sigma", of(c.seeds, c.mean_sigma)}});
+    error.push_back(of(c.seeds, c.mean_abs_error));
+    sigma.push_back(of(c.seeds, c.mean_sigma));
   }
   nlohmann::json by_depth = nlohmann::json::array();
   for (const auto& b : p.by_depth)
     by_depth.push_back({{"min_m", b.min_m},
                         {"max_m", std::isfinite(b.max_m) ? nlohmann::json(b.max_m) : nlohmann::json(nullptr)},
                         {"converged", b.converged},
-                        {"wrong_fraction", b.wrong_fraction},
-                        {"median_error", b.median_error},
-                        {"median_sigma", b.median_sigma}});
+                        {"wrong_fraction", of(b.converged, b.wrong_fraction)},
+                        {"median_error", of(b.converged, b.median_error)},
+                        {"median_sigma", of(b.converged, b.median_sigma)}});
   return {{"seeds", p.seeds},
           {"converged", p.converged},
-          {"median_updates", p.median_updates},
-          {"wrong_fraction", p.wrong_fraction},
-          {"accurate_fraction", p.accurate_fraction},
-          {"median_converged_error", p.median_converged_error},
+          {"median_updates", of(p.converged, p.median_updates)},
+          {"wrong_fraction", of(p.converged, p.wrong_fraction)},
+          {"accurate_fraction", of(p.converged, p.accurate_fraction)},
+          {"median_converged_error", of(p.converged, p.median_converged_error)},
           {"updates_histogram", p.updates_histogram},
           {"error_curve", error},
           {"sigma_curve", sigma},
@@ -136,13 +138,26 @@ nlohmann::json priorJson(const mapping::PriorConvergence& p) {
           {"by_depth", by_depth}};
 }
 
+// `value` (a fraction, printed as a percentage with `digits`) right-aligned in `width`, or "-"
+// where it is a statistic of no seeds.
+std::string percentCell(int count, double value, int width, int digits) {
+  char text[32];
+  if (count > 0) std::snprintf(text, sizeof text, "%*.*f%%", width - 1, digits, 100 * value);
+  else std::snprintf(text, sizeof text, "%*s", width, "-");
+  return text;
+}
+
 void printTable(FILE* out, const mapping::ConvergenceReport& r) {
   std::fprintf(out, "%-5s %6s %9s %11s %11s %11s %11s   converged after k = 1, 2, ... updates\n", "prior",
                "seeds", "converged", "median upd", "wrong >5 %", "within 2 %", "median err");
   for (const auto& [name, p] : {std::pair{"cnn", &r.cnn}, {"svo", &r.svo}}) {
-    std::fprintf(out, "%-5s %6d %9d %11.1f %10.1f%% %10.1f%% %10.2f%%  ", name, p->seeds, p->converged,
-                 p->median_updates, 100 * p->wrong_fraction, 100 * p->accurate_fraction,
-                 100 * p->median_converged_error);
+    char updates[32];
+    if (p->converged > 0) std::snprintf(updates, sizeof updates, "%11.1f", p->median_updates);
+    else std::snprintf(updates, sizeof updates, "%11s", "-");
+    std::fprintf(out, "%-5s %6d %9d %s %s %s %s  ", name, p->seeds, p->converged, updates,
+                 percentCell(p->converged, p->wrong_fraction, 11, 1).c_str(),
+                 percentCell(p->converged, p->accurate_fraction, 11, 1).c_str(),
+                 percentCell(p->converged, p->median_converged_error, 11, 2).c_str());
     for (int n : p->updates_histogram) std::fprintf(out, " %d", n);
     std::fprintf(out, "\n");
   }
@@ -151,8 +166,10 @@ void printTable(FILE* out, const mapping::ConvergenceReport& r) {
                "svo error", "svo sigma", "seeds");
   for (size_t k = 0; k < r.cnn.curve.size(); ++k) {
     const auto &c = r.cnn.curve[k], &s = r.svo.curve[k];
-    std::fprintf(out, "%3d %9.2f%% %9.2f%% %6d %9.2f%% %9.2f%% %6d\n", int(k), 100 * c.mean_abs_error,
-                 100 * c.mean_sigma, c.seeds, 100 * s.mean_abs_error, 100 * s.mean_sigma, s.seeds);
+    std::fprintf(out, "%3d %s %s %6d %s %s %6d\n", int(k), percentCell(c.seeds, c.mean_abs_error, 10, 2).c_str(),
+                 percentCell(c.seeds, c.mean_sigma, 10, 2).c_str(), c.seeds,
+                 percentCell(s.seeds, s.mean_abs_error, 10, 2).c_str(), percentCell(s.seeds, s.mean_sigma, 10, 2).c_str(),
+                 s.seeds);
   }
   std::fprintf(out, "converged seeds by true depth: count, wrong > 5 %%, median error, median sigma / mu:\n");
   std::fprintf(out, "%-9s %6s %8s %8s %8s %6s %8s %8s %8s\n", "depth", "cnn", "wrong", "error", "sigma",
@@ -161,9 +178,13 @@ void printTable(FILE* out, const mapping::ConvergenceReport& r) {
     const auto &c = r.cnn.by_depth[b], &s = r.svo.by_depth[b];
     const std::string range = std::isfinite(c.max_m) ? std::to_string(int(c.min_m)) + "-" + std::to_string(int(c.max_m)) + " m"
                                                      : "> " + std::to_string(int(c.min_m)) + " m";
-    std::fprintf(out, "%-9s %6d %7.1f%% %7.2f%% %7.2f%% %6d %7.1f%% %7.2f%% %7.2f%%\n", range.c_str(), c.converged,
-                 100 * c.wrong_fraction, 100 * c.median_error, 100 * c.median_sigma, s.converged,
-                 100 * s.wrong_fraction, 100 * s.median_error, 100 * s.median_sigma);
+    std::fprintf(out, "%-9s %6d %s %s %s %6d %s %s %s\n", range.c_str(), c.converged,
+                 percentCell(c.converged, c.wrong_fraction, 8, 1).c_str(),
+                 percentCell(c.converged, c.median_error, 8, 2).c_str(),
+                 percentCell(c.converged, c.median_sigma, 8, 2).c_str(), s.converged,
+                 percentCell(s.converged, s.wrong_fraction, 8, 1).c_str(),
+                 percentCell(s.converged, s.median_error, 8, 2).c_str(),
+                 percentCell(s.converged, s.median_sigma, 8, 2).c_str());
   }
 }
 

@@ -402,22 +402,33 @@ void expectConvergenceJson(const json& j, int updates) {
     for (const auto& n : p.at("updates_histogram")) sum += n.get<int>();
     EXPECT_EQ(sum, converged);
     EXPECT_EQ(p.at("updates_histogram").size(), size_t(updates));
-    const double wrong = p.at("wrong_fraction").get<double>();
-    EXPECT_GE(wrong, 0.0);
-    EXPECT_LE(wrong, 1.0);
-    const double accurate = p.at("accurate_fraction").get<double>();
-    EXPECT_GE(accurate, 0.0);
-    EXPECT_LE(accurate + wrong, 1.0 + 1e-12) << "within 2 % and over 5 % are disjoint";
-    EXPECT_GE(p.at("median_updates").get<double>(), converged > 0 ? 1.0 : 0.0);
+    // A statistic of no seeds is null, not 0 (an empty bin once read as a perfect one).
+    for (const char* key : {"wrong_fraction", "accurate_fraction", "median_updates", "median_converged_error"})
+      EXPECT_EQ(p.at(key).is_null(), converged == 0) << key;
+    if (converged > 0) {
+      const double wrong = p.at("wrong_fraction").get<double>();
+      EXPECT_GE(wrong, 0.0);
+      EXPECT_LE(wrong, 1.0);
+      const double accurate = p.at("accurate_fraction").get<double>();
+      EXPECT_GE(accurate, 0.0);
+      EXPECT_LE(accurate + wrong, 1.0 + 1e-12) << "within 2 % and over 5 % are disjoint";
+      EXPECT_GE(p.at("median_updates").get<double>(), 1.0);
+    }
     ASSERT_EQ(p.at("error_curve").size(), size_t(updates + 1));
     ASSERT_EQ(p.at("sigma_curve").size(), size_t(updates + 1));
     EXPECT_EQ(p.at("curve").at(0).at("seeds").get<int>(), seeds);
+    for (const auto& c : p.at("curve"))
+      EXPECT_EQ(c.at("mean_abs_error").is_null(), c.at("seeds").get<int>() == 0) << c;
     // The converged seeds by true depth: five bins, 0-10-20-30-50 m and beyond (null), that
     // partition them.
     const json& bins = p.at("by_depth");
     ASSERT_EQ(bins.size(), 5u);
     int in_bins = 0;
-    for (const auto& b : bins) in_bins += b.at("converged").get<int>();
+    for (const auto& b : bins) {
+      in_bins += b.at("converged").get<int>();
+      for (const char* key : {"wrong_fraction", "median_error", "median_sigma"})
+        EXPECT_EQ(b.at(key).is_null(), b.at("converged").get<int>() == 0) << key << " of " << b;
+    }
     EXPECT_EQ(in_bins, converged);
     EXPECT_EQ(bins.at(0).at("min_m").get<double>(), 0.0);
     EXPECT_EQ(bins.at(1).at("min_m").get<double>(), bins.at(0).at("max_m").get<double>());
