@@ -142,7 +142,11 @@ SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
     }
   }
   if (!s.size.empty()) synth::parseImageSize(s.size, at + ": size");
-  if (!s.faults.empty()) synth::parseFaultSpec(s.faults);
+  for (const synth::ExposureFault& f : synth::parseFaultSpec(s.faults))
+    if (f.last >= s.frames)
+      throw InputError(at, "faults: " + s.faults,
+                       "frame ranges within the sequence's " + std::to_string(s.frames) + " frames (0-" +
+                           std::to_string(s.frames - 1) + ")");
   if (!s.depth.empty()) depth::parseDepthBackend(s.depth);
   return s;
 }

@@ -147,7 +147,7 @@ int main(int argc, char** argv) {
     std::cerr << "cnnsvo-synth: " << drive.size() << " frames " << size << " into " << out << " ("
               << drive.scene().surfaces.size() << " surfaces)\n";
     apps::ProgressBar bar("rendering", drive.size());
-    synth::writeKittiSequence(out, drive, [&](size_t done, size_t) { bar.update(done); });
+    synth::writeKittiSequence(out, drive, [&](size_t done, size_t) { bar.update(done); }, apps::buildVersion());
   } catch (const std::exception& ex) {
     std::cerr << "cnnsvo-synth: error: " << ex.what() << std::endl;
     return 2;

@@ -1052,6 +1052,10 @@ TEST_F(Apps, EveryProgramPrintsItsBuildVersionAndTheJsonOutputsCarryIt) {
   const auto bench = runCommand((kBin / "cnnsvo-bench-mapping").string() + " --runs 1 --points 50 --json", dir_);
   ASSERT_EQ(bench.exit_code, 0) << bench.err;
   EXPECT_EQ(json::parse(bench.out)["version"], version);
+  const fs::path seq = synthDrive("--frames 2 --size 64x32");
+  ASSERT_FALSE(HasFailure());
+  std::ifstream scene_in(seq / "scene.json");
+  EXPECT_EQ(json::parse(scene_in)["version"], version) << "cnnsvo-synth's scene.json";
 }
 
 TEST_F(Apps, AnOutputFolderThatIsAFileFailsBeforeTheRun) {
@@ -1174,6 +1178,7 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
            {"sequences:\n  - {name: a, path: curves, camera: c.yaml}\n", "camera: expected a key of a dataset"},
            {"sequences:\n  - {name: a, path: curves, first: 5}\n", "first: expected a key of a trajectory drive"},
            {"priors: [cnn, cnn]\nsequences:\n  - {name: a, path: curves}\n", "priors: expected each prior once"},
+           {"sequences:\n  - {name: a, path: curves, frames: 20, faults: \"blank:15-25\"}\n", "within the sequence's 20 frames"},
            {"depth: none\nsequences:\n  - {name: a, path: curves}\n", "priors [svo] and init klt"},
            {"priors: [svo]\nsequences:\n  - {name: a, path: curves, depth: none}\n", "priors [svo] and init klt"}}) {
     const auto file = write("bad.yaml", text);

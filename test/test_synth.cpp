@@ -391,6 +391,11 @@ TEST(SynthBadInput, MalformedFaultSpecsAndSizesThrowInputError) {
   drive.poses = synth::makeParametricPath(path);
   drive.formation.faults = synth::parseFaultSpec("blank:100-110");
   EXPECT_THROW(synth::SyntheticDrive{drive}, InputError);
+  // One that runs past the end was recorded in scene.json as it was not applied.
+  drive.formation.faults = synth::parseFaultSpec("blank:3-20");
+  EXPECT_THROW(synth::SyntheticDrive{drive}, InputError);
+  drive.formation.faults = synth::parseFaultSpec("blank:3-4");
+  EXPECT_NO_THROW(synth::SyntheticDrive{drive});
   path.speed_mps = std::nan("");
   EXPECT_THROW(synth::makeParametricPath(path), InputError);
   path.speed_mps = -1;

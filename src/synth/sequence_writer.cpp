@@ -70,7 +70,7 @@ nlohmann::json describeScene(const SyntheticDrive& drive) {
 }
 
 void writeKittiSequence(const std::string& dir, const SyntheticDrive& drive,
-                        const WriteProgress& progress) {
+                        const WriteProgress& progress, const std::string& version) {
   const fs::path root(dir);
   std::error_code ec;
   fs::create_directories(root / "image_0", ec);
@@ -87,7 +87,9 @@ void writeKittiSequence(const std::string& dir, const SyntheticDrive& drive,
   io::Trajectory truth;
   truth.poses = o.poses;
   io::writeTrajectory((root / "poses.txt").string(), truth, io::TrajectoryFormat::Kitti);
-  openForWriting(root / "scene.json") << describeScene(drive).dump(2) << '\n';
+  nlohmann::json scene = describeScene(drive);
+  if (!version.empty()) scene["version"] = version;  // the program's build, as in its other JSON
+  openForWriting(root / "scene.json") << scene.dump(2) << '\n';
   for (size_t i = 0; i < drive.size(); ++i) {
     const DriveFrame f = drive.render(int(i));
     char name[32];

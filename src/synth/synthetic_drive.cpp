@@ -37,13 +37,14 @@ geometry::SE3Vector trajectorySlice(const std::string& kitti_poses, int first, i
 }
 
 SyntheticDrive::SyntheticDrive(DriveOptions options) : options_(std::move(options)) {
-  // A fault that covers no frame is a mistake in the spec (a range of another drive), not a no-op.
+  // A fault range beyond the drive is a mistake in the spec (a range of another drive), not a
+  // no-op, and one that runs past the end would be recorded in scene.json as it was not applied.
   for (const ExposureFault& f : options_.formation.faults)
-    if (f.first >= int(options_.poses.size()))
+    if (f.last >= int(options_.poses.size()))
       throw InputError("--faults",
                        faultKindName(f.kind) + ":" + std::to_string(f.first) + "-" + std::to_string(f.last),
-                       "a frame range that starts inside the drive's " + std::to_string(options_.poses.size()) +
-                           " frames (0-based)");
+                       "a frame range within the drive's " + std::to_string(options_.poses.size()) +
+                           " frames (0-" + std::to_string(options_.poses.size() - 1) + ")");
   SceneOptions scene;
   scene.seed = options_.seed;
   scene_ = buildStreetScene(options_.poses, scene);
