@@ -37,6 +37,7 @@ struct Options {
   double speed = 10.0;
   bool json = false, mapping = false;
   std::string prior = "cnn";
+  bool frames_given = false;  // --frames on the command line (of a DATASET: at most its frames)
 };
 
 
@@ -127,6 +128,9 @@ Frames readFrames(const Options& o) {
   f.source = dataset->name();
   f.camera = dataset->camera();
   if (dataset->size() == 0) throw InputError(o.dataset, "frames", "at least one frame");
+  if (o.frames_given && size_t(o.frames) > dataset->size())
+    throw InputError("--frames", std::to_string(o.frames), "at most the " + std::to_string(dataset->size()) +
+                                                               " frames of " + o.dataset);
   const size_t count = std::min(dataset->size(), size_t(o.frames));
   apps::ProgressBar bar("reading", count);
   for (size_t i = 0; i < count; ++i) {
@@ -306,31 +310,37 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"Time and judge the tracking front end alone on a synthetic drive"};
   Options o;
-  app.add_option("DATASET", o.dataset,
-                 "folder with ground-truth poses and depth_gt/ (cnnsvo-synth); default: a drive "
-                 "rendered in memory");
-  app.add_option("--frames", o.frames, "frames of the drive (of DATASET: the first N)")->capture_default_str();
-  app.add_option("--size", o.size, "image WIDTHxHEIGHT (KITTI-like camera, fx 718.856)")
-      ->capture_default_str();
-  app.add_option("--path", o.path, "parametric path: straight, curves or stop-and-go")
-      ->capture_default_str();
-  app.add_option("--speed", o.speed, "cruising speed of the parametric path [m/s]")
-      ->capture_default_str();
-  auto* trajectory_opt = app.add_option("--trajectory", o.trajectory, "KITTI poses file to drive along (instead of --path)");
+  auto* dataset_opt = app.add_option("DATASET", o.dataset,
+                                     "folder with ground-truth poses and depth_gt/ (cnnsvo-synth); default: a drive "
+                                     "rendered in memory");
+  auto* frames_opt =
+      app.add_option("--frames", o.frames, "frames of the drive (of DATASET: the first N)")->capture_default_str();
+  // The rendered drive's options: a DATASET brings its own images and path.
+  const auto rendered = [&](CLI::Option* option) { return option->excludes(dataset_opt); };
+  rendered(app.add_option("--size", o.size, "image WIDTHxHEIGHT (KITTI-like camera, fx 718.856)")
+               ->capture_default_str());
+  rendered(app.add_option("--path", o.path, "parametric path: straight, curves or stop-and-go")
+               ->capture_default_str());
+  rendered(app.add_option("--speed", o.speed, "cruising speed of the parametric path [m/s]")
+               ->capture_default_str());
+  auto* trajectory_opt =
+      rendered(app.add_option("--trajectory", o.trajectory, "KITTI poses file to drive along (instead of --path)"));
   app.add_option("--first", o.first, "first frame taken from --trajectory")->needs(trajectory_opt);
   app.add_option("--params", o.params, "parameter set: cnnsvo or svo")->capture_default_str();
   app.add_option("--config", o.config, "YAML file of parameters (vo_kitti.yaml names)");
-  app.add_option("--faults", o.faults, "exposure faults, e.g. blank:40-45,overexpose:46-48");
-  app.add_option("--seed", o.seed, "scene and noise seed")->capture_default_str();
+  rendered(app.add_option("--faults", o.faults, "exposure faults, e.g. blank:40-45,overexpose:46-48"));
+  rendered(app.add_option("--seed", o.seed, "scene and noise seed")->capture_default_str());
   app.add_option("--runs", o.runs, "timed runs (the median is reported)")->capture_default_str();
-  app.add_flag("--mapping", o.mapping,
-               "full VO: depth filter seeded from the simulated network instead of exact depth");
+  auto* mapping_opt = app.add_flag("--mapping", o.mapping,
+                                   "full VO: depth filter seeded from the simulated network instead of exact depth");
   app.add_option("--prior", o.prior, "seed prior with --mapping: cnn or svo")
       ->check(CLI::IsMember({"cnn", "svo"}))
+      ->needs(mapping_opt)
       ->capture_default_str();
   app.add_flag("--json", o.json, "one JSON object on stdout, the table on stderr");
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
+    o.frames_given = frames_opt->count() > 0;
     return run(o);
   } catch (const std::exception& e) {
     apps::closeProgressLine();

@@ -284,17 +284,19 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"Depth-filter convergence with the CNN prior against SVO's prior (the paper's Fig. 4)"};
   Options o;
-  app.add_option("DATASET", o.dataset,
-                 "folder with ground-truth poses and depth_gt/ (cnnsvo-synth); default: a drive "
-                 "rendered in memory");
+  auto* dataset_opt = app.add_option("DATASET", o.dataset,
+                                     "folder with ground-truth poses and depth_gt/ (cnnsvo-synth); default: a drive "
+                                     "rendered in memory");
   auto* frames_option =
       app.add_option("--frames", o.frames, "frames of the rendered drive, or the first frames of DATASET")
           ->capture_default_str();
-  app.add_option("--size", o.size, "image WIDTHxHEIGHT of the rendered drive")->capture_default_str();
+  // The rendered drive's options: a DATASET brings its own images and path.
+  app.add_option("--size", o.size, "image WIDTHxHEIGHT of the rendered drive")->capture_default_str()->excludes(dataset_opt);
   app.add_option("--path", o.path, "rendered drive's path: straight, curves or stop-and-go")
-      ->capture_default_str();
-  app.add_option("--speed", o.speed, "rendered drive's speed [m/s]")->capture_default_str();
-  app.add_option("--seed", o.seed, "rendered drive's scene seed")->capture_default_str();
+      ->capture_default_str()
+      ->excludes(dataset_opt);
+  app.add_option("--speed", o.speed, "rendered drive's speed [m/s]")->capture_default_str()->excludes(dataset_opt);
+  app.add_option("--seed", o.seed, "rendered drive's scene seed")->capture_default_str()->excludes(dataset_opt);
   app.add_option("--every", o.every, "a reference keyframe every this many frames")->capture_default_str();
   app.add_option("--updates", o.updates, "frames that update each reference keyframe's seeds")
       ->capture_default_str();

@@ -976,6 +976,12 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   // A dataset run of no frames reported a 0 ms median as a success.
   refused("cnnsvo-bench-tracking " + seq.string() + " --frames 0", "--frames");
   refused("cnnsvo-bench-tracking --first 3 --frames 5", "--first");  // needs --trajectory
+  // Options a run would not use: a rendered drive's with a DATASET, a prior without the mapping,
+  // more frames than the dataset has.
+  refused("cnnsvo-bench-tracking " + seq.string() + " --size 640x192", "--size");
+  refused("cnnsvo-bench-tracking --prior svo --frames 5", "--prior");
+  refused("cnnsvo-bench-tracking " + seq.string() + " --frames 40", "at most the 12 frames");
+  refused("cnnsvo-convergence " + seq.string() + " --path straight", "--path");
   // Read back as KITTI (cropped to a multiple of 16) an 8 px drive had no width left, and the
   // error named the cache's calib.txt.
   refused("cnnsvo --builtin-size 8x8 --builtin-frames 3 --sync --cache-dir " + (dir_ / "cache").string() +
