@@ -1,6 +1,9 @@
 // cnnsvo-eval: judge a trajectory the way the field does (evo's ATE/RPE, the KITTI devkit's
 // segment errors), with a printed table, JSON on stdout (--json) and a top-view plot.
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
 #include <iostream>
 
 #include "command_line.hpp"
@@ -27,6 +30,8 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
   return p;
 }
 }  // namespace
+
+namespace fs = std::filesystem;
 
 int main(int argc, char** argv) {
   CLI::App app{"Evaluate a trajectory against a reference: ATE (Umeyama SE3/Sim3 alignment), "
@@ -64,9 +69,31 @@ int main(int argc, char** argv) {
     options.rpe_unit = eval::parseDeltaUnit(rpe_unit);
     if (!(max_diff >= 0)) throw InputError("--max-diff", std::to_string(max_diff), "a non-negative time");
 
+    // The plots' paths before any work: they are PNG files, and two of them in one file would
+    // leave only the second.
+    for (const auto& [option, path] : {std::pair{"--plot", &plot}, {"--error-plot", &error_plot}}) {
+      std::string ext = fs::path(*path).extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+      if (!path->empty() && ext != ".png") throw InputError(option, *path, "a path ending in .png");
+    }
+    const auto same = [](const std::string& a, const std::string& b) {
+      return !a.empty() && !b.empty() && fs::weakly_canonical(fs::absolute(a)) == fs::weakly_canonical(fs::absolute(b));
+    };
+    if (same(plot, error_plot))
+      throw InputError("--error-plot", error_plot, "a file other than --plot's");
+
     const io::Trajectory est = load(est_path, est_format, est_times);
     const io::Trajectory ref = load(ref_path, ref_format, ref_times);
     const eval::Evaluation e = eval::evaluate(est, ref, options);
+    for (const io::Trajectory* t : {&est, &ref})
+      if (t->repeated_times > 0)
+        std::cerr << "cnnsvo-eval: warning: " << t->source << ": " << t->repeated_times
+                  << " pose(s) with the time of the pose before; each time pairs once\n";
+    // Few pairs for many poses is mostly a wrong format, times file or tolerance, not a result.
+    const size_t poses = std::min(est.size(), ref.size()), pairs = e.pair.association.size();
+    if (2 * pairs < poses)
+      std::cerr << "cnnsvo-eval: warning: only " << pairs << " of " << est.size() << " estimated poses paired with the "
+                << ref.size() << " of the reference (check --est-format / --ref-format, the times files, --max-diff)\n";
 
     eval::printTable(json ? std::cerr : std::cout, e);
     // The figures first: a plot that cannot be written must not take them with it.

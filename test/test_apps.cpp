@@ -838,6 +838,40 @@ TEST_F(Apps, MainProgramSaysSoWhenTheFirstMapNeverGetsGoing) {
   EXPECT_EQ(summary.at("evaluation_skipped"), "1 keyframe(s): the Sim3 alignment needs at least 3");
 }
 
+TEST_F(Apps, EvalSaysWhatItsPairsLeaveOutAndRefusesPlotsItCouldNotWrite) {
+  std::string est, ref, repeated, few;
+  for (int i = 0; i < 10; ++i) {
+    const std::string pose = " " + std::to_string(i) + " " + std::to_string(0.1 * (i % 3)) + " " +
+                             std::to_string(0.05 * (i % 2)) + " 0 0 0 1\n";
+    est += std::to_string(i) + ".0" + pose;
+    ref += std::to_string(i) + ".0" + pose;
+    repeated += std::to_string(i == 5 ? 4 : i) + ".0" + pose;     // frame 5 stamped as frame 4
+    few += std::to_string(i < 4 ? i : 100 + i) + ".0" + pose;      // six times of another run
+  }
+  const fs::path e = write("est.txt", est), r = write("ref.txt", ref);
+  const auto dup = eval(write("repeated.txt", repeated).string() + " " + r.string() + " --align none");
+  EXPECT_EQ(dup.exit_code, 0) << dup.err;
+  EXPECT_NE(dup.err.find("repeated.txt: 1 pose(s) with the time of the pose before"), std::string::npos) << dup.err;
+  const auto sparse = eval(write("few.txt", few).string() + " " + r.string() + " --align none");
+  EXPECT_EQ(sparse.exit_code, 0) << sparse.err;
+  EXPECT_NE(sparse.err.find("warning: only 4 of 10 estimated poses paired"), std::string::npos) << sparse.err;
+  const auto all = eval(e.string() + " " + r.string() + " --align none");
+  EXPECT_EQ(all.err.find("warning"), std::string::npos) << all.err;
+  // Times that go back, a plot that is no PNG, both plots in one file: one-line errors.
+  std::string back = ref;
+  std::swap(back[0], back[back.find('\n') + 1]);  // "1.0" first, then "0.0"
+  for (const auto& [args, expected] : std::vector<std::pair<std::string, std::string>>{
+           {write("back.txt", back).string() + " " + r.string(), "times that do not go back"},
+           {e.string() + " " + r.string() + " --plot " + (dir_ / "top.jpg").string(), "a path ending in .png"},
+           {e.string() + " " + r.string() + " --plot " + (dir_ / "p.png").string() + " --error-plot " +
+                (dir_ / "." / "p.png").string(), "a file other than --plot's"}}) {
+    const auto bad = eval(args);
+    EXPECT_EQ(bad.exit_code, 2) << args;
+    EXPECT_NE(bad.err.find(expected), std::string::npos) << bad.err;
+    EXPECT_EQ(countLines(bad.err), 1) << bad.err;
+  }
+}
+
 TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + (dir_ / "missing").string(), dir_);
   EXPECT_NE(r.exit_code, 0);

@@ -44,6 +44,18 @@ SE3 poseFromQuaternion(const TextTable& t, const TextRow& r, const Vec3& p, doub
   return SE3(SO3(Eigen::Quaterniond(qw, qx, qy, qz)), p);
 }
 
+// A pose's time: one going back (two runs pasted together, a sort gone wrong) would pair poses
+// with the wrong reference without a word; one repeated is counted.
+void addTime(Trajectory& traj, double time, const std::string& where) {
+  if (!traj.times.empty()) {
+    if (time < traj.times.back())
+      throw InputError(where, "timestamp", "times that do not go back, found " + std::to_string(time) +
+                                               " after " + std::to_string(traj.times.back()));
+    traj.repeated_times += time == traj.times.back();
+  }
+  traj.times.push_back(time);
+}
+
 bool hasEurocHeader(const std::string& path) {
   std::ifstream in(path);
   std::string first;
@@ -61,7 +73,7 @@ Trajectory readEuroc(const std::string& path) {
       throw InputError(at(t, r), "columns", "at least 8 (timestamp, p xyz, q wxyz), found " +
                                                 std::to_string(r.values.size()));
     const Vec3 p(r.values[1], r.values[2], r.values[3]);
-    traj.times.push_back(r.values[0] * 1e-9);  // EuRoC stamps are nanoseconds
+    addTime(traj, r.values[0] * 1e-9, at(t, r));  // EuRoC stamps are nanoseconds
     traj.poses.push_back(poseFromQuaternion(t, r, p, r.values[4], r.values[5], r.values[6],
                                             r.values[7]));
   }
@@ -136,7 +148,7 @@ Trajectory readTrajectory(const std::string& path, std::optional<TrajectoryForma
             throw InputError(at(t, r), "column 1", "increasing frame indices");
           traj.frame_indices.push_back(static_cast<long>(r.values[0]));
         } else {
-          traj.times.push_back(r.values[0]);
+          addTime(traj, r.values[0], at(t, r));
         }
         traj.poses.push_back(poseFromRowMajor(t, r, 1));
       }
@@ -145,7 +157,7 @@ Trajectory readTrajectory(const std::string& path, std::optional<TrajectoryForma
       requireColumns(t, 8, "TUM pose (t tx ty tz qx qy qz qw)");
       for (const auto& r : t.rows) {
         const auto& v = r.values;
-        traj.times.push_back(v[0]);
+        addTime(traj, v[0], at(t, r));
         traj.poses.push_back(poseFromQuaternion(t, r, Vec3(v[1], v[2], v[3]), v[7], v[4], v[5], v[6]));
       }
       break;
