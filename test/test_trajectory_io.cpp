@@ -455,6 +455,12 @@ TEST_F(TrajectoryIoTest, LoadKittiCalib) {
       tmp.write("calib_bad.txt", "P0: 718.856 0 607.1928 0 0 x 185.2157 0 0 0 1 0\n");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(bad_p0, 0, 1241, 376); }),
                   bad_p0 + ":1");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(short_p0, 0, 1241, 376); }), "found 11");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(bad_p0, 0, 1241, 376); }), "found 'x' as number 6");
+  // A NaN is named as one (it read as a short line).
+  const std::string nan_p0 = tmp.write("calib_nan.txt", "P0: nan 0 607.1928 0 0 718.856 185.2157 0 0 0 1 0\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(nan_p0, 0, 1241, 376); }),
+                  "12 finite numbers of a 3x4 projection matrix, found 'nan' as number 1");
 }
 
 const std::string kGoodYaml =

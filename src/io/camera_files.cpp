@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -99,11 +100,20 @@ geometry::PinholeCamera loadKittiCalib(const std::string& path, int camera_index
     s >> name;
     if (name != key) continue;
     std::vector<double> p;
-    double v;
-    while (s >> v) p.push_back(v);
-    if (p.size() != 12 || !s.eof())
+    std::string token;
+    while (s >> token) {
+      char* end = nullptr;
+      const double v = std::strtod(token.c_str(), &end);
+      // Read as text, so a "nan" or "inf" is named as what it is, not as a short line.
+      if (end != token.c_str() + token.size() || !std::isfinite(v))
+        throw InputError(path + ":" + std::to_string(line_no), key,
+                         "12 finite numbers of a 3x4 projection matrix, found '" + token + "' as number " +
+                             std::to_string(p.size() + 1));
+      p.push_back(v);
+    }
+    if (p.size() != 12)
       throw InputError(path + ":" + std::to_string(line_no), key,
-                       "12 numbers of a 3x4 projection matrix");
+                       "12 numbers of a 3x4 projection matrix, found " + std::to_string(p.size()));
     // [fx 0 cx tx; 0 fy cy ty; 0 0 1 tz]: a skew or a third row other than (0 0 1) is no
     // pinhole camera (P2 and P3 of KITTI carry a baseline in the last column only).
     if (p[1] != 0 || p[4] != 0 || p[8] != 0 || p[9] != 0 || p[10] != 1)
