@@ -21,8 +21,10 @@ std::pair<int, int> dominantAxes(const std::vector<geometry::Vec3>& p) {
     hi = hi.cwiseMax(v);
   }
   const geometry::Vec3 extent = hi - lo;
-  int smallest = 0;
-  for (int a = 1; a < 3; ++a)
+  // The camera's y points down: on a tie (one pose, a drive on a flat road's straight line) it
+  // is the axis left out, and the view is the ground plane x-z.
+  int smallest = 1;
+  for (int a : {0, 2})
     if (extent[a] < extent[smallest]) smallest = a;
   const int a0 = smallest == 0 ? 1 : 0;
   const int a1 = smallest == 2 ? 1 : 2;
@@ -48,7 +50,9 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
     }
   // Equal scale on both axes so shapes are not distorted; pad by 5 %.
   const double plot_w = kWidth - kLeft - kRight, plot_h = kHeight - kTop - kBottom;
-  double span = std::max({(x1 - x0) / plot_w, (y1 - y0) / plot_h, 1e-9}) * 1.1;
+  // At least a metre across, so that a single pose or a few coincident ones get an axis whose
+  // ticks differ (they all read 24.940 over a nanometre).
+  double span = std::max({(x1 - x0) / plot_w, (y1 - y0) / plot_h, 1.0 / std::min(plot_w, plot_h)}) * 1.1;
   const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
   auto toPixel = [&](double x, double y) {
     return cv::Point2d(kLeft + plot_w / 2 + (x - cx) / span, kTop + plot_h / 2 - (y - cy) / span);
