@@ -66,7 +66,10 @@ Source openSource(const Options& o) {
     s.dataset = io::openDataset(o.dataset);
     s.name = s.dataset->name();
     s.camera = s.dataset->camera();
-    s.count = o.frames_given ? std::min(o.frames, int(s.dataset->size())) : int(s.dataset->size());
+    if (o.frames_given && o.frames > int(s.dataset->size()))
+      throw InputError("--frames", std::to_string(o.frames),
+                       "at most the " + std::to_string(s.dataset->size()) + " frames of " + o.dataset);
+    s.count = o.frames_given ? o.frames : int(s.dataset->size());
     const io::Dataset& d = *s.dataset;
     s.read = [&d, simulated, path = o.dataset](int i) {
       const apps::GroundTruthFrame f = apps::readGroundTruthFrame(d, size_t(i), path);

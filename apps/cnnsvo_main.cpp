@@ -58,7 +58,8 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
   // no depth is ever asked, and a dataset without depth maps runs as it is.
   const bool asks_no_depth = o.prior == "svo" && o.init == "klt";
   std::string name = o.depth;
-  if (name.empty()) name = asks_no_depth ? "none" : !first.depth_gt.empty() ? "simulated" : "files";
+  if (name.empty())
+    name = asks_no_depth ? "none" : o.depth_dir_given || first.depth_gt.empty() ? "files" : "simulated";
   const depth::DepthBackend backend = depth::parseDepthBackend(name);
   if (backend == depth::DepthBackend::None && !asks_no_depth)
     throw InputError("--depth", "none", "--prior svo with --init klt (the CNN prior and the depth "
@@ -292,6 +293,7 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
                                       " keyframe(s): the Sim3 alignment needs at least 3";
     plot.push_back({"keyframes", positions(kf_traj.poses), 200, 90, 20});
   } else {
+    if (gt && outcome.error.empty()) summary["evaluation_skipped"] = "no keyframe: the map never started";
     plot.push_back({"frames (no keyframe: not initialised)", positions(record.frameTrajectory().poses), 200, 90, 20});
     title = "cnnsvo: no keyframe";
   }
@@ -435,7 +437,7 @@ int main(int argc, char** argv) {
                  "depth prior: vulkan or cpu (the monodepth network; --weights or --random-weights), "
                  "simulated (ground truth degraded like a CNN), gt, files (SEQ/depth or --depth-dir), "
                  "none (only --prior svo --init klt, which ask no depth); default none for --prior svo "
-                 "--init klt, else simulated where SEQ/depth_gt exists, else files")
+                 "--init klt, else files with --depth-dir, else simulated where SEQ/depth_gt exists, else files")
       ->check(CLI::IsMember({"vulkan", "cpu", "simulated", "gt", "files", "none"}));
   std::string net_size = "512x256";
   std::uint32_t random_seed = 0;

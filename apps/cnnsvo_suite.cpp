@@ -351,6 +351,7 @@ void checkSequenceFiles(const SequenceSpec& s, const Options& o) {
 struct SuiteState {
   std::vector<RunResult> results;
   std::map<std::string, std::string> skipped, failures, depth_names;
+  std::string first_skipped, first_failed;  // in the suite's order (the maps sort by name)
   int done = 0, total = 0;
   // Asked before every frame of every run (Ctrl-C); once it answers, the suite stops, drops the
   // run it cut short and writes the tables of the runs it finished.
@@ -442,6 +443,7 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
   const auto prepared = prepareSequence(seq, suite, o, why);
   if (!prepared) {
     state.skipped[seq.name] = why;
+    if (state.first_skipped.empty()) state.first_skipped = seq.name;
     std::cerr << "cnnsvo-suite: " << seq.name << ": skipped: " << why << "\n";
     state.done += int(suite.priors.size()) * runs;
     return;
@@ -603,6 +605,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     } catch (const std::exception& e) {
       apps::closeProgressLine();
       state.failures[seq.name] = e.what();
+      if (state.first_failed.empty()) state.first_failed = seq.name;
       std::cerr << "cnnsvo-suite: error: " << seq.name << ": " << e.what() << " (the suite goes on)\n";
       auto& results = state.results;
       results.erase(std::remove_if(results.begin(), results.end(),
@@ -621,7 +624,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   }
   if (!state.failures.empty()) {
     std::cerr << "cnnsvo-suite: error: " << state.failures.size() << " sequence(s) failed, the first: "
-              << state.failures.begin()->first << ": " << state.failures.begin()->second << std::endl;
+              << state.first_failed << ": " << state.failures.at(state.first_failed) << std::endl;
     return 2;
   }
   // Skipping a sequence whose files are elsewhere lets one suite serve machines with different
@@ -631,8 +634,8 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     std::cerr << "cnnsvo-suite: " << (all ? "error: every sequence" : "warning: " + std::to_string(state.skipped.size()) +
                                                                           " of " + std::to_string(suite.sequences.size()) +
                                                                           " sequences")
-              << " skipped for a missing file, the first: " << state.skipped.begin()->first << ": "
-              << state.skipped.begin()->second << std::endl;
+              << " skipped for a missing file, the first: " << state.first_skipped << ": "
+              << state.skipped.at(state.first_skipped) << std::endl;
     if (all) return 2;
   }
   return 0;

@@ -587,15 +587,17 @@ TEST_F(Apps, TrackingBenchmarkRunsOnADatasetFolderAsOnTheSameDriveInMemory) {
   // memory. Tracking on both gives the same figures up to the files' rounding of the poses.
   // (At 640x192 the first frame has too few corners and nothing was tracked: the figures agreed
   // as nulls, once as zeros.)
-  const fs::path seq = synthDrive("--frames 10 --size 1241x376");
+  // 1232 px wide: a multiple of 16, which the KITTI reader does not crop, so both see one image.
+  const fs::path seq = synthDrive("--frames 10 --size 1232x376");
   ASSERT_FALSE(HasFailure());
   const auto from_folder = runCommand((kBin / "cnnsvo-bench-tracking").string() + " " + seq.string() + " --json", dir_);
   ASSERT_EQ(from_folder.exit_code, 0) << from_folder.err;
-  const auto in_memory = runCommand((kBin / "cnnsvo-bench-tracking").string() + " --frames 10 --size 1241x376 --json", dir_);
+  const auto in_memory = runCommand((kBin / "cnnsvo-bench-tracking").string() + " --frames 10 --size 1232x376 --json", dir_);
   ASSERT_EQ(in_memory.exit_code, 0) << in_memory.err;
   const json a = json::parse(from_folder.out), b = json::parse(in_memory.out);
   EXPECT_NE(a.at("source").get<std::string>().find("drive"), std::string::npos);
-  EXPECT_EQ(a.at("size"), "1232x376") << "the KITTI reader crops to a multiple of 16";
+  EXPECT_EQ(a.at("size"), "1232x376");
+  EXPECT_EQ(b.at("size"), "1232x376");
   ASSERT_GE(a.at("tracked_frames").get<int>(), 8);
   ASSERT_GE(b.at("tracked_frames").get<int>(), 8);
   EXPECT_EQ(a.at("per_frame").size(), 10u);
@@ -964,19 +966,21 @@ TEST_F(Apps, ASuiteWhoseEverySequenceIsSkippedIsAnError) {
   const auto suite = write("suite.yaml",
                            "runs: 1\n"
                            "sequences:\n"
-                           "  - name: a\n"
+                           "  - name: zeta\n"
                            "    trajectory: kitti_gt/00.txt\n"
                            "    frames: 30\n"
-                           "  - name: b\n"
+                           "  - name: alpha\n"
                            "    trajectory: kitti_gt/05.txt\n"
                            "    frames: 30\n");
   const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --out " +
                                 (dir_ / "out").string() + " --data-dir " + (dir_ / "nowhere").string(),
                             dir_);
   EXPECT_EQ(r.exit_code, 2) << r.err;
-  EXPECT_NE(r.err.find("error: every sequence skipped for a missing file, the first: a: "), std::string::npos) << r.err;
+  // "The first" in the suite's order, not the name's.
+  EXPECT_NE(r.err.find("error: every sequence skipped for a missing file, the first: zeta: "), std::string::npos)
+      << r.err;
   EXPECT_NE(r.err.find("nowhere"), std::string::npos) << r.err;
-  EXPECT_NE(readText(dir_ / "out" / "suite.md").find("| b | skipped | skipped |"), std::string::npos);
+  EXPECT_NE(readText(dir_ / "out" / "suite.md").find("| alpha | skipped | skipped |"), std::string::npos);
 }
 
 TEST_F(Apps, CommandLineErrorsAreOneLineWithExitStatus2) {
@@ -1016,6 +1020,7 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   refused("cnnsvo-bench-tracking --prior svo --frames 5", "--prior");
   refused("cnnsvo-bench-tracking " + seq.string() + " --frames 40", "at most the 12 frames");
   refused("cnnsvo-convergence " + seq.string() + " --path straight", "--path");
+  refused("cnnsvo-convergence " + seq.string() + " --frames 40", "at most the 12 frames");
   // Read back as KITTI (cropped to a multiple of 16) an 8 px drive had no width left, and the
   // error named the cache's calib.txt.
   refused("cnnsvo --builtin-size 8x8 --builtin-frames 3 --sync --cache-dir " + (dir_ / "cache").string() +

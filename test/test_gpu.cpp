@@ -318,9 +318,10 @@ TEST(GpuMemory, DeviceLocalBlocksTakeTheLargestHeapOnADiscreteGpuAndMappedMemory
 }
 
 TEST(GpuContext, ATimedOutSubmissionLeavesWhatItMayStillUseAndTheProgramGoesOn) {
-  // A zero timeout cannot see a 1 GFLOP convolution finish: the submission times out, the
-  // context says it is hung, and the sequence, pipelines, buffers and device are left to the
-  // driver (freeing them under running work is undefined; waiting for it could hang).
+  // A submission that waits for an event the host sets only afterwards cannot finish within a
+  // zero timeout, on any driver: it times out, the context says it is hung, and the sequence,
+  // pipelines, blocks and device are left to the driver (freeing them under running work is
+  // undefined; waiting for it could hang).
   gpu::ContextOptions options;
   options.fence_timeout_ns = 0;
   options.print_device = false;
@@ -330,26 +331,32 @@ TEST(GpuContext, ATimedOutSubmissionLeavesWhatItMayStillUseAndTheProgramGoesOn) 
   } catch (const gpu::NoDeviceError& e) {
     GTEST_SKIP() << e.what();
   }
+  VkEvent event = VK_NULL_HANDLE;
+  VkEventCreateInfo eci{};
+  eci.sType = VK_STRUCTURE_TYPE_EVENT_CREATE_INFO;
+  ASSERT_EQ(vkCreateEvent(ctx->device(), &eci, nullptr, &event), VK_SUCCESS);
   {
     gpu::BufferAllocator alloc(*ctx);
     gpu::Operations ops(*ctx);
-    const int C = 128, W = 64, H = 64;
-    k::Tensor x(C, H, W);
-    fillUniform(x.data, 1, -1, 1);
-    const auto bx = alloc.allocateFloats(x.size());
-    const auto bo = alloc.allocateFloats(x.size());
-    if (!bx.mapped) GTEST_SKIP() << "uploads to this device are submissions themselves";
-    alloc.upload(bx, x.data);
-    const auto L = gpu::uploadConvLayer(alloc, randomWeights(3, C, C, 2), 1, k::Epilogue::Elu, gpu::MemoryKind::DeviceLocal,
-                                        gpu::ConvAlgorithm::Direct);
+    const int C = 8, W = 16, H = 16;
+    const auto bx = alloc.allocateFloats(size_t(C) * W * H);
+    const auto bo = alloc.allocateFloats(size_t(C) * W * H);
+    if (!bx.mapped) GTEST_SKIP() << "uploads to this device are submissions, which a zero timeout fails too";
+    const auto L = gpu::uploadConvLayer(alloc, randomWeights(3, C, C, 2), 1, k::Epilogue::Elu,
+                                        gpu::MemoryKind::DeviceLocal, gpu::ConvAlgorithm::Direct);
+    (void)L;
     gpu::CommandSequence seq(*ctx);
     seq.begin();
     ops.conv2d(seq, L, gpu::TensorSlice::whole(bx, std::uint32_t(C), std::uint32_t(H), std::uint32_t(W)),
                gpu::TensorSlice::whole(bo, std::uint32_t(C), std::uint32_t(H), std::uint32_t(W)), nullptr, "conv3x3");
     seq.end();
     EXPECT_FALSE(ctx->hung());
-    EXPECT_THROW(seq.submit(), gpu::TimeoutError);
+    EXPECT_THROW(ctx->submitAndWait([&](VkCommandBuffer cmd) {
+      vkCmdWaitEvents(cmd, 1, &event, VK_PIPELINE_STAGE_HOST_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, nullptr, 0,
+                      nullptr, 0, nullptr);
+    }), gpu::TimeoutError);
     EXPECT_TRUE(ctx->hung());
+    vkSetEvent(ctx->device(), event);  // the work may finish now; nothing it uses was freed
   }
   ctx.reset();  // returns at once, whatever the queue still runs
 }

@@ -50,9 +50,10 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
     }
   // Equal scale on both axes so shapes are not distorted; pad by 5 %.
   const double plot_w = kWidth - kLeft - kRight, plot_h = kHeight - kTop - kBottom;
-  // At least a metre across, so that a single pose or a few coincident ones get an axis whose
-  // ticks differ (they all read 24.940 over a nanometre).
-  double span = std::max({(x1 - x0) / plot_w, (y1 - y0) / plot_h, 1.0 / std::min(plot_w, plot_h)}) * 1.1;
+  // A single pose, or a few within a millimetre, spans a metre: over a nanometre the ticks all
+  // read alike (24.940). Any larger spread is drawn as it is.
+  const bool a_point = std::max(x1 - x0, y1 - y0) < 1e-3;
+  double span = std::max({(x1 - x0) / plot_w, (y1 - y0) / plot_h, a_point ? 1.0 / std::min(plot_w, plot_h) : 0.0}) * 1.1;
   const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
   auto toPixel = [&](double x, double y) {
     return cv::Point2d(kLeft + plot_w / 2 + (x - cx) / span, kTop + plot_h / 2 - (y - cy) / span);

@@ -125,7 +125,23 @@ std::optional<std::uint32_t> deviceLocalMemoryType(const VkPhysicalDeviceMemoryP
   return best;
 }
 
+namespace {
+// The largest heap of the device: a block beyond it can never be allocated, and some drivers
+// refuse even to create a buffer that large, with an error that gives no sizes.
+VkDeviceSize largestHeap(const VkPhysicalDeviceMemoryProperties& memory) {
+  VkDeviceSize most = 0;
+  for (std::uint32_t i = 0; i < memory.memoryHeapCount; ++i) most = std::max(most, memory.memoryHeaps[i].size);
+  return most;
+}
+}  // namespace
+
 BufferAllocator::Block BufferAllocator::createBlock(VkDeviceSize size, MemoryKind kind) {
+  const char* what = kind == MemoryKind::DeviceLocal ? "device-local" : "host-visible";
+  if (size > largestHeap(ctx_.memoryProperties()))
+    throw OutOfMemoryError("allocating a " + std::to_string(size >> 20) + " MiB " + what +
+                               " block: the device's largest memory heap has " +
+                               std::to_string(largestHeap(ctx_.memoryProperties()) >> 20) + " MiB",
+                           VK_ERROR_OUT_OF_DEVICE_MEMORY);
   Block b;
   b.kind = kind;
   b.size = size;
@@ -154,8 +170,7 @@ BufferAllocator::Block BufferAllocator::createBlock(VkDeviceSize size, MemoryKin
   const VkDeviceSize heap = memory.memoryHeaps[memory.memoryTypes[*type].heapIndex].size;
   if (req.size > heap) {
     destroyBlock(b);
-    throw OutOfMemoryError("allocating a " + std::to_string(size >> 20) + " MiB " +
-                               (kind == MemoryKind::DeviceLocal ? "device-local" : "host-visible") +
+    throw OutOfMemoryError("allocating a " + std::to_string(size >> 20) + " MiB " + what +
                                " block: its memory heap has " + std::to_string(heap >> 20) + " MiB",
                            VK_ERROR_OUT_OF_DEVICE_MEMORY);
   }
@@ -232,6 +247,19 @@ void BufferAllocator::copyViaStaging(const Buffer& device_buffer, void* host, st
   }
   const Staging& staging = *staging_;
   if (to_device) std::memcpy(staging.mapped, host, bytes);
+  try {
+    submitCopy(device_buffer, staging, bytes, to_device);
+  } catch (const TimeoutError&) {
+    // The copy may still read or write it: the next copy must not share it, nor may it be
+    // freed (Context::hung). It stays with the timed-out submission.
+    (void)staging_.release();
+    throw;
+  }
+  if (!to_device) std::memcpy(host, staging.mapped, bytes);
+}
+
+void BufferAllocator::submitCopy(const Buffer& device_buffer, const Staging& staging, std::size_t bytes,
+                                 bool to_device) const {
   ctx_.submitAndWait([&](VkCommandBuffer cmd) {
     // Earlier compute work on the buffer (write-after-read / read-after-write) -> transfer.
     VkMemoryBarrier before{};
@@ -259,7 +287,6 @@ void BufferAllocator::copyViaStaging(const Buffer& device_buffer, void* host, st
                          to_device ? VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT : VK_PIPELINE_STAGE_HOST_BIT,
                          0, 1, &after, 0, nullptr, 0, nullptr);
   });
-  if (!to_device) std::memcpy(host, staging.mapped, bytes);
 }
 
 }  // namespace cnnsvo::gpu

@@ -290,7 +290,15 @@ Context::Context(const ContextOptions& options) : options_(options) {
     dci.sType = VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO;
     dci.queueCreateInfoCount = 1;
     dci.pQueueCreateInfos = &qci;
-    checkDevicePresent(vkCreateDevice(physical_, &dci, nullptr, &device_), "vkCreateDevice");
+    // The device is there but its driver could not start it (an NVIDIA kernel module that does
+    // not match the driver, say): an error naming it, not "no device", which GPU tests skip on.
+    if (const VkResult r = vkCreateDevice(physical_, &dci, nullptr, &device_); r == VK_ERROR_INITIALIZATION_FAILED)
+      throw VulkanError("vkCreateDevice on " + describe(info_) +
+                            ": VK_ERROR_INITIALIZATION_FAILED (the driver could not start the device: check "
+                            "its installation and kernel module, or choose another --device)",
+                        r);
+    else
+      check(r, "vkCreateDevice");
     vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
 
     VkCommandPoolCreateInfo pci{};
@@ -312,8 +320,10 @@ Context::~Context() { destroy(); }
 void Context::destroy() {
   if (hung_) {
     // vkDeviceWaitIdle would wait for the hung work without a bound, and destroying the device
-    // (or the instance under it) while work runs is undefined: both go with the process.
+    // (or the instance under it) while work runs is undefined: both go with the process. The
+    // messenger goes now: its callback points at this object.
     std::cerr << "gpu: a submission timed out; the device is left to the driver\n";
+    destroyMessenger();
     return;
   }
   if (device_) {
@@ -330,14 +340,18 @@ void Context::destroy() {
       std::cerr << "gpu: " << messages_.size() << " uncollected validation message(s):\n";
     for (const auto& m : messages_) std::cerr << "  " << m << "\n";
   }
+  destroyMessenger();
+  if (instance_) vkDestroyInstance(instance_, nullptr);
+  instance_ = VK_NULL_HANDLE;
+}
+
+void Context::destroyMessenger() {
   if (messenger_) {
     auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
     if (destroy) destroy(instance_, messenger_, nullptr);
   }
   messenger_ = VK_NULL_HANDLE;
-  if (instance_) vkDestroyInstance(instance_, nullptr);
-  instance_ = VK_NULL_HANDLE;
 }
 
 std::size_t Context::validationMessageCount() const {

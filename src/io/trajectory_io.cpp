@@ -1,6 +1,7 @@
 #include "cnnsvo/io/trajectory_io.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iomanip>
 
@@ -48,9 +49,11 @@ SE3 poseFromQuaternion(const TextTable& t, const TextRow& r, const Vec3& p, doub
 // with the wrong reference without a word; one repeated is counted.
 void addTime(Trajectory& traj, double time, const std::string& where) {
   if (!traj.times.empty()) {
-    if (time < traj.times.back())
-      throw InputError(where, "timestamp", "times that do not go back, found " + std::to_string(time) +
-                                               " after " + std::to_string(traj.times.back()));
+    if (time < traj.times.back()) {
+      char text[96];  // nanoseconds: EuRoC's stamps differ below std::to_string's 6 decimals
+      std::snprintf(text, sizeof text, "times that do not go back, found %.9f after %.9f", time, traj.times.back());
+      throw InputError(where, "timestamp", text);
+    }
     traj.repeated_times += time == traj.times.back();
   }
   traj.times.push_back(time);

@@ -96,8 +96,10 @@ class BufferAllocator {
   };
   Block createBlock(VkDeviceSize size, MemoryKind kind);
   void destroyBlock(Block& b);
+  struct Staging;
   void copyViaStaging(const Buffer& device_buffer, void* host, std::size_t bytes,
                       bool to_device) const;
+  void submitCopy(const Buffer& device_buffer, const Staging& staging, std::size_t bytes, bool to_device) const;
 
   const Context& ctx_;
   AllocatorOptions options_;
@@ -105,7 +107,6 @@ class BufferAllocator {
   std::vector<Block> blocks_;
   // The staging buffer of the copies to and from unmapped buffers, kept (grown when a copy
   // needs more): a discrete GPU reads each frame's disparity back through it.
-  struct Staging;
   mutable std::unique_ptr<Staging> staging_;
   mutable std::mutex staging_mutex_;
 };

@@ -89,6 +89,7 @@ class Context {
 
  private:
   void destroy();
+  void destroyMessenger();
   static VKAPI_ATTR VkBool32 VKAPI_CALL debugCallback(
       VkDebugUtilsMessageSeverityFlagBitsEXT severity, VkDebugUtilsMessageTypeFlagsEXT type,
       const VkDebugUtilsMessengerCallbackDataEXT* data, void* user);
