@@ -12,6 +12,7 @@
 // DATASET, a drive is rendered in memory.
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -196,8 +197,9 @@ eval::ConvergencePlotSeries plotSeries(const std::string& label, const mapping::
   eval::ConvergencePlotSeries s{label, {}, {}, {}, b, g, r};
   for (int n : p.updates_histogram) s.converged_share.push_back(p.seeds > 0 ? double(n) / p.seeds : 0.0);
   for (const auto& c : p.curve) {
-    s.error.push_back(c.mean_abs_error);
-    s.sigma.push_back(c.mean_sigma);
+    const double none = std::numeric_limits<double>::quiet_NaN();  // no seed reached this step
+    s.error.push_back(c.seeds > 0 ? c.mean_abs_error : none);
+    s.sigma.push_back(c.seeds > 0 ? c.mean_sigma : none);
   }
   return s;
 }

@@ -88,6 +88,9 @@ void plotConvergence(const std::string& path, const std::vector<ConvergencePlotS
                     cv::Point(int(x0 + bar_w) - 1, bars.box.y + bars.box.height), colour, cv::FILLED);
     }
     for (size_t k = 1; k < s.error.size() && k < s.sigma.size(); ++k) {
+      // A step no seed reached (NaN) has no point: the curve ends before it (int(NaN) pixel
+      // coordinates are undefined behaviour).
+      if (!std::isfinite(s.error[k - 1] + s.error[k] + s.sigma[k - 1] + s.sigma[k])) continue;
       const double x0 = curves.x(double(k - 1)), x1 = curves.x(double(k));
       cv::line(img, {int(x0), int(curves.y(s.error[k - 1]))}, {int(x1), int(curves.y(s.error[k]))},
                colour, 2, cv::LINE_AA);

@@ -10,7 +10,8 @@ namespace cnnsvo::eval {
 struct ConvergencePlotSeries {
   std::string label;
   std::vector<double> converged_share;  // [k - 1]: share of the seeds converged after k updates
-  std::vector<double> error, sigma;     // [k]: after k updates (k = 0: the prior), as fractions
+  std::vector<double> error, sigma;     // [k]: after k updates (k = 0: the prior), as fractions;
+                                        // NaN where no seed reached k (not drawn)
   int b = 0, g = 0, r = 0;              // colour (OpenCV BGR)
 };
 
