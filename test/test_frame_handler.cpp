@@ -550,7 +550,9 @@ TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
   for (size_t i = 2; i < r.frames.size(); ++i) {
     const bool lost = r.frames[i].report.result == tracking::FrameResult::Failure;
     tracked += !lost;
-    if (lost) EXPECT_TRUE(r.frames[i].report.initialisation_restarted) << "frame " << i << ": each loss restarts";
+    if (lost) {
+      EXPECT_TRUE(r.frames[i].report.initialisation_restarted) << "frame " << i << ": each loss restarts";
+    }
     if (lost) {
       EXPECT_NE(r.frames[i - 1].report.result, tracking::FrameResult::Failure) << "frames " << i - 1 << "-" << i;
       EXPECT_NE(r.frames[i].report.failure.find("initialisation restarted"), std::string::npos)
