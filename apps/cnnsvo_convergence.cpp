@@ -28,6 +28,7 @@
 #include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/convergence_plot.hpp"
+#include "cnnsvo/eval/plot_file.hpp"
 #include "cnnsvo/io/dataset.hpp"
 #include "cnnsvo/mapping/convergence_experiment.hpp"
 #include "cnnsvo/mapping/mapper.hpp"
@@ -224,9 +225,9 @@ int run(const Options& o) {
     throw InputError("--network-noise", number(o.network.noise_sigma), "0 or more");
   // A plot that cannot be written is found out before the experiment runs, not after.
   if (!o.plot.empty()) {
-    const fs::path plot(o.plot), folder = plot.parent_path();
-    if (plot.extension() != ".png" || (!folder.empty() && !fs::is_directory(folder)))
-      throw InputError(o.plot, "--plot", "a .png file in an existing folder");
+    eval::requirePngName(o.plot, "--plot");
+    if (const fs::path folder = fs::path(o.plot).parent_path(); !folder.empty() && !fs::is_directory(folder))
+      throw InputError("--plot", o.plot, "a .png file in an existing folder");
   }
   const Source source = openSource(o);
   mapping::ConvergenceOptions options;

@@ -1,14 +1,13 @@
 // cnnsvo-eval: judge a trajectory the way the field does (evo's ATE/RPE, the KITTI devkit's
 // segment errors), with a printed table, JSON on stdout (--json) and a top-view plot.
 #include <CLI/CLI.hpp>
-#include <algorithm>
-#include <cctype>
 #include <filesystem>
 #include <iostream>
 
 #include "command_line.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/error_plot.hpp"
+#include "cnnsvo/eval/plot_file.hpp"
 #include "cnnsvo/eval/report.hpp"
 #include "cnnsvo/eval/trajectory_plot.hpp"
 
@@ -71,11 +70,8 @@ int main(int argc, char** argv) {
 
     // The plots' paths before any work: they are PNG files, and two of them in one file would
     // leave only the second.
-    for (const auto& [option, path] : {std::pair{"--plot", &plot}, {"--error-plot", &error_plot}}) {
-      std::string ext = fs::path(*path).extension().string();
-      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-      if (!path->empty() && ext != ".png") throw InputError(option, *path, "a path ending in .png");
-    }
+    if (!plot.empty()) eval::requirePngName(plot, "--plot");
+    if (!error_plot.empty()) eval::requirePngName(error_plot, "--error-plot");
     const auto same = [](const std::string& a, const std::string& b) {
       return !a.empty() && !b.empty() && fs::weakly_canonical(fs::absolute(a)) == fs::weakly_canonical(fs::absolute(b));
     };

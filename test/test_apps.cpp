@@ -864,7 +864,7 @@ TEST_F(Apps, EvalSaysWhatItsPairsLeaveOutAndRefusesPlotsItCouldNotWrite) {
   std::swap(back[0], back[back.find('\n') + 1]);  // "1.0" first, then "0.0"
   for (const auto& [args, expected] : std::vector<std::pair<std::string, std::string>>{
            {write("back.txt", back).string() + " " + r.string(), "times that do not go back"},
-           {e.string() + " " + r.string() + " --plot " + (dir_ / "top.jpg").string(), "a path ending in .png"},
+           {e.string() + " " + r.string() + " --plot " + (dir_ / "top.jpg").string(), "a file name ending in .png"},
            {e.string() + " " + r.string() + " --plot " + (dir_ / "p.png").string() + " --error-plot " +
                 (dir_ / "." / "p.png").string(), "a file other than --plot's"}}) {
     const auto bad = eval(args);

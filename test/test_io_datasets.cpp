@@ -528,12 +528,22 @@ TEST(RobotCarDataset, DemosaicsCropsSkipsAndTimesRelativeToFirstKeptFrame) {
   EXPECT_TRUE(sameImage(f.image, grey));
 }
 
-TEST(RobotCarDataset, AnOverlongTimestampNamesItsLine) {
-  TempDir dir;
+namespace {
+// A three-frame RobotCar folder whose stereo.timestamps is `timestamps`; the options that read
+// all of it.
+DatasetOptions robotCarWithTimestamps(const TempDir& dir, const std::string& timestamps) {
   makeRobotCar(dir.str(), 3, gbrgMosaic(linearColour(40, 24)));
-  writeText(dir / "stereo.timestamps", "1418381798076682 1\n14183817980766820000 1\n1418381798201682 1\n");
+  writeText(dir / "stereo.timestamps", timestamps);
   DatasetOptions options = robotCarOptions(dir);
   options.skip_frames = 0;
+  return options;
+}
+}  // namespace
+
+TEST(RobotCarDataset, AnOverlongTimestampNamesItsLine) {
+  TempDir dir;
+  const DatasetOptions options =
+      robotCarWithTimestamps(dir, "1418381798076682 1\n14183817980766820000 1\n1418381798201682 1\n");
   try {
     openDataset(dir.str(), options);
     ADD_FAILURE() << "a 20-digit timestamp was accepted";
@@ -544,10 +554,8 @@ TEST(RobotCarDataset, AnOverlongTimestampNamesItsLine) {
 
 TEST(RobotCarDataset, ATimestampOutOfOrderNamesItsLine) {
   TempDir dir;
-  makeRobotCar(dir.str(), 3, gbrgMosaic(linearColour(40, 24)));
-  writeText(dir / "stereo.timestamps", "1418381798076682 1\n1418381798201682 1\n1418381798139182 1\n");
-  DatasetOptions options = robotCarOptions(dir);
-  options.skip_frames = 0;
+  const DatasetOptions options =
+      robotCarWithTimestamps(dir, "1418381798076682 1\n1418381798201682 1\n1418381798139182 1\n");
   EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options), "stereo.timestamps:3: timestamp");
 }
 

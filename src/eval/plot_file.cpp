@@ -1,8 +1,10 @@
 #include "cnnsvo/eval/plot_file.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
-#include <algorithm>
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -74,5 +76,11 @@ void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv:
 }
 
 void writePlot(const std::string& path, const cv::Mat& image) { io::writePng(path, image, "plot"); }
+
+void requirePngName(const std::string& path, const std::string& option) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  if (ext != ".png") throw InputError(option, path, "a file name ending in .png");
+}
 
 }  // namespace cnnsvo::eval

@@ -19,12 +19,12 @@ VkDeviceSize alignUp(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * 
 // A standalone host-visible buffer for staging copies.
 struct BufferAllocator::Staging {
   const Context& ctx;
-  VkDevice device = VK_NULL_HANDLE;
   VkBuffer buffer = VK_NULL_HANDLE;
   VkDeviceMemory memory = VK_NULL_HANDLE;
   VkDeviceSize size = 0;
   void* mapped = nullptr;
-  Staging(const Context& context, VkDeviceSize bytes) : ctx(context), device(context.device()), size(bytes) {
+  Staging(const Context& context, VkDeviceSize bytes) : ctx(context), size(bytes) {
+    const VkDevice device = ctx.device();
     VkBufferCreateInfo bci{};
     bci.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
     bci.size = bytes;
@@ -53,8 +53,8 @@ struct BufferAllocator::Staging {
     }
   }
   void release() {
-    if (buffer) vkDestroyBuffer(device, buffer, nullptr);
-    if (memory) vkFreeMemory(device, memory, nullptr);
+    if (buffer) vkDestroyBuffer(ctx.device(), buffer, nullptr);
+    if (memory) vkFreeMemory(ctx.device(), memory, nullptr);
     buffer = VK_NULL_HANDLE;
     memory = VK_NULL_HANDLE;
   }

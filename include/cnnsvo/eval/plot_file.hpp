@@ -25,4 +25,8 @@ void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv:
 // Throws InputError(path, "plot", ...) when the image cannot be written there.
 void writePlot(const std::string& path, const cv::Mat& image);
 
+// A program's plot option, checked before its work: InputError(option, path, ...) unless `path`
+// ends in .png, in any case (writePlot writes PNG whatever the name says).
+void requirePngName(const std::string& path, const std::string& option);
+
 }  // namespace cnnsvo::eval
