@@ -129,8 +129,8 @@ VkInstance createBareInstance(const std::vector<const char*>& layers,
   return inst;
 }
 
-// A driver that is installed while its GPU is absent or its kernel module does not match (the
-// usual NVIDIA case) answers VK_ERROR_INITIALIZATION_FAILED: no device, with the fix.
+// A driver that is installed while its GPU is absent answers the enumeration with
+// VK_ERROR_INITIALIZATION_FAILED: no device, with the fix.
 void checkDevicePresent(VkResult r, const char* what) {
   if (r == VK_ERROR_INITIALIZATION_FAILED)
     throw NoDeviceError(std::string("no usable Vulkan device (") + what + ": " + resultName(r) + "): " +
@@ -292,13 +292,13 @@ Context::Context(const ContextOptions& options) : options_(options) {
     dci.pQueueCreateInfos = &qci;
     // The device is there but its driver could not start it (an NVIDIA kernel module that does
     // not match the driver, say): an error naming it, not "no device", which GPU tests skip on.
-    if (const VkResult r = vkCreateDevice(physical_, &dci, nullptr, &device_); r == VK_ERROR_INITIALIZATION_FAILED)
+    const VkResult created = vkCreateDevice(physical_, &dci, nullptr, &device_);
+    if (created == VK_ERROR_INITIALIZATION_FAILED)
       throw VulkanError("vkCreateDevice on " + describe(info_) +
                             ": VK_ERROR_INITIALIZATION_FAILED (the driver could not start the device: check "
                             "its installation and kernel module, or choose another --device)",
-                        r);
-    else
-      check(r, "vkCreateDevice");
+                        created);
+    check(created, "vkCreateDevice");
     vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
 
     VkCommandPoolCreateInfo pci{};
