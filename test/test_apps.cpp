@@ -266,8 +266,13 @@ TEST_F(Apps, MainProgramThreadedByDefault) {
   const json log = json::parse(log_in);
   EXPECT_EQ(log["mode"], "threaded");
   EXPECT_EQ(log["frames"].get<int>(), 40);
-  EXPECT_EQ(log["depth"]["maps_applied"].get<int>(), log["keyframes"].get<int>())
+  EXPECT_EQ(log["depth"]["keyframes_seeded"].get<int>(), log["keyframes"].get<int>())
       << "every keyframe got its seeds (with depth, or the SVO prior when skipped)";
+  EXPECT_GE(log["depth"]["maps_applied"].get<int>(), 2) << "the first map's keyframes waited for theirs";
+  EXPECT_EQ(log["depth"]["maps_applied"].get<int>() + log["depth"]["requests_skipped"].get<int>() +
+                log["depth"]["failures"].get<int>(),
+            log["keyframes"].get<int>())
+      << "a keyframe is seeded from its depth map unless its request was skipped or failed";
   EXPECT_GE(log["timings_ms"]["depth_prior_calls"].get<int>(), 2);
   EXPECT_GT(log["map_points"].get<int>(), 300);
   std::ifstream in(dir_ / "out" / "summary.json");
@@ -441,24 +446,29 @@ void expectConvergenceJson(const json& j, int updates) {
 TEST_F(Apps, UnderTheRelativeConvergenceTestTheDefaultDriveMeetsIssue6sConvergenceAcceptance) {
   // Issue 6: on the synthetic drive the CNN prior converges in <= 3 updates median, the SVO
   // prior clearly later, and >= 95 % of the converged CNN seeds lie within 2 % of the truth.
-  // With the relative test (sigma < mu / 50) the default drive does all three (measured: CNN
-  // 169 converged, median 3, 100 %; SVO median 5). The issue's own test, z_range / 50, converges
-  // in 1 update and keeps the simulated network's error (33.3 % within 2 %, docs/BENCHMARKS.md);
-  // over six scenes the relative test's median is 3 in three and 4 in three.
-  const fs::path config = write("relative.yaml", "seed_convergence_relative: true\n");
-  const auto r = runCommand((kBin / "cnnsvo-convergence").string() + " --config " + config.string() + " --json", dir_);
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  const json j = json::parse(r.out);
-  EXPECT_TRUE(j.at("convergence_relative").get<bool>());
-  const json& cnn = j.at("cnn");
-  const json& svo = j.at("svo");
-  std::cout << "CNN prior: " << cnn.at("converged") << " converged, median " << cnn.at("median_updates")
-            << " updates, " << 100 * cnn.at("accurate_fraction").get<double>() << " % within 2 %; SVO prior: median "
-            << svo.at("median_updates") << " updates\n";
-  ASSERT_GT(cnn.at("converged").get<int>(), 100);
-  EXPECT_LE(cnn.at("median_updates").get<double>(), 3.0);
-  EXPECT_GE(svo.at("median_updates").get<double>(), cnn.at("median_updates").get<double>() + 2);
-  EXPECT_GE(cnn.at("accurate_fraction").get<double>(), 0.95);
+  // With the relative test (sigma < mu / T) the default drive does all three (measured: T = 50:
+  // CNN 173 converged, median 3, 100 %, SVO median 5; T = 20, where the full VO keeps its
+  // accuracy: 245, median 2, 98.0 %, SVO 4). The issue's own test, z_range / 50, converges in
+  // 1 update and keeps the simulated network's error (37.5 % within 2 %, docs/BENCHMARKS.md).
+  for (const int threshold : {50, 20}) {
+    SCOPED_TRACE("threshold " + std::to_string(threshold));
+    const fs::path config = write("relative.yaml", "seed_convergence_relative: true\nseed_convergence_sigma2_thresh: " +
+                                                       std::to_string(threshold) + "\n");
+    const auto r = runCommand((kBin / "cnnsvo-convergence").string() + " --config " + config.string() + " --json", dir_);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_TRUE(j.at("convergence_relative").get<bool>());
+    EXPECT_EQ(j.at("convergence_threshold").get<double>(), threshold);
+    const json& cnn = j.at("cnn");
+    const json& svo = j.at("svo");
+    std::cout << "threshold " << threshold << ": CNN prior: " << cnn.at("converged") << " converged, median "
+              << cnn.at("median_updates") << " updates, " << 100 * cnn.at("accurate_fraction").get<double>()
+              << " % within 2 %; SVO prior: median " << svo.at("median_updates") << " updates\n";
+    ASSERT_GT(cnn.at("converged").get<int>(), 100);
+    EXPECT_LE(cnn.at("median_updates").get<double>(), 3.0);
+    EXPECT_GE(svo.at("median_updates").get<double>(), cnn.at("median_updates").get<double>() + 2);
+    EXPECT_GE(cnn.at("accurate_fraction").get<double>(), 0.95);
+  }
 }
 
 TEST_F(Apps, WithAnExactDepthPriorTheIssuesOwnTestMeetsIssue6sConvergenceAcceptance) {
@@ -1071,6 +1081,8 @@ TEST_F(Apps, SvoWithoutANetworkRunsOnADatasetWithoutDepthMaps) {
   EXPECT_EQ(log.at("timings_ms").at("depth_prior_calls").get<int>(), 0);
   EXPECT_EQ(log.at("depth").at("failures").get<int>(), 0);
   EXPECT_GE(log.at("keyframes").get<int>(), 2) << "the KLT first map started";
+  EXPECT_EQ(log.at("depth").at("maps_applied").get<int>(), 0);
+  EXPECT_EQ(log.at("depth").at("keyframes_seeded"), log.at("keyframes"));
   // The default without --init klt still needs depth maps, and says where.
   const auto needs = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --prior svo --sync --out " +
                                     (dir_ / "needs").string(), dir_);

@@ -255,6 +255,7 @@ TEST(System, SynchronousRunsAreIdenticalAndTrackEveryFrame) {
     EXPECT_NE(a.reports[i].result, tracking::FrameResult::Failure) << "frame " << i;
     EXPECT_EQ(a.reports[i].T_world_cam.matrix(), b.reports[i].T_world_cam.matrix()) << "frame " << i;
   }
+  EXPECT_EQ(a.stats.keyframes_seeded, a.stats.keyframes);
   EXPECT_EQ(a.stats.depth_maps, a.stats.keyframes) << "every keyframe got its depth map";
   EXPECT_LT(a.ate_fraction, 0.005);
 }
@@ -293,6 +294,8 @@ TEST(System, PureSvoNeedsNoDepthAtAll) {
   const SystemRun r = runSystem(true, std::make_unique<FailingPredictor>(), kDefaultQueue, 40, o);
   EXPECT_TRUE(r.stats.inference_ms.empty());
   EXPECT_EQ(r.stats.depth_failures, 0);
+  EXPECT_EQ(r.stats.depth_maps, 0);
+  EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes);
   EXPECT_EQ(FailingPredictor::failures.load(), 0);
   int lost = 0;
   for (const auto& rep : r.reports) lost += rep.result == tracking::FrameResult::Failure;
@@ -332,7 +335,8 @@ TEST(System, AFailedPredictionCostsItsKeyframeOnlyTheCnnPrior) {
   EXPECT_EQ(r.stats.depth_failures, FailingPredictor::failures.load());
   EXPECT_NE(r.stats.first_depth_failure.find("a frame the test accepts"), std::string::npos)
       << r.stats.first_depth_failure;
-  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes) << "failed keyframes are seeded with the SVO prior";
+  EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes) << "failed keyframes are seeded with the SVO prior";
+  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes - r.stats.depth_failures) << "only the others from a depth map";
   EXPECT_EQ(int(r.stats.inference_ms.size()) + r.stats.depth_failures, r.stats.keyframes)
       << "one prediction per keyframe in the synchronous flow, each timed or counted as failed";
   EXPECT_LT(r.ate_fraction, 0.01);
@@ -351,7 +355,7 @@ TEST(System, ThreadedRunTracksAndLosesNoKeyframe) {
   EXPECT_EQ(r.stats.frames, 40);
   // Every keyframe was seeded: with its depth map, or with the SVO prior when its request was
   // dropped (counted).
-  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+  EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes);
   // The simulated network answers in milliseconds, yet no depth map overtook its keyframe.
   EXPECT_EQ(r.stats.mapper.depth_before_keyframe, 0);
   EXPECT_GT(r.stats.mapper.seeds_converged, 100);
@@ -367,7 +371,7 @@ TEST(System, AnInstantDepthMapDoesNotOvertakeItsKeyframe) {
   // keyframe's own event, so the mapper made its seeds before the keyframe's BA and before it
   // measured the older seeds. The mapper counts every depth map that comes first.
   const SystemRun r = runSystem(false, depth::makeGroundTruthDepth());
-  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+  EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes);
   EXPECT_GT(r.stats.keyframes, 5);
   EXPECT_EQ(r.stats.mapper.depth_before_keyframe, 0);
 }
@@ -385,7 +389,10 @@ TEST(System, ASlowNetworkDoesNotStopTrackingAndLateDepthIsReplayed) {
   EXPECT_GE(r.stats.depth_requests_dropped, 1);
   EXPECT_GE(r.stats.late_depth_maps, 1);
   EXPECT_GE(r.stats.replayed_frames, 1);
-  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+  EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes);
+  EXPECT_GE(r.stats.depth_maps, 2) << "the first map's two keyframes waited for theirs";
+  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes - r.stats.depth_requests_dropped)
+      << "a keyframe whose request was dropped is seeded without a depth map, every other one with";
   // The first frame and the second keyframe (the first map) waited for the network; so does
   // each re-seeding after a loss.
   int losses = 0;
@@ -407,7 +414,7 @@ TEST(System, FullQueuesSlowTheProducersDownWithoutDeadlock) {
   }
   const SystemRun r = run.get();
   EXPECT_EQ(r.stats.frames, 40);
-  EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+  EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes);
 }
 
 TEST(System, ADepthMapOfTheWrongSizeIsAFailedPredictionInBothModes) {
@@ -421,7 +428,7 @@ TEST(System, ADepthMapOfTheWrongSizeIsAFailedPredictionInBothModes) {
     EXPECT_EQ(r.stats.depth_failures, 1);
     EXPECT_NE(r.stats.first_depth_failure.find("CV_32FC1 of 1241x376"), std::string::npos)
         << r.stats.first_depth_failure;
-    EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes);
+    EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes);
   }
 }
 
@@ -435,7 +442,10 @@ TEST(System, AFailedPredictionForTheFirstMapsSecondKeyframeCostsOnlyItsPrior) {
     ASSERT_NO_THROW(r = runSystem(synchronous, std::make_unique<FailsTheSecondPredictionPredictor>(), kDefaultQueue, 20));
     EXPECT_GE(r.stats.keyframes, 2);
     EXPECT_EQ(r.stats.depth_failures, 1);
-    EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes) << "every keyframe seeded, the failed ones with the SVO prior";
+    EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes) << "every keyframe seeded, the failed ones with the SVO prior";
+    // The others from their depth maps, but for those the network was too far behind to serve
+    // (threaded: the first map's wait lets requests pile up).
+    EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes - 1 - r.stats.depth_requests_dropped);
     EXPECT_NE(r.reports[1].result, tracking::FrameResult::Failure);
   }
 }

@@ -172,7 +172,7 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
       depth = cv::Mat();  // as in the threaded flow: counted, and the keyframe takes the SVO prior
     }
     mapper_.keyframeDepth(keyframe, depth);
-    ++depth_maps_;
+    countSeeded(depth);
     return;
   }
   send(KeyframeEvent{keyframe});
@@ -195,6 +195,11 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
     const Input& input = inputOf(keyframe->id());
     keyframe_requests_.push_back(DepthRequest{keyframe, input.image, input.context, nullptr});
   }
+}
+
+void System::countSeeded(const cv::Mat& depth) {
+  ++keyframes_seeded_;
+  if (!depth.empty()) ++depth_maps_;
 }
 
 void System::onFrame(const std::shared_ptr<map::Frame>& frame) {
@@ -266,7 +271,7 @@ void System::apply(const MapperEvent& event) {
       if (f->id() > d->keyframe->id()) since.push_back(f);
     if (!since.empty()) ++late_;
     mapper_.keyframeDepth(d->keyframe, d->depth, since);
-    ++depth_maps_;
+    countSeeded(d->depth);
     if (d->applied) d->applied->set_value();
   }
 }
@@ -295,6 +300,7 @@ SystemStats System::stats() const {
   SystemStats s;
   s.frames = frames_;
   s.keyframes = keyframes_;
+  s.keyframes_seeded = keyframes_seeded_;
   s.depth_maps = depth_maps_;
   s.depth_requests_dropped = int(depth_queue_.dropped());
   s.late_depth_maps = late_;

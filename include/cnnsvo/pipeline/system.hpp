@@ -64,7 +64,8 @@ struct SystemOptions {
 
 struct SystemStats {
   int frames = 0, keyframes = 0;
-  int depth_maps = 0;               // keyframes seeded by the mapper (with or without depth)
+  int keyframes_seeded = 0;         // keyframes the mapper seeded (from a depth map or the SVO prior)
+  int depth_maps = 0;               // of them, the ones seeded from a depth map
   int depth_requests_dropped = 0;   // keyframes skipped because the network was behind
   int late_depth_maps = 0;          // applied after frames tracked since their keyframe
   int replayed_frames = 0;          // frames re-fed to late seeds
@@ -122,6 +123,7 @@ class System {
   void onFrame(const std::shared_ptr<map::Frame>& frame);
   void depthLoop();
   void mapperLoop();
+  void countSeeded(const cv::Mat& depth);  // a keyframe seeded, from this depth map if not empty
   std::exception_ptr mapperError() const;
   void rethrowMapperError() const;  // the mapper thread's error, if it had one
   void apply(const MapperEvent& event);
@@ -162,7 +164,7 @@ class System {
   // Mapper side (mapper thread only).
   std::deque<std::shared_ptr<map::Frame>> recent_frames_;
   // Counters written by several threads.
-  std::atomic<int> frames_{0}, keyframes_{0}, depth_maps_{0}, late_{0}, blocking_{0};
+  std::atomic<int> frames_{0}, keyframes_{0}, keyframes_seeded_{0}, depth_maps_{0}, late_{0}, blocking_{0};
   mutable std::mutex timing_mutex_;  // guards the four below
   std::vector<double> inference_ms_, map_wait_ms_;
   int depth_failures_ = 0;
