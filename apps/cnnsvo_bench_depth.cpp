@@ -186,6 +186,7 @@ int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> d
       conv3x3 == "winograd" ? gpu::ConvAlgorithm::Winograd : gpu::ConvAlgorithm::Direct;
   if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
   const auto [w, h] = apps::parseSize(size_text, "--size");
+  depth::requireNetworkInputSize(w, h, "--size");
   const depth::NetworkGraph graph = depth::buildMonodepthResnet50(w, h);
   const depth::NetworkWeights weights = depth::randomWeights(graph, kWeightSeed);
   const std::string size = std::to_string(w) + "x" + std::to_string(h);

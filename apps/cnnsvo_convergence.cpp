@@ -225,7 +225,7 @@ int run(const Options& o) {
     throw InputError("--network-noise", number(o.network.noise_sigma), "0 or more");
   // A plot that cannot be written is found out before the experiment runs, not after.
   if (!o.plot.empty()) {
-    eval::requirePngName(o.plot, "--plot");
+    eval::requirePlotPath(o.plot, "--plot");
     if (const fs::path folder = fs::path(o.plot).parent_path(); !folder.empty() && !fs::is_directory(folder))
       throw InputError("--plot", o.plot, "a .png file in an existing folder");
   }

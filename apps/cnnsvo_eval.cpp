@@ -70,8 +70,8 @@ int main(int argc, char** argv) {
 
     // The plots' paths before any work: they are PNG files, and two of them in one file would
     // leave only the second.
-    if (!plot.empty()) eval::requirePngName(plot, "--plot");
-    if (!error_plot.empty()) eval::requirePngName(error_plot, "--error-plot");
+    if (!plot.empty()) eval::requirePlotPath(plot, "--plot");
+    if (!error_plot.empty()) eval::requirePlotPath(error_plot, "--error-plot");
     const auto same = [](const std::string& a, const std::string& b) {
       return !a.empty() && !b.empty() && fs::weakly_canonical(fs::absolute(a)) == fs::weakly_canonical(fs::absolute(b));
     };

@@ -18,6 +18,7 @@
 #include "interrupt.hpp"
 #include "output_folder.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
+#include "cnnsvo/depth/monodepth_graph.hpp"
 #include "cnnsvo/depth/predictor_factory.hpp"
 #include "cnnsvo/gpu/error.hpp"
 #include "cnnsvo/error.hpp"
@@ -51,24 +52,27 @@ struct RunOptions {
   bool net_size_given = false, depth_dir_given = false;  // options that only some backends use
 };
 
-// The backend of the depth prior, checked against what the dataset has.
+// The backend of the depth prior: first what the options alone decide, then checked against
+// what the dataset has (frame 0 is read only then: its depth maps may be what is wrong).
 depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& dataset) {
-  const io::DatasetFrame first = dataset.frame(0);
+  if (o.prior == "cnn" && o.init == "klt")
+    throw InputError("--init", "klt", "--prior svo (the CNN prior needs the map at the network's scale, "
+                     "which the depth initialisation gives)");
   // SVO without any network: its seeds take the SVO prior and its first map comes from KLT, so
   // no depth is ever asked, and a dataset without depth maps runs as it is.
   const bool asks_no_depth = o.prior == "svo" && o.init == "klt";
+  std::optional<io::DatasetFrame> first;
+  const auto firstFrame = [&]() -> const io::DatasetFrame& {
+    if (!first) first = dataset.frame(0);
+    return *first;
+  };
   std::string name = o.depth;
   if (name.empty())
-    name = asks_no_depth ? "none" : o.depth_dir_given || first.depth_gt.empty() ? "files" : "simulated";
+    name = asks_no_depth ? "none" : o.depth_dir_given || firstFrame().depth_gt.empty() ? "files" : "simulated";
   const depth::DepthBackend backend = depth::parseDepthBackend(name);
   if (backend == depth::DepthBackend::None && !asks_no_depth)
     throw InputError("--depth", "none", "--prior svo with --init klt (the CNN prior and the depth "
                      "initialisation need a depth prior)");
-  if ((backend == depth::DepthBackend::Simulated || backend == depth::DepthBackend::GroundTruth) &&
-      first.depth_gt.empty())
-    throw InputError(dataset.name(), "depth_gt", "ground-truth depth maps (SEQ/depth_gt/) for --depth " + name);
-  if (backend == depth::DepthBackend::Files && first.depth.empty())
-    throw InputError(dataset.name(), "depth", "depth maps (SEQ/depth/ or --depth-dir) for --depth files");
   // Network options without the network: the run would not use them, and the user meant to.
   const bool network = backend == depth::DepthBackend::Vulkan || backend == depth::DepthBackend::Cpu;
   const char* unused = !o.network.weights.empty() ? "--weights"
@@ -80,6 +84,8 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
     throw InputError(unused, "", "--depth vulkan or cpu (the depth prior of this run is " + name + ")");
   if (o.depth_dir_given && backend != depth::DepthBackend::Files)
     throw InputError("--depth-dir", "", "--depth files (the depth prior of this run is " + name + ")");
+  if (network) depth::requireNetworkInputSize(o.network.net_width, o.network.net_height, "--net-size");
+  if (backend != depth::DepthBackend::None) apps::requireDepthFor(backend, "--depth", "--depth-dir", dataset, firstFrame());
   return backend;
 }
 

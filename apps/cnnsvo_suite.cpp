@@ -28,6 +28,7 @@
 #include "interrupt.hpp"
 #include "output_folder.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
+#include "cnnsvo/depth/monodepth_graph.hpp"
 #include "cnnsvo/depth/predictor_factory.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/error_plot.hpp"
@@ -97,6 +98,36 @@ void rejectUnknown(const YAML::Node& node, const std::set<std::string>& known, c
   }
 }
 
+// Runs `check` (a parser of a command-line value) and names the suite's key in its error, where
+// the parser names the program option it was written for.
+template <typename Check>
+void renamed(const std::string& source, const std::string& key, const std::string& value, Check check) {
+  try {
+    check();
+  } catch (const InputError& e) {
+    throw InputError(source, key + ": " + value, e.expected());
+  }
+}
+
+bool usesNetwork(const std::string& backend) { return backend == "vulkan" || backend == "cpu"; }
+
+// The network's keys with a network, and only then: weights or random_weights (one of them, the
+// file readable), net_size. Checked before the first run, which would otherwise fail on them
+// after earlier sequences' outputs were replaced, or run without what the user asked for.
+void requireNetworkKeys(const YAML::Node& root, const SuiteSpec& s) {
+  bool network = usesNetwork(s.depth);
+  for (const auto& seq : s.sequences) network = network || usesNetwork(seq.depth);
+  if (!network) {
+    for (const char* key : {"weights", "random_weights", "net_size"})
+      if (root[key]) throw InputError(s.source, key, "depth vulkan or cpu for a sequence (no sequence runs the network)");
+    return;
+  }
+  if (s.weights.empty() == !s.random_weights.has_value())
+    throw InputError(s.source, "weights / random_weights", "exactly one of them for depth vulkan or cpu");
+  if (!s.weights.empty() && !std::ifstream(s.weights))
+    throw InputError(s.source, "weights: " + s.weights, "a readable weights file (safetensors, from cnnsvo-convert)");
+}
+
 SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
   if (!n.IsMap()) throw InputError(where, "sequences", "a list of maps (name, trajectory | path | dataset, ...)");
   SequenceSpec s;
@@ -147,7 +178,7 @@ SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
       throw InputError(at, "faults: " + s.faults,
                        "frame ranges within the sequence's " + std::to_string(s.frames) + " frames (0-" +
                            std::to_string(s.frames - 1) + ")");
-  if (!s.depth.empty()) depth::parseDepthBackend(s.depth);
+  if (!s.depth.empty()) renamed(at, "depth", s.depth, [&] { depth::parseDepthBackend(s.depth); });
   return s;
 }
 
@@ -164,27 +195,35 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   rejectUnknown(root, {"runs", "priors", "depth", "params", "config", "size", "weights", "random_weights",
                      "net_size", "sync", "playback_rate", "init", "sequences"}, source);
   s.runs = get<int>(root, "runs", source, 5);
+  if (s.runs < 1) throw InputError(source, "runs: " + std::to_string(s.runs), "at least 1");
   if (root["priors"]) s.priors = get<std::vector<std::string>>(root, "priors", source, {});
   for (const auto& p : s.priors)
     if (p != "cnn" && p != "svo") throw InputError(source, "priors", "a list of cnn and svo, found " + p);
   if (std::set<std::string>(s.priors.begin(), s.priors.end()).size() != s.priors.size())
     throw InputError(source, "priors", "each prior once (a repeat would pool its runs and overwrite their folders)");
   if (s.priors.empty()) throw InputError(source, "priors", "at least one of cnn, svo");
-  s.depth = get<std::string>(root, "depth", source, s.depth);
-  depth::parseDepthBackend(s.depth);
+  s.init = get<std::string>(root, "init", source, s.init);
+  renamed(source, "init", s.init, [&] { tracking::parseInitialisation(s.init); });
+  if (s.init == "klt" && std::count(s.priors.begin(), s.priors.end(), "cnn"))
+    throw InputError(source, "init: klt", "priors [svo] (the CNN prior needs the map at the network's scale, "
+                     "which the depth initialisation gives)");
+  // SVO without a network asks no depth (as cnnsvo, whose default it is then).
+  const bool asks_no_depth = s.init == "klt";
+  s.depth = get<std::string>(root, "depth", source, asks_no_depth ? "none" : s.depth);
+  renamed(source, "depth", s.depth, [&] { depth::parseDepthBackend(s.depth); });
   s.params = get<std::string>(root, "params", source, s.params);
-  config::namedParameters(s.params);
+  renamed(source, "params", s.params, [&] { config::namedParameters(s.params); });
   s.config = get<std::string>(root, "config", source, "");
   s.size = get<std::string>(root, "size", source, s.size);
   synth::parseImageSize(s.size, source + ": size");
   s.weights = get<std::string>(root, "weights", source, "");
   if (root["random_weights"]) s.random_weights = get<std::uint32_t>(root, "random_weights", source, 0);
   s.net_size = get<std::string>(root, "net_size", source, s.net_size);
+  const auto [net_width, net_height] = apps::parseSize(s.net_size, source + ": net_size");
+  depth::requireNetworkInputSize(net_width, net_height, source + ": net_size");
   s.sync = get<bool>(root, "sync", source, false);
   s.playback_rate = get<double>(root, "playback_rate", source, 0.0);
   apps::requirePlaybackRate(s.playback_rate, source, "playback_rate");
-  s.init = get<std::string>(root, "init", source, s.init);
-  tracking::parseInitialisation(s.init);
   if (!root["sequences"] || !root["sequences"].IsSequence() || root["sequences"].size() == 0)
     throw InputError(source, "sequences", "a non-empty list");
   std::set<std::string> names;
@@ -193,10 +232,14 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
     if (!names.insert(s.sequences.back().name).second)
       throw InputError(source, "sequence " + s.sequences.back().name, "a name used once");
     const std::string& depth = s.sequences.back().depth.empty() ? s.depth : s.sequences.back().depth;
-    if (depth == "none" && (s.init != "klt" || s.priors != std::vector<std::string>{"svo"}))
+    if (depth == "none" && !asks_no_depth)
       throw InputError(source, "depth none (sequence " + s.sequences.back().name + ")",
                        "priors [svo] and init klt, which ask no depth");
+    if (depth == "files" && s.sequences.back().dataset.empty())
+      throw InputError(source, "depth files (sequence " + s.sequences.back().name + ")",
+                       "a dataset sequence with depth maps (a rendered drive has ground-truth depth only)");
   }
+  requireNetworkKeys(root, s);
   return s;
 }
 
@@ -340,10 +383,16 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
 // Reads what a sequence's run would read first (the dataset's camera, images and ground truth;
 // the trajectory's poses and frame range), so that a broken file stops the suite before its
 // first run, and a dry run says so. A missing file is not an error: the sequence is skipped.
-void checkSequenceFiles(const SequenceSpec& s, const Options& o) {
+void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Options& o) {
   if (missingFile(s, o)) return;
-  if (!s.dataset.empty()) io::openDataset(s.dataset, datasetOptions(s));
-  else if (!s.trajectory.empty()) synth::trajectorySlice(resolve(s.trajectory, o.data_dir).string(), s.first, s.frames);
+  if (!s.dataset.empty()) {
+    const auto dataset = io::openDataset(s.dataset, datasetOptions(s));
+    const depth::DepthBackend backend = depth::parseDepthBackend(s.depth.empty() ? suite.depth : s.depth);
+    if (backend != depth::DepthBackend::None)
+      apps::requireDepthFor(backend, "depth", "depth_dir", *dataset, dataset->frame(0));
+  } else if (!s.trajectory.empty()) {
+    synth::trajectorySlice(resolve(s.trajectory, o.data_dir).string(), s.first, s.frames);
+  }
 }
 
 // What one suite run has produced so far: the runs' figures, the sequences skipped (a missing
@@ -584,7 +633,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   const config::VoParameters params = suiteParameters(suite);
   SuiteState state;
   state.total = int(suite.sequences.size() * suite.priors.size()) * runs;
-  for (const auto& seq : suite.sequences) checkSequenceFiles(seq, o);
+  for (const auto& seq : suite.sequences) checkSequenceFiles(seq, suite, o);
   if (!o.dry_run) apps::prepareOutputFolder(o.out, "--out");
   std::cerr << "cnnsvo-suite: " << suite.source << ": " << suite.sequences.size() << " sequences x "
             << suite.priors.size() << " priors x " << runs << " runs, "

@@ -75,6 +75,17 @@ void requireNoSequenceIn(const std::string& out) {
   if (!std::filesystem::is_empty(out, ec))
     throw InputError("--out", out, "a new or empty folder (it holds files; remove them or choose another folder)");
 }
+
+// A sequence that failed part-way (a full disk, an unwritable file) is no sequence: what it
+// wrote is removed, so that the folder is as it was (new or empty) and a retry is not refused.
+void removePartialSequence(const std::string& out, bool existed) {
+  std::error_code ec;
+  if (!existed) {
+    std::filesystem::remove_all(out, ec);
+  } else {
+    for (const auto& entry : std::filesystem::directory_iterator(out, ec)) std::filesystem::remove_all(entry.path(), ec);
+  }
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -147,7 +158,14 @@ int main(int argc, char** argv) {
     std::cerr << "cnnsvo-synth: " << drive.size() << " frames " << size << " into " << out << " ("
               << drive.scene().surfaces.size() << " surfaces)\n";
     apps::ProgressBar bar("rendering", drive.size());
-    synth::writeKittiSequence(out, drive, [&](size_t done, size_t) { bar.update(done); }, apps::buildVersion());
+    const bool existed = std::filesystem::exists(out);
+    try {
+      synth::writeKittiSequence(out, drive, [&](size_t done, size_t) { bar.update(done); }, apps::buildVersion());
+    } catch (const std::exception& e) {
+      apps::closeProgressLine();
+      removePartialSequence(out, existed);
+      throw std::runtime_error(std::string(e.what()) + " (the partial sequence in " + out + " was removed)");
+    }
   } catch (const std::exception& ex) {
     std::cerr << "cnnsvo-synth: error: " << ex.what() << std::endl;
     return 2;

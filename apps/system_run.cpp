@@ -76,6 +76,17 @@ void requirePlaybackRate(double rate, const std::string& source, const std::stri
     throw InputError(source, field, "0 (as fast as possible) or a factor of at least 0.001");
 }
 
+void requireDepthFor(depth::DepthBackend backend, const std::string& option, const std::string& folder_option,
+                     const io::Dataset& dataset, const io::DatasetFrame& first) {
+  const std::string name = depth::backendName(backend);
+  if ((backend == depth::DepthBackend::Simulated || backend == depth::DepthBackend::GroundTruth) &&
+      first.depth_gt.empty())
+    throw InputError(dataset.name(), "depth_gt", "ground-truth depth maps (SEQ/depth_gt/) for " + option + " " + name);
+  if (backend == depth::DepthBackend::Files && first.depth.empty())
+    throw InputError(dataset.name(), "depth",
+                     "depth maps (SEQ/depth/ or " + folder_option + ") for " + option + " files");
+}
+
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
                     std::unique_ptr<depth::DepthPredictor> predictor, const RunControl& control) {
   const double playback_rate = control.playback_rate;

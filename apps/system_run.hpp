@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "cnnsvo/depth/predictor_factory.hpp"
 #include "cnnsvo/eval/report.hpp"
 #include "cnnsvo/io/dataset.hpp"
 #include "cnnsvo/mapping/vo_run.hpp"
@@ -42,6 +43,12 @@ constexpr double kMinPlaybackRate = 1e-3;
 // Throws InputError(source, field, ...) unless `rate` is 0 (as fast as possible) or a finite
 // factor of the timestamps' pace of at least kMinPlaybackRate.
 void requirePlaybackRate(double rate, const std::string& source, const std::string& field);
+
+// Throws InputError naming the dataset unless its first frame has what `backend` reads:
+// ground-truth depth for simulated and gt, depth maps for files. `option` is how the user named
+// the backend ("--depth", "depth"), `folder_option` how a depth folder is given.
+void requireDepthFor(depth::DepthBackend backend, const std::string& option, const std::string& folder_option,
+                     const io::Dataset& dataset, const io::DatasetFrame& first);
 
 struct RunControl {
   // Called with the number of frames done after each frame.

@@ -18,7 +18,7 @@ cnnsvo_test(test_trajectory_io SOURCES test_trajectory_io.cpp DEPS cnnsvo_io)
 cnnsvo_test(test_io_datasets SOURCES test_io_datasets.cpp DEPS cnnsvo_io)
 cnnsvo_test(test_eval SOURCES test_eval.cpp DEPS cnnsvo_eval)
 cnnsvo_test(test_apps SOURCES test_apps.cpp DEPS cnnsvo_eval)
-add_dependencies(test_apps cnnsvo cnnsvo-eval cnnsvo-suite cnnsvo-bench-tracking cnnsvo-convergence cnnsvo-synth cnnsvo-depth)
+add_dependencies(test_apps cnnsvo cnnsvo-eval cnnsvo-suite cnnsvo-bench-tracking cnnsvo-bench-depth cnnsvo-convergence cnnsvo-synth cnnsvo-depth)
 # FAST (features2d) judges the rendered texture.
 cnnsvo_test(test_synth SOURCES test_synth.cpp DEPS cnnsvo_synth opencv_features2d)
 add_dependencies(test_synth cnnsvo-synth)

@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "../apps/interrupt.hpp"
+#include "cnnsvo/io/depth_map_io.hpp"
 #include "run_command.hpp"
 
 using json = nlohmann::json;
@@ -107,12 +108,19 @@ TEST_F(Apps, EvalJsonOnStdoutTableOnStderr) {
   EXPECT_NEAR(j["segments"]["translation_percent"].get<double>(), 2.8841128183314737, 1e-5);
   EXPECT_EQ(j["segments"]["per_length"].size(), 8u);
   EXPECT_NE(r.err.find("KITTI segments"), std::string::npos) << "table belongs on stderr";
-  // A plot that cannot be written is an error, and the figures computed before it stay on stdout.
-  const auto unplotted = eval((kData / "trajectories/kittiodomeval_example0_09.txt").string() + " " +
-                              (kData / "kitti_gt/09.txt").string() + " --json --plot " +
-                              (dir_ / "no_such_folder" / "top.png").string());
+  // A plot in a folder that does not exist is refused before any work.
+  const std::string args = (kData / "trajectories/kittiodomeval_example0_09.txt").string() + " " +
+                           (kData / "kitti_gt/09.txt").string() + " --json --plot ";
+  const auto nowhere = eval(args + (dir_ / "no_such_folder" / "top.png").string());
+  EXPECT_EQ(nowhere.exit_code, 2) << nowhere.err;
+  EXPECT_NE(nowhere.err.find("--plot: " + (dir_ / "no_such_folder" / "top.png").string()), std::string::npos) << nowhere.err;
+  EXPECT_EQ(nowhere.out, "");
+  // A plot whose write fails all the same (here: files limited to 1 KiB, the PNG larger) is an
+  // error, and the figures computed before it stay on stdout.
+  const auto unplotted = runCommand("trap '' XFSZ; ulimit -f 1; " + (kBin / "cnnsvo-eval").string() + " " + args +
+                                        (dir_ / "top.png").string(), dir_);
   EXPECT_EQ(unplotted.exit_code, 2) << unplotted.err;
-  EXPECT_NE(unplotted.err.find("no_such_folder"), std::string::npos) << unplotted.err;
+  EXPECT_NE(unplotted.err.find("top.png"), std::string::npos) << unplotted.err;
   EXPECT_NEAR(json::parse(unplotted.out)["ate_rmse"].get<double>(), 8.386617408318923, 1e-5);
 }
 
@@ -876,11 +884,15 @@ TEST_F(Apps, EvalSaysWhatItsPairsLeaveOutAndRefusesPlotsItCouldNotWrite) {
            {write("back.txt", back).string() + " " + r.string(), "times that do not go back"},
            {e.string() + " " + r.string() + " --plot " + (dir_ / "top.jpg").string(), "a file name ending in .png"},
            {e.string() + " " + r.string() + " --plot " + (dir_ / "p.png").string() + " --error-plot " +
-                (dir_ / "." / "p.png").string(), "a file other than --plot's"}}) {
+                (dir_ / "." / "p.png").string(), "a file other than --plot's"},
+           // A plot's folder that does not exist failed after the figures were printed, naming "plot".
+           {e.string() + " " + r.string() + " --json --error-plot " + (dir_ / "nowhere" / "e.png").string(),
+            "--error-plot: " + (dir_ / "nowhere" / "e.png").string() + ": expected a file in an existing folder"}}) {
     const auto bad = eval(args);
     EXPECT_EQ(bad.exit_code, 2) << args;
     EXPECT_NE(bad.err.find(expected), std::string::npos) << bad.err;
     EXPECT_EQ(countLines(bad.err), 1) << bad.err;
+    EXPECT_EQ(bad.out, "") << "nothing printed before the error";
   }
 }
 
@@ -1047,6 +1059,17 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   refused("cnnsvo " + seq.string() + " --sync --net-size 512x256 --out " + (dir_ / "unused").string(), "--net-size");
   refused("cnnsvo " + seq.string() + " --sync --depth gt --depth-dir " + (seq / "depth_gt").string() + " --out " +
               (dir_ / "unused").string(), "--depth-dir");
+  // The options are checked before frame 0 is read: a depth folder of the wrong maps was
+  // reported for its sizes, not refused for being unused.
+  fs::create_directories(dir_ / "small_depth");
+  cnnsvo::io::writeNpy((dir_ / "small_depth" / "depth_0.npy").string(), cv::Mat(4, 4, CV_32FC1, cv::Scalar(5.0f)));
+  refused("cnnsvo " + seq.string() + " --sync --depth gt --depth-dir " + (dir_ / "small_depth").string() + " --out " +
+              (dir_ / "unused").string(), "--depth-dir: expected --depth files");
+  refused("cnnsvo " + seq.string() + " --sync --prior cnn --init klt --out " + (dir_ / "unused").string(),
+          "--init: klt: expected --prior svo");
+  refused("cnnsvo " + seq.string() + " --sync --depth cpu --random-weights 1 --net-size 100x64 --out " +
+              (dir_ / "unused").string(), "--net-size: 100x64: expected positive multiples of 64");
+  refused("cnnsvo-bench-depth --size 100x64", "--size: 100x64");
   // No depth prior where the run needs one: the CNN prior, the depth initialisation.
   refused("cnnsvo " + seq.string() + " --sync --depth none --out " + (dir_ / "unused").string(), "--depth");
   refused("cnnsvo " + seq.string() + " --sync --depth none --prior svo --out " + (dir_ / "unused").string(), "--depth");
@@ -1062,6 +1085,24 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   fs::create_directories(seq / "depth");
   fs::copy_file(seq / "depth_gt" / "depth_0.npy", seq / "depth" / "depth_0.npy");  // frame 0's only
   refused("cnnsvo-bench-tracking " + seq.string() + " --frames 12 --mapping", "depth prior");
+}
+
+TEST_F(Apps, SynthRemovesAPartialSequenceWhenAWriteFails) {
+  // A write that fails part-way (here: files limited to 200 KiB, a depth map of 480x144 floats
+  // larger) left calib.txt, poses.txt and frame 0 behind, and a retry into the folder was refused.
+  for (const bool existed : {false, true}) {
+    const fs::path out = dir_ / (existed ? "empty" : "new");
+    if (existed) fs::create_directories(out);
+    const auto r = runCommand("trap '' XFSZ; ulimit -f 200; " + (kBin / "cnnsvo-synth").string() +
+                                  " --frames 3 --size 480x144 --out " + out.string(), dir_);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("(the partial sequence in " + out.string() + " was removed)"), std::string::npos) << r.err;
+    EXPECT_EQ(countLines(r.err.substr(r.err.find("cnnsvo-synth: error"))), 1) << r.err;
+    EXPECT_EQ(fs::exists(out), existed) << "the folder as it was";
+    if (existed) {
+      EXPECT_TRUE(fs::is_empty(out));
+    }
+  }
 }
 
 TEST_F(Apps, SvoWithoutANetworkRunsOnADatasetWithoutDepthMaps) {
@@ -1237,13 +1278,54 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
            {"priors: [cnn, cnn]\nsequences:\n  - {name: a, path: curves}\n", "priors: expected each prior once"},
            {"sequences:\n  - {name: a, path: curves, frames: 20, faults: \"blank:15-25\"}\n", "within the sequence's 20 frames"},
            {"depth: none\nsequences:\n  - {name: a, path: curves}\n", "priors [svo] and init klt"},
-           {"priors: [svo]\nsequences:\n  - {name: a, path: curves, depth: none}\n", "priors [svo] and init klt"}}) {
+           {"priors: [svo]\nsequences:\n  - {name: a, path: curves, depth: none}\n", "priors [svo] and init klt"},
+           // Values checked as the suite's keys, not as the command-line options they become.
+           {"runs: 0\nsequences:\n  - {name: a, path: curves}\n", "bad.yaml: runs: 0: expected at least 1"},
+           {"init: bar\nsequences:\n  - {name: a, path: curves}\n", "bad.yaml: init: bar: expected"},
+           {"params: foo\nsequences:\n  - {name: a, path: curves}\n", "bad.yaml: params: foo: expected"},
+           {"sequences:\n  - {name: a, path: curves, depth: magic}\n", "sequence a: depth: magic: expected"},
+           {"init: klt\nsequences:\n  - {name: a, path: curves}\n", "init: klt: expected priors [svo]"},
+           {"sequences:\n  - {name: a, path: curves, depth: files}\n", "a rendered drive has ground-truth depth only"},
+           // The network's keys: a size it takes, and only with the network, which needs weights.
+           {"depth: cpu\nrandom_weights: 1\nnet_size: 500x256\nsequences:\n  - {name: a, path: curves}\n",
+            "net_size: 500x256: expected positive multiples of 64"},
+           {"net_size: 512x256\nsequences:\n  - {name: a, path: curves}\n", "net_size: expected depth vulkan or cpu"},
+           {"random_weights: 3\nsequences:\n  - {name: a, path: curves}\n", "random_weights: expected depth vulkan or cpu"},
+           {"depth: cpu\nsequences:\n  - {name: a, path: curves}\n", "weights / random_weights: expected exactly one"},
+           {"depth: cpu\nweights: " + (dir_ / "missing.safetensors").string() + "\nsequences:\n  - {name: a, path: curves}\n",
+            "a readable weights file"}}) {
     const auto file = write("bad.yaml", text);
     const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + file.string() + " --dry-run", dir_);
     EXPECT_EQ(r.exit_code, 2) << text;
     EXPECT_NE(r.err.find(key), std::string::npos) << text << " -> " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
+}
+
+TEST_F(Apps, SuiteChecksADatasetsDepthBeforeItRemovesAnEarlierSuitesOutputs) {
+  // A dataset without the depth maps its prior reads failed only when the suite reached it, after
+  // its earlier plots and run folders were removed; the dry run did not see it either.
+  const fs::path seq = synthDrive("--frames 12 --size 480x144");
+  ASSERT_FALSE(HasFailure());
+  fs::remove_all(seq / "depth_gt");
+  const fs::path out = dir_ / "out";
+  fs::create_directories(out / "runs" / "a-svo-1");
+  write("out/a.png", "an earlier suite's plot");
+  const auto suite = write("s.yaml", "priors: [svo]\nsequences:\n  - {name: a, dataset: " + seq.string() + "}\n");
+  for (const std::string dry : {" --dry-run", ""}) {
+    const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + dry + " --out " + out.string(), dir_);
+    EXPECT_EQ(r.exit_code, 2) << dry;
+    EXPECT_NE(r.err.find("depth_gt: expected ground-truth depth maps (SEQ/depth_gt/) for depth simulated"),
+              std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  EXPECT_TRUE(fs::exists(out / "a.png"));
+  EXPECT_TRUE(fs::exists(out / "runs" / "a-svo-1"));
+  // SVO with its KLT first map asks no depth: the plan says so, and the dataset runs as it is.
+  const auto klt = write("klt.yaml", "priors: [svo]\ninit: klt\nsequences:\n  - {name: a, dataset: " + seq.string() + "}\n");
+  const auto plan = runCommand((kBin / "cnnsvo-suite").string() + " " + klt.string() + " --dry-run --out " + out.string(), dir_);
+  ASSERT_EQ(plan.exit_code, 0) << plan.err;
+  EXPECT_NE(plan.out.find("a: dataset " + seq.string() + ", all its frames, depth none"), std::string::npos) << plan.out;
 }
 
 TEST_F(Apps, MainProgramGroundTruthAndFileDepthPriors) {

@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "cnnsvo/error.hpp"
+
 namespace cnnsvo::depth {
 
 std::vector<std::int64_t> Op::weightShape(const std::vector<TensorShape>& tensors) const {
@@ -135,13 +137,23 @@ class GraphBuilder {
 };
 }  // namespace
 
-NetworkGraph buildMonodepthResnet50(int width, int height) {
+constexpr const char* kInputSizeRule = "positive multiples of 64 up to 4096 (e.g. 512x256)";
+
+bool isNetworkInputSize(int width, int height) {
   // Up to 4096 a side, far past any camera the network is for: beyond, a typo would end in an
-  // allocation failure instead of this message.
-  if (width <= 0 || height <= 0 || width % 64 || height % 64 || width > 4096 || height > 4096)
+  // allocation failure instead of a message.
+  return width > 0 && height > 0 && width % 64 == 0 && height % 64 == 0 && width <= 4096 && height <= 4096;
+}
+
+void requireNetworkInputSize(int width, int height, const std::string& source) {
+  if (!isNetworkInputSize(width, height))
+    throw InputError(source, std::to_string(width) + "x" + std::to_string(height), kInputSizeRule);
+}
+
+NetworkGraph buildMonodepthResnet50(int width, int height) {
+  if (!isNetworkInputSize(width, height))
     throw std::invalid_argument("network input size " + std::to_string(width) + "x" +
-                                std::to_string(height) +
-                                ": expected positive multiples of 64 up to 4096 (e.g. 512x256)");
+                                std::to_string(height) + ": expected " + kInputSizeRule);
   GraphBuilder g;
   const int x = g.tensor("input", {3, height, width});
   g.graph.input = x;

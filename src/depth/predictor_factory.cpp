@@ -51,13 +51,8 @@ std::unique_ptr<DepthPredictor> makeDepthPredictor(const PredictorSpec& spec) {
     case DepthBackend::Cpu:
     case DepthBackend::Vulkan: break;
   }
-  NetworkGraph graph;
-  try {
-    graph = buildMonodepthResnet50(spec.net_width, spec.net_height);
-  } catch (const std::invalid_argument& e) {
-    throw InputError("--net-size", std::to_string(spec.net_width) + "x" + std::to_string(spec.net_height),
-                     "a width and height that are multiples of 64 (" + std::string(e.what()) + ")");
-  }
+  requireNetworkInputSize(spec.net_width, spec.net_height, "--net-size");
+  NetworkGraph graph = buildMonodepthResnet50(spec.net_width, spec.net_height);
   const NetworkWeights weights = networkWeights(spec, graph);
   const std::string source = spec.weights.empty() ? "--random-weights" : spec.weights;
   if (spec.backend == DepthBackend::Cpu)

@@ -77,10 +77,16 @@ void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv:
 
 void writePlot(const std::string& path, const cv::Mat& image) { io::writePng(path, image, "plot"); }
 
-void requirePngName(const std::string& path, const std::string& option) {
-  std::string ext = std::filesystem::path(path).extension().string();
+void requirePlotPath(const std::string& path, const std::string& option) {
+  namespace fs = std::filesystem;
+  std::string ext = fs::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   if (ext != ".png") throw InputError(option, path, "a file name ending in .png");
+  const fs::path folder = fs::absolute(path).parent_path();
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec))
+    throw InputError(option, path, "a file in an existing folder (" + folder.string() + " is not one)");
+  if (fs::is_directory(path, ec)) throw InputError(option, path, "a file (it is a folder)");
 }
 
 }  // namespace cnnsvo::eval

@@ -54,6 +54,12 @@ struct NetworkGraph {
   std::int64_t multiplyAccumulates() const;  // convolutions only, as the reference table
 };
 
+// Whether the network takes an input of width x height: positive multiples of 64 (its five
+// stride-2 stages and the decoder's skips must meet), up to 4096 a side.
+bool isNetworkInputSize(int width, int height);
+// InputError naming `source` (the option or key that gave the size) unless it is one.
+void requireNetworkInputSize(int width, int height, const std::string& source);
+
 // The graph for an input of width x height; both must be positive multiples of 64
 // (std::invalid_argument otherwise, naming the size).
 NetworkGraph buildMonodepthResnet50(int width, int height);

@@ -26,7 +26,8 @@ void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv:
 void writePlot(const std::string& path, const cv::Mat& image);
 
 // A program's plot option, checked before its work: InputError(option, path, ...) unless `path`
-// ends in .png, in any case (writePlot writes PNG whatever the name says).
-void requirePngName(const std::string& path, const std::string& option);
+// ends in .png, in any case (writePlot writes PNG whatever the name says), in a folder that
+// exists (a typo there would otherwise fail after the work, its figures printed for nothing).
+void requirePlotPath(const std::string& path, const std::string& option);
 
 }  // namespace cnnsvo::eval
