@@ -39,11 +39,20 @@ cnnsvo_test(test_frame_handler SOURCES test_frame_handler.cpp DEPS cnnsvo_tracki
 cnnsvo_test(test_mapping SOURCES test_mapping.cpp DEPS cnnsvo_mapping cnnsvo_synth cnnsvo_depth cnnsvo_eval)
 cnnsvo_test(test_bundle_adjustment SOURCES test_bundle_adjustment.cpp DEPS cnnsvo_mapping)
 cnnsvo_test(test_pipeline SOURCES test_pipeline.cpp DEPS cnnsvo_pipeline cnnsvo_synth cnnsvo_eval)
-# ThreadSanitizer over the threaded part: the same suite with the pipeline's source compiled
-# into it, both instrumented; the other libraries stay uninstrumented (TSan sees the queue, the
-# System's threads and their hand-offs). Off with -DCNNSVO_TSAN=OFF where TSan cannot run.
+# ThreadSanitizer over the threaded part: the same suite with the sources of everything the
+# three threads share compiled into it, instrumented: the pipeline (queue, System), the map, the
+# tracker that reads it and the mapper that writes it (a write-back outside the map's lock is a
+# race TSan only sees where both sides are instrumented). The other libraries (depth, synth,
+# Ceres, OpenCV) stay uninstrumented; the archives' copies of these objects are not linked, their
+# symbols being defined. Off with -DCNNSVO_TSAN=OFF where TSan cannot run.
 if(CNNSVO_TSAN)
-  add_executable(test_pipeline_tsan test_pipeline.cpp ${CMAKE_SOURCE_DIR}/src/pipeline/system.cpp)
+  set(tsan_sources "")
+  foreach(module map tracking mapping pipeline)
+    get_target_property(module_sources cnnsvo_${module} SOURCES)
+    list(TRANSFORM module_sources PREPEND ${CMAKE_SOURCE_DIR}/src/)
+    list(APPEND tsan_sources ${module_sources})
+  endforeach()
+  add_executable(test_pipeline_tsan test_pipeline.cpp ${tsan_sources})
   target_compile_options(test_pipeline_tsan PRIVATE -fsanitize=thread -g -O1)
   target_link_options(test_pipeline_tsan PRIVATE -fsanitize=thread)
   target_link_libraries(test_pipeline_tsan PRIVATE cnnsvo_mapping cnnsvo_depth cnnsvo_synth cnnsvo_eval
