@@ -138,6 +138,74 @@ TEST(BundleAdjustment, PerturbedPosesAndPointsConvergeBackAndFixedKeyframesStayF
   EXPECT_LT(worst, 1e-3);
 }
 
+TEST(BundleAdjustment, APointOneKeyframeObservesIsHeldWhereItIs) {
+  // One observation constrains a point only to its ray: SVO's BA leaves such a point out of
+  // the problem's variables, or it would slide along the ray for nothing (and move the poses
+  // with it where its residual is robustified). Ten points only the newest keyframe sees, on
+  // their rays from its true pose.
+  Scene s = makeScene();
+  const auto& newest = s.keyframes.back();
+  std::vector<std::shared_ptr<map::MapPoint>> lone;
+  for (int i = 0; i < 10; ++i) {
+    auto p = std::make_shared<map::MapPoint>();
+    p->id = s.map.newPointId();
+    const Vec3 c(-2.0 + 0.4 * i, 0.5, 12.0 + i);
+    p->position_world = newest->T_world_cam() * (c * (1.0 + 1.0 / c.norm()));
+    map::Feature& f = newest->addFeature(s.camera->project(c), 0, 1);
+    f.bearing = c.normalized();
+    f.point = p;
+    p->observations.push_back({newest.get(), int(newest->features().size()) - 1});
+    lone.push_back(p);
+  }
+  std::vector<Vec3> before;
+  for (const auto& p : lone) before.push_back(p->position_world);
+  perturb(s, 2);  // the poses and the other points
+  mapping::BundleAdjustmentOptions o;
+  o.max_iterations = 30;
+  const auto r = mapping::localBundleAdjustment(lastFive(s), s.map, o);
+  EXPECT_GE(r.fixed_points, 10);
+  EXPECT_LT(r.final_rms_px, 1e-3) << "the lone points' rays hold no error: they fit at any depth";
+  for (size_t i = 0; i < lone.size(); ++i)
+    EXPECT_EQ(lone[i]->position_world, before[i]) << "point " << i;
+}
+
+TEST(BundleAdjustment, TheCoreKeyframesAreThoseSharingTheMostPointsNotTheNearest) {
+  // SVO's setCoreKfs ranks the overlapping keyframes by the points they share with the new one.
+  // Keyframes A, B, C at 0, 1, 2 m and the new one K at 2.5 m: K shares 20 points with A, 10
+  // with B and 5 with C, so its core of 3 is K, A, B (by distance it would be K, C, B).
+  const auto camera = std::make_shared<geometry::PinholeCamera>(640, 480, 500, 500, 320, 240);
+  const cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(0));
+  map::Map map;
+  const auto keyframeAt = [&](int id, double z) {
+    auto kf = std::make_shared<map::Frame>(id, id, camera, blank, 1);
+    kf->setPose(SE3(SO3(), Vec3(0, 0, z)).inverse());
+    return kf;
+  };
+  const auto observe = [&](map::Frame& kf, const std::shared_ptr<map::MapPoint>& p) {
+    const Vec3 c = kf.T_cam_world() * p->position_world;
+    map::Feature& f = kf.addFeature(camera->project(c), 0, 1);
+    f.bearing = c.normalized();
+    f.point = p;
+  };
+  auto a = keyframeAt(0, 0.0), b = keyframeAt(1, 1.0), c = keyframeAt(2, 2.0), k = keyframeAt(3, 2.5);
+  int next = 0;
+  for (const auto& [kf, count] : std::vector<std::pair<std::shared_ptr<map::Frame>, int>>{{a, 20}, {b, 10}, {c, 5}})
+    for (int i = 0; i < count; ++i, ++next) {
+      auto p = std::make_shared<map::MapPoint>();
+      p->id = map.newPointId();
+      p->position_world = Vec3(-3.0 + 0.15 * next, -1.0 + 0.05 * next, 12.0);
+      observe(*kf, p);
+      observe(*k, p);
+    }
+  for (const auto& kf : {a, b, c, k}) map.addKeyframe(kf);
+  const auto core = mapping::coreKeyframes(k, map, 3);
+  ASSERT_EQ(core.size(), 3u);
+  EXPECT_EQ(core[0], k);
+  EXPECT_EQ(core[1], a);
+  EXPECT_EQ(core[2], b);
+  EXPECT_EQ(mapping::coreKeyframes(k, map, 10).size(), 4u) << "all there are";
+}
+
 TEST(BundleAdjustment, AMapOfFewKeyframesHoldsTheTwoOldestSoItsScaleCannotSlide) {
   // Four keyframes, all in the core, none observing from outside: the whole map, keyframe 0
   // excepted, starts 5 % too large (and a little noisy). One fixed pose would leave that scale

@@ -933,3 +933,143 @@ TEST_F(RenderedSeeds, TheMapperReFeedsThePreviousKeyframesToNewSeeds) {
     }
   }
 }
+
+namespace {
+// The frame `i` of the drive with its pose but a uniform grey image: no patch can match on it.
+std::shared_ptr<map::Frame> greyFrame(const Scene& scene, int i) {
+  const cv::Mat& like = scene.frames[size_t(i)].image;
+  auto f = std::make_shared<map::Frame>(1000 + i, i, scene.camera, cv::Mat(like.size(), like.type(), cv::Scalar(128)), 5);
+  f->setPose(scene.options.poses[size_t(i)].inverse());
+  return f;
+}
+}  // namespace
+
+TEST_F(RenderedSeeds, TheMatcherRefusesAScoreAboveItsThresholdAndASegmentPastItsStepCap) {
+  // The pair 0 -> 1 with SVO's wide prior: every search that scanned its segment and found a
+  // match is repeated with a threshold no score can pass (0) and with a cap of 5 steps; both
+  // must refuse it (the threshold and the cap were pinned only by the VO's end-to-end figures).
+  image::DetectorOptions d;
+  const image::FeatureGrid grid(scene_->camera->width(), scene_->camera->height(), d.cell_size);
+  const auto kf = scene_->frame(0), cur = scene_->frame(1);
+  mapping::Seed s;
+  const mapping::SeedPrior p = mapping::svoPrior(12.0, 2.0);
+  s.mu = p.mu;
+  s.sigma2 = p.sigma2;
+  int scanned = 0, refused_by_score = 0, refused_by_cap = 0;
+  for (const auto& c : image::detectFeatures(kf->pyramid(), d, grid)) {
+    const Vec3 f = kf->camera().unproject(c.px);
+    const auto search = [&](const mapping::EpipolarMatcherOptions& o) {
+      return mapping::findEpipolarMatchDirect(*kf, *cur, c.px, f, c.level, 1 / s.mu, s.searchMinDepth(),
+                                              s.searchMaxDepth(), o);
+    };
+    const auto found = search({});
+    if (!found || found->steps <= 5) continue;  // scanned more positions than the cap below
+    ++scanned;
+    mapping::EpipolarMatcherOptions strict;
+    strict.max_zmssd = 0;
+    refused_by_score += !search(strict);
+    mapping::EpipolarMatcherOptions capped;
+    capped.max_epi_search_steps = 5;
+    refused_by_cap += !search(capped);
+  }
+  ASSERT_GT(scanned, 50);
+  EXPECT_EQ(refused_by_score, scanned);
+  EXPECT_EQ(refused_by_cap, scanned);
+}
+
+TEST_F(RenderedSeeds, AFailedSearchCountsAsAnOutlierAndASeedOutOfViewIsLeftAsItWas) {
+  // SVO's updateSeeds: a seed whose search fails gets b + 1 and nothing else; a seed whose
+  // point lies behind the current camera or outside its image is not searched and not changed.
+  mapping::DepthFilter filter;
+  map::Map map;
+  const auto kf = scene_->frame(10);
+  map.addKeyframe(kf);
+  ASSERT_GT(filter.addKeyframe(kf, 15.0, 2.0, cv::Mat()), 50);
+  const std::vector<mapping::Seed> before = filter.seeds();
+  const auto expectOnly = [&](double b_added) {
+    ASSERT_EQ(filter.seeds().size(), before.size());
+    for (size_t i = 0; i < before.size(); ++i) {
+      const mapping::Seed &was = before[i], &now = filter.seeds()[i];
+      EXPECT_EQ(now.id, was.id);
+      EXPECT_EQ(now.a, was.a);
+      EXPECT_EQ(now.b, was.b + b_added);
+      EXPECT_EQ(now.mu, was.mu);
+      EXPECT_EQ(now.sigma2, was.sigma2);
+      EXPECT_EQ(now.updates, was.updates);
+    }
+  };
+  // The next frame's pose with its image turned around: every point behind the camera.
+  auto behind = greyFrame(*scene_, 11);
+  behind->setPose(SE3(SO3::exp(Vec3(0, M_PI, 0)), Vec3::Zero()) * scene_->frame(11)->T_cam_world());
+  const auto skipped = filter.updateSeeds(*behind, map);
+  EXPECT_EQ(skipped.skipped, int(before.size()));
+  expectOnly(0);
+  // The next frame's pose over a uniform image: the searches fail (all but the few seeds whose
+  // patch has so little texture that a flat patch passes the ZMSSD threshold, as in SVO).
+  const auto failed = filter.updateSeeds(*greyFrame(*scene_, 11), map);
+  EXPECT_EQ(failed.skipped + failed.failed_matches + failed.updated, int(before.size()));
+  EXPECT_GT(failed.failed_matches, int(before.size()) * 9 / 10);
+  ASSERT_EQ(filter.seeds().size(), before.size());
+  int outliers = 0;
+  for (size_t i = 0; i < before.size(); ++i) {
+    const mapping::Seed &was = before[i], &now = filter.seeds()[i];
+    if (now.updates != was.updates) continue;  // matched: fused as a measurement
+    EXPECT_TRUE(now.b == was.b || now.b == was.b + 1) << "seed " << i;
+    EXPECT_EQ(now.a, was.a);
+    EXPECT_EQ(now.mu, was.mu);
+    EXPECT_EQ(now.sigma2, was.sigma2);
+    outliers += now.b == was.b + 1;
+  }
+  EXPECT_EQ(outliers, failed.failed_matches);
+}
+
+TEST_F(RenderedSeeds, ReFeedingUpdatesOnlyTheNewestKeyframesSeeds) {
+  // updateSeeds(frame, map, newest_only) is how the mapper re-feeds previous keyframes to a new
+  // keyframe's seeds: the older seeds were measured by those frames already and must not fuse
+  // them twice.
+  mapping::DepthFilter filter;
+  map::Map map;
+  const auto first = scene_->frame(10), second = scene_->frame(12);
+  for (const auto& kf : {first, second}) {
+    map.addKeyframe(kf);
+    filter.addKeyframe(kf, 15.0, 2.0, cv::Mat());
+  }
+  const std::vector<mapping::Seed> before = filter.seeds();
+  filter.updateSeeds(*greyFrame(*scene_, 11), map, /*newest_only=*/true);  // every search fails
+  int newest_failed = 0, older = 0;
+  for (const mapping::Seed& was : before) {
+    const auto now = std::find_if(filter.seeds().begin(), filter.seeds().end(),
+                                  [&](const mapping::Seed& s) { return s.id == was.id; });
+    ASSERT_NE(now, filter.seeds().end());
+    if (was.keyframe_id == first->id()) {
+      ++older;
+      EXPECT_EQ(now->b, was.b) << "an older keyframe's seed was measured";
+    } else {
+      newest_failed += now->b == was.b + 1;
+    }
+  }
+  EXPECT_GT(older, 50);
+  EXPECT_GT(newest_failed, 20);
+}
+
+TEST_F(RenderedSeeds, TheMapperSeedsFromHalfTheKeyframesNearestPointAndItsMedianDepth) {
+  // SVO's frame handler passes d_min = 0.5 x the keyframe's minimum scene depth (and the
+  // median) to the depth filter: with the SVO prior every seed has mu = 1 / median and
+  // z_range = 1 / (0.5 min). Three points 8, 12 and 20 m in front of the keyframe.
+  map::Map map;
+  mapping::Mapper mapper(map, mapping::MapperOptions{});
+  auto kf = scene_->frame(10);
+  for (const double z : {8.0, 12.0, 20.0}) {
+    map::Feature& f = kf->addFeature(Vec2(100 + 10 * z, 100), 0, 50);
+    f.point = std::make_shared<map::MapPoint>();
+    f.point->position_world = kf->T_world_cam() * (f.bearing / f.bearing.z() * z);
+  }
+  map.addKeyframe(kf);
+  mapper.addKeyframe(kf, cv::Mat());
+  const auto& seeds = mapper.depthFilter().seeds();
+  ASSERT_GT(seeds.size(), 50u);
+  for (const auto& s : seeds) {
+    EXPECT_NEAR(s.mu, 1.0 / 12.0, 1e-12);
+    EXPECT_NEAR(s.z_range, 1.0 / 4.0, 1e-12);
+  }
+}

@@ -335,8 +335,23 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
 
 std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,
                                                        const map::Map& map, int n) {
+  std::map<const map::Frame*, int> shared;  // points of the keyframe each other keyframe observes
+  for (const map::Feature& f : keyframe->features())
+    if (f.observesMapPoint())
+      for (const map::Observation& o : f.point->observations)
+        if (o.keyframe != keyframe.get()) ++shared[o.keyframe];
+  auto overlapping = map.overlappingKeyframes(*keyframe, std::numeric_limits<int>::max());  // nearest first
+  const auto sharedWith = [&](const std::shared_ptr<map::Frame>& kf) {
+    const auto it = shared.find(kf.get());
+    return it == shared.end() ? 0 : it->second;
+  };
+  std::stable_sort(overlapping.begin(), overlapping.end(),
+                   [&](const auto& a, const auto& b) { return sharedWith(a) > sharedWith(b); });
   std::vector<std::shared_ptr<map::Frame>> core{keyframe};
-  for (const auto& kf : map.overlappingKeyframes(*keyframe, std::max(0, n - 1))) core.push_back(kf);
+  for (const auto& kf : overlapping) {
+    if (int(core.size()) >= n) break;
+    core.push_back(kf);
+  }
   return core;
 }
 

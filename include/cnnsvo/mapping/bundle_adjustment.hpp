@@ -66,7 +66,9 @@ class LocalBundleAdjustment {
   std::unique_ptr<State> state_;
 };
 
-// The core keyframes for a new keyframe: itself and its closest overlapping keyframes, n in all.
+// The core keyframes for a new keyframe, n in all: itself and the overlapping keyframes that
+// share the most points with it, the nearer first among equals (SVO's setCoreKfs, whose first n
+// the online frame handler keeps; reference sections 1.7 and 1.10).
 std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,
                                                        const map::Map& map, int n);
 
