@@ -169,10 +169,13 @@ TEST(BundleAdjustment, APointOneKeyframeObservesIsHeldWhereItIs) {
     EXPECT_EQ(lone[i]->position_world, before[i]) << "point " << i;
 }
 
-TEST(BundleAdjustment, TheCoreKeyframesAreThoseSharingTheMostPointsNotTheNearest) {
-  // SVO's setCoreKfs ranks the overlapping keyframes by the points they share with the new one.
-  // Keyframes A, B, C at 0, 1, 2 m and the new one K at 2.5 m: K shares 20 points with A, 10
-  // with B and 5 with C, so its core of 3 is K, A, B (by distance it would be K, C, B).
+TEST(BundleAdjustment, TheCoreKeyframesAreThoseProjectingTheMostPointsNotTheNearest) {
+  // SVO's setCoreKfs ranks the overlapping keyframes by the points its reprojector projected
+  // from each into the new keyframe, each point once, for the nearest keyframe holding it.
+  // Keyframes A, B, C at 0, 1, 2 m and the new one K at 2.5 m. K sees 20 points only A also
+  // observes, 10 only B, 5 only C, and 16 both A and C: C is credited 21 (it is nearer than A),
+  // A 20, B 10, so the core of 3 is K, C, A. By distance it would be K, C, B; by the points
+  // each shares with K, K, A (36), C (21).
   const auto camera = std::make_shared<geometry::PinholeCamera>(640, 480, 500, 500, 320, 240);
   const cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(0));
   map::Map map;
@@ -188,22 +191,24 @@ TEST(BundleAdjustment, TheCoreKeyframesAreThoseSharingTheMostPointsNotTheNearest
     f.point = p;
   };
   auto a = keyframeAt(0, 0.0), b = keyframeAt(1, 1.0), c = keyframeAt(2, 2.0), k = keyframeAt(3, 2.5);
+  using Observers = std::vector<std::shared_ptr<map::Frame>>;
   int next = 0;
-  for (const auto& [kf, count] : std::vector<std::pair<std::shared_ptr<map::Frame>, int>>{{a, 20}, {b, 10}, {c, 5}})
+  for (const auto& [observers, count] : std::vector<std::pair<Observers, int>>{{{a}, 20}, {{b}, 10}, {{c}, 5}, {{a, c}, 16}})
     for (int i = 0; i < count; ++i, ++next) {
       auto p = std::make_shared<map::MapPoint>();
       p->id = map.newPointId();
-      p->position_world = Vec3(-3.0 + 0.15 * next, -1.0 + 0.05 * next, 12.0);
-      observe(*kf, p);
+      p->position_world = Vec3(-3.0 + 0.1 * next, -1.0 + 0.04 * next, 12.0);
+      for (const auto& kf : observers) observe(*kf, p);
       observe(*k, p);
     }
   for (const auto& kf : {a, b, c, k}) map.addKeyframe(kf);
   const auto core = mapping::coreKeyframes(k, map, 3);
   ASSERT_EQ(core.size(), 3u);
   EXPECT_EQ(core[0], k);
-  EXPECT_EQ(core[1], a);
-  EXPECT_EQ(core[2], b);
+  EXPECT_EQ(core[1], c);
+  EXPECT_EQ(core[2], a);
   EXPECT_EQ(mapping::coreKeyframes(k, map, 10).size(), 4u) << "all there are";
+  EXPECT_EQ(mapping::coreKeyframes(k, map, 10, 1).size(), 2u) << "from the nearest candidate only";
 }
 
 TEST(BundleAdjustment, AMapOfFewKeyframesHoldsTheTwoOldestSoItsScaleCannotSlide) {

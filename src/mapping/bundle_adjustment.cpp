@@ -334,19 +334,26 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
 }
 
 std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,
-                                                       const map::Map& map, int n) {
-  std::map<const map::Frame*, int> shared;  // points of the keyframe each other keyframe observes
-  for (const map::Feature& f : keyframe->features())
-    if (f.observesMapPoint())
-      for (const map::Observation& o : f.point->observations)
-        if (o.keyframe != keyframe.get()) ++shared[o.keyframe];
-  auto overlapping = map.overlappingKeyframes(*keyframe, std::numeric_limits<int>::max());  // nearest first
-  const auto sharedWith = [&](const std::shared_ptr<map::Frame>& kf) {
-    const auto it = shared.find(kf.get());
-    return it == shared.end() ? 0 : it->second;
+                                                       const map::Map& map, int n, int candidates) {
+  constexpr int kBorderPx = 8;  // SVO's reprojector: a point projects 8 px inside the image
+  const auto& cam = keyframe->camera();
+  // Nearest first: a point several keyframes observe is credited to the nearest of them, as
+  // the reprojector projects each point once, for the first keyframe that holds it.
+  auto overlapping = map.overlappingKeyframes(*keyframe, candidates);
+  std::set<const map::MapPoint*> credited;
+  std::map<const map::Frame*, int> projected;
+  for (const auto& kf : overlapping)
+    for (const map::Feature& f : kf->features()) {
+      if (!f.observesMapPoint() || !credited.insert(f.point.get()).second) continue;
+      const geometry::Vec3 p = keyframe->T_cam_world() * f.point->position_world;
+      if (p.z() > 0 && cam.isInFrame(cam.project(p), kBorderPx)) ++projected[kf.get()];
+    }
+  const auto projectedBy = [&](const std::shared_ptr<map::Frame>& kf) {
+    const auto it = projected.find(kf.get());
+    return it == projected.end() ? 0 : it->second;
   };
   std::stable_sort(overlapping.begin(), overlapping.end(),
-                   [&](const auto& a, const auto& b) { return sharedWith(a) > sharedWith(b); });
+                   [&](const auto& a, const auto& b) { return projectedBy(a) > projectedBy(b); });
   std::vector<std::shared_ptr<map::Frame>> core{keyframe};
   for (const auto& kf : overlapping) {
     if (int(core.size()) >= n) break;

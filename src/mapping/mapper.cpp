@@ -25,6 +25,7 @@ MapperOptions mapperOptions(const config::VoParameters& p, PriorKind prior) {
   o.filter.matcher.max_search_level = p.n_pyr_levels - 1;
   o.core_n_kfs_df = p.core_n_kfs_df;
   o.core_n_kfs = p.core_n_kfs;
+  o.core_candidates = p.reproj_max_n_kfs;
   o.ba.max_iterations = p.loba_num_iter;
   o.ba.huber_px = p.loba_thresh * p.loba_robust_huber_width;
   o.ba.outlier_px = p.loba_thresh;
@@ -58,7 +59,7 @@ void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
     {
       const auto lock = map::lockIfShared(map_mutex_);
       if (map_.size() >= 2)
-        problem = std::make_unique<LocalBundleAdjustment>(coreKeyframes(keyframe, map_, options_.core_n_kfs),
+        problem = std::make_unique<LocalBundleAdjustment>(coreKeyframes(keyframe, map_, options_.core_n_kfs, options_.core_candidates),
                                                           map_, options_.ba);
     }
     if (problem) {

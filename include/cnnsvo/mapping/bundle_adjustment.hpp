@@ -66,10 +66,12 @@ class LocalBundleAdjustment {
   std::unique_ptr<State> state_;
 };
 
-// The core keyframes for a new keyframe, n in all: itself and the overlapping keyframes that
-// share the most points with it, the nearer first among equals (SVO's setCoreKfs, whose first n
-// the online frame handler keeps; reference sections 1.7 and 1.10).
+// The core keyframes for a new keyframe, n in all: itself and the n - 1 of its `candidates`
+// nearest overlapping keyframes that project the most points into it, each point credited to
+// the nearest keyframe observing it, the nearer first among equals: SVO's setCoreKfs over its
+// reprojector's overlap list, keeping the first n as the online frame handler does (reference
+// sections 1.7, 1.10 and 2.7).
 std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,
-                                                       const map::Map& map, int n);
+                                                       const map::Map& map, int n, int candidates = 20);
 
 }  // namespace cnnsvo::mapping

@@ -18,9 +18,13 @@ struct MapperOptions {
   DepthFilterOptions filter;
   int core_n_kfs_df = 5;  // previous keyframes re-fed to new seeds
   // Local bundle adjustment on every keyframe, before its seeds are made (CNN-SVO's order):
-  // the keyframe and its closest overlapping keyframes, core_n_kfs in all. Off when
+  // the keyframe and the overlapping keyframes projecting the most points into it (SVO's
+  // setCoreKfs, coreKeyframes), core_n_kfs in all. Off when
   // ba.max_iterations is 0 (loba_num_iter).
   int core_n_kfs = 5;
+  // The overlapping keyframes the core is chosen from, nearest first (the reprojector's
+  // reproj_max_n_kfs, whose overlap list SVO's setCoreKfs ranks).
+  int core_candidates = 20;
   BundleAdjustmentOptions ba;
 };
 
