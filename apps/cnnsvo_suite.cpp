@@ -29,6 +29,7 @@
 #include "output_folder.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/depth/monodepth_graph.hpp"
+#include "cnnsvo/depth/network_plan.hpp"
 #include "cnnsvo/depth/predictor_factory.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/error_plot.hpp"
@@ -115,8 +116,8 @@ bool usesNetwork(const std::string& backend) { return backend == "vulkan" || bac
 // file readable), net_size. Checked before the first run, which would otherwise fail on them
 // after earlier sequences' outputs were replaced, or run without what the user asked for.
 void requireNetworkKeys(const YAML::Node& root, const SuiteSpec& s) {
-  bool network = usesNetwork(s.depth);
-  for (const auto& seq : s.sequences) network = network || usesNetwork(seq.depth);
+  bool network = false;  // a sequence's own depth, else the suite's
+  for (const auto& seq : s.sequences) network = network || usesNetwork(seq.depth.empty() ? s.depth : seq.depth);
   if (!network) {
     for (const char* key : {"weights", "random_weights", "net_size"})
       if (root[key]) throw InputError(s.source, key, "depth vulkan or cpu for a sequence (no sequence runs the network)");
@@ -126,6 +127,14 @@ void requireNetworkKeys(const YAML::Node& root, const SuiteSpec& s) {
     throw InputError(s.source, "weights / random_weights", "exactly one of them for depth vulkan or cpu");
   if (!s.weights.empty() && !std::ifstream(s.weights))
     throw InputError(s.source, "weights: " + s.weights, "a readable weights file (safetensors, from cnnsvo-convert)");
+}
+
+// The weights file read against the network once, before the first run: a broken file would
+// otherwise fail that run after an earlier suite's outputs of its sequence were removed.
+void checkWeights(const SuiteSpec& s) {
+  if (s.weights.empty()) return;
+  const auto [width, height] = apps::parseSize(s.net_size, s.source + ": net_size");
+  depth::loadNetworkWeights(s.weights, depth::buildMonodepthResnet50(width, height));
 }
 
 SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
@@ -634,6 +643,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   SuiteState state;
   state.total = int(suite.sequences.size() * suite.priors.size()) * runs;
   for (const auto& seq : suite.sequences) checkSequenceFiles(seq, suite, o);
+  checkWeights(suite);
   if (!o.dry_run) apps::prepareOutputFolder(o.out, "--out");
   std::cerr << "cnnsvo-suite: " << suite.source << ": " << suite.sequences.size() << " sequences x "
             << suite.priors.size() << " priors x " << runs << " runs, "

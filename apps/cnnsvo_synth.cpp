@@ -76,12 +76,26 @@ void requireNoSequenceIn(const std::string& out) {
     throw InputError("--out", out, "a new or empty folder (it holds files; remove them or choose another folder)");
 }
 
-// A sequence that failed part-way (a full disk, an unwritable file) is no sequence: what it
-// wrote is removed, so that the folder is as it was (new or empty) and a retry is not refused.
-void removePartialSequence(const std::string& out, bool existed) {
+// The outermost folder of `out` that does not exist yet (empty: out exists): the writer creates
+// it and everything below, so that is what a failed write removes.
+std::filesystem::path firstMissingFolder(const std::string& out) {
   std::error_code ec;
-  if (!existed) {
-    std::filesystem::remove_all(out, ec);
+  std::filesystem::path missing;
+  for (std::filesystem::path p = std::filesystem::absolute(out).lexically_normal(); !p.empty() && !std::filesystem::exists(p, ec);
+       p = p.parent_path()) {
+    missing = p;
+    if (p == p.parent_path()) break;
+  }
+  return missing;
+}
+
+// A sequence that failed part-way (a full disk, an unwritable file) is no sequence: what it
+// wrote is removed, the folders it created included, so that the disk is as it was (DIR new
+// or empty) and a retry is not refused.
+void removePartialSequence(const std::string& out, const std::filesystem::path& created) {
+  std::error_code ec;
+  if (!created.empty()) {
+    std::filesystem::remove_all(created, ec);
   } else {
     for (const auto& entry : std::filesystem::directory_iterator(out, ec)) std::filesystem::remove_all(entry.path(), ec);
   }
@@ -158,12 +172,12 @@ int main(int argc, char** argv) {
     std::cerr << "cnnsvo-synth: " << drive.size() << " frames " << size << " into " << out << " ("
               << drive.scene().surfaces.size() << " surfaces)\n";
     apps::ProgressBar bar("rendering", drive.size());
-    const bool existed = std::filesystem::exists(out);
+    const std::filesystem::path created = firstMissingFolder(out);
     try {
       synth::writeKittiSequence(out, drive, [&](size_t done, size_t) { bar.update(done); }, apps::buildVersion());
     } catch (const std::exception& e) {
       apps::closeProgressLine();
-      removePartialSequence(out, existed);
+      removePartialSequence(out, created);
       throw std::runtime_error(std::string(e.what()) + " (the partial sequence in " + out + " was removed)");
     }
   } catch (const std::exception& ex) {

@@ -115,9 +115,10 @@ TEST_F(Apps, EvalJsonOnStdoutTableOnStderr) {
   EXPECT_EQ(nowhere.exit_code, 2) << nowhere.err;
   EXPECT_NE(nowhere.err.find("--plot: " + (dir_ / "no_such_folder" / "top.png").string()), std::string::npos) << nowhere.err;
   EXPECT_EQ(nowhere.out, "");
-  // A plot whose write fails all the same (here: files limited to 1 KiB, the PNG larger) is an
-  // error, and the figures computed before it stay on stdout.
-  const auto unplotted = runCommand("trap '' XFSZ; ulimit -f 1; " + (kBin / "cnnsvo-eval").string() + " " + args +
+  // A plot whose write fails all the same is an error, and the figures computed before it stay
+  // on stdout. Files are limited to 16 blocks (8 or 16 KiB: sh's block is 512 bytes, bash's
+  // 1024): the PNG is about 117 KB, while the stderr file the table goes to stays within it.
+  const auto unplotted = runCommand("trap '' XFSZ; ulimit -f 16; " + (kBin / "cnnsvo-eval").string() + " " + args +
                                         (dir_ / "top.png").string(), dir_);
   EXPECT_EQ(unplotted.exit_code, 2) << unplotted.err;
   EXPECT_NE(unplotted.err.find("top.png"), std::string::npos) << unplotted.err;
@@ -1088,10 +1089,12 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
 }
 
 TEST_F(Apps, SynthRemovesAPartialSequenceWhenAWriteFails) {
-  // A write that fails part-way (here: files limited to 200 KiB, a depth map of 480x144 floats
-  // larger) left calib.txt, poses.txt and frame 0 behind, and a retry into the folder was refused.
+  // A write that fails part-way (here: files limited to 200 blocks, 100 or 200 KiB as sh or
+  // bash counts them, a depth map of 480x144 floats 276 KB) left calib.txt, poses.txt and frame
+  // 0 behind, and a retry into the folder was refused. A new folder goes with the folders the
+  // run made for it; an empty one stays, empty.
   for (const bool existed : {false, true}) {
-    const fs::path out = dir_ / (existed ? "empty" : "new");
+    const fs::path out = existed ? dir_ / "empty" : dir_ / "made" / "for" / "it";
     if (existed) fs::create_directories(out);
     const auto r = runCommand("trap '' XFSZ; ulimit -f 200; " + (kBin / "cnnsvo-synth").string() +
                                   " --frames 3 --size 480x144 --out " + out.string(), dir_);
@@ -1099,6 +1102,7 @@ TEST_F(Apps, SynthRemovesAPartialSequenceWhenAWriteFails) {
     EXPECT_NE(r.err.find("(the partial sequence in " + out.string() + " was removed)"), std::string::npos) << r.err;
     EXPECT_EQ(countLines(r.err.substr(r.err.find("cnnsvo-synth: error"))), 1) << r.err;
     EXPECT_EQ(fs::exists(out), existed) << "the folder as it was";
+    EXPECT_FALSE(fs::exists(dir_ / "made")) << "with the folders made for it";
     if (existed) {
       EXPECT_TRUE(fs::is_empty(out));
     }
@@ -1253,6 +1257,10 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
   const auto bad_rate = runCommand((kBin / "cnnsvo-suite").string() + " --dry-run --playback-rate -2", dir_);
   EXPECT_EQ(bad_rate.exit_code, 2);
   EXPECT_NE(bad_rate.err.find("--playback-rate"), std::string::npos) << bad_rate.err;
+  const auto overridden = runCommand((kBin / "cnnsvo-suite").string() + " " +
+                                         write("overridden.yaml", "depth: cpu\nsequences:\n  - {name: a, path: curves, depth: simulated}\n").string() +
+                                         " --dry-run", dir_);
+  EXPECT_EQ(overridden.exit_code, 0) << "no sequence runs the network, so it needs no weights: " << overridden.err;
   // Bad suites: one line naming the file and the key.
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
            {"sequences: []\n", "sequences"},
@@ -1293,7 +1301,14 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
            {"random_weights: 3\nsequences:\n  - {name: a, path: curves}\n", "random_weights: expected depth vulkan or cpu"},
            {"depth: cpu\nsequences:\n  - {name: a, path: curves}\n", "weights / random_weights: expected exactly one"},
            {"depth: cpu\nweights: " + (dir_ / "missing.safetensors").string() + "\nsequences:\n  - {name: a, path: curves}\n",
-            "a readable weights file"}}) {
+            "a readable weights file"},
+           // Read against the network before the first run, not by it.
+           {"depth: cpu\nweights: " + write("garbage.safetensors", "not a weights file").string() +
+                "\nsequences:\n  - {name: a, path: curves}\n",
+            "garbage.safetensors"},
+           // Whether the network runs is each sequence's own depth, else the suite's.
+           {"depth: cpu\nrandom_weights: 1\nsequences:\n  - {name: a, path: curves, depth: simulated}\n",
+            "random_weights: expected depth vulkan or cpu"}}) {
     const auto file = write("bad.yaml", text);
     const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + file.string() + " --dry-run", dir_);
     EXPECT_EQ(r.exit_code, 2) << text;

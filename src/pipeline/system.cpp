@@ -269,7 +269,7 @@ void System::apply(const MapperEvent& event) {
     std::vector<std::shared_ptr<map::Frame>> since;
     for (const auto& f : recent_frames_)
       if (f->id() > d->keyframe->id()) since.push_back(f);
-    if (!since.empty()) ++late_;
+    if (!since.empty() && !d->depth.empty()) ++late_;  // a depth map, not a keyframe seeded without
     mapper_.keyframeDepth(d->keyframe, d->depth, since);
     countSeeded(d->depth);
     if (d->applied) d->applied->set_value();
