@@ -224,11 +224,7 @@ int run(const Options& o) {
   if (!(o.network.noise_sigma >= 0) || !std::isfinite(o.network.noise_sigma))
     throw InputError("--network-noise", number(o.network.noise_sigma), "0 or more");
   // A plot that cannot be written is found out before the experiment runs, not after.
-  if (!o.plot.empty()) {
-    eval::requirePlotPath(o.plot, "--plot");
-    if (const fs::path folder = fs::path(o.plot).parent_path(); !folder.empty() && !fs::is_directory(folder))
-      throw InputError("--plot", o.plot, "a .png file in an existing folder");
-  }
+  if (!o.plot.empty()) eval::requirePlotPath(o.plot, "--plot");
   const Source source = openSource(o);
   mapping::ConvergenceOptions options;
   options.filter = mapping::mapperOptions(params, mapping::PriorKind::Cnn).filter;

@@ -18,7 +18,6 @@
 #include "interrupt.hpp"
 #include "output_folder.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
-#include "cnnsvo/depth/monodepth_graph.hpp"
 #include "cnnsvo/depth/predictor_factory.hpp"
 #include "cnnsvo/gpu/error.hpp"
 #include "cnnsvo/error.hpp"
@@ -84,7 +83,6 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
     throw InputError(unused, "", "--depth vulkan or cpu (the depth prior of this run is " + name + ")");
   if (o.depth_dir_given && backend != depth::DepthBackend::Files)
     throw InputError("--depth-dir", "", "--depth files (the depth prior of this run is " + name + ")");
-  if (network) depth::requireNetworkInputSize(o.network.net_width, o.network.net_height, "--net-size");
   if (backend != depth::DepthBackend::None) apps::requireDepthFor(backend, "--depth", "--depth-dir", dataset, firstFrame());
   return backend;
 }

@@ -66,6 +66,7 @@ struct SuiteSpec {
   std::vector<std::string> priors{"cnn", "svo"};
   std::string depth = "simulated", params = "cnnsvo", config, size = "1241x376", init = "depth";
   std::string weights, net_size = "512x256";
+  int net_width = 512, net_height = 256;  // net_size, parsed and checked
   std::optional<std::uint32_t> random_weights;
   bool sync = false;
   double playback_rate = 0;  // > 0: frames paced by their timestamps (cnnsvo --playback-rate)
@@ -112,8 +113,8 @@ void renamed(const std::string& source, const std::string& key, const std::strin
 
 bool usesNetwork(const std::string& backend) { return backend == "vulkan" || backend == "cpu"; }
 
-// The network's keys with a network, and only then: weights or random_weights (one of them, the
-// file readable), net_size. Checked before the first run, which would otherwise fail on them
+// The network's keys with a network, and only then: weights or random_weights (one of them),
+// net_size. Checked before the first run, which would otherwise fail on them
 // after earlier sequences' outputs were replaced, or run without what the user asked for.
 void requireNetworkKeys(const YAML::Node& root, const SuiteSpec& s) {
   bool network = false;  // a sequence's own depth, else the suite's
@@ -125,16 +126,15 @@ void requireNetworkKeys(const YAML::Node& root, const SuiteSpec& s) {
   }
   if (s.weights.empty() == !s.random_weights.has_value())
     throw InputError(s.source, "weights / random_weights", "exactly one of them for depth vulkan or cpu");
-  if (!s.weights.empty() && !std::ifstream(s.weights))
-    throw InputError(s.source, "weights: " + s.weights, "a readable weights file (safetensors, from cnnsvo-convert)");
 }
 
 // The weights file read against the network once, before the first run: a broken file would
 // otherwise fail that run after an earlier suite's outputs of its sequence were removed.
 void checkWeights(const SuiteSpec& s) {
   if (s.weights.empty()) return;
-  const auto [width, height] = apps::parseSize(s.net_size, s.source + ": net_size");
-  depth::loadNetworkWeights(s.weights, depth::buildMonodepthResnet50(width, height));
+  if (!std::ifstream(s.weights))
+    throw InputError(s.source, "weights: " + s.weights, "a readable weights file (safetensors, from cnnsvo-convert)");
+  depth::loadNetworkWeights(s.weights, depth::buildMonodepthResnet50(s.net_width, s.net_height));
 }
 
 SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
@@ -228,8 +228,8 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   s.weights = get<std::string>(root, "weights", source, "");
   if (root["random_weights"]) s.random_weights = get<std::uint32_t>(root, "random_weights", source, 0);
   s.net_size = get<std::string>(root, "net_size", source, s.net_size);
-  const auto [net_width, net_height] = apps::parseSize(s.net_size, source + ": net_size");
-  depth::requireNetworkInputSize(net_width, net_height, source + ": net_size");
+  std::tie(s.net_width, s.net_height) = apps::parseSize(s.net_size, source + ": net_size");
+  depth::requireNetworkInputSize(s.net_width, s.net_height, source + ": net_size");
   s.sync = get<bool>(root, "sync", source, false);
   s.playback_rate = get<double>(root, "playback_rate", source, 0.0);
   apps::requirePlaybackRate(s.playback_rate, source, "playback_rate");
@@ -512,7 +512,8 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
   spec.backend = depth::parseDepthBackend(seq.depth.empty() ? suite.depth : seq.depth);
   spec.weights = suite.weights;
   spec.random_seed = suite.random_weights;
-  std::tie(spec.net_width, spec.net_height) = apps::parseSize(suite.net_size, suite.source + ": net_size");
+  spec.net_width = suite.net_width;
+  spec.net_height = suite.net_height;
   for (const auto& prior : suite.priors) {
     for (int k = 1; k <= runs; ++k) {
       pipeline::SystemOptions so;
