@@ -17,6 +17,7 @@
 #include "temp_dir.hpp"
 
 using namespace cnnsvo;
+using geometry::Mat3;
 using geometry::SE3;
 using geometry::SO3;
 using geometry::Vec3;
@@ -93,6 +94,23 @@ TEST(Umeyama, ReflectionIsNotReturned) {
   EXPECT_NEAR(eval::umeyama(est, ref, true).R.determinant(), 1.0, 1e-12);
 }
 
+TEST(Umeyama, MirroredPointsKnownScaleAndError) {
+  // The corners of a 2 x 4 x 6 box and their mirror image in x. By hand: cov = diag(-1, 4, 9),
+  // sigma_est = 14; the reflection is cancelled on the smallest singular value, so R = I and
+  // s = (9 + 4 - 1) / 14 = 6/7; each corner is then off by (13/7 x, y/7, z/7), whose mean
+  // square is (169 + 4 + 9) / 49. Ignoring the sign (s = 14/14) would give rmse 2.
+  std::vector<Vec3> est, ref;
+  for (int i = 0; i < 8; ++i) {
+    const Vec3 p((i & 1) ? 1 : -1, (i & 2) ? 2 : -2, (i & 4) ? 3 : -3);
+    est.push_back(p);
+    ref.emplace_back(-p.x(), p.y(), p.z());
+  }
+  const eval::PositionError e = eval::alignedPositionError(est, ref, true);
+  EXPECT_NEAR(e.alignment.scale, 6.0 / 7.0, 1e-12);
+  EXPECT_NEAR((e.alignment.R - Mat3::Identity()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(e.rmse, std::sqrt(182.0) / 7.0, 1e-12);
+}
+
 TEST(Umeyama, RejectsFewerThanThreePoints) {
   try {  // (two points are also collinear: the message tells which check refused them)
     eval::umeyama({{0, 0, 0}, {1, 0, 0}}, {{0, 0, 0}, {1, 0, 0}}, true);
@@ -136,6 +154,32 @@ TEST(Association, NearestWithinToleranceOneToOne) {
   EXPECT_EQ(eval::associateByTime(est, ref, 0.001).size(), 2u);
 }
 
+TEST(Association, EvoRulesAtTheBoundaryTiesAndGaps) {
+  io::Trajectory est, ref;
+  est.poses.resize(2);
+  ref.poses.resize(2);
+  // A difference of exactly max_diff is accepted (evo: diff <= max_diff; 0.25 and 0.75 are
+  // exact in binary).
+  est.times = {0.0, 0.75};
+  ref.times = {0.0, 1.0};
+  EXPECT_EQ(eval::associateByTime(est, ref, 0.25).size(), 2u);
+  EXPECT_EQ(eval::associateByTime(est, ref, 0.2).size(), 1u);
+  // Equal lengths: the estimate is the short side, each of its poses takes its nearest
+  // reference stamp, and both may take the same one where the reference has a gap. (With the
+  // roles swapped only one pair would be found: 0.3 has no estimate stamp within 0.1.)
+  est.times = {0.0, 0.05};
+  ref.times = {0.0, 0.3};
+  const eval::Association a = eval::associateByTime(est, ref, 0.1);
+  EXPECT_EQ(a.est, (std::vector<size_t>{0, 1}));
+  EXPECT_EQ(a.ref, (std::vector<size_t>{0, 0}));
+  // The pairs do not depend on which short pose comes first: 0.004 keeps its nearer partner.
+  est.times = {0.0, 0.004};
+  ref.times = {0.003, 0.1};
+  const eval::Association b = eval::associateByTime(est, ref, 0.01);
+  EXPECT_EQ(b.est, (std::vector<size_t>{0, 1}));
+  EXPECT_EQ(b.ref, (std::vector<size_t>{0, 0}));
+}
+
 TEST(Association, NoOverlapIsAClearError) {
   io::Trajectory est, ref;
   est.source = "est.txt";
@@ -176,9 +220,27 @@ TEST(Rpe, MetrePairsFollowEvoPathRule) {
   ASSERT_EQ(pairs.size(), 2u);
   EXPECT_EQ(pairs[0], (std::pair<size_t, size_t>{3, 6}));
   EXPECT_EQ(pairs[1], (std::pair<size_t, size_t>{6, 9}));
+  // A path of exactly delta counts (evo: path >= delta): 2, 4, 6, 8 for 2 m (1 + 1 is exact).
+  const auto exact = eval::rpePairs(poses, 2.0, eval::DeltaUnit::Metres);
+  ASSERT_EQ(exact.size(), 3u);
+  EXPECT_EQ(exact[0], (std::pair<size_t, size_t>{2, 4}));
+  EXPECT_EQ(exact[2], (std::pair<size_t, size_t>{6, 8}));
   const auto frames = eval::rpePairs(poses, 4, eval::DeltaUnit::Frames);
   ASSERT_EQ(frames.size(), 2u);
   EXPECT_EQ(frames[1], (std::pair<size_t, size_t>{4, 8}));
+}
+
+TEST(Rpe, RotationAnglesPast120DegreesKnownAnswers) {
+  // Eigen's quaternion of such a rotation can have w < 0; the angle must still be theta, not
+  // 360 - theta, for either direction of the axis.
+  for (const double deg : {30.0, 150.0, 179.0}) {
+    for (const Vec3& axis : {Vec3(0, 0, -1), Vec3(0, 0, 1), Vec3(Vec3(-1, -2, -2) / 3.0)}) {
+      const Mat3 R = SO3::exp(axis * deg * M_PI / 180.0).matrix();
+      EXPECT_NEAR(eval::rotationAngleFromQuaternion(R) * 180.0 / M_PI, deg, 1e-9)
+          << deg << " deg about " << axis.transpose();
+      EXPECT_NEAR(eval::rotationAngle(R) * 180.0 / M_PI, deg, 1e-6);
+    }
+  }
 }
 
 TEST(Segments, ScaledCopyHasZeroErrorAfterSim3) {

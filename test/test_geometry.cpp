@@ -616,6 +616,12 @@ TEST(PinholeCamera, ConstructorRejectsBadParameters) {
     EXPECT_NE(std::string(e.what()).find("cam_d0..cam_d4"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("can be undone"), std::string::npos) << e.what();
   }
+  // A fold just inside the corners (k1 = -0.3: the distorted radius peaks at 0.70, the corners
+  // lie at 0.8): Newton ends at a finite point that maps 400+ px away from the corner pixel,
+  // which only the round-trip tolerance notices.
+  Distortion corner_fold;
+  corner_fold.k1 = -0.3;
+  EXPECT_THROW(PinholeCamera(640, 480, 500, 500, 320, 240, corner_fold), std::invalid_argument);
   EXPECT_NO_THROW(distortedCamera());  // a real lens's strong barrel: invertible
 }
 

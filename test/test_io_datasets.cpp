@@ -351,6 +351,10 @@ TEST(KittiDataset, GroundTruthWithWrongPoseCountIsAnError) {
   makeKittiSequence(seq, false);
   writeText(seq + "/poses.txt", kittiPose(0, 0, 0) + kittiPose(1, 0, 0));
   EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq), "poses.txt");
+  // One pose too many is another sequence's file as well, not poses to assign by order.
+  writeText(seq + "/poses.txt", kittiPose(0, 0, 0) + kittiPose(1, 0, 0) + kittiPose(2, 0, 0) +
+                                    kittiPose(3, 0, 0));
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(seq), "poses.txt");
 }
 
 TEST(KittiDataset, MissingCalibIsAnErrorNamingTheFile) {
@@ -586,9 +590,44 @@ TEST(RobotCarDataset, AcceptsAlreadyProcessedImages) {
 }
 
 TEST(RobotCarDataset, UndistortionSamplesTheDistortedPixel) {
-  TempDir dir;
+  // Raw Bayer and already demosaiced (SDK) images alike: the camera says "no distortion", so
+  // an image left distorted would be wrong without a word.
   const cv::Mat truth = linearColour(40, 24);
-  makeRobotCar(dir.str(), 1, gbrgMosaic(truth));
+  for (const bool raw : {true, false}) {
+    SCOPED_TRACE(raw ? "raw Bayer" : "demosaiced");
+    TempDir dir;
+    makeRobotCar(dir.str(), 1, raw ? gbrgMosaic(truth) : truth);
+    writeText(dir / "cam.yaml", cameraYaml(32, 16, 40, 16, 8, -0.5));
+    DatasetOptions options;
+    options.camera_yaml = dir / "cam.yaml";
+    options.crop_width = 32;
+    options.crop_height = 16;
+    options.skip_frames = 0;
+    options.undistort = true;
+    const auto ds = openDataset(dir.str(), options);
+    EXPECT_TRUE(ds->camera().distortion().isZero());  // the images are undistorted now
+    const cv::Mat out = ds->frame(0).color;
+    const PinholeCamera distorted(32, 16, 40, 40, 16, 8, {-0.5, 0, 0, 0, 0});
+    // Output pixel (u, v) shows the raw image at the distorted position (+ crop offset 4, 4);
+    // the raw colour is linear, so its value there is known in closed form. Away from the centre
+    // the distortion moves the sampled pixel by about a pixel or more (2 grey levels), so an
+    // image left distorted fails the 1-level bound.
+    for (auto [u, v] : {std::pair{1, 1}, std::pair{30, 14}, std::pair{16, 8}, std::pair{1, 14},
+                        std::pair{30, 1}}) {
+      const auto px = distorted.projectUnitPlane({(u - 16.0) / 40.0, (v - 8.0) / 40.0});
+      if (u != 16) {
+        EXPECT_GT(std::hypot(px.x() - u, px.y() - v), 0.9) << u << "," << v;
+      }
+      const double x = px.x() + 4, y = px.y() + 4;
+      const cv::Vec3b got = out.at<cv::Vec3b>(v, u);
+      EXPECT_NEAR(got[0], 2 * x + 10, 1.01) << u << "," << v;
+      EXPECT_NEAR(got[1], 3 * y + 20, 1.01) << u << "," << v;
+      EXPECT_NEAR(got[2], x + y + 60, 1.01) << u << "," << v;
+    }
+  }
+  // An image already cropped to the camera size cannot be undistorted: refused, by name.
+  TempDir dir;
+  makeRobotCar(dir.str(), 1, truth(cv::Rect(4, 4, 32, 16)).clone());
   writeText(dir / "cam.yaml", cameraYaml(32, 16, 40, 16, 8, -0.5));
   DatasetOptions options;
   options.camera_yaml = dir / "cam.yaml";
@@ -596,25 +635,7 @@ TEST(RobotCarDataset, UndistortionSamplesTheDistortedPixel) {
   options.crop_height = 16;
   options.skip_frames = 0;
   options.undistort = true;
-  const auto ds = openDataset(dir.str(), options);
-  EXPECT_TRUE(ds->camera().distortion().isZero());  // the images are undistorted now
-  const cv::Mat out = ds->frame(0).color;
-  const PinholeCamera distorted(32, 16, 40, 40, 16, 8, {-0.5, 0, 0, 0, 0});
-  // Output pixel (u, v) shows the raw image at the distorted position (+ crop offset 4, 4);
-  // the raw colour is linear, so its value there is known in closed form. Away from the centre
-  // the distortion moves the sampled pixel by about a pixel or more (2 grey levels), so an
-  // image left distorted fails the 1-level bound.
-  for (auto [u, v] : {std::pair{1, 1}, std::pair{30, 14}, std::pair{16, 8}, std::pair{1, 14}, std::pair{30, 1}}) {
-    const auto px = distorted.projectUnitPlane({(u - 16.0) / 40.0, (v - 8.0) / 40.0});
-    if (u != 16) {
-      EXPECT_GT(std::hypot(px.x() - u, px.y() - v), 0.9) << u << "," << v;
-    }
-    const double x = px.x() + 4, y = px.y() + 4;
-    const cv::Vec3b got = out.at<cv::Vec3b>(v, u);
-    EXPECT_NEAR(got[0], 2 * x + 10, 1.01) << u << "," << v;
-    EXPECT_NEAR(got[1], 3 * y + 20, 1.01) << u << "," << v;
-    EXPECT_NEAR(got[2], x + y + 60, 1.01) << u << "," << v;
-  }
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options)->frame(0), "full-size image");
 }
 
 TEST(RobotCarDataset, GroundTruthByTimeAndByOrder) {
@@ -796,6 +817,8 @@ TEST(EurocDataset, ReadsSensorYamlImagesAndBodyGroundTruth) {
   EXPECT_DOUBLE_EQ(ds->camera().cx(), 367.215);
   EXPECT_DOUBLE_EQ(ds->camera().cy(), 248.375);
   EXPECT_DOUBLE_EQ(ds->camera().distortion().k1, -0.28340811);
+  EXPECT_DOUBLE_EQ(ds->camera().distortion().k2, 0.07395907);
+  EXPECT_DOUBLE_EQ(ds->camera().distortion().p1, 0.00019359);
   EXPECT_DOUBLE_EQ(ds->camera().distortion().p2, 1.76187114e-05);
   const DatasetFrame f1 = ds->frame(1);
   EXPECT_NEAR(f1.timestamp, 1403636579.813555456, 1e-6);

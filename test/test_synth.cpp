@@ -352,6 +352,40 @@ TEST(SynthTrajectory, KittiSliceStartsAtTheWorldOriginAndKeepsRelativePoses) {
   EXPECT_THROW(synth::trajectorySlice((dir.path() / "missing.txt").string(), 0, 1), InputError);
 }
 
+TEST(SynthTrajectory, CameraLooksWhereTheCarDrivesAndStopAndGoIsContinuous) {
+  // Curves: the optical axis (R e_z, flattened to the ground) points along the motion; a
+  // heading sign error would look up to the bends' 45 degrees away from the road ahead.
+  synth::PathOptions curves;
+  curves.frames = 140;  // one full 14 s cycle of left and right bends at 10 Hz
+  const auto poses = synth::makeParametricPath(curves);
+  double max_heading = 0, max_angle_deg = 0;
+  for (size_t i = 0; i + 1 < poses.size(); ++i) {
+    Vec3 axis = poses[i].rotation() * Vec3::UnitZ();
+    Vec3 motion = poses[i + 1].translation() - poses[i].translation();
+    axis.y() = motion.y() = 0;
+    max_angle_deg = std::max(max_angle_deg, std::acos(std::clamp(
+        axis.normalized().dot(motion.normalized()), -1.0, 1.0)) * 180.0 / M_PI);
+    max_heading = std::max(max_heading, std::abs(std::atan2(axis.x(), axis.z())));
+  }
+  EXPECT_GT(max_heading * 180.0 / M_PI, 30.0);  // the bends turn the camera
+  EXPECT_LT(max_angle_deg, 0.5);  // the motion lags the heading by half a frame at most
+  // Stop-and-go, one 12 s cycle at 10 m/s: 5 s cruise, 2 s braking (10 m), 1 s standing, 2 s
+  // accelerating (10 m), 2 s cruise: 90 m, with no jump in speed between frames.
+  synth::PathOptions stop;
+  stop.kind = synth::PathKind::StopAndGo;
+  stop.frames = 121;
+  const auto sg = synth::makeParametricPath(stop);
+  double length = 0, max_change = 0, previous = -1;
+  for (size_t i = 0; i + 1 < sg.size(); ++i) {
+    const double step = (sg[i + 1].translation() - sg[i].translation()).norm();
+    length += step;
+    if (previous >= 0) max_change = std::max(max_change, std::abs(step - previous));
+    previous = step;
+  }
+  EXPECT_NEAR(length, 90.0, 0.1);
+  EXPECT_LT(max_change, 0.06);  // 0.5 m/s per frame while braking: 0.05 m per step
+}
+
 TEST(SynthTrajectory, StreetAlongKittiSequenceKeepsTheCameraOnTheRoad) {
   const fs::path gt = fs::path(CNNSVO_DATA_DIR) / "kitti_gt" / "00.txt";
   if (!fs::exists(gt)) GTEST_SKIP() << gt << " not present";

@@ -346,6 +346,11 @@ TEST_F(TrajectoryIoTest, NonUnitQuaternionInTumNamesFileAndLine) {
   EXPECT_CONTAINS(msg, "quaternion");
   const std::string zero = tmp.write("zero_q.txt", "1.0 0 0 0 0 0 0 0\n");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(zero); }), zero + ":1");
+  // 5 % off is refused, not normalised away; 0.1 % (a quaternion printed with 3 digits) is read.
+  const std::string long_q = tmp.write("long_q.txt", "1.0 0 0 0 0 0 0 1.05\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(long_q); }), long_q + ":1");
+  const std::string short_q = tmp.write("short_q.txt", "1.0 0 0 0 0 0 0.001 0.999\n");
+  EXPECT_EQ(cnnsvo::io::readTrajectory(short_q).size(), 1u);
 }
 
 TEST_F(TrajectoryIoTest, AttachTimesWithTooFewTimes) {

@@ -39,11 +39,9 @@ Association associateByTime(const io::Trajectory& est, const io::Trajectory& ref
 
   Association a;
   a.method = "timestamp";
-  std::vector<bool> used(long_times.size(), false);
   for (size_t s = 0; s < short_times.size(); ++s) {
     const size_t l = nearestStamp(long_times, short_times[s], sorted);
-    if (std::abs(long_times[l] - short_times[s]) > max_diff || used[l]) continue;
-    used[l] = true;
+    if (std::abs(long_times[l] - short_times[s]) > max_diff) continue;
     a.est.push_back(est_longer ? l : s);
     a.ref.push_back(est_longer ? s : l);
   }

@@ -2,7 +2,10 @@
 // timestamps file (DIR/stereo.timestamps, lines "timestamp_us chunk"). Images are demosaiced,
 // optionally undistorted, and centre-cropped to the camera size (default 1248x376). Images that
 // are already 3-channel, or grey at the crop size, were processed before (dataset SDK) and are
-// only cropped. The first skip_frames frames (default 200) are dropped; timestamps are seconds
+// not demosaiced again. With undistort the camera claims no distortion, so every image is
+// undistorted, demosaiced or not; one already cropped to the camera size is refused (its
+// outer pixels, which the undistortion samples, are gone, and whether it was undistorted is
+// unknown). The first skip_frames frames (default 200) are dropped; timestamps are seconds
 // relative to the first frame kept, as in the reference ground truth.
 #include <algorithm>
 #include <filesystem>
@@ -94,7 +97,11 @@ class RobotCarDataset : public ListedDataset {
                        "at least the crop size " + sizeText(cw, ch) + ", found " +
                            sizeText(image.cols, image.rows));
     const int x0 = (image.cols - cw) / 2, y0 = (image.rows - ch) / 2;
-    if (undistort_ && !processed) {
+    if (undistort_ && image.cols == cw && image.rows == ch)
+      throw InputError(path, "image size",
+                       "a full-size image to undistort (larger than the crop " + sizeText(cw, ch) +
+                           "); this one is cropped already: leave undistort off for it");
+    if (undistort_) {
       cv::Mat undistorted;
       cv::remap(image, undistorted, map_x_ + static_cast<float>(x0), map_y_ + static_cast<float>(y0),
                 cv::INTER_LINEAR, cv::BORDER_CONSTANT);

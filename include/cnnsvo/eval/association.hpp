@@ -15,9 +15,11 @@ struct Association {
 };
 
 // evo's sync.associate_trajectories: for each pose of the shorter trajectory (the estimate on
-// a tie) the nearest stamp of the longer one, accepted within max_diff seconds. A stamp of the
-// longer trajectory is used at most once (one-to-one); the first claim wins. Pairs follow the
-// shorter trajectory's order. Throws InputError when nothing matches.
+// a tie) the nearest stamp of the longer one (the first of equals), accepted within max_diff
+// seconds (inclusive). As in evo, two poses of the shorter trajectory may pair with the same
+// pose of the longer one (where the longer has a gap): the result does not depend on the order
+// the poses are visited in, and its numbers are evo's. Pairs follow the shorter trajectory's
+// order. Throws InputError when nothing matches.
 Association associateByTime(const io::Trajectory& est, const io::Trajectory& ref, double max_diff);
 
 // Equal frame numbers pair up (kitti-index estimates against a KITTI reference).
