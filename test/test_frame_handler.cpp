@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <random>
 
 #include <cstdio>
 
 #include <cmath>
 #include <fstream>
+
+#include <opencv2/imgproc.hpp>
 
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/error.hpp"
@@ -256,6 +259,91 @@ TEST(Reprojector, ACandidateIsTriedOncePerFrameAndLosesThreeWhenOutOfView) {
   EXPECT_EQ(point->n_failed_reproj, 2);
 }
 
+// Blurred noise: every 8x8 patch has texture, so feature alignment matches any point at its
+// own pixel when the current frame repeats the keyframe's view.
+cv::Mat texturedImage() {
+  cv::Mat noise(240, 320, CV_8UC1), image;
+  cv::RNG rng(3);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(noise, image, cv::Size(0, 0), 1.5);
+  cv::normalize(image, image, 20, 235, cv::NORM_MINMAX);
+  return image;
+}
+
+// A keyframe at the origin with points at `pixels`, 10 m deep, of the given type. Map points
+// are observed by the keyframe; candidates are anchored as the depth filter anchors them (a
+// feature of the keyframe added after it joined the map) and listed as the map's candidates.
+std::vector<std::shared_ptr<map::MapPoint>> addKeyframeWithPoints(
+    map::Map& m, int id, const cv::Mat& image, const std::vector<Vec2>& pixels,
+    const std::vector<map::PointType>& types) {
+  auto kf = std::make_shared<map::Frame>(id, id, smallCamera(), image, 3);
+  std::vector<std::shared_ptr<map::MapPoint>> points(pixels.size());
+  const auto add = [&](size_t i) {
+    map::Feature& f = kf->addFeature(pixels[i], 0, 1);
+    f.point = points[i] = std::make_shared<map::MapPoint>();
+    f.point->position_world = f.bearing * (10.0 / f.bearing.z());
+  };
+  for (size_t i = 0; i < pixels.size(); ++i)
+    if (types[i] != map::PointType::Candidate) add(i);
+  m.addKeyframe(kf);
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    if (types[i] == map::PointType::Candidate) {
+      add(i);
+      points[i]->observations.push_back({kf.get(), int(kf->features().size()) - 1});
+      m.candidates().push_back(points[i]);
+    }
+    points[i]->type = types[i];
+  }
+  return points;
+}
+
+TEST(Reprojector, TriesTheBestPointOfACellFirstAndMatchesOneAPerCell) {
+  // One cell (30..60 px) holds a good point, an unknown one and a candidate, all matchable:
+  // SVO tries good before unknown before candidate and stops at the first match.
+  const cv::Mat image = texturedImage();
+  using T = map::PointType;
+  for (const bool with_good : {true, false}) {
+    map::Map m;
+    // With a good point: candidate, good, unknown; without: candidate, unknown, candidate.
+    const auto pts = addKeyframeWithPoints(m, 0, image, {{40, 52}, {55, 35}, {34, 44}},
+                                           {T::Candidate, with_good ? T::Good : T::Unknown,
+                                            with_good ? T::Unknown : T::Candidate});
+    auto frame = std::make_shared<map::Frame>(1, 1, smallCamera(), image, 3);
+    const auto r = tracking::Reprojector(320, 240).reprojectMap(*frame, m);
+    ASSERT_EQ(r.matches, 1);
+    EXPECT_EQ(r.trials, 1) << "the first point tried matches";
+    EXPECT_EQ(frame->features().back().point, pts[1]) << (with_good ? "the good point" : "the unknown point");
+    EXPECT_LT((frame->features().back().px - Vec2(55, 35)).norm(), 0.1);
+  }
+}
+
+TEST(Reprojector, SearchesTwentyOverlappingKeyframesAndStopsAtMaxFeatures) {
+  // 24 keyframes, each holding points in 2 cells of its own (48 of the 54 cells away from the
+  // image border of the 11 x 8 grid): CNN-SVO's max_n_kfs 20 brings the points of 20 of them,
+  // one match per cell; max_fts caps the matches.
+  const cv::Mat image = texturedImage();
+  map::Map m;
+  for (int k = 0; k < 24; ++k) {
+    std::vector<Vec2> px;
+    for (int j = 0; j < 2; ++j) {
+      const int inner = 2 * k + j;  // columns 1..9, rows 1..6
+      px.emplace_back(30 * (1 + inner % 9) + 15, 30 * (1 + inner / 9) + 15);
+    }
+    addKeyframeWithPoints(m, k, image, px, {map::PointType::Unknown, map::PointType::Unknown});
+  }
+  auto frame = std::make_shared<map::Frame>(100, 100, smallCamera(), image, 3);
+  const auto all = tracking::Reprojector(320, 240).reprojectMap(*frame, m);
+  EXPECT_EQ(all.overlapping_keyframes, 20);
+  EXPECT_EQ(all.matches, 40);
+  EXPECT_EQ(all.trials, 40);
+  tracking::ReprojectorOptions capped;
+  capped.max_features = 25;
+  auto again = std::make_shared<map::Frame>(101, 101, smallCamera(), image, 3);
+  const auto some = tracking::Reprojector(320, 240, capped).reprojectMap(*again, m);
+  EXPECT_EQ(some.matches, 25);
+  EXPECT_EQ(int(again->features().size()), 25);
+}
+
 TEST(MapPoint, QualityBookkeepingPromotesAndDeletes) {
   map::MapPoint p;
   for (int i = 0; i < 10; ++i) p.recordMatch();
@@ -299,6 +387,69 @@ TEST(StructureOptimization, MovesAPerturbedPointBackOntoItsExactObservations) {
   lone->position_world = Vec3(0.1, 0, 5);
   EXPECT_EQ(tracking::optimizePoint(*lone, 10), 0);
   EXPECT_EQ(lone->position_world, Vec3(0.1, 0, 5));
+}
+
+// Sum of squared unit-plane errors of a point over its observations (structure optimisation's
+// cost, computed here independently).
+double observationError(const map::MapPoint& p) {
+  double chi2 = 0;
+  for (const map::Observation& o : p.observations) {
+    const map::Feature& f = o.keyframe->features()[size_t(o.feature)];
+    const Vec3 c = o.keyframe->T_cam_world() * p.position_world;
+    chi2 += (f.bearing.head<2>() / f.bearing.z() - c.head<2>() / c.z()).squaredNorm();
+  }
+  return chi2;
+}
+
+TEST(StructureOptimization, NeverLeavesAPointWithAHigherErrorThanItHad) {
+  // Short baselines, observations of three different points (inconsistent), starts metres off
+  // in depth: Gauss-Newton overshoots on such points, and a step that raises the error must be
+  // rolled back, not kept.
+  const auto cam = smallCamera();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> jitter(-0.6, 0.6), start(-6.0, 6.0);
+  int moved = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    map::Map m;
+    auto p = std::make_shared<map::MapPoint>();
+    std::vector<std::shared_ptr<map::Frame>> kfs;
+    for (int i = 0; i < 3; ++i) {
+      p->position_world = Vec3(1.0 + jitter(rng), -0.3 + jitter(rng), 9.0 + jitter(rng));
+      kfs.push_back(observingFrame(100 * trial + i, SE3(SO3(), Vec3(0.15 * i, 0, 0.1 * i)), p, cam));
+      m.addKeyframe(kfs.back());
+    }
+    p->position_world = Vec3(1.0, -0.3, 9.0 + start(rng));
+    const double before = observationError(*p);
+    if (tracking::optimizePoint(*p, 10) > 0) ++moved;
+    EXPECT_LE(observationError(*p), before) << "trial " << trial;
+  }
+  EXPECT_GT(moved, 30);  // the test is about points that move
+}
+
+TEST(StructureOptimization, RefinesThePointsRefinedLongestAgoFirst) {
+  // 30 points, each seen by two keyframes and the current frame, stamped with the frame they
+  // were last refined in; max_points 20 takes the 20 oldest stamps and gives them this frame's.
+  const auto cam = smallCamera();
+  map::Map m;
+  std::vector<std::shared_ptr<map::MapPoint>> points;
+  auto current = std::make_shared<map::Frame>(99, 99, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  std::vector<std::shared_ptr<map::Frame>> kfs;
+  for (int k = 0; k < 30; ++k) {
+    auto p = std::make_shared<map::MapPoint>();
+    p->position_world = Vec3(0.1 * (k % 6) - 0.3, 0.1 * (k / 6) - 0.2, 8.0);
+    p->last_structure_optim_frame = (k * 7) % 30;  // a permutation of 0..29
+    for (int i = 0; i < 2; ++i) {
+      kfs.push_back(observingFrame(1000 + 2 * k + i, SE3(SO3(), Vec3(0.3 * i, 0, 0)), p, cam));
+      m.addKeyframe(kfs.back());
+    }
+    current->addFeature(cam->project(current->T_cam_world() * p->position_world), 0, 1).point = p;
+    points.push_back(p);
+  }
+  EXPECT_EQ(tracking::optimizeStructure(*current), 20);
+  for (const auto& p : points) {
+    const int old_stamp = int((std::find(points.begin(), points.end(), p) - points.begin()) * 7 % 30);
+    EXPECT_EQ(p->last_structure_optim_frame, old_stamp < 20 ? 99 : old_stamp) << old_stamp;
+  }
 }
 
 TEST(TrackingQuality, TooFewOrASuddenDropIsInsufficient) {

@@ -84,3 +84,17 @@ TEST(PoseOptimizer, PointsBehindTheCameraAreOutliers) {
   EXPECT_FALSE(r.inlier[0]);
   EXPECT_EQ(r.outliers, 1);
 }
+
+TEST(PoseOptimizer, TheOutlierThresholdIsTwoPixels) {
+  // Ten observations moved 3 px (over poseoptim_thresh 2 px) and ten moved 1.5 px (under it);
+  // the other 180 hold the pose at the truth, so those errors stay what they were made.
+  Scene s = makeScene(0.0, 4);
+  for (int i = 0; i < 20; ++i) {
+    const double px = i < 10 ? 3.0 : 1.5;
+    const double angle = 0.7 * i;
+    s.obs[size_t(i)].unit_plane += px / kFocal * Vec2(std::cos(angle), std::sin(angle));
+  }
+  const auto r = tracking::optimizePose(s.T_cam_world, s.obs, kFocal);
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(bool(r.inlier[size_t(i)]), i >= 10) << "observation " << i;
+  EXPECT_EQ(r.outliers, 10);
+}

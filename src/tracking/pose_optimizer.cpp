@@ -16,7 +16,7 @@ using geometry::Vec6;
 
 Vec2 unitPlaneError(const SE3& T_cam_world, const PoseObservation& o) {
   const Vec3 p = T_cam_world * o.point_world;
-  return o.level_scale * (Vec2(p.x() / p.z(), p.y() / p.z()) - o.unit_plane);
+  return Vec2(p.x() / p.z(), p.y() / p.z()) - o.unit_plane;
 }
 
 double tukeyWeight(double e, double scale) {
@@ -53,7 +53,7 @@ PoseOptimizationResult optimizePose(const SE3& T_initial, const std::vector<Pose
       const Vec2 e = unitPlaneError(T, o);
       const double w = tukeyWeight(e.norm(), scale);
       if (w == 0) continue;
-      const Eigen::Matrix<double, 2, 6> J = o.level_scale * geometry::unitPlaneJacobianWrtPose(p);
+      const Eigen::Matrix<double, 2, 6> J = geometry::unitPlaneJacobianWrtPose(p);
       H.noalias() += w * J.transpose() * J;
       b.noalias() -= w * J.transpose() * e;
     }

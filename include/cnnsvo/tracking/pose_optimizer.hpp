@@ -12,9 +12,9 @@ namespace cnnsvo::tracking {
 struct PoseObservation {
   geometry::Vec3 point_world;
   geometry::Vec2 unit_plane;  // the observed feature, undistorted: (x / z, y / z)
-  // 1 / 2^level of the pyramid level it was matched on (SVO): a match on level 3 is eight
-  // times less precise in level-0 pixels, so its error counts an eighth.
-  double level_scale = 1.0;
+  // No level weight (SVO scales a match's error by 1 / 2^level): matches are refined to
+  // sub-pixel on level 0 by feature alignment, so all weigh the same (docs/BENCHMARKS.md,
+  // the ninth session's audit).
 };
 
 struct PoseOptimizationOptions {
