@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <random>
+#include <set>
 
 #include <cstdio>
 
@@ -918,6 +919,82 @@ TEST(FrameHandlerInitialisation, BlankFramesDoNotWaitForTheNetwork) {
   EXPECT_GE(lost, 4) << "the case this test is about: lost while blank";
   EXPECT_GE(requests, 2) << "the first frame, and the recovery after the blank frames";
   EXPECT_EQ(blank_requests, 0);
+}
+
+// Tracks frames 0..5 of a 10 m/s drive with exact depth (tracking only), then moves `n` of
+// the map points the last frame matched by 4 px sideways (random directions, as seen from the
+// last frame) and tracks frame 6. The matcher still finds their texture where it is, so each
+// moved point is an observation about 4 px from its projection: an outlier (poseoptim_thresh
+// 2 px). n < 0: all but -n of them.
+struct OutlierRun {
+  tracking::FrameReport report;
+  int moved = 0;
+  int moved_still_observed = 0;
+  // The largest distance of a feature of frame 6 from its point's projection, over the points
+  // structure optimisation left where they were (it refines some after the outliers went).
+  double max_error_px = 0;
+};
+OutlierRun trackWithMovedPoints(const RenderedDrive& d, int n, int pose_min_observations = 20) {
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  tracking::FrameHandlerOptions options;
+  options.parameters = config::cnnSvoParameters();
+  options.tracking_only = true;
+  options.pose_min_observations = pose_min_observations;
+  tracking::FrameHandler handler(cam, options, [&](const map::Frame& f) { return d.frames[size_t(f.id())].depth; });
+  for (int i = 0; i < 6; ++i)
+    EXPECT_NE(handler.addImage(d.frames[size_t(i)].image, 0.1 * i).result, tracking::FrameResult::Failure);
+  const auto last = handler.lastFrame();
+  std::vector<std::shared_ptr<map::MapPoint>> points;
+  for (const map::Feature& f : last->features())
+    if (f.point) points.push_back(f.point);
+  const size_t count = n >= 0 ? size_t(n) : points.size() - size_t(-n);
+  EXPECT_GE(points.size(), count);
+  OutlierRun run;
+  std::set<const map::MapPoint*> moved;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> direction(0, 2 * M_PI);
+  for (size_t k = 0; k < count && k < points.size(); ++k) {
+    map::MapPoint& p = *points[k];
+    Vec3 c = last->T_cam_world() * p.position_world;
+    const double a = direction(rng);
+    c += 4.0 * c.z() / cam->fx() * Vec3(std::cos(a), std::sin(a), 0);
+    p.position_world = last->T_cam_world().inverse() * c;
+    moved.insert(&p);
+  }
+  run.moved = int(moved.size());
+  run.report = handler.addImage(d.frames[6].image, 0.6);
+  const auto frame = handler.lastFrame();
+  for (const map::Feature& f : frame->features()) {
+    if (!f.point) continue;
+    run.moved_still_observed += int(moved.count(f.point.get()));
+    if (f.point->last_structure_optim_frame == frame->id()) continue;
+    const Vec2 px = cam->project(frame->T_cam_world() * f.point->position_world);
+    run.max_error_px = std::max(run.max_error_px, (px - f.px).norm());
+  }
+  return run;
+}
+
+TEST(FrameHandlerTracking, PoseOptimisationDropsTheOutliersAndFailsWhenTooFewAreLeft) {
+  const RenderedDrive d = test::renderDrive(7, 10.0);
+  // 30 moved points among 100+: the frame tracks, most moved points are outliers, and every
+  // feature the frame keeps lies within 2 px of its point (SVO resets an outlier's point
+  // reference). (A moved point can still be kept where feature alignment settled near its
+  // projection instead of on its texture: then it is within 2 px.)
+  const OutlierRun some = trackWithMovedPoints(d, 30);
+  EXPECT_NE(some.report.result, tracking::FrameResult::Failure) << some.report.failure;
+  EXPECT_GE(some.report.outliers, 15);
+  EXPECT_LT(some.moved_still_observed, 15);
+  EXPECT_LE(some.max_error_px, 2.0 + 1e-9);
+  std::printf("measured: %d moved, %d outliers, %d moved kept, max error %.2f px\n", some.moved,
+              some.report.outliers, some.moved_still_observed, some.max_error_px);
+  // All but 5 moved: pose optimisation keeps about 30 (moved points within 2 px of where they
+  // matched count), fewer than a pose_min_observations of 40 asks, and the frame is lost there
+  // (before the tracking-quality test, which would lose it too).
+  const OutlierRun most = trackWithMovedPoints(d, -5, 40);
+  std::printf("measured: %d moved, %d outliers, %d kept\n", most.moved, most.report.outliers,
+              most.report.reprojected_matches);
+  EXPECT_EQ(most.report.result, tracking::FrameResult::Failure);
+  EXPECT_NE(most.report.failure.find("pose optimisation kept"), std::string::npos) << most.report.failure;
 }
 
 TEST(FrameHandlerInitialisation, AKltMapIsNeverRecoveredFromTheDepthPrior) {
