@@ -607,7 +607,9 @@ TEST_F(GpuTest, InputPreparationMatchesCpuTwin) {
       {1241, 376, 512, 256, O::Bgr, F::Bilinear}, {1241, 376, 512, 256, O::Bgr, F::Area},
       {301, 97, 128, 64, O::Grey, F::Area, 3},    {301, 97, 128, 64, O::Rgb, F::Bilinear, 1},
       {50, 30, 128, 64, O::Bgr, F::Area, 0, 2, 7}, {64, 64, 64, 64, O::Grey, F::Bilinear},
-      {13, 7, 5, 3, O::Rgb, F::Area, 2, 1, 4}};
+      {13, 7, 5, 3, O::Rgb, F::Area, 2, 1, 4},
+      // more than one workgroup of 64 and a last one partly filled (91 and 189 pixels)
+      {40, 30, 13, 7, O::Bgr, F::Bilinear},     {100, 50, 21, 9, O::Grey, F::Area}};
   for (const PrepCase& c : cases) {
     SCOPED_TRACE(std::to_string(c.width) + "x" + std::to_string(c.height) + " -> " +
                  std::to_string(c.out_w) + "x" + std::to_string(c.out_h) + " order " +
@@ -636,7 +638,8 @@ TEST_F(GpuTest, InputPreparationMatchesCpuTwin) {
     const std::size_t plane = expect.plane(), first = std::size_t(c.out_c_offset) * plane;
     EXPECT_LE(relL2(got.data() + first, expect.data.data() + first, 3 * plane), 1e-5);
     std::size_t outside_written = 0;
-    for (std::size_t i = 0; i < got.size(); ++i)
+    ASSERT_GE(got.size(), expect.size());  // (the allocator rounds sizes up to 16 bytes)
+    for (std::size_t i = 0; i < expect.size(); ++i)
       if (i < first || i >= first + 3 * plane) outside_written += !isPoison(got[i]);
     EXPECT_EQ(outside_written, 0u) << "channels outside the slice were written";
   }

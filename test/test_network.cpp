@@ -111,6 +111,17 @@ void expectVulkanMatchesCpu(const gpu::Context& ctx, int w, int h, bool all_head
   for (int head : {graph.disp1, graph.disp2, graph.disp3, graph.disp4})
     EXPECT_TRUE(compareWithTwin(gpu.downloadTensor(head), cpu.tensor(head).data).passed())
         << graph.tensor_names[size_t(head)];
+  // The tensors that live inside a concatenation (skips, upconvs, udisps) read back from their
+  // own channels of it.
+  const auto placement = placeTensors(graph);
+  int members = 0;
+  for (size_t t = 0; t < graph.tensors.size(); ++t) {
+    if (placement[t].isStorage(int(t))) continue;
+    ++members;
+    EXPECT_TRUE(compareWithTwin(gpu.downloadTensor(int(t)), cpu.tensor(int(t)).data).passed())
+        << graph.tensor_names[t];
+  }
+  EXPECT_GT(members, 10);
 }
 
 }  // namespace

@@ -156,6 +156,12 @@ void Operations::conv2dPass(CommandSequence& seq, const ConvLayer& layer, const 
   // pixel group then starts on a texel), the buffer a whole number of texels.
   const bool input_vec4 = kernel == 1 && layer.stride == 1 &&
                           in.width % kConvPixelsPerInvocation == 0 && in.buffer.size % 16 == 0;
+  // Winograd's scratch rows are whole texels (conv2dWinograd pads them), so its products always
+  // take the vec4 path, the one the tests run batched; the scalar path's batch offsets are never
+  // exercised, so a batch is refused there rather than trusted untested.
+  if (batched && !input_vec4)
+    throw std::logic_error(name + ": a batched convolution needs rows of whole texels (width " +
+                           std::to_string(in.width) + ")");
   const ComputePipeline& pipe = cache_.get(PipelineDesc{
       "conv2d", 5, 13 * sizeof(std::int32_t),
       {local_size_, kernel, static_cast<std::uint32_t>(layer.stride),
