@@ -317,6 +317,20 @@ TEST(GpuMemory, DeviceLocalBlocksTakeTheLargestHeapOnADiscreteGpuAndMappedMemory
   EXPECT_EQ(gpu::deviceLocalMemoryType(lavapipe, 0x1, VK_PHYSICAL_DEVICE_TYPE_CPU, true), 0u);
 }
 
+TEST(GpuMemory, RangesAreAlignedForTheStricterOfStorageAndTexelBindings) {
+  // Lavapipe's 16 hides a discrete GPU's larger storage alignment: a range at a 16-byte offset
+  // bound as a storage buffer there is invalid.
+  VkPhysicalDeviceLimits limits{};
+  limits.minStorageBufferOffsetAlignment = 256;
+  limits.minTexelBufferOffsetAlignment = 64;
+  EXPECT_EQ(gpu::rangeAlignment(limits), 256u);
+  limits.minStorageBufferOffsetAlignment = 32;
+  EXPECT_EQ(gpu::rangeAlignment(limits), 64u);
+  limits.minStorageBufferOffsetAlignment = 4;
+  limits.minTexelBufferOffsetAlignment = 4;
+  EXPECT_EQ(gpu::rangeAlignment(limits), 16u) << "a vec4 at least";
+}
+
 TEST(GpuContext, ATimedOutSubmissionLeavesWhatItMayStillUseAndTheProgramGoesOn) {
   // A submission that waits for an event the host sets only afterwards cannot finish within a
   // zero timeout, on any driver: it times out, the context says it is hung, and the sequence,

@@ -63,11 +63,14 @@ struct BufferAllocator::Staging {
   }
 };
 
+VkDeviceSize rangeAlignment(const VkPhysicalDeviceLimits& limits) {
+  return std::max<VkDeviceSize>(
+      {16, limits.minStorageBufferOffsetAlignment, limits.minTexelBufferOffsetAlignment});
+}
+
 BufferAllocator::BufferAllocator(const Context& context, const AllocatorOptions& options)
     : ctx_(context), options_(options) {
-  // Every range can be bound as a storage buffer or viewed as a texel buffer.
-  alignment_ = std::max<VkDeviceSize>({16, context.limits().minStorageBufferOffsetAlignment,
-                                       context.limits().minTexelBufferOffsetAlignment});
+  alignment_ = rangeAlignment(context.limits());
   if (options_.block_size < alignment_) options_.block_size = alignment_;
 }
 

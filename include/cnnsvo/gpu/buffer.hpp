@@ -54,6 +54,11 @@ std::optional<std::uint32_t> deviceLocalMemoryType(const VkPhysicalDeviceMemoryP
                                                    std::uint32_t type_bits, VkPhysicalDeviceType device,
                                                    bool map);
 
+// The alignment of every range the allocator hands out: each can be bound as a storage buffer
+// or viewed as a texel buffer, so the larger of the two offset alignments, and at least 16 bytes
+// (a vec4). Lavapipe asks 16; discrete GPUs ask 64-256 for storage buffers.
+VkDeviceSize rangeAlignment(const VkPhysicalDeviceLimits& limits);
+
 class BufferAllocator {
  public:
   explicit BufferAllocator(const Context& context, const AllocatorOptions& options = {});

@@ -94,7 +94,13 @@ struct FrameHandlerOptions {
   // SVO / CNN-SVO: at least 100 features with points; and at least init_min_tracked, which the
   // second frame must keep in view.
   int first_frame_min_features = 100;
-  int detector_max_features = 200;     // new features per detection (max_fts caps matches)
+  // New features per detection (first frame, depth-prior recovery, tracking-only keyframes, the
+  // KLT start): the 200 strongest cell winners (max_fts). SVO's FastDetector and CNN-SVO's
+  // detectFeatures2 keep every free cell's winner (about 500 on a KITTI frame); without the cap
+  // the 13 rendered drives track as well (noise-level differences), but the weaker corners
+  // double the sparse alignment's error at room depths and a depth-prior recovery fails in the
+  // tests' scenes (docs/BENCHMARKS.md, twenty-second session).
+  int detector_max_features = 200;
   int relocalization_min_tracked = 30; // SVO: sparse alignment must keep more than 30
   int pose_min_observations = 20;      // pose optimisation must keep at least 20
 };
