@@ -596,6 +596,23 @@ TEST_F(TrackingOnlyDrive, RunsAreRepeatable) {
     EXPECT_EQ(a.frames[i].report.T_world_cam.matrix(), b.frames[i].report.T_world_cam.matrix());
 }
 
+TEST(TrackingOnlyDriveFast, TheMotionModelCarriesTrackingAt30MetresPerSecond) {
+  // 3 m between frames: sparse alignment started at the last pose (SVO, no motion model) is too
+  // far from the new one; CNN-SVO's constant-velocity prior starts it a few centimetres off.
+  const RenderedDrive d = renderDrive(30, 30.0);
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  const auto r = tracking::runTrackingOnly(cam, config::cnnSvoParameters(), access(d));
+  int failures = 0;
+  double worst = 0;
+  for (const auto& f : r.frames) {
+    failures += f.report.result == tracking::FrameResult::Failure;
+    worst = std::max(worst, f.translation_error_m);
+  }
+  std::printf("measured: %d of %zu frames lost, worst error %.3f m\n", failures, r.frames.size(), worst);
+  EXPECT_EQ(failures, 0);
+  EXPECT_LT(worst, 0.15);
+}
+
 TEST(TrackingOnlyFaults, BlankFramesGetConstantVelocityPosesAndTrackingRecovers) {
   // 10 m/s; frames 30-34 blank, 35-36 over-exposed (gain 4, clipped).
   const RenderedDrive drive = renderDrive(60, 10.0, "blank:30-34,overexpose:35-36");
@@ -794,6 +811,8 @@ TEST(KltHomographyInit, TwoViewsGiveTheTrueMotionDirectionAndAMapAtMapScale) {
   for (size_t i = 0; i < r.points_ref.size(); ++i) {
     EXPECT_LT((cam->project(r.points_ref[i]) - r.px_ref[i]).norm(), 2.0 + 1e-9);
     EXPECT_LT((cam->project(r.T_cur_ref * r.points_ref[i]) - r.px_cur[i]).norm(), 2.0 + 1e-9);
+    // SVO keeps the points 10 px inside both images (forward motion carries tracks to the edge).
+    EXPECT_TRUE(cam->isInFrame(r.px_ref[i], 10) && cam->isInFrame(r.px_cur[i], 10)) << i;
   }
   // A blank frame loses the tracks: failure.
   tracking::KltHomographyInit again(params);
