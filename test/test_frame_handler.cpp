@@ -820,6 +820,23 @@ TEST(KltHomographyInit, TwoViewsGiveTheTrueMotionDirectionAndAMapAtMapScale) {
   EXPECT_EQ(again.addSecondFrame(*driveFrame(d, 11, cam)).kind, tracking::KltInitResult::Kind::Failure);
 }
 
+TEST(KltHomographyInit, TracksFollowAJumpOfSeveralFramesThroughTheCoarseLevels) {
+  // Frame 0 to frame 4 at once (4 m on): flows of tens of pixels at the image's sides, which
+  // KLT follows only from its coarse pyramid levels (SVO: maxLevel 4).
+  const RenderedDrive d = renderDrive(5, 10.0);
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  tracking::KltHomographyInit init(config::cnnSvoParameters());
+  ASSERT_TRUE(init.addFirstFrame(driveFrame(d, 0, cam)));
+  const int features = init.featureCount();
+  const auto r = init.addSecondFrame(*driveFrame(d, 4, cam));
+  std::printf("measured: %d of %d tracked, median disparity %.1f px, %s\n", r.tracked, features,
+              r.median_disparity, r.why.c_str());
+  // Measured 175 of 200 tracked, median 31.4 px; from level 1 alone tracks stop short of the
+  // true flow (median 17.7 px) and no second view is found.
+  EXPECT_EQ(r.kind, tracking::KltInitResult::Kind::Success) << r.why;
+  EXPECT_GT(r.median_disparity, 25.0);
+}
+
 TEST(FrameHandlerInitialisation, TheFirstMapHasTheDepthPriorsScale) {
   // CNN-SVO's first map: keyframe 1's points straight from the (simulated) network's depth,
   // keyframe 2 by sparse alignment to them. The map's scale is then the prior's: the simulated
