@@ -185,8 +185,9 @@ std::vector<long long> makeRobotCar(const std::string& dir, int n, const cv::Mat
 }
 
 // The options of a makeRobotCar folder: a 32x16 camera YAML written beside it, cropped to it.
-DatasetOptions robotCarOptions(const TempDir& dir) {
-  writeText(dir / "cam.yaml", cameraYaml(32, 16, 50, 16, 8));
+// A 32x16 crop camera with focal length 50, or 40 and k1 for the undistortion tests.
+DatasetOptions robotCarOptions(const TempDir& dir, double fx = 50, double k1 = 0) {
+  writeText(dir / "cam.yaml", cameraYaml(32, 16, fx, 16, 8, k1));
   DatasetOptions options;
   options.camera_yaml = dir / "cam.yaml";
   options.crop_width = 32;
@@ -597,11 +598,7 @@ TEST(RobotCarDataset, UndistortionSamplesTheDistortedPixel) {
     SCOPED_TRACE(raw ? "raw Bayer" : "demosaiced");
     TempDir dir;
     makeRobotCar(dir.str(), 1, raw ? gbrgMosaic(truth) : truth);
-    writeText(dir / "cam.yaml", cameraYaml(32, 16, 40, 16, 8, -0.5));
-    DatasetOptions options;
-    options.camera_yaml = dir / "cam.yaml";
-    options.crop_width = 32;
-    options.crop_height = 16;
+    DatasetOptions options = robotCarOptions(dir, 40, -0.5);
     options.skip_frames = 0;
     options.undistort = true;
     const auto ds = openDataset(dir.str(), options);
@@ -628,11 +625,7 @@ TEST(RobotCarDataset, UndistortionSamplesTheDistortedPixel) {
   // An image already cropped to the camera size cannot be undistorted: refused, by name.
   TempDir dir;
   makeRobotCar(dir.str(), 1, truth(cv::Rect(4, 4, 32, 16)).clone());
-  writeText(dir / "cam.yaml", cameraYaml(32, 16, 40, 16, 8, -0.5));
-  DatasetOptions options;
-  options.camera_yaml = dir / "cam.yaml";
-  options.crop_width = 32;
-  options.crop_height = 16;
+  DatasetOptions options = robotCarOptions(dir, 40, -0.5);
   options.skip_frames = 0;
   options.undistort = true;
   EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str(), options)->frame(0), "full-size image");
