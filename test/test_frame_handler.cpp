@@ -492,6 +492,22 @@ TEST(VoParameters, CnnSvoIsTheDefaultAndVoKittiYamlReadsBackTheSameValues) {
   for (const auto& w : warnings) EXPECT_NE(w.find("not used"), std::string::npos) << w;
 }
 
+TEST(VoParameters, TheTrackersOwnThresholdsAreTheReferences) {
+  // Thresholds that are not rpg_svo parameters but constants of its code (reference section
+  // 2): relocalisation needs more than 30 aligned features, pose optimisation 20 observations,
+  // the first frame 100 features; the reprojector projects with an 8 px border over 20
+  // overlapping keyframes (CNN-SVO's max_n_kfs) and takes max_fts matches.
+  const tracking::FrameHandlerOptions fh;
+  EXPECT_EQ(fh.relocalization_min_tracked, 30);
+  EXPECT_EQ(fh.pose_min_observations, 20);
+  EXPECT_EQ(fh.first_frame_min_features, 100);
+  const tracking::ReprojectorOptions rp;
+  EXPECT_EQ(rp.border_px, 8);
+  EXPECT_EQ(rp.max_keyframes, 20);
+  EXPECT_EQ(rp.max_features, config::cnnSvoParameters().max_fts);
+  EXPECT_EQ(rp.cell_size, config::cnnSvoParameters().grid_size);
+}
+
 TEST(VoParameters, UnknownKeysAreErrorsWithTheNearestNameAndBadValuesNameTheKey) {
   cnnsvo::test::TempDir dir;
   const auto write = [&](const std::string& text) {
