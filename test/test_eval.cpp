@@ -141,7 +141,7 @@ TEST(Stats, MedianAndRmseKnownAnswers) {
   EXPECT_DOUBLE_EQ(even.median, 2.5);  // numpy: mean of the middle two
 }
 
-TEST(Association, NearestWithinToleranceOneToOne) {
+TEST(Association, NearestWithinTolerance) {
   io::Trajectory est, ref;
   est.times = {0.0, 0.104, 0.2, 0.5};
   ref.times = {0.0, 0.1, 0.2, 0.3, 0.4};

@@ -299,8 +299,8 @@ std::vector<std::shared_ptr<map::MapPoint>> addKeyframeWithPoints(
 }
 
 TEST(Reprojector, TriesTheBestPointOfACellFirstAndMatchesOneAPerCell) {
-  // One cell (30..60 px) holds a good point, an unknown one and a candidate, all matchable:
-  // SVO tries good before unknown before candidate and stops at the first match.
+  // One cell (30..60 px) holds three matchable points of different types: SVO tries good before
+  // unknown before candidate and stops at the first match.
   const cv::Mat image = texturedImage();
   using T = map::PointType;
   for (const bool with_good : {true, false}) {

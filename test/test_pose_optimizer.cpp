@@ -86,13 +86,16 @@ TEST(PoseOptimizer, PointsBehindTheCameraAreOutliers) {
 }
 
 TEST(PoseOptimizer, TheOutlierThresholdIsTwoPixels) {
-  // Ten observations moved 3 px (over poseoptim_thresh 2 px) and ten moved 1.5 px (under it);
-  // the other 180 hold the pose at the truth, so those errors stay what they were made.
+  // Ten observations 3 px from their point's projection (over poseoptim_thresh 2 px) and ten
+  // 1.5 px (under it), set from the exact projection (not the scene's 0.3 px noise); the other
+  // 180 hold the pose at the truth to well under 0.1 px, so those errors stay what they were made.
   Scene s = makeScene(0.0, 4);
   for (int i = 0; i < 20; ++i) {
     const double px = i < 10 ? 3.0 : 1.5;
     const double angle = 0.7 * i;
-    s.obs[size_t(i)].unit_plane += px / kFocal * Vec2(std::cos(angle), std::sin(angle));
+    const Vec3 p = s.T_cam_world * s.obs[size_t(i)].point_world;
+    s.obs[size_t(i)].unit_plane =
+        Vec2(p.x() / p.z(), p.y() / p.z()) + px / kFocal * Vec2(std::cos(angle), std::sin(angle));
   }
   const auto r = tracking::optimizePose(s.T_cam_world, s.obs, kFocal);
   for (int i = 0; i < 20; ++i) EXPECT_EQ(bool(r.inlier[size_t(i)]), i >= 10) << "observation " << i;

@@ -95,7 +95,8 @@ struct FrameHandlerOptions {
   // second frame must keep in view.
   int first_frame_min_features = 100;
   // New features per detection (first frame, depth-prior recovery, tracking-only keyframes, the
-  // KLT start): the 200 strongest cell winners (max_fts). SVO's FastDetector and CNN-SVO's
+  // KLT start): the 200 strongest cell winners (CNN-SVO's max_fts; fixed, not taken from the
+  // parameter set, so also 200 with --params svo). SVO's FastDetector and CNN-SVO's
   // detectFeatures2 keep every free cell's winner (about 500 on a KITTI frame); without the cap
   // the 13 rendered drives track as well (noise-level differences), but the weaker corners
   // double the sparse alignment's error at room depths and a depth-prior recovery fails in the
