@@ -73,6 +73,11 @@ struct SuiteSpec {
   std::vector<SequenceSpec> sequences;
 };
 
+// The depth backend a sequence runs with: its own, else the suite's.
+const std::string& depthOf(const SequenceSpec& seq, const SuiteSpec& suite) {
+  return seq.depth.empty() ? suite.depth : seq.depth;
+}
+
 template <typename T>
 T get(const YAML::Node& node, const std::string& key, const std::string& where, T fallback) {
   if (!node[key]) return fallback;
@@ -118,7 +123,7 @@ bool usesNetwork(const std::string& backend) { return backend == "vulkan" || bac
 // after earlier sequences' outputs were replaced, or run without what the user asked for.
 void requireNetworkKeys(const YAML::Node& root, const SuiteSpec& s) {
   bool network = false;  // a sequence's own depth, else the suite's
-  for (const auto& seq : s.sequences) network = network || usesNetwork(seq.depth.empty() ? s.depth : seq.depth);
+  for (const auto& seq : s.sequences) network = network || usesNetwork(depthOf(seq, s));
   if (!network) {
     for (const char* key : {"weights", "random_weights", "net_size"})
       if (root[key]) throw InputError(s.source, key, "depth vulkan or cpu for a sequence (no sequence runs the network)");
@@ -240,7 +245,7 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
     s.sequences.push_back(parseSequence(n, source));
     if (!names.insert(s.sequences.back().name).second)
       throw InputError(source, "sequence " + s.sequences.back().name, "a name used once");
-    const std::string& depth = s.sequences.back().depth.empty() ? s.depth : s.sequences.back().depth;
+    const std::string& depth = depthOf(s.sequences.back(), s);
     if (depth == "none" && !asks_no_depth)
       throw InputError(source, "depth none (sequence " + s.sequences.back().name + ")",
                        "priors [svo] and init klt, which ask no depth");
@@ -396,7 +401,7 @@ void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Opt
   if (missingFile(s, o)) return;
   if (!s.dataset.empty()) {
     const auto dataset = io::openDataset(s.dataset, datasetOptions(s));
-    const depth::DepthBackend backend = depth::parseDepthBackend(s.depth.empty() ? suite.depth : s.depth);
+    const depth::DepthBackend backend = depth::parseDepthBackend(depthOf(s, suite));
     if (backend != depth::DepthBackend::None)
       apps::requireDepthFor(backend, "depth", "depth_dir", *dataset, dataset->frame(0));
   } else if (!s.trajectory.empty()) {
@@ -437,7 +442,7 @@ void printPlan(const SuiteSpec& suite, const Options& o, int total_runs) {
     const bool missing = missingFile(seq, o).has_value();
     std::cout << seq.name << ": " << what << ", " << (seq.dataset.empty() ? std::to_string(seq.frames) : "all its") << " frames"
               << (seq.faults.empty() ? "" : ", faults " + seq.faults) << ", depth "
-              << (seq.depth.empty() ? suite.depth : seq.depth) << (missing ? "  [missing: would be skipped]" : "")
+              << depthOf(seq, suite) << (missing ? "  [missing: would be skipped]" : "")
               << "\n";
   }
   std::cout << total_runs << " runs\n";
@@ -509,7 +514,7 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
   const auto dataset = io::openDataset(prepared->first, prepared->second);
   const auto gt = dataset->groundTruth();
   depth::PredictorSpec spec;
-  spec.backend = depth::parseDepthBackend(seq.depth.empty() ? suite.depth : seq.depth);
+  spec.backend = depth::parseDepthBackend(depthOf(seq, suite));
   spec.weights = suite.weights;
   spec.random_seed = suite.random_weights;
   spec.net_width = suite.net_width;

@@ -97,11 +97,11 @@ class RobotCarDataset : public ListedDataset {
                        "at least the crop size " + sizeText(cw, ch) + ", found " +
                            sizeText(image.cols, image.rows));
     const int x0 = (image.cols - cw) / 2, y0 = (image.rows - ch) / 2;
-    if (undistort_ && image.cols == cw && image.rows == ch)
-      throw InputError(path, "image size",
-                       "a full-size image to undistort (larger than the crop " + sizeText(cw, ch) +
-                           "); this one is cropped already: leave undistort off for it");
     if (undistort_) {
+      if (image.cols == cw && image.rows == ch)
+        throw InputError(path, "image size",
+                         "a full-size image to undistort (larger than the crop " + sizeText(cw, ch) +
+                             "); this one is cropped already: leave undistort off for it");
       cv::Mat undistorted;
       cv::remap(image, undistorted, map_x_ + static_cast<float>(x0), map_y_ + static_cast<float>(y0),
                 cv::INTER_LINEAR, cv::BORDER_CONSTANT);

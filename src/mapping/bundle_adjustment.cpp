@@ -1,6 +1,7 @@
 #include "cnnsvo/mapping/bundle_adjustment.hpp"
 
 #include "cnnsvo/mapping/reprojection_cost.hpp"
+#include "cnnsvo/tracking/reprojector.hpp"
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -335,7 +336,8 @@ BundleAdjustmentResult localBundleAdjustment(const std::vector<std::shared_ptr<m
 
 std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map::Frame>& keyframe,
                                                        const map::Map& map, int n, int candidates) {
-  constexpr int kBorderPx = 8;  // SVO's reprojector: a point projects 8 px inside the image
+  // A point counts where the reprojector would try it: inside its border (SVO's 8 px).
+  const int border_px = tracking::ReprojectorOptions{}.border_px;
   const auto& cam = keyframe->camera();
   // Nearest first: a point several keyframes observe is credited to the nearest of them, as
   // the reprojector projects each point once, for the first keyframe that holds it.
@@ -346,7 +348,7 @@ std::vector<std::shared_ptr<map::Frame>> coreKeyframes(const std::shared_ptr<map
     for (const map::Feature& f : kf->features()) {
       if (!f.observesMapPoint() || !credited.insert(f.point.get()).second) continue;
       const geometry::Vec3 p = keyframe->T_cam_world() * f.point->position_world;
-      if (p.z() > 0 && cam.isInFrame(cam.project(p), kBorderPx)) ++projected[kf.get()];
+      if (p.z() > 0 && cam.isInFrame(cam.project(p), border_px)) ++projected[kf.get()];
     }
   const auto projectedBy = [&](const std::shared_ptr<map::Frame>& kf) {
     const auto it = projected.find(kf.get());

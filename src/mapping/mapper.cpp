@@ -59,8 +59,9 @@ void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
     {
       const auto lock = map::lockIfShared(map_mutex_);
       if (map_.size() >= 2)
-        problem = std::make_unique<LocalBundleAdjustment>(coreKeyframes(keyframe, map_, options_.core_n_kfs, options_.core_candidates),
-                                                          map_, options_.ba);
+        problem = std::make_unique<LocalBundleAdjustment>(
+            coreKeyframes(keyframe, map_, options_.core_n_kfs, options_.core_candidates), map_,
+            options_.ba);
     }
     if (problem) {
       problem->solve();

@@ -12,9 +12,8 @@ namespace cnnsvo::tracking {
 struct PoseObservation {
   geometry::Vec3 point_world;
   geometry::Vec2 unit_plane;  // the observed feature, undistorted: (x / z, y / z)
-  // No level weight (SVO scales a match's error by 1 / 2^level): matches are refined to
-  // sub-pixel on level 0 by feature alignment, so all weigh the same (docs/BENCHMARKS.md,
-  // the ninth session's audit).
+  // No level weight (SVO scales a match's error by 1 / 2^level): the frame handler's
+  // measurement against it is at removeOutliersAfterPoseOptimization.
 };
 
 struct PoseOptimizationOptions {
