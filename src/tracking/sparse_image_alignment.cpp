@@ -186,6 +186,26 @@ double madScale(const std::vector<float>& residuals) {
   std::nth_element(a.begin(), a.begin() + long(a.size() / 2), a.end());
   return 1.4826 * double(a[a.size() / 2]);
 }
+// The unweighted photometric error at one pose: comparable between alignments of the same
+// frames (the Tukey loss is not, its scale comes from each alignment's own starting residuals).
+struct PlainError {
+  int patches_inside = 0;
+  double rms = 0;
+};
+PlainError plainErrorAt(const std::vector<ReferencePatch>& patches, const map::Frame& cur, int level,
+                        const SE3& T_cur_ref, bool plane_patches) {
+  const std::vector<float> residuals = residualsAt(patches, cur, level, T_cur_ref, plane_patches);
+  PlainError e;
+  double sum = 0;
+  for (size_t n = 0; n < patches.size(); ++n) {
+    const float* rs = &residuals[n * kPatchArea];
+    if (std::isnan(rs[0])) continue;
+    ++e.patches_inside;
+    for (int k = 0; k < kPatchArea; ++k) sum += double(rs[k]) * rs[k];
+  }
+  if (e.patches_inside > 0) e.rms = std::sqrt(sum / (e.patches_inside * kPatchArea));
+  return e;
+}
 }  // namespace
 
 SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map::Frame& cur,
@@ -199,7 +219,6 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
     SE3 T = result.T_cur_ref, T_before = T;
     double previous = std::numeric_limits<double>::infinity();
     bool converged = false;
-    int visible = 0;  // patches inside the current image at the accepted estimate
     // The weights' scale is fixed per level from the residuals at its starting pose, so that
     // the robust cost of successive iterations stays comparable for the rollback test.
     double sigma = 0.0;
@@ -216,7 +235,6 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
         break;
       }
       previous = mean_chi2;
-      visible = ne.measurements / kPatchArea;
       const Vec6 delta = ne.H.ldlt().solve(ne.b);
       if (!delta.allFinite()) break;
       T_before = T;
@@ -230,8 +248,9 @@ SparseAlignmentResult SparseImageAligner::align(const map::Frame& ref, const map
     }
     result.T_cur_ref = T;
     if (level == options_.min_level) {
-      result.features_used = visible;
-      result.final_rms = std::isfinite(previous) ? std::sqrt(previous) : 0.0;
+      const PlainError plain = plainErrorAt(patches, cur, level, T, options_.plane_patches);
+      result.features_used = plain.patches_inside;
+      result.final_rms = plain.rms;
       result.converged = converged;
     }
   }

@@ -27,11 +27,14 @@ struct SparseAlignmentOptions {
 
 struct SparseAlignmentResult {
   geometry::SE3 T_cur_ref;
-  // Reference features with a point whose patch lay inside the current image at the finest
-  // level (SVO's measurements / patch area): what the relocalisation and quality tests count.
+  // Reference features with a point whose patch lies inside the current image at the finest
+  // level at the returned pose (SVO's measurements / patch area): what the relocalisation and
+  // quality tests count.
   int features_used = 0;
   int iterations = 0;           // summed over levels
-  double final_rms = 0;         // grey levels, at the finest level: sqrt(mean Tukey loss)
+  // Grey levels, unweighted, over those patches at the returned pose: the photometric error two
+  // alignments of the same frames can be compared by (the Tukey loss has each one's own scale).
+  double final_rms = 0;
   bool converged = false;       // the finest level ended on a small update or a rollback
 };
 
