@@ -345,6 +345,35 @@ TEST(Reprojector, SearchesTwentyOverlappingKeyframesAndStopsAtMaxFeatures) {
   EXPECT_EQ(int(again->features().size()), 25);
 }
 
+TEST(Reprojector, APointProjectedWithinEightPixelsOfTheBorderIsNotTried) {
+  // SVO projects with an 8 px border. The current camera stands 1.1 m right of the keyframe;
+  // at 10 m and fx 300 the image moves 33 px left, so the keyframe's points at x = 40 and 42
+  // land at x = 7 and 9 (in cells of their own). Both would match (the matcher needs 5 px);
+  // only the one 9 px in is tried.
+  const cv::Mat image = texturedImage();
+  map::Map m;
+  const auto pts = addKeyframeWithPoints(m, 0, image, {{40, 100}, {42, 160}, {160, 120}},
+                                         {map::PointType::Unknown, map::PointType::Unknown, map::PointType::Unknown});
+  cv::Mat shifted(image.size(), image.type(), cv::Scalar(0));
+  image(cv::Rect(33, 0, 320 - 33, 240)).copyTo(shifted(cv::Rect(0, 0, 320 - 33, 240)));
+  auto frame = std::make_shared<map::Frame>(1, 1, smallCamera(), shifted, 3);
+  frame->setPose(SE3(SO3(), Vec3(1.1, 0, 0)).inverse());
+  const auto at = [&](int i) { return frame->camera().project(frame->T_cam_world() * pts[size_t(i)]->position_world); };
+  ASSERT_NEAR(at(0).x(), 7.0, 1e-9);
+  ASSERT_NEAR(at(1).x(), 9.0, 1e-9);
+  const auto r = tracking::Reprojector(320, 240).reprojectMap(*frame, m);
+  EXPECT_EQ(r.trials, 2) << "the point 9 px in and the central one";
+  EXPECT_EQ(r.matches, 2);
+  EXPECT_EQ(pts[0]->n_failed_reproj, 0) << "not tried, so not failed";
+  for (const auto& f : frame->features()) EXPECT_NE(f.point, pts[0]);
+  tracking::ReprojectorOptions narrow;
+  narrow.border_px = 7;
+  auto again = std::make_shared<map::Frame>(2, 2, smallCamera(), shifted, 3);
+  again->setPose(frame->T_cam_world());
+  EXPECT_EQ(tracking::Reprojector(320, 240, narrow).reprojectMap(*again, m).matches, 3)
+      << "with a 7 px border the point 7 px in is inside and matches";
+}
+
 TEST(MapPoint, QualityBookkeepingPromotesAndDeletes) {
   map::MapPoint p;
   for (int i = 0; i < 10; ++i) p.recordMatch();
@@ -662,6 +691,36 @@ TEST(TrackingOnlyFaults, BlankFramesGetConstantVelocityPosesAndTrackingRecovers)
   EXPECT_LT(r.frames.back().translation_error_m, 0.15);
 }
 
+TEST(TrackingOnlyFaults, TheDepthPriorRecoveryNeedsMoreThanInitMinTrackedPoints) {
+  // The loss above, with the depth map of frame 35 (whose points recover frame 36) valid only
+  // on its left fifth: its corners there get points, too few for init_min_tracked (120), so
+  // frame 36 stays lost and a later frame recovers.
+  const RenderedDrive drive = renderDrive(40, 10.0, "blank:30-34,overexpose:35-36");
+  const auto cam = std::make_shared<geometry::PinholeCamera>(drive.options.camera);
+  tracking::RecentDepth depth;
+  tracking::FrameHandlerOptions options;
+  options.tracking_only = true;
+  tracking::FrameHandler handler(cam, options, [&](const map::Frame& f) {
+    cv::Mat d = depth.get(f.id());
+    if (f.id() != 35) return d;
+    cv::Mat masked = d.clone();
+    masked.colRange(d.cols / 5, d.cols).setTo(std::numeric_limits<float>::quiet_NaN());
+    return masked;
+  });
+  const auto r = tracking::runSequence(handler, access(drive), depth);
+  const auto& lost = r.frames[36].report;
+  std::cout << "frame 36: " << lost.new_points << " points from frame 35's masked depth\n";
+  EXPECT_EQ(lost.result, tracking::FrameResult::Failure);
+  EXPECT_GT(lost.new_points, 0) << "some corners had depth";
+  EXPECT_LE(lost.new_points, options.parameters.init_min_tracked);
+  int recovered_at = -1;
+  for (int i = 35; i < 40 && recovered_at < 0; ++i)
+    if (r.frames[size_t(i)].report.relocalized()) recovered_at = i;
+  EXPECT_GT(recovered_at, 36);
+  for (int i = recovered_at; i < 40; ++i)
+    EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
+}
+
 TEST(TrackingOnlyFaults, AfterAShortLossTheClosestKeyframeRelocalises) {
   // 2 m/s, frames 25-27 blank (0.6 m): SVO's path, the closest keyframe aligned to the first
   // good frame, recovers it (CNN-SVO's depth-prior path needs the last frame's features, and the
@@ -678,6 +737,35 @@ TEST(TrackingOnlyFaults, AfterAShortLossTheClosestKeyframeRelocalises) {
     EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
     EXPECT_LT(r.frames[size_t(i)].translation_error_m, 0.03) << "frame " << i;  // measured 5.1-8.7 mm
   }
+}
+
+TEST(TrackingOnlyFaults, TheClosestKeyframeRelocalisesOnlyWithMoreThanTheMinimumAligned) {
+  // SVO accepts the closest keyframe's alignment when it keeps more than 30 features. The short
+  // loss above, to its first good frame, run with the minimum just below and at the count its
+  // alignment kept: below, the same recovery; at it, refused (the blank last frame leaves the
+  // depth-prior path nothing either), so the frame stays lost.
+  const RenderedDrive drive = renderDrive(29, 2.0, "blank:25-27");
+  const auto cam = std::make_shared<geometry::PinholeCamera>(drive.options.camera);
+  const auto firstGoodFrame = [&](int min_tracked) {
+    tracking::RecentDepth depth;
+    tracking::FrameHandlerOptions options;
+    options.tracking_only = true;
+    options.relocalization_min_tracked = min_tracked;
+    tracking::FrameHandler handler(cam, options, [&](const map::Frame& f) { return depth.get(f.id()); });
+    return tracking::runSequence(handler, access(drive), depth).frames.back().report;
+  };
+  const auto by_default = firstGoodFrame(30);
+  ASSERT_EQ(by_default.recovery, tracking::FrameReport::Recovery::ClosestKeyframe);
+  const int aligned = by_default.sparse_alignment_features;
+  std::cout << "the closest keyframe's alignment kept " << aligned << " features\n";
+  ASSERT_GT(aligned, 30);
+  const auto below = firstGoodFrame(aligned - 1);
+  EXPECT_EQ(below.recovery, tracking::FrameReport::Recovery::ClosestKeyframe);
+  EXPECT_EQ(below.T_world_cam.matrix(), by_default.T_world_cam.matrix());
+  const auto at = firstGoodFrame(aligned);
+  EXPECT_EQ(at.recovery, tracking::FrameReport::Recovery::None);
+  EXPECT_EQ(at.result, tracking::FrameResult::Failure);
+  EXPECT_EQ(at.sparse_alignment_features, aligned) << "the same alignment, refused";
 }
 
 TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {

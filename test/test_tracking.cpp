@@ -355,6 +355,31 @@ TEST(SparseImageAlignment, CountsTheFeaturesWhosePatchStaysInTheCurrentImage) {
   EXPECT_NEAR(result.features_used, in_current, 2);
 }
 
+TEST(SparseImageAlignment, TheFinalErrorIsThePlainPhotometricErrorAtTheReturnedPose) {
+  // Alignments of the same frames from different starts are compared by final_rms (the first
+  // step after the first keyframe keeps the lowest), so it is the unweighted error at the
+  // returned pose, not the Tukey loss at each alignment's own scale. The reference image 3 grey
+  // levels brighter: at the start, without iterations, every residual is 3.
+  FramePair p = renderPair(1241, 376, 30);
+  double brightest = 0;
+  cv::minMaxLoc(p.ref->image(0), nullptr, &brightest);
+  ASSERT_LE(brightest, 252);
+  const map::Frame brighter(2, 0.2, p.camera, p.ref->image(0) + 3, 5);
+  tracking::SparseAlignmentOptions none;
+  none.max_iterations = 0;
+  const auto at_start = tracking::SparseImageAligner(none).align(*p.ref, brighter, SE3());
+  EXPECT_EQ(at_start.iterations, 0);
+  EXPECT_NEAR(at_start.final_rms, 3.0, 1e-4);
+  EXPECT_GT(at_start.features_used, 100);
+  // After iterating from the perturbed start: the error of a zero-iteration alignment started
+  // where it ended, and the count of patches inside the image there.
+  const auto aligned = alignFromPerturbedStart(p, brighter);
+  const auto there = tracking::SparseImageAligner(none).align(*p.ref, brighter, aligned.T_cur_ref);
+  EXPECT_GT(aligned.iterations, 0);
+  EXPECT_DOUBLE_EQ(aligned.final_rms, there.final_rms);
+  EXPECT_EQ(aligned.features_used, there.features_used);
+}
+
 TEST(SparseImageAlignment, WithoutPointsNothingChanges) {
   FramePair p = renderPair(320, 96, 5);
   for (auto& f : p.ref->features()) f.point.reset();
@@ -404,6 +429,46 @@ TEST(FeatureMatcher, MatchesFineFeaturesAtTheirProjectionAndRefusesCoarsePatches
   EXPECT_GT(near_truth[1], 0.3 * tried[1]);
   ASSERT_GT(tried[2] + tried[3], 5);
   EXPECT_EQ(matched[2] + matched[3], 0);
+}
+
+TEST(FeatureMatcher, WarpsThePatchByThePointsDistanceFromItsKeyframe) {
+  // A facade 8 m ahead of a keyframe that is not at the world's origin; the current camera has
+  // driven 4 m towards it, so every patch is seen twice as large: the warp from the point's
+  // distance to the keyframe (along its bearing) picks search level 1, where the patch has its
+  // reference size again, and the match lands on the true projection. A distance from another
+  // centre (the world's origin, the current camera) or 10 % off warps by another scale and the
+  // alignment fails for a third or more of the patches (measured: 27 of 33 within 0.5 px; with
+  // the distance 10 % short 16, 10 % long 22). The z-depth, under 8 % short in this view, passes.
+  using synth::Material;
+  synth::StreetScene scene;
+  scene.surfaces = {wall(Vec3(-10, -4, 12), Vec3(1, 0, 0), Vec3(0, 1, 0), 24, 9, Material::Facade, 7)};
+  const geometry::PinholeCamera camera = synth::kittiLikeCamera(1241, 376);
+  const SE3 T_world_ref(SO3(), Vec3(2, 0.5, 4)), T_world_cur(SO3(), Vec3(2, 0.5, 8));
+  const auto view = [&](const SE3& T_world_cam, int frame) {
+    const synth::RenderedView v = synth::renderView(scene, camera, T_world_cam);
+    return synth::DriveFrame{synth::formImage(v.radiance, camera, frame, 1, exactFormation()), v.depth};
+  };
+  FramePair p = pairFromViews(camera, view(T_world_ref, 0), view(T_world_cur, 1), T_world_ref, T_world_cur);
+  map::Frame& cur = *p.cur;
+  cur.setPose(T_world_cur.inverse());
+  int tried = 0, on_level_1 = 0, near_truth = 0;
+  auto& features = p.ref->features();
+  for (size_t i = 0; i < features.size(); ++i) {
+    if (features[i].level != 0) continue;
+    map::MapPoint& point = *features[i].point;
+    point.observations.push_back({p.ref.get(), int(i)});
+    const geometry::Vec2 truth = p.camera->project(cur.T_cam_world() * point.position_world);
+    if (!p.camera->isInFrame(truth, 16)) continue;
+    ++tried;
+    const auto match = tracking::findMatchDirect(point, cur, truth);
+    if (!match) continue;
+    on_level_1 += match->level == 1;
+    near_truth += match->level == 1 && (match->px - truth).norm() < 0.5;
+  }
+  std::cout << tried << " level-0 features in view, " << on_level_1 << " matched on level 1, "
+            << near_truth << " of them within 0.5 px\n";
+  ASSERT_GT(tried, 25);
+  EXPECT_GE(near_truth, 0.7 * tried);
 }
 
 TEST(Frame, RejectsAnImageOfTheWrongSizeOrType) {

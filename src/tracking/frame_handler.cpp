@@ -347,6 +347,7 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
     if (aligned.features_used > options_.relocalization_min_tracked) {
       FrameReport r = track(frame, aligned.T_cur_ref * ref->T_cam_world(), nullptr);
       r.times.sparse_alignment_ms += report.times.sparse_alignment_ms;
+      r.sparse_alignment_features = report.sparse_alignment_features;
       if (r.result != FrameResult::Failure) return recovered(r, FrameReport::Recovery::ClosestKeyframe);
       frame->features().clear();
     }

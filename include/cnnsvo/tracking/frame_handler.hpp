@@ -60,6 +60,8 @@ struct FrameReport {
   Stage stage = Stage::FirstFrame;  // the stage the frame was processed in
   FrameResult result = FrameResult::Failure;
   geometry::SE3 T_world_cam;
+  // Features the frame's sparse alignment kept (after a recovery from the closest keyframe: that
+  // alignment's, which decided it).
   int sparse_alignment_features = 0;
   int reprojected_matches = 0;      // after pose optimisation removed the outliers
   int outliers = 0;
