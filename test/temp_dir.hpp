@@ -12,14 +12,19 @@
 
 namespace cnnsvo::test {
 
+// A path under the system temp directory no other process (another test binary, another clone's
+// test run) and no other call of this process gets: the stem, the process id and a counter.
+inline std::filesystem::path uniqueTempPath(const std::string& stem, const std::string& extension = "") {
+  static std::atomic<int> counter{0};
+  return std::filesystem::temp_directory_path() /
+         ("cnnsvo_" + stem + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + extension);
+}
+
 class TempDir {
  public:
   TempDir() {
-    static std::atomic<int> counter{0};
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = std::filesystem::temp_directory_path() /
-            ("cnnsvo_" + std::string(info ? info->name() : "test") + "_" +
-             std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    path_ = uniqueTempPath(info ? info->name() : "test");
     std::filesystem::remove_all(path_);
     std::filesystem::create_directories(path_);
   }

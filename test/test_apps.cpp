@@ -20,6 +20,7 @@
 #include "../apps/interrupt.hpp"
 #include "cnnsvo/io/depth_map_io.hpp"
 #include "run_command.hpp"
+#include "temp_dir.hpp"
 
 using json = nlohmann::json;
 namespace fs = std::filesystem;
@@ -40,8 +41,8 @@ std::string readText(const fs::path& path) {
 class Apps : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("cnnsvo_apps_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    dir_ = cnnsvo::test::uniqueTempPath(
+        "apps_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

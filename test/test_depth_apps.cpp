@@ -16,6 +16,7 @@
 #include "cnnsvo/io/depth_map_io.hpp"
 
 #include "run_command.hpp"
+#include "temp_dir.hpp"
 
 using json = nlohmann::json;
 namespace fs = std::filesystem;
@@ -33,9 +34,8 @@ bool haveVulkan() { return !gpu::listDevices().empty(); }
 class DepthApps : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("cnnsvo_depth_apps_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    dir_ = cnnsvo::test::uniqueTempPath("depth_apps_" +
+                                std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     image_ = (dir_ / "frame.png").string();

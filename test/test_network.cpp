@@ -21,6 +21,7 @@
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/gpu/context.hpp"
 #include "kernels/winograd.hpp"
+#include "temp_dir.hpp"
 
 using namespace cnnsvo;
 using namespace cnnsvo::depth;
@@ -190,7 +191,7 @@ TEST(CpuNetwork, ActivationsStayOfOrderOneWithRandomWeights) {
 TEST(CpuNetwork, WeightsFromASafetensorsFileGiveTheSameDisparity) {
   const NetworkGraph g = buildMonodepthResnet50(64, 64);
   const NetworkWeights weights = randomWeights(g, kSeed);
-  const fs::path file = fs::temp_directory_path() / "cnnsvo_network_weights.safetensors";
+  const fs::path file = cnnsvo::test::uniqueTempPath("network_weights", ".safetensors");
   writeSafetensors(file.string(), weights, {{"origin", "test_network"}});
   const NetworkWeights loaded = loadNetworkWeights(file.string(), g);
   fs::remove(file);
@@ -215,7 +216,7 @@ TEST(CpuNetwork, MisShapedOrMissingWeightsAndWrongInputsAreRejected) {
         << e.what();
   }
   // A file with the same fault is rejected when loaded, naming the file.
-  const fs::path file = fs::temp_directory_path() / "cnnsvo_network_bad.safetensors";
+  const fs::path file = cnnsvo::test::uniqueTempPath("network_bad", ".safetensors");
   writeSafetensors(file.string(), w);
   EXPECT_THROW(loadNetworkWeights(file.string(), g), InputError);
   fs::remove(file);

@@ -13,6 +13,7 @@
 #include "cnnsvo/depth/network_weights.hpp"
 #include "cnnsvo/depth/twin_comparison.hpp"
 #include "cnnsvo/error.hpp"
+#include "temp_dir.hpp"
 
 using namespace cnnsvo;
 using namespace cnnsvo::depth;
@@ -32,7 +33,7 @@ std::vector<std::int64_t> weightShape(const NetworkGraph& g, const std::string& 
 class TempFile {
  public:
   explicit TempFile(const std::string& name)
-      : path_((fs::temp_directory_path() / ("cnnsvo_core_" + name)).string()) {}
+      : path_(cnnsvo::test::uniqueTempPath("core_" + name).string()) {}
   ~TempFile() { fs::remove(path_); }
   const std::string& path() const { return path_; }
 

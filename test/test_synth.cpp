@@ -24,6 +24,7 @@
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/sequence_writer.hpp"
 #include "cnnsvo/statistics.hpp"
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace cnnsvo;
@@ -60,7 +61,7 @@ double bilinear(const cv::Mat& m, double u, double v) {
 class TempDir {
  public:
   explicit TempDir(const std::string& name)
-      : path_(fs::temp_directory_path() / ("cnnsvo_synth_" + name)) {
+      : path_(cnnsvo::test::uniqueTempPath("synth_" + name)) {
     fs::remove_all(path_);
     fs::create_directories(path_);
   }
@@ -459,7 +460,7 @@ TEST(SynthProgram, BadSizeIsAOneLineErrorWithExitCode2) {
 // ---- the built-in drive cache ----
 
 TEST(BuiltinDrive, RenderedOnceAtomicallyAndReused) {
-  const fs::path root = fs::temp_directory_path() / "cnnsvo_builtin_cache_test";
+  const fs::path root = cnnsvo::test::uniqueTempPath("builtin_cache_test");
   fs::remove_all(root);
   synth::BuiltinDriveSpec spec;
   spec.width = 160;
