@@ -81,6 +81,8 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
                                                   : nullptr;
   if (!network && unused)
     throw InputError(unused, "", "--depth vulkan or cpu (the depth prior of this run is " + name + ")");
+  if (o.network.device && backend != depth::DepthBackend::Vulkan)
+    throw InputError("--device", "", "--depth vulkan (the CPU twin runs on no Vulkan device)");
   if (o.depth_dir_given && backend != depth::DepthBackend::Files)
     throw InputError("--depth-dir", "", "--depth files (the depth prior of this run is " + name + ")");
   if (backend != depth::DepthBackend::None) apps::requireDepthFor(backend, "--depth", "--depth-dir", dataset, firstFrame());
@@ -487,6 +489,9 @@ int main(int argc, char** argv) {
     options.color = color;
     options.depth_dir = depth_dir;
     apps::prepareOutputFolder(out, "--out");  // before any work, so a bad path costs nothing
+    // Values refused before the built-in drive is rendered or a network is built.
+    std::tie(ro.network.net_width, ro.network.net_height) = apps::parseSize(net_size, "--net-size");
+    apps::requirePlaybackRateOption(ro.playback_rate);
     const bool builtin = dataset.empty();
     const pipeline::SystemOptions system_options = systemOptions(ro);  // the parameters read once
     if (builtin) {
@@ -516,7 +521,6 @@ int main(int argc, char** argv) {
     if (*device_opt) ro.network.device = device;
     ro.net_size_given = net_size_opt->count() > 0;
     ro.depth_dir_given = !depth_dir.empty();
-    std::tie(ro.network.net_width, ro.network.net_height) = apps::parseSize(net_size, "--net-size");
     return run(dataset, options, ro, system_options);
   } catch (const std::exception& ex) {
     apps::closeProgressLine();

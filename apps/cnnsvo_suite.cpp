@@ -737,7 +737,7 @@ int main(int argc, char** argv) {
     }
     if (*runs_opt) o.runs = runs;
     if (*rate_opt) {
-      apps::requirePlaybackRate(playback_rate, "--playback-rate", std::to_string(playback_rate));
+      apps::requirePlaybackRateOption(playback_rate);
       suite.playback_rate = playback_rate;
     }
     o.out = out;

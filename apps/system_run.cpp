@@ -76,6 +76,12 @@ void requirePlaybackRate(double rate, const std::string& source, const std::stri
     throw InputError(source, field, "0 (as fast as possible) or a factor of at least 0.001");
 }
 
+void requirePlaybackRateOption(double rate) {
+  std::ostringstream text;
+  text << rate;  // 1e-07, not to_string's 0.000000 beside "at least 0.001"
+  requirePlaybackRate(rate, "--playback-rate", text.str());
+}
+
 void requireDepthFor(depth::DepthBackend backend, const std::string& option, const std::string& folder_option,
                      const io::Dataset& dataset, const io::DatasetFrame& first) {
   const std::string name = depth::backendName(backend);
@@ -90,9 +96,7 @@ void requireDepthFor(depth::DepthBackend backend, const std::string& option, con
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
                     std::unique_ptr<depth::DepthPredictor> predictor, const RunControl& control) {
   const double playback_rate = control.playback_rate;
-  std::ostringstream rate_text;
-  rate_text << playback_rate;  // 1e-07, not to_string's 0.000000 beside "at least 0.001"
-  requirePlaybackRate(playback_rate, "--playback-rate", rate_text.str());
+  requirePlaybackRateOption(playback_rate);
   const auto start = std::chrono::steady_clock::now();
   RunRecord r;
   r.frames_in_dataset = dataset.size();

@@ -43,6 +43,8 @@ constexpr double kMinPlaybackRate = 1e-3;
 // Throws InputError(source, field, ...) unless `rate` is 0 (as fast as possible) or a finite
 // factor of the timestamps' pace of at least kMinPlaybackRate.
 void requirePlaybackRate(double rate, const std::string& source, const std::string& field);
+// The same for the programs' --playback-rate, naming the value as given.
+void requirePlaybackRateOption(double rate);
 
 // Throws InputError naming the dataset unless its first frame has what `backend` reads:
 // ground-truth depth for simulated and gt, depth maps for files. `option` is how the user named

@@ -1083,6 +1083,39 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   refused("cnnsvo-depth " + (seq / "image_0" / "000000.png").string() + " --cpu --random-weights 1 --net-size 128x64 -o " +
               (dir_ / "outdir").string() + "/",
           "not a folder");
+  // Refused before the built-in drive is rendered (each once cost a render of the drive first).
+  for (const auto& [args, option] : {std::pair<std::string, std::string>{"--builtin-frames 1", "--builtin-frames"},
+                                     {"--net-size 512x256abc", "--net-size"},
+                                     {"--playback-rate 0.0001", "--playback-rate: 0.0001"}}) {
+    refused("cnnsvo " + args + " --builtin-size 640x192 --cache-dir " + (dir_ / "cache_early").string() +
+                " --out " + (dir_ / "unused").string(),
+            option);
+    EXPECT_FALSE(fs::exists(dir_ / "cache_early")) << args;
+  }
+  // The CPU twin runs on no Vulkan device: a device index would go unused.
+  refused("cnnsvo " + seq.string() + " --sync --depth cpu --random-weights 1 --net-size 128x64 --device 0 --out " +
+              (dir_ / "unused").string(),
+          "--device");
+  // cnnsvo-eval's tolerance, cnnsvo-depth's output folder, cnnsvo-synth's supersampling and an
+  // output folder holding a file (left as it was).
+  fs::copy_file(seq / "poses.txt", dir_ / "other_poses.txt");
+  refused("cnnsvo-eval " + (seq / "poses.txt").string() + " " + (dir_ / "other_poses.txt").string() + " --max-diff -1",
+          "--max-diff");
+  refused("cnnsvo-depth " + (seq / "image_0" / "000000.png").string() + " --cpu --random-weights 1 --net-size 128x64 -o " +
+              (dir_ / "missing" / "stem").string(),
+          "existing folder");
+  refused("cnnsvo-synth --supersampling 9 --frames 2 --size 64x32 --out " + (dir_ / "ssaa").string(), "--supersampling");
+  EXPECT_FALSE(fs::exists(dir_ / "ssaa"));
+  fs::create_directories(dir_ / "holds");
+  std::ofstream(dir_ / "holds" / "notes.txt") << "keep";
+  refused("cnnsvo-synth --frames 2 --size 64x32 --out " + (dir_ / "holds").string(), "a new or empty folder");
+  EXPECT_EQ(readText(dir_ / "holds" / "notes.txt"), "keep");
+  // A suite of two sequences of one name (their outputs would share a folder), or of 9 frames.
+  const auto dup = write("dup.yaml", "runs: 1\nsequences:\n  - name: a\n    path: straight\n    frames: 20\n"
+                                     "  - name: a\n    path: curves\n    frames: 20\n");
+  refused("cnnsvo-suite " + dup.string() + " --dry-run", "a name used once");
+  const auto short_suite = write("short.yaml", "runs: 1\nsequences:\n  - name: a\n    path: straight\n    frames: 9\n");
+  refused("cnnsvo-suite " + short_suite.string() + " --dry-run", "at least 10 frames");
   // A depth/ folder without some frame's map mixed the network's priors with simulated ones.
   fs::create_directories(seq / "depth");
   fs::copy_file(seq / "depth_gt" / "depth_0.npy", seq / "depth" / "depth_0.npy");  // frame 0's only
