@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <random>
 #include <set>
+#include <tuple>
 
 #include <cstdio>
 
@@ -521,6 +522,95 @@ TEST(VoParameters, CnnSvoIsTheDefaultAndVoKittiYamlReadsBackTheSameValues) {
   for (const auto& w : warnings) EXPECT_NE(w.find("not used"), std::string::npos) << w;
 }
 
+TEST(VoParameters, EveryKeySetsItsOwnField) {
+  // Each key of the file to a value no default has: a key wired to another field leaves one of
+  // these at its default.
+  cnnsvo::test::TempDir dir;
+  const std::string file = dir.write(
+      "p.yaml",
+      "grid_size: 25\nn_pyr_levels: 5\nfast_threshold: 21\ntriang_min_corner_score: 22.5\nmax_fts: 230\n"
+      "klt_max_level: 5\nklt_min_level: 1\nsparse_img_align_iter: 23\nsparse_img_align_plane_patches: true\n"
+      "reproj_max_n_kfs: 24\nreproj_thresh: 2.5\nsubpix_n_iter: 26\nposeoptim_thresh: 2.7\n"
+      "poseoptim_num_iter: 28\nstructureoptim_max_pts: 29\nstructureoptim_num_iter: 31\nquality_min_fts: 32\n"
+      "quality_max_drop_fts: 33\nmin_num_features_kf: 34\nkfselect_mindist: 0.035\nuse_motion_model: false\n"
+      "max_n_kfs: 36\ncore_n_kfs: 37\ncore_n_kfs_df: 38\nloba_num_iter: 39\nloba_thresh: 4.1\n"
+      "loba_robust_huber_width: 4.2\ninit_min_disparity: 43.5\ninit_min_tracked: 44\ninit_min_inliers: 45\n"
+      "map_scale: 4.6\nseed_convergence_sigma2_thresh: 47.5\nseed_convergence_relative: true\nseed_max_n_kfs: 48\n");
+  std::vector<std::string> warnings;
+  const config::VoParameters p = config::loadVoParameters(file, config::cnnSvoParameters(), warnings);
+  EXPECT_TRUE(warnings.empty());
+  EXPECT_EQ(p.grid_size, 25);
+  EXPECT_EQ(p.n_pyr_levels, 5);
+  EXPECT_EQ(p.fast_threshold, 21);
+  EXPECT_EQ(p.triang_min_corner_score, 22.5);
+  EXPECT_EQ(p.max_fts, 230);
+  EXPECT_EQ(p.klt_max_level, 5);
+  EXPECT_EQ(p.klt_min_level, 1);
+  EXPECT_EQ(p.sparse_img_align_iter, 23);
+  EXPECT_TRUE(p.sparse_img_align_plane_patches);
+  EXPECT_EQ(p.reproj_max_n_kfs, 24);
+  EXPECT_EQ(p.reproj_thresh, 2.5);
+  EXPECT_EQ(p.subpix_n_iter, 26);
+  EXPECT_EQ(p.poseoptim_thresh, 2.7);
+  EXPECT_EQ(p.poseoptim_num_iter, 28);
+  EXPECT_EQ(p.structureoptim_max_pts, 29);
+  EXPECT_EQ(p.structureoptim_num_iter, 31);
+  EXPECT_EQ(p.quality_min_fts, 32);
+  EXPECT_EQ(p.quality_max_drop_fts, 33);
+  EXPECT_EQ(p.min_num_features_kf, 34);
+  EXPECT_EQ(p.kfselect_mindist, 0.035);
+  EXPECT_FALSE(p.use_motion_model);
+  EXPECT_EQ(p.max_n_kfs, 36);
+  EXPECT_EQ(p.core_n_kfs, 37);
+  EXPECT_EQ(p.core_n_kfs_df, 38);
+  EXPECT_EQ(p.loba_num_iter, 39);
+  EXPECT_EQ(p.loba_thresh, 4.1);
+  EXPECT_EQ(p.loba_robust_huber_width, 4.2);
+  EXPECT_EQ(p.init_min_disparity, 43.5);
+  EXPECT_EQ(p.init_min_tracked, 44);
+  EXPECT_EQ(p.init_min_inliers, 45);
+  EXPECT_EQ(p.map_scale, 4.6);
+  EXPECT_EQ(p.seed_convergence_sigma2_thresh, 47.5);
+  EXPECT_TRUE(p.seed_convergence_relative);
+  EXPECT_EQ(p.seed_max_n_kfs, 48);
+}
+
+TEST(VoParameters, SvosSetIsRpgSvosDefaultsWhereCnnSvoChangedThem) {
+  // Reference section 1.2's table, SVO 1.0's column, for every value CNN-SVO's vo_kitti.yaml
+  // changed; the rest are shared.
+  const config::VoParameters s = config::svoParameters(), c = config::cnnSvoParameters();
+  EXPECT_EQ(s.n_pyr_levels, 3);
+  EXPECT_EQ(s.triang_min_corner_score, 20);
+  EXPECT_EQ(s.max_fts, 120);
+  EXPECT_EQ(s.sparse_img_align_iter, 30);
+  EXPECT_EQ(s.reproj_max_n_kfs, 10);
+  EXPECT_EQ(s.structureoptim_num_iter, 5);
+  EXPECT_EQ(s.quality_max_drop_fts, 40);
+  EXPECT_EQ(s.min_num_features_kf, 0);
+  EXPECT_EQ(s.kfselect_mindist, 0.12);
+  EXPECT_FALSE(s.use_motion_model);
+  EXPECT_EQ(s.max_n_kfs, 10);
+  EXPECT_EQ(s.core_n_kfs, 3);
+  EXPECT_EQ(s.loba_num_iter, 0);
+  EXPECT_EQ(s.init_min_disparity, 50);
+  EXPECT_EQ(s.init_min_tracked, 50);
+  EXPECT_EQ(s.seed_convergence_sigma2_thresh, 200);
+  for (const auto& [a, b, key] : {std::tuple{s.grid_size, c.grid_size, "grid_size"},
+                                  {s.fast_threshold, c.fast_threshold, "fast_threshold"},
+                                  {s.klt_max_level, c.klt_max_level, "klt_max_level"},
+                                  {s.klt_min_level, c.klt_min_level, "klt_min_level"},
+                                  {s.subpix_n_iter, c.subpix_n_iter, "subpix_n_iter"},
+                                  {s.poseoptim_num_iter, c.poseoptim_num_iter, "poseoptim_num_iter"},
+                                  {s.structureoptim_max_pts, c.structureoptim_max_pts, "structureoptim_max_pts"},
+                                  {s.quality_min_fts, c.quality_min_fts, "quality_min_fts"},
+                                  {s.init_min_inliers, c.init_min_inliers, "init_min_inliers"},
+                                  {s.seed_max_n_kfs, c.seed_max_n_kfs, "seed_max_n_kfs"}})
+    EXPECT_EQ(a, b) << key;
+  EXPECT_EQ(s.poseoptim_thresh, c.poseoptim_thresh);
+  EXPECT_EQ(s.loba_thresh, c.loba_thresh);
+  EXPECT_EQ(s.map_scale, c.map_scale);
+}
+
 TEST(VoParameters, TheTrackersOwnThresholdsAreTheReferences) {
   // Thresholds that are not rpg_svo parameters but constants of its code (reference section
   // 2): relocalisation needs more than 30 aligned features, pose optimisation 20 observations,
@@ -582,6 +672,15 @@ TEST(VoParameters, UnknownKeysAreErrorsWithTheNearestNameAndBadValuesNameTheKey)
   }
   EXPECT_THROW(config::loadVoParameters(write("klt_min_level: 5\n"), config::cnnSvoParameters(), warnings),
                InputError);
+  // The bounds themselves: klt_max_level 8 and max_n_kfs 3 are the last values accepted.
+  EXPECT_EQ(config::loadVoParameters(write("klt_max_level: 8\n"), config::cnnSvoParameters(), warnings).klt_max_level, 8);
+  EXPECT_NE(errorOf("klt_max_level: 9\n").find("klt_max_level"), std::string::npos);
+  EXPECT_EQ(config::loadVoParameters(write("max_n_kfs: 3\n"), config::cnnSvoParameters(), warnings).max_n_kfs, 3);
+  EXPECT_NE(errorOf("max_n_kfs: 2\n").find("max_n_kfs: expected 0 (unlimited) or more than 2"), std::string::npos);
+  // Three edits from every name is no typo: no suggestion.
+  EXPECT_NE(errorOf("max_ftsxyz: 1\n").find("max_ftsxyz: expected a known parameter"), std::string::npos);
+  EXPECT_EQ(errorOf("max_ftsxyz: 1\n").find("did you mean"), std::string::npos) << errorOf("max_ftsxyz: 1\n");
+  EXPECT_NE(errorOf("max_ftsxy: 1\n").find("(did you mean max_fts?)"), std::string::npos);
   for (const char* text : {"reproj_thresh: .nan\n", "reproj_thresh: -2.0\n", "triang_min_corner_score: .nan\n",
                            "kfselect_mindist: .nan\n", "poseoptim_thresh: .inf\n"})
     EXPECT_THROW(config::loadVoParameters(write(text), config::cnnSvoParameters(), warnings), InputError)
