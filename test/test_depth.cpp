@@ -181,9 +181,25 @@ TEST(SimulatedDepth, IsLabelledAndNeedsGroundTruth) {
   }
   const cv::Mat wrong(10, 10, CV_32FC1, cv::Scalar(1.0f));
   EXPECT_THROW(p.predict(cv::Mat(), kCamera, contextWith(wrong)), InputError);
+  // One column short, one row short: each dimension is checked.
+  for (const cv::Size size :
+       {cv::Size(kCamera.width() - 1, kCamera.height()), cv::Size(kCamera.width(), kCamera.height() - 1)}) {
+    const cv::Mat off_by_one(size, CV_32FC1, cv::Scalar(1.0f));
+    EXPECT_THROW(p.predict(cv::Mat(), kCamera, contextWith(off_by_one)), InputError) << size;
+    EXPECT_THROW(depth::makeGroundTruthDepth()->predict(cv::Mat(), kCamera, contextWith(off_by_one)), InputError) << size;
+  }
   SimulatedDepthOptions bad;
   bad.scale = -1;
   EXPECT_THROW(SimulatedDepthPredictor{bad}, InputError);
+  // The options' bounds at their edges: a 2 px field cell is the finest, min < max depth.
+  SimulatedDepthOptions edge;
+  edge.lowfreq_cell_px = 2;
+  EXPECT_NO_THROW(SimulatedDepthPredictor{edge});
+  edge.lowfreq_cell_px = 1;
+  EXPECT_THROW(SimulatedDepthPredictor{edge}, InputError);
+  SimulatedDepthOptions range;
+  range.max_depth = range.min_depth;
+  EXPECT_THROW(SimulatedDepthPredictor{range}, InputError);
 }
 
 TEST(GroundTruthDepth, ReturnsTheMapAsIsAndIsLabelled) {

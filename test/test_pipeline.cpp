@@ -175,7 +175,11 @@ class WrongSizePredictor : public depth::SimulatedDepthPredictor {
  public:
   cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
                   const depth::FrameContext& frame) override {
-    if (++calls_ == 3) return cv::Mat(1, 1, CV_32FC1, cv::Scalar(5.f));
+    // Predictions 3, 4 and 5: 1x1, one column short, one row short.
+    const int call = ++calls_;
+    if (call == 3) return cv::Mat(1, 1, CV_32FC1, cv::Scalar(5.f));
+    if (call == 4) return cv::Mat(camera.height(), camera.width() - 1, CV_32FC1, cv::Scalar(5.f));
+    if (call == 5) return cv::Mat(camera.height() - 1, camera.width(), CV_32FC1, cv::Scalar(5.f));
     return SimulatedDepthPredictor::predict(image, camera, frame);
   }
 
@@ -356,6 +360,9 @@ TEST(System, ThreadedRunTracksAndLosesNoKeyframe) {
   // Every keyframe was seeded: with its depth map, or with the SVO prior when its request was
   // dropped (counted).
   EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes);
+  // The tracker waits for the first map's two depth maps, so those two are never late.
+  EXPECT_GE(r.stats.depth_maps, 2);
+  EXPECT_LE(r.stats.late_depth_maps, r.stats.depth_maps - 2);
   // The simulated network answers in milliseconds, yet no depth map overtook its keyframe.
   EXPECT_EQ(r.stats.mapper.depth_before_keyframe, 0);
   EXPECT_GT(r.stats.mapper.seeds_converged, 100);
@@ -425,7 +432,7 @@ TEST(System, ADepthMapOfTheWrongSizeIsAFailedPredictionInBothModes) {
     SCOPED_TRACE(synchronous ? "synchronous" : "threaded");
     const SystemRun r = runSystem(synchronous, std::make_unique<WrongSizePredictor>(), kDefaultQueue, 20);
     ASSERT_EQ(r.reports.size(), 20u);
-    EXPECT_EQ(r.stats.depth_failures, 1);
+    EXPECT_EQ(r.stats.depth_failures, 3) << "each dimension checked";
     EXPECT_NE(r.stats.first_depth_failure.find("CV_32FC1 of 1241x376"), std::string::npos)
         << r.stats.first_depth_failure;
     EXPECT_EQ(r.stats.keyframes_seeded, r.stats.keyframes);
