@@ -8,6 +8,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <bit>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -123,6 +125,9 @@ TEST(Snappy, CorruptStreamsAreErrors) {
              "decoded 3");  // declares 4
   EXPECT_HAS(inputErrorOf([] { snappyDecompress(std::string("\xff\xff\xff\x7f\x00", 5), "blk"); }),
              "64 x");  // absurd declared length
+  // A copy from distance 0 (no byte to repeat): "a" then a 1-byte-offset copy of 4 at offset 0.
+  EXPECT_HAS(inputErrorOf([] { snappyDecompress(std::string("\x05\x00" "a" "\x01\x00", 5), "blk"); }),
+             "offset within the 1 bytes written, found 0");
 }
 
 TEST(ProtobufWire, ReadsTheDocumentedExamples) {
@@ -153,6 +158,14 @@ TEST(ProtobufWire, MalformedMessagesAreErrors) {
   putVarint(huge_field, ((std::uint64_t(1) << 32) + 1) << 3);
   putVarint(huge_field, 1);
   EXPECT_HAS(inputErrorOf([&] { WireReader(huge_field, "m.pb").next(f); }), "field number");
+  // Field number 0 (key 0x00, a varint 0): no field has it.
+  EXPECT_HAS(inputErrorOf([&] { WireReader(std::string("\x00\x00", 2), "m.pb").next(f); }), "field number");
+  // A packed array of fixed32 values 5 bytes long: not a whole number of values.
+  WireReader packed(std::string("\x0a\x05" "abcde", 7), "m.pb");
+  ASSERT_TRUE(packed.next(f));
+  std::vector<std::uint32_t> values;
+  EXPECT_HAS(inputErrorOf([&] { appendFixed32(f, values, "m.pb"); }), "packed array of 4-byte values");
+  EXPECT_TRUE(values.empty());
 }
 
 TEST(TensorShapes, AShapeBeyondTheElementLimitIsRefusedBeforeAnythingIsAllocated) {
@@ -215,6 +228,69 @@ TEST(LeveldbTable, CorruptTablesAreErrors) {
   putFixed32(block, 0);  // restart offset 0
   putFixed32(block, 1);  // one restart
   EXPECT_HAS(inputErrorOf([&] { parseTableBlock(block, "b.index"); }), "within the block");
+  // Two entries, "a" then "ab" sharing 1 byte; restart points at 0 and at the second entry (4):
+  // a restart entry must store its key whole.
+  const auto twoEntries = [](std::uint32_t second_restart) {
+    std::string b;
+    putVarint(b, 0);
+    putVarint(b, 1);
+    putVarint(b, 0);
+    b += "a";
+    putVarint(b, 1);
+    putVarint(b, 1);
+    putVarint(b, 0);
+    b += "b";
+    putFixed32(b, 0);
+    putFixed32(b, second_restart);
+    putFixed32(b, 2);
+    return b;
+  };
+  EXPECT_HAS(inputErrorOf([&] { parseTableBlock(twoEntries(4), "b.index"); }), "a whole key at a restart point");
+  // A restart offset in the middle of the first entry matches no entry's start.
+  EXPECT_HAS(inputErrorOf([&] { parseTableBlock(twoEntries(2), "b.index"); }),
+             "every restart offset at the start of an entry");
+  // An index handle whose block ends 4 bytes before the end of the file: no room for its 5-byte
+  // trailer (type and CRC).
+  std::string short_trailer;
+  putVarint(short_trailer, 0);
+  putVarint(short_trailer, 0);
+  putVarint(short_trailer, 60);  // 16 bytes + the 48-byte footer: 60 + 0 + 5 > 64
+  putVarint(short_trailer, 0);
+  short_trailer.resize(40, '\0');
+  putFixed64(short_trailer, kTableMagic);
+  EXPECT_HAS(inputErrorOf([&] { readLeveldbTable(std::string(16, 'x') + short_trailer, "w.index"); }), "truncated");
+  // A data block whose key lies above its index separator ("b" filed under "a").
+  std::string table;
+  const auto writeBlock = [&](std::string contents) {
+    putFixed32(contents, 0);  // one restart, at 0
+    putFixed32(contents, 1);
+    const std::pair<std::uint64_t, std::uint64_t> handle{table.size(), contents.size()};
+    contents.push_back('\0');  // uncompressed
+    table += contents;
+    putFixed32(table, maskCrc(crc32c(contents)));
+    return handle;
+  };
+  const auto entry = [](const std::string& key, const std::string& value) {
+    std::string e;
+    putVarint(e, 0);
+    putVarint(e, key.size());
+    putVarint(e, value.size());
+    return e + key + value;
+  };
+  const auto data = writeBlock(entry("b", "value"));
+  std::string handle;
+  putVarint(handle, data.first);
+  putVarint(handle, data.second);
+  const auto index = writeBlock(entry("a", handle));
+  std::string separator_footer;
+  putVarint(separator_footer, 0);
+  putVarint(separator_footer, 0);
+  putVarint(separator_footer, index.first);
+  putVarint(separator_footer, index.second);
+  separator_footer.resize(40, '\0');
+  putFixed64(separator_footer, kTableMagic);
+  EXPECT_HAS(inputErrorOf([&] { readLeveldbTable(table + separator_footer, "s.index"); }),
+             "not above its index separator a");
 }
 
 // --- the real TensorFlow files ---------------------------------------------------------------
@@ -342,6 +418,59 @@ TEST(RealTensorFlowFiles, SavedModelFolderListsVariablesThenConstants) {
   fs::current_path(before);
   EXPECT_EQ(bare.format, ModelFormat::SavedModel);
   EXPECT_EQ(bare.bundle_prefix, "./variables/variables");
+}
+
+TEST(TensorBundle, ABigEndianHeaderOrAShardBeyondTheCountIsRefusedWhenOpened) {
+  TempDir dir("header");
+  const auto indexWith = [&](const std::string& name, std::uint64_t endianness, std::uint64_t shard) {
+    TableWriter table(4096, 16, false);
+    std::string header;
+    fieldVarint(header, 1, 1);  // one shard
+    fieldVarint(header, 2, endianness);
+    table.add("", header);
+    std::string entry;
+    fieldVarint(entry, 1, std::uint64_t(DataType::Float));
+    fieldBytes(entry, 2, tensorShapeProto({1}));
+    fieldVarint(entry, 3, shard);
+    fieldVarint(entry, 5, 4);
+    table.add("w", entry);
+    writeFile(dir / (name + ".index"), table.finish());
+    return (dir / name).string();
+  };
+  EXPECT_NO_THROW(TensorBundle(indexWith("good", 0, 0)));
+  EXPECT_HAS(inputErrorOf([&] { TensorBundle(indexWith("big", 1, 0)); }), "little-endian");
+  EXPECT_HAS(inputErrorOf([&] { TensorBundle(indexWith("beyond", 0, 1)); }), "a shard id below num_shards 1");
+}
+
+TEST(TensorProto, HalfValuesAndNoMoreTypedValuesThanElements) {
+  // IEEE half bits: 1.0 (0x3c00), -2.0 (0xc000), the smallest subnormal 2^-24 (0x0001), +inf.
+  Tensor half;
+  half.name = "h";
+  half.dtype = DataType::Half;
+  half.shape = {4};
+  for (const std::uint16_t bits : {0x3c00, 0xc000, 0x0001, 0x7c00}) {
+    half.data.push_back(char(bits & 0xff));
+    half.data.push_back(char(bits >> 8));
+  }
+  half.has_values = true;
+  const std::vector<float> v = half.floats("h.pb");
+  ASSERT_EQ(v.size(), 4u);
+  EXPECT_EQ(v[0], 1.0f);
+  EXPECT_EQ(v[1], -2.0f);
+  EXPECT_EQ(v[2], std::ldexp(1.0f, -24));
+  EXPECT_TRUE(std::isinf(v[3]) && v[3] > 0);
+  // A float tensor of shape [2] with three float_val entries (field 5): one too many.
+  std::string proto;
+  fieldVarint(proto, 1, std::uint64_t(DataType::Float));
+  fieldBytes(proto, 2, tensorShapeProto({2}));
+  for (const float f : {1.0f, 2.0f, 3.0f}) fieldFixed32(proto, 5, std::bit_cast<std::uint32_t>(f));
+  EXPECT_HAS(inputErrorOf([&] { parseTensorProto(proto, "c", "g.pb"); }), "at most 2 values, found 3");
+  // Two of them: the tensor as given; one: splat.
+  std::string two;
+  fieldVarint(two, 1, std::uint64_t(DataType::Float));
+  fieldBytes(two, 2, tensorShapeProto({3}));
+  fieldFixed32(two, 5, std::bit_cast<std::uint32_t>(4.0f));
+  EXPECT_EQ(parseTensorProto(two, "c", "g.pb").floats("g.pb"), (std::vector<float>{4.0f, 4.0f, 4.0f}));
 }
 
 TEST(TensorBundle, StringTensorsAndTheirTwoChecksums) {
