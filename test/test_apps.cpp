@@ -879,6 +879,14 @@ TEST_F(Apps, EvalSaysWhatItsPairsLeaveOutAndRefusesPlotsItCouldNotWrite) {
   EXPECT_NE(sparse.err.find("warning: only 4 of 10 estimated poses paired"), std::string::npos) << sparse.err;
   const auto all = eval(e.string() + " " + r.string() + " --align none");
   EXPECT_EQ(all.err.find("warning"), std::string::npos) << all.err;
+  // Six of ten paired: more than half, no warning (the warning is for a format or tolerance
+  // that pairs a few by chance).
+  std::string most;
+  for (int i = 0; i < 10; ++i)
+    most += std::to_string(i < 6 ? i : 100 + i) + ".0 " + std::to_string(0.1 * (i % 3)) + " 0 0 0 0 0 1\n";
+  const auto six = eval(write("most.txt", most).string() + " " + r.string() + " --align none");
+  EXPECT_EQ(six.exit_code, 0) << six.err;
+  EXPECT_EQ(six.err.find("warning"), std::string::npos) << six.err;
   // Times that go back, a plot that is no PNG, both plots in one file: one-line errors.
   std::string back = ref;
   std::swap(back[0], back[back.find('\n') + 1]);  // "1.0" first, then "0.0"
@@ -1188,6 +1196,12 @@ TEST_F(Apps, EveryProgramPrintsItsBuildVersionAndTheJsonOutputsCarryIt) {
   const auto bench = runCommand((kBin / "cnnsvo-bench-mapping").string() + " --runs 1 --points 50 --json", dir_);
   ASSERT_EQ(bench.exit_code, 0) << bench.err;
   EXPECT_EQ(json::parse(bench.out)["version"], version);
+  const fs::path poses = write("poses.txt", "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2 0 0 0 0 0 1\n3 3 1 0 0 0 0 1\n");
+  const auto evaluated = runCommand((kBin / "cnnsvo-eval").string() + " " + poses.string() + " " +
+                                        write("same.txt", readText(poses)).string() + " --json",
+                                    dir_);
+  ASSERT_EQ(evaluated.exit_code, 0) << evaluated.err;
+  EXPECT_EQ(json::parse(evaluated.out)["version"], version);
   const fs::path seq = synthDrive("--frames 2 --size 64x32");
   ASSERT_FALSE(HasFailure());
   std::ifstream scene_in(seq / "scene.json");
