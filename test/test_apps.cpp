@@ -860,6 +860,22 @@ TEST_F(Apps, MainProgramSaysSoWhenTheFirstMapNeverGetsGoing) {
   EXPECT_EQ(summary.at("evaluation_skipped"), "1 keyframe(s): the Sim3 alignment needs at least 3");
 }
 
+TEST_F(Apps, MainProgramSkipsTheEvaluationOfTwoKeyframes) {
+  // Four frames of the built-in drive make the first map's two keyframes: too few for a Sim3
+  // alignment (three), so the run succeeds and says why there is no ATE.
+  const fs::path out = dir_ / "out";
+  const auto r = runCommand((kBin / "cnnsvo").string() + " --builtin-frames 4 --sync --cache-dir " +
+                                (dir_ / "cache").string() + " --out " + out.string(),
+                            dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream summary_in(out / "summary.json");
+  const json summary = json::parse(summary_in);
+  ASSERT_EQ(summary.at("keyframes").get<int>(), 2);
+  EXPECT_FALSE(summary.contains("keyframe_ate_rmse"));
+  EXPECT_FALSE(summary.contains("evaluation_error"));
+  EXPECT_EQ(summary.at("evaluation_skipped"), "2 keyframe(s): the Sim3 alignment needs at least 3");
+}
+
 TEST_F(Apps, EvalSaysWhatItsPairsLeaveOutAndRefusesPlotsItCouldNotWrite) {
   std::string est, ref, repeated, few;
   for (int i = 0; i < 10; ++i) {
