@@ -372,6 +372,26 @@ TEST(System, ThreadedRunTracksAndLosesNoKeyframe) {
   // of the same stages.
 }
 
+TEST(System, TheFirstMapIsCompleteWhenItsSecondKeyframesFrameReturns) {
+  // The threaded tracker waits for the first map (both keyframes' depth maps applied by the
+  // mapper) before it goes on; with a network 150 ms slow, a tracker that went on would return
+  // from the second keyframe's frame with at most one depth map applied.
+  const Drive& d = drive(40);
+  pipeline::SystemOptions o;
+  o.synchronous = false;
+  pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
+                          std::make_unique<SlowPredictor>(150));
+  int i = 0;
+  for (; i < 10 && system.stats().keyframes < 2; ++i)
+    system.addImage(d.frames[size_t(i)].image, 0.1 * i,
+                    depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}});
+  const pipeline::SystemStats at_return = system.stats();
+  system.finish();
+  ASSERT_EQ(at_return.keyframes, 2) << "the second keyframe within 10 frames";
+  EXPECT_EQ(at_return.depth_maps, 2) << "frame " << i - 1;
+  EXPECT_EQ(at_return.blocking_depth_requests, 2) << "both computed for the tracker";
+}
+
 TEST(System, AnInstantDepthMapDoesNotOvertakeItsKeyframe) {
   // The ground truth as the depth prior comes back at once: the worker's depth event for a
   // keyframe was once queued while the tracker was still finishing the frame, before the
