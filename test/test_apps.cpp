@@ -860,6 +860,31 @@ TEST_F(Apps, MainProgramSaysSoWhenTheFirstMapNeverGetsGoing) {
   EXPECT_EQ(summary.at("evaluation_skipped"), "1 keyframe(s): the Sim3 alignment needs at least 3");
 }
 
+TEST_F(Apps, MainProgramWarnsWhenMostSeedsFindNoDepthInTheirPrior) {
+  // Depth maps (--depth files) that are missing (NaN) on all but the left tenth of the image
+  // after the first map's two frames: most seeds take the SVO prior one by one, which the run
+  // survives but the user must hear of. With the whole maps, no warning.
+  const fs::path seq = synthDrive("--frames 20");
+  ASSERT_FALSE(HasFailure());
+  for (const bool holes : {true, false}) {
+    const fs::path maps = dir_ / (holes ? "holes" : "whole");
+    fs::create_directories(maps);
+    for (int i = 0; i < 20; ++i) {
+      const std::string name = "depth_" + std::to_string(i) + ".npy";
+      cv::Mat depth = cnnsvo::io::readNpy((seq / "depth_gt" / name).string());
+      if (holes && i >= 2)
+        depth.colRange(depth.cols / 10, depth.cols).setTo(std::numeric_limits<float>::quiet_NaN());
+      cnnsvo::io::writeNpy((maps / name).string(), depth);
+    }
+    const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --depth files --depth-dir " +
+                                  maps.string() + " --out " + (dir_ / "out").string(),
+                              dir_);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.err.find("seeds found no positive finite depth at their pixel") != std::string::npos, holes)
+        << r.err;
+  }
+}
+
 TEST_F(Apps, MainProgramSkipsTheEvaluationOfTwoKeyframes) {
   // Four frames of the built-in drive make the first map's two keyframes: too few for a Sim3
   // alignment (three), so the run succeeds and says why there is no ATE.
