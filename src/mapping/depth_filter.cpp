@@ -137,12 +137,16 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
     if (frame.isKeyframe() && !newest_only) matched_in_keyframe_[frame.id()].push_back(match->px_cur);
     const double z = match->depth;
     const double tau_inv = inverseDepthTau(T_ref_cur, s.bearing, z, px_error_angle);
-    if (updateSeed(s, 1.0 / z, tau_inv * tau_inv)) ++stats.updated;
+    const bool updated = updateSeed(s, 1.0 / z, tau_inv * tau_inv);
+    if (updated) ++stats.updated;
     if (!std::isfinite(s.searchMinDepth())) {
       ++stats.dropped;
       continue;
     }
-    if (converged(s, options_.convergence_threshold, options_.relative_convergence)) {
+    // Only a fused measurement can make a seed converge. SVO tests after a refused update too
+    // (its NaN check), and a far CNN seed passes the absolute test at its prior: it would become
+    // a point that no measurement ever confirmed (with 0 updates).
+    if (updated && converged(s, options_.convergence_threshold, options_.relative_convergence)) {
       converged_now.push_back(s);
       continue;
     }
