@@ -323,6 +323,35 @@ TEST(BundleAdjustment, KeyframesHoldingARecoverysGaugeStayFixed) {
   }
 }
 
+TEST(BundleAdjustment, AnObservationIsAnOutlierBeyondLobaThreshPixelsAfterTheSolve) {
+  // Exact observations but for some of keyframe 4's whose points all 7 keyframes see: 25 moved
+  // by 1.8 px (inside loba_thresh's 2 px after the solve), 25 by 4 px (outside). Only the
+  // second kind is removed. A limit of 2 px squared misread as px (1.41 px) or four times too
+  // wide (8 px) fails one kind. (Seen from 5, a 4 px error can end 1.7 px off: the point takes
+  // part of it.)
+  Scene s = makeScene();
+  auto& features = s.keyframes[4]->features();
+  ASSERT_GT(features.size(), 200u);
+  std::set<int> near, far;
+  for (int i = 0; i < int(features.size()) && far.size() < 25; i += 4) {
+    if (features[size_t(i)].point->observations.size() < 7) continue;  // fewer rays share the error more
+    const bool is_near = near.size() < 25;
+    const Vec2 px = s.camera->project(features[size_t(i)].bearing) + (is_near ? Vec2(1.8, 0) : Vec2(0, -4.0));
+    features[size_t(i)].bearing = s.camera->unproject(px);
+    (is_near ? near : far).insert(i);
+  }
+  ASSERT_EQ(far.size(), 25u);
+  const auto r = mapping::localBundleAdjustment(lastFive(s), s.map, mapping::BundleAdjustmentOptions{});
+  int near_removed = 0, far_removed = 0;
+  for (int i : near) near_removed += !features[size_t(i)].point;
+  for (int i : far) far_removed += !features[size_t(i)].point;
+  std::cout << "removed " << near_removed << " of 25 moved 1.8 px, " << far_removed << " of 25 moved 4 px, "
+            << r.outliers_removed << " in all\n";
+  EXPECT_EQ(near_removed, 0);
+  EXPECT_EQ(far_removed, 25);
+  EXPECT_EQ(r.outliers_removed, 25);
+}
+
 TEST(BundleAdjustment, GrossOutliersAreRemovedAndTheRestStillConverges) {
   Scene s = makeScene();
   // 2 % of the observations in the core keyframes moved by 15 px.

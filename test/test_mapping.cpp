@@ -83,6 +83,21 @@ TEST(Seed, AnInlierShrinksSigmaAndAnOutlierLowersTheInlierRatio) {
   mapping::Seed bad = seedWith(10, 10, 0.1, 1e-4, 0.5);
   EXPECT_FALSE(mapping::updateSeed(bad, 0.1, std::nan("")));
   EXPECT_EQ(bad.mu, 0.1);
+  // An infinite tau (a ray turned past the baseline near the focus of expansion) carries no
+  // weight: refused, nothing changed, not counted.
+  mapping::Seed blind = seedWith(10, 10, 0.1, 1e-4, 0.5);
+  EXPECT_FALSE(mapping::updateSeed(blind, 0.12, std::numeric_limits<double>::infinity()));
+  EXPECT_EQ(blind.a, 10);
+  EXPECT_EQ(blind.b, 10);
+  EXPECT_EQ(blind.mu, 0.1);
+  EXPECT_EQ(blind.sigma2, 1e-4);
+  EXPECT_EQ(blind.updates, 0);
+  // A measurement as certain as a seed whose variance is all but spent: the update's variance
+  // (a difference of two terms near mu^2) must stay positive or the update is refused.
+  mapping::Seed spent = seedWith(10, 10, 10.0, 1e-18, 0.5);
+  const bool fused = mapping::updateSeed(spent, 10.0, 1e-18);
+  EXPECT_GT(spent.sigma2, 0.0) << (fused ? "fused" : "refused");
+  EXPECT_TRUE(std::isfinite(spent.mu));
 }
 
 TEST(Seed, TauMatchesAGeometricConstruction) {
@@ -133,6 +148,11 @@ TEST(Seed, PriorsAndTheSearchInterval) {
   // A fresh CNN seed searches [6d/7, 6d/5] around its prediction d.
   EXPECT_NEAR(s.searchMinDepth(), 6 * 8.0 / 7, 1e-12);
   EXPECT_NEAR(s.searchMaxDepth(), 6 * 8.0 / 5, 1e-12);
+  // Where mu - sigma reaches 0 the far end is 1 / 1e-8 (SVO's max(mu - sigma, 1e-8)): the ray
+  // to "infinity", searched as far as the camera sees.
+  const mapping::Seed wide = seedWith(10, 10, 0.05, 0.06 * 0.06, 0.5);
+  EXPECT_NEAR(wide.searchMinDepth(), 1 / 0.11, 1e-12);
+  EXPECT_DOUBLE_EQ(wide.searchMaxDepth(), 1e8);
   // Convergence: sqrt(sigma2) < z_range / threshold.
   s.sigma2 = std::pow(0.5 / 50 * 0.99, 2);
   EXPECT_TRUE(mapping::converged(s, 50));
@@ -691,6 +711,47 @@ TEST_F(RenderedSeeds, ReFedKeyframesGiveTheFirstUpdateTheirLongerBaseline) {
       << "no reference keyframe has 22 keyframes before it and 5 frames after it";
 }
 
+TEST(ConvergenceExperiment, WrongAndAccurateAreTheIssuesFiveAndTwoPercent) {
+  // Issue 6: "converged to the wrong depth (over 5 % error)", "within 2 % of ground truth".
+  const mapping::ConvergenceOptions o;
+  EXPECT_EQ(o.wrong_error, 0.05);
+  EXPECT_EQ(o.accurate_error, 0.02);
+}
+
+TEST(Mapper, EveryParameterReachesItsOption) {
+  config::VoParameters p;
+  p.seed_convergence_sigma2_thresh = 77;
+  p.seed_convergence_relative = true;
+  p.seed_max_n_kfs = 4;
+  p.grid_size = 26;
+  p.n_pyr_levels = 3;
+  p.fast_threshold = 17;
+  p.triang_min_corner_score = 23;
+  p.core_n_kfs_df = 6;
+  p.core_n_kfs = 7;
+  p.reproj_max_n_kfs = 12;
+  p.loba_num_iter = 9;
+  p.loba_thresh = 2.5;
+  p.loba_robust_huber_width = 3;
+  const mapping::MapperOptions o = mapping::mapperOptions(p, mapping::PriorKind::Svo);
+  EXPECT_EQ(o.filter.prior, mapping::PriorKind::Svo);
+  EXPECT_EQ(o.filter.convergence_threshold, 77);
+  EXPECT_TRUE(o.filter.relative_convergence);
+  EXPECT_EQ(o.filter.max_n_kfs, 4);
+  EXPECT_EQ(o.filter.cell_size, 26);
+  EXPECT_EQ(o.filter.detector_levels, 3);
+  EXPECT_EQ(o.filter.matcher.max_search_level, 2) << "levels 0 .. n_pyr_levels - 1";
+  EXPECT_EQ(o.filter.fast_threshold, 17);
+  EXPECT_EQ(o.filter.min_corner_score, 23);
+  EXPECT_EQ(o.core_n_kfs_df, 6);
+  EXPECT_EQ(o.core_n_kfs, 7);
+  EXPECT_EQ(o.core_candidates, 12);
+  EXPECT_EQ(o.ba.max_iterations, 9);
+  EXPECT_EQ(o.ba.huber_px, 7.5) << "loba_thresh x loba_robust_huber_width";
+  EXPECT_EQ(o.ba.outlier_px, 2.5);
+  EXPECT_EQ(mapping::mapperOptions(p, mapping::PriorKind::Cnn).filter.prior, mapping::PriorKind::Cnn);
+}
+
 TEST(ConvergenceExperiment, ASeedHasOneTrueDepthOnlyWhereItsWholePatchDoes) {
   // A wall at 10 m whose right part, from column 100 on, is a pole at 5 m; the camera looks
   // straight at it. A seed's truth is judged over the square its bordered 8x8 patch covers at its
@@ -975,6 +1036,25 @@ TEST_F(RenderedSeeds, TheMatcherRefusesAScoreAboveItsThresholdAndASegmentPastIts
   ASSERT_GT(scanned, 50);
   EXPECT_EQ(refused_by_score, scanned);
   EXPECT_EQ(refused_by_cap, scanned);
+}
+
+TEST_F(RenderedSeeds, AKeyframeDoesNotMeasureItsOwnSeeds) {
+  // The mapper may see a keyframe's depth map (its seeds) before the keyframe's own update
+  // pass: the keyframe would match every seed at its own pixel, with no baseline.
+  mapping::DepthFilter filter;
+  map::Map map;
+  const auto kf = scene_->frame(10);
+  map.addKeyframe(kf);
+  ASSERT_GT(filter.addKeyframe(kf, 15.0, 2.0, cv::Mat()), 50);
+  const std::vector<mapping::Seed> before = filter.seeds();
+  const auto stats = filter.updateSeeds(*kf, map);
+  EXPECT_EQ(stats.updated + stats.failed_matches + stats.skipped + stats.converged + stats.dropped, 0);
+  ASSERT_EQ(filter.seeds().size(), before.size());
+  for (size_t i = 0; i < before.size(); ++i) {
+    EXPECT_EQ(filter.seeds()[i].b, before[i].b) << i;
+    EXPECT_EQ(filter.seeds()[i].mu, before[i].mu) << i;
+    EXPECT_EQ(filter.seeds()[i].updates, 0) << i;
+  }
 }
 
 TEST_F(RenderedSeeds, AFailedSearchCountsAsAnOutlierAndASeedOutOfViewIsLeftAsItWas) {
