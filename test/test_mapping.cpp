@@ -347,6 +347,16 @@ FilterRun runFilter(const Scene& scene, mapping::PriorKind prior, int ref, int u
   std::set<int> smooth_ids;
   // Seeds in depth-smooth places, counted from the initial seeds (converged ones included).
   for (const auto& c : filter.convergedSeeds()) {
+    // SVO: a converged seed becomes a candidate point at its depth, observed in its keyframe
+    // only, listed among the map's candidates until a keyframe observes it.
+    EXPECT_EQ(c.point->type, map::PointType::Candidate);
+    EXPECT_EQ(c.point->observations.size(), 1u);
+    if (c.point->observations.size() == 1) {
+      EXPECT_EQ(c.point->observations[0].keyframe, kf.get());
+      EXPECT_EQ(kf->features()[size_t(c.point->observations[0].feature)].point, c.point);
+    }
+    EXPECT_LT((c.point->position_world - kf->T_world_cam() * (c.seed.bearing / c.seed.mu)).norm(), 1e-9);
+    EXPECT_EQ(std::count(map.candidates().begin(), map.candidates().end(), c.point), 1);
     const auto truth = smoothTrueDepth(gt, *kf, c.seed.px);
     if (!truth) continue;
     ++run.converged_smooth;
@@ -533,18 +543,21 @@ TEST_F(RenderedSeeds, OlderSeedsMatchedInANewKeyframeBlockItsNewSeedsCells) {
 
 TEST_F(RenderedSeeds, SeedsWithoutAValidDepthPriorPixelTakeTheSvoPriorAndAreCounted) {
   // Issue 6: a seed without a valid prior pixel falls back to the SVO prior. A depth map with
-  // the left half NaN and the right half the true depth: the left seeds start at the SVO prior's
-  // mean (1 / the median scene depth), the right ones at 1 / (their depth along the bearing), and
-  // the filter counts the left ones (cnnsvo warns when they are most of a run's seeds).
+  // the left half missing (NaN above, 0 below) and the right half the true depth: the left
+  // seeds start at the SVO prior's mean (1 / the median scene depth), the right ones at
+  // 1 / (their depth along the bearing), and the filter counts the left ones (cnnsvo warns when
+  // they are most of a run's seeds).
   const auto kf = scene_->frame(20);
   cv::Mat depth = scene_->frames[20].depth.clone();
-  depth(cv::Rect(0, 0, depth.cols / 2, depth.rows)).setTo(std::numeric_limits<float>::quiet_NaN());
+  depth(cv::Rect(0, 0, depth.cols / 2, depth.rows / 2)).setTo(std::numeric_limits<float>::quiet_NaN());
+  depth(cv::Rect(0, depth.rows / 2, depth.cols / 2, depth.rows - depth.rows / 2)).setTo(0.0f);
   mapping::DepthFilter filter{mapping::DepthFilterOptions{}};
   const int added = filter.addKeyframe(kf, 15.0, 2.0, depth);
-  int left = 0, right_cnn = 0;
+  int left = 0, left_zero = 0, right_cnn = 0;
   for (const auto& s : filter.seeds()) {
     if (s.px.x() < depth.cols / 2) {
       ++left;
+      left_zero += s.px.y() >= depth.rows / 2 + 1;
       EXPECT_DOUBLE_EQ(s.mu, 1.0 / 15.0);
     } else if (std::isfinite(depth.at<float>(int(s.px.y()), int(s.px.x())))) {
       ++right_cnn;
@@ -552,6 +565,7 @@ TEST_F(RenderedSeeds, SeedsWithoutAValidDepthPriorPixelTakeTheSvoPriorAndAreCoun
     }
   }
   ASSERT_GT(left, 10);
+  ASSERT_GT(left_zero, 5) << "seeds on the zero depths";
   ASSERT_GT(right_cnn, 10);
   EXPECT_GE(filter.seedsWithoutDepthPrior(), left);
   EXPECT_LE(filter.seedsWithoutDepthPrior(), added - right_cnn);
@@ -1036,6 +1050,30 @@ TEST_F(RenderedSeeds, TheMatcherRefusesAScoreAboveItsThresholdAndASegmentPastIts
   ASSERT_GT(scanned, 50);
   EXPECT_EQ(refused_by_score, scanned);
   EXPECT_EQ(refused_by_cap, scanned);
+}
+
+TEST_F(RenderedSeeds, NoSeedIsMadeInACellWhereTheKeyframeTracksAPoint) {
+  // SVO's depth filter blocks the cells of the keyframe's features with points: those are
+  // mapped already. The same keyframe with points in ten cells that held seeds: those ten
+  // cells get none.
+  const mapping::DepthFilterOptions o;
+  const auto cellOf = [&](const Vec2& px) {
+    return std::pair{int(px.x()) / o.cell_size, int(px.y()) / o.cell_size};
+  };
+  mapping::DepthFilter fresh(o);
+  ASSERT_GT(fresh.addKeyframe(scene_->frame(10), 15.0, 2.0, cv::Mat()), 50);
+  std::set<std::pair<int, int>> blocked;
+  const auto tracked = scene_->frame(10);
+  for (const auto& s : fresh.seeds()) {
+    if (blocked.size() == 10) break;
+    if (!blocked.insert(cellOf(s.px)).second) continue;
+    tracked->addFeature(s.px, 0, 1.0).point = std::make_shared<map::MapPoint>();
+  }
+  mapping::DepthFilter filter(o);
+  filter.addKeyframe(tracked, 15.0, 2.0, cv::Mat());
+  for (const auto& s : filter.seeds()) EXPECT_EQ(blocked.count(cellOf(s.px)), 0u) << s.px.transpose();
+  // (At most 200 seeds a keyframe: the blocked cells' share goes to the next strongest corners.)
+  EXPECT_GE(filter.seeds().size(), fresh.seeds().size() - 10);
 }
 
 TEST_F(RenderedSeeds, AKeyframeDoesNotMeasureItsOwnSeeds) {
