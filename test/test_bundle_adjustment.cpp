@@ -7,6 +7,7 @@
 #include <set>
 
 #include "cnnsvo/mapping/bundle_adjustment.hpp"
+#include "cnnsvo/mapping/mapper.hpp"
 #include "cnnsvo/mapping/reprojection_cost.hpp"
 
 using namespace cnnsvo;
@@ -209,6 +210,35 @@ TEST(BundleAdjustment, TheCoreKeyframesAreThoseProjectingTheMostPointsNotTheNear
   EXPECT_EQ(core[2], a);
   EXPECT_EQ(mapping::coreKeyframes(k, map, 10).size(), 4u) << "all there are";
   EXPECT_EQ(mapping::coreKeyframes(k, map, 10, 1).size(), 2u) << "from the nearest candidate only";
+}
+
+TEST(BundleAdjustment, TheFirstMapsTwoViewBundleAdjustmentHoldsOnlyTheFirstKeyframe) {
+  // Issue 6 item 5: the first map's two keyframes are adjusted with the first held (the
+  // depth prior's points fix the scale). The second starts 0.5 deg and 3 cm off, the points
+  // exact: it comes back, the first stays where it was, bit for bit.
+  Scene s = makeScene(2);
+  const SE3 off(SO3::exp(Vec3(0.3, -0.8, 0.5).normalized() * (0.5 * M_PI / 180)), Vec3(0.02, -0.01, 0.02));
+  s.keyframes[1]->setPose(off * s.true_T_cam_world[1]);
+  mapping::BundleAdjustmentOptions o;
+  o.max_iterations = 30;
+  const auto r = mapping::localBundleAdjustment(s.keyframes, s.map, o);
+  EXPECT_EQ(r.fixed_keyframes, 1);
+  EXPECT_EQ(r.optimized_keyframes, 1);
+  EXPECT_EQ(s.keyframes[0]->T_cam_world().matrix(), s.true_T_cam_world[0].matrix());
+  const SE3 d = s.keyframes[1]->T_cam_world() * s.true_T_cam_world[1].inverse();
+  EXPECT_LT(d.translation().norm(), 1e-4);
+  EXPECT_LT(d.rotation().angle(), 1e-5);
+}
+
+TEST(BundleAdjustment, TheMapperAdjustsTheFirstMapAtItsSecondKeyframe) {
+  // The mapping thread runs local BA from the map's second keyframe on (the two-view BA of the
+  // first map), not only once three give it a core.
+  Scene s = makeScene(2);
+  s.keyframes[1]->setPose(SE3(SO3(), Vec3(0.02, 0, 0)) * s.true_T_cam_world[1]);
+  mapping::Mapper mapper(s.map, mapping::MapperOptions{});
+  mapper.keyframeAdded(s.keyframes[1]);
+  EXPECT_EQ(mapper.stats().ba_runs, 1);
+  EXPECT_LT((s.keyframes[1]->T_cam_world() * s.true_T_cam_world[1].inverse()).translation().norm(), 1e-4);
 }
 
 TEST(BundleAdjustment, AMapOfFewKeyframesHoldsTheTwoOldestSoItsScaleCannotSlide) {
