@@ -191,6 +191,17 @@ TEST(EpipolarMatcher, ZmssdIgnoresABrightnessOffsetAndTriangulationIsExact) {
   ASSERT_TRUE(d.has_value());
   EXPECT_NEAR(*d, 13.5, 1e-9);
   EXPECT_FALSE(mapping::depthFromTriangulation(SE3(), f_ref, f_ref).has_value()) << "no baseline";
+  // Rays closer than 1 mrad (det = sin^2 of their angle below 1e-6) are too near parallel: a
+  // point 10 m ahead seen after sideways steps of 5 mm (0.5 mrad) and of 2 cm (2 mrad).
+  const Vec3 ahead = Vec3(0, 0, 1);
+  for (const auto& [step_m, solvable] : {std::pair{0.005, false}, {0.02, true}}) {
+    const SE3 T(SO3(), Vec3(-step_m, 0, 0));
+    const auto z = mapping::depthFromTriangulation(T, ahead, (T * (ahead * 10.0)).normalized());
+    EXPECT_EQ(z.has_value(), solvable) << step_m;
+    if (z) {
+      EXPECT_NEAR(*z, 10.0, 1e-6);
+    }
+  }
 }
 
 // ---------------------------------------------------------------- repetitive texture
