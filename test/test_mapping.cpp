@@ -666,6 +666,26 @@ TEST_F(RenderedSeeds, ConvergenceExperimentCnnPriorConvergesSoonerAndBothCurvesF
   EXPECT_LT(r.cnn.curve[1].mean_abs_error, r.svo.curve[1].mean_abs_error);
 }
 
+TEST_F(RenderedSeeds, TheExperimentsSvoPriorTakesHalfTheNearestSceneDepth) {
+  // SVO passes half the keyframe's minimum scene depth as d_min: with every true depth 10 m,
+  // z_range = 1 / 5 m and the SVO prior's sigma = z_range / 6 = 1/30 per m, a third of mu = 1/10.
+  mapping::ConvergenceOptions o;
+  o.reference_every = 10;
+  o.updates = 5;
+  const auto r = mapping::runConvergenceExperiment(
+      *scene_->camera, int(scene_->frames.size()),
+      [&](int i) {
+        mapping::ConvergenceFrame f = convergenceFrame(*scene_, i);
+        f.depth_gt = cv::Mat(f.depth_gt.size(), CV_32FC1, cv::Scalar(10.0f));
+        f.depth_prior = f.depth_gt.clone();
+        return f;
+      },
+      o);
+  ASSERT_GT(r.svo.curve[0].seeds, 0);
+  EXPECT_NEAR(r.svo.curve[0].mean_sigma, 1.0 / 3.0, 1e-9);
+  EXPECT_NEAR(r.cnn.curve[0].mean_sigma, 1.0 / 6.0, 1e-9);
+}
+
 TEST_F(RenderedSeeds, ARelativeConvergenceTestHoldsFarSeedsToTheSameAccuracy) {
   // seed_convergence_relative: sigma < mu / 50 instead of z_range / 50. Every converged seed then
   // has sigma/mu under 2 % whatever its depth, and more of the CNN seeds end within 2 % of the
