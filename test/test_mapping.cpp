@@ -1107,28 +1107,10 @@ TEST_F(RenderedSeeds, NoSeedIsMadeInACellWhereTheKeyframeTracksAPoint) {
   EXPECT_GE(filter.seeds().size(), fresh.seeds().size() - 10);
 }
 
-TEST_F(RenderedSeeds, AKeyframeDoesNotMeasureItsOwnSeeds) {
-  // The mapper may see a keyframe's depth map (its seeds) before the keyframe's own update
-  // pass: the keyframe would match every seed at its own pixel, with no baseline.
-  mapping::DepthFilter filter;
-  map::Map map;
-  const auto kf = scene_->frame(10);
-  map.addKeyframe(kf);
-  ASSERT_GT(filter.addKeyframe(kf, 15.0, 2.0, cv::Mat()), 50);
-  const std::vector<mapping::Seed> before = filter.seeds();
-  const auto stats = filter.updateSeeds(*kf, map);
-  EXPECT_EQ(stats.updated + stats.failed_matches + stats.skipped + stats.converged + stats.dropped, 0);
-  ASSERT_EQ(filter.seeds().size(), before.size());
-  for (size_t i = 0; i < before.size(); ++i) {
-    EXPECT_EQ(filter.seeds()[i].b, before[i].b) << i;
-    EXPECT_EQ(filter.seeds()[i].mu, before[i].mu) << i;
-    EXPECT_EQ(filter.seeds()[i].updates, 0) << i;
-  }
-}
-
 TEST_F(RenderedSeeds, AFailedSearchCountsAsAnOutlierAndASeedOutOfViewIsLeftAsItWas) {
   // SVO's updateSeeds: a seed whose search fails gets b + 1 and nothing else; a seed whose
-  // point lies behind the current camera or outside its image is not searched and not changed.
+  // point lies behind the current camera or outside its image, or of the frame's own keyframe,
+  // is not searched and not changed.
   mapping::DepthFilter filter;
   map::Map map;
   const auto kf = scene_->frame(10);
@@ -1147,6 +1129,11 @@ TEST_F(RenderedSeeds, AFailedSearchCountsAsAnOutlierAndASeedOutOfViewIsLeftAsItW
       EXPECT_EQ(now.updates, was.updates);
     }
   };
+  // The keyframe itself (the mapper may see its depth map, its seeds, before the keyframe's own
+  // update pass): it would match every seed at its own pixel, with no baseline; none is measured.
+  const auto own = filter.updateSeeds(*kf, map);
+  EXPECT_EQ(own.updated + own.failed_matches + own.skipped + own.converged + own.dropped, 0);
+  expectOnly(0);
   // The next frame's pose with its image turned around: every point behind the camera.
   auto behind = greyFrame(*scene_, 11);
   behind->setPose(SE3(SO3::exp(Vec3(0, M_PI, 0)), Vec3::Zero()) * scene_->frame(11)->T_cam_world());
