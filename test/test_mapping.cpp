@@ -422,7 +422,7 @@ TEST_F(RenderedSeeds, CnnPriorFindsTheTrueMatchAndAShorterSearchThanSvo) {
   image::DetectorOptions d;
   const image::FeatureGrid grid(scene_->camera->width(), scene_->camera->height(), d.cell_size);
   MatcherTally cnn, svo;
-  int in_frame = 0, cnn_true_in_frame = 0;
+  int in_frame = 0, cnn_true_in_frame = 0, coarse_matches = 0;
   const double zmin = 2.0;  // half of the nearest road point, about
   for (int ref = 0; ref <= 24; ref += 4) {
     const auto kf = scene_->frame(ref), cur = scene_->frame(ref + 1);
@@ -440,8 +440,19 @@ TEST_F(RenderedSeeds, CnnPriorFindsTheTrueMatchAndAShorterSearchThanSvo) {
         mapping::Seed s;
         s.mu = p.mu;
         s.sigma2 = p.sigma2;
-        return mapping::findEpipolarMatchDirect(*kf, *cur, c.px, f, c.level, 1 / p.mu,
-                                                s.searchMinDepth(), s.searchMaxDepth());
+        const auto m = mapping::findEpipolarMatchDirect(*kf, *cur, c.px, f, c.level, 1 / p.mu,
+                                                        s.searchMinDepth(), s.searchMaxDepth());
+        if (m) {
+          // The segment in search-level pixels: the level-0 segment between the interval's
+          // ends, over 2^level; scanned in steps of 0.7 of them.
+          const SE3 T_cur_kf = cur->T_cam_world() * kf->T_world_cam();
+          const double level0 = (cur->camera().project(T_cur_kf * (f * s.searchMinDepth())) -
+                                 cur->camera().project(T_cur_kf * (f * s.searchMaxDepth()))).norm();
+          EXPECT_NEAR(m->epi_length_px, level0 / double(1 << m->search_level), 1e-6);
+          EXPECT_LE(m->steps, int(m->epi_length_px / 0.7) + 1);
+          coarse_matches += m->search_level > 0;
+        }
+        return m;
       };
       const double d_cnn = prior.at<float>(int(c.px.y()), int(c.px.x())) / f.z();
       const auto m_cnn = search(mapping::cnnPrior(d_cnn, zmin));
@@ -472,6 +483,8 @@ TEST_F(RenderedSeeds, CnnPriorFindsTheTrueMatchAndAShorterSearchThanSvo) {
   EXPECT_LE(cnn.found_wrong, 0.05 * cnn.tried);
   // Measured 4.7 against 45 positions scored per search.
   EXPECT_GT(svo.stepsPerSearch(), 3 * cnn.stepsPerSearch()) << "the SVO prior searches a longer segment";
+  std::cout << coarse_matches << " matches on a coarser search level\n";
+  EXPECT_GT(coarse_matches, 20) << "the segment's level scaling was checked on coarse levels too";
 }
 
 TEST_F(RenderedSeeds, CnnSeedsConvergeInFewUpdatesToTheTrueDepthAndSvoSeedsTakeLonger) {
