@@ -202,6 +202,16 @@ TEST(BundleAdjustment, TheCoreKeyframesAreThoseProjectingTheMostPointsNotTheNear
       for (const auto& kf : observers) observe(*kf, p);
       observe(*k, p);
     }
+  // 15 more points only B observes, which K would see 4 px from its left edge: inside the
+  // reprojector's 8 px border they are not tried, so they do not count for B (25 would put it
+  // first).
+  for (int i = 0; i < 15; ++i) {
+    auto p = std::make_shared<map::MapPoint>();
+    p->id = map.newPointId();
+    p->position_world = Vec3(9.5 * (4.0 - 320.0) / 500.0, -1.0 + 0.1 * i, 12.0);  // K is 9.5 m away
+    observe(*b, p);
+  }
+  ASSERT_NEAR(camera->project(k->T_cam_world() * b->features().back().point->position_world).x(), 4.0, 1e-9);
   for (const auto& kf : {a, b, c, k}) map.addKeyframe(kf);
   const auto core = mapping::coreKeyframes(k, map, 3);
   ASSERT_EQ(core.size(), 3u);
