@@ -76,13 +76,13 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
   const bool network = backend == depth::DepthBackend::Vulkan || backend == depth::DepthBackend::Cpu;
   const char* unused = !o.network.weights.empty() ? "--weights"
                        : o.network.random_seed    ? "--random-weights"
-                       : o.network.device         ? "--device"
                        : o.net_size_given         ? "--net-size"
                                                   : nullptr;
   if (!network && unused)
     throw InputError(unused, "", "--depth vulkan or cpu (the depth prior of this run is " + name + ")");
+  // The CPU twin runs on no Vulkan device either.
   if (o.network.device && backend != depth::DepthBackend::Vulkan)
-    throw InputError("--device", "", "--depth vulkan (the CPU twin runs on no Vulkan device)");
+    throw InputError("--device", "", "--depth vulkan (the depth prior of this run is " + name + ")");
   if (o.depth_dir_given && backend != depth::DepthBackend::Files)
     throw InputError("--depth-dir", "", "--depth files (the depth prior of this run is " + name + ")");
   if (backend != depth::DepthBackend::None) apps::requireDepthFor(backend, "--depth", "--depth-dir", dataset, firstFrame());
