@@ -279,6 +279,31 @@ TEST(BundleAdjustment, AMapOfFewKeyframesHoldsTheTwoOldestSoItsScaleCannotSlide)
   }
 }
 
+TEST(BundleAdjustment, OneObserverOutsideTheCoreHoldsTheOldestCoreKeyframeToo) {
+  // Keyframes 1-6 are the core, keyframe 0 alone observes from outside. The core and its
+  // points start 5 % too large about keyframe 0's centre: keyframe 0's rays go through the
+  // scaled points, so it holds no scale, and every scaled copy reprojects exactly. The oldest
+  // core keyframe, held where it truly is, brings the scale back.
+  Scene s = makeScene();
+  const Vec3 origin = s.keyframes[0]->cameraCentreWorld();
+  for (auto& p : s.points) p->position_world = origin + 1.05 * (p->position_world - origin);
+  for (int k = 2; k < 7; ++k) {
+    const SE3 T_world_cam = s.keyframes[size_t(k)]->T_world_cam();
+    s.keyframes[size_t(k)]->setPose(SE3(T_world_cam.rotation(), origin + 1.05 * (T_world_cam.translation() - origin)).inverse());
+  }
+  mapping::BundleAdjustmentOptions o;
+  o.max_iterations = 50;
+  const auto r = mapping::localBundleAdjustment({s.keyframes.begin() + 1, s.keyframes.end()}, s.map, o);
+  EXPECT_EQ(r.fixed_keyframes, 2);
+  EXPECT_EQ(r.optimized_keyframes, 5);
+  EXPECT_EQ(s.keyframes[0]->T_cam_world().matrix(), s.true_T_cam_world[0].matrix());
+  EXPECT_EQ(s.keyframes[1]->T_cam_world().matrix(), s.true_T_cam_world[1].matrix());
+  for (int k = 2; k < 7; ++k) {
+    const SE3 d = s.keyframes[size_t(k)]->T_cam_world() * s.true_T_cam_world[size_t(k)].inverse();
+    EXPECT_LT(d.translation().norm(), 1e-4) << "keyframe " << k << ": the scale came back";
+  }
+}
+
 namespace {
 
 // Two keyframes after the scene's four, 0.5 m apart, with 200 points of their own (a depth-prior
@@ -540,6 +565,43 @@ TEST(BundleAdjustment, APointBehindACameraLosesThoseObservations) {
   EXPECT_LT(r.final_rms_px, 1e-3) << "the other points are untouched by it";
 }
 
+TEST(BundleAdjustment, APointLeftWithOneObservationIsDeleted) {
+  // A point only keyframes 3 and 4 observe, moved along keyframe 3's ray to 0.3 m from its
+  // centre: exact in keyframe 3, behind keyframe 4 (0.5 m ahead). Keyframe 4's observation
+  // goes; the one left cannot place the point, so it is deleted (SVO removePtFrameRef).
+  Scene s = makeScene();
+  const auto &kf3 = s.keyframes[3], &kf4 = s.keyframes[4];
+  std::shared_ptr<map::MapPoint> point;
+  int feature3 = -1;
+  for (int i = 0; i < int(kf3->features().size()); ++i) {
+    const auto& p = kf3->features()[size_t(i)].point;
+    const auto& obs = p->observations;
+    if (std::any_of(obs.begin(), obs.end(), [&](const map::Observation& o) { return o.keyframe == kf4.get(); })) {
+      point = p;
+      feature3 = i;
+      break;
+    }
+  }
+  ASSERT_TRUE(point);
+  for (const auto& kf : s.keyframes) {
+    if (kf == kf3 || kf == kf4) continue;
+    for (map::Feature& f : kf->features())
+      if (f.point == point) {
+        f.point.reset();
+        point->removeObservation(kf.get());
+      }
+  }
+  ASSERT_EQ(point->observations.size(), 2u);
+  point->position_world = kf3->T_world_cam() * (0.3 * kf3->features()[size_t(feature3)].bearing.normalized());
+  ASSERT_LT((kf4->T_cam_world() * point->position_world).z(), 0);
+  const auto r = mapping::localBundleAdjustment(lastFive(s), s.map, mapping::BundleAdjustmentOptions{});
+  EXPECT_EQ(r.outliers_removed, 1);
+  ASSERT_EQ(point->observations.size(), 1u);
+  EXPECT_EQ(point->observations[0].keyframe, kf3.get());
+  EXPECT_EQ(point->type, map::PointType::Deleted);
+  expectConsistent(s);
+}
+
 TEST(ReprojectionCost, APointAtOrBehindTheCameraHasNoResidual) {
   // Its mirror image through the centre reprojects onto the same pixel: both forms refuse it,
   // so Ceres rejects a step that would put a point there.
@@ -560,9 +622,11 @@ TEST(BundleAdjustment, TheWriteBackRespectsWhatTheTrackerChangedDuringTheSolve) 
   // (the map's size limit) and delete a point (its reprojection failures). The write-back then
   // leaves both alone and removes only outliers that are still observations.
   Scene s = makeScene();
-  auto& features = s.keyframes[3]->features();
-  for (int i = 0; i < int(features.size()); i += 40)  // gross outliers in keyframe 3
-    features[size_t(i)].bearing = s.camera->unproject(s.camera->project(features[size_t(i)].bearing) + Vec2(15, -5));
+  for (const int k : {3, 6}) {  // gross outliers in keyframe 3 and in keyframe 6, dropped below
+    auto& features = s.keyframes[size_t(k)]->features();
+    for (int i = 0; i < int(features.size()); i += 40)
+      features[size_t(i)].bearing = s.camera->unproject(s.camera->project(features[size_t(i)].bearing) + Vec2(15, -5));
+  }
   perturb(s, 4);
   mapping::BundleAdjustmentOptions o;
   o.max_iterations = 30;
@@ -601,5 +665,7 @@ TEST(BundleAdjustment, TheWriteBackRespectsWhatTheTrackerChangedDuringTheSolve) 
   int removed_in_3 = 0;
   for (const map::Feature& f : s.keyframes[3]->features()) removed_in_3 += !f.point;
   EXPECT_GE(r.outliers_removed, removed_in_3);
+  for (const map::Feature& f : dropped->features())
+    EXPECT_TRUE(f.point) << "the dropped keyframe's outliers are not the write-back's to remove";
   expectConsistent(s);
 }

@@ -2,6 +2,7 @@
 // consumers. Built with ThreadSanitizer when CNNSVO_TSAN is on (test/CMakeLists.txt).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
@@ -390,6 +391,63 @@ TEST(System, TheFirstMapIsCompleteWhenItsSecondKeyframesFrameReturns) {
   ASSERT_EQ(at_return.keyframes, 2) << "the second keyframe within 10 frames";
   EXPECT_EQ(at_return.depth_maps, 2) << "frame " << i - 1;
   EXPECT_EQ(at_return.blocking_depth_requests, 2) << "both computed for the tracker";
+}
+
+// The simulated network, held back after its first two predictions (the first map's keyframes,
+// which the tracker waits for) until the test opens it (or 30 s pass, so a lost frame's blocking
+// request cannot hang the test); records the frames it predicted after them.
+class GatedPredictor : public depth::SimulatedDepthPredictor {
+ public:
+  explicit GatedPredictor(std::shared_future<void> gate) : gate_(std::move(gate)) {}
+  cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
+                  const depth::FrameContext& frame) override {
+    if (++calls_ > 2) {
+      gate_.wait_for(std::chrono::seconds(30));
+      predicted.push_back(frame.frame_index);  // the worker's thread alone, once the map is made
+    }
+    return SimulatedDepthPredictor::predict(image, camera, frame);
+  }
+  static inline std::vector<int> predicted;
+
+ private:
+  std::shared_future<void> gate_;
+  std::atomic<int> calls_{0};
+};
+
+TEST(System, ALateDepthMapReplaysEveryFrameTrackedAfterItsKeyframe) {
+  // The network is held back for 10 frames (the first map alone carries tracking that far),
+  // then every depth map comes at once: each one's seeds are updated by the frames tracked
+  // after its keyframe, the last replay_frames of them, not by its keyframe itself or by
+  // frames before it.
+  const Drive& d = drive(20);
+  std::promise<void> gate;
+  GatedPredictor::predicted.clear();
+  pipeline::SystemOptions o;
+  o.synchronous = false;
+  o.depth_queue_capacity = 64;  // none dropped: every keyframe's depth map comes late
+  o.replay_frames = 5;          // the last 5 of them
+  pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
+                          std::make_unique<GatedPredictor>(gate.get_future().share()));
+  const int n = 10;
+  int lost = -1;  // the gate must open whatever happens, or the worker waits out its 30 s
+  for (int i = 0; i < n && lost < 0; ++i) {
+    const auto report = system.addImage(d.frames[size_t(i)].image, 0.1 * i,
+                                        depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}});
+    if (report.frame_id != i || report.result == tracking::FrameResult::Failure) lost = i;
+  }
+  gate.set_value();
+  system.finish();
+  ASSERT_EQ(lost, -1) << "frame " << lost << " not tracked (or not numbered by its index)";
+  const pipeline::SystemStats s = system.stats();
+  int expected = 0, late = 0;
+  for (const int k : GatedPredictor::predicted) {
+    expected += std::min(n - 1 - k, int(o.replay_frames));
+    late += k < n - 1;
+  }
+  ASSERT_GE(late, 2) << "keyframes beyond the first map whose depth came late";
+  EXPECT_EQ(s.depth_requests_dropped, 0);
+  EXPECT_EQ(s.late_depth_maps, late);
+  EXPECT_EQ(s.replayed_frames, expected);
 }
 
 TEST(System, AnInstantDepthMapDoesNotOvertakeItsKeyframe) {

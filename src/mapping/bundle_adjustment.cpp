@@ -71,10 +71,11 @@ std::shared_ptr<map::Frame> sharedKeyframe(const map::Frame* keyframe,
   return nullptr;
 }
 
-// The keyframes whose poses stay fixed: the observers outside the core; with none (the first
-// keyframes of a map) the oldest core keyframe, and from three keyframes on the second oldest
-// too: one fixed pose leaves the monocular scale free, and a map that starts inconsistent (a
-// depth prior's errors) then slides along it. Two keyframes alone keep the second free: that
+// The keyframes whose poses stay fixed: the observers outside the core, and from three
+// keyframes on at least two, the oldest filling up: one fixed pose leaves the monocular scale
+// free (the core and its points scale about that camera's centre and reproject as before), and
+// a map that starts inconsistent (a depth prior's errors) then slides along it. SVO holds only
+// the outside observers, one where there is one. Two keyframes alone keep the second free: that
 // is the first map's two-view BA. And the keyframes that hold the gauge of a depth-prior
 // recovery (Frame::holdsGauge): the part of the map that starts there is tied to the older
 // map by the few points the first frames after a loss match, and free, it slid along them
@@ -87,9 +88,10 @@ std::set<const map::Frame*> heldKeyframes(const Poses& poses, const std::set<con
     if (!core.count(pose.keyframe.get())) held.insert(pose.keyframe.get());
   }
   std::sort(by_age.begin(), by_age.end(), [](const map::Frame* a, const map::Frame* b) { return a->id() < b->id(); });
-  if (held.empty()) {
-    held.insert(by_age[0]);
-    if (by_age.size() >= 3) held.insert(by_age[1]);
+  if (held.empty()) held.insert(by_age[0]);
+  for (const map::Frame* kf : by_age) {
+    if (held.size() >= 2 || by_age.size() < 3) break;
+    held.insert(kf);
   }
   for (const map::Frame* kf : by_age)
     if (kf->holdsGauge()) held.insert(kf);
