@@ -176,8 +176,14 @@ nlohmann::json toJson(const std::string& device, const std::string& size, int ru
 }
 
 int bench(const std::string& size_text, int runs, std::optional<std::uint32_t> device_index,
-          bool cpu, bool verify, bool json, const std::string& conv3x3_text) {
+          bool cpu, bool verify, bool json, const std::string& conv3x3_text, bool conv3x3_given) {
+  // Options for a Vulkan run are refused with --cpu rather than ignored.
   if (cpu && verify) throw InputError("--verify", "with --cpu", "a Vulkan run to check (drop --cpu)");
+  if (cpu && device_index)
+    throw InputError("--device", std::to_string(*device_index) + " with --cpu", "a Vulkan run (drop --cpu)");
+  if (cpu && conv3x3_given)
+    throw InputError("--conv3x3", conv3x3_text + " with --cpu",
+                     "a Vulkan run (the CPU twin convolves directly; drop --cpu)");
   if (conv3x3_text != "winograd" && conv3x3_text != "direct")
     throw InputError("--conv3x3", conv3x3_text, "winograd or direct");
   // The CPU twin always convolves directly.
@@ -242,13 +248,13 @@ int main(int argc, char** argv) {
   app.add_flag("--verify", verify,
                "also check the device's disparity against the CPU twin on the same image (exit 1 "
                "if it differs)");
-  app.add_option("--conv3x3", conv3x3,
+  auto* conv3x3_option = app.add_option("--conv3x3", conv3x3,
                  "3x3 stride-1 convolutions on Vulkan: winograd (F(2x2,3x3)) or direct")
       ->capture_default_str();
   app.add_flag("--json", json, "one JSON object on stdout, the table on stderr");
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
-    return bench(size, runs, device, cpu, verify, json, conv3x3);
+    return bench(size, runs, device, cpu, verify, json, conv3x3, conv3x3_option->count() > 0);
   } catch (const InputError& e) {
     std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
     return 2;

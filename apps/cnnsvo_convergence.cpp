@@ -290,7 +290,7 @@ int main(int argc, char** argv) {
                                      "folder with ground-truth poses and depth_gt/ (cnnsvo-synth); default: a drive "
                                      "rendered in memory");
   auto* frames_option =
-      app.add_option("--frames", o.frames, "frames of the rendered drive, or the first frames of DATASET")
+      app.add_option("--frames", o.frames, "frames of the rendered drive; of DATASET: its first N (default: all)")
           ->capture_default_str();
   // The rendered drive's options: a DATASET brings its own images and path.
   app.add_option("--size", o.size, "image WIDTHxHEIGHT of the rendered drive")->capture_default_str()->excludes(dataset_opt);

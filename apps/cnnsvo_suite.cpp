@@ -650,6 +650,18 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   state.total = int(suite.sequences.size() * suite.priors.size()) * runs;
   for (const auto& seq : suite.sequences) checkSequenceFiles(seq, suite, o);
   checkWeights(suite);
+  // A suite that would run nothing at all (a wrong --data-dir, say) is an error before it
+  // touches --out: an earlier suite's tables, plots and runs there stay as they were.
+  const auto& sequences = suite.sequences;
+  if (!sequences.empty() && std::all_of(sequences.begin(), sequences.end(), [&](const SequenceSpec& seq) {
+        return missingFile(seq, o).has_value();
+      })) {
+    if (o.dry_run) printPlan(suite, o, state.total);
+    std::cerr << "cnnsvo-suite: error: every sequence would be skipped for a missing file, the first: "
+              << sequences.front().name << ": " << *missingFile(sequences.front(), o) << " (nothing run, "
+              << (o.dry_run ? "a dry run" : o.out.string() + " left as it was") << ")" << std::endl;
+    return 2;
+  }
   if (!o.dry_run) apps::prepareOutputFolder(o.out, "--out");
   std::cerr << "cnnsvo-suite: " << suite.source << ": " << suite.sequences.size() << " sequences x "
             << suite.priors.size() << " priors x " << runs << " runs, "

@@ -130,13 +130,17 @@ int main(int argc, char** argv) {
   app.add_option("--supersampling", ssaa, "rays per pixel side")->capture_default_str();
   app.add_flag("--bench", run_bench, "measure the render speed instead of writing a sequence");
   app.add_flag("--json", json, "with --bench: one JSON object on stdout, the table on stderr");
-  app.add_option("--bench-frames", bench_frames, "frames rendered by --bench")
+  auto* bench_frames_option = app.add_option("--bench-frames", bench_frames, "frames rendered by --bench")
       ->capture_default_str();
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
 
   try {
     const cv::Size wh = synth::parseImageSize(size);
     if (out.empty() && !run_bench) throw InputError("--out", "", "an output folder (or --bench)");
+    // --bench's options without it are refused rather than ignored.
+    if (json && !run_bench) throw InputError("--json", "without --bench", "--bench (a sequence has no JSON)");
+    if (bench_frames_option->count() > 0 && !run_bench)
+      throw InputError("--bench-frames", std::to_string(bench_frames) + " without --bench", "--bench");
     if (!run_bench) requireNoSequenceIn(out);
     if (frames < 1) throw InputError("--frames", std::to_string(frames), "at least 1 frame");
     if (ssaa < 1 || ssaa > 8) throw InputError("--supersampling", std::to_string(ssaa), "1 to 8 rays per pixel side");

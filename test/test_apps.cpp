@@ -12,6 +12,7 @@
 #include <iterator>
 #include <map>
 #include <thread>
+#include <utility>
 #include <vector>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -1034,8 +1035,10 @@ TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
       << r.err;
 }
 
-TEST_F(Apps, ASuiteWhoseEverySequenceIsSkippedIsAnError) {
-  // A wrong --data-dir leaves every trajectory missing: the tables say so and the exit status is 2.
+TEST_F(Apps, ASuiteWhoseEverySequenceIsSkippedIsAnErrorThatLeavesTheEarlierSuite) {
+  // A wrong --data-dir leaves every trajectory missing: exit status 2 before anything is
+  // written, so an earlier suite's tables, plots and runs in --out stay (they were rewritten
+  // to say "skipped" and its runs removed); a dry run says the same.
   const auto suite = write("suite.yaml",
                            "runs: 1\n"
                            "sequences:\n"
@@ -1045,15 +1048,26 @@ TEST_F(Apps, ASuiteWhoseEverySequenceIsSkippedIsAnError) {
                            "  - name: alpha\n"
                            "    trajectory: kitti_gt/05.txt\n"
                            "    frames: 30\n");
-  const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --out " +
-                                (dir_ / "out").string() + " --data-dir " + (dir_ / "nowhere").string(),
-                            dir_);
-  EXPECT_EQ(r.exit_code, 2) << r.err;
-  // "The first" in the suite's order, not the name's.
-  EXPECT_NE(r.err.find("error: every sequence skipped for a missing file, the first: zeta: "), std::string::npos)
-      << r.err;
-  EXPECT_NE(r.err.find("nowhere"), std::string::npos) << r.err;
-  EXPECT_NE(readText(dir_ / "out" / "suite.md").find("| alpha | skipped | skipped |"), std::string::npos);
+  const fs::path out = dir_ / "out";
+  fs::create_directories(out / "runs" / "alpha-cnn-1");
+  write("out/suite.md", "an earlier suite");
+  write("out/alpha.png", "an earlier plot");
+  write("out/runs/alpha-cnn-1/keyframes_tum.txt", "an earlier run");
+  for (const std::string extra : {"", " --dry-run"}) {
+    const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --out " + out.string() +
+                                  " --data-dir " + (dir_ / "nowhere").string() + extra,
+                              dir_);
+    EXPECT_EQ(r.exit_code, 2) << extra << ": " << r.err;
+    // "The first" in the suite's order, not the name's.
+    EXPECT_NE(r.err.find("error: every sequence would be skipped for a missing file, the first: zeta: "),
+              std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("nowhere"), std::string::npos) << r.err;
+    EXPECT_EQ(readText(out / "suite.md"), "an earlier suite");
+    EXPECT_EQ(readText(out / "alpha.png"), "an earlier plot");
+    EXPECT_EQ(readText(out / "runs" / "alpha-cnn-1" / "keyframes_tum.txt"), "an earlier run");
+    EXPECT_FALSE(fs::exists(out / "suite.json"));
+  }
 }
 
 TEST_F(Apps, CommandLineErrorsAreOneLineWithExitStatus2) {
@@ -1169,6 +1183,21 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   fs::create_directories(seq / "depth");
   fs::copy_file(seq / "depth_gt" / "depth_0.npy", seq / "depth" / "depth_0.npy");  // frame 0's only
   refused("cnnsvo-bench-tracking " + seq.string() + " --frames 12 --mapping", "depth prior");
+}
+
+TEST_F(Apps, SynthRefusesBenchOptionsWithoutBench) {
+  // They were ignored: a sequence was written, with no JSON and the given frame count unused.
+  for (const auto& [args, option] : std::vector<std::pair<std::string, std::string>>{
+           {"--json", "--json"}, {"--bench-frames 3", "--bench-frames"}}) {
+    const fs::path out = dir_ / "seq";
+    const auto r = runCommand((kBin / "cnnsvo-synth").string() + " --frames 1 --size 480x144 --out " +
+                                  out.string() + " " + args, dir_);
+    EXPECT_EQ(r.exit_code, 2) << args;
+    EXPECT_EQ(countLines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find(option), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("--bench"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << "nothing written";
+  }
 }
 
 TEST_F(Apps, SynthRemovesAPartialSequenceWhenAWriteFails) {

@@ -8,6 +8,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <utility>
+#include <vector>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -142,6 +145,20 @@ TEST_F(DepthApps, NoVulkanDriverIsAOneLineErrorNamingTheFix) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(countLines(r.err), 1) << r.err;
   EXPECT_NE(r.err.find(gpu::kNoDeviceFix), std::string::npos) << r.err;
+}
+
+TEST_F(DepthApps, BenchRefusesVulkanOptionsWithCpu) {
+  // They were ignored: --cpu times the twin, which has no device and convolves directly.
+  const std::string bench = (kBin / "cnnsvo-bench-depth").string() + " --size 64x64 --runs 1 --cpu ";
+  for (const auto& [args, option] : std::vector<std::pair<std::string, std::string>>{
+           {"--device 0", "--device"}, {"--conv3x3 direct", "--conv3x3"}, {"--conv3x3 winograd", "--conv3x3"}}) {
+    const auto r = runCommand(bench + args, dir_);
+    EXPECT_EQ(r.exit_code, 2) << args;
+    EXPECT_EQ(countLines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find(option), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("drop --cpu"), std::string::npos) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+  }
 }
 
 TEST_F(DepthApps, BenchJsonOnStdoutWithEveryLayerByScope) {

@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include <csignal>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -950,6 +952,41 @@ TEST(DepthMapIo, AFullDiskIsAnErrorNotAShortFile) {
   EXPECT_INPUT_ERROR_MENTIONS(cnnsvo::io::writeNpy("/dev/full", depth), "/dev/full");
   cv::Mat image(4, 4, CV_8UC1, cv::Scalar(100));
   EXPECT_INPUT_ERROR_MENTIONS(cnnsvo::io::writePng("/dev/full", image), "/dev/full");
+}
+
+TEST(DepthMapIo, AFailedPngWriteLeavesTheEarlierFileAsItWas) {
+  // Files limited to 4 KiB (SIGXFSZ ignored, so writes fail with EFBIG as on a full disk): the
+  // plot a run would write over its earlier one. The earlier file stays whole, no temporary
+  // file is left, and a PNG that fits still replaces it.
+  TempDir dir;
+  const std::filesystem::path plot = dir / "plot.png";
+  { std::ofstream(plot) << "the earlier plot\n"; }
+  cv::Mat noise(256, 256, CV_8UC1);
+  cv::randu(noise, 0, 255);  // incompressible: about 64 KiB of PNG
+  rlimit before{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &before), 0);
+  rlimit limited = before;
+  limited.rlim_cur = 4096;
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limited), 0);
+  std::string error;
+  try {
+    cnnsvo::io::writePng(plot.string(), noise, "plot");
+  } catch (const cnnsvo::InputError& e) {
+    error = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &before);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_NE(error.find(plot.string()), std::string::npos) << error;
+  std::ifstream in(plot);
+  std::string text;
+  std::getline(in, text);
+  EXPECT_EQ(text, "the earlier plot");
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 1) << "no temporary file left";
+  cnnsvo::io::writePng(plot.string(), noise, "plot");
+  const cv::Mat back = cv::imread(plot.string(), cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(back.empty());
+  EXPECT_EQ(cv::norm(back, noise, cv::NORM_INF), 0.0);
 }
 
 TEST(DepthMapIo, NpyFloat64AndVersion2AreRead) {

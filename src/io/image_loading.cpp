@@ -81,11 +81,33 @@ void writePng(const std::string& path, const cv::Mat& image, const std::string& 
     encoded = false;
   }
   if (!encoded) throw InputError(path, what, "an image PNG can hold (8 or 16 bit, 1, 3 or 4 channels)");
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw InputError(path, what, "a writable .png path");
-  out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-  out.close();
-  if (!out) throw InputError(path, what, "a complete write (is the disk full?)");
+  // A new or regular file is written beside its final name and renamed into place, so a write
+  // that fails (a full disk) leaves an earlier file of that name as it was. Anything else (a
+  // symlink, a device such as /dev/full) is written through, as it was asked: renaming over it
+  // would replace the link or the device itself.
+  namespace fs = std::filesystem;
+  const fs::path final_path(path);
+  std::error_code ec;
+  const fs::file_type type = fs::symlink_status(final_path, ec).type();
+  const bool replace = type == fs::file_type::not_found || type == fs::file_type::regular;
+  const fs::path target = replace ? final_path.parent_path() / (".writing-" + final_path.filename().string()) : final_path;
+  {
+    std::ofstream out(target, std::ios::binary);
+    if (!out) throw InputError(path, what, "a writable .png path");
+    out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+    out.close();
+    if (!out) {
+      if (replace) fs::remove(target, ec);
+      throw InputError(path, what, "a complete write (is the disk full?)");
+    }
+  }
+  if (!replace) return;
+  fs::rename(target, final_path, ec);
+  if (ec) {
+    const std::string reason = ec.message();
+    fs::remove(target, ec);
+    throw InputError(path, what, "a path the written file can be moved to (" + reason + ")");
+  }
 }
 
 }  // namespace cnnsvo::io

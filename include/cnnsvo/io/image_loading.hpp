@@ -21,7 +21,8 @@ cv::Mat readImage(const std::string& path, bool color);
 
 // Encodes `image` as PNG and writes the whole of it to `path`, or throws InputError(path, what,
 // ...): the file is closed and checked before this returns, so a full disk cannot leave a
-// truncated PNG that passes for a complete one (cv::imwrite does not check its close).
+// truncated PNG that passes for a complete one (cv::imwrite does not check its close). A new or
+// regular file is replaced only by a complete one (written beside it, then renamed).
 void writePng(const std::string& path, const cv::Mat& image, const std::string& what = "PNG");
 
 // Crops on the right when wider; throws InputError(path, "image size", ...) otherwise.
