@@ -369,6 +369,10 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
             << dataset->camera().describe() << "\nframes " << dataset->size() << '\n';
   depth::PredictorSpec spec = o.network;
   spec.backend = chooseBackend(o, *dataset);
+  // Frame 0 is read before the run with any prior (chooseBackend reads it only for a depth
+  // prior): an unreadable first image is then an error naming it, before anything is written,
+  // not a run of no frames whose plot has no poses.
+  if (spec.backend == depth::DepthBackend::None) dataset->frame(0);
   auto predictor = depth::makeDepthPredictor(spec);
   const bool from_ground_truth = predictor->fromGroundTruth();
   printRunHeader(o, *predictor, system_options.prior);

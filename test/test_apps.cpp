@@ -1245,6 +1245,27 @@ TEST_F(Apps, SvoWithoutANetworkRunsOnADatasetWithoutDepthMaps) {
                                     (dir_ / "needs").string(), dir_);
   EXPECT_EQ(needs.exit_code, 2);
   EXPECT_NE(needs.err.find("depth maps (SEQ/depth/ or --depth-dir)"), std::string::npos) << needs.err;
+  // In a folder of images (a KITTI folder reads frame 0 when it opens), an unreadable first
+  // image is an error naming it, before any output (it was a run of no frames whose plot
+  // failed for want of poses), and the earlier run's outputs stay.
+  const fs::path folder = dir_ / "images";
+  fs::create_directories(folder);
+  for (int i = 0; i < 5; ++i) {
+    const std::string name = cv::format("%06d.png", i);
+    fs::copy_file(seq / "image_0" / name, folder / name);
+  }
+  const fs::path camera = write("camera.yaml",
+                                "cam_model: Pinhole\ncam_width: 768\ncam_height: 256\ncam_fx: 718.856\n"
+                                "cam_fy: 718.856\ncam_cx: 384\ncam_cy: 128\n");
+  const fs::path first = folder / "000000.png";
+  { std::ofstream(first, std::ios::trunc); }
+  const auto bad = runCommand((kBin / "cnnsvo").string() + " " + folder.string() + " --camera " + camera.string() +
+                                  " --prior svo --init klt --sync --out " + out.string(), dir_);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_EQ(countLines(bad.err), 1) << bad.err;
+  EXPECT_NE(bad.err.find(first.string()), std::string::npos) << bad.err;
+  std::ifstream log_again(out / "log.json");
+  EXPECT_GE(json::parse(log_again).at("keyframes").get<int>(), 2) << "the earlier run's log";
 }
 
 TEST_F(Apps, EveryProgramPrintsItsBuildVersionAndTheJsonOutputsCarryIt) {
