@@ -741,6 +741,7 @@ int main(int argc, char** argv) {
     if (suite_file.empty()) {
       suite = parseSuite(apps::kDefaultSuiteYaml, "suites/default.yaml (built in)");
     } else {
+      refuseFolder(suite_file, "", "a readable suite YAML file");
       std::ifstream in(suite_file);
       if (!in) throw InputError(suite_file, "", "a readable suite YAML file");
       std::stringstream text;

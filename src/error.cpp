@@ -1,5 +1,8 @@
 #include "cnnsvo/error.hpp"
 
+#include <filesystem>
+#include <system_error>
+
 namespace cnnsvo {
 
 namespace {
@@ -17,5 +20,10 @@ InputError::InputError(std::string source, std::string field, std::string expect
       source_(std::move(source)),
       field_(std::move(field)),
       expected_(std::move(expected)) {}
+
+void refuseFolder(const std::string& path, const std::string& field, const std::string& expected) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path, field, expected + ", found a folder");
+}
 
 }  // namespace cnnsvo

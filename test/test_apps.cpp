@@ -1070,6 +1070,26 @@ TEST_F(Apps, ASuiteWhoseEverySequenceIsSkippedIsAnErrorThatLeavesTheEarlierSuite
   }
 }
 
+TEST_F(Apps, AFolderGivenForAFileIsAOneLineErrorNamingIt) {
+  // Read as a file, a folder failed with the stream's "basic_filebuf::underflow error reading the
+  // file: Is a directory", naming neither the file nor the option.
+  const fs::path folder = dir_ / "a_folder";
+  fs::create_directories(folder);
+  const std::string image = (kData / "images" / "kitti06-12.png").string();
+  for (const std::string& cmd : std::vector<std::string>{
+           "cnnsvo --config " + folder.string(), "cnnsvo-bench-tracking --config " + folder.string(),
+        "cnnsvo-convergence --config " + folder.string(), "cnnsvo-suite " + folder.string(),
+        "cnnsvo-depth " + image + " --cpu --weights " + folder.string() + " -o " + (dir_ / "x").string(),
+        "cnnsvo-depth " + image + " --cpu --random-weights 1 --camera " + folder.string() + " -o " +
+            (dir_ / "x").string()}) {
+    const auto r = runCommand((kBin / cmd).string(), dir_);
+    EXPECT_EQ(r.exit_code, 2) << cmd;
+    EXPECT_EQ(countLines(r.err), 1) << cmd << ": " << r.err;
+    EXPECT_NE(r.err.find(folder.string() + ": "), std::string::npos) << cmd << ": " << r.err;
+    EXPECT_NE(r.err.find("found a folder"), std::string::npos) << cmd << ": " << r.err;
+  }
+}
+
 TEST_F(Apps, CommandLineErrorsAreOneLineWithExitStatus2) {
   // Each command's only fault is its last option, which the message must name.
   for (const auto& [cmd, option] :

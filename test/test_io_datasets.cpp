@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <limits>
 #include <string>
@@ -952,6 +953,21 @@ TEST(DepthMapIo, AFullDiskIsAnErrorNotAShortFile) {
   EXPECT_INPUT_ERROR_MENTIONS(cnnsvo::io::writeNpy("/dev/full", depth), "/dev/full");
   cv::Mat image(4, 4, CV_8UC1, cv::Scalar(100));
   EXPECT_INPUT_ERROR_MENTIONS(cnnsvo::io::writePng("/dev/full", image), "/dev/full");
+}
+
+TEST(InputFiles, AFolderWhereAFileBelongsIsRefusedByName) {
+  // A stream opens a folder and its first read throws "basic_filebuf::underflow ... Is a
+  // directory", which names no file: each reader refuses the folder itself.
+  TempDir dir;
+  const std::string folder = dir / "not_a_file";
+  std::filesystem::create_directories(folder);
+  for (const auto& read : std::vector<std::function<void()>>{
+           [&] { loadCameraYaml(folder); }, [&] { loadKittiCalib(folder, 0, 1241, 376); },
+           [&] { readNpy(folder); }, [&] { readTrajectory(folder, TrajectoryFormat::Kitti); }}) {
+    const std::string message = inputErrorOf(read);
+    EXPECT_EQ(message.rfind(folder + ": expected a readable ", 0), 0u) << message;
+    EXPECT_NE(message.find("found a folder"), std::string::npos) << message;
+  }
 }
 
 TEST(DepthMapIo, AFailedPngWriteLeavesTheEarlierFileAsItWas) {

@@ -20,4 +20,8 @@ class InputError : public std::runtime_error {
   std::string source_, field_, expected_;
 };
 
+// Throws InputError(path, field, expected + ", found a folder") when `path` is a folder: a
+// stream opens a folder and then fails its first read with a message that names nothing.
+void refuseFolder(const std::string& path, const std::string& field, const std::string& expected);
+
 }  // namespace cnnsvo

@@ -134,6 +134,7 @@ VoParameters namedParameters(const std::string& name) {
 VoParameters loadVoParameters(const std::string& path, const VoParameters& base,
                               std::vector<std::string>& warnings) {
   YAML::Node root;
+  refuseFolder(path, "file", "a readable YAML file");
   try {
     root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {

@@ -62,6 +62,7 @@ float halfToFloat(std::uint16_t h) {
 }
 
 NetworkWeights readSafetensors(const std::string& path) {
+  refuseFolder(path, "", "a readable safetensors weight file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "", "a readable safetensors weight file");
   const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), {});

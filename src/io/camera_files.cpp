@@ -56,6 +56,7 @@ geometry::PinholeCamera makeCamera(const std::string& path, int w, int h, double
 
 geometry::PinholeCamera loadCameraYaml(const std::string& path) {
   YAML::Node root;
+  refuseFolder(path, "", "a readable camera YAML file");
   try {
     root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
@@ -88,6 +89,7 @@ geometry::PinholeCamera loadCameraYaml(const std::string& path) {
 
 geometry::PinholeCamera loadKittiCalib(const std::string& path, int camera_index,
                                        int image_width, int image_height) {
+  refuseFolder(path, "", "a readable KITTI calib.txt");
   std::ifstream in(path);
   if (!in) throw InputError(path, "", "a readable KITTI calib.txt");
   const std::string key = "P" + std::to_string(camera_index) + ":";

@@ -97,6 +97,7 @@ cv::Mat requireUsableDepth(const cv::Mat& depth, DepthMapRole role, const std::s
 }  // namespace
 
 cv::Mat readNpy(const std::string& path) {
+  refuseFolder(path, "", "a readable .npy file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "", "a readable .npy file");
   const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),

@@ -26,6 +26,7 @@ namespace {
 // [k1, k2, p1, p2], camera_model pinhole, distortion_model radial-tangential. The file starts
 // with an OpenCV-style '%YAML:1.0' directive that yaml-cpp rejects; it is dropped.
 geometry::PinholeCamera loadEurocSensorYaml(const std::string& path) {
+  refuseFolder(path, "sensor.yaml", "a readable EuRoC camera sensor file");
   std::ifstream in(path);
   if (!in) throw InputError(path, "sensor.yaml", "a readable EuRoC camera sensor file");
   std::stringstream text;
@@ -73,6 +74,7 @@ geometry::PinholeCamera loadEurocSensorYaml(const std::string& path) {
 }
 
 std::vector<FrameEntry> readCameraCsv(const std::string& path, const std::string& image_dir) {
+  refuseFolder(path, "data.csv", "a readable EuRoC camera list");
   std::ifstream in(path);
   if (!in) throw InputError(path, "data.csv", "a readable EuRoC camera list");
   std::vector<FrameEntry> frames;

@@ -40,8 +40,7 @@ bool parseNumber(const std::string& token, double& value) {
 }  // namespace
 
 TextTable readTextTable(const std::string& path, bool csv_header) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError(path, "", "a readable file, found a folder");
+  refuseFolder(path, "", "a readable file");
   std::ifstream in(path);
   if (!in) throw InputError(path, "", "a readable file");
   TextTable table;

@@ -15,6 +15,7 @@ namespace cnnsvo::io::detail {
 
 namespace {
 std::vector<FrameEntry> readRgbList(const std::string& dir, const std::string& path) {
+  refuseFolder(path, "rgb.txt", "a readable TUM image list");
   std::ifstream in(path);
   if (!in) throw InputError(path, "rgb.txt", "a readable TUM image list");
   std::vector<FrameEntry> frames;

@@ -10,6 +10,7 @@
 namespace cnnsvo::tf::detail {
 
 inline std::string readFileBytes(const std::string& path) {
+  refuseFolder(path, "", "a readable file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "", "a readable file");
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};

@@ -133,6 +133,7 @@ Tensor TensorBundle::read(const BundleEntry& e) const {
                      std::to_string(t.elements() * element_size) + " bytes for " +
                          dataTypeName(e.dtype) + shapeText(e.shape) + ", the entry says " +
                          std::to_string(e.size));
+  refuseFolder(path, e.name, "a readable data shard");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, e.name, "a readable data shard");
   in.seekg(0, std::ios::end);
