@@ -677,6 +677,13 @@ TEST(VoParameters, UnknownKeysAreErrorsWithTheNearestNameAndBadValuesNameTheKey)
   EXPECT_NE(errorOf("klt_max_level: 9\n").find("klt_max_level"), std::string::npos);
   EXPECT_EQ(config::loadVoParameters(write("max_n_kfs: 3\n"), config::cnnSvoParameters(), warnings).max_n_kfs, 3);
   EXPECT_NE(errorOf("max_n_kfs: 2\n").find("max_n_kfs: expected 0 (unlimited) or more than 2"), std::string::npos);
+  // Iteration counts up to 1000 (a billion hung the run at its second frame).
+  for (const std::string key : {"sparse_img_align_iter", "subpix_n_iter", "poseoptim_num_iter",
+                                "structureoptim_num_iter", "loba_num_iter"}) {
+    EXPECT_EQ(errorOf(key + ": 1000\n"), "(accepted)") << key;
+    EXPECT_NE(errorOf(key + ": 1001\n").find(key + ": expected at most 1000"), std::string::npos)
+        << errorOf(key + ": 1001\n");
+  }
   // Three edits from every name is no typo: no suggestion.
   EXPECT_NE(errorOf("max_ftsxyz: 1\n").find("max_ftsxyz: expected a known parameter"), std::string::npos);
   EXPECT_EQ(errorOf("max_ftsxyz: 1\n").find("did you mean"), std::string::npos) << errorOf("max_ftsxyz: 1\n");

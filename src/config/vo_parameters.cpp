@@ -203,6 +203,13 @@ void validate(const VoParameters& p, const std::string& source) {
           "below max_fts (else every frame becomes a keyframe)");
   require(p.klt_min_level >= 0 && p.klt_max_level >= p.klt_min_level && p.klt_max_level <= 8,
           "klt_max_level", "klt_min_level <= klt_max_level <= 8");
+  // Iteration counts run per frame or keyframe: a billion (a typo's extra digits) hangs the run.
+  constexpr int kMaxIterations = 1000;
+  for (const auto& [value, key] : {std::pair{p.sparse_img_align_iter, "sparse_img_align_iter"},
+                                   {p.subpix_n_iter, "subpix_n_iter"}, {p.poseoptim_num_iter, "poseoptim_num_iter"},
+                                   {p.structureoptim_num_iter, "structureoptim_num_iter"},
+                                   {p.loba_num_iter, "loba_num_iter"}})
+    require(value <= kMaxIterations, key, "at most 1000");
   require(p.sparse_img_align_iter > 0, "sparse_img_align_iter", "positive");
   require(p.reproj_max_n_kfs > 0, "reproj_max_n_kfs", "positive");
   require(p.reproj_thresh > 0, "reproj_thresh", "positive");
