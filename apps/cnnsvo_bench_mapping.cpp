@@ -132,7 +132,8 @@ int main(int argc, char** argv) {
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     if (runs < 1) throw InputError("--runs", std::to_string(runs), "at least 1");
-    if (points < 10) throw InputError("--points", std::to_string(points), "at least 10");
+    // A million points is 40 times the figure's map; two billion ran out of memory.
+    if (points < 10 || points > 1000000) throw InputError("--points", std::to_string(points), "10 to 1000000");
     // Analytic and automatic Jacobians on the same scenes, interleaved so that the machine's
     // load falls on both alike; their ratio is the figure to compare.
     std::vector<double> ba_ms, autodiff_ms, ratio, preprocessor_ms, jacobian_ms, residual_ms, linear_ms;

@@ -144,7 +144,7 @@ int main(int argc, char** argv) {
     if (!run_bench) requireNoSequenceIn(out);
     if (frames < 1) throw InputError("--frames", std::to_string(frames), "at least 1 frame");
     if (ssaa < 1 || ssaa > 8) throw InputError("--supersampling", std::to_string(ssaa), "1 to 8 rays per pixel side");
-    if (!(noise >= 0)) throw InputError("--noise", std::to_string(noise), "a sigma >= 0");
+    if (!(noise >= 0 && noise <= 255)) throw InputError("--noise", std::to_string(noise), "a sigma of 0 to 255 grey levels");
     if (!(vignetting >= 0 && vignetting <= 1))
       throw InputError("--vignetting", std::to_string(vignetting), "0..1");
     synth::DriveOptions o;

@@ -1189,6 +1189,12 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
           "existing folder");
   refused("cnnsvo-synth --supersampling 9 --frames 2 --size 64x32 --out " + (dir_ / "ssaa").string(), "--supersampling");
   EXPECT_FALSE(fs::exists(dir_ / "ssaa"));
+  // An infinite noise wrote black images; a sigma past the grey range is no camera's either.
+  for (const std::string noise : {"inf", "256"})
+    refused("cnnsvo-synth --noise " + noise + " --frames 2 --size 64x32 --out " + (dir_ / "noisy").string(), "--noise");
+  EXPECT_FALSE(fs::exists(dir_ / "noisy"));
+  // Two billion points ran out of memory with a bare "std::bad_alloc".
+  refused("cnnsvo-bench-mapping --points 1000001", "--points: 1000001: expected 10 to 1000000");
   fs::create_directories(dir_ / "holds");
   std::ofstream(dir_ / "holds" / "notes.txt") << "keep";
   refused("cnnsvo-synth --frames 2 --size 64x32 --out " + (dir_ / "holds").string(), "a new or empty folder");
