@@ -131,6 +131,26 @@ TEST(Umeyama, RejectsCollinearPoints) {
   }
 }
 
+TEST(Umeyama, RejectsAReferenceThatNeverMovesButTakesAStraightOne) {
+  // A standing reference took every estimate onto its point: scale 0 and an ATE of 0. A
+  // straight one (a straight drive's ground truth) is determined by the estimate's spread.
+  std::vector<Vec3> est, still(10, Vec3(3, -1, 2)), straight;
+  for (int i = 0; i < 10; ++i) {
+    est.emplace_back(i, 0.1 * (i % 3), 0.05 * (i % 2));
+    straight.emplace_back(2.0 * i, 0, 0);
+  }
+  for (const bool with_scale : {true, false}) {
+    try {
+      eval::umeyama(est, still, with_scale);
+      ADD_FAILURE() << "a reference that never moves accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("reference positions are coincident"), std::string::npos) << e.what();
+    }
+  }
+  const eval::Similarity sim = eval::umeyama(est, straight, true);
+  EXPECT_NEAR(sim.scale, 2.0, 0.05);
+}
+
 TEST(Stats, MedianAndRmseKnownAnswers) {
   const eval::ErrorStats odd = eval::computeStats({3, 1, 2});
   EXPECT_DOUBLE_EQ(odd.median, 2);

@@ -73,6 +73,16 @@ Similarity umeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& ref, b
     throw std::invalid_argument(
         "Umeyama alignment is undetermined: the estimate positions are collinear or coincident");
 
+  // A reference that never moves would take every estimate onto its one point: scale 0 and an
+  // ATE of 0, a perfect score for nothing. (A collinear reference, a straight drive, is fine:
+  // the estimate's spread fixes the rotation.)
+  double sigma_ref = 0.0;
+  for (size_t i = 0; i < n; ++i) sigma_ref += (ref[i] - mean_ref).squaredNorm();
+  sigma_ref /= double(n);
+  if (!(sigma_ref > 1e-20 * (1.0 + mean_ref.squaredNorm())))
+    throw std::invalid_argument(
+        "Umeyama alignment is undetermined: the reference positions are coincident (it never moves)");
+
   const Eigen::JacobiSVD<Mat3> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 S = Mat3::Identity();
   if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) S(2, 2) = -1.0;
