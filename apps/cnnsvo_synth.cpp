@@ -12,6 +12,7 @@
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/sequence_writer.hpp"
+#include "interrupt.hpp"
 #include "progress_bar.hpp"
 
 using namespace cnnsvo;
@@ -70,6 +71,10 @@ void bench(const synth::SyntheticDrive& drive, int frames, bool json) {
 // neither run wrote and no reader accepts.
 void requireNoSequenceIn(const std::string& out) {
   std::error_code ec;
+  // A link to nothing (or a loop of links) is not a new folder: writing failed, and the removal
+  // of the failed write took the user's link with it.
+  if (std::filesystem::is_symlink(std::filesystem::symlink_status(out, ec)) && !std::filesystem::exists(out, ec))
+    throw InputError("--out", out, "a folder (it is a symbolic link to nothing, or a loop of links)");
   if (!std::filesystem::exists(out, ec)) return;
   if (!std::filesystem::is_directory(out, ec)) throw InputError("--out", out, "a folder (it is an existing file)");
   if (!std::filesystem::is_empty(out, ec))
@@ -177,8 +182,22 @@ int main(int argc, char** argv) {
               << drive.scene().surfaces.size() << " surfaces)\n";
     apps::ProgressBar bar("rendering", drive.size());
     const std::filesystem::path created = firstMissingFolder(out);
+    // Ctrl-C or SIGTERM stops after the frame in hand, and the partial sequence goes as after a
+    // failed write: killed outright, the run left times.txt and poses.txt for every frame beside
+    // the few images written, and a retry into the folder was refused.
+    const apps::InterruptRequest interrupt;
+    struct Interrupted {};
     try {
-      synth::writeKittiSequence(out, drive, [&](size_t done, size_t) { bar.update(done); }, apps::buildVersion());
+      synth::writeKittiSequence(out, drive, [&](size_t done, size_t) {
+        bar.update(done);
+        if (interrupt.requested()) throw Interrupted{};
+      }, apps::buildVersion());
+    } catch (const Interrupted&) {
+      apps::closeProgressLine();
+      removePartialSequence(out, created);
+      std::cerr << "cnnsvo-synth: interrupted by " << interrupt.signalName() << " (the partial sequence in " << out
+                << " was removed)" << std::endl;
+      return interrupt.exitStatus();
     } catch (const std::exception& e) {
       apps::closeProgressLine();
       removePartialSequence(out, created);

@@ -1226,6 +1226,34 @@ TEST_F(Apps, SynthRefusesBenchOptionsWithoutBench) {
   }
 }
 
+TEST_F(Apps, SynthInterruptedRemovesItsPartialSequence) {
+  // Killed by Ctrl-C, it left times.txt and poses.txt for all its frames beside the few images
+  // written, and a retry into the folder was refused.
+  const fs::path out = dir_ / "made" / "seq";
+  const auto r = interruptOnceStderrShows(
+      (kBin / "cnnsvo-synth").string() + " --frames 300 --size 480x144 --out " + out.string(), "(10 %)");
+  EXPECT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_NE(r.err.find("interrupted by SIGINT (the partial sequence in " + out.string() + " was removed)"),
+            std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "made")) << "with the folders made for it";
+}
+
+TEST_F(Apps, SynthRefusesALinkToNothingAndKeepsIt) {
+  // A dangling link and a loop of links: the write failed, and its clean-up removed the link.
+  fs::create_symlink(dir_ / "nowhere", dir_ / "dangling");
+  fs::create_symlink(dir_ / "loop_b", dir_ / "loop_a");
+  fs::create_symlink(dir_ / "loop_a", dir_ / "loop_b");
+  for (const std::string name : {"dangling", "loop_a"}) {
+    const fs::path out = dir_ / name;
+    const auto r = runCommand((kBin / "cnnsvo-synth").string() + " --frames 2 --size 64x32 --out " + out.string(), dir_);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_EQ(countLines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("--out: " + out.string() + ": expected a folder (it is a symbolic link to nothing"),
+              std::string::npos) << r.err;
+    EXPECT_TRUE(fs::is_symlink(fs::symlink_status(out))) << name << " kept";
+  }
+}
+
 TEST_F(Apps, SynthRemovesAPartialSequenceWhenAWriteFails) {
   // A write that fails part-way (here: files limited to 200 blocks, 100 or 200 KiB as sh or
   // bash counts them, a depth map of 480x144 floats 276 KB) left calib.txt, poses.txt and frame
