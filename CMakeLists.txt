@@ -35,6 +35,7 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Vulkan REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(ZLIB REQUIRED)  # crc32 for the PNG chunks (OpenCV's libpng depends on it anyway)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED DOC "GLSL -> SPIR-V compiler (glslang-tools)")
 
 # One static library per module (DESIGN.md); dependencies point down the table.

@@ -29,7 +29,7 @@ cnnsvo_module(io
   SOURCES io/text_table.cpp io/camera_files.cpp io/trajectory_io.cpp io/image_loading.cpp
           io/depth_map_io.cpp io/dataset.cpp io/kitti_dataset.cpp io/robotcar_dataset.cpp
           io/tum_dataset.cpp io/euroc_dataset.cpp io/folder_dataset.cpp
-  DEPS cnnsvo_geometry yaml-cpp ${OpenCV_LIBS})
+  DEPS cnnsvo_geometry yaml-cpp ZLIB::ZLIB ${OpenCV_LIBS})
 
 cnnsvo_module(eval
   SOURCES eval/association.cpp eval/alignment.cpp eval/metrics.cpp eval/kitti_segments.cpp

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <utility>
 #include <vector>
@@ -128,6 +129,22 @@ TEST_F(DepthApps, UnreadableImageIsAOneLineErrorNamingTheFile) {
   EXPECT_EQ(countLines(r.err), 1) << r.err;
   EXPECT_NE(r.err.find(missing), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir_ / "x.npy"));
+}
+
+TEST_F(DepthApps, ADamagedPngIsOneLineNamingTheChunk) {
+  // One byte of the image data flipped: libpng printed "libpng error: ..." on stderr before the
+  // program's own error, two lines for one fault. The chunk's CRC refuses it first.
+  std::ifstream in(image_, std::ios::binary);
+  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_GT(bytes.size(), 2000u);
+  bytes[bytes.size() / 2] ^= 0x5a;
+  const fs::path damaged = dir_ / "damaged.png";
+  std::ofstream(damaged, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
+  const auto r = depth(damaged.string() + " --random-weights 1 --cpu -o " + (dir_ / "x").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(countLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(damaged.string() + ": image: expected an undamaged PNG (the CRC of its IDAT chunk"),
+            std::string::npos) << r.err;
 }
 
 TEST_F(DepthApps, WeightsAreRequired) {

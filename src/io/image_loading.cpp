@@ -1,11 +1,14 @@
 #include "cnnsvo/io/image_loading.hpp"
 
 #include <algorithm>
+#include <cctype>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+#include <zlib.h>
 
 #include "cnnsvo/error.hpp"
 
@@ -28,17 +31,31 @@ std::vector<unsigned char> fileBytes(const std::string& path, const std::string&
 }
 
 // A PNG is the 8-byte signature and chunks (4-byte big-endian length, 4-byte type, data, CRC)
-// up to IEND. Walking them finds a truncated file before libpng reports it on stderr.
+// up to IEND. Walking them, and checking each chunk's CRC, finds a truncated or damaged file
+// before libpng does: libpng prints its own "libpng error: ..." line on stderr first, which
+// would make the one-line error two.
 bool isPng(const std::vector<unsigned char>& b) {
   static const unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   return b.size() >= 8 && std::equal(signature, signature + 8, b.begin());
 }
+std::uint32_t bigEndian32(const unsigned char* p) {
+  return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | p[3];
+}
+// CRC-32 (ISO 3309, the PNG specification's Annex D; zlib's crc32), over a chunk's type and data.
+std::uint32_t pngCrc(const unsigned char* data, size_t size) {
+  return std::uint32_t(crc32(crc32(0L, Z_NULL, 0), data, static_cast<uInt>(size)));
+}
 void checkPngChunks(const std::vector<unsigned char>& b, const std::string& path, const std::string& field) {
   size_t at = 8;
   while (at + 12 <= b.size()) {
-    const size_t length = (size_t(b[at]) << 24) | (size_t(b[at + 1]) << 16) | (size_t(b[at + 2]) << 8) | b[at + 3];
+    const size_t length = bigEndian32(&b[at]);
     const std::string type(b.begin() + long(at + 4), b.begin() + long(at + 8));
     if (length > b.size() - at - 12) break;
+    if (pngCrc(&b[at + 4], 4 + length) != bigEndian32(&b[at + 8 + length])) {
+      const bool named = std::all_of(type.begin(), type.end(), [](char c) { return std::isalpha(static_cast<unsigned char>(c)); });
+      throw InputError(path, field, "an undamaged PNG (the CRC of its " + (named ? type + " " : std::string()) +
+                                        "chunk at byte " + std::to_string(at) + " does not match)");
+    }
     if (type == "IEND") return;
     at += 12 + length;
   }

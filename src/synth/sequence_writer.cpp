@@ -9,6 +9,7 @@
 
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/io/depth_map_io.hpp"
+#include "cnnsvo/io/image_loading.hpp"
 #include "cnnsvo/io/trajectory_io.hpp"
 
 namespace cnnsvo::synth {
@@ -95,8 +96,7 @@ void writeKittiSequence(const std::string& dir, const SyntheticDrive& drive,
     char name[32];
     std::snprintf(name, sizeof(name), "%06zu.png", i);
     const fs::path image_path = root / "image_0" / name;
-    if (!cv::imwrite(image_path.string(), f.image))
-      throw InputError(image_path.string(), "", "a writable file");
+    io::writePng(image_path.string(), f.image, "image");  // checked to its close, no libpng line
     io::writeNpy((root / "depth_gt" / ("depth_" + std::to_string(i) + ".npy")).string(), f.depth);
     if (progress) progress(i + 1, drive.size());
   }
