@@ -90,9 +90,11 @@ int main(int argc, char** argv) {
                  "checkpoint prefix, .index file, frozen graph (.pb) or SavedModel folder")
       ->required();
   app.add_flag("--list", list_only, "print every tensor's name, dtype and shape; write nothing");
-  app.add_option("-o,--output", out, "output safetensors file (default: INPUT's name .safetensors)");
+  auto* output = app.add_option("-o,--output", out, "output safetensors file (default: INPUT's name .safetensors)");
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
+    if (list_only && output->count() > 0)
+      throw InputError("-o", out + " with --list", "no output (--list writes nothing; drop one of them)");
     const tf::ModelFiles files = tf::identifyModelFiles(input);
     return list_only ? list(files) : convert(files, out);
   } catch (const InputError& e) {

@@ -159,6 +159,8 @@ int main(int argc, char** argv) {
     if (o.weights.empty() && !o.random_seed)
       throw InputError("command line", "--weights / --random-weights",
                        "one of --weights FILE or --random-weights SEED");
+    // The CPU twin runs on no Vulkan device: the index would go unused (as cnnsvo refuses it).
+    if (o.cpu && o.device) throw InputError("--device", std::to_string(*o.device) + " with --cpu", "a Vulkan run (drop --cpu)");
     return run(o);
   } catch (const InputError& e) {
     std::cerr << "cnnsvo-depth: error: " << e.what() << std::endl;

@@ -434,7 +434,7 @@ int main(int argc, char** argv) {
       builtin_size = "1241x376";
   RunOptions ro;
   int builtin_frames = 300;
-  app.add_option("DATASET", dataset, "dataset folder (none: the built-in synthetic drive)");
+  auto* dataset_option = app.add_option("DATASET", dataset, "dataset folder (none: the built-in synthetic drive)");
   app.add_option("--format", format, "kitti, robotcar, tum, euroc or folder (default: detected)");
   app.add_option("--camera", camera, "camera YAML (rpg_svo keys)");
   app.add_option("--ground-truth", ground_truth, "ground-truth trajectory file");
@@ -496,6 +496,8 @@ int main(int argc, char** argv) {
     // Values refused before the built-in drive is rendered or a network is built.
     std::tie(ro.network.net_width, ro.network.net_height) = apps::parseSize(net_size, "--net-size");
     apps::requirePlaybackRateOption(ro.playback_rate);
+    // An empty name (an unset shell variable, quoted) is not "no dataset": it ran the built-in drive.
+    if (dataset_option->count() > 0 && dataset.empty()) throw InputError("DATASET", "\"\"", "a dataset folder");
     const bool builtin = dataset.empty();
     const pipeline::SystemOptions system_options = systemOptions(ro);  // the parameters read once
     if (builtin) {

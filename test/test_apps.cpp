@@ -955,6 +955,13 @@ TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   const auto size = runCommand((kBin / "cnnsvo").string() + " --builtin-size 0x5", dir_);
   EXPECT_NE(size.exit_code, 0);
   EXPECT_NE(size.err.find("--builtin-size"), std::string::npos) << size.err;
+  // An empty name (an unset variable, quoted) ran the built-in drive.
+  const auto empty = runCommand((kBin / "cnnsvo").string() + " '' --cache-dir " + (dir_ / "cache").string() +
+                                    " --out " + (dir_ / "out").string(), dir_);
+  EXPECT_EQ(empty.exit_code, 2);
+  EXPECT_EQ(countLines(empty.err), 1) << empty.err;
+  EXPECT_NE(empty.err.find("DATASET: \"\": expected a dataset folder"), std::string::npos) << empty.err;
+  EXPECT_FALSE(fs::exists(dir_ / "cache")) << "nothing rendered";
 }
 
 TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {

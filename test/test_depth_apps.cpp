@@ -164,6 +164,14 @@ TEST_F(DepthApps, NoVulkanDriverIsAOneLineErrorNamingTheFix) {
   EXPECT_NE(r.err.find(gpu::kNoDeviceFix), std::string::npos) << r.err;
 }
 
+TEST_F(DepthApps, CpuRefusesADeviceIndex) {
+  const auto r = depth(image_ + " --cpu --random-weights 1 --device 0 -o " + (dir_ / "x").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(countLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("--device: 0 with --cpu: expected a Vulkan run (drop --cpu)"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "x.npy"));
+}
+
 TEST_F(DepthApps, BenchRefusesVulkanOptionsWithCpu) {
   // They were ignored: --cpu times the twin, which has no device and convolves directly.
   const std::string bench = (kBin / "cnnsvo-bench-depth").string() + " --size 64x64 --runs 1 --cpu ";

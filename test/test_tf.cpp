@@ -595,6 +595,11 @@ TEST(MonodepthConversion, CheckpointWithOptimizerSlotsOverThreeShards) {
   EXPECT_HAS(listing, "model/encoder/Conv/weights/Adam_1  float  [2]  variable = 3 4");
   EXPECT_HAS(listing, "global_step  int64  []  variable = 16");
   EXPECT_HAS(listing, std::to_string(all.size()) + " tensors; 162 named like");
+  // --list with an output: which was meant is unsaid (the output was ignored).
+  const std::string other = (dir / "other.safetensors").string();
+  EXPECT_NE(std::system((convert + " --list -o " + other + " > " + log + " 2>&1").c_str()), 0);
+  EXPECT_HAS(readFile(log), "-o: " + other + " with --list: expected no output");
+  EXPECT_FALSE(std::filesystem::exists(other));
 }
 
 TEST(MonodepthConversion, FrozenGraphWithConstNodes) {

@@ -433,6 +433,13 @@ TEST_F(TrajectoryIoTest, LoadKittiCalib) {
     const std::string bad = tmp.write("calib_bad_p0.txt", text);
     EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(bad, 0, 1241, 376); }), bad + ":1: P0:");
   }
+  // P0 twice: the first was kept silently.
+  std::string twice = kKitti00Calib;
+  twice += twice.substr(0, twice.find('\n') + 1);
+  const std::string p0_twice = tmp.write("calib_p0_twice.txt", twice);
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(p0_twice, 0, 1241, 376); }),
+                  p0_twice + ":6: P0:: expected one line 'P0:' (the first is line 1)");
+  EXPECT_EQ(cnnsvo::io::loadKittiCalib(p0_twice, 2, 1241, 376).fx(), 718.856) << "another camera's line is one";
   // Narrower than 16 px the crop leaves nothing: the width is named, not a camera field.
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(calib, 0, 15, 8); }), "image width");
 

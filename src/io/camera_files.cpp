@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <set>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -94,13 +95,18 @@ geometry::PinholeCamera loadKittiCalib(const std::string& path, int camera_index
   if (!in) throw InputError(path, "", "a readable KITTI calib.txt");
   const std::string key = "P" + std::to_string(camera_index) + ":";
   std::string line;
-  int line_no = 0;
+  int line_no = 0, found_at = 0;
+  std::optional<geometry::PinholeCamera> camera;
   while (std::getline(in, line)) {
     ++line_no;
     std::istringstream s(line);
     std::string name;
     s >> name;
     if (name != key) continue;
+    // Two would leave the reader's choice between them unsaid.
+    if (camera)
+      throw InputError(path + ":" + std::to_string(line_no), key,
+                       "one line '" + key + "' (the first is line " + std::to_string(found_at) + ")");
     std::vector<double> p;
     std::string token;
     while (s >> token) {
@@ -126,9 +132,11 @@ geometry::PinholeCamera loadKittiCalib(const std::string& path, int camera_index
                        "at least 16 px (KITTI images are cropped to a multiple of 16), found " +
                            std::to_string(image_width));
     const int width = image_width - image_width % 16;
-    return makeCamera(path, width, image_height, p[0], p[5], p[2], p[6], {});
+    camera = makeCamera(path, width, image_height, p[0], p[5], p[2], p[6], {});
+    found_at = line_no;
   }
-  throw InputError(path, key, "a line '" + key + " <12 numbers>'");
+  if (!camera) throw InputError(path, key, "a line '" + key + " <12 numbers>'");
+  return *camera;
 }
 
 }  // namespace cnnsvo::io
