@@ -265,7 +265,7 @@ int main(int argc, char** argv) {
     std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
+    std::cerr << "cnnsvo-bench-depth: error: " << apps::errorMessage(e) << std::endl;
     return 1;
   }
 }

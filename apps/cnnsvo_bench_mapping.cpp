@@ -200,7 +200,7 @@ int main(int argc, char** argv) {
                 << std::endl;
     return 0;
   } catch (const std::exception& e) {
-    std::cerr << "cnnsvo-bench-mapping: error: " << e.what() << std::endl;
+    std::cerr << "cnnsvo-bench-mapping: error: " << apps::errorMessage(e) << std::endl;
     return 2;
   }
 }

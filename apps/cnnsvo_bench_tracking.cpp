@@ -344,7 +344,7 @@ int main(int argc, char** argv) {
     return run(o);
   } catch (const std::exception& e) {
     apps::closeProgressLine();
-    std::cerr << "cnnsvo-bench-tracking: error: " << e.what() << std::endl;
+    std::cerr << "cnnsvo-bench-tracking: error: " << apps::errorMessage(e) << std::endl;
     return 2;
   }
 }

@@ -326,7 +326,7 @@ int main(int argc, char** argv) {
     return run(o);
   } catch (const std::exception& e) {
     apps::closeProgressLine();
-    std::cerr << "cnnsvo-convergence: error: " << e.what() << std::endl;
+    std::cerr << "cnnsvo-convergence: error: " << apps::errorMessage(e) << std::endl;
     return 2;
   }
 }

@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
     std::cerr << "cnnsvo-convert: error: " << e.what() << std::endl;
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "cnnsvo-convert: error: " << e.what() << std::endl;
+    std::cerr << "cnnsvo-convert: error: " << apps::errorMessage(e) << std::endl;
     return 1;
   }
 }

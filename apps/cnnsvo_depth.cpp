@@ -172,7 +172,7 @@ int main(int argc, char** argv) {
     std::cerr << "cnnsvo-depth: error: " << e.what() << std::endl;
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "cnnsvo-depth: error: " << e.what() << std::endl;
+    std::cerr << "cnnsvo-depth: error: " << apps::errorMessage(e) << std::endl;
     return 1;
   }
 }

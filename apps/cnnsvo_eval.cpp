@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
       (json ? std::cerr : std::cout) << "error plot written to " << error_plot << '\n';
     }
   } catch (const std::exception& ex) {
-    std::cerr << "cnnsvo-eval: error: " << ex.what() << std::endl;
+    std::cerr << "cnnsvo-eval: error: " << apps::errorMessage(ex) << std::endl;
     return 2;
   }
   return 0;

@@ -530,7 +530,7 @@ int main(int argc, char** argv) {
     return run(dataset, options, ro, system_options);
   } catch (const std::exception& ex) {
     apps::closeProgressLine();
-    std::cerr << "cnnsvo: error: " << ex.what() << std::endl;
+    std::cerr << "cnnsvo: error: " << apps::errorMessage(ex) << std::endl;
     return 2;
   }
 }

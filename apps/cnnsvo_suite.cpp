@@ -759,7 +759,7 @@ int main(int argc, char** argv) {
     return runSuite(suite, o);
   } catch (const std::exception& e) {
     apps::closeProgressLine();
-    std::cerr << "cnnsvo-suite: error: " << e.what() << std::endl;
+    std::cerr << "cnnsvo-suite: error: " << apps::errorMessage(e) << std::endl;
     return 2;
   }
 }

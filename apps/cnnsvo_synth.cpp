@@ -204,7 +204,7 @@ int main(int argc, char** argv) {
       throw std::runtime_error(std::string(e.what()) + " (the partial sequence in " + out + " was removed)");
     }
   } catch (const std::exception& ex) {
-    std::cerr << "cnnsvo-synth: error: " << ex.what() << std::endl;
+    std::cerr << "cnnsvo-synth: error: " << apps::errorMessage(ex) << std::endl;
     return 2;
   }
   return 0;

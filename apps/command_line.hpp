@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include <iostream>
+#include <new>
 #include <optional>
 #include <string>
 
@@ -16,6 +17,13 @@ namespace cnnsvo::apps {
 // The build's version: `git describe --always --dirty` of the tree it was built from. The JSON
 // outputs carry it as "version", so that a figure names the build that measured it.
 inline std::string buildVersion() { return CNNSVO_BUILD_VERSION; }
+
+// The last catch of a program: out of memory says so (its what() is a bare "std::bad_alloc").
+inline std::string errorMessage(const std::exception& e) {
+  if (dynamic_cast<const std::bad_alloc*>(&e))
+    return std::string("out of memory (") + e.what() + "): a smaller input or a machine with more memory";
+  return e.what();
+}
 
 // nullopt when the program should go on; otherwise its exit status (0 after --help).
 inline std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv) {

@@ -1202,6 +1202,12 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   EXPECT_FALSE(fs::exists(dir_ / "noisy"));
   // Two billion points ran out of memory with a bare "std::bad_alloc".
   refused("cnnsvo-bench-mapping --points 1000001", "--points: 1000001: expected 10 to 1000000");
+  // Out of memory still (1.5 GB of address space for a million points) says so.
+  const auto oom = runCommand("ulimit -v 1500000; " + (kBin / "cnnsvo-bench-mapping").string() +
+                                  " --points 1000000 --runs 1", dir_);
+  EXPECT_EQ(oom.exit_code, 2);
+  EXPECT_EQ(countLines(oom.err), 1) << oom.err;
+  EXPECT_NE(oom.err.find("cnnsvo-bench-mapping: error: out of memory (std::bad_alloc)"), std::string::npos) << oom.err;
   fs::create_directories(dir_ / "holds");
   std::ofstream(dir_ / "holds" / "notes.txt") << "keep";
   refused("cnnsvo-synth --frames 2 --size 64x32 --out " + (dir_ / "holds").string(), "a new or empty folder");
