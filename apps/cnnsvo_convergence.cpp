@@ -290,8 +290,7 @@ int main(int argc, char** argv) {
                                      "folder with ground-truth poses and depth_gt/ (cnnsvo-synth); default: a drive "
                                      "rendered in memory");
   auto* frames_option =
-      app.add_option("--frames", o.frames, "frames of the rendered drive; of DATASET: its first N (default: all)")
-          ->capture_default_str();
+      app.add_option("--frames", o.frames, "frames of the rendered drive (default 100); of DATASET: its first N (default: all)");
   // The rendered drive's options: a DATASET brings its own images and path.
   app.add_option("--size", o.size, "image WIDTHxHEIGHT of the rendered drive")->capture_default_str()->excludes(dataset_opt);
   app.add_option("--path", o.path, "rendered drive's path: straight, curves or stop-and-go")

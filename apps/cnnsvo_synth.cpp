@@ -66,15 +66,24 @@ void bench(const synth::SyntheticDrive& drive, int frames, bool json) {
               << std::endl;
 }
 
+// `out` as an absolute path without a trailing slash ("d/" names d itself: the link, not its target).
+std::filesystem::path outPath(const std::string& out) {
+  const std::filesystem::path p = std::filesystem::absolute(out).lexically_normal();
+  return p.has_filename() ? p : p.parent_path();
+}
+
 // A sequence is written into a new or empty folder: over an earlier one it would replace some
 // files and leave others (a longer drive's images beyond the new one's count), a folder that
 // neither run wrote and no reader accepts.
 void requireNoSequenceIn(const std::string& out) {
   std::error_code ec;
-  // A link to nothing (or a loop of links) is not a new folder: writing failed, and the removal
-  // of the failed write took the user's link with it.
-  if (std::filesystem::is_symlink(std::filesystem::symlink_status(out, ec)) && !std::filesystem::exists(out, ec))
-    throw InputError("--out", out, "a folder (it is a symbolic link to nothing, or a loop of links)");
+  // A link to nothing (or a loop of links) in the path is no folder to write into: the write
+  // failed, and the removal of the failed write took the user's link with it.
+  for (std::filesystem::path p = outPath(out); !p.empty(); p = p.parent_path()) {
+    if (std::filesystem::is_symlink(std::filesystem::symlink_status(p, ec)) && !std::filesystem::exists(p, ec))
+      throw InputError("--out", out, "a folder (" + p.string() + " is a symbolic link to nothing, or a loop of links)");
+    if (p == p.parent_path()) break;
+  }
   if (!std::filesystem::exists(out, ec)) return;
   if (!std::filesystem::is_directory(out, ec)) throw InputError("--out", out, "a folder (it is an existing file)");
   if (!std::filesystem::is_empty(out, ec))
@@ -82,11 +91,12 @@ void requireNoSequenceIn(const std::string& out) {
 }
 
 // The outermost folder of `out` that does not exist yet (empty: out exists): the writer creates
-// it and everything below, so that is what a failed write removes.
+// it and everything below, so that is what a failed write removes. A link counts as existing,
+// whatever it points to: it is never the writer's to remove.
 std::filesystem::path firstMissingFolder(const std::string& out) {
   std::error_code ec;
   std::filesystem::path missing;
-  for (std::filesystem::path p = std::filesystem::absolute(out).lexically_normal(); !p.empty() && !std::filesystem::exists(p, ec);
+  for (std::filesystem::path p = outPath(out); !p.empty() && !std::filesystem::exists(std::filesystem::symlink_status(p, ec));
        p = p.parent_path()) {
     missing = p;
     if (p == p.parent_path()) break;

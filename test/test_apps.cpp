@@ -1202,8 +1202,8 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   EXPECT_FALSE(fs::exists(dir_ / "noisy"));
   // Two billion points ran out of memory with a bare "std::bad_alloc".
   refused("cnnsvo-bench-mapping --points 1000001", "--points: 1000001: expected 10 to 1000000");
-  // Out of memory still (1.5 GB of address space for a million points) says so.
-  const auto oom = runCommand("ulimit -v 1500000; " + (kBin / "cnnsvo-bench-mapping").string() +
+  // Out of memory still (400 MB of address space for a million points) says so.
+  const auto oom = runCommand("ulimit -v 400000; " + (kBin / "cnnsvo-bench-mapping").string() +
                                   " --points 1000000 --runs 1", dir_);
   EXPECT_EQ(oom.exit_code, 2);
   EXPECT_EQ(countLines(oom.err), 1) << oom.err;
@@ -1256,15 +1256,18 @@ TEST_F(Apps, SynthRefusesALinkToNothingAndKeepsIt) {
   fs::create_symlink(dir_ / "nowhere", dir_ / "dangling");
   fs::create_symlink(dir_ / "loop_b", dir_ / "loop_a");
   fs::create_symlink(dir_ / "loop_a", dir_ / "loop_b");
-  for (const std::string name : {"dangling", "loop_a"}) {
-    const fs::path out = dir_ / name;
-    const auto r = runCommand((kBin / "cnnsvo-synth").string() + " --frames 2 --size 64x32 --out " + out.string(), dir_);
-    EXPECT_EQ(r.exit_code, 2) << r.err;
-    EXPECT_EQ(countLines(r.err), 1) << r.err;
-    EXPECT_NE(r.err.find("--out: " + out.string() + ": expected a folder (it is a symbolic link to nothing"),
-              std::string::npos) << r.err;
-    EXPECT_TRUE(fs::is_symlink(fs::symlink_status(out))) << name << " kept";
-  }
+  // As the folder, as the folder with a slash, or as a folder above it.
+  for (const std::string name : {"dangling", "loop_a"})
+    for (const std::string below : {"", "/", "/seq"}) {
+      const fs::path link = dir_ / name;
+      const std::string out = link.string() + below;
+      const auto r = runCommand((kBin / "cnnsvo-synth").string() + " --frames 2 --size 64x32 --out " + out, dir_);
+      EXPECT_EQ(r.exit_code, 2) << r.err;
+      EXPECT_EQ(countLines(r.err), 1) << r.err;
+      EXPECT_NE(r.err.find("--out: " + out + ": expected a folder (" + link.string() + " is a symbolic link to nothing"),
+                std::string::npos) << r.err;
+      EXPECT_TRUE(fs::is_symlink(fs::symlink_status(link))) << out << ": the link kept";
+    }
 }
 
 TEST_F(Apps, SynthRemovesAPartialSequenceWhenAWriteFails) {

@@ -4,7 +4,9 @@
 // small input size (hidden --net-size) to keep the suite fast on lavapipe.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -136,8 +138,13 @@ TEST_F(DepthApps, ADamagedPngIsOneLineNamingTheChunk) {
   // program's own error, two lines for one fault. The chunk's CRC refuses it first.
   std::ifstream in(image_, std::ios::binary);
   std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
-  ASSERT_GT(bytes.size(), 2000u);
-  bytes[bytes.size() / 2] ^= 0x5a;
+  const std::string idat = "IDAT";
+  const auto type = std::search(bytes.begin(), bytes.end(), idat.begin(), idat.end());
+  ASSERT_GE(std::distance(bytes.begin(), type), 12) << "an IDAT chunk after the header";
+  const auto byte = [](char c) { return std::uint32_t(static_cast<unsigned char>(c)); };
+  const std::uint32_t length = (byte(type[-4]) << 24) | (byte(type[-3]) << 16) | (byte(type[-2]) << 8) | byte(type[-1]);
+  ASSERT_GT(length, 1000u);
+  type[4 + 500] ^= 0x5a;  // a byte of its data
   const fs::path damaged = dir_ / "damaged.png";
   std::ofstream(damaged, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
   const auto r = depth(damaged.string() + " --random-weights 1 --cpu -o " + (dir_ / "x").string());

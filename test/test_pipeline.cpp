@@ -394,20 +394,21 @@ TEST(System, TheFirstMapIsCompleteWhenItsSecondKeyframesFrameReturns) {
 }
 
 // The simulated network, held back after its first two predictions (the first map's keyframes,
-// which the tracker waits for) until the test opens it (or 30 s pass, so a lost frame's blocking
-// request cannot hang the test); records the frames it predicted after them.
+// which the tracker waits for) until the test opens it (or 120 s pass, so a lost frame's blocking
+// request cannot hang the test; counted); records the frames it predicted after them.
 class GatedPredictor : public depth::SimulatedDepthPredictor {
  public:
   explicit GatedPredictor(std::shared_future<void> gate) : gate_(std::move(gate)) {}
   cv::Mat predict(const cv::Mat& image, const geometry::PinholeCamera& camera,
                   const depth::FrameContext& frame) override {
     if (++calls_ > 2) {
-      gate_.wait_for(std::chrono::seconds(30));
+      if (gate_.wait_for(std::chrono::seconds(120)) == std::future_status::timeout) ++timeouts;
       predicted.push_back(frame.frame_index);  // the worker's thread alone, once the map is made
     }
     return SimulatedDepthPredictor::predict(image, camera, frame);
   }
   static inline std::vector<int> predicted;
+  static inline std::atomic<int> timeouts{0};
 
  private:
   std::shared_future<void> gate_;
@@ -422,6 +423,7 @@ TEST(System, ALateDepthMapReplaysEveryFrameTrackedAfterItsKeyframe) {
   const Drive& d = drive(20);
   std::promise<void> gate;
   GatedPredictor::predicted.clear();
+  GatedPredictor::timeouts = 0;
   pipeline::SystemOptions o;
   o.synchronous = false;
   o.depth_queue_capacity = 64;  // none dropped: every keyframe's depth map comes late
@@ -429,7 +431,7 @@ TEST(System, ALateDepthMapReplaysEveryFrameTrackedAfterItsKeyframe) {
   pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
                           std::make_unique<GatedPredictor>(gate.get_future().share()));
   const int n = 10;
-  int lost = -1;  // the gate must open whatever happens, or the worker waits out its 30 s
+  int lost = -1;  // the gate must open whatever happens, or the worker waits out its 120 s
   for (int i = 0; i < n && lost < 0; ++i) {
     const auto report = system.addImage(d.frames[size_t(i)].image, 0.1 * i,
                                         depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}});
@@ -438,6 +440,7 @@ TEST(System, ALateDepthMapReplaysEveryFrameTrackedAfterItsKeyframe) {
   gate.set_value();
   system.finish();
   ASSERT_EQ(lost, -1) << "frame " << lost << " not tracked (or not numbered by its index)";
+  ASSERT_EQ(GatedPredictor::timeouts, 0) << "the gate opened by itself: depth maps came before the frames";
   const pipeline::SystemStats s = system.stats();
   int expected = 0, late = 0;
   for (const int k : GatedPredictor::predicted) {

@@ -74,8 +74,8 @@ Similarity umeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& ref, b
         "Umeyama alignment is undetermined: the estimate positions are collinear or coincident");
 
   // A reference that never moves would take every estimate onto its one point: scale 0 and an
-  // ATE of 0, a perfect score for nothing. (A collinear reference, a straight drive, is fine:
-  // the estimate's spread fixes the rotation.)
+  // ATE of 0, a perfect score for nothing. (A collinear reference, a straight drive, leaves the
+  // rotation about its line free, the SVD picking one, but the scale and the ATE are determined.)
   double sigma_ref = 0.0;
   for (size_t i = 0; i < n; ++i) sigma_ref += (ref[i] - mean_ref).squaredNorm();
   sigma_ref /= double(n);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
 #include <zlib.h>
 
 #include "cnnsvo/error.hpp"
@@ -107,7 +108,11 @@ void writePng(const std::string& path, const cv::Mat& image, const std::string& 
   std::error_code ec;
   const fs::file_type type = fs::symlink_status(final_path, ec).type();
   const bool replace = type == fs::file_type::not_found || type == fs::file_type::regular;
-  const fs::path target = replace ? final_path.parent_path() / (".writing-" + final_path.filename().string()) : final_path;
+  // The process id in the temporary name: two programs writing one name do not share it.
+  const fs::path target =
+      replace ? final_path.parent_path() / (".writing-" + std::to_string(::getpid()) + "-" + final_path.filename().string())
+              : final_path;
+  if (replace) fs::remove(target, ec);  // a stale one (a killed run), a link included: not followed
   {
     std::ofstream out(target, std::ios::binary);
     if (!out) throw InputError(path, what, "a writable .png path");
