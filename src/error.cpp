@@ -6,12 +6,30 @@
 namespace cnnsvo {
 
 namespace {
+// Control characters written as \xNN: a value quoted from a broken file (a NUL byte, a line
+// break) would otherwise cut the message short or break its one line. UTF-8 stays as it is.
+std::string printable(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u != 0x7f) {
+      out += c;
+    } else {
+      static const char* hex = "0123456789abcdef";
+      out += "\\x";
+      out += hex[u >> 4];
+      out += hex[u & 15];
+    }
+  }
+  return out;
+}
+
 std::string composeMessage(const std::string& source, const std::string& field,
                            const std::string& expected) {
   std::string msg = source;
   if (!field.empty()) msg += ": " + field;
   msg += ": expected " + expected;
-  return msg;
+  return printable(msg);
 }
 }  // namespace
 

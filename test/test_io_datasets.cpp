@@ -955,6 +955,15 @@ TEST(DepthMapIo, AFullDiskIsAnErrorNotAShortFile) {
   EXPECT_INPUT_ERROR_MENTIONS(cnnsvo::io::writePng("/dev/full", image), "/dev/full");
 }
 
+TEST(InputFiles, AMessageQuotingControlCharactersStaysOneWholeLine) {
+  // A NUL byte quoted from a broken file cut the printed message at it; a line break split it.
+  using namespace std::string_literals;
+  const cnnsvo::InputError e("poses.txt:3"s, "column 2"s, "a number, found 'a\0b\nc\x7f'"s);
+  EXPECT_EQ(std::string(e.what()), "poses.txt:3: column 2: expected a number, found 'a\\x00b\\x0ac\\x7f'");
+  const cnnsvo::InputError utf8("dir with spac\xc3\xa9/calib.txt", "P0:", "12 numbers");
+  EXPECT_EQ(std::string(utf8.what()), "dir with spac\xc3\xa9/calib.txt: P0:: expected 12 numbers") << "UTF-8 kept";
+}
+
 TEST(InputFiles, AFolderWhereAFileBelongsIsRefusedByName) {
   // A stream opens a folder and its first read throws "basic_filebuf::underflow ... Is a
   // directory", which names no file: each reader refuses the folder itself.

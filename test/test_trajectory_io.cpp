@@ -526,6 +526,12 @@ TEST_F(TrajectoryIoTest, LoadCameraYamlErrors) {
   EXPECT_CONTAINS(msg, "cam_fx");
   EXPECT_CONTAINS(msg, negative_fx);
 
+  // Under 1 px (1e-300 passed): refused; 1 px is the smallest accepted.
+  const std::string tiny_fy = tmp.write("tiny_fy.yaml", yamlWith("cam_fy", "1e-300"));
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadCameraYaml(tiny_fy); }),
+                  "cam_fy: expected a finite focal length of at least 1 px");
+  EXPECT_EQ(cnnsvo::io::loadCameraYaml(tmp.write("one_px.yaml", yamlWith("cam_fx", "1"))).fx(), 1.0);
+
   const std::string text_fx = tmp.write("text_fx.yaml", yamlWith("cam_fx", "wide"));
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadCameraYaml(text_fx); }), "cam_fx");
 

@@ -17,8 +17,9 @@ PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double
     : width_(width), height_(height), fx_(fx), fy_(fy), cx_(cx), cy_(cy), distortion_(d) {
   require(width > 0, "cam_width", "a positive integer");
   require(height > 0, "cam_height", "a positive integer");
-  require(std::isfinite(fx) && fx > 0, "cam_fx", "a positive finite focal length");
-  require(std::isfinite(fy) && fy > 0, "cam_fy", "a positive finite focal length");
+  // At least 1 px: below it the central pixel spans more than 45 degrees (cam_fx: 1e-300 passed).
+  require(std::isfinite(fx) && fx >= 1, "cam_fx", "a finite focal length of at least 1 px");
+  require(std::isfinite(fy) && fy >= 1, "cam_fy", "a finite focal length of at least 1 px");
   require(std::isfinite(cx) && cx >= 0 && cx <= width,
           "cam_cx", "a principal point inside the image (0 to " + std::to_string(width) + " px)");
   require(std::isfinite(cy) && cy >= 0 && cy <= height,
