@@ -172,6 +172,14 @@ TEST_F(TrajectoryIoTest, DetectionByColumns) {
   const Eigen::Quaterniond q = Eigen::Quaterniond(0.534, -0.153, -0.827, -0.082).normalized();
   EXPECT_LT((e.poses[0].rotation().matrix() - q.toRotationMatrix()).cwiseAbs().maxCoeff(), 1e-12);
 
+  // EuRoC's state ground truth (17 columns) reads the pose; a KITTI file's 12 do not pass for it.
+  const std::string state = tmp.write(
+      "state.csv", "1403636579758555392,4.688,-1.786,0.783,0.534,-0.153,-0.827,-0.082,0,0,0,0,0,0,0,0,0\n");
+  EXPECT_LT((cnnsvo::io::readTrajectory(state, TrajectoryFormat::Euroc).poses[0].translation() - Vec3(4.688, -1.786, 0.783)).norm(), 1e-12);
+  const std::string twelve = tmp.write("twelve.txt", kIdentity12 + "\n" + kIdentity12 + "\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(twelve, TrajectoryFormat::Euroc); }),
+                  twelve + ":1: columns: expected 8 (timestamp, p xyz, q wxyz) or 17");
+
   const std::string seven = tmp.write("seven.txt", "1 2 3 4 5 6 7\n");
   const std::string msg = inputErrorOf([&] { cnnsvo::io::detectTrajectoryFormat(seven); });
   EXPECT_CONTAINS(msg, seven + ":1");

@@ -72,8 +72,10 @@ Trajectory readEuroc(const std::string& path) {
   Trajectory traj;
   traj.source = path;
   for (const auto& r : t.rows) {
-    if (r.values.size() < 8)
-      throw InputError(at(t, r), "columns", "at least 8 (timestamp, p xyz, q wxyz), found " +
+    // 8, or EuRoC's state ground truth with velocity and biases after the pose: another count
+    // is another format (a KITTI file's 12 numbers read as stamps broke the time order first).
+    if (r.values.size() != 8 && r.values.size() != 17)
+      throw InputError(at(t, r), "columns", "8 (timestamp, p xyz, q wxyz) or 17 (with EuRoC's velocity and biases), found " +
                                                 std::to_string(r.values.size()));
     const Vec3 p(r.values[1], r.values[2], r.values[3]);
     addTime(traj, r.values[0] * 1e-9, at(t, r));  // EuRoC stamps are nanoseconds
