@@ -88,6 +88,9 @@ void requireDepthFor(depth::DepthBackend backend, const std::string& option, con
   if ((backend == depth::DepthBackend::Simulated || backend == depth::DepthBackend::GroundTruth) &&
       first.depth_gt.empty())
     throw InputError(dataset.name(), "depth_gt", "ground-truth depth maps (SEQ/depth_gt/) for " + option + " " + name);
+  // A folder of depth maps without the first frame's names the file it looked for.
+  if (backend == depth::DepthBackend::Files && first.depth.empty() && !first.depth_path.empty())
+    throw InputError(first.depth_path, "depth", "the first frame's depth map for " + option + " files");
   if (backend == depth::DepthBackend::Files && first.depth.empty())
     throw InputError(dataset.name(), "depth",
                      "depth maps (SEQ/depth/ or " + folder_option + ") for " + option + " files");

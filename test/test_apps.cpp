@@ -1291,6 +1291,21 @@ TEST_F(Apps, SynthRemovesAPartialSequenceWhenAWriteFails) {
   }
 }
 
+TEST_F(Apps, AFolderOfDepthMapsWithoutTheFirstFramesNamesTheFile) {
+  // It said "expected depth maps (SEQ/depth/ or --depth-dir)", though the folder was there.
+  const fs::path seq = synthDrive("--frames 3 --size 480x144");
+  ASSERT_FALSE(HasFailure());
+  fs::copy(seq / "depth_gt", seq / "depth");
+  fs::remove(seq / "depth" / "depth_0.npy");
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --depth files --sync --out " +
+                                (dir_ / "out").string(), dir_);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(countLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find((seq / "depth" / "depth_0.npy").string() + " (or " + (seq / "depth" / "000000.png").string() +
+                       "): depth: expected the first frame's depth map for --depth files"),
+            std::string::npos) << r.err;
+}
+
 TEST_F(Apps, SvoWithoutANetworkRunsOnADatasetWithoutDepthMaps) {
   // --prior svo --init klt asks no depth prior: a folder of images without depth/ or depth_gt/
   // runs as it is (it once demanded depth maps for the default --depth files).

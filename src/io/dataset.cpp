@@ -125,6 +125,7 @@ DatasetFrame ListedDataset::frame(size_t i) const {
     f.image = image;
   }
   if (!depth_.predicted.empty()) {
+    f.depth_path = depthMapNames(depth_.predicted, entry.file_number);
     if (auto depth =
             readDepthMap(depth_.predicted, entry.file_number, camera_, DepthMapRole::Prior))
       f.depth = *depth;

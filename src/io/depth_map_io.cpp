@@ -206,17 +206,30 @@ void writeNpy(const std::string& path, const cv::Mat& depth) {
   if (!out) throw InputError(path, "", "a writable file (write failed)");
 }
 
+namespace {
+std::string npyName(const std::string& dir, int frame_number) {
+  return (std::filesystem::path(dir) / ("depth_" + std::to_string(frame_number) + ".npy")).string();
+}
+std::string pngName(const std::string& dir, int frame_number) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.png", frame_number);
+  return (std::filesystem::path(dir) / name).string();
+}
+}  // namespace
+
+std::string depthMapNames(const std::string& dir, int frame_number) {
+  return npyName(dir, frame_number) + " (or " + pngName(dir, frame_number) + ")";
+}
+
 std::optional<cv::Mat> readDepthMap(const std::string& dir, int frame_number,
                                     const geometry::PinholeCamera& camera, DepthMapRole role) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  const std::string npy = (fs::path(dir) / ("depth_" + std::to_string(frame_number) + ".npy")).string();
+  const std::string npy = npyName(dir, frame_number);
   if (fs::exists(npy, ec))
     return requireUsableDepth(fitDepthToCamera(readNpy(npy), camera, npy), role, npy);
 
-  char name[32];
-  std::snprintf(name, sizeof(name), "%06d.png", frame_number);
-  const std::string png = (fs::path(dir) / name).string();
+  const std::string png = pngName(dir, frame_number);
   if (!fs::exists(png, ec)) return std::nullopt;
   const cv::Mat raw = decodeImageFile(png, cv::IMREAD_UNCHANGED, "depth png");
   if (raw.type() != CV_16UC1)

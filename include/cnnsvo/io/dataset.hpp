@@ -51,6 +51,8 @@ struct DatasetFrame {
   cv::Mat depth_gt;          // ground-truth depth, same conventions (non-finite, e.g. sky,
                              // reads as NaN); empty when there is none
   std::string image_path;
+  std::string depth_path;    // the depth map's file, or the files looked for when `depth` is
+                             // empty; empty when the dataset has no depth folder
 };
 
 class Dataset {

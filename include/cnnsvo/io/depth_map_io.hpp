@@ -23,6 +23,9 @@ void writeNpy(const std::string& path, const cv::Mat& depth);
 // reading one is an error rather than a run that never initializes.
 enum class DepthMapRole { Prior, GroundTruth };
 
+// The files readDepthMap looks for, as a message names them: "DIR/depth_N.npy (or DIR/NNNNNN.png)".
+std::string depthMapNames(const std::string& dir, int frame_number);
+
 // The depth map of frame `frame_number` in `dir` (npy first, then png); nullopt if neither file
 // exists; throws InputError for a corrupt file, a wrong size, or a prior without valid depth.
 std::optional<cv::Mat> readDepthMap(const std::string& dir, int frame_number,
