@@ -96,6 +96,11 @@ int main(int argc, char** argv) {
     if (list_only && output->count() > 0)
       throw InputError("-o", out + " with --list", "no output (--list writes nothing; drop one of them)");
     const tf::ModelFiles files = tf::identifyModelFiles(input);
+    // A SavedModel may hold constants only, but one whose variables/ went missing in a copy
+    // would list or convert without its weights and say nothing.
+    if (files.format == tf::ModelFormat::SavedModel && files.bundle_prefix.empty())
+      std::cerr << "cnnsvo-convert: warning: " << input
+                << " has no variables/variables.index: only the graph's constants are read" << std::endl;
     return list_only ? list(files) : convert(files, out);
   } catch (const InputError& e) {
     std::cerr << "cnnsvo-convert: error: " << e.what() << std::endl;

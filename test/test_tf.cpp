@@ -418,6 +418,17 @@ TEST(RealTensorFlowFiles, SavedModelFolderListsVariablesThenConstants) {
   fs::current_path(before);
   EXPECT_EQ(bare.format, ModelFormat::SavedModel);
   EXPECT_EQ(bare.bundle_prefix, "./variables/variables");
+  // Without its variables/ (a copy that lost it): the program lists the constants and says so.
+  TempDir dir("no_variables");
+  const fs::path copy = dir / "model";
+  fs::create_directories(copy);
+  fs::copy_file(kTf / "saved_model_half_plus_three" / "saved_model.pb", copy / "saved_model.pb");
+  EXPECT_TRUE(identifyModelFiles(copy.string()).bundle_prefix.empty());
+  const fs::path log = dir / "list.log";
+  ASSERT_EQ(std::system((std::string(CNNSVO_BIN_DIR) + "/cnnsvo-convert " + copy.string() + " --list > " +
+                         log.string() + " 2>&1").c_str()), 0) << readFile(log);
+  EXPECT_HAS(readFile(log), "cnnsvo-convert: warning: " + copy.string() +
+                                " has no variables/variables.index: only the graph's constants are read");
 }
 
 TEST(TensorBundle, ABigEndianHeaderOrAShardBeyondTheCountIsRefusedWhenOpened) {
