@@ -78,6 +78,17 @@ void perturb(Scene& s, unsigned seed) {
   for (auto& p : s.points) p->position_world += Vec3(n(rng), n(rng), n(rng)) * 0.05;
 }
 
+// Every point, and the keyframes from `first` on, scaled by `factor` about keyframe 0's centre:
+// a copy of the map that reprojects exactly where keyframe 0 and the scaled keyframes see it.
+void scaleAboutKeyframe0(Scene& s, double factor, int first) {
+  const Vec3 origin = s.keyframes[0]->cameraCentreWorld();
+  for (auto& p : s.points) p->position_world = origin + factor * (p->position_world - origin);
+  for (size_t k = size_t(first); k < s.keyframes.size(); ++k) {
+    const SE3 T_world_cam = s.keyframes[k]->T_world_cam();
+    s.keyframes[k]->setPose(SE3(T_world_cam.rotation(), origin + factor * (T_world_cam.translation() - origin)).inverse());
+  }
+}
+
 // Features and observations agree both ways: every observation's feature holds its point, and
 // every feature's point lists that feature among its observations.
 void expectConsistent(const Scene& s) {
@@ -256,12 +267,7 @@ TEST(BundleAdjustment, AMapOfFewKeyframesHoldsTheTwoOldestSoItsScaleCannotSlide)
   // excepted, starts 5 % too large (and a little noisy). One fixed pose would leave that scale
   // free (every scaled copy reprojects exactly); the two oldest held fixed bring it back.
   Scene s = makeScene(4);
-  const Vec3 origin = s.keyframes[0]->cameraCentreWorld();
-  for (auto& p : s.points) p->position_world = origin + 1.05 * (p->position_world - origin);
-  for (int k = 1; k < 4; ++k) {
-    const SE3 T_world_cam = s.keyframes[size_t(k)]->T_world_cam();
-    s.keyframes[size_t(k)]->setPose(SE3(T_world_cam.rotation(), origin + 1.05 * (T_world_cam.translation() - origin)).inverse());
-  }
+  scaleAboutKeyframe0(s, 1.05, 1);
   std::mt19937 rng(3);
   std::normal_distribution<double> n(0, 0.02);
   for (auto& p : s.points) p->position_world += Vec3(n(rng), n(rng), n(rng));
@@ -285,12 +291,7 @@ TEST(BundleAdjustment, OneObserverOutsideTheCoreHoldsTheOldestCoreKeyframeToo) {
   // scaled points, so it holds no scale, and every scaled copy reprojects exactly. The oldest
   // core keyframe, held where it truly is, brings the scale back.
   Scene s = makeScene();
-  const Vec3 origin = s.keyframes[0]->cameraCentreWorld();
-  for (auto& p : s.points) p->position_world = origin + 1.05 * (p->position_world - origin);
-  for (int k = 2; k < 7; ++k) {
-    const SE3 T_world_cam = s.keyframes[size_t(k)]->T_world_cam();
-    s.keyframes[size_t(k)]->setPose(SE3(T_world_cam.rotation(), origin + 1.05 * (T_world_cam.translation() - origin)).inverse());
-  }
+  scaleAboutKeyframe0(s, 1.05, 2);
   mapping::BundleAdjustmentOptions o;
   o.max_iterations = 50;
   const auto r = mapping::localBundleAdjustment({s.keyframes.begin() + 1, s.keyframes.end()}, s.map, o);
