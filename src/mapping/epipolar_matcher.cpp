@@ -43,17 +43,78 @@ std::optional<double> depthFromTriangulation(const geometry::SE3& T_cur_ref, con
   return std::abs(lambda(0));
 }
 
+namespace {
+
+// Liang-Barsky: the part of the segment a-b inside the box [lo, hi]; empty where none is.
+std::optional<std::pair<Vec2, Vec2>> clipToBox(const Vec2& a, const Vec2& b, const Vec2& lo, const Vec2& hi) {
+  const Vec2 d = b - a;
+  double t0 = 0, t1 = 1;
+  for (int k = 0; k < 2; ++k) {
+    // Entering and leaving through the low and the high side of axis k.
+    const double p[2] = {-d(k), d(k)}, q[2] = {a(k) - lo(k), hi(k) - a(k)};
+    for (int side = 0; side < 2; ++side) {
+      if (p[side] == 0) {
+        if (q[side] < 0) return std::nullopt;  // parallel to the side and outside it
+        continue;
+      }
+      const double t = q[side] / p[side];
+      if (p[side] < 0) t0 = std::max(t0, t);
+      else t1 = std::min(t1, t);
+    }
+  }
+  if (t0 > t1) return std::nullopt;
+  return std::pair<Vec2, Vec2>(a + t0 * d, a + t1 * d);
+}
+
+// The image on the undistorted unit plane, as the box around its corners and edge midpoints
+// (with barrel distortion a little more than the image: the scan skips what lies outside).
+std::pair<Vec2, Vec2> unitPlaneImageBox(const geometry::PinholeCamera& cam) {
+  const double w = cam.width() - 1, h = cam.height() - 1;
+  Vec2 lo = Vec2::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Vec2& px : {Vec2(0, 0), Vec2(w / 2, 0), Vec2(w, 0), Vec2(w, h / 2), Vec2(w, h), Vec2(w / 2, h),
+                         Vec2(0, h), Vec2(0, h / 2)}) {
+    const Vec2 xy = cam.unprojectToUnitPlane(px);
+    lo = lo.cwiseMin(xy);
+    hi = hi.cwiseMax(xy);
+  }
+  return {lo, hi};
+}
+
+// The unit-plane ends of the epipolar segment: the reference ray's points at depth_min (first)
+// and depth_max (second) seen from the current camera. An end behind the camera (it has driven
+// past a wide prior's near end) is cut where the ray crosses a plane just in front of the
+// camera, and the cut segment clipped to the image, whose border it crosses: projected as it
+// is, the end would land on the far side of the epipole (SVO projects it so). `z_estimate`, the
+// depth estimate's z in the current camera, sets the plane at a thousandth of it.
+std::optional<std::pair<Vec2, Vec2>> epipolarSegment(const geometry::PinholeCamera& cam,
+                                                     const geometry::SE3& T_cur_ref, const Vec3& bearing_ref,
+                                                     double depth_min, double depth_max, double z_estimate) {
+  const Vec3 origin = T_cur_ref.translation(), dir = T_cur_ref.rotation() * bearing_ref;
+  const Vec3 p_a = origin + depth_min * dir, p_b = origin + depth_max * dir;
+  const auto unitPlane = [](const Vec3& p) { return Vec2(p.head<2>() / p.z()); };
+  if (p_a.z() > 0 && p_b.z() > 0) return std::pair<Vec2, Vec2>(unitPlane(p_a), unitPlane(p_b));
+  if (p_a.z() <= 0 && p_b.z() <= 0) return std::nullopt;  // z is linear in depth: all behind
+  const Vec3 p_cut = origin + ((1e-3 * z_estimate - origin.z()) / dir.z()) * dir;
+  const auto [lo, hi] = unitPlaneImageBox(cam);
+  return clipToBox(unitPlane(p_a.z() > 0 ? p_a : p_cut), unitPlane(p_b.z() > 0 ? p_b : p_cut), lo, hi);
+}
+
+}  // namespace
+
 std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& cur,
                                                      const Vec2& px_ref, const Vec3& bearing_ref,
                                                      int level_ref, double depth_estimate,
                                                      double depth_min, double depth_max,
                                                      const EpipolarMatcherOptions& options) {
   const geometry::SE3 T_cur_ref = cur.T_cam_world() * ref.T_world_cam();
-  const Vec3 p_a = T_cur_ref * (bearing_ref * depth_min), p_b = T_cur_ref * (bearing_ref * depth_max);
-  if (p_a.z() <= 0 || p_b.z() <= 0) return std::nullopt;
-  const Vec2 uv_a = p_a.head<2>() / p_a.z(), uv_b = p_b.head<2>() / p_b.z();  // unit plane
+  // The patch is warped to the estimate's place: none where that lies behind the camera.
+  const double z_estimate = (T_cur_ref * (bearing_ref * depth_estimate)).z();
+  if (!(z_estimate > 0)) return std::nullopt;
   const auto& cam = cur.camera();
-  const Vec2 px_a = cam.project(p_a), px_b = cam.project(p_b);
+  const auto segment = epipolarSegment(cam, T_cur_ref, bearing_ref, depth_min, depth_max, z_estimate);
+  if (!segment) return std::nullopt;
+  const auto [uv_a, uv_b] = *segment;  // unit plane
+  const Vec2 px_a = cam.projectUnitPlane(uv_a), px_b = cam.projectUnitPlane(uv_b);
 
   const Eigen::Matrix2d A = tracking::affineWarp(ref.camera(), cam, px_ref, bearing_ref,
                                                  depth_estimate, T_cur_ref, level_ref);

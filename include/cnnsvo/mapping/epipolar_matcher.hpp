@@ -31,12 +31,14 @@ struct EpipolarMatch {
   geometry::Vec2 px_cur;             // level-0 pixel in the current frame
   int search_level = 0;
   int steps = 0;                     // positions scored (0 when aligned directly)
-  double epi_length_px = 0;          // search-level pixels
+  double epi_length_px = 0;          // search-level pixels, of the part searched
 };
 
 // The reference feature (px, bearing, level) of `ref`, the depth estimate and the interval
-// [d_min, d_max] to search. Empty when the segment leaves the images, is too long, the best
-// score is above the threshold, or the refinement fails.
+// [d_min, d_max] to search. Where the interval reaches behind the current camera, only its part
+// in front, up to the image border, is searched. Empty when the estimate or the whole segment
+// lies behind the camera, the segment leaves the images, is too long, the best score is above
+// the threshold, or the refinement fails.
 std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& cur,
                                                      const geometry::Vec2& px_ref,
                                                      const geometry::Vec3& bearing_ref,
