@@ -261,6 +261,44 @@ TEST(Reprojector, ACandidateIsTriedOncePerFrameAndLosesThreeWhenOutOfView) {
   EXPECT_EQ(point->n_failed_reproj, 2);
 }
 
+TEST(Reprojector, ACandidateThatTheLastKeyframePromotedIsAMapPointToTheNextFrame) {
+  // Two candidates anchored in keyframe 0; keyframe 1 observes both, which promotes them (they
+  // stay in the map's list until the next reprojection prunes it). To the next frame they are
+  // map points: the one in view is tried once (through keyframe 1), the one out of view is not
+  // charged a candidate's three failures.
+  const auto cam = smallCamera();
+  auto kf0 = std::make_shared<map::Frame>(0, 0, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  map::Map m;
+  m.addKeyframe(kf0);
+  const auto candidate = [&](const Vec3& xyz) {
+    map::Feature& f = kf0->addFeature(cam->project(xyz), 0, 1);
+    f.point = std::make_shared<map::MapPoint>();
+    f.point->position_world = xyz;
+    f.point->type = map::PointType::Candidate;
+    f.point->observations.push_back({kf0.get(), int(kf0->features().size()) - 1});
+    m.candidates().push_back(f.point);
+    return f.point;
+  };
+  const auto centre = candidate(Vec3(0, 0, 10)), side = candidate(Vec3(-3, 0, 10));
+  auto kf1 = std::make_shared<map::Frame>(1, 1, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  kf1->setPose(SE3(SO3(), Vec3(0, 0, 0.5)).inverse());
+  for (const auto& p : {centre, side}) kf1->addFeature(cam->project(kf1->T_cam_world() * p->position_world), 0, 1).point = p;
+  m.addKeyframe(kf1);
+  ASSERT_EQ(centre->type, map::PointType::Unknown);
+  ASSERT_EQ(m.candidates().size(), 2u) << "promoted, not yet pruned";
+  // Turned towards +x: `centre` stays in view, `side` (3 m to the left) leaves it. Blank images:
+  // every match fails.
+  auto frame = std::make_shared<map::Frame>(2, 2, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  frame->setPose(SE3(SO3::exp(Vec3(0, 0.3, 0)), Vec3(0, 0, 1)).inverse());
+  ASSERT_TRUE(cam->isInFrame(cam->project(frame->T_cam_world() * centre->position_world), 8));
+  ASSERT_FALSE(cam->isInFrame(cam->project(frame->T_cam_world() * side->position_world), 8));
+  const auto result = tracking::Reprojector(320, 240).reprojectMap(*frame, m);
+  EXPECT_EQ(result.trials, 1) << "the promoted point in view, once";
+  EXPECT_EQ(centre->n_failed_reproj, 1);
+  EXPECT_EQ(side->n_failed_reproj, 0) << "a map point out of view is not charged";
+  EXPECT_TRUE(m.candidates().empty());
+}
+
 // Blurred noise: every 8x8 patch has texture, so feature alignment matches any point at its
 // own pixel when the current frame repeats the keyframe's view.
 cv::Mat texturedImage() {

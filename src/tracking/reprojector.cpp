@@ -58,7 +58,9 @@ ReprojectionResult Reprojector::reprojectMap(map::Frame& frame, map::Map& map) c
       project(f.point);
     }
   for (const auto& c : map.candidates()) {
-    if (c->type == map::PointType::Deleted) continue;
+    // Listed until pruned below: a candidate that the last keyframe promoted is a map point now,
+    // projected through that keyframe above, and not charged as a candidate when out of view.
+    if (c->type != map::PointType::Candidate) continue;
     if (!project(c)) {  // a candidate that leaves the view loses quickly (SVO: 3 failures)
       for (int i = 0; i < 3; ++i) c->recordFailure(options_.quality);
     }
