@@ -85,6 +85,8 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
                            const std::vector<std::shared_ptr<map::Frame>>& frames_since) {
   const auto start = std::chrono::steady_clock::now();
   const bool before_keyframe = keyframe->id() > last_added_keyframe_;
+  const bool out_of_order = keyframe->id() < last_seeded_keyframe_;
+  last_seeded_keyframe_ = std::max(last_seeded_keyframe_, keyframe->id());
   std::optional<map::Frame::SceneDepth> scene;
   {
     const auto lock = map::lockIfShared(map_mutex_);  // the points' positions are the map's
@@ -105,6 +107,7 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
     recent_keyframes_.erase(recent_keyframes_.begin());
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.depth_before_keyframe += before_keyframe;
+  stats_.depth_out_of_order += out_of_order;
   stats_.seeds_created += created;
   stats_.seeds_without_depth_prior = filter_.seedsWithoutDepthPrior();
   stats_.seeds_converged += converged;

@@ -240,10 +240,18 @@ void System::mapperLoop() {
         std::lock_guard<std::mutex> lock(error_mutex_);
         mapper_error_ = error;
       }
+      failHeldDepthEvents(error);
     }
-    // The mapper has stopped: whoever waits for this event is released with its error.
+    // The mapper has stopped: whoever waits for this event is released with its error (an
+    // event moved into the held ones, or seeded, has no promise left here).
     if (const auto* d = std::get_if<DepthEvent>(&*event); d && d->applied) d->applied->set_exception(error);
   }
+}
+
+void System::failHeldDepthEvents(const std::exception_ptr& error) {
+  for (auto& [id, held] : held_depth_)
+    if (held.applied) held.applied->set_exception(error);
+  held_depth_.clear();
 }
 
 std::exception_ptr System::mapperError() const {
@@ -255,24 +263,53 @@ void System::rethrowMapperError() const {
   if (const std::exception_ptr error = mapperError()) std::rethrow_exception(error);
 }
 
-void System::apply(const MapperEvent& event) {
+void System::apply(MapperEvent& event) {
   if (const auto* f = std::get_if<FrameEvent>(&event)) {
     mapper_.addFrame(f->frame);
     recent_frames_.push_back(f->frame);
     while (recent_frames_.size() > options_.replay_frames) recent_frames_.pop_front();
   } else if (const auto* k = std::get_if<KeyframeEvent>(&event)) {
     mapper_.keyframeAdded(k->keyframe);
+    awaiting_depth_.push_back(k->keyframe->id());
     recent_frames_.push_back(k->keyframe);
     while (recent_frames_.size() > options_.replay_frames) recent_frames_.pop_front();
-  } else if (const auto* d = std::get_if<DepthEvent>(&event)) {
-    // Frames tracked after the keyframe, oldest first: they measure its new seeds now.
-    std::vector<std::shared_ptr<map::Frame>> since;
-    for (const auto& f : recent_frames_)
-      if (f->id() > d->keyframe->id()) since.push_back(f);
-    if (!since.empty() && !d->depth.empty()) ++late_;  // a depth map, not a keyframe seeded without
-    mapper_.keyframeDepth(d->keyframe, d->depth, since);
-    countSeeded(d->depth);
-    if (d->applied) d->applied->set_value();
+  } else if (auto* d = std::get_if<DepthEvent>(&event)) {
+    const int id = d->keyframe->id();
+    if (std::find(awaiting_depth_.begin(), awaiting_depth_.end(), id) == awaiting_depth_.end()) {
+      seedKeyframe(*d);  // not announced by a keyframe event (not sent so): nothing to wait for
+      return;
+    }
+    held_depth_.emplace(id, std::move(*d));
+    d->applied.reset();  // the held event answers the tracker now
+    // Every keyframe gets one depth event (its map, or the SVO prior's where the request was
+    // dropped or failed), so the oldest awaited one always comes.
+    while (!awaiting_depth_.empty()) {
+      const auto it = held_depth_.find(awaiting_depth_.front());
+      if (it == held_depth_.end()) break;
+      DepthEvent next = std::move(it->second);
+      held_depth_.erase(it);
+      awaiting_depth_.pop_front();
+      try {
+        seedKeyframe(next);
+      } catch (...) {
+        if (next.applied) next.applied->set_exception(std::current_exception());
+        throw;
+      }
+    }
+  }
+}
+
+void System::seedKeyframe(DepthEvent& d) {
+  // Frames tracked after the keyframe, oldest first: they measure its new seeds now.
+  std::vector<std::shared_ptr<map::Frame>> since;
+  for (const auto& f : recent_frames_)
+    if (f->id() > d.keyframe->id()) since.push_back(f);
+  if (!since.empty() && !d.depth.empty()) ++late_;  // a depth map, not a keyframe seeded without
+  mapper_.keyframeDepth(d.keyframe, d.depth, since);
+  countSeeded(d.depth);
+  if (d.applied) {
+    d.applied->set_value();
+    d.applied.reset();
   }
 }
 

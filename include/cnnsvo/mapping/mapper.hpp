@@ -35,6 +35,9 @@ struct MapperStats {
   // Depth maps that came before their keyframe's keyframeAdded: the order the threaded system
   // must keep was broken (the seeds then miss the keyframe's BA and its matches of older seeds).
   int depth_before_keyframe = 0;
+  // Keyframes seeded after a newer one: the newer one was re-fed to their seeds and replayed
+  // for them too, one measurement counted twice (the threaded system keeps the order).
+  int depth_out_of_order = 0;
   std::vector<double> ba_ms;      // per run
   std::vector<double> seeding_ms; // per keyframeDepth: new seeds, re-fed keyframes, replay
   std::vector<double> update_ms;  // per addFrame: every seed measured in the frame
@@ -77,6 +80,7 @@ class Mapper {
   DepthFilter filter_;
   std::vector<std::shared_ptr<map::Frame>> recent_keyframes_;  // newest last, core_n_kfs_df
   int last_added_keyframe_ = -1;  // id of the newest keyframe keyframeAdded has seen
+  int last_seeded_keyframe_ = -1;  // and keyframeDepth
   MapperStats stats_;
 };
 

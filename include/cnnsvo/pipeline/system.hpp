@@ -34,6 +34,7 @@
 // finish() (or the destructor) drains both queues and joins the threads.
 #include <atomic>
 #include <deque>
+#include <map>
 #include <future>
 #include <memory>
 #include <mutex>
@@ -126,7 +127,9 @@ class System {
   void countSeeded(const cv::Mat& depth);  // a keyframe seeded, from this depth map if not empty
   std::exception_ptr mapperError() const;
   void rethrowMapperError() const;  // the mapper thread's error, if it had one
-  void apply(const MapperEvent& event);
+  void apply(MapperEvent& event);  // a DepthEvent may be moved from (held for its turn)
+  void seedKeyframe(DepthEvent& event);
+  void failHeldDepthEvents(const std::exception_ptr& error);
   void stop(bool drain);
 
   std::shared_ptr<const geometry::PinholeCamera> camera_;
@@ -163,6 +166,13 @@ class System {
   std::future<void> first_map_;  // the first two keyframes' seeds: waited for after the frame
   // Mapper side (mapper thread only).
   std::deque<std::shared_ptr<map::Frame>> recent_frames_;
+  // Keyframes are seeded in their order: a keyframe whose request was dropped gets its SVO
+  // prior event from the tracker at once, while an older keyframe's depth map is still in the
+  // network. Seeded first, it would be among the older one's re-fed keyframes and again among
+  // the frames replayed for it (one measurement counted twice), and it would take the older
+  // one's record of matched cells. So a depth event waits here for the older keyframes'.
+  std::deque<int> awaiting_depth_;       // keyframe ids in the order they joined the mapper
+  std::map<int, DepthEvent> held_depth_;  // events that came before an older keyframe's
   // Counters written by several threads.
   std::atomic<int> frames_{0}, keyframes_{0}, keyframes_seeded_{0}, depth_maps_{0}, late_{0}, blocking_{0};
   mutable std::mutex timing_mutex_;  // guards the four below
