@@ -383,6 +383,10 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   apps::RunControl control;
   control.progress = [&](size_t done) { bar.update(done); };
   control.playback_rate = o.playback_rate;
+  control.long_wait = [](const std::string& line) {
+    apps::closeProgressLine();
+    std::cerr << "cnnsvo: warning: " << line << std::endl;
+  };
   control.stop_reason = [&] {
     if (!interrupt.requested()) return std::string();
     apps::closeProgressLine();

@@ -530,6 +530,10 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
       state.depth_names[seq.name] = predictor->describe();
       apps::RunControl control;
       control.playback_rate = suite.playback_rate;
+      control.long_wait = [&](const std::string& line) {
+        apps::closeProgressLine();
+        std::cerr << "cnnsvo-suite: warning: " << seq.name << ": " << line << std::endl;
+      };
       control.stop_reason = state.stop_reason;
       apps::RunRecord record = apps::runSystem(*dataset, so, std::move(predictor), control);
       if (record.stopped_by_input_error) throw std::runtime_error(record.stopped_early);

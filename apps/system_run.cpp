@@ -121,7 +121,14 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
     }
     if (playback_rate > 0) {
       if (i == 0) first_timestamp = f.timestamp;
-      r.stopped_early = waitUntil(start, (f.timestamp - first_timestamp) / playback_rate, control);
+      const double due_s = (f.timestamp - first_timestamp) / playback_rate;
+      if (const double wait_s = due_s - msSince(start) / 1000.0; control.long_wait && wait_s > kLongWaitS) {
+        std::ostringstream line;
+        line << "frame " << i << "'s timestamp is " << f.timestamp - r.times.back() << " s after frame " << i - 1
+             << "'s: waiting " << wait_s << " s at --playback-rate " << playback_rate << " (Ctrl-C stops the run)";
+        control.long_wait(line.str());
+      }
+      r.stopped_early = waitUntil(start, due_s, control);
       if (!r.stopped_early.empty()) break;
     }
     const depth::FrameContext context{f.index, f.depth_gt, f.depth, f.image_path, f.color};

@@ -61,7 +61,12 @@ struct RunControl {
   double playback_rate = 0;
   // Asked before each frame; a non-empty answer (why) ends the feeding there.
   std::function<std::string()> stop_reason;
+  // Told, before a paced wait of more than kLongWaitS for one frame, a line saying how long and
+  // why (a pause in the recording, or a broken timestamp), so that a run that seems to hang
+  // says what it waits for.
+  std::function<void(const std::string&)> long_wait;
 };
+inline constexpr double kLongWaitS = 10;
 
 // Feeds the frames to the system (the tracker on this thread; the depth worker and the mapper
 // on theirs unless options.synchronous) and collects the map after finish(). A frame that cannot

@@ -728,9 +728,9 @@ TEST(InterruptRequest, ASignalRepeatedWithinASecondIsTheSameRequestALaterOneQuit
 }
 
 TEST_F(Apps, MainProgramPacedAcrossALongGapStopsAtOnceWhenInterrupted) {
-  // The recording pauses for 11 days after its 10th frame: a paced run waits for the 11th, and
-  // Ctrl-C during that wait stops it at once with the 10 frames done (it slept through the
-  // signal until the frame's time; interruptOnceStderrShows kills a run that does not stop).
+  // The recording pauses for 11 days after its 10th frame: a paced run says it waits for the
+  // 11th, and Ctrl-C during that wait stops it at once with the 10 frames done (it slept through
+  // the signal until the frame's time; interruptOnceStderrShows kills a run that does not stop).
   const fs::path seq = synthDrive("--frames 20 --size 768x256");
   ASSERT_FALSE(HasFailure());
   std::string times;
@@ -739,9 +739,12 @@ TEST_F(Apps, MainProgramPacedAcrossALongGapStopsAtOnceWhenInterrupted) {
   const fs::path out = dir_ / "out";
   const auto r = interruptOnceStderrShows((kBin / "cnnsvo").string() + " " + seq.string() +
                                               " --playback-rate 1 --out " + out.string(),
-                                          "(50 %)");
+                                          "(Ctrl-C stops the run)");
   EXPECT_EQ(r.exit_code, 130) << r.err;
   EXPECT_EQ(countLines(readText(out / "frames_kitti.txt")), 10) << r.err;
+  EXPECT_NE(r.err.find("cnnsvo: warning: frame 10's timestamp is 1e+06 s after frame 9's: waiting "),
+            std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(" s at --playback-rate 1 (Ctrl-C stops the run)"), std::string::npos) << r.err;
   // Rates too slow to mean anything (and whose waits would overflow) are refused.
   const auto crawl = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --playback-rate 1e-300", dir_);
   EXPECT_EQ(crawl.exit_code, 2) << crawl.err;
