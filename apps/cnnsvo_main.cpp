@@ -323,12 +323,17 @@ int reportEnd(const apps::RunRecord& record, mapping::PriorKind prior, const app
   if (!record.stopped_early.empty()) {
     const std::string kept = "the outputs hold its first " + std::to_string(record.reports.size()) + " of " +
                              std::to_string(record.frames_in_dataset) + " frames";
-    if (record.stopped_by_input_error) {
+    if (record.stopped_by_error) {
       std::cerr << "cnnsvo: error: " << record.stopped_early << " (the run stopped there; " << kept << ")"
                 << std::endl;
       return 2;
     }
     std::cerr << "cnnsvo: " << record.stopped_early << "; " << kept << std::endl;
+    return interrupt.exitStatus();
+  }
+  if (interrupt.requested()) {  // after the run: the outputs were written all the same
+    std::cerr << "cnnsvo: " << interrupt.signalName() << " while the outputs were written; they are complete"
+              << std::endl;
     return interrupt.exitStatus();
   }
   if (stats.depth_failures > 0) {  // the run went on with the SVO prior; the user must know

@@ -536,7 +536,7 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
       };
       control.stop_reason = state.stop_reason;
       apps::RunRecord record = apps::runSystem(*dataset, so, std::move(predictor), control);
-      if (record.stopped_by_input_error) throw std::runtime_error(record.stopped_early);
+      if (record.stopped_by_error) throw std::runtime_error(record.stopped_early);
       if (!record.stopped_early.empty()) {
         state.interrupted = record.stopped_early + " during " + seq.name + " " + prior + " run " +
                             std::to_string(k) + " (that run dropped)";

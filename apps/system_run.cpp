@@ -116,7 +116,7 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
       f = dataset.frame(i);
     } catch (const InputError& e) {
       r.stopped_early = e.what();
-      r.stopped_by_input_error = true;
+      r.stopped_by_error = true;
       break;
     }
     if (playback_rate > 0) {
@@ -133,12 +133,29 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
     }
     const depth::FrameContext context{f.index, f.depth_gt, f.depth, f.image_path, f.color};
     const auto frame_start = std::chrono::steady_clock::now();
-    r.reports.push_back(system.addImage(f.image, f.timestamp, context));
+    try {
+      r.reports.push_back(system.addImage(f.image, f.timestamp, context));
+    } catch (const std::exception& e) {
+      // A depth prior the tracker waited for (a re-seeding after a loss) that failed, or the
+      // mapper's error: the frames before this one are kept, as for an unreadable frame.
+      r.stopped_early = e.what();
+      r.stopped_by_error = true;
+      break;
+    }
     r.track_ms.push_back(msSince(frame_start));
     r.times.push_back(f.timestamp);
     if (control.progress) control.progress(i + 1);
   }
-  system.finish();
+  try {
+    system.finish();
+  } catch (const std::exception& e) {  // the mapper's error (its threads are stopped)
+    if (!r.stopped_by_error) {
+      r.stopped_early = e.what();
+      r.stopped_by_error = true;
+    }
+  }
+  // Draining the depth worker may take a network run or two: a stop asked meanwhile is heard.
+  if (r.stopped_early.empty() && control.stop_reason) r.stopped_early = control.stop_reason();
   r.stats = system.stats();
   // Frame ids count the images from 0, so a keyframe's id is its index in the dataset.
   for (const auto& kf : system.map().keyframes()) r.keyframes.push_back({kf->id(), kf->T_world_cam()});

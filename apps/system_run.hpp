@@ -27,9 +27,10 @@ struct RunRecord {
   double wall_s = 0;
   size_t frames_in_dataset = 0;
   // Why the run ended before the dataset did (empty: it did not): the error of the frame that
-  // could not be read, or the signal that asked it to stop. What came before is all here.
+  // could not be read or tracked (a depth prior the tracker waited for, the mapper's error), or
+  // the signal that asked it to stop. What came before is all here.
   std::string stopped_early;
-  bool stopped_by_input_error = false;
+  bool stopped_by_error = false;  // an error, not a stop request
 
   int trackingLosses() const;
   io::Trajectory frameTrajectory() const;
@@ -70,8 +71,9 @@ inline constexpr double kLongWaitS = 10;
 
 // Feeds the frames to the system (the tracker on this thread; the depth worker and the mapper
 // on theirs unless options.synchronous) and collects the map after finish(). A frame that cannot
-// be read (InputError) or a stop request ends the feeding; the frames before it are finished and
-// collected as usual and the record says why it stopped.
+// be read (InputError) or tracked (an error out of the system) or a stop request ends the
+// feeding; the frames before it are finished and collected as usual and the record says why it
+// stopped. A stop requested while finish() drains the depth worker is recorded too.
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
                     std::unique_ptr<depth::DepthPredictor> predictor, const RunControl& control = {});
 

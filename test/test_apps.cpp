@@ -702,6 +702,28 @@ TEST_F(Apps, MainProgramInterruptedWritesTheFramesDoneAndExitsWith130) {
   EXPECT_TRUE(json::parse(whole_log)["stopped_early"].is_null());
 }
 
+TEST_F(Apps, MainProgramInterruptedAfterItsLastFrameSaysSoAndExitsWith130) {
+  // Ctrl-C once every frame is fed, while the depth worker still runs the CPU network on the
+  // last keyframes (seconds each): it was heard by no one, and the run exited 0 as if whole.
+  // Now the run says it was interrupted, keeps every frame and exits 130.
+  const fs::path out = dir_ / "out";
+  const auto r = interruptOnceStderrShows((kBin / "cnnsvo").string() + " --builtin-frames 12 --cache-dir " +
+                                              (dir_ / "cache").string() +
+                                              " --depth cpu --random-weights 1 --net-size 256x128 --out " +
+                                              out.string(),
+                                          "cnnsvo: 12/12 (100 %)");
+  EXPECT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_EQ(countLines(readText(out / "frames_kitti.txt")), 12) << r.err;
+  std::ifstream log_in(out / "log.json");
+  const json log = json::parse(log_in);
+  // Heard while the worker drained (the network's runs are long), or, on a fast machine, while
+  // the outputs were written.
+  const bool while_draining = log["stopped_early"] == "interrupted by SIGINT";
+  EXPECT_TRUE(while_draining || r.err.find("SIGINT while the outputs were written; they are complete") !=
+                                    std::string::npos) << r.err;
+  std::cout << (while_draining ? "heard while the depth worker drained\n" : "heard while the outputs were written\n");
+}
+
 TEST(InterruptRequest, ASignalRepeatedWithinASecondIsTheSameRequestALaterOneQuits) {
   // GNU timeout sends SIGTERM to the program and then to its process group: a repeat in quick
   // succession must not take the default action, which quits before the outputs are written.
@@ -887,6 +909,41 @@ TEST_F(Apps, MainProgramWarnsWhenMostSeedsFindNoDepthInTheirPrior) {
     EXPECT_EQ(r.err.find("seeds found no positive finite depth at their pixel") != std::string::npos, holes)
         << r.err;
   }
+}
+
+TEST_F(Apps, MainProgramAFailedDepthPriorAfterALossKeepsTheFramesBeforeIt) {
+  // Frames 20-44 are black, so tracking is lost; at frame 45 the tracker re-seeds the map from
+  // its depth prior and waits for it, but --depth files has maps for frames 0-19 only. The run
+  // stops there with a one-line error naming the map, exit status 2, and the outputs of the
+  // frames before it written (they were all lost once).
+  const fs::path seq = synthDrive("--frames 60 --size 768x256");
+  ASSERT_FALSE(HasFailure());
+  const fs::path maps = dir_ / "maps";
+  fs::create_directories(maps);
+  for (int i = 0; i < 20; ++i)
+    fs::copy_file(seq / "depth_gt" / ("depth_" + std::to_string(i) + ".npy"), maps / ("depth_" + std::to_string(i) + ".npy"));
+  for (int i = 20; i < 45; ++i) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%06d.png", i);
+    cv::imwrite((seq / "image_0" / name).string(), cv::Mat(256, 768, CV_8UC1, cv::Scalar(0)));
+  }
+  const fs::path out = dir_ / "out";
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --depth files --depth-dir " +
+                                maps.string() + " --out " + out.string(),
+                            dir_);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  const size_t error = r.err.find("cnnsvo: error: ");
+  ASSERT_NE(error, std::string::npos) << r.err;
+  const std::string line = r.err.substr(error, r.err.find('\n', error) - error);
+  EXPECT_NE(line.find("depth map of frame "), std::string::npos) << line;
+  EXPECT_NE(line.find("(the run stopped there; the outputs hold its first "), std::string::npos) << line;
+  const int frames = countLines(readText(out / "frames_kitti.txt"));
+  EXPECT_GE(frames, 45) << r.err;
+  EXPECT_LT(frames, 60) << r.err;
+  std::ifstream log_in(out / "log.json");
+  const json log = json::parse(log_in);
+  EXPECT_EQ(log["frames"].get<int>(), frames);
+  EXPECT_NE(log["stopped_early"].get<std::string>().find("depth map of frame "), std::string::npos);
 }
 
 TEST_F(Apps, MainProgramSkipsTheEvaluationOfTwoKeyframes) {
