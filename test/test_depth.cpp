@@ -138,6 +138,35 @@ TEST(SimulatedDepth, LowFrequencyErrorIsSmoothNoiseIsNot) {
   EXPECT_NEAR(step / n, 2 * 0.05 / std::sqrt(M_PI), 0.005);
 }
 
+TEST(SimulatedDepth, TheSmoothFieldIsTheSameWhateverTheNoise) {
+  // The field and the noise draw from generators of their own: the same seed and frame give the
+  // same smooth error with the noise on or off, so the two can be studied apart (the ratio of
+  // the two maps is the noise alone, zero-mean over any block of pixels).
+  const cv::Mat gt = cv::Mat(kCamera.height(), kCamera.width(), CV_32FC1, cv::Scalar(10.0f));
+  SimulatedDepthOptions quiet;
+  quiet.noise_sigma = 0;
+  quiet.edge_blur_px = 0;
+  SimulatedDepthOptions noisy = quiet;
+  noisy.noise_sigma = 0.05;
+  const cv::Mat a = SimulatedDepthPredictor(quiet).degrade(gt, 4), b = SimulatedDepthPredictor(noisy).degrade(gt, 4);
+  cv::Mat log_ratio;
+  cv::log(b / a, log_ratio);
+  const int block = 16;
+  double worst = 0, spread = 0;
+  int blocks = 0;
+  for (int y = 0; y + block <= log_ratio.rows; y += block)
+    for (int x = 0; x + block <= log_ratio.cols; x += block, ++blocks) {
+      worst = std::max(worst, std::abs(cv::mean(log_ratio(cv::Rect(x, y, block, block)))[0]));
+      cv::Scalar mean, stddev;
+      cv::meanStdDev(log_ratio(cv::Rect(x, y, block, block)), mean, stddev);
+      spread += stddev[0];
+    }
+  ASSERT_GT(blocks, 20);
+  // Block means of 256 N(0, 0.05) draws: sigma 0.003; a field of its own would give 0.07 x 1.4.
+  EXPECT_LT(worst, 0.015);
+  EXPECT_NEAR(spread / blocks, 0.05, 0.005) << "the ratio is the noise";
+}
+
 TEST(SimulatedDepth, BlursAcrossDepthEdgesAndClampsFar) {
   cv::Mat gt(kCamera.height(), kCamera.width(), CV_32FC1, cv::Scalar(5.0f));
   gt.colRange(160, 320).setTo(200.0f);  // beyond the 80 m clamp
