@@ -331,8 +331,10 @@ int reportEnd(const apps::RunRecord& record, mapping::PriorKind prior, const app
     std::cerr << "cnnsvo: " << record.stopped_early << "; " << kept << std::endl;
     return interrupt.exitStatus();
   }
-  if (interrupt.requested()) {  // after the run: the outputs were written all the same
-    std::cerr << "cnnsvo: " << interrupt.signalName() << " while the outputs were written; they are complete"
+  // After the last frame (while the depth worker finished its keyframes or the outputs were
+  // written): the run and its outputs are whole, the status still says it was interrupted.
+  if (interrupt.requested()) {
+    std::cerr << "cnnsvo: " << interrupt.signalName() << " after the last frame; the outputs are complete"
               << std::endl;
     return interrupt.exitStatus();
   }

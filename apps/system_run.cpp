@@ -154,11 +154,12 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
       r.stopped_by_error = true;
     }
   }
-  // Draining the depth worker may take a network run or two: a stop asked meanwhile is heard.
-  if (r.stopped_early.empty() && control.stop_reason) r.stopped_early = control.stop_reason();
   r.stats = system.stats();
   // Frame ids count the images from 0, so a keyframe's id is its index in the dataset.
-  for (const auto& kf : system.map().keyframes()) r.keyframes.push_back({kf->id(), kf->T_world_cam()});
+  // A frame whose tracking failed with an error may have joined the map as a keyframe: the
+  // record holds the frames before it only.
+  for (const auto& kf : system.map().keyframes())
+    if (size_t(kf->id()) < r.times.size()) r.keyframes.push_back({kf->id(), kf->T_world_cam()});
   std::sort(r.keyframes.begin(), r.keyframes.end(),
             [](const mapping::KeyframePose& a, const mapping::KeyframePose& b) { return a.frame < b.frame; });
   for (const auto& p : system.map().points()) r.points_world.push_back(p->position_world);

@@ -73,7 +73,8 @@ inline constexpr double kLongWaitS = 10;
 // on theirs unless options.synchronous) and collects the map after finish(). A frame that cannot
 // be read (InputError) or tracked (an error out of the system) or a stop request ends the
 // feeding; the frames before it are finished and collected as usual and the record says why it
-// stopped. A stop requested while finish() drains the depth worker is recorded too.
+// stopped. A stop requested once every frame was fed (while finish() drains the depth worker)
+// does not cut the run short: the caller's stop request says it came.
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
                     std::unique_ptr<depth::DepthPredictor> predictor, const RunControl& control = {});
 

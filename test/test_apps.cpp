@@ -704,8 +704,8 @@ TEST_F(Apps, MainProgramInterruptedWritesTheFramesDoneAndExitsWith130) {
 
 TEST_F(Apps, MainProgramInterruptedAfterItsLastFrameSaysSoAndExitsWith130) {
   // Ctrl-C once every frame is fed, while the depth worker still runs the CPU network on the
-  // last keyframes (seconds each): it was heard by no one, and the run exited 0 as if whole.
-  // Now the run says it was interrupted, keeps every frame and exits 130.
+  // last keyframes (seconds each): it was heard by no one, and the run exited 0. Now the run,
+  // whole, says the signal came after its last frame and exits 130.
   const fs::path out = dir_ / "out";
   const auto r = interruptOnceStderrShows((kBin / "cnnsvo").string() + " --builtin-frames 12 --cache-dir " +
                                               (dir_ / "cache").string() +
@@ -714,14 +714,9 @@ TEST_F(Apps, MainProgramInterruptedAfterItsLastFrameSaysSoAndExitsWith130) {
                                           "cnnsvo: 12/12 (100 %)");
   EXPECT_EQ(r.exit_code, 130) << r.err;
   EXPECT_EQ(countLines(readText(out / "frames_kitti.txt")), 12) << r.err;
+  EXPECT_NE(r.err.find("cnnsvo: SIGINT after the last frame; the outputs are complete"), std::string::npos) << r.err;
   std::ifstream log_in(out / "log.json");
-  const json log = json::parse(log_in);
-  // Heard while the worker drained (the network's runs are long), or, on a fast machine, while
-  // the outputs were written.
-  const bool while_draining = log["stopped_early"] == "interrupted by SIGINT";
-  EXPECT_TRUE(while_draining || r.err.find("SIGINT while the outputs were written; they are complete") !=
-                                    std::string::npos) << r.err;
-  std::cout << (while_draining ? "heard while the depth worker drained\n" : "heard while the outputs were written\n");
+  EXPECT_TRUE(json::parse(log_in)["stopped_early"].is_null()) << "every frame was tracked";
 }
 
 TEST(InterruptRequest, ASignalRepeatedWithinASecondIsTheSameRequestALaterOneQuits) {

@@ -1114,7 +1114,7 @@ TEST_F(RenderedSeeds, AnIntervalReachingBehindTheCameraIsSearchedInFrontOfIt) {
     const Vec3 f = kf->camera().unproject(c.px);
     const Vec2 px_true = cur->camera().project(T_cur_kf * (f * *truth));
     if (!patchInside(*kf, c.px, c.level) || !patchInside(*cur, px_true, c.level)) continue;
-    ASSERT_LE((T_cur_kf * f).z(), 4.0) << "the interval's near end lies behind the current camera";
+    ASSERT_LT((T_cur_kf * f).z(), 0.0) << "the interval's near end (1 m) lies behind the current camera";
     ++tried;
     const auto m = mapping::findEpipolarMatchDirect(*kf, *cur, c.px, f, c.level, 1.02 * *truth, 1.0,
                                                     1.5 * *truth);

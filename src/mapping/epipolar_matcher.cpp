@@ -82,21 +82,23 @@ std::pair<Vec2, Vec2> unitPlaneImageBox(const geometry::PinholeCamera& cam) {
 
 // The unit-plane ends of the epipolar segment: the reference ray's points at depth_min (first)
 // and depth_max (second) seen from the current camera. An end behind the camera (it has driven
-// past a wide prior's near end) is cut where the ray crosses a plane just in front of the
-// camera, and the cut segment clipped to the image, whose border it crosses: projected as it
-// is, the end would land on the far side of the epipole (SVO projects it so). `z_estimate`, the
-// depth estimate's z in the current camera, sets the plane at a thousandth of it.
+// past a wide prior's near end), or just in front of it, is cut where the ray crosses a plane
+// at a thousandth of the estimate's z (`z_estimate`, in the current camera), and the cut
+// segment clipped to the image, whose border it crosses: projected as it is, an end behind
+// would land on the far side of the epipole (SVO projects it so), one just in front far off
+// the image, making the segment longer than the step cap.
 std::optional<std::pair<Vec2, Vec2>> epipolarSegment(const geometry::PinholeCamera& cam,
                                                      const geometry::SE3& T_cur_ref, const Vec3& bearing_ref,
                                                      double depth_min, double depth_max, double z_estimate) {
   const Vec3 origin = T_cur_ref.translation(), dir = T_cur_ref.rotation() * bearing_ref;
   const Vec3 p_a = origin + depth_min * dir, p_b = origin + depth_max * dir;
+  const double z_near = 1e-3 * z_estimate;
   const auto unitPlane = [](const Vec3& p) { return Vec2(p.head<2>() / p.z()); };
-  if (p_a.z() > 0 && p_b.z() > 0) return std::pair<Vec2, Vec2>(unitPlane(p_a), unitPlane(p_b));
-  if (p_a.z() <= 0 && p_b.z() <= 0) return std::nullopt;  // z is linear in depth: all behind
-  const Vec3 p_cut = origin + ((1e-3 * z_estimate - origin.z()) / dir.z()) * dir;
+  if (p_a.z() >= z_near && p_b.z() >= z_near) return std::pair<Vec2, Vec2>(unitPlane(p_a), unitPlane(p_b));
+  if (p_a.z() < z_near && p_b.z() < z_near) return std::nullopt;  // z is linear in depth: all too near
+  const Vec3 p_cut = origin + ((z_near - origin.z()) / dir.z()) * dir;
   const auto [lo, hi] = unitPlaneImageBox(cam);
-  return clipToBox(unitPlane(p_a.z() > 0 ? p_a : p_cut), unitPlane(p_b.z() > 0 ? p_b : p_cut), lo, hi);
+  return clipToBox(unitPlane(p_a.z() >= z_near ? p_a : p_cut), unitPlane(p_b.z() >= z_near ? p_b : p_cut), lo, hi);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <stdexcept>
 
 namespace cnnsvo::pipeline {
 
@@ -279,6 +280,8 @@ void System::apply(MapperEvent& event) {
       seedKeyframe(*d);  // not announced by a keyframe event (not sent so): nothing to wait for
       return;
     }
+    if (held_depth_.count(id))
+      throw std::logic_error("System: a second depth event for keyframe " + std::to_string(id));
     held_depth_.emplace(id, std::move(*d));
     d->applied.reset();  // the held event answers the tracker now
     // Every keyframe gets one depth event (its map, or the SVO prior's where the request was
