@@ -177,7 +177,11 @@ void printRunSummary(const apps::RunRecord& record, const RunOptions& o, const T
               << *std::max_element(stats.map_wait_ms.begin(), stats.map_wait_ms.end()) << " ms per frame\n";
   if (!o.synchronous)
     std::cout << "asynchronous depth: " << stats.late_depth_maps << " depth maps arrived after later frames ("
-              << stats.replayed_frames << " frames replayed), " << stats.depth_requests_dropped
+              << stats.replayed_frames << " frames replayed"
+              << (stats.replay_frames_missed > 0
+                      ? ", " + std::to_string(stats.replay_frames_missed) + " older than the replay window missed"
+                      : std::string())
+              << "), " << stats.depth_requests_dropped
               << " keyframes skipped by the network (SVO prior)\n";
   if (!o.synchronous && stats.depth_requests_dropped > 0) printSkippedKeyframesHint(record, o);
   const auto& losses = events.losses;
@@ -241,6 +245,7 @@ nlohmann::json logJson(const apps::RunRecord& record, const RunOptions& o, depth
             {"maps_applied", stats.depth_maps},
             {"late_maps", stats.late_depth_maps},
             {"replayed_frames", stats.replayed_frames},
+            {"replay_frames_missed", stats.replay_frames_missed},
             {"requests_skipped", stats.depth_requests_dropped},
             {"blocking_requests", stats.blocking_depth_requests},
             {"failures", stats.depth_failures},

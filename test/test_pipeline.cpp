@@ -419,7 +419,7 @@ TEST(System, ALateDepthMapReplaysEveryFrameTrackedAfterItsKeyframe) {
   // The network is held back for 10 frames (the first map alone carries tracking that far),
   // then every depth map comes at once: each one's seeds are updated by the frames tracked
   // after its keyframe, the last replay_frames of them, not by its keyframe itself or by
-  // frames before it.
+  // frames before it; the older ones are counted as missed.
   const Drive& d = drive(20);
   std::promise<void> gate;
   GatedPredictor::predicted.clear();
@@ -442,15 +442,18 @@ TEST(System, ALateDepthMapReplaysEveryFrameTrackedAfterItsKeyframe) {
   ASSERT_EQ(lost, -1) << "frame " << lost << " not tracked (or not numbered by its index)";
   ASSERT_EQ(GatedPredictor::timeouts, 0) << "the gate opened by itself: depth maps came before the frames";
   const pipeline::SystemStats s = system.stats();
-  int expected = 0, late = 0;
+  int expected = 0, missed = 0, late = 0;
   for (const int k : GatedPredictor::predicted) {
     expected += std::min(n - 1 - k, int(o.replay_frames));
+    missed += std::max(n - 1 - k - int(o.replay_frames), 0);  // older than the last 5: counted
     late += k < n - 1;
   }
   ASSERT_GE(late, 2) << "keyframes beyond the first map whose depth came late";
+  ASSERT_GT(missed, 0) << "a depth map later than the replay window";
   EXPECT_EQ(s.depth_requests_dropped, 0);
   EXPECT_EQ(s.late_depth_maps, late);
   EXPECT_EQ(s.replayed_frames, expected);
+  EXPECT_EQ(s.replay_frames_missed, missed);
 }
 
 TEST(System, AnInstantDepthMapDoesNotOvertakeItsKeyframe) {

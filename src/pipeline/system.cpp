@@ -267,11 +267,13 @@ void System::rethrowMapperError() const {
 void System::apply(MapperEvent& event) {
   if (const auto* f = std::get_if<FrameEvent>(&event)) {
     mapper_.addFrame(f->frame);
+    ++frames_applied_;
     recent_frames_.push_back(f->frame);
     while (recent_frames_.size() > options_.replay_frames) recent_frames_.pop_front();
   } else if (const auto* k = std::get_if<KeyframeEvent>(&event)) {
     mapper_.keyframeAdded(k->keyframe);
     awaiting_depth_.push_back(k->keyframe->id());
+    frames_applied_at_[k->keyframe->id()] = ++frames_applied_;
     recent_frames_.push_back(k->keyframe);
     while (recent_frames_.size() > options_.replay_frames) recent_frames_.pop_front();
   } else if (auto* d = std::get_if<DepthEvent>(&event)) {
@@ -308,6 +310,10 @@ void System::seedKeyframe(DepthEvent& d) {
   for (const auto& f : recent_frames_)
     if (f->id() > d.keyframe->id()) since.push_back(f);
   if (!since.empty() && !d.depth.empty()) ++late_;  // a depth map, not a keyframe seeded without
+  if (const auto at = frames_applied_at_.find(d.keyframe->id()); at != frames_applied_at_.end()) {
+    replay_missed_ += int(frames_applied_ - at->second - long(since.size()));
+    frames_applied_at_.erase(at);
+  }
   mapper_.keyframeDepth(d.keyframe, d.depth, since);
   countSeeded(d.depth);
   if (d.applied) {
@@ -347,6 +353,7 @@ SystemStats System::stats() const {
   s.blocking_depth_requests = blocking_;
   s.mapper = mapper_.stats();
   s.replayed_frames = s.mapper.replayed_frames;
+  s.replay_frames_missed = replay_missed_;
   std::lock_guard<std::mutex> timing_lock(timing_mutex_);
   s.inference_ms = inference_ms_;
   s.map_wait_ms = map_wait_ms_;

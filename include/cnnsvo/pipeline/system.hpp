@@ -70,6 +70,7 @@ struct SystemStats {
   int depth_requests_dropped = 0;   // keyframes skipped because the network was behind
   int late_depth_maps = 0;          // applied after frames tracked since their keyframe
   int replayed_frames = 0;          // frames re-fed to late seeds
+  int replay_frames_missed = 0;     // frames after a late keyframe older than the replay_frames kept
   int blocking_depth_requests = 0;  // first frame and re-seeding
   int depth_failures = 0;           // predictions that threw (the keyframe took the SVO prior)
   std::string first_depth_failure;  // its message
@@ -173,8 +174,13 @@ class System {
   // one's record of matched cells. So a depth event waits here for the older keyframes'.
   std::deque<int> awaiting_depth_;       // keyframe ids in the order they joined the mapper
   std::map<int, DepthEvent> held_depth_;  // events that came before an older keyframe's
+  // Frames (keyframes included) the mapper has applied, and the count when each awaited
+  // keyframe joined: the frames after it, of which recent_frames_ keeps replay_frames.
+  long frames_applied_ = 0;
+  std::map<int, long> frames_applied_at_;
   // Counters written by several threads.
-  std::atomic<int> frames_{0}, keyframes_{0}, keyframes_seeded_{0}, depth_maps_{0}, late_{0}, blocking_{0};
+  std::atomic<int> frames_{0}, keyframes_{0}, keyframes_seeded_{0}, depth_maps_{0}, late_{0}, blocking_{0},
+      replay_missed_{0};
   mutable std::mutex timing_mutex_;  // guards the four below
   std::vector<double> inference_ms_, map_wait_ms_;
   int depth_failures_ = 0;
