@@ -81,10 +81,15 @@ int main(int argc, char** argv) {
     const io::Trajectory est = load(est_path, est_format, est_times);
     const io::Trajectory ref = load(ref_path, ref_format, ref_times);
     const eval::Evaluation e = eval::evaluate(est, ref, options);
+    // Pairing by time walks the shorter trajectory (evo): a repeated time there pairs both poses
+    // with the same pose of the other; on the longer side only the first of them is paired.
+    const bool est_longer = est.size() > ref.size();
     for (const io::Trajectory* t : {&est, &ref})
-      if (t->repeated_times > 0)
+      if (t->repeated_times > 0 && e.pair.association.method == "timestamp")
         std::cerr << "cnnsvo-eval: warning: " << t->source << ": " << t->repeated_times
-                  << " pose(s) with the time of the pose before; each time pairs once\n";
+                  << " pose(s) with the time of the pose before; "
+                  << ((t == &est) == est_longer ? "only the first of each such time is paired\n"
+                                                : "each pairs with the same pose as the one before it\n");
     // Few pairs for many poses is mostly a wrong format, times file or tolerance, not a result.
     const size_t poses = std::min(est.size(), ref.size()), pairs = e.pair.association.size();
     if (2 * pairs < poses)

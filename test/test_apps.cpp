@@ -971,6 +971,14 @@ TEST_F(Apps, EvalSaysWhatItsPairsLeaveOutAndRefusesPlotsItCouldNotWrite) {
   const auto dup = eval(write("repeated.txt", repeated).string() + " " + r.string() + " --align none");
   EXPECT_EQ(dup.exit_code, 0) << dup.err;
   EXPECT_NE(dup.err.find("repeated.txt: 1 pose(s) with the time of the pose before"), std::string::npos) << dup.err;
+  // The estimate's side is walked (the shorter, or as long): both poses at time 4 pair with the
+  // reference's pose 4, 10 pairs. As the reference, only the first of them pairs: 9.
+  EXPECT_NE(dup.err.find("each pairs with the same pose as the one before it"), std::string::npos) << dup.err;
+  EXPECT_NE(dup.out.find("associated 10 pairs"), std::string::npos) << dup.out;
+  const auto dup_ref = eval(e.string() + " " + (dir_ / "repeated.txt").string() + " --align none");
+  EXPECT_EQ(dup_ref.exit_code, 0) << dup_ref.err;
+  EXPECT_NE(dup_ref.err.find("only the first of each such time is paired"), std::string::npos) << dup_ref.err;
+  EXPECT_NE(dup_ref.out.find("associated 9 pairs"), std::string::npos) << dup_ref.out;
   const auto sparse = eval(write("few.txt", few).string() + " " + r.string() + " --align none");
   EXPECT_EQ(sparse.exit_code, 0) << sparse.err;
   EXPECT_NE(sparse.err.find("warning: only 4 of 10 estimated poses paired"), std::string::npos) << sparse.err;

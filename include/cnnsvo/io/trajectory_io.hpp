@@ -22,7 +22,7 @@ struct Trajectory {
   std::vector<long> frame_indices;   // frame numbers; for plain KITTI the 0-based line order
   std::string source;                // file it came from, for messages
   // Poses whose time equals the one before (a motion-capture ground truth rounded to 0.1 ms has
-  // a few; each time pairs once). A time that goes back is an error when read.
+  // a few; see cnnsvo-eval for how they pair). A time that goes back is an error when read.
   int repeated_times = 0;
 
   size_t size() const { return poses.size(); }
