@@ -262,6 +262,22 @@ TEST(BundleAdjustment, TheMapperAdjustsTheFirstMapAtItsSecondKeyframe) {
   EXPECT_LT((s.keyframes[1]->T_cam_world() * s.true_T_cam_world[1].inverse()).translation().norm(), 1e-4);
 }
 
+TEST(BundleAdjustment, TheMapperAdjustsNothingForAKeyframeTheMapNoLongerHolds) {
+  // The threaded tracker restarted the first map while a keyframe's event was queued: the
+  // keyframe left the map before the mapper saw it. Its event must not adjust the map it left
+  // (keyframe 1, 2 cm off, stays where it is).
+  Scene s = makeScene(3);
+  s.keyframes[1]->setPose(SE3(SO3(), Vec3(0.02, 0, 0)) * s.true_T_cam_world[1]);
+  const SE3 before = s.keyframes[1]->T_cam_world();
+  s.map.removeKeyframe(s.keyframes[2].get());
+  mapping::Mapper mapper(s.map, mapping::MapperOptions{});
+  mapper.keyframeAdded(s.keyframes[2]);
+  EXPECT_EQ(mapper.stats().ba_runs, 0);
+  EXPECT_EQ(s.keyframes[1]->T_cam_world().matrix(), before.matrix());
+  mapper.keyframeAdded(s.keyframes[1]);  // one the map holds: adjusted
+  EXPECT_EQ(mapper.stats().ba_runs, 1);
+}
+
 TEST(BundleAdjustment, AMapOfFewKeyframesHoldsTheTwoOldestSoItsScaleCannotSlide) {
   // Four keyframes, all in the core, none observing from outside: the whole map, keyframe 0
   // excepted, starts 5 % too large (and a little noisy). One fixed pose would leave that scale

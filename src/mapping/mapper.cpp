@@ -58,7 +58,9 @@ void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
     std::unique_ptr<LocalBundleAdjustment> problem;
     {
       const auto lock = map::lockIfShared(map_mutex_);
-      if (map_.size() >= 2)
+      // A keyframe the map no longer holds (the tracker restarted the first map while its
+      // event was queued) has no core to adjust: its points are the discarded map's.
+      if (map_.size() >= 2 && map_.contains(keyframe.get()))
         problem = std::make_unique<LocalBundleAdjustment>(
             coreKeyframes(keyframe, map_, options_.core_n_kfs, options_.core_candidates), map_,
             options_.ba);
