@@ -1026,6 +1026,46 @@ TEST_F(RenderedSeeds, SeedsLiveForMaxNKfsKeyframesAndDieWithTheirKeyframe) {
   EXPECT_EQ(stats.converged, 0);
 }
 
+TEST_F(RenderedSeeds, AnOlderKeyframeSeededAfterANewerOneGetsTheSameSeeds) {
+  // Threaded, a dropped request's keyframe (14) is seeded at once with the SVO prior while the
+  // older keyframe 13's depth map is still in the network. Keyframe 13's seeds must be what
+  // they are where 14 is a plain frame measuring them once: the same cells (where older seeds
+  // matched in 13 stay blocked) and the same measurements (14 once, among the frames since;
+  // not re-fed as a previous keyframe too), whatever order 13 and 14 are seeded in. And
+  // keyframe 14's seeds are re-fed 13 though it is not seeded yet (the converged counts of the
+  // two orders agree). Keyframes 10-14, the SVO prior, no BA.
+  enum class Order { FrameAfter, InOrder, OutOfOrder };
+  const auto seedsOf13 = [&](Order order) {
+    map::Map map;
+    mapping::MapperOptions o;
+    o.ba.max_iterations = 0;
+    mapping::Mapper mapper(map, o);
+    std::vector<std::shared_ptr<map::Frame>> kfs;
+    for (int frame = 10; frame <= 14; ++frame) {
+      kfs.push_back(scene_->frame(frame));
+      if (frame == 14 && order == Order::FrameAfter) break;  // a plain frame
+      map.addKeyframe(kfs.back());
+      mapper.keyframeAdded(kfs.back());
+      if (frame <= 12) mapper.keyframeDepth(kfs.back(), cv::Mat());
+    }
+    if (order == Order::OutOfOrder) mapper.keyframeDepth(kfs[4], cv::Mat());
+    mapper.keyframeDepth(kfs[3], cv::Mat(), {kfs[4]});
+    if (order == Order::InOrder) mapper.keyframeDepth(kfs[4], cv::Mat());
+    EXPECT_EQ(mapper.stats().depth_out_of_order, order == Order::OutOfOrder ? 1 : 0);
+    std::vector<std::pair<int, int>> px_updates;  // of keyframe 13's seeds left
+    for (const auto& seed : mapper.depthFilter().seeds())
+      if (seed.keyframe_id == 13) px_updates.emplace_back(int(seed.px.x()) * 10000 + int(seed.px.y()), seed.updates);
+    std::sort(px_updates.begin(), px_updates.end());
+    return std::make_pair(px_updates, mapper.stats().seeds_converged);
+  };
+  const auto reference = seedsOf13(Order::FrameAfter), in_order = seedsOf13(Order::InOrder),
+             out_of_order = seedsOf13(Order::OutOfOrder);
+  ASSERT_GT(reference.first.size(), 10u);  // measured 18: most cells hold older seeds
+  EXPECT_EQ(in_order.first, reference.first);
+  EXPECT_EQ(out_of_order.first, reference.first);
+  EXPECT_EQ(out_of_order.second, in_order.second);
+}
+
 TEST_F(RenderedSeeds, TheMapperReFeedsThePreviousKeyframesToNewSeeds) {
   // Issue 6 item 4: a new keyframe's seeds are measured at once by the core_n_kfs_df (5)
   // keyframes before it, oldest first; with 0 by the following frames only. Keyframes at

@@ -484,9 +484,6 @@ TEST(System, ASlowNetworkDoesNotStopTrackingAndLateDepthIsReplayed) {
   EXPECT_GE(r.stats.depth_maps, 2) << "the first map's two keyframes waited for theirs";
   EXPECT_EQ(r.stats.depth_maps, r.stats.keyframes - r.stats.depth_requests_dropped)
       << "a keyframe whose request was dropped is seeded without a depth map, every other one with";
-  // A dropped request's keyframe is seeded after the older keyframe whose map was in the
-  // network meanwhile, not before it (its measurement would count twice there).
-  EXPECT_EQ(r.stats.mapper.depth_out_of_order, 0);
   // The first frame and the second keyframe (the first map) waited for the network; so does
   // each re-seeding after a loss.
   int losses = 0;

@@ -46,8 +46,9 @@ int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double
       if (f.point) grid.occupy(f.px);
   }
   for (const geometry::Vec2& px : matched_in_keyframe_[keyframe->id()]) grid.occupy(px);
-  // This keyframe's matches are used; those of keyframes before it can no longer be.
-  matched_in_keyframe_.erase(matched_in_keyframe_.begin(), matched_in_keyframe_.upper_bound(keyframe->id()));
+  // This keyframe's matches are used. Only its own: an older keyframe may still be seeded after
+  // it (threaded, its depth map came late) and needs its record then.
+  matched_in_keyframe_.erase(keyframe->id());
   const image::DetectorOptions d = seedDetectorOptions(options_);
   const SeedPrior svo = svoPrior(scene_depth_median, scene_depth_min);
   int added = 0;

@@ -52,6 +52,13 @@ void Mapper::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, const cv::
 
 void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
   last_added_keyframe_ = std::max(last_added_keyframe_, keyframe->id());
+  // By id, the newest last. More than core_n_kfs_df are kept: a keyframe seeded late (its depth
+  // map came after newer keyframes) still finds the ones before it.
+  recent_keyframes_.insert(std::upper_bound(recent_keyframes_.begin(), recent_keyframes_.end(), keyframe,
+                                            [](const auto& a, const auto& b) { return a->id() < b->id(); }),
+                           keyframe);
+  while (recent_keyframes_.size() > 4 * size_t(std::max(options_.core_n_kfs_df, 1)))
+    recent_keyframes_.erase(recent_keyframes_.begin());
   std::optional<BundleAdjustmentResult> ba;
   if (options_.ba.max_iterations > 0) {
     // The map is locked to read the problem and to write the result, not while Ceres solves.
@@ -98,15 +105,19 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
   const double median = scene ? scene->median : 10.0, min = scene ? scene->min : 1.0;
   const int created = filter_.addKeyframe(keyframe, median, 0.5 * min, depth);
   int converged = 0, refeed_updates = 0;
-  for (const auto& previous : recent_keyframes_) {
-    const auto s = filter_.updateSeeds(*previous, map_, /*newest_only=*/true);
+  // The core_n_kfs_df keyframes before this one, oldest first, whether or not they are seeded
+  // yet; a newer one (its seeds made first, threaded) measures these seeds once, as one of the
+  // frames since.
+  std::vector<std::shared_ptr<map::Frame>> previous;
+  for (const auto& k : recent_keyframes_)
+    if (k->id() < keyframe->id()) previous.push_back(k);
+  const size_t refed = std::min(previous.size(), size_t(std::max(options_.core_n_kfs_df, 0)));
+  for (auto k = previous.end() - long(refed); k != previous.end(); ++k) {
+    const auto s = filter_.updateSeeds(**k, map_, /*newest_only=*/true);
     converged += s.converged;
     refeed_updates += s.updated;
   }
   for (const auto& f : frames_since) converged += filter_.updateSeeds(*f, map_, /*newest_only=*/true).converged;
-  recent_keyframes_.push_back(keyframe);
-  while (int(recent_keyframes_.size()) > options_.core_n_kfs_df)
-    recent_keyframes_.erase(recent_keyframes_.begin());
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.depth_before_keyframe += before_keyframe;
   stats_.depth_out_of_order += out_of_order;

@@ -241,18 +241,11 @@ void System::mapperLoop() {
         std::lock_guard<std::mutex> lock(error_mutex_);
         mapper_error_ = error;
       }
-      failHeldDepthEvents(error);
     }
-    // The mapper has stopped: whoever waits for this event is released with its error (an
-    // event moved into the held ones, or seeded, has no promise left here).
+    // The mapper has stopped: whoever waits for this event is released with its error (a
+    // seeded event has no promise left here).
     if (const auto* d = std::get_if<DepthEvent>(&*event); d && d->applied) d->applied->set_exception(error);
   }
-}
-
-void System::failHeldDepthEvents(const std::exception_ptr& error) {
-  for (auto& [id, held] : held_depth_)
-    if (held.applied) held.applied->set_exception(error);
-  held_depth_.clear();
 }
 
 std::exception_ptr System::mapperError() const {
@@ -272,35 +265,11 @@ void System::apply(MapperEvent& event) {
     while (recent_frames_.size() > options_.replay_frames) recent_frames_.pop_front();
   } else if (const auto* k = std::get_if<KeyframeEvent>(&event)) {
     mapper_.keyframeAdded(k->keyframe);
-    awaiting_depth_.push_back(k->keyframe->id());
     frames_applied_at_[k->keyframe->id()] = ++frames_applied_;
     recent_frames_.push_back(k->keyframe);
     while (recent_frames_.size() > options_.replay_frames) recent_frames_.pop_front();
   } else if (auto* d = std::get_if<DepthEvent>(&event)) {
-    const int id = d->keyframe->id();
-    if (std::find(awaiting_depth_.begin(), awaiting_depth_.end(), id) == awaiting_depth_.end()) {
-      seedKeyframe(*d);  // not announced by a keyframe event (not sent so): nothing to wait for
-      return;
-    }
-    if (held_depth_.count(id))
-      throw std::logic_error("System: a second depth event for keyframe " + std::to_string(id));
-    held_depth_.emplace(id, std::move(*d));
-    d->applied.reset();  // the held event answers the tracker now
-    // Every keyframe gets one depth event (its map, or the SVO prior's where the request was
-    // dropped or failed), so the oldest awaited one always comes.
-    while (!awaiting_depth_.empty()) {
-      const auto it = held_depth_.find(awaiting_depth_.front());
-      if (it == held_depth_.end()) break;
-      DepthEvent next = std::move(it->second);
-      held_depth_.erase(it);
-      awaiting_depth_.pop_front();
-      try {
-        seedKeyframe(next);
-      } catch (...) {
-        if (next.applied) next.applied->set_exception(std::current_exception());
-        throw;
-      }
-    }
+    seedKeyframe(*d);
   }
 }
 

@@ -35,8 +35,9 @@ struct MapperStats {
   // Depth maps that came before their keyframe's keyframeAdded: the order the threaded system
   // must keep was broken (the seeds then miss the keyframe's BA and its matches of older seeds).
   int depth_before_keyframe = 0;
-  // Keyframes seeded after a newer one: the newer one was re-fed to their seeds and replayed
-  // for them too, one measurement counted twice (the threaded system keeps the order).
+  // Keyframes seeded after a newer one (threaded: the newer one's request was dropped and its
+  // SVO-prior seeds made at once, while this one's depth map was in the network). The newer
+  // keyframes are among the frames replayed for it, not re-fed as well.
   int depth_out_of_order = 0;
   std::vector<double> ba_ms;      // per run
   std::vector<double> seeding_ms; // per keyframeDepth: new seeds, re-fed keyframes, replay
@@ -78,7 +79,7 @@ class Mapper {
   mutable std::mutex stats_mutex_;
   MapperOptions options_;
   DepthFilter filter_;
-  std::vector<std::shared_ptr<map::Frame>> recent_keyframes_;  // newest last, core_n_kfs_df
+  std::vector<std::shared_ptr<map::Frame>> recent_keyframes_;  // added, by id, newest last
   int last_added_keyframe_ = -1;  // id of the newest keyframe keyframeAdded has seen
   int last_seeded_keyframe_ = -1;  // and keyframeDepth
   MapperStats stats_;

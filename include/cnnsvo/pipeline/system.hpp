@@ -128,9 +128,8 @@ class System {
   void countSeeded(const cv::Mat& depth);  // a keyframe seeded, from this depth map if not empty
   std::exception_ptr mapperError() const;
   void rethrowMapperError() const;  // the mapper thread's error, if it had one
-  void apply(MapperEvent& event);  // a DepthEvent may be moved from (held for its turn)
+  void apply(MapperEvent& event);
   void seedKeyframe(DepthEvent& event);
-  void failHeldDepthEvents(const std::exception_ptr& error);
   void stop(bool drain);
 
   std::shared_ptr<const geometry::PinholeCamera> camera_;
@@ -167,15 +166,8 @@ class System {
   std::future<void> first_map_;  // the first two keyframes' seeds: waited for after the frame
   // Mapper side (mapper thread only).
   std::deque<std::shared_ptr<map::Frame>> recent_frames_;
-  // Keyframes are seeded in their order: a keyframe whose request was dropped gets its SVO
-  // prior event from the tracker at once, while an older keyframe's depth map is still in the
-  // network. Seeded first, it would be among the older one's re-fed keyframes and again among
-  // the frames replayed for it (one measurement counted twice), and it would take the older
-  // one's record of matched cells. So a depth event waits here for the older keyframes'.
-  std::deque<int> awaiting_depth_;       // keyframe ids in the order they joined the mapper
-  std::map<int, DepthEvent> held_depth_;  // events that came before an older keyframe's
-  // Frames (keyframes included) the mapper has applied, and the count when each awaited
-  // keyframe joined: the frames after it, of which recent_frames_ keeps replay_frames.
+  // Frames (keyframes included) the mapper has applied, and the count when each keyframe still
+  // to be seeded joined: the frames after it, of which recent_frames_ keeps replay_frames.
   long frames_applied_ = 0;
   std::map<int, long> frames_applied_at_;
   // Counters written by several threads.
