@@ -1005,6 +1005,32 @@ TEST(FrameHandlerInitialisation, TheFirstStepIsFoundWithoutAVelocity) {
   }
 }
 
+TEST(FrameHandlerInitialisation, ABlankFrameBeforeTheFirstKeyframeGivesNoVelocity) {
+  // A grey frame without depth (an over-exposed start) before a 20 m/s drive: it fails and
+  // keeps the identity, as the first keyframe then does. Fed to the motion model, the two made
+  // an identity "velocity", so the second frame took the single start from the keyframe's
+  // pose, not the forward-step starts, 2 m short: it was lost and the map restarted 2.18 m
+  // wrong (a reviewer's run). Frames before the first keyframe restart the model instead.
+  const RenderedDrive d = renderDrive(4, 20.0);
+  tracking::SequenceAccess access;
+  access.count = 4;
+  access.read = [&](int i, cv::Mat& image, cv::Mat& depth, SE3& T) {
+    const size_t k = size_t(std::max(i - 1, 0));
+    image = i == 0 ? cv::Mat(d.frames[0].image.size(), CV_8UC1, cv::Scalar(128)) : d.frames[k].image;
+    depth = i == 0 ? cv::Mat() : d.frames[k].depth;
+    T = d.options.poses[k];
+  };
+  const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(d.options.camera),
+                                           config::cnnSvoParameters(), access);
+  ASSERT_EQ(r.frames.size(), 4u);
+  EXPECT_EQ(r.frames[0].report.result, tracking::FrameResult::Failure) << "the grey frame";
+  EXPECT_EQ(r.frames[1].report.result, tracking::FrameResult::Keyframe) << "the first keyframe";
+  for (int i = 2; i < 4; ++i) {
+    EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
+    EXPECT_LT(r.frames[size_t(i)].translation_error_m, 0.02) << "frame " << i;
+  }
+}
+
 // ---------------------------------------------------------------- SVO's KLT + homography init
 
 namespace {

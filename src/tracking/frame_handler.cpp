@@ -113,6 +113,7 @@ FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
   auto frame = std::make_shared<map::Frame>(next_frame_id_++, timestamp, camera_, image, levels);
   const double pyramid_ms = msSince(t_pyramid);
   FrameReport report;
+  const Stage entered = stage_;
   switch (stage_) {
     case Stage::FirstFrame: report = processFirstFrame(frame); break;
     case Stage::SecondFrame: report = processSecondFrame(frame); break;
@@ -128,7 +129,13 @@ FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
   report.frame_id = frame->id();
   report.T_world_cam = frame->T_world_cam();
   report.times.pyramid_ms = pyramid_ms;
-  motion_.update(frame->T_cam_world());
+  // Before the first keyframe a frame's pose is a placeholder (the last one's, the identity at
+  // the start): the first keyframe's pose is where the motion starts, with no velocity, so that
+  // the second frame searches its first step (alignFirstStep) instead of an "identity" one.
+  if (entered == Stage::FirstFrame)
+    motion_.restart(frame->T_cam_world());
+  else
+    motion_.update(frame->T_cam_world());
   last_frame_ = frame;
   return report;
 }
