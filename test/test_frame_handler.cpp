@@ -835,6 +835,25 @@ TEST(TrackingOnlyFaults, BlankFramesGetConstantVelocityPosesAndTrackingRecovers)
   EXPECT_LT(r.frames.back().translation_error_m, 0.15);
 }
 
+TEST(TrackingOnlyFaults, WithoutTheMotionModelALostFrameStaysAtTheLastPose) {
+  // use_motion_model: false (SVO's setting): CNN-SVO computes no velocity then, so a blank
+  // frame is placed at the last pose, not extrapolated (they were moved on by the last
+  // motion). 2 m/s, frames 25-27 blank.
+  const RenderedDrive drive = renderDrive(28, 2.0, "blank:25-27");
+  config::VoParameters p = config::cnnSvoParameters();
+  p.use_motion_model = false;
+  const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(drive.options.camera), p,
+                                           access(drive));
+  ASSERT_EQ(r.frames.size(), 28u);
+  ASSERT_NE(r.frames[24].report.result, tracking::FrameResult::Failure);
+  const SE3 last = r.frames[24].report.T_world_cam;
+  ASSERT_GT((last.translation() - r.frames[23].report.T_world_cam.translation()).norm(), 0.1) << "moving";
+  for (int i = 25; i <= 27; ++i) {
+    EXPECT_EQ(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
+    EXPECT_LT((r.frames[size_t(i)].report.T_world_cam.inverse() * last).log().norm(), 1e-12) << "frame " << i;
+  }
+}
+
 TEST(TrackingOnlyFaults, TheDepthPriorRecoveryNeedsMoreThanInitMinTrackedPoints) {
   // The loss above, with the depth map of frame 35 (whose points recover frame 36) valid only
   // on its left fifth: its corners there get points, too few for init_min_tracked (120), so

@@ -321,20 +321,25 @@ FrameReport FrameHandler::restartInitialisation(const std::shared_ptr<map::Frame
   return report;
 }
 
+// CNN-SVO: the last motion repeated with the motion model; without it no velocity is kept, and
+// every prior (a lost frame's pose too) is the last pose.
+SE3 FrameHandler::posePrior() const {
+  return options_.parameters.use_motion_model ? motion_.predict() : last_frame_->T_cam_world();
+}
+
 FrameReport FrameHandler::processFrame(const std::shared_ptr<map::Frame>& frame) {
-  const SE3 T_prior =
-      options_.parameters.use_motion_model ? motion_.predict() : last_frame_->T_cam_world();
+  const SE3 T_prior = posePrior();
   FrameReport report =
       track(frame, T_prior, use_sparse_alignment_ ? last_frame_.get() : nullptr);
   if (report.result == FrameResult::Failure) {
-    frame->setPose(motion_.predict());  // CNN-SVO: constant velocity while lost
+    frame->setPose(posePrior());  // CNN-SVO: constant velocity while lost (with the motion model)
     stage_ = Stage::Relocalizing;
   }
   return report;
 }
 
 FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
-  const SE3 T_prior = motion_.predict();
+  const SE3 T_prior = posePrior();
   frame->setPose(T_prior);
   FrameReport report;
   report.stage = Stage::Relocalizing;

@@ -145,6 +145,7 @@ class FrameHandler {
   // SVO's two stages: the first frame's features for KLT, then the homography's first map.
   FrameReport processFirstFrameKlt(const std::shared_ptr<map::Frame>& frame);
   FrameReport processSecondFrameKlt(const std::shared_ptr<map::Frame>& frame);
+  geometry::SE3 posePrior() const;  // the next frame's pose before tracking
   FrameReport processFrame(const std::shared_ptr<map::Frame>& frame);
   FrameReport relocalize(const std::shared_ptr<map::Frame>& frame);
   // The common tracking steps after the pose prior: optional sparse alignment against `ref`,
