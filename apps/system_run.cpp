@@ -106,6 +106,12 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
   double first_timestamp = 0;
   pipeline::System system(std::make_shared<geometry::PinholeCamera>(dataset.camera()), std::move(options),
                           std::move(predictor));
+  // The first error ends the run (the frames before it are kept): why, in the record.
+  const auto stopByError = [&r](const std::string& why) {
+    if (r.stopped_by_error) return;
+    r.stopped_early = why;
+    r.stopped_by_error = true;
+  };
   for (size_t i = 0; i < dataset.size(); ++i) {
     if (control.stop_reason) {
       r.stopped_early = control.stop_reason();
@@ -115,8 +121,7 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
     try {
       f = dataset.frame(i);
     } catch (const InputError& e) {
-      r.stopped_early = e.what();
-      r.stopped_by_error = true;
+      stopByError(e.what());
       break;
     }
     if (playback_rate > 0) {
@@ -138,8 +143,7 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
     } catch (const std::exception& e) {
       // A depth prior the tracker waited for (a re-seeding after a loss) that failed, or the
       // mapper's error: the frames before this one are kept, as for an unreadable frame.
-      r.stopped_early = e.what();
-      r.stopped_by_error = true;
+      stopByError(e.what());
       break;
     }
     r.track_ms.push_back(msSince(frame_start));
@@ -149,10 +153,7 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
   try {
     system.finish();
   } catch (const std::exception& e) {  // the mapper's error (its threads are stopped)
-    if (!r.stopped_by_error) {
-      r.stopped_early = e.what();
-      r.stopped_by_error = true;
-    }
+    stopByError(e.what());
   }
   r.stats = system.stats();
   // Frame ids count the images from 0, so a keyframe's id is its index in the dataset.

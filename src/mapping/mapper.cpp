@@ -108,11 +108,10 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
   // The core_n_kfs_df keyframes before this one, oldest first, whether or not they are seeded
   // yet; a newer one (its seeds made first, threaded) measures these seeds once, as one of the
   // frames since.
-  std::vector<std::shared_ptr<map::Frame>> previous;
-  for (const auto& k : recent_keyframes_)
-    if (k->id() < keyframe->id()) previous.push_back(k);
-  const size_t refed = std::min(previous.size(), size_t(std::max(options_.core_n_kfs_df, 0)));
-  for (auto k = previous.end() - long(refed); k != previous.end(); ++k) {
+  const auto end = std::lower_bound(recent_keyframes_.begin(), recent_keyframes_.end(), keyframe->id(),
+                                    [](const auto& k, int id) { return k->id() < id; });
+  const auto refed = std::min(end - recent_keyframes_.begin(), long(std::max(options_.core_n_kfs_df, 0)));
+  for (auto k = end - refed; k != end; ++k) {
     const auto s = filter_.updateSeeds(**k, map_, /*newest_only=*/true);
     converged += s.converged;
     refeed_updates += s.updated;

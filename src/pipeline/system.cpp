@@ -242,8 +242,7 @@ void System::mapperLoop() {
         mapper_error_ = error;
       }
     }
-    // The mapper has stopped: whoever waits for this event is released with its error (a
-    // seeded event has no promise left here).
+    // The mapper has stopped: whoever waits for this event is released with its error.
     if (const auto* d = std::get_if<DepthEvent>(&*event); d && d->applied) d->applied->set_exception(error);
   }
 }
@@ -257,7 +256,7 @@ void System::rethrowMapperError() const {
   if (const std::exception_ptr error = mapperError()) std::rethrow_exception(error);
 }
 
-void System::apply(MapperEvent& event) {
+void System::apply(const MapperEvent& event) {
   if (const auto* f = std::get_if<FrameEvent>(&event)) {
     mapper_.addFrame(f->frame);
     ++frames_applied_;
@@ -268,12 +267,12 @@ void System::apply(MapperEvent& event) {
     frames_applied_at_[k->keyframe->id()] = ++frames_applied_;
     recent_frames_.push_back(k->keyframe);
     while (recent_frames_.size() > options_.replay_frames) recent_frames_.pop_front();
-  } else if (auto* d = std::get_if<DepthEvent>(&event)) {
+  } else if (const auto* d = std::get_if<DepthEvent>(&event)) {
     seedKeyframe(*d);
   }
 }
 
-void System::seedKeyframe(DepthEvent& d) {
+void System::seedKeyframe(const DepthEvent& d) {
   // Frames tracked after the keyframe, oldest first: they measure its new seeds now.
   std::vector<std::shared_ptr<map::Frame>> since;
   for (const auto& f : recent_frames_)
@@ -285,10 +284,7 @@ void System::seedKeyframe(DepthEvent& d) {
   }
   mapper_.keyframeDepth(d.keyframe, d.depth, since);
   countSeeded(d.depth);
-  if (d.applied) {
-    d.applied->set_value();
-    d.applied.reset();
-  }
+  if (d.applied) d.applied->set_value();
 }
 
 void System::finish() {

@@ -128,8 +128,8 @@ class System {
   void countSeeded(const cv::Mat& depth);  // a keyframe seeded, from this depth map if not empty
   std::exception_ptr mapperError() const;
   void rethrowMapperError() const;  // the mapper thread's error, if it had one
-  void apply(MapperEvent& event);
-  void seedKeyframe(DepthEvent& event);
+  void apply(const MapperEvent& event);
+  void seedKeyframe(const DepthEvent& event);
   void stop(bool drain);
 
   std::shared_ptr<const geometry::PinholeCamera> camera_;
