@@ -254,11 +254,20 @@ TEST(Reprojector, ACandidateIsTriedOncePerFrameAndLosesThreeWhenOutOfView) {
   EXPECT_EQ(seen->n_failed_reproj, 1);
   EXPECT_EQ(unseen->n_failed_reproj, 3);
   // A second attempt on the same frame (relocalisation tracks a frame twice: the closest
-  // keyframe's alignment, then the depth-prior recovery) tries the map point again; it was
-  // once skipped as already projected for this frame.
+  // keyframe's alignment, then the depth-prior recovery) tries the map point again (it was
+  // once skipped as already projected for this frame), but the frame charges it only once.
   const auto again = tracking::Reprojector(320, 240).reprojectMap(*frame, m);
   EXPECT_EQ(again.trials, 2);
+  EXPECT_EQ(point->n_failed_reproj, 1);
+  EXPECT_EQ(seen->n_failed_reproj, 1);
+  EXPECT_EQ(unseen->n_failed_reproj, 3);
+  // The next frame, at the same pose, is another look: charged again.
+  auto next = std::make_shared<map::Frame>(2, 2, cam, cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), 1);
+  next->setPose(frame->T_cam_world());
+  tracking::Reprojector(320, 240).reprojectMap(*next, m);
   EXPECT_EQ(point->n_failed_reproj, 2);
+  EXPECT_EQ(seen->n_failed_reproj, 2);
+  EXPECT_EQ(unseen->n_failed_reproj, 6);
 }
 
 TEST(Reprojector, ACandidateThatTheLastKeyframePromotedIsAMapPointToTheNextFrame) {
@@ -902,6 +911,38 @@ TEST(TrackingOnlyFaults, AfterAShortLossTheClosestKeyframeRelocalises) {
   }
 }
 
+TEST(TrackingOnlyFaults, ARecoveryFromTheClosestKeyframeKeepsTheVelocityFromBeforeTheLoss) {
+  // The car brakes from 2 to 1 m/s while frames 25-27 are blank, so their extrapolated poses run
+  // ahead of it; frame 28 is found again by the closest keyframe, at its true pose, and frame 29
+  // is blank again. The pose before frame 28 was extrapolated, not measured: the motion from it
+  // to frame 28 (backwards, measured 0.2 m) is no velocity, and frame 29 must repeat the last
+  // measured motion (SVO's path; CNN-SVO measures the velocity in tracked frames only).
+  synth::PathOptions path;
+  path.frames = 70;
+  path.speed_mps = 1.0;
+  const auto fine = synth::makeParametricPath(path);  // 0.1 m per frame
+  RenderedDrive d;
+  for (int i = 0; i < 35; ++i) d.options.poses.push_back(fine[size_t(i <= 24 ? 2 * i : 24 + i)]);
+  d.options.formation.faults = synth::parseFaultSpec("blank:25-27,blank:29-29");
+  const synth::SyntheticDrive drive(d.options);
+  for (int i = 0; i < 35; ++i) d.frames.push_back(drive.render(i));
+  const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(d.options.camera),
+                                           config::cnnSvoParameters(), access(d));
+  ASSERT_EQ(r.frames.size(), 35u);
+  const auto pose = [&](int i) { return r.frames[size_t(i)].report.T_world_cam; };
+  ASSERT_NE(r.frames[24].report.result, tracking::FrameResult::Failure);
+  ASSERT_NE(r.frames[23].report.result, tracking::FrameResult::Failure);
+  ASSERT_EQ(r.frames[28].report.recovery, tracking::FrameReport::Recovery::ClosestKeyframe);
+  EXPECT_LT(r.frames[28].translation_error_m, 0.03);
+  const SE3 across_the_loss = pose(27).inverse() * pose(28);
+  std::printf("measured: from extrapolated frame 27 to frame 28 %.3f m\n", across_the_loss.translation().norm());
+  ASSERT_EQ(r.frames[29].report.result, tracking::FrameResult::Failure);
+  const SE3 before_the_loss = pose(23).inverse() * pose(24);
+  EXPECT_LT((before_the_loss.inverse() * (pose(28).inverse() * pose(29))).log().norm(), 1e-9);
+  for (int i = 30; i < 35; ++i)
+    EXPECT_NE(r.frames[size_t(i)].report.result, tracking::FrameResult::Failure) << "frame " << i;
+}
+
 TEST(TrackingOnlyFaults, TheClosestKeyframeRelocalisesOnlyWithMoreThanTheMinimumAligned) {
   // SVO accepts the closest keyframe's alignment when it keeps more than 30 features. The short
   // loss above, to its first good frame, run with the minimum just below and at the count its
@@ -996,6 +1037,37 @@ TEST(FrameHandlerInitialisation, AFailedSecondFrameRestartsTheMapFromItself) {
     }
   }
   EXPECT_GE(tracked, 8);
+}
+
+TEST(FrameHandlerInitialisation, ARestartedMapsFirstTrackedFrameIsNotComparedWithTheOldMap) {
+  // 2 m/s; after frame 1 the drive jumps 30 m on (a cut), so frame 2 matches nothing of the
+  // first keyframe and restarts the map from itself. The drop test compares a frame's matches
+  // with the last tracked frame's; with no drop allowed (quality_max_drop_fts 0), frame 3 would
+  // be "thin" against frame 1's count from the old map and be forced to a keyframe. The count
+  // goes with the old map (SVO): frame 3 is a plain frame of the new one, frame 4 (fewer
+  // matches than frame 3) the thin keyframe.
+  synth::PathOptions path;
+  path.frames = 200;
+  path.speed_mps = 2.0;
+  const auto fine = synth::makeParametricPath(path);
+  RenderedDrive d;
+  for (int i = 0; i < 5; ++i) d.options.poses.push_back(fine[size_t(i < 2 ? i : 150 + i)]);
+  const synth::SyntheticDrive drive(d.options);
+  for (int i = 0; i < 5; ++i) d.frames.push_back(drive.render(i));
+  config::VoParameters p = config::cnnSvoParameters();
+  p.quality_max_drop_fts = 0;
+  const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(d.options.camera), p, access(d));
+  ASSERT_EQ(r.frames.size(), 5u);
+  const auto report = [&](int i) { return r.frames[size_t(i)].report; };
+  ASSERT_EQ(report(1).result, tracking::FrameResult::NoKeyframe);
+  ASSERT_TRUE(report(2).initialisation_restarted);
+  ASSERT_EQ(report(3).stage, tracking::Stage::SecondFrame);
+  std::printf("measured: matches frame 1 %d (old map), frame 3 %d, frame 4 %d\n", report(1).reprojected_matches,
+              report(3).reprojected_matches, report(4).reprojected_matches);
+  ASSERT_LT(report(3).reprojected_matches, report(1).reprojected_matches) << "the case this test is about";
+  EXPECT_EQ(report(3).result, tracking::FrameResult::NoKeyframe);
+  ASSERT_LT(report(4).reprojected_matches, report(3).reprojected_matches);
+  EXPECT_EQ(report(4).result, tracking::FrameResult::Keyframe) << "the drop test still works in the new map";
 }
 
 TEST(FrameHandlerInitialisation, TheFirstStepIsFoundWithoutAVelocity) {

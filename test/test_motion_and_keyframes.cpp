@@ -35,6 +35,18 @@ TEST(ConstantVelocity, RepeatsTheLastMotion) {
   EXPECT_NEAR(straight.predict().inverse().translation().z(), 5.0, 1e-12);
 }
 
+TEST(ConstantVelocity, AnUnmeasuredMoveKeepsTheLastVelocity) {
+  // 1 m per frame along z, then a pose found 0.5 m behind the last one (after extrapolated
+  // frames): the next prior is 1 m ahead of it, not the 0.5 m step back repeated.
+  tracking::ConstantVelocityModel m;
+  m.update(cameraAt(Vec3(0, 0, 0)));
+  m.update(cameraAt(Vec3(0, 0, 1)));
+  m.moveTo(cameraAt(Vec3(0, 0, 0.5)));
+  EXPECT_NEAR(m.predict().inverse().translation().z(), 1.5, 1e-12);
+  m.update(cameraAt(Vec3(0, 0, 1.2)));  // measured again: 0.7 m
+  EXPECT_NEAR(m.predict().inverse().translation().z(), 1.9, 1e-12);
+}
+
 TEST(KeyframeSelection, SvoDistanceTestScalesWithSceneDepth) {
   const std::vector<Vec3> kfs{Vec3(0, 0, 0)};
   // 10 m scene depth, min_distance 0.12 (SVO 1.0): 1.2 m sideways, 1.56 m forward, 0.96 m up.

@@ -28,6 +28,12 @@ void MapPoint::removeObservation(const Frame* keyframe) {
                      observations.end());
 }
 
+bool MapPoint::countsFor(int frame_id) {
+  if (last_counted_frame == frame_id) return false;
+  last_counted_frame = frame_id;
+  return true;
+}
+
 void MapPoint::recordMatch(const PointQualityOptions& o) {
   ++n_succeeded_reproj;
   if (type == PointType::Unknown && n_succeeded_reproj > o.good_after_successes)

@@ -132,8 +132,16 @@ FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
   // Before the first keyframe a frame's pose is a placeholder (the last one's, the identity at
   // the start): the first keyframe's pose is where the motion starts, with no velocity, so that
   // the second frame searches its first step (alignFirstStep) instead of an "identity" one.
+  // Once the map stands, a velocity is a motion measured between two tracked poses (CNN-SVO:
+  // in tracked frames only). A lost frame's pose is the extrapolation, and a frame found again
+  // by the closest keyframe follows one: the motion from it holds the extrapolation's error,
+  // not the car's. A depth-prior recovery tracks the frame against the last one: measured.
+  const bool unmeasured = report.result == FrameResult::Failure ||
+                          report.recovery == FrameReport::Recovery::ClosestKeyframe;
   if (entered == Stage::FirstFrame)
     motion_.restart(frame->T_cam_world());
+  else if (entered != Stage::SecondFrame && unmeasured)
+    motion_.moveTo(frame->T_cam_world());
   else
     motion_.update(frame->T_cam_world());
   last_frame_ = frame;
@@ -314,6 +322,9 @@ FrameReport FrameHandler::restartInitialisation(const std::shared_ptr<map::Frame
   // Its matches from the failed tracking are of the discarded map's points, whose observations
   // name the discarded keyframes: the new first keyframe starts with its own features only.
   frame->features().clear();
+  // Nor does the drop test compare the new map's first tracked frame with the old map's last
+  // one (SVO resets num_obs_last_ with the map).
+  last_matches_ = 0;
   stage_ = Stage::FirstFrame;
   last_frame_ = frame;  // processFirstFrame keeps the last pose: this frame's own
   FrameReport report = processFirstFrame(frame);

@@ -61,7 +61,8 @@ ReprojectionResult Reprojector::reprojectMap(map::Frame& frame, map::Map& map) c
     // Listed until pruned below: a candidate that the last keyframe promoted is a map point now,
     // projected through that keyframe above, and not charged as a candidate when out of view.
     if (c->type != map::PointType::Candidate) continue;
-    if (!project(c)) {  // a candidate that leaves the view loses quickly (SVO: 3 failures)
+    if (!project(c) && c->countsFor(frame.id())) {
+      // A candidate that leaves the view loses quickly (SVO: 3 failures).
       for (int i = 0; i < 3; ++i) c->recordFailure(options_.quality);
     }
   }
@@ -77,11 +78,14 @@ ReprojectionResult Reprojector::reprojectMap(map::Frame& frame, map::Map& map) c
       if (c.point->type == map::PointType::Deleted) continue;
       ++result.trials;
       const auto match = findMatchDirect(*c.point, frame, c.px, options_.matcher);
+      // A second attempt on the frame (relocalisation) counts nothing more: the first outcome
+      // stands, so that a lost frame charges a point once, as in SVO.
+      const bool counts = c.point->countsFor(frame.id());
       if (!match) {
-        c.point->recordFailure(options_.quality);
+        if (counts) c.point->recordFailure(options_.quality);
         continue;
       }
-      c.point->recordMatch(options_.quality);
+      if (counts) c.point->recordMatch(options_.quality);
       map::Feature& f = frame.addFeature(match->px, match->level, 0.0);
       f.point = c.point;
       ++result.matches;

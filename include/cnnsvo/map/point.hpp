@@ -32,6 +32,9 @@ struct MapPoint {
   PointType type = PointType::Unknown;
   std::vector<Observation> observations;
   int n_succeeded_reproj = 0, n_failed_reproj = 0;
+  // The frame whose reprojection last counted in the two numbers above: a frame is one look at
+  // the point however often it is tracked (relocalisation tracks a frame twice).
+  int last_counted_frame = -1;
   int last_structure_optim_frame = -1;  // oldest first in structure optimisation
 
   // The observation whose viewing ray (keyframe centre -> point) is closest in angle to the
@@ -40,6 +43,8 @@ struct MapPoint {
   std::optional<Observation> closestViewObservation(const geometry::Vec3& camera_centre_world) const;
   void removeObservation(const Frame* keyframe);
 
+  // Whether this frame's reprojection outcome is still to be counted; marks it counted.
+  bool countsFor(int frame_id);
   // Quality bookkeeping after a reprojection attempt.
   void recordMatch(const PointQualityOptions& o = {});
   void recordFailure(const PointQualityOptions& o = {});

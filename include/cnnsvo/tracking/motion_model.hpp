@@ -22,6 +22,9 @@ class ConstantVelocityModel {
     return velocity_ ? *velocity_ * *last_ : *last_;
   }
   bool hasVelocity() const { return velocity_.has_value(); }
+  // The newest frame is at `T_cam_world`, but its motion from the last pose was not measured
+  // (the last pose was extrapolated, or this one is): the velocity stays the last measured one.
+  void moveTo(const geometry::SE3& T_cam_world) { last_ = T_cam_world; }
   // Forget the history: the last pose is `T_cam_world`, no velocity yet (an initialisation that
   // placed the frames before it only afterwards).
   void restart(const geometry::SE3& T_cam_world) {
