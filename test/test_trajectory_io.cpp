@@ -176,6 +176,16 @@ TEST_F(TrajectoryIoTest, DetectionByColumns) {
   const std::string state = tmp.write(
       "state.csv", "1403636579758555392,4.688,-1.786,0.783,0.534,-0.153,-0.827,-0.082,0,0,0,0,0,0,0,0,0\n");
   EXPECT_LT((cnnsvo::io::readTrajectory(state, TrajectoryFormat::Euroc).poses[0].translation() - Vec3(4.688, -1.786, 0.783)).norm(), 1e-12);
+  // Without the header, EuRoC's nanosecond stamps tell it from TUM (seconds, quaternion x y z w).
+  const std::string bare = tmp.write("bare.csv", "1403636579758555392,4.688,-1.786,0.783,0.534,-0.153,-0.827,-0.082\n");
+  EXPECT_EQ(cnnsvo::io::detectTrajectoryFormat(bare), TrajectoryFormat::Euroc);
+  const Trajectory b = cnnsvo::io::readTrajectory(bare);
+  EXPECT_NEAR(b.times[0], 1403636579.758555392, 1e-6);
+  EXPECT_LT((b.poses[0].rotation().matrix() - q.toRotationMatrix()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(cnnsvo::io::detectTrajectoryFormat(state), TrajectoryFormat::Euroc);
+  // TUM's stamps in seconds, whole or not, stay TUM.
+  const std::string whole = tmp.write("whole.txt", "1403636579 1 2 3 0 0 0 1\n");
+  EXPECT_EQ(cnnsvo::io::detectTrajectoryFormat(whole), TrajectoryFormat::Tum);
   const std::string twelve = tmp.write("twelve.txt", kIdentity12 + "\n" + kIdentity12 + "\n");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(twelve, TrajectoryFormat::Euroc); }),
                   twelve + ":1: columns: expected 8 (timestamp, p xyz, q wxyz) or 17");

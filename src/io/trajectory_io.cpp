@@ -106,11 +106,22 @@ std::string formatName(TrajectoryFormat f) {
   return "?";
 }
 
+namespace {
+// A whole number of at least 1e12 is no time in seconds (31 700 years) but EuRoC's nanoseconds
+// (1.4e18 in its recordings): a headerless EuRoC file, whose quaternion is w first, must not
+// pass for TUM's x y z w.
+bool hasNanosecondStamp(const TextRow& row) {
+  return isIntegerToken(row.tokens[0]) && row.values[0] >= 1e12;
+}
+}  // namespace
+
 TrajectoryFormat detectTrajectoryFormat(const std::string& path) {
   if (hasEurocHeader(path)) return TrajectoryFormat::Euroc;
   const TextTable t = readTextTable(path);
   const TextRow& first = t.rows.front();
-  switch (first.values.size()) {
+  const size_t n = first.values.size();
+  if ((n == 8 || n == 17) && hasNanosecondStamp(first)) return TrajectoryFormat::Euroc;
+  switch (n) {
     case 12: return TrajectoryFormat::Kitti;
     case 13: {
       for (const auto& r : t.rows)
@@ -120,7 +131,8 @@ TrajectoryFormat detectTrajectoryFormat(const std::string& path) {
     case 8: return TrajectoryFormat::Tum;
     default:
       throw InputError(at(t, first), "columns",
-                       "12 (kitti), 13 (kitti-index / kitti-time) or 8 (tum) numbers, found " +
+                       "12 (kitti), 13 (kitti-index / kitti-time), 8 (tum, or euroc with a "
+                       "nanosecond stamp) or 17 (euroc state) numbers, found " +
                            std::to_string(first.values.size()));
   }
 }
