@@ -51,6 +51,8 @@ struct RunOptions {
   bool net_size_given = false, depth_dir_given = false;  // options that only some backends use
 };
 
+bool isNetwork(depth::DepthBackend b) { return b == depth::DepthBackend::Vulkan || b == depth::DepthBackend::Cpu; }
+
 // The backend of the depth prior: first what the options alone decide, then checked against
 // what the dataset has (frame 0 is read only then: its depth maps may be what is wrong).
 depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& dataset) {
@@ -73,10 +75,11 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
     throw InputError("--depth", "none", "--prior svo with --init klt (the CNN prior and the depth "
                      "initialisation need a depth prior)");
   // Network options without the network: the run would not use them, and the user meant to.
-  const bool network = backend == depth::DepthBackend::Vulkan || backend == depth::DepthBackend::Cpu;
+  const bool network = isNetwork(backend);
   const char* unused = !o.network.weights.empty() ? "--weights"
                        : o.network.random_seed    ? "--random-weights"
                        : o.net_size_given         ? "--net-size"
+                       : o.network.network.flip   ? "--flip"
                                                   : nullptr;
   if (!network && unused)
     throw InputError(unused, "", "--depth vulkan or cpu (the depth prior of this run is " + name + ")");
@@ -386,6 +389,12 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   // not a run of no frames whose plot has no poses.
   if (spec.backend == depth::DepthBackend::None) dataset->frame(0);
   auto predictor = depth::makeDepthPredictor(spec);
+  // KITTI's default camera, and every format without --color, is read grey: the network then
+  // sees R = G = B, which it was not trained on (CNN-SVO online feeds the colour camera). The
+  // built-in drive is rendered grey: nothing better to give it.
+  if (isNetwork(spec.backend) && !dataset_options.color && !o.builtin)
+    std::cerr << "cnnsvo: warning: the network reads the grey images (monodepth was trained on colour "
+                 "ones; --color reads colour where the dataset has it)" << std::endl;
   const bool from_ground_truth = predictor->fromGroundTruth();
   printRunHeader(o, *predictor, system_options.prior);
   const auto gt = dataset->groundTruth();  // before the run: a bad ground-truth file costs nothing
@@ -475,6 +484,9 @@ int main(int argc, char** argv) {
   weights_opt->excludes(seed_opt);
   auto* net_size_opt =
       app.add_option("--net-size", net_size, "network input size WxH, multiples of 64")->capture_default_str();
+  app.add_flag("--flip", ro.network.network.flip,
+               "monodepth's post-processing: also run the mirrored image and blend the two "
+               "(CNN-SVO online; twice the network's time per keyframe)");
   std::uint32_t device = 0;
   auto* device_opt = app.add_option("--device", device, "Vulkan device index (default: the best one)");
   app.add_option("--init", ro.init,

@@ -1212,6 +1212,7 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
               (dir_ / "unused").string(), "--weights");
   refused("cnnsvo " + seq.string() + " --sync --depth gt --device 0 --out " + (dir_ / "unused").string(), "--device");
   refused("cnnsvo " + seq.string() + " --sync --net-size 512x256 --out " + (dir_ / "unused").string(), "--net-size");
+  refused("cnnsvo " + seq.string() + " --sync --flip --out " + (dir_ / "unused").string(), "--flip");
   refused("cnnsvo " + seq.string() + " --sync --depth gt --depth-dir " + (seq / "depth_gt").string() + " --out " +
               (dir_ / "unused").string(), "--depth-dir");
   // The options are checked before frame 0 is read: a depth folder of the wrong maps was
@@ -1647,6 +1648,26 @@ TEST_F(Apps, MainProgramGroundTruthAndFileDepthPriors) {
   EXPECT_EQ(files.exit_code, 2);
   EXPECT_NE(files.err.find("SEQ/depth/"), std::string::npos) << files.err;
   EXPECT_EQ(std::count(files.err.begin(), files.err.end(), '\n'), 1) << "one line: " << files.err;
+}
+
+TEST_F(Apps, MainProgramFlipsForTheNetworkAndSaysWhenItReadsGreyImages) {
+  // A dataset read grey (KITTI's image_0, the default) gives the network R = G = B, which it was
+  // not trained on: the run warns. The built-in drive is rendered grey, so it is not warned of;
+  // the same frames given as a dataset are. --flip adds monodepth's post-processing.
+  const std::string builtin = (kBin / "cnnsvo").string() + " --cache-dir " + (dir_ / "cache").string() +
+                              " --builtin-frames 6 --depth cpu --random-weights 1 --net-size 128x64 --sync --out ";
+  const auto quiet = runCommand(builtin + (dir_ / "builtin").string(), dir_);
+  ASSERT_EQ(quiet.exit_code, 0) << quiet.err;
+  EXPECT_EQ(quiet.err.find("grey"), std::string::npos) << quiet.err;
+  EXPECT_EQ(quiet.out.find("flip"), std::string::npos) << quiet.out;
+  const fs::path drive = (*fs::directory_iterator(dir_ / "cache")).path();
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + drive.string() +
+                                " --depth cpu --random-weights 1 --net-size 128x64 --flip --sync --out " +
+                                (dir_ / "flip").string(), dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("cnnsvo: warning: the network reads the grey images (monodepth was trained on colour ones; "
+                       "--color reads colour where the dataset has it)\n"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find(", flip post-processing"), std::string::npos) << r.out;
 }
 
 TEST_F(Apps, MainProgramColourCamera) {
