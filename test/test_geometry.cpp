@@ -605,6 +605,9 @@ TEST(PinholeCamera, ConstructorRejectsBadParameters) {
     EXPECT_NE(std::string(e.what()).find("fx"), std::string::npos) << e.what();
   }
   EXPECT_NO_THROW(PinholeCamera(640, 480, 500, 500, 320, 240));
+  EXPECT_THROW(PinholeCamera(640, 480, 1e300, 500, 320, 240), std::invalid_argument);
+  EXPECT_THROW(PinholeCamera(640, 480, 500, 480001, 320, 240), std::invalid_argument);
+  EXPECT_NO_THROW(PinholeCamera(640, 480, 640000, 480000, 320, 240));  // 0.06 degrees: the limit
   // Barrel distortion so strong that the image folds back (the distorted radius peaks at 0.27
   // on the unit plane, the corners lie at 0.8): no ray for the border pixels.
   Distortion fold;
@@ -623,6 +626,14 @@ TEST(PinholeCamera, ConstructorRejectsBadParameters) {
   corner_fold.k1 = -0.3;
   EXPECT_THROW(PinholeCamera(640, 480, 500, 500, 320, 240, corner_fold), std::invalid_argument);
   EXPECT_NO_THROW(distortedCamera());  // a real lens's strong barrel: invertible
+  // Far past the fold (k1 = -1e4 to -1e6): each border pixel maps back to itself, from a ray on
+  // the branch beyond the fold, mirrored through the centre. Accepted, a KITTI run ended 0.67 m
+  // off (0.011 m with the right camera); the fold on the way out is what refuses it now.
+  for (const double k1 : {-1e4, -1e5, -1e6}) {
+    Distortion far;
+    far.k1 = k1;
+    EXPECT_THROW(PinholeCamera(640, 480, 500, 500, 320, 240, far), std::invalid_argument) << "k1 " << k1;
+  }
 }
 
 }  // namespace

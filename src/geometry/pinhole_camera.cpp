@@ -18,8 +18,12 @@ PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double
   require(width > 0, "cam_width", "a positive integer");
   require(height > 0, "cam_height", "a positive integer");
   // At least 1 px: below it the central pixel spans more than 45 degrees (cam_fx: 1e-300 passed).
-  require(std::isfinite(fx) && fx >= 1, "cam_fx", "a finite focal length of at least 1 px");
-  require(std::isfinite(fy) && fy >= 1, "cam_fy", "a finite focal length of at least 1 px");
+  // At most 1000 image sides: a field of view under 0.06 degrees is no lens's (a long telephoto
+  // has 50), and cam_fx: 1e300 ran to a failed evaluation.
+  require(std::isfinite(fx) && fx >= 1 && fx <= 1000.0 * width, "cam_fx",
+          "a finite focal length of 1 px to 1000 image widths");
+  require(std::isfinite(fy) && fy >= 1 && fy <= 1000.0 * height, "cam_fy",
+          "a finite focal length of 1 px to 1000 image heights");
   require(std::isfinite(cx) && cx >= 0 && cx <= width,
           "cam_cx", "a principal point inside the image (0 to " + std::to_string(width) + " px)");
   require(std::isfinite(cy) && cy >= 0 && cy <= height,
@@ -32,15 +36,25 @@ PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double
 
 // Coefficients that fold the image back on itself (the distorted radius stops growing inside
 // the frame) have no inverse there: undistortion would return some other ray, silently. Every
-// pixel of the border (the farthest from the centre) must map back to itself.
+// pixel of the border (the farthest from the centre) must map back to itself, from a ray the
+// distortion reaches without folding: its Jacobian stays positive on the way out from the
+// centre. (With k1 = -1e4 the border pixels map back from rays on the far branch, mirrored
+// through the centre: the round trip alone passed them.)
+bool PinholeCamera::unfoldedOutTo(const Vec2& xy) const {
+  for (int k = 1; k <= 64; ++k)
+    if (!(distortionJacobian(xy * (k / 64.0)).determinant() > 0)) return false;
+  return true;
+}
+
 void PinholeCamera::requireInvertibleDistortion() const {
   if (distortion_.isZero()) return;
   const double w = width_ - 1.0, h = height_ - 1.0;
   for (int i = 0; i <= 16; ++i) {
     const double t = i / 16.0;
     for (const Vec2& px : {Vec2(t * w, 0), Vec2(t * w, h), Vec2(0, t * h), Vec2(w, t * h)}) {
-      const Vec2 back = projectUnitPlane(unprojectToUnitPlane(px));
-      if (!back.allFinite() || (back - px).norm() > 1e-3) {
+      const Vec2 xy = unprojectToUnitPlane(px);
+      const Vec2 back = projectUnitPlane(xy);
+      if (!back.allFinite() || (back - px).norm() > 1e-3 || !unfoldedOutTo(xy)) {
         std::ostringstream where;
         where << "distortion coefficients that can be undone over the image (pixel " << px.x() << ", " << px.y()
               << " has no undistorted ray)";

@@ -54,6 +54,8 @@ class PinholeCamera {
 
  private:
   Vec2 distort(const Vec2& xy) const;
+  // Whether distort() has a positive Jacobian all the way from the centre out to `xy`.
+  bool unfoldedOutTo(const Vec2& xy) const;
   void requireInvertibleDistortion() const;  // std::invalid_argument naming cam_d0..cam_d4
 
   int width_, height_;
