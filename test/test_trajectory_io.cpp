@@ -190,6 +190,12 @@ TEST_F(TrajectoryIoTest, DetectionByColumns) {
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(twelve, TrajectoryFormat::Euroc); }),
                   twelve + ":1: columns: expected 8 (timestamp, p xyz, q wxyz) or 17");
 
+  // A broken position (1e300) names its line, in both layouts.
+  const std::string far_kitti = tmp.write("far.txt", kIdentity12 + "\n1 0 0 1e300 0 1 0 0 0 0 1 0\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(far_kitti); }),
+                  far_kitti + ":2: position: expected coordinates within 1e9 m");
+  const std::string far_tum = tmp.write("far_tum.txt", "1.0 0 0 0 0 0 0 1\n2.0 0 -2e9 0 0 0 0 1\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(far_tum); }), far_tum + ":2: position");
   const std::string seven = tmp.write("seven.txt", "1 2 3 4 5 6 7\n");
   const std::string msg = inputErrorOf([&] { cnnsvo::io::detectTrajectoryFormat(seven); });
   EXPECT_CONTAINS(msg, seven + ":1");
@@ -547,7 +553,7 @@ TEST_F(TrajectoryIoTest, LoadCameraYamlErrors) {
   // Under 1 px (1e-300 passed): refused; 1 px is the smallest accepted.
   const std::string tiny_fy = tmp.write("tiny_fy.yaml", yamlWith("cam_fy", "1e-300"));
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadCameraYaml(tiny_fy); }),
-                  "cam_fy: expected a finite focal length of at least 1 px");
+                  "cam_fy: expected a finite focal length of 1 px to 1000 image heights");
   EXPECT_EQ(cnnsvo::io::loadCameraYaml(tmp.write("one_px.yaml", yamlWith("cam_fx", "1"))).fx(), 1.0);
 
   const std::string text_fx = tmp.write("text_fx.yaml", yamlWith("cam_fx", "wide"));

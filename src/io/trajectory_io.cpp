@@ -26,10 +26,20 @@ bool isIntegerToken(const std::string& token) {
   return true;
 }
 
+// A position farther than 1e9 m (2.6 times the Moon's distance; UTM coordinates are 1e7 m)
+// is a broken number: its squares overflow the alignment, which then calls the trajectory
+// collinear without naming the line.
+Vec3 requirePosition(const TextTable& t, const TextRow& r, const Vec3& p) {
+  if (!(p.cwiseAbs().maxCoeff() <= 1e9))
+    throw InputError(at(t, r), "position", "coordinates within 1e9 m");
+  return p;
+}
+
 SE3 poseFromRowMajor(const TextTable& t, const TextRow& r, size_t first) {
   Eigen::Matrix<double, 3, 4> Rt;
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 4; ++j) Rt(i, j) = r.values[first + 4 * i + j];
+  requirePosition(t, r, Rt.col(3));
   try {
     return SE3::fromMatrix(Rt);
   } catch (const std::invalid_argument& e) {
@@ -42,7 +52,7 @@ SE3 poseFromQuaternion(const TextTable& t, const TextRow& r, const Vec3& p, doub
   const double norm = std::sqrt(qw * qw + qx * qx + qy * qy + qz * qz);
   if (std::abs(norm - 1.0) > 1e-2)
     throw InputError(at(t, r), "quaternion", "unit length, found norm " + std::to_string(norm));
-  return SE3(SO3(Eigen::Quaterniond(qw, qx, qy, qz)), p);
+  return SE3(SO3(Eigen::Quaterniond(qw, qx, qy, qz)), requirePosition(t, r, p));
 }
 
 // A pose's time: one going back (two runs pasted together, a sort gone wrong) would pair poses
