@@ -254,7 +254,7 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "one JSON object on stdout, the table on stderr");
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
-    return bench(size, runs, device, cpu, verify, json, conv3x3, conv3x3_option->count() > 0);
+    return apps::stdoutStatus("cnnsvo-bench-depth", bench(size, runs, device, cpu, verify, json, conv3x3, conv3x3_option->count() > 0));
   } catch (const InputError& e) {
     std::cerr << "cnnsvo-bench-depth: error: " << e.what() << std::endl;
     return 2;

@@ -198,7 +198,7 @@ int main(int argc, char** argv) {
                                   {"seed_updates_per_ms_svo", svo.updates_per_ms}}
                        .dump()
                 << std::endl;
-    return 0;
+    return apps::stdoutStatus("cnnsvo-bench-mapping", 0);
   } catch (const std::exception& e) {
     std::cerr << "cnnsvo-bench-mapping: error: " << apps::errorMessage(e) << std::endl;
     return 2;

@@ -341,7 +341,7 @@ int main(int argc, char** argv) {
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     o.frames_given = frames_opt->count() > 0;
-    return run(o);
+    return apps::stdoutStatus("cnnsvo-bench-tracking", run(o));
   } catch (const std::exception& e) {
     apps::closeProgressLine();
     std::cerr << "cnnsvo-bench-tracking: error: " << apps::errorMessage(e) << std::endl;

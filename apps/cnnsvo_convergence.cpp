@@ -217,12 +217,15 @@ int run(const Options& o) {
   if (o.every < 1) throw InputError("--every", std::to_string(o.every), "at least 1");
   if (o.updates < 1) throw InputError("--updates", std::to_string(o.updates), "at least 1");
   if (o.refeed < 0) throw InputError("--refeed", std::to_string(o.refeed), "0 or more");
-  if (!(o.network.scale > 0) || !std::isfinite(o.network.scale))
-    throw InputError("--network-scale", number(o.network.scale), "a positive factor");
-  if (!(o.network.lowfreq_sigma >= 0) || !std::isfinite(o.network.lowfreq_sigma))
-    throw InputError("--network-smooth", number(o.network.lowfreq_sigma), "0 or more");
-  if (!(o.network.noise_sigma >= 0) || !std::isfinite(o.network.noise_sigma))
-    throw InputError("--network-noise", number(o.network.noise_sigma), "0 or more");
+  // A network's errors, not a broken one's: past a log-depth std of 2 (a factor 7 per sigma)
+  // or a scale 100 times off, every prior is clipped to the depth range and the experiment
+  // measures the clip.
+  if (!(o.network.scale >= 0.01 && o.network.scale <= 100))
+    throw InputError("--network-scale", number(o.network.scale), "a factor of 0.01 to 100");
+  if (!(o.network.lowfreq_sigma >= 0 && o.network.lowfreq_sigma <= 2))
+    throw InputError("--network-smooth", number(o.network.lowfreq_sigma), "a log-depth std of 0 to 2");
+  if (!(o.network.noise_sigma >= 0 && o.network.noise_sigma <= 2))
+    throw InputError("--network-noise", number(o.network.noise_sigma), "a log-depth std of 0 to 2");
   // A plot that cannot be written is found out before the experiment runs, not after.
   if (!o.plot.empty()) eval::requirePlotPath(o.plot, "--plot");
   const Source source = openSource(o);
@@ -322,7 +325,7 @@ int main(int argc, char** argv) {
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   o.frames_given = frames_option->count() > 0;
   try {
-    return run(o);
+    return apps::stdoutStatus("cnnsvo-convergence", run(o));
   } catch (const std::exception& e) {
     apps::closeProgressLine();
     std::cerr << "cnnsvo-convergence: error: " << apps::errorMessage(e) << std::endl;

@@ -17,6 +17,7 @@
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/tf/model_files.hpp"
 #include "cnnsvo/tf/monodepth_conversion.hpp"
+#include "output_folder.hpp"
 
 using namespace cnnsvo;
 
@@ -72,6 +73,9 @@ int convert(const tf::ModelFiles& files, std::string out) {
     if (ext == ".index" || ext == ".pb") name.replace_extension();
     out = name.filename().string() + ".safetensors";
   }
+  apps::requireNotAnInput(out, "--output", {{"INPUT", files.input},
+                                            {"INPUT", files.graph_path},
+                                            {"INPUT", files.bundle_prefix.empty() ? "" : files.bundle_prefix + ".index"}});
   const depth::NetworkWeights weights = tf::monodepthWeights(files);
   std::int64_t parameters = 0;
   for (const auto& [name, t] : weights) parameters += std::int64_t(t.values.size());
@@ -101,7 +105,7 @@ int main(int argc, char** argv) {
     if (files.format == tf::ModelFormat::SavedModel && files.bundle_prefix.empty())
       std::cerr << "cnnsvo-convert: warning: " << input
                 << " has no variables/variables.index: only the graph's constants are read" << std::endl;
-    return list_only ? list(files) : convert(files, out);
+    return apps::stdoutStatus("cnnsvo-convert", list_only ? list(files) : convert(files, out));
   } catch (const InputError& e) {
     std::cerr << "cnnsvo-convert: error: " << e.what() << std::endl;
     return 2;

@@ -98,6 +98,10 @@ int run(const Options& o) {
     throw InputError("--out", o.stem, "a file stem (STEM.npy, STEM_depth16.png, ...), not a folder");
   if (!folder.empty() && !std::filesystem::is_directory(folder, ec))
     throw InputError("--out", o.stem, "a stem in an existing folder (" + folder.string() + " is not one)");
+  const std::string name = std::filesystem::path(o.stem).filename().string();
+  const std::vector<std::string> outputs{name + ".npy", name + "_depth16.png", name + "_color.png", name + "_disp.npy"};
+  apps::requireNoOutputIsAnInput(folder.empty() ? std::filesystem::path(".") : folder, outputs, "--out",
+                                 {{"IMAGE", o.image}, {"--camera", o.camera}, {"--weights", o.weights}});
   cv::Mat image = io::readImage(o.image, true);
   const geometry::PinholeCamera camera =
       o.camera.empty() ? kittiCamera(image.cols, image.rows) : io::loadCameraYaml(o.camera);
@@ -116,9 +120,7 @@ int run(const Options& o) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
   // The four files as a set: a write that fails leaves an earlier run's set as it was.
-  const std::string name = std::filesystem::path(o.stem).filename().string();
-  apps::OutputSet out(folder.empty() ? std::filesystem::path(".") : folder,
-                      {name + ".npy", name + "_depth16.png", name + "_color.png", name + "_disp.npy"});
+  apps::OutputSet out(folder.empty() ? std::filesystem::path(".") : folder, outputs);
   out.write(name + ".npy", [&](const std::filesystem::path& p) { io::writeNpy(p.string(), depth); });
   out.write(name + "_depth16.png", [&](const std::filesystem::path& p) { io::writePng(p.string(), depth16(depth)); });
   out.write(name + "_color.png", [&](const std::filesystem::path& p) { io::writePng(p.string(), colorMap(depth)); });
@@ -161,7 +163,7 @@ int main(int argc, char** argv) {
                        "one of --weights FILE or --random-weights SEED");
     // The CPU twin runs on no Vulkan device: the index would go unused (as cnnsvo refuses it).
     if (o.cpu && o.device) throw InputError("--device", std::to_string(*o.device) + " with --cpu", "a Vulkan run (drop --cpu)");
-    return run(o);
+    return apps::stdoutStatus("cnnsvo-depth", run(o));
   } catch (const InputError& e) {
     std::cerr << "cnnsvo-depth: error: " << e.what() << std::endl;
     return 2;

@@ -10,6 +10,7 @@
 #include "cnnsvo/eval/plot_file.hpp"
 #include "cnnsvo/eval/report.hpp"
 #include "cnnsvo/eval/trajectory_plot.hpp"
+#include "output_folder.hpp"
 
 using namespace cnnsvo;
 
@@ -66,6 +67,8 @@ int main(int argc, char** argv) {
     options.kitti_segments = segments;
     options.rpe_delta = rpe_delta;
     options.rpe_unit = eval::parseDeltaUnit(rpe_unit);
+    if (app.get_option("--rpe-unit")->count() > 0 && !rpe_delta)
+      throw InputError("--rpe-unit", rpe_unit, "--rpe-delta with it (the unit of that delta)");
     if (!(max_diff >= 0)) throw InputError("--max-diff", std::to_string(max_diff), "a non-negative time");
 
     // The plots' paths before any work: they are PNG files, and two of them in one file would
@@ -77,6 +80,10 @@ int main(int argc, char** argv) {
     };
     if (same(plot, error_plot))
       throw InputError("--error-plot", error_plot, "a file other than --plot's");
+    const std::vector<apps::NamedInput> inputs{
+        {"ESTIMATE", est_path}, {"REFERENCE", ref_path}, {"--est-times", est_times}, {"--ref-times", ref_times}};
+    for (const auto& [option, path] : {std::pair{"--plot", plot}, std::pair{"--error-plot", error_plot}})
+      if (!path.empty()) apps::requireNotAnInput(path, option, inputs);
 
     const io::Trajectory est = load(est_path, est_format, est_times);
     const io::Trajectory ref = load(ref_path, ref_format, ref_times);
@@ -122,5 +129,5 @@ int main(int argc, char** argv) {
     std::cerr << "cnnsvo-eval: error: " << apps::errorMessage(ex) << std::endl;
     return 2;
   }
-  return 0;
+  return apps::stdoutStatus("cnnsvo-eval", 0);
 }

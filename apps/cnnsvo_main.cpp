@@ -133,6 +133,21 @@ const std::vector<std::string> kOutputs = {"keyframes_tum.txt", "keyframes_kitti
                                            "frames_kitti.txt",  "map.ply",             "log.json",
                                            "summary.json",      "trajectory.png",      "errors.png"};
 
+// --out may hold no input: an output named like the ground truth, the camera or the config
+// file would replace it, and in the images' own folder (the folder format) the run's PNG files
+// would be frames to the next run.
+void requireOutFolderHoldsNoInput(const RunOptions& o, const io::DatasetOptions& d, const io::DatasetFrame& first) {
+  apps::requireNoOutputIsAnInput(o.out, kOutputs, "--out",
+                                 {{"--ground-truth", d.ground_truth},
+                                  {"--camera", d.camera_yaml},
+                                  {"--config", o.config},
+                                  {"the first image", first.image_path}});
+  std::error_code ec;
+  if (fs::equivalent(o.out, fs::path(first.image_path).parent_path(), ec))
+    throw InputError("--out", o.out.string(),
+                     "a folder other than the images' (the run's PNG files would be read as frames)");
+}
+
 // The trajectories (world = the first camera) and the map.
 void writeTrajectoriesAndMap(const apps::RunRecord& record, apps::OutputSet& out) {
   const io::Trajectory frames = record.frameTrajectory();
@@ -384,10 +399,9 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
             << dataset->camera().describe() << "\nframes " << dataset->size() << '\n';
   depth::PredictorSpec spec = o.network;
   spec.backend = chooseBackend(o, *dataset);
-  // Frame 0 is read before the run with any prior (chooseBackend reads it only for a depth
-  // prior): an unreadable first image is then an error naming it, before anything is written,
-  // not a run of no frames whose plot has no poses.
-  if (spec.backend == depth::DepthBackend::None) dataset->frame(0);
+  // Frame 0 is read before the run with any prior: an unreadable first image is then an error
+  // naming it, before anything is written, not a run of no frames whose plot has no poses.
+  requireOutFolderHoldsNoInput(o, dataset_options, dataset->frame(0));
   auto predictor = depth::makeDepthPredictor(spec);
   // KITTI's default camera, and every format without --color, is read grey: the network then
   // sees R = G = B, which it was not trained on (CNN-SVO online feeds the colour camera). The
@@ -555,7 +569,7 @@ int main(int argc, char** argv) {
     if (*device_opt) ro.network.device = device;
     ro.net_size_given = net_size_opt->count() > 0;
     ro.depth_dir_given = !depth_dir.empty();
-    return run(dataset, options, ro, system_options);
+    return apps::stdoutStatus("cnnsvo", run(dataset, options, ro, system_options));
   } catch (const std::exception& ex) {
     apps::closeProgressLine();
     std::cerr << "cnnsvo: error: " << apps::errorMessage(ex) << std::endl;

@@ -760,7 +760,7 @@ int main(int argc, char** argv) {
     o.out = out;
     o.data_dir = data_dir;
     o.cache_dir = cache_dir.empty() ? synth::defaultCacheRoot() : cache_dir;
-    return runSuite(suite, o);
+    return apps::stdoutStatus("cnnsvo-suite", runSuite(suite, o));
   } catch (const std::exception& e) {
     apps::closeProgressLine();
     std::cerr << "cnnsvo-suite: error: " << apps::errorMessage(e) << std::endl;

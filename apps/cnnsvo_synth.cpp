@@ -186,7 +186,7 @@ int main(int argc, char** argv) {
       if (bench_frames < 1)
         throw InputError("--bench-frames", std::to_string(bench_frames), "at least 1");
       bench(drive, bench_frames, json);
-      return 0;
+      return apps::stdoutStatus("cnnsvo-synth", 0);
     }
     std::cerr << "cnnsvo-synth: " << drive.size() << " frames " << size << " into " << out << " ("
               << drive.scene().surfaces.size() << " surfaces)\n";

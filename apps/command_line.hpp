@@ -25,6 +25,17 @@ inline std::string errorMessage(const std::exception& e) {
   return e.what();
 }
 
+// A program's exit status once its work is done: a standard output that could not all be
+// written (a full disk, a closed pipe) is a one-line error and status 2, or the program's own
+// failure status; `--json > /dev/full` once passed for a complete result.
+inline int stdoutStatus(const std::string& program, int status) {
+  std::cout.flush();
+  if (std::cout) return status;
+  std::cerr << program << ": error: standard output: expected a complete write (is the disk full or the pipe closed?)"
+            << std::endl;
+  return status != 0 ? status : 2;
+}
+
 // nullopt when the program should go on; otherwise its exit status (0 after --help).
 inline std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv) {
   std::string program = argc > 0 ? std::string(argv[0]) : app.get_name();

@@ -23,6 +23,31 @@ inline void prepareOutputFolder(const std::filesystem::path& folder, const std::
     throw InputError(option, folder.string(), "a folder that can be created (" + ec.message() + ")");
 }
 
+// An input of the run, named by the option (or argument) that gave it.
+struct NamedInput {
+  std::string option;
+  std::filesystem::path path;
+};
+
+// An output that is one of the run's inputs (the same file, by any path or link) would replace
+// it: refused before anything is written. A path that does not exist yet is no input.
+inline void requireNotAnInput(const std::filesystem::path& output, const std::string& option,
+                              const std::vector<NamedInput>& inputs) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(output, ec)) return;
+  for (const auto& in : inputs) {
+    if (in.path.empty() || !fs::equivalent(output, in.path, ec)) continue;
+    throw InputError(option, output.string(), "a file other than " + in.option + "'s (the run would overwrite its input)");
+  }
+}
+
+// The same for each of the files `names` a run writes into `folder`.
+inline void requireNoOutputIsAnInput(const std::filesystem::path& folder, const std::vector<std::string>& names,
+                                     const std::string& option, const std::vector<NamedInput>& inputs) {
+  for (const auto& name : names) requireNotAnInput(folder / name, option + " " + name, inputs);
+}
+
 // The whole of `text` in `path`, or an InputError naming it: not writable, or the disk full (a
 // truncated file must not pass for a complete one, so the stream is checked after its flush).
 inline void writeTextFile(const std::filesystem::path& path, const std::string& text) {

@@ -136,7 +136,7 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
       r.stopped_early = waitUntil(start, due_s, control);
       if (!r.stopped_early.empty()) break;
     }
-    const depth::FrameContext context{f.index, f.depth_gt, f.depth, f.image_path, f.color};
+    const depth::FrameContext context{f.index, f.depth_gt, f.depth, f.image_path, f.color, f.depth_path};
     const auto frame_start = std::chrono::steady_clock::now();
     try {
       r.reports.push_back(system.addImage(f.image, f.timestamp, context));

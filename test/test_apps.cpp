@@ -595,7 +595,8 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   EXPECT_NE(missing.err.find("missing"), std::string::npos) << missing.err;
   for (const std::string& args : {std::string("--updates 0"), std::string("--every 0"), std::string("--refeed -1"),
                                   std::string("--network-scale 0"), std::string("--network-noise -0.1"),
-                                  "--plot " + (dir_ / "no-such-folder" / "x.png").string()}) {
+                                  std::string("--network-noise 1e9"), std::string("--network-smooth 2.5"),
+                                  std::string("--network-scale 1e3"), "--plot " + (dir_ / "no-such-folder" / "x.png").string()}) {
     const auto bad = runCommand((kBin / "cnnsvo-convergence").string() + " --frames 4 " + args, dir_);
     EXPECT_NE(bad.exit_code, 0) << args;
     EXPECT_NE(bad.err.find(args.substr(0, args.find(' '))), std::string::npos) << bad.err;
@@ -931,6 +932,8 @@ TEST_F(Apps, MainProgramAFailedDepthPriorAfterALossKeepsTheFramesBeforeIt) {
   ASSERT_NE(error, std::string::npos) << r.err;
   const std::string line = r.err.substr(error, r.err.find('\n', error) - error);
   EXPECT_NE(line.find("depth map of frame "), std::string::npos) << line;
+  // Named by the file it was looked for in (it named the frame's image).
+  EXPECT_NE(line.find("cnnsvo: error: " + (maps / "depth_").string()), std::string::npos) << line;
   EXPECT_NE(line.find("(the run stopped there; the outputs hold its first "), std::string::npos) << line;
   const int frames = countLines(readText(out / "frames_kitti.txt"));
   EXPECT_GE(frames, 45) << r.err;
@@ -1255,6 +1258,9 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   fs::copy_file(seq / "poses.txt", dir_ / "other_poses.txt");
   refused("cnnsvo-eval " + (seq / "poses.txt").string() + " " + (dir_ / "other_poses.txt").string() + " --max-diff -1",
           "--max-diff");
+  // A unit without its delta was ignored.
+  refused("cnnsvo-eval " + (seq / "poses.txt").string() + " " + (dir_ / "other_poses.txt").string() + " --rpe-unit m",
+          "--rpe-unit: m: expected --rpe-delta with it");
   refused("cnnsvo-depth " + (seq / "image_0" / "000000.png").string() + " --cpu --random-weights 1 --net-size 128x64 -o " +
               (dir_ / "missing" / "stem").string(),
           "existing folder");
@@ -1368,6 +1374,77 @@ TEST_F(Apps, AFolderOfDepthMapsWithoutTheFirstFramesNamesTheFile) {
   EXPECT_NE(r.err.find((seq / "depth" / "depth_0.npy").string() + " (or " + (seq / "depth" / "000000.png").string() +
                        "): depth: expected the first frame's depth map for --depth files"),
             std::string::npos) << r.err;
+}
+
+TEST_F(Apps, AResultThatCannotBeWrittenToStandardOutputIsAnError) {
+  // `--json > /dev/full` exited 0 with nothing written: a script took it for a result.
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const std::string gt = (kData / "kitti_gt" / "00.txt").string();
+  for (const std::string& cmd : {"cnnsvo-eval " + gt + " " + gt + " --json", std::string("cnnsvo-bench-mapping --runs 1 --points 100 --json")}) {
+    const auto full = runCommand((kBin / cmd).string() + " > /dev/full", dir_);
+    EXPECT_EQ(full.exit_code, 2) << cmd << ": " << full.err;
+    EXPECT_NE(full.err.find(": error: standard output: expected a complete write"), std::string::npos) << cmd << ": " << full.err;
+    const auto fine = runCommand((kBin / cmd).string(), dir_);
+    EXPECT_EQ(fine.exit_code, 0) << cmd << ": " << fine.err;
+  }
+}
+
+TEST_F(Apps, AnOutputThatWouldReplaceAnInputIsRefusedAndTheInputKept) {
+  // Each once exited 0 and replaced its input: the ground truth by the estimate, the image by
+  // its depth colour map, the reference by a plot, the checkpoint by its conversion; and PNG
+  // outputs among a folder's images became frames that broke the next run.
+  const fs::path seq = synthDrive("--frames 3 --size 480x144");
+  ASSERT_FALSE(HasFailure());
+  const auto refusedKeeping = [&](const std::string& cmd, const std::string& message, const fs::path& input) {
+    const std::string before = readText(input);
+    const auto r = runCommand((kBin / cmd).string(), dir_);
+    EXPECT_EQ(r.exit_code, 2) << cmd << ": " << r.err;
+    EXPECT_EQ(countLines(r.err), 1) << cmd << ": " << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << cmd << ": " << r.err;
+    EXPECT_EQ(readText(input), before) << input;
+  };
+  const fs::path out = dir_ / "out";
+  fs::create_directories(out);
+  fs::copy_file(seq / "poses.txt", out / "frames_kitti.txt");
+  refusedKeeping("cnnsvo " + seq.string() + " --depth gt --sync --ground-truth " + (out / "frames_kitti.txt").string() +
+                     " --out " + out.string(),
+                 "--out frames_kitti.txt: " + (out / "frames_kitti.txt").string() +
+                     ": expected a file other than --ground-truth's (the run would overwrite its input)",
+                 out / "frames_kitti.txt");
+  // A link names the same file.
+  fs::create_symlink(seq / "poses.txt", out / "frames_tum.txt");
+  refusedKeeping("cnnsvo " + seq.string() + " --depth gt --sync --ground-truth " + (seq / "poses.txt").string() +
+                     " --out " + out.string(),
+                 "--out frames_tum.txt", seq / "poses.txt");
+  fs::remove(out / "frames_tum.txt");
+  const fs::path folder = dir_ / "images";
+  fs::create_directories(folder);
+  for (int i = 0; i < 3; ++i) fs::copy_file(seq / "image_0" / cv::format("%06d.png", i), folder / cv::format("%06d.png", i));
+  const fs::path camera = write("camera.yaml", "cam_model: Pinhole\ncam_width: 480\ncam_height: 144\ncam_fx: 450\n"
+                                               "cam_fy: 450\ncam_cx: 240\ncam_cy: 72\n");
+  refusedKeeping("cnnsvo " + folder.string() + " --format folder --camera " + camera.string() +
+                     " --prior svo --init klt --sync --out " + folder.string(),
+                 "--out: " + folder.string() + ": expected a folder other than the images'", folder / "000000.png");
+  EXPECT_FALSE(fs::exists(folder / "trajectory.png"));
+  // cnnsvo-depth: STEM_color.png is the image.
+  const fs::path image = dir_ / "d_color.png";
+  fs::copy_file(seq / "image_0" / "000000.png", image);
+  refusedKeeping("cnnsvo-depth " + image.string() + " --cpu --random-weights 1 --net-size 128x64 -o " + (dir_ / "d").string(),
+                 "--out d_color.png: " + image.string() + ": expected a file other than IMAGE's", image);
+  // cnnsvo-eval: a plot onto the reference (named .png), or onto the estimate through a link.
+  const fs::path ref = dir_ / "ref.png";
+  fs::copy_file(seq / "poses.txt", ref);
+  refusedKeeping("cnnsvo-eval " + (seq / "poses.txt").string() + " " + ref.string() + " --ref-format kitti --plot " +
+                     ref.string(),
+                 "--plot: " + ref.string() + ": expected a file other than REFERENCE's", ref);
+  fs::create_symlink(seq / "poses.txt", dir_ / "est.png");
+  refusedKeeping("cnnsvo-eval " + (seq / "poses.txt").string() + " " + ref.string() + " --ref-format kitti --error-plot " +
+                     (dir_ / "est.png").string(),
+                 "--error-plot", seq / "poses.txt");
+  // cnnsvo-convert: the output is the frozen graph it reads (refused before the graph is parsed).
+  const fs::path graph = write("model.pb", "not a graph, but the user's file");
+  refusedKeeping("cnnsvo-convert " + graph.string() + " -o " + graph.string(),
+                 "--output: " + graph.string() + ": expected a file other than INPUT's", graph);
 }
 
 TEST_F(Apps, SvoWithoutANetworkRunsOnADatasetWithoutDepthMaps) {

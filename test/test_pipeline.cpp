@@ -224,7 +224,7 @@ SystemRun runSystem(bool synchronous, std::unique_ptr<depth::DepthPredictor> pre
   SystemRun r;
   for (int i = 0; i < frames; ++i)
     r.reports.push_back(system.addImage(d.frames[size_t(i)].image, 0.1 * i,
-                                        depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}}));
+                                        depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}, {}}));
   system.finish();
   r.stats = system.stats();
 
@@ -385,7 +385,7 @@ TEST(System, TheFirstMapIsCompleteWhenItsSecondKeyframesFrameReturns) {
   int i = 0;
   for (; i < 10 && system.stats().keyframes < 2; ++i)
     system.addImage(d.frames[size_t(i)].image, 0.1 * i,
-                    depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}});
+                    depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}, {}});
   const pipeline::SystemStats at_return = system.stats();
   system.finish();
   ASSERT_EQ(at_return.keyframes, 2) << "the second keyframe within 10 frames";
@@ -434,7 +434,7 @@ TEST(System, ALateDepthMapReplaysEveryFrameTrackedAfterItsKeyframe) {
   int lost = -1;  // the gate must open whatever happens, or the worker waits out its 120 s
   for (int i = 0; i < n && lost < 0; ++i) {
     const auto report = system.addImage(d.frames[size_t(i)].image, 0.1 * i,
-                                        depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}});
+                                        depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}, {}});
     if (report.frame_id != i || report.result == tracking::FrameResult::Failure) lost = i;
   }
   gate.set_value();
@@ -555,7 +555,7 @@ TEST(System, TheCallersContextBuffersMayBeReusedAtOnce) {
   std::vector<cv::Mat> buffers(20);
   for (int i = 0; i < 20; ++i) {
     d.frames[size_t(i)].depth.copyTo(buffers[size_t(i)]);
-    system.addImage(d.frames[size_t(i)].image, 0.1 * i, depth::FrameContext{i, buffers[size_t(i)], {}, "drive", {}});
+    system.addImage(d.frames[size_t(i)].image, 0.1 * i, depth::FrameContext{i, buffers[size_t(i)], {}, "drive", {}, {}});
     buffers[size_t(i)].setTo(-1.f);
   }
   system.finish();
@@ -572,7 +572,7 @@ TEST(System, DestroyedMidRunWithoutFinishItStopsItsThreads) {
     pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), pipeline::SystemOptions{},
                             std::make_unique<SlowPredictor>(200));
     for (int i = 0; i < 12; ++i)
-      system.addImage(d.frames[size_t(i)].image, 0.1 * i, depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}});
+      system.addImage(d.frames[size_t(i)].image, 0.1 * i, depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}, {}});
     return system.stats().frames;
   });
   if (run.wait_for(std::chrono::seconds(120)) != std::future_status::ready) {

@@ -21,10 +21,10 @@ namespace detail {
 // Checks a depth map handed in by the pipeline against the camera.
 const cv::Mat& requireDepth(const cv::Mat& depth, const geometry::PinholeCamera& camera,
                             const FrameContext& frame, const std::string& what,
-                            const std::string& where) {
-  if (depth.empty())
-    throw InputError(frame.source, what + " of frame " + std::to_string(frame.frame_index),
-                     "a depth map in " + where);
+                            const std::string& where, const std::string& file) {
+  if (depth.empty())  // named by the file it was looked for in, where the dataset knows it
+    throw InputError(file.empty() ? frame.source : file,
+                     what + " of frame " + std::to_string(frame.frame_index), "a depth map in " + where);
   if (depth.type() != CV_32FC1 || depth.cols != camera.width() || depth.rows != camera.height())
     throw InputError(frame.source, what + " of frame " + std::to_string(frame.frame_index),
                      "a CV_32FC1 map of the camera size " + std::to_string(camera.width()) + "x" +
@@ -73,7 +73,8 @@ class FileDepth : public DepthPredictor {
   cv::Mat predict(const cv::Mat&, const geometry::PinholeCamera& camera,
                   const FrameContext& frame) override {
     return requireDepth(frame.file_depth, camera, frame, "depth map",
-                        "SEQ/depth or --depth-dir (depth_N.npy or %06d.png, N the image's number)")
+                        "SEQ/depth or --depth-dir (depth_N.npy or %06d.png, N the image's number)",
+                        frame.depth_path)
         .clone();
   }
 };

@@ -97,8 +97,10 @@ void requireGridForTheFirstMap(int width, int height, const FrameHandlerOptions&
   const image::FeatureGrid grid(width, height, options.parameters.grid_size);
   const int cells = grid.cols() * grid.rows(), needed = firstFrameMinFeatures(options);
   if (cells < needed)
-    throw InputError("VO parameters", "grid_size",
-                     "cells small enough for " + std::to_string(needed) + " features (one per cell) in a " +
+    throw InputError("VO parameters", "grid_size / init_min_tracked",
+                     "cells small enough for " + std::to_string(needed) + " features (one per cell; the first map " +
+                         "needs init_min_tracked " + std::to_string(options.parameters.init_min_tracked) +
+                         " and at least " + std::to_string(options.first_frame_min_features) + ") in a " +
                          std::to_string(width) + "x" + std::to_string(height) + " image, found " +
                          std::to_string(options.parameters.grid_size) + " px cells: " + std::to_string(cells) +
                          " cells");

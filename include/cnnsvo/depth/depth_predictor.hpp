@@ -19,6 +19,7 @@ struct FrameContext {
   std::string source;          // where the frame came from, for messages
   cv::Mat color;               // CV_8UC3 BGR of the frame when the source is colour: the
                                // network (trained on colour) reads it instead of the grey image
+  std::string depth_path;      // the depth map's file, or the files looked for (files), for messages
 };
 
 // None: a run that asks no depth (the SVO prior with SVO's KLT first map).
