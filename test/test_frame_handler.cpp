@@ -441,6 +441,24 @@ TEST(MapPoint, QualityBookkeepingPromotesAndDeletes) {
   EXPECT_EQ(c.type, map::PointType::Deleted);
 }
 
+TEST(MapPoint, AFrameTrackedTwiceCountsItsLastAttemptOnly) {
+  // Relocalisation tracks a frame twice; the frame is one look at the point, and the attempt
+  // accepted (the later one) is what counts.
+  map::MapPoint p;
+  p.recordReprojection(7, false);
+  p.recordReprojection(7, true);
+  EXPECT_EQ(p.n_failed_reproj, 0);
+  EXPECT_EQ(p.n_succeeded_reproj, 1);
+  p.recordReprojection(7, false);
+  EXPECT_EQ(p.n_failed_reproj, 1);
+  EXPECT_EQ(p.n_succeeded_reproj, 0);
+  p.recordReprojection(8, false, 3);  // the next frame: another look (a candidate out of view)
+  EXPECT_EQ(p.n_failed_reproj, 4);
+  p.recordReprojection(8, true);
+  EXPECT_EQ(p.n_failed_reproj, 1);
+  EXPECT_EQ(p.n_succeeded_reproj, 1);
+}
+
 // ---------------------------------------------------------------- structure, quality
 
 TEST(StructureOptimization, MovesAPerturbedPointBackOntoItsExactObservations) {
@@ -1068,6 +1086,35 @@ TEST(FrameHandlerInitialisation, ARestartedMapsFirstTrackedFrameIsNotComparedWit
   EXPECT_EQ(report(3).result, tracking::FrameResult::NoKeyframe);
   ASSERT_LT(report(4).reprojected_matches, report(3).reprojected_matches);
   EXPECT_EQ(report(4).result, tracking::FrameResult::Keyframe) << "the drop test still works in the new map";
+  // And it is the drop test that makes frame 4 a keyframe, not its motion: with CNN-SVO's drop
+  // allowance it is a plain frame.
+  const auto lax = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(d.options.camera),
+                                             config::cnnSvoParameters(), access(d));
+  EXPECT_EQ(lax.frames[4].report.result, tracking::FrameResult::NoKeyframe);
+}
+
+TEST(FrameHandlerInitialisation, ARestartedFirstMapStartsWithoutAVelocity) {
+  // Frame 1 over-exposed at 20 and 30 m/s: its tracking fails and the map restarts from it, at
+  // its unverified alignment. The motion from frame 0 to that pose is no velocity: with it, the
+  // new map's next frame was aligned from a wrong prior and the map restarted again frame after
+  // frame (measured: 20 m/s frames 1-6, 30 m/s frames 1-7, 3-14 m off each). As after a first
+  // frame, the next one searches its first step (alignFirstStep): tracked from frame 3 on.
+  for (const double speed : {20.0, 30.0}) {
+    SCOPED_TRACE("speed " + std::to_string(speed));
+    const RenderedDrive d = renderDrive(8, speed, "overexpose:1-1:gain=4");
+    const auto r = tracking::runTrackingOnly(std::make_shared<geometry::PinholeCamera>(d.options.camera),
+                                             config::cnnSvoParameters(), access(d));
+    ASSERT_EQ(r.frames.size(), 8u);
+    ASSERT_TRUE(r.frames[1].report.initialisation_restarted) << "the case this test is about";
+    for (int i = 3; i < 8; ++i) {
+      const auto& f = r.frames[size_t(i)].report;
+      EXPECT_NE(f.result, tracking::FrameResult::Failure) << "frame " << i << ": " << f.failure;
+      EXPECT_FALSE(f.initialisation_restarted) << "frame " << i;
+      const SE3 step = r.frames[size_t(i - 1)].report.T_world_cam.inverse() * f.T_world_cam;
+      const SE3 truth = d.options.poses[size_t(i - 1)].inverse() * d.options.poses[size_t(i)];
+      EXPECT_LT((step.translation() - truth.translation()).norm(), 0.05) << "frame " << i;  // measured under 1 cm
+    }
+  }
 }
 
 TEST(FrameHandlerInitialisation, TheFirstStepIsFoundWithoutAVelocity) {

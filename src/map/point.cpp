@@ -28,10 +28,16 @@ void MapPoint::removeObservation(const Frame* keyframe) {
                      observations.end());
 }
 
-bool MapPoint::countsFor(int frame_id) {
-  if (last_counted_frame == frame_id) return false;
+void MapPoint::recordReprojection(int frame_id, bool matched, int failures, const PointQualityOptions& o) {
+  if (last_counted_frame == frame_id) {
+    n_succeeded_reproj = std::max(0, n_succeeded_reproj - last_counted_successes);
+    n_failed_reproj = std::max(0, n_failed_reproj - last_counted_failures);
+  }
   last_counted_frame = frame_id;
-  return true;
+  last_counted_successes = matched ? 1 : 0;
+  last_counted_failures = matched ? 0 : failures;
+  if (matched) recordMatch(o);
+  for (int i = 0; i < last_counted_failures; ++i) recordFailure(o);
 }
 
 void MapPoint::recordMatch(const PointQualityOptions& o) {

@@ -140,7 +140,9 @@ FrameReport FrameHandler::addImage(const cv::Mat& image, double timestamp) {
   // not the car's. A depth-prior recovery tracks the frame against the last one: measured.
   const bool unmeasured = report.result == FrameResult::Failure ||
                           report.recovery == FrameReport::Recovery::ClosestKeyframe;
-  if (entered == Stage::FirstFrame)
+  // A restarted first map starts from this frame as from a first one: no velocity (the motion
+  // from the old map's last pose to this frame's unverified alignment is none to predict by).
+  if (entered == Stage::FirstFrame || report.initialisation_restarted)
     motion_.restart(frame->T_cam_world());
   else if (entered != Stage::SecondFrame && unmeasured)
     motion_.moveTo(frame->T_cam_world());

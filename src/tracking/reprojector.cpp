@@ -61,10 +61,8 @@ ReprojectionResult Reprojector::reprojectMap(map::Frame& frame, map::Map& map) c
     // Listed until pruned below: a candidate that the last keyframe promoted is a map point now,
     // projected through that keyframe above, and not charged as a candidate when out of view.
     if (c->type != map::PointType::Candidate) continue;
-    if (!project(c) && c->countsFor(frame.id())) {
-      // A candidate that leaves the view loses quickly (SVO: 3 failures).
-      for (int i = 0; i < 3; ++i) c->recordFailure(options_.quality);
-    }
+    // A candidate that leaves the view loses quickly (SVO: 3 failures).
+    if (!project(c)) c->recordReprojection(frame.id(), false, 3, options_.quality);
   }
   map.pruneCandidates();
 
@@ -78,14 +76,9 @@ ReprojectionResult Reprojector::reprojectMap(map::Frame& frame, map::Map& map) c
       if (c.point->type == map::PointType::Deleted) continue;
       ++result.trials;
       const auto match = findMatchDirect(*c.point, frame, c.px, options_.matcher);
-      // A second attempt on the frame (relocalisation) counts nothing more: the first outcome
-      // stands, so that a lost frame charges a point once, as in SVO.
-      const bool counts = c.point->countsFor(frame.id());
-      if (!match) {
-        if (counts) c.point->recordFailure(options_.quality);
-        continue;
-      }
-      if (counts) c.point->recordMatch(options_.quality);
+      // Once per frame, as SVO's one look: a second attempt (relocalisation) replaces the first.
+      c.point->recordReprojection(frame.id(), match.has_value(), 1, options_.quality);
+      if (!match) continue;
       map::Feature& f = frame.addFeature(match->px, match->level, 0.0);
       f.point = c.point;
       ++result.matches;

@@ -32,9 +32,8 @@ struct MapPoint {
   PointType type = PointType::Unknown;
   std::vector<Observation> observations;
   int n_succeeded_reproj = 0, n_failed_reproj = 0;
-  // The frame whose reprojection last counted in the two numbers above: a frame is one look at
-  // the point however often it is tracked (relocalisation tracks a frame twice).
-  int last_counted_frame = -1;
+  // The frame whose reprojection outcome the two numbers above hold last, and that outcome.
+  int last_counted_frame = -1, last_counted_successes = 0, last_counted_failures = 0;
   int last_structure_optim_frame = -1;  // oldest first in structure optimisation
 
   // The observation whose viewing ray (keyframe centre -> point) is closest in angle to the
@@ -43,8 +42,11 @@ struct MapPoint {
   std::optional<Observation> closestViewObservation(const geometry::Vec3& camera_centre_world) const;
   void removeObservation(const Frame* keyframe);
 
-  // Whether this frame's reprojection outcome is still to be counted; marks it counted.
-  bool countsFor(int frame_id);
+  // Frame `frame_id`'s reprojection outcome: matched, or `failures` failures (a candidate out of
+  // view: 3). A frame is one look at the point however often it is tracked: relocalisation
+  // tracks a frame twice, and the later attempt (the one accepted, if any) replaces the earlier
+  // one's counts (a type the earlier one changed stays).
+  void recordReprojection(int frame_id, bool matched, int failures = 1, const PointQualityOptions& o = {});
   // Quality bookkeeping after a reprojection attempt.
   void recordMatch(const PointQualityOptions& o = {});
   void recordFailure(const PointQualityOptions& o = {});
