@@ -134,16 +134,17 @@ const std::vector<std::string> kOutputs = {"keyframes_tum.txt", "keyframes_kitti
                                            "summary.json",      "trajectory.png",      "errors.png"};
 
 // --out may hold no input: an output named like the ground truth, the camera or the config
-// file would replace it, and in the images' own folder (the folder format) the run's PNG files
-// would be frames to the next run.
-void requireOutFolderHoldsNoInput(const RunOptions& o, const io::DatasetOptions& d, const io::DatasetFrame& first) {
+// file would replace it, and in a folder of images (the folder format, which reads every
+// image there) the run's PNG files would be frames to the next run.
+void requireOutFolderHoldsNoInput(const RunOptions& o, const std::string& path, const io::DatasetOptions& d,
+                                  const io::DatasetFrame& first) {
   apps::requireNoOutputIsAnInput(o.out, kOutputs, "--out",
                                  {{"--ground-truth", d.ground_truth},
                                   {"--camera", d.camera_yaml},
                                   {"--config", o.config},
                                   {"the first image", first.image_path}});
   std::error_code ec;
-  if (fs::equivalent(o.out, fs::path(first.image_path).parent_path(), ec))
+  if (io::datasetFormat(path, d) == io::DatasetFormat::Folder && fs::equivalent(o.out, path, ec))
     throw InputError("--out", o.out.string(),
                      "a folder other than the images' (the run's PNG files would be read as frames)");
 }
@@ -401,7 +402,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   spec.backend = chooseBackend(o, *dataset);
   // Frame 0 is read before the run with any prior: an unreadable first image is then an error
   // naming it, before anything is written, not a run of no frames whose plot has no poses.
-  requireOutFolderHoldsNoInput(o, dataset_options, dataset->frame(0));
+  requireOutFolderHoldsNoInput(o, path, dataset_options, dataset->frame(0));
   auto predictor = depth::makeDepthPredictor(spec);
   // KITTI's default camera, and every format without --color, is read grey: the network then
   // sees R = G = B, which it was not trained on (CNN-SVO online feeds the colour camera). The

@@ -26,8 +26,9 @@ inline std::string errorMessage(const std::exception& e) {
 }
 
 // A program's exit status once its work is done: a standard output that could not all be
-// written (a full disk, a closed pipe) is a one-line error and status 2, or the program's own
-// failure status; `--json > /dev/full` once passed for a complete result.
+// written (a full disk) is a one-line error and status 2, or the program's own failure
+// status; `--json > /dev/full` once passed for a complete result. (A closed pipe kills the
+// program with SIGPIPE first, unless the signal is ignored.)
 inline int stdoutStatus(const std::string& program, int status) {
   std::cout.flush();
   if (std::cout) return status;
@@ -45,7 +46,7 @@ inline std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv)
     app.parse(argc, argv);
     return std::nullopt;
   } catch (const CLI::Success& e) {  // --help, --version: on stdout
-    return app.exit(e);
+    return stdoutStatus(program, app.exit(e));
   } catch (const CLI::ParseError& e) {
     std::cerr << program << ": error: " << e.what() << " (--help lists the options)" << std::endl;
     return 2;

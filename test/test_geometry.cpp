@@ -628,8 +628,10 @@ TEST(PinholeCamera, ConstructorRejectsBadParameters) {
   EXPECT_NO_THROW(distortedCamera());  // a real lens's strong barrel: invertible
   // Far past the fold (k1 = -1e4 to -1e6): each border pixel maps back to itself, from a ray on
   // the branch beyond the fold, mirrored through the centre. Accepted, a KITTI run ended 0.67 m
-  // off (0.011 m with the right camera); the fold on the way out is what refuses it now.
-  for (const double k1 : {-1e4, -1e5, -1e6}) {
+  // off (0.011 m with the right camera); the fold on the way out is what refuses it now. At
+  // k1 = -1e14 and -1e16 the fold's band is narrower than the samples' spacing: the mirrored
+  // ray itself (distorted away from itself) refuses those.
+  for (const double k1 : {-1e4, -1e5, -1e6, -1e14, -1e16}) {
     Distortion far;
     far.k1 = k1;
     EXPECT_THROW(PinholeCamera(640, 480, 500, 500, 320, 240, far), std::invalid_argument) << "k1 " << k1;

@@ -183,9 +183,12 @@ TEST_F(TrajectoryIoTest, DetectionByColumns) {
   EXPECT_NEAR(b.times[0], 1403636579.758555392, 1e-6);
   EXPECT_LT((b.poses[0].rotation().matrix() - q.toRotationMatrix()).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_EQ(cnnsvo::io::detectTrajectoryFormat(state), TrajectoryFormat::Euroc);
-  // TUM's stamps in seconds, whole or not, stay TUM.
+  // TUM's stamps in seconds, whole or not, stay TUM; so do whole-number nanoseconds separated
+  // by spaces (TUM's layout: x y z w).
   const std::string whole = tmp.write("whole.txt", "1403636579 1 2 3 0 0 0 1\n");
   EXPECT_EQ(cnnsvo::io::detectTrajectoryFormat(whole), TrajectoryFormat::Tum);
+  const std::string ns_tum = tmp.write("ns_tum.txt", "# t x y z qx qy qz qw\n1403636579758555392 1 2 3 0 0 0 1\n");
+  EXPECT_EQ(cnnsvo::io::detectTrajectoryFormat(ns_tum), TrajectoryFormat::Tum);
   const std::string twelve = tmp.write("twelve.txt", kIdentity12 + "\n" + kIdentity12 + "\n");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(twelve, TrajectoryFormat::Euroc); }),
                   twelve + ":1: columns: expected 8 (timestamp, p xyz, q wxyz) or 17");
@@ -193,8 +196,8 @@ TEST_F(TrajectoryIoTest, DetectionByColumns) {
   // A broken position (1e300) names its line, in both layouts.
   const std::string far_kitti = tmp.write("far.txt", kIdentity12 + "\n1 0 0 1e300 0 1 0 0 0 0 1 0\n");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(far_kitti); }),
-                  far_kitti + ":2: position: expected coordinates within 1e9 m");
-  const std::string far_tum = tmp.write("far_tum.txt", "1.0 0 0 0 0 0 0 1\n2.0 0 -2e9 0 0 0 0 1\n");
+                  far_kitti + ":2: position: expected coordinates within 1e100 m");
+  const std::string far_tum = tmp.write("far_tum.txt", "1.0 0 0 0 0 0 0 1\n2.0 0 -2e101 0 0 0 0 1\n");
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(far_tum); }), far_tum + ":2: position");
   const std::string seven = tmp.write("seven.txt", "1 2 3 4 5 6 7\n");
   const std::string msg = inputErrorOf([&] { cnnsvo::io::detectTrajectoryFormat(seven); });

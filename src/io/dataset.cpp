@@ -62,9 +62,13 @@ DatasetFormat detectFormat(const std::string& dir) {
 }
 }  // namespace
 
+DatasetFormat datasetFormat(const std::string& path, const DatasetOptions& options) {
+  return options.format ? *options.format : detectFormat(path);
+}
+
 std::unique_ptr<Dataset> openDataset(const std::string& path, const DatasetOptions& options) {
   if (!detail::isDirectory(path)) throw InputError(path, "dataset", "an existing folder");
-  const DatasetFormat format = options.format ? *options.format : detectFormat(path);
+  const DatasetFormat format = datasetFormat(path, options);
   switch (format) {
     case DatasetFormat::Kitti: return detail::makeKittiDataset(path, options);
     case DatasetFormat::RobotCar: return detail::makeRobotCarDataset(path, options);

@@ -26,12 +26,12 @@ bool isIntegerToken(const std::string& token) {
   return true;
 }
 
-// A position farther than 1e9 m (2.6 times the Moon's distance; UTM coordinates are 1e7 m)
-// is a broken number: its squares overflow the alignment, which then calls the trajectory
-// collinear without naming the line.
+// Beyond 1e100 m the alignment's sums of squares and products overflow, and it then called the
+// trajectory collinear without naming the line (a broken 1e300); any diverged estimate of a
+// real run is far inside.
 Vec3 requirePosition(const TextTable& t, const TextRow& r, const Vec3& p) {
-  if (!(p.cwiseAbs().maxCoeff() <= 1e9))
-    throw InputError(at(t, r), "position", "coordinates within 1e9 m");
+  if (!(p.cwiseAbs().maxCoeff() <= 1e100))
+    throw InputError(at(t, r), "position", "coordinates within 1e100 m");
   return p;
 }
 
@@ -123,6 +123,18 @@ namespace {
 bool hasNanosecondStamp(const TextRow& row) {
   return isIntegerToken(row.tokens[0]) && row.values[0] >= 1e12;
 }
+
+// EuRoC is CSV; TUM separates by spaces (a TUM file with whole-number stamps stays TUM).
+bool firstDataLineIsCsv(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t start = line.find_first_not_of(" \t\r");
+    if (start == std::string::npos || line[start] == '#') continue;
+    return line.find(',') != std::string::npos;
+  }
+  return false;
+}
 }  // namespace
 
 TrajectoryFormat detectTrajectoryFormat(const std::string& path) {
@@ -130,7 +142,7 @@ TrajectoryFormat detectTrajectoryFormat(const std::string& path) {
   const TextTable t = readTextTable(path);
   const TextRow& first = t.rows.front();
   const size_t n = first.values.size();
-  if ((n == 8 || n == 17) && hasNanosecondStamp(first)) return TrajectoryFormat::Euroc;
+  if ((n == 8 || n == 17) && hasNanosecondStamp(first) && firstDataLineIsCsv(path)) return TrajectoryFormat::Euroc;
   switch (n) {
     case 12: return TrajectoryFormat::Kitti;
     case 13: {
@@ -141,9 +153,10 @@ TrajectoryFormat detectTrajectoryFormat(const std::string& path) {
     case 8: return TrajectoryFormat::Tum;
     default:
       throw InputError(at(t, first), "columns",
-                       "12 (kitti), 13 (kitti-index / kitti-time), 8 (tum, or euroc with a "
-                       "nanosecond stamp) or 17 (euroc state) numbers, found " +
-                           std::to_string(first.values.size()));
+                       "12 (kitti), 13 (kitti-index / kitti-time), 8 (tum, or euroc: CSV with a "
+                       "nanosecond stamp) or 17 (euroc state, the same) numbers, found " +
+                           std::to_string(first.values.size()) +
+                           (n == 17 ? " without a nanosecond stamp in CSV" : ""));
   }
 }
 

@@ -70,5 +70,7 @@ class Dataset {
 };
 
 std::unique_ptr<Dataset> openDataset(const std::string& path, const DatasetOptions& options = {});
+// The format openDataset reads `path` as: the options' or the one detected from its contents.
+DatasetFormat datasetFormat(const std::string& path, const DatasetOptions& options = {});
 
 }  // namespace cnnsvo::io
