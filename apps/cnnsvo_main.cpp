@@ -299,7 +299,9 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
     // The network gives the map its scale; SE3 alignment shows how metric that made it.
     if (evaluation) metric = apps::evaluateKeyframes(record, &*gt, eval::AlignmentKind::SE3);
   } catch (const InputError& e) {
-    outcome.error = std::string("keyframes not evaluated: ") + e.what();
+    // Named by the ground truth's file: the keyframes are the run's own, the file is the input.
+    outcome.error = "keyframes not evaluated against " + (gt ? gt->source : std::string("the ground truth")) +
+                    ": " + e.what();
     summary["evaluation_error"] = outcome.error;
   }
   if (const auto& e = evaluation; e && metric) {

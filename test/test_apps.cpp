@@ -1376,6 +1376,26 @@ TEST_F(Apps, AFolderOfDepthMapsWithoutTheFirstFramesNamesTheFile) {
             std::string::npos) << r.err;
 }
 
+TEST_F(Apps, MainProgramNamesTheGroundTruthItCouldNotEvaluateAgainst) {
+  // A ground truth covering only the first 3 frames: the run's outputs are written, and the end
+  // says which file could not score the keyframes (it named no file).
+  const fs::path seq = synthDrive("--frames 12");
+  ASSERT_FALSE(HasFailure());
+  std::ifstream times_in(seq / "times.txt");
+  std::string tum;
+  for (int i = 0; i < 3; ++i) {
+    double t = 0;
+    times_in >> t;
+    tum += std::to_string(t) + " 0 0 " + std::to_string(0.1 * i) + " 0 0 0 1\n";
+  }
+  const fs::path gt = write("short_gt.txt", tum);
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --depth gt --sync --ground-truth " +
+                                gt.string() + " --out " + (dir_ / "out").string(), dir_);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("keyframes not evaluated against " + gt.string() + ": "), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "keyframes_tum.txt"));
+}
+
 TEST_F(Apps, AResultThatCannotBeWrittenToStandardOutputIsAnError) {
   // `--json > /dev/full` exited 0 with nothing written: a script took it for a result.
   if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
