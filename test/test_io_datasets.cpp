@@ -1121,6 +1121,17 @@ TEST(DepthMapIo, APriorWithoutOneValidDepthIsAnErrorNamingTheFileGroundTruthMayB
   none.at<float>(1, 1) = 7.5f;  // one valid pixel is a usable (sparse) prior
   writeNpy(dir / "depth_0.npy", none);
   EXPECT_FLOAT_EQ(readDepthMap(dir.str(), 0, camera, DepthMapRole::Prior)->at<float>(1, 1), 7.5f);
+  // Depths no camera sees (1e30 m: a broken file, which ran to a map at a scale of 1e-29) are
+  // refused for a prior; a few far pixels (the sky at 1e6 m) are not.
+  cv::Mat far(2, 3, CV_32FC1, cv::Scalar(1e30f));
+  writeNpy(dir / "depth_2.npy", far);
+  const std::string msg = inputErrorOf([&] { readDepthMap(dir.str(), 2, camera, DepthMapRole::Prior); });
+  EXPECT_NE(msg.find("depth_2.npy: depth values: expected depths in metres for a depth prior (median at most 100 km, found 1e+30 m)"),
+            std::string::npos) << msg;
+  far.rowRange(0, 1).setTo(12.0f);
+  far.at<float>(1, 0) = 20.0f;
+  writeNpy(dir / "depth_3.npy", far);
+  EXPECT_FLOAT_EQ(readDepthMap(dir.str(), 3, camera, DepthMapRole::Prior)->at<float>(1, 0), 20.0f);
 }
 
 TEST(DepthMapIo, NpyIsPreferredOverPngAndNumberIsNotPadded) {

@@ -1,5 +1,6 @@
 #include "cnnsvo/io/depth_map_io.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cctype>
 #include <cmath>
@@ -10,6 +11,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <sstream>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -84,6 +86,8 @@ cv::Mat fitDepthToCamera(const cv::Mat& depth, const geometry::PinholeCamera& ca
                        " (camera size) or wider with the same height, found " +
                        std::to_string(depth.cols) + "x" + std::to_string(depth.rows));
 }
+constexpr float kMaxMedianDepthM = 1e5f;
+
 // A depth prior must hold at least one usable depth (NaN marks the missing pixels).
 cv::Mat requireUsableDepth(const cv::Mat& depth, DepthMapRole role, const std::string& path) {
   if (role != DepthMapRole::Prior) return depth;
@@ -92,6 +96,20 @@ cv::Mat requireUsableDepth(const cv::Mat& depth, DepthMapRole role, const std::s
     throw InputError(path, "depth values",
                      "at least one finite positive depth in metres for a depth prior (all " +
                          std::to_string(depth.total()) + " pixels are missing: NaN, inf or <= 0)");
+  // A median beyond 100 km is no camera's scene but a broken file (1e30 m ran to a map at a
+  // scale of 1e-29, lost on most frames).
+  std::vector<float> valid;
+  valid.reserve(depth.total());
+  for (int r = 0; r < depth.rows; ++r)
+    for (int c = 0; c < depth.cols; ++c)
+      if (const float v = depth.at<float>(r, c); v > 0) valid.push_back(v);
+  std::nth_element(valid.begin(), valid.begin() + long(valid.size() / 2), valid.end());
+  if (const float median = valid[valid.size() / 2]; median > kMaxMedianDepthM) {
+    std::ostringstream found;
+    found << median;
+    throw InputError(path, "depth values",
+                     "depths in metres for a depth prior (median at most 100 km, found " + found.str() + " m)");
+  }
   return depth;
 }
 }  // namespace
