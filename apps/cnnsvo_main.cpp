@@ -136,13 +136,9 @@ const std::vector<std::string> kOutputs = {"keyframes_tum.txt", "keyframes_kitti
 // --out may hold no input: an output named like the ground truth, the camera or the config
 // file would replace it, and in a folder of images (the folder format, which reads every
 // image there) the run's PNG files would be frames to the next run.
-void requireOutFolderHoldsNoInput(const RunOptions& o, const std::string& path, const io::DatasetOptions& d,
-                                  const io::DatasetFrame& first) {
+void requireOutFolderHoldsNoInput(const RunOptions& o, const std::string& path, const io::DatasetOptions& d) {
   apps::requireNoOutputIsAnInput(o.out, kOutputs, "--out",
-                                 {{"--ground-truth", d.ground_truth},
-                                  {"--camera", d.camera_yaml},
-                                  {"--config", o.config},
-                                  {"the first image", first.image_path}});
+                                 {{"--ground-truth", d.ground_truth}, {"--camera", d.camera_yaml}, {"--config", o.config}});
   std::error_code ec;
   if (io::datasetFormat(path, d) == io::DatasetFormat::Folder && fs::equivalent(o.out, path, ec))
     throw InputError("--out", o.out.string(),
@@ -402,9 +398,11 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
             << dataset->camera().describe() << "\nframes " << dataset->size() << '\n';
   depth::PredictorSpec spec = o.network;
   spec.backend = chooseBackend(o, *dataset);
-  // Frame 0 is read before the run with any prior: an unreadable first image is then an error
-  // naming it, before anything is written, not a run of no frames whose plot has no poses.
-  requireOutFolderHoldsNoInput(o, path, dataset_options, dataset->frame(0));
+  // Frame 0 is read before the run with any prior (chooseBackend reads it only for a depth
+  // prior): an unreadable first image is then an error naming it, before anything is written,
+  // not a run of no frames whose plot has no poses.
+  if (spec.backend == depth::DepthBackend::None) dataset->frame(0);
+  requireOutFolderHoldsNoInput(o, path, dataset_options);
   auto predictor = depth::makeDepthPredictor(spec);
   // KITTI's default camera, and every format without --color, is read grey: the network then
   // sees R = G = B, which it was not trained on (CNN-SVO online feeds the colour camera). The

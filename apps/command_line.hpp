@@ -32,7 +32,7 @@ inline std::string errorMessage(const std::exception& e) {
 inline int stdoutStatus(const std::string& program, int status) {
   std::cout.flush();
   if (std::cout) return status;
-  std::cerr << program << ": error: standard output: expected a complete write (is the disk full or the pipe closed?)"
+  std::cerr << program << ": error: standard output: expected a complete write (is the disk full?)"
             << std::endl;
   return status != 0 ? status : 2;
 }

@@ -42,7 +42,7 @@ PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double
 // through the centre: the round trip alone passed them.)
 bool PinholeCamera::unfoldedOutTo(const Vec2& xy) const {
   // A ray on the far branch is mirrored through the centre (distorted away from itself); the
-  // samples below can step over a fold's narrow band there (k1 = -1e12: 6e-7 wide).
+  // samples below can step over a fold's narrow band there (at k1 = -1e14 and beyond).
   if (!(distort(xy).dot(xy) > 0)) return false;
   for (int k = 1; k <= 64; ++k)
     if (!(distortionJacobian(xy * (k / 64.0)).determinant() > 0)) return false;

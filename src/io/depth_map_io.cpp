@@ -88,6 +88,18 @@ cv::Mat fitDepthToCamera(const cv::Mat& depth, const geometry::PinholeCamera& ca
 }
 constexpr float kMaxMedianDepthM = 1e5f;
 
+// What a map of depths beyond kMaxMedianDepthM was expected to hold, with its median.
+std::string farDepthsExpected(const cv::Mat& depth) {
+  std::vector<float> valid;
+  for (int r = 0; r < depth.rows; ++r)
+    for (int c = 0; c < depth.cols; ++c)
+      if (const float v = depth.at<float>(r, c); v > 0) valid.push_back(v);
+  std::nth_element(valid.begin(), valid.begin() + long(valid.size() / 2), valid.end());
+  std::ostringstream found;
+  found << valid[valid.size() / 2];
+  return "depths in metres for a depth prior (median at most 100 km, found " + found.str() + " m)";
+}
+
 // A depth prior must hold at least one usable depth (NaN marks the missing pixels).
 cv::Mat requireUsableDepth(const cv::Mat& depth, DepthMapRole role, const std::string& path) {
   if (role != DepthMapRole::Prior) return depth;
@@ -97,19 +109,10 @@ cv::Mat requireUsableDepth(const cv::Mat& depth, DepthMapRole role, const std::s
                      "at least one finite positive depth in metres for a depth prior (all " +
                          std::to_string(depth.total()) + " pixels are missing: NaN, inf or <= 0)");
   // A median beyond 100 km is no camera's scene but a broken file (1e30 m ran to a map at a
-  // scale of 1e-29, lost on most frames).
-  std::vector<float> valid;
-  valid.reserve(depth.total());
-  for (int r = 0; r < depth.rows; ++r)
-    for (int c = 0; c < depth.cols; ++c)
-      if (const float v = depth.at<float>(r, c); v > 0) valid.push_back(v);
-  std::nth_element(valid.begin(), valid.begin() + long(valid.size() / 2), valid.end());
-  if (const float median = valid[valid.size() / 2]; median > kMaxMedianDepthM) {
-    std::ostringstream found;
-    found << median;
-    throw InputError(path, "depth values",
-                     "depths in metres for a depth prior (median at most 100 km, found " + found.str() + " m)");
-  }
+  // scale of 1e-29, lost on most frames). The median (the n/2-th of the n valid depths) is
+  // beyond it when at least n - n/2 are: counted per map, the median itself only to say so.
+  const int valid = cv::countNonZero(depth > 0), beyond = cv::countNonZero(depth > kMaxMedianDepthM);
+  if (beyond >= valid - valid / 2) throw InputError(path, "depth values", farDepthsExpected(depth));
   return depth;
 }
 }  // namespace

@@ -29,15 +29,14 @@ void MapPoint::removeObservation(const Frame* keyframe) {
 }
 
 void MapPoint::recordReprojection(int frame_id, bool matched, int failures, const PointQualityOptions& o) {
-  if (last_counted_frame == frame_id) {
-    n_succeeded_reproj = std::max(0, n_succeeded_reproj - last_counted_successes);
-    n_failed_reproj = std::max(0, n_failed_reproj - last_counted_failures);
+  if (last_counted_frame == frame_id) {  // the earlier attempt's counts go
+    n_succeeded_reproj = std::max(0, n_succeeded_reproj - std::max(last_counted_outcome, 0));
+    n_failed_reproj = std::max(0, n_failed_reproj + std::min(last_counted_outcome, 0));
   }
   last_counted_frame = frame_id;
-  last_counted_successes = matched ? 1 : 0;
-  last_counted_failures = matched ? 0 : failures;
+  last_counted_outcome = matched ? 1 : -failures;
   if (matched) recordMatch(o);
-  for (int i = 0; i < last_counted_failures; ++i) recordFailure(o);
+  for (int i = 0; i < -last_counted_outcome; ++i) recordFailure(o);
 }
 
 void MapPoint::recordMatch(const PointQualityOptions& o) {

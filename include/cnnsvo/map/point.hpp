@@ -32,8 +32,9 @@ struct MapPoint {
   PointType type = PointType::Unknown;
   std::vector<Observation> observations;
   int n_succeeded_reproj = 0, n_failed_reproj = 0;
-  // The frame whose reprojection outcome the two numbers above hold last, and that outcome.
-  int last_counted_frame = -1, last_counted_successes = 0, last_counted_failures = 0;
+  // The frame whose reprojection outcome the two numbers above hold last, and that outcome
+  // (1: a match; -n: n failures).
+  int last_counted_frame = -1, last_counted_outcome = 0;
   int last_structure_optim_frame = -1;  // oldest first in structure optimisation
 
   // The observation whose viewing ray (keyframe centre -> point) is closest in angle to the
