@@ -473,12 +473,32 @@ void plotSequence(const SequenceSpec& seq, const SuiteSpec& suite, const std::ve
                              seq.name + ": keyframe position error after Sim3 alignment");
 }
 
+// A file of the suite's own outputs that could not be written (a full disk, a folder in its
+// place): not the sequence's fault, so the suite stops, where a broken sequence would be
+// skipped and the disk fill up run by run. Every output is written whole or not at all, so
+// the tables last written stay as they were.
+struct SuiteOutputError : std::runtime_error {
+  explicit SuiteOutputError(const InputError& e)
+      : std::runtime_error(apps::errorMessage(e) + " (the suite stopped; the tables last written stay)") {}
+};
+
+// A run's trajectories in its own folder, both or neither: a write that fails leaves no
+// truncated trajectory for a reader to take for the run's.
 void writeRunTrajectories(const RunResult& r, const fs::path& run_dir) {
-  fs::create_directories(run_dir);
-  io::writeTrajectory((run_dir / "keyframes_tum.txt").string(), r.record.keyframeTrajectory(),
-                      io::TrajectoryFormat::Tum);
-  io::writeTrajectory((run_dir / "frames_kitti.txt").string(), r.record.frameTrajectory(),
-                      io::TrajectoryFormat::Kitti);
+  try {
+    apps::prepareOutputFolder(run_dir, "runs");
+    apps::OutputSet files(run_dir, {"keyframes_tum.txt", "frames_kitti.txt"});
+    const auto trajectory = [&](const std::string& name, const io::Trajectory& t, io::TrajectoryFormat format) {
+      files.write(name, [&](const fs::path& path) { io::writeTrajectory(path.string(), t, format); });
+    };
+    trajectory("keyframes_tum.txt", r.record.keyframeTrajectory(), io::TrajectoryFormat::Tum);
+    trajectory("frames_kitti.txt", r.record.frameTrajectory(), io::TrajectoryFormat::Kitti);
+    files.commit();
+  } catch (const InputError& e) {
+    std::error_code ec;
+    fs::remove_all(run_dir, ec);  // new: removeEarlierOutputs took an earlier suite's
+    throw SuiteOutputError(e);
+  }
 }
 
 // An earlier suite's outputs of the sequence (its plots, its runs' folders, of either prior):
@@ -639,8 +659,14 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
                             {"tracking_ms_median", r.track_ms}, {"inference_ms_median", r.inference_ms},
                             {"seeding_ms_median", r.seeding_ms}, {"seed_update_ms_median", r.update_ms},
                             {"local_ba_ms_median", r.ba_ms}, {"wall_s", r.wall_s}});
-  apps::writeTextFile(o.out / "suite.md", md.str());
-  apps::writeTextFile(o.out / "suite.json", j.dump(2) + '\n');
+  try {  // both tables or neither, so that suite.md and suite.json always agree
+    apps::OutputSet tables(o.out, {"suite.md", "suite.json"});
+    tables.write("suite.md", [&](const fs::path& path) { apps::writeTextFile(path, md.str()); });
+    tables.write("suite.json", [&](const fs::path& path) { apps::writeTextFile(path, j.dump(2) + '\n'); });
+    tables.commit();
+  } catch (const InputError& e) {
+    throw SuiteOutputError(e);
+  }
   if (!print) return;
   (o.json ? std::cerr : std::cout) << md.str();
   if (o.json) std::cout << j.dump() << std::endl;
@@ -683,6 +709,8 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     const int done_before = state.done;
     try {
       runSequence(seq, suite, params, runs, o, state);
+    } catch (const SuiteOutputError&) {
+      throw;
     } catch (const std::exception& e) {
       apps::closeProgressLine();
       state.failures[seq.name] = e.what();

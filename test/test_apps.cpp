@@ -1587,6 +1587,44 @@ TEST_F(Apps, SuiteKeepsTheOtherSequencesTablesWhenOneBreaksMidRun) {
   EXPECT_NE(md.find("| good |"), std::string::npos) << md;
 }
 
+TEST_F(Apps, SuiteStopsWhenItsOwnOutputsCannotBeWrittenAndKeepsTheEarlierTables) {
+  // Files limited to 1 KiB (SIGXFSZ ignored: writes fail with EFBIG, as on a full disk): a run's
+  // frames_kitti.txt (12 poses, about 1.7 KB) cannot be written. The suite used to count that
+  // as the sequence's failure and go on, leaving the truncated file in runs/ and then
+  // truncating suite.md over the earlier suite's tables. Now it stops at once (exit 2, the file
+  // named), leaves no part of the run, runs nothing more and keeps the tables as they were.
+  const fs::path drive = synthDrive("--frames 12 --size 768x256");
+  ASSERT_FALSE(HasFailure());
+  const auto suite = write("suite.yaml",
+                           "runs: 1\npriors: [cnn]\nsync: true\nsize: 768x256\nsequences:\n"
+                           "  - {name: first, dataset: " + drive.string() + ", depth: gt}\n"
+                           "  - {name: second, dataset: " + drive.string() + ", depth: gt}\n");
+  const fs::path out = dir_ / "out";
+  fs::create_directories(out);
+  write("out/suite.md", "an earlier suite");
+  write("out/suite.json", "{}");
+  const std::string command = (kBin / "cnnsvo-suite").string() + " " + suite.string() + " --out " + out.string();
+  const auto full = runCommand("trap '' XFSZ; ulimit -f 1; " + command, dir_);
+  EXPECT_EQ(full.exit_code, 2) << full.err;
+  EXPECT_NE(full.err.find("error: " + (out / "runs" / "first-cnn-1" / "frames_kitti.txt").string() + ": "),
+            std::string::npos)
+      << full.err;
+  EXPECT_NE(full.err.find("(the suite stopped; the tables last written stay)"), std::string::npos) << full.err;
+  EXPECT_EQ(full.err.find("second"), std::string::npos) << "nothing run after the failed write: " << full.err;
+  EXPECT_FALSE(fs::exists(out / "runs" / "first-cnn-1"));
+  EXPECT_EQ(readText(out / "suite.md"), "an earlier suite");
+  EXPECT_EQ(readText(out / "suite.json"), "{}");
+  // The tables themselves: a folder where suite.json's temporary file goes. The run's files are
+  // written; the tables are not, and suite.md is not replaced without its suite.json.
+  fs::create_directories(out / ".incoming-suite.json" / "x");
+  const auto blocked = runCommand(command, dir_);
+  EXPECT_EQ(blocked.exit_code, 2) << blocked.err;
+  EXPECT_NE(blocked.err.find("error: " + (out / "suite.json").string() + ": "), std::string::npos) << blocked.err;
+  EXPECT_TRUE(fs::exists(out / "runs" / "first-cnn-1" / "frames_kitti.txt"));
+  EXPECT_EQ(readText(out / "suite.md"), "an earlier suite");
+  EXPECT_FALSE(fs::exists(out / ".incoming-suite.md"));
+}
+
 TEST_F(Apps, SuiteInterruptedWritesTheTablesOfTheFinishedRuns) {
   // A paced suite of a 12-frame drive (about 1.2 s) and a 100-frame one (10 s), Ctrl-C once the
   // first run is reported: the second run is cut short and dropped, the first one's results
