@@ -22,6 +22,7 @@
 
 #include "command_line.hpp"
 #include "ground_truth_frame.hpp"
+#include "output_folder.hpp"
 #include "parameters.hpp"
 #include "progress_bar.hpp"
 #include "cnnsvo/config/vo_parameters.hpp"
@@ -227,7 +228,11 @@ int run(const Options& o) {
   if (!(o.network.noise_sigma >= 0 && o.network.noise_sigma <= 2))
     throw InputError("--network-noise", number(o.network.noise_sigma), "a log-depth std of 0 to 2");
   // A plot that cannot be written is found out before the experiment runs, not after.
-  if (!o.plot.empty()) eval::requirePlotPath(o.plot, "--plot");
+  if (!o.plot.empty()) {
+    eval::requirePlotPath(o.plot, "--plot");
+    apps::requireNotAnInput(o.plot, "--plot", {{"--config", o.config}});
+    if (!o.dataset.empty()) apps::requireOutsideFolder(o.plot, "--plot", o.dataset, "DATASET");
+  }
   const Source source = openSource(o);
   mapping::ConvergenceOptions options;
   options.filter = mapping::mapperOptions(params, mapping::PriorKind::Cnn).filter;

@@ -409,6 +409,29 @@ void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Opt
   }
 }
 
+// The suite's outputs in --out (its tables, each sequence's plots) must not replace one of its
+// inputs, and a folder of images as --out would read the plots as frames the next time.
+void requireOutputsAreNotInputs(const SuiteSpec& suite, const Options& o) {
+  std::vector<apps::NamedInput> inputs{{"SUITE", suite.source}, {"weights", suite.weights}};
+  if (!suite.config.empty())
+    inputs.push_back({"config", resolve(suite.config, fs::path(suite.source).parent_path())});
+  std::vector<std::string> outputs{"suite.md", "suite.json"};
+  for (const auto& seq : suite.sequences) {
+    const std::string at = "sequence " + seq.name + "'s ";
+    if (!seq.trajectory.empty()) inputs.push_back({at + "trajectory", resolve(seq.trajectory, o.data_dir)});
+    inputs.push_back({at + "camera", seq.camera});
+    inputs.push_back({at + "ground_truth", seq.ground_truth});
+    outputs.insert(outputs.end(), {seq.name + ".png", seq.name + "_errors.png"});
+    std::error_code ec;
+    if (!seq.dataset.empty() && !missingFile(seq, o) &&
+        io::datasetFormat(seq.dataset, datasetOptions(seq)) == io::DatasetFormat::Folder &&
+        fs::equivalent(o.out, seq.dataset, ec))
+      throw InputError("--out", o.out.string(),
+                       "a folder other than sequence " + seq.name + "'s images (its plots would be read as frames)");
+  }
+  apps::requireNoOutputIsAnInput(o.out, outputs, "--out", inputs);
+}
+
 // What one suite run has produced so far: the runs' figures, the sequences skipped (a missing
 // file) or failed (a file that broke mid-run), the depth prior each sequence used, progress.
 struct SuiteState {
@@ -680,6 +703,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   state.total = int(suite.sequences.size() * suite.priors.size()) * runs;
   for (const auto& seq : suite.sequences) checkSequenceFiles(seq, suite, o);
   checkWeights(suite);
+  requireOutputsAreNotInputs(suite, o);
   // A suite that would run nothing at all (a wrong --data-dir, say) is an error before it
   // touches --out: an earlier suite's tables, plots and runs there stay as they were.
   const auto& sequences = suite.sequences;

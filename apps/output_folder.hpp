@@ -48,6 +48,22 @@ inline void requireNoOutputIsAnInput(const std::filesystem::path& folder, const 
   for (const auto& name : names) requireNotAnInput(folder / name, option + " " + name, inputs);
 }
 
+// An output file inside an input folder (a dataset's, by any path or link) could replace one
+// of its files: refused before anything is written.
+inline void requireOutsideFolder(const std::filesystem::path& output, const std::string& option,
+                                 const std::filesystem::path& folder, const std::string& folder_option) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::path in = fs::weakly_canonical(fs::absolute(folder), ec);
+  if (ec) return;
+  const fs::path out = fs::weakly_canonical(fs::absolute(output), ec);
+  if (ec) return;
+  if (in.filename().empty()) in = in.parent_path();  // "dataset/": its trailing empty element
+  if (std::mismatch(in.begin(), in.end(), out.begin(), out.end()).first == in.end())
+    throw InputError(option, output.string(),
+                     "a file outside " + folder_option + " " + folder.string() + " (its files are the run's inputs)");
+}
+
 // The whole of `text` in `path`, or an InputError naming it: not writable, or the disk full (a
 // truncated file must not pass for a complete one, so the stream is checked after its flush).
 inline void writeTextFile(const std::filesystem::path& path, const std::string& text) {

@@ -1465,6 +1465,30 @@ TEST_F(Apps, AnOutputThatWouldReplaceAnInputIsRefusedAndTheInputKept) {
   const fs::path graph = write("model.pb", "not a graph, but the user's file");
   refusedKeeping("cnnsvo-convert " + graph.string() + " -o " + graph.string(),
                  "--output: " + graph.string() + ": expected a file other than INPUT's", graph);
+  // cnnsvo-convergence: a plot onto one of its dataset's frames, or through a link onto its
+  // --config (refused before the experiment).
+  refusedKeeping("cnnsvo-convergence " + seq.string() + " --plot " + (seq / "image_0" / "000001.png").string(),
+                 "--plot: " + (seq / "image_0" / "000001.png").string() + ": expected a file outside DATASET " +
+                     seq.string(),
+                 seq / "image_0" / "000001.png");
+  const fs::path config = write("params.yaml", "max_n_kfs: 8\n");
+  fs::create_symlink(config, dir_ / "params.png");
+  refusedKeeping("cnnsvo-convergence --frames 20 --size 320x96 --config " + config.string() + " --plot " +
+                     (dir_ / "params.png").string(),
+                 "--plot: " + (dir_ / "params.png").string() + ": expected a file other than --config's", config);
+  // cnnsvo-suite: its tables onto the suite file (YAML reads JSON), its plots among a folder
+  // sequence's images.
+  fs::create_directories(dir_ / "suite_out");
+  const fs::path suite_json = write("suite_out/suite.json", "{\"runs\": 1, \"sequences\": [{\"name\": \"c\", "
+                                                            "\"path\": \"curves\", \"frames\": 20}]}\n");
+  refusedKeeping("cnnsvo-suite " + suite_json.string() + " --out " + (dir_ / "suite_out").string(),
+                 "--out suite.json: " + suite_json.string() + ": expected a file other than SUITE's", suite_json);
+  const fs::path folder_suite = write("folder_suite.yaml", "runs: 1\npriors: [svo]\ninit: klt\nsequences:\n"
+                                                           "  - {name: f, dataset: " + folder.string() +
+                                                           ", format: folder, camera: " + camera.string() + "}\n");
+  refusedKeeping("cnnsvo-suite " + folder_suite.string() + " --out " + folder.string(),
+                 "--out: " + folder.string() + ": expected a folder other than sequence f's images", folder / "000000.png");
+  EXPECT_FALSE(fs::exists(folder / "suite.md"));
 }
 
 TEST_F(Apps, SvoWithoutANetworkRunsOnADatasetWithoutDepthMaps) {
