@@ -354,10 +354,15 @@ FilterRun runFilter(const Scene& scene, mapping::PriorKind prior, int ref, int u
   const double zmin = *std::min_element(z.begin(), z.end());
   FilterRun run;
   run.seeds = filter.addKeyframe(kf, median(z), 0.5 * zmin, cnn);
-  for (int i = 1; i <= updates; ++i) filter.updateSeeds(*scene.frame(ref + i), map);
+  std::vector<mapping::ConvergedSeed> converged;
+  for (int i = 1; i <= updates; ++i) {
+    const auto stats = filter.updateSeeds(*scene.frame(ref + i), map);
+    EXPECT_EQ(stats.promoted.size(), size_t(stats.converged));
+    converged.insert(converged.end(), stats.promoted.begin(), stats.promoted.end());
+  }
   std::set<int> smooth_ids;
   // Seeds in depth-smooth places, counted from the initial seeds (converged ones included).
-  for (const auto& c : filter.convergedSeeds()) {
+  for (const auto& c : converged) {
     // SVO: a converged seed becomes a candidate point at its depth, observed in its keyframe
     // only, listed among the map's candidates until a keyframe observes it.
     EXPECT_EQ(c.point->type, map::PointType::Candidate);
@@ -563,6 +568,31 @@ TEST_F(RenderedSeeds, OlderSeedsMatchedInANewKeyframeBlockItsNewSeedsCells) {
   EXPECT_LE(frame_seeds.size() - keyframe_seeds.size(), size_t(matched));
   for (const Vec2& p : keyframe_seeds)
     EXPECT_NE(std::find(frame_seeds.begin(), frame_seeds.end(), p), frame_seeds.end()) << p.x() << ", " << p.y();
+}
+
+TEST_F(RenderedSeeds, TheFilterHoldsNoPointOnceTheMapHasDroppedItsKeyframe) {
+  // The filter once kept every seed it had promoted, with its point, for good: on a long drive
+  // 19 KB per frame, and points alive long after the map had dropped their keyframes. What it
+  // promotes now is held by the map (and the caller of updateSeeds) alone.
+  auto kf = scene_->frame(20);
+  mapping::DepthFilter filter;
+  std::vector<std::weak_ptr<map::MapPoint>> promoted;
+  {
+    map::Map map;
+    map.addKeyframe(kf);
+    filter.addKeyframe(kf, 15.0, 2.0, depth::SimulatedDepthPredictor().degrade(scene_->frames[20].depth, 20));
+    for (int i = 21; i <= 23; ++i)
+      for (const auto& c : filter.updateSeeds(*scene_->frame(i), map).promoted) promoted.push_back(c.point);
+  }
+  ASSERT_GT(promoted.size(), 20u);
+  // A map without the keyframe: its remaining seeds die at the next frame, and the filter lets
+  // the keyframe go.
+  map::Map later;
+  const auto stats = filter.updateSeeds(*scene_->frame(24), later);
+  EXPECT_GT(stats.dropped, 0);
+  EXPECT_TRUE(filter.seeds().empty());
+  kf.reset();
+  for (const auto& p : promoted) EXPECT_TRUE(p.expired());
 }
 
 TEST_F(RenderedSeeds, SeedsWithoutAValidDepthPriorPixelTakeTheSvoPriorAndAreCounted) {

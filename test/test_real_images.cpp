@@ -274,9 +274,9 @@ TEST_F(RealKitti, CnnSeedsConvergeToTheStereoDepthInOneUpdate) {
       if (std::isfinite(kitti_->stereo_depth.at<float>(v, u))) depths.push_back(kitti_->stereo_depth.at<float>(v, u));
   const double d_min = *std::min_element(depths.begin(), depths.end());
   const int seeds = filter.addKeyframe(kitti_->frames[0], median(depths), 0.5 * d_min, cnn);
-  filter.updateSeeds(*kitti_->frames[1], map);
+  const auto stats = filter.updateSeeds(*kitti_->frames[1], map);
   std::vector<double> fused_error, prior_error;
-  for (const auto& c : filter.convergedSeeds()) {
+  for (const auto& c : stats.promoted) {
     const auto truth = stereoDepthAlongBearing(*kitti_, c.seed.px);
     if (!truth) continue;
     fused_error.push_back(std::abs(1.0 / c.seed.mu - *truth) / *truth);

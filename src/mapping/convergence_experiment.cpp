@@ -117,18 +117,17 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference, std::
     }
   };
   record();
-  for (const auto& keyframe : previous) {  // the mapper's re-fed keyframes, oldest first
-    live.updateSeeds(*keyframe, live_map, /*newest_only=*/true);
-    curve.updateSeeds(*keyframe, curve_map, /*newest_only=*/true);
+  std::vector<ConvergedSeed> converged;
+  const auto update = [&](const map::Frame& frame, bool newest_only) {
+    auto promoted = live.updateSeeds(frame, live_map, newest_only).promoted;
+    converged.insert(converged.end(), promoted.begin(), promoted.end());
+    curve.updateSeeds(frame, curve_map, newest_only);
     record();
-  }
-  for (const auto& frame : following) {
-    live.updateSeeds(*frame, live_map);
-    curve.updateSeeds(*frame, curve_map);
-    record();
-  }
+  };
+  for (const auto& keyframe : previous) update(*keyframe, /*newest_only=*/true);  // re-fed, oldest first
+  for (const auto& frame : following) update(*frame, /*newest_only=*/false);
 
-  for (const ConvergedSeed& c : live.convergedSeeds()) {
+  for (const ConvergedSeed& c : converged) {
     const auto truth = truthOf(c.seed);
     if (!truth) continue;
     ++tally.converged;

@@ -159,7 +159,7 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
     for (const Seed& s : converged_now) {
       // The tracker may have dropped the keyframe during the searches.
       if (map.contains(keyframeOf(s).get())) {
-        promote(s, map);
+        stats.promoted.push_back({s, promote(s, map)});
         ++stats.converged;
       } else {
         ++stats.dropped;
@@ -177,7 +177,7 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
   return stats;
 }
 
-void DepthFilter::promote(const Seed& s, map::Map& map) {
+std::shared_ptr<map::MapPoint> DepthFilter::promote(const Seed& s, map::Map& map) {
   // The seed's keyframe is in the map: updateSeeds dropped the seeds of those it no longer holds
   // (a point's observation must not outlive its keyframe).
   const auto kf = keyframeOf(s);
@@ -189,7 +189,7 @@ void DepthFilter::promote(const Seed& s, map::Map& map) {
   point->observations.push_back({kf.get(), int(kf->features().size()) - 1});
   f.point = point;
   map.candidates().push_back(point);
-  converged_.push_back({s, point});
+  return point;
 }
 
 }  // namespace cnnsvo::mapping

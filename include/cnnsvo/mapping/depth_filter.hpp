@@ -45,14 +45,18 @@ struct DepthFilterOptions {
 // The detector that finds a keyframe's new seeds (in its free cells).
 image::DetectorOptions seedDetectorOptions(const DepthFilterOptions& options);
 
-struct SeedUpdateStats {
-  int updated = 0, failed_matches = 0, converged = 0, dropped = 0, skipped = 0;
-};
-
 // A converged seed as it is handed to the map, for bookkeeping and tests.
 struct ConvergedSeed {
   Seed seed;                         // its final state
   std::shared_ptr<map::MapPoint> point;
+};
+
+struct SeedUpdateStats {
+  int updated = 0, failed_matches = 0, converged = 0, dropped = 0, skipped = 0;
+  // The `converged` seeds of this call with their candidate points. The filter keeps no record
+  // of them: a caller that wants one (the convergence experiment) collects it; the mapper does
+  // not, as a record of every seed ever grew by 19 KB per frame on a long drive.
+  std::vector<ConvergedSeed> promoted;
 };
 
 class DepthFilter {
@@ -78,17 +82,15 @@ class DepthFilter {
   // Seeds of the CNN prior whose pixel in a given depth map held no positive finite depth (so
   // they took the SVO prior), since construction: many of them mean a broken depth source.
   int seedsWithoutDepthPrior() const { return seeds_without_depth_prior_; }
-  const std::vector<ConvergedSeed>& convergedSeeds() const { return converged_; }
   const DepthFilterOptions& options() const { return options_; }
 
  private:
   std::shared_ptr<map::Frame> keyframeOf(const Seed& s) const;
-  void promote(const Seed& s, map::Map& map);
+  std::shared_ptr<map::MapPoint> promote(const Seed& s, map::Map& map);
 
   DepthFilterOptions options_;
   std::vector<Seed> seeds_;
   std::vector<std::shared_ptr<map::Frame>> keyframes_;  // keyframes that still hold seeds
-  std::vector<ConvergedSeed> converged_;
   // Where older seeds matched in a keyframe: SVO marks those grid cells occupied, so that the
   // keyframe's own seeds do not start again on the features already being followed. Kept from
   // the keyframe's update until its seeds are made (its depth prior may come later).
