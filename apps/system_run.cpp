@@ -159,10 +159,8 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
   // Frame ids count the images from 0, so a keyframe's id is its index in the dataset.
   // A frame whose tracking failed with an error may have joined the map as a keyframe: the
   // record holds the frames before it only.
-  for (const auto& kf : system.map().keyframes())
-    if (size_t(kf->id()) < r.times.size()) r.keyframes.push_back({kf->id(), kf->T_world_cam()});
-  std::sort(r.keyframes.begin(), r.keyframes.end(),
-            [](const mapping::KeyframePose& a, const mapping::KeyframePose& b) { return a.frame < b.frame; });
+  for (const auto& kf : mapping::keyframePoses(system.map()))
+    if (size_t(kf.frame) < r.times.size()) r.keyframes.push_back(kf);
   for (const auto& p : system.map().points()) r.points_world.push_back(p->position_world);
   r.wall_s = msSince(start) / 1000.0;
   return r;

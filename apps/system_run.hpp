@@ -22,7 +22,7 @@ struct RunRecord {
   std::vector<tracking::FrameReport> reports;
   std::vector<double> times, track_ms;
   pipeline::SystemStats stats;
-  std::vector<mapping::KeyframePose> keyframes;  // the map's keyframes at the end, by frame
+  std::vector<mapping::KeyframePose> keyframes;  // every keyframe of the run, by frame
   std::vector<geometry::Vec3> points_world;
   double wall_s = 0;
   size_t frames_in_dataset = 0;

@@ -35,7 +35,7 @@ cnnsvo_test(test_feature_alignment SOURCES test_feature_alignment.cpp DEPS cnnsv
 cnnsvo_test(test_pose_optimizer SOURCES test_pose_optimizer.cpp DEPS cnnsvo_tracking)
 cnnsvo_test(test_motion_and_keyframes SOURCES test_motion_and_keyframes.cpp DEPS cnnsvo_tracking)
 cnnsvo_test(test_input_prep SOURCES test_input_prep.cpp DEPS cnnsvo_kernels ${OpenCV_LIBS})
-cnnsvo_test(test_frame_handler SOURCES test_frame_handler.cpp DEPS cnnsvo_tracking cnnsvo_synth cnnsvo_depth)
+cnnsvo_test(test_frame_handler SOURCES test_frame_handler.cpp DEPS cnnsvo_tracking cnnsvo_mapping cnnsvo_synth cnnsvo_depth)
 cnnsvo_test(test_mapping SOURCES test_mapping.cpp DEPS cnnsvo_mapping cnnsvo_synth cnnsvo_depth cnnsvo_eval)
 cnnsvo_test(test_bundle_adjustment SOURCES test_bundle_adjustment.cpp DEPS cnnsvo_mapping)
 cnnsvo_test(test_pipeline SOURCES test_pipeline.cpp DEPS cnnsvo_pipeline cnnsvo_synth cnnsvo_eval)

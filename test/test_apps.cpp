@@ -294,6 +294,29 @@ TEST_F(Apps, MainProgramThreadedByDefault) {
   EXPECT_LT(summary["keyframe_ate_rmse"].get<double>(), 0.4) << "under 1 % of the 39 m path";
 }
 
+TEST_F(Apps, ABoundedMapsRunWritesEveryKeyframeAndScoresThemAll) {
+  // A map of 5 keyframes: the trajectory and its score once held those 5 alone (the last half
+  // second of the drive, a Sim3 fit of a few millimetres whatever the drift before). Every
+  // keyframe is written, the first frame's first, and scored.
+  const fs::path seq = synthDrive("--frames 30");
+  ASSERT_FALSE(HasFailure());
+  const fs::path config = write("small_map.yaml", "max_n_kfs: 5\n");
+  const fs::path out = dir_ / "out";
+  const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --depth gt --sync --config " +
+                                config.string() + " --out " + out.string(), dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json log = json::parse(readText(out / "log.json"));
+  const json summary = json::parse(readText(out / "summary.json"));
+  const int keyframes = log["keyframes"].get<int>();
+  EXPECT_GT(keyframes, 10) << "nearly every frame is a keyframe with CNN-SVO's parameters";
+  EXPECT_EQ(log["depth"]["keyframes_seeded"].get<int>(), keyframes);
+  EXPECT_EQ(countLines(readText(out / "keyframes_tum.txt")), keyframes);
+  EXPECT_EQ(countLines(readText(out / "keyframes_kitti.txt")), keyframes);
+  EXPECT_EQ(summary["pairs"].get<int>(), keyframes);
+  const std::string first_keyframe = readText(out / "keyframes_tum.txt").substr(0, 2);
+  EXPECT_EQ(first_keyframe, readText(out / "frames_tum.txt").substr(0, 2)) << "frame 0 starts both";
+}
+
 TEST_F(Apps, MainProgramLogsHowTrackingRecoveredAfterBlankFrames) {
   // A drive that goes blank for frames 20-24: the losses and the recovery after them are in
   // log.json, the recovery with the path it took.

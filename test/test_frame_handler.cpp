@@ -17,6 +17,7 @@
 #include "cnnsvo/config/vo_parameters.hpp"
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/map/map.hpp"
+#include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
@@ -112,6 +113,35 @@ TEST(Map, RemovingAKeyframeDeletesPointsLeftWithOneObservation) {
   EXPECT_EQ(m.size(), 1u);
   EXPECT_EQ(m.keyframes().front().get(), a.get());
   EXPECT_EQ(p->type, map::PointType::Deleted);
+}
+
+TEST(Map, ARemovedKeyframeKeepsItsPoseInTheTrajectory) {
+  // A bounded map's keyframes at the end of a run were once the whole keyframe trajectory: 20
+  // keyframes, the last second of the drive, which a Sim3 fit matches to a few millimetres
+  // whatever the drift before. A removed keyframe's pose is kept as it left; a reset's are not.
+  const auto cam = smallCamera();
+  auto p = std::make_shared<map::MapPoint>();
+  p->position_world = Vec3(0.5, 0.2, 8);
+  map::Map m;
+  std::vector<std::shared_ptr<map::Frame>> kfs;
+  for (int i = 0; i < 4; ++i) {
+    kfs.push_back(observingFrame(10 + i, SE3(SO3::exp(Vec3(0, 0.01 * i, 0)), Vec3(i, 0, 0)), p, cam));
+    m.addKeyframe(kfs.back());
+  }
+  const SE3 left_as = kfs[3]->T_world_cam();
+  m.removeFarthestKeyframe(Vec3(0, 0, 0));  // kfs[3]
+  kfs[3]->setPose(SE3());                   // what happens to the frame after it left is not its pose
+  m.removeKeyframe(kfs[1].get());
+  ASSERT_EQ(m.retiredKeyframes().size(), 2u);
+  EXPECT_EQ(m.retiredKeyframes()[0].id, 13);
+  EXPECT_LT((m.retiredKeyframes()[0].T_world_cam.matrix() - left_as.matrix()).norm(), 1e-12);
+  EXPECT_EQ(m.retiredKeyframes()[1].id, 11);
+  const auto poses = mapping::keyframePoses(m);
+  ASSERT_EQ(poses.size(), 4u);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(poses[size_t(i)].frame, 10 + i) << "by frame";
+  EXPECT_LT((poses[3].T_world_cam.matrix() - left_as.matrix()).norm(), 1e-12);
+  m.reset();
+  EXPECT_EQ(mapping::keyframePoses(m).size(), 2u) << "the two retired ones; the reset's two dropped";
 }
 
 TEST(Map, RemovingAKeyframeDeletesTheCandidatesItAnchored) {

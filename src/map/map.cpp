@@ -33,6 +33,7 @@ void Map::removeKeyframe(const Frame* keyframe) {
     const size_t needed = f.point->type == PointType::Candidate ? 1 : 2;
     if (f.point->observations.size() < needed) f.point->type = PointType::Deleted;
   }
+  retired_.push_back({(*it)->id(), (*it)->T_world_cam()});
   keyframes_.erase(it);
 }
 

@@ -4,6 +4,14 @@
 
 namespace cnnsvo::mapping {
 
+std::vector<KeyframePose> keyframePoses(const map::Map& map) {
+  std::vector<KeyframePose> poses;
+  for (const auto& kf : map.retiredKeyframes()) poses.push_back({kf.id, kf.T_world_cam});
+  for (const auto& kf : map.keyframes()) poses.push_back({kf->id(), kf->T_world_cam()});
+  std::sort(poses.begin(), poses.end(), [](const KeyframePose& a, const KeyframePose& b) { return a.frame < b.frame; });
+  return poses;
+}
+
 VoRun runMonocularVo(std::shared_ptr<const geometry::PinholeCamera> camera,
                      const config::VoParameters& parameters, PriorKind prior,
                      const tracking::SequenceAccess& sequence,
@@ -21,9 +29,7 @@ VoRun runMonocularVo(std::shared_ptr<const geometry::PinholeCamera> camera,
   VoRun run;
   run.tracking = tracking::runSequence(handler, sequence, depth, progress);
   run.mapping = mapper.stats();
-  for (const auto& kf : handler.map().keyframes()) run.keyframes.push_back({kf->id(), kf->T_world_cam()});
-  std::sort(run.keyframes.begin(), run.keyframes.end(),
-            [](const KeyframePose& a, const KeyframePose& b) { return a.frame < b.frame; });
+  run.keyframes = keyframePoses(handler.map());
   for (const auto& p : handler.map().points()) run.points_world.push_back(p->position_world);
   run.map_points = int(run.points_world.size());
   return run;

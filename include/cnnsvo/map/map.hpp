@@ -10,13 +10,21 @@
 
 namespace cnnsvo::map {
 
+// A keyframe that left the map (the map size limit): its frame id and its pose as it left,
+// which nothing refines any more.
+struct RetiredKeyframe {
+  int id = 0;
+  geometry::SE3 T_world_cam;
+};
+
 class Map {
  public:
   // Adds a keyframe: marks it, computes its key points and makes its features observations of
   // their points.
   void addKeyframe(std::shared_ptr<Frame> keyframe);
   // Removes a keyframe and its observations; points left with fewer than two observations
-  // are deleted (SVO removePtFrameRef), and so are the candidates it anchored.
+  // are deleted (SVO removePtFrameRef), and so are the candidates it anchored. Its pose is
+  // kept among the retired keyframes.
   void removeKeyframe(const Frame* keyframe);
   // Drops every keyframe and candidate (a restarted initialisation); point ids go on counting,
   // so that an id names one point over the whole run (BA orders its points by id).
@@ -25,6 +33,10 @@ class Map {
   void removeFarthestKeyframe(const geometry::Vec3& position_world);
 
   const std::vector<std::shared_ptr<Frame>>& keyframes() const { return keyframes_; }
+  // The keyframes removed so far, in the order they left (a reset's are not: they were a
+  // start given up): with keyframes(), the run's keyframe trajectory. 64 bytes each, the
+  // keyframe's images and features gone with it.
+  const std::vector<RetiredKeyframe>& retiredKeyframes() const { return retired_; }
   std::size_t size() const { return keyframes_.size(); }
   bool empty() const { return keyframes_.empty(); }
   bool contains(const Frame* keyframe) const;
@@ -47,6 +59,7 @@ class Map {
  private:
   std::vector<std::shared_ptr<Frame>> keyframes_;
   std::vector<std::shared_ptr<MapPoint>> candidates_;
+  std::vector<RetiredKeyframe> retired_;
   int next_point_id_ = 0;
 };
 

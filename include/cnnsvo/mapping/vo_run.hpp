@@ -13,11 +13,16 @@ struct KeyframePose {
   geometry::SE3 T_world_cam;
 };
 
+// Every keyframe of a run, by frame: those the map removed at their poses as they left it, and
+// the map's own at their current ones. (The map's keyframes alone, once all there was, leave a
+// bounded map's trajectory its last max_n_kfs keyframes: a second of driving.)
+std::vector<KeyframePose> keyframePoses(const map::Map& map);
+
 struct VoRun {
   tracking::TrackingRun tracking;
   MapperStats mapping;
   int map_points = 0;
-  std::vector<KeyframePose> keyframes;           // the map's keyframes at the end (after BA)
+  std::vector<KeyframePose> keyframes;           // every keyframe (keyframePoses) at the end
   std::vector<geometry::Vec3> points_world;      // the map's points at the end
 };
 
