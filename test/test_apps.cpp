@@ -1636,7 +1636,8 @@ TEST_F(Apps, SuiteKeepsTheOtherSequencesTablesWhenOneBreaksMidRun) {
 
 TEST_F(Apps, SuiteStopsWhenItsOwnOutputsCannotBeWrittenAndKeepsTheEarlierTables) {
   // Files limited to 1 KiB (SIGXFSZ ignored: writes fail with EFBIG, as on a full disk): a run's
-  // frames_kitti.txt (12 poses, about 1.7 KB) cannot be written. The suite used to count that
+  // frames_kitti.txt (12 poses, about 1.7 KB; or keyframes_tum.txt first, with more than about
+  // 10 keyframes) cannot be written. The suite used to count that
   // as the sequence's failure and go on, leaving the truncated file in runs/ and then
   // truncating suite.md over the earlier suite's tables. Now it stops at once (exit 2, the file
   // named), leaves no part of the run, runs nothing more and keeps the tables as they were.
@@ -1653,9 +1654,8 @@ TEST_F(Apps, SuiteStopsWhenItsOwnOutputsCannotBeWrittenAndKeepsTheEarlierTables)
   const std::string command = (kBin / "cnnsvo-suite").string() + " " + suite.string() + " --out " + out.string();
   const auto full = runCommand("trap '' XFSZ; ulimit -f 1; " + command, dir_);
   EXPECT_EQ(full.exit_code, 2) << full.err;
-  EXPECT_NE(full.err.find("error: " + (out / "runs" / "first-cnn-1" / "frames_kitti.txt").string() + ": "),
-            std::string::npos)
-      << full.err;
+  EXPECT_NE(full.err.find("error: " + (out / "runs" / "first-cnn-1").string() + "/"), std::string::npos) << full.err;
+  EXPECT_NE(full.err.find(".txt: "), std::string::npos) << full.err;
   EXPECT_NE(full.err.find("(the suite stopped; the tables last written stay)"), std::string::npos) << full.err;
   EXPECT_EQ(full.err.find("second"), std::string::npos) << "nothing run after the failed write: " << full.err;
   EXPECT_FALSE(fs::exists(out / "runs" / "first-cnn-1"));

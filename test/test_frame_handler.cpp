@@ -892,6 +892,29 @@ TEST(TrackingOnlyFaults, BlankFramesGetConstantVelocityPosesAndTrackingRecovers)
   EXPECT_LT(r.frames.back().translation_error_m, 0.15);
 }
 
+TEST(TrackingOnlyFaults, ADepthPriorRecoveryKeepsTheMapWithinItsSize) {
+  // The recovery's keyframe joins the map outside makeKeyframe, which once alone applied the
+  // size limit, one keyframe at a time: each recovery left the map one keyframe over
+  // max_n_kfs for good (7 of 5 here after two).
+  const RenderedDrive drive = renderDrive(60, 10.0, "blank:30-34,overexpose:35-36");
+  tracking::FrameHandlerOptions options;
+  options.parameters = config::cnnSvoParameters();
+  options.parameters.max_n_kfs = 5;
+  options.tracking_only = true;
+  tracking::RecentDepth depth;
+  tracking::FrameHandler handler(std::make_shared<geometry::PinholeCamera>(drive.options.camera), options,
+                                 [&](const map::Frame& f) { return depth.get(f.id()); });
+  size_t largest = 0;
+  const auto r = tracking::runSequence(handler, access(drive), depth, [&](const tracking::TrackedFrame&) {
+    largest = std::max(largest, handler.map().size());
+  });
+  const bool recovered = std::any_of(r.frames.begin(), r.frames.end(), [](const tracking::TrackedFrame& f) {
+    return f.report.recovery == tracking::FrameReport::Recovery::DepthPrior;
+  });
+  ASSERT_TRUE(recovered) << "the drive's blank frames end in a depth-prior recovery";
+  EXPECT_EQ(largest, 5u);
+}
+
 TEST(TrackingOnlyFaults, WithoutTheMotionModelALostFrameStaysAtTheLastPose) {
   // use_motion_model: false (SVO's setting): CNN-SVO computes no velocity then, so a blank
   // frame is placed at the last pose, not extrapolated (they were moved on by the last

@@ -97,6 +97,7 @@ TEST(BoundedQueue, ManyProducersAndConsumersDeliverEveryItemExactlyOnce) {
 #include "cnnsvo/depth/simulated_depth.hpp"
 #include "cnnsvo/eval/alignment.hpp"
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/pipeline/system.hpp"
 #include "rendered_drive.hpp"
 
@@ -371,6 +372,33 @@ TEST(System, ThreadedRunTracksAndLosesNoKeyframe) {
   // interleave on the machine (its ATE over all frames, extrapolated ones included: under 2 % in
   // the runs here, 5.1 % once under ThreadSanitizer); the synchronous test bounds the accuracy
   // of the same stages.
+}
+
+TEST(System, AThreadedRunWithASmallMapRemovesKeyframesWhileTheMapperWorks) {
+  // A map of 4 keyframes: the tracker removes one at nearly every frame while the mapper's
+  // depth filter and BA hold their own references to it (as the default 100 does on a long
+  // drive). The run completes (under ThreadSanitizer too, as tsan.System.*), the map holds 4,
+  // every keyframe was seeded, and the run's keyframe trajectory has every one of them.
+  const Drive& d = drive(40);
+  pipeline::SystemOptions o;
+  o.synchronous = false;
+  o.parameters.max_n_kfs = 4;
+  pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
+                          std::make_unique<depth::SimulatedDepthPredictor>());
+  int tracked = 0;
+  for (int i = 0; i < 40; ++i)
+    tracked += system.addImage(d.frames[size_t(i)].image, 0.1 * i,
+                               depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}, {}})
+                   .result != tracking::FrameResult::Failure;
+  system.finish();
+  const pipeline::SystemStats stats = system.stats();
+  EXPECT_GE(tracked, 28);
+  EXPECT_GT(stats.keyframes, 12);
+  EXPECT_EQ(system.map().size(), 4u);
+  EXPECT_EQ(stats.keyframes_seeded, stats.keyframes);
+  const auto poses = mapping::keyframePoses(system.map());
+  EXPECT_EQ(int(poses.size()), stats.keyframes);
+  for (size_t i = 1; i < poses.size(); ++i) EXPECT_LT(poses[i - 1].frame, poses[i].frame) << "each keyframe once";
 }
 
 TEST(System, TheFirstMapIsCompleteWhenItsSecondKeyframesFrameReturns) {

@@ -393,6 +393,7 @@ FrameReport FrameHandler::relocalize(const std::shared_ptr<map::Frame>& frame) {
       last_frame_->setHoldsGauge(true);
       gauge_keyframe_pending_ = true;
       map_.addKeyframe(last_frame_);
+      limitMapSize(*last_frame_);  // once skipped here, each recovery left one keyframe more
       if (on_keyframe) on_keyframe(last_frame_);
       last_matches_ = n;
       FrameReport r = track(frame, T_prior, last_frame_.get());
@@ -512,11 +513,15 @@ void FrameHandler::makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameR
   gauge_keyframe_pending_ = false;
   if (options_.tracking_only) report.new_points += addPointsFromDepth(*frame);
   map_.addKeyframe(frame);
-  const int max_kfs = options_.parameters.max_n_kfs;
-  if (max_kfs > 2 && int(map_.size()) > max_kfs) map_.removeFarthestKeyframe(frame->cameraCentreWorld());
+  limitMapSize(*frame);
   report.result = FrameResult::Keyframe;
   if (on_keyframe) on_keyframe(frame);
   report.times.keyframe_ms = msSince(t_keyframe);
+}
+
+void FrameHandler::limitMapSize(const map::Frame& newest) {
+  const int max_kfs = options_.parameters.max_n_kfs;
+  while (max_kfs > 2 && int(map_.size()) > max_kfs) map_.removeFarthestKeyframe(newest.cameraCentreWorld());
 }
 
 int FrameHandler::addPointsFromDepth(map::Frame& frame, int min_points, int* corners_found) {

@@ -37,8 +37,8 @@ struct VoParameters {
   // Map size, the farthest keyframe removed beyond it; 0 = unlimited (SVO 1.0: 10). CNN-SVO's
   // vo_kitti.yaml has 0, and an unlimited map grows by each keyframe's pyramid and features
   // (0.19 MB at 640x192; with a keyframe almost every frame, 1.1 GB after 5000 frames). At 100
-  // the 600-frame drives ran bit for bit as unlimited; 20 and 50 drifted more
-  // (docs/BENCHMARKS.md, twenty-seventh session).
+  // two 600-frame curves drives ran bit for bit as unlimited (stop-and-go: 169.9 against
+  // 172.2 mm); 20 and 50 drifted more (docs/BENCHMARKS.md, twenty-seventh session).
   int max_n_kfs = 100;
   int core_n_kfs = 5;                     // keyframes in local BA (SVO 1.0: 3)
   int core_n_kfs_df = 5;                  // previous keyframes re-fed to the depth filter

@@ -156,6 +156,8 @@ class FrameHandler {
                     const map::Frame* alignment_ref, std::optional<bool> keyframe = {},
                     bool keyframe_when_thin = false);
   void makeKeyframe(const std::shared_ptr<map::Frame>& frame, FrameReport& report);
+  // SVO's map size limit (max_n_kfs): past it, the keyframes farthest from `newest` go.
+  void limitMapSize(const map::Frame& newest);
   // Features in the free cells of `frame` with points from its depth prior; returns how many.
   // With fewer than `min_points` corners in those cells it asks for no depth and adds none.
   // `corners_found`: how many corners it found there.
