@@ -113,7 +113,7 @@ SeedFigures seedThroughput(mapping::PriorKind prior, const std::vector<synth::Dr
   for (const auto& f : later) {
     const auto st = filter.updateSeeds(*f, map);
     fig.updates += st.updated + st.failed_matches;
-    fig.converged += st.converged;
+    fig.converged += st.converged();
   }
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   fig.updates_per_ms = ms > 0 ? fig.updates / ms : 0;

@@ -139,8 +139,7 @@ const std::vector<std::string> kOutputs = {"keyframes_tum.txt", "keyframes_kitti
 void requireOutFolderHoldsNoInput(const RunOptions& o, const std::string& path, const io::DatasetOptions& d) {
   apps::requireNoOutputIsAnInput(o.out, kOutputs, "--out",
                                  {{"--ground-truth", d.ground_truth}, {"--camera", d.camera_yaml}, {"--config", o.config}});
-  std::error_code ec;
-  if (io::datasetFormat(path, d) == io::DatasetFormat::Folder && fs::equivalent(o.out, path, ec))
+  if (apps::isImagesFolder(o.out, path, d))
     throw InputError("--out", o.out.string(),
                      "a folder other than the images' (the run's PNG files would be read as frames)");
 }
@@ -149,13 +148,10 @@ void requireOutFolderHoldsNoInput(const RunOptions& o, const std::string& path, 
 void writeTrajectoriesAndMap(const apps::RunRecord& record, apps::OutputSet& out) {
   const io::Trajectory frames = record.frameTrajectory();
   const io::Trajectory keyframes = record.keyframeTrajectory();
-  const auto trajectory = [&](const std::string& name, const io::Trajectory& t, io::TrajectoryFormat format) {
-    out.write(name, [&](const fs::path& path) { io::writeTrajectory(path.string(), t, format); });
-  };
-  trajectory("frames_kitti.txt", frames, io::TrajectoryFormat::Kitti);
-  trajectory("frames_tum.txt", frames, io::TrajectoryFormat::Tum);
-  trajectory("keyframes_kitti.txt", keyframes, io::TrajectoryFormat::KittiTime);
-  trajectory("keyframes_tum.txt", keyframes, io::TrajectoryFormat::Tum);
+  apps::writeTrajectory(out, "frames_kitti.txt", frames, io::TrajectoryFormat::Kitti);
+  apps::writeTrajectory(out, "frames_tum.txt", frames, io::TrajectoryFormat::Tum);
+  apps::writeTrajectory(out, "keyframes_kitti.txt", keyframes, io::TrajectoryFormat::KittiTime);
+  apps::writeTrajectory(out, "keyframes_tum.txt", keyframes, io::TrajectoryFormat::Tum);
   out.write("map.ply", [&](const fs::path& path) { writePly(path, record.points_world); });
 }
 

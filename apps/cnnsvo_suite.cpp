@@ -422,10 +422,7 @@ void requireOutputsAreNotInputs(const SuiteSpec& suite, const Options& o) {
     inputs.push_back({at + "camera", seq.camera});
     inputs.push_back({at + "ground_truth", seq.ground_truth});
     outputs.insert(outputs.end(), {seq.name + ".png", seq.name + "_errors.png"});
-    std::error_code ec;
-    if (!seq.dataset.empty() && !missingFile(seq, o) &&
-        io::datasetFormat(seq.dataset, datasetOptions(seq)) == io::DatasetFormat::Folder &&
-        fs::equivalent(o.out, seq.dataset, ec))
+    if (!seq.dataset.empty() && !missingFile(seq, o) && apps::isImagesFolder(o.out, seq.dataset, datasetOptions(seq)))
       throw InputError("--out", o.out.string(),
                        "a folder other than sequence " + seq.name + "'s images (its plots would be read as frames)");
   }
@@ -511,11 +508,8 @@ void writeRunTrajectories(const RunResult& r, const fs::path& run_dir) {
   try {
     apps::prepareOutputFolder(run_dir, "runs");
     apps::OutputSet files(run_dir, {"keyframes_tum.txt", "frames_kitti.txt"});
-    const auto trajectory = [&](const std::string& name, const io::Trajectory& t, io::TrajectoryFormat format) {
-      files.write(name, [&](const fs::path& path) { io::writeTrajectory(path.string(), t, format); });
-    };
-    trajectory("keyframes_tum.txt", r.record.keyframeTrajectory(), io::TrajectoryFormat::Tum);
-    trajectory("frames_kitti.txt", r.record.frameTrajectory(), io::TrajectoryFormat::Kitti);
+    apps::writeTrajectory(files, "keyframes_tum.txt", r.record.keyframeTrajectory(), io::TrajectoryFormat::Tum);
+    apps::writeTrajectory(files, "frames_kitti.txt", r.record.frameTrajectory(), io::TrajectoryFormat::Kitti);
     files.commit();
   } catch (const InputError& e) {
     std::error_code ec;

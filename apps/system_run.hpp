@@ -14,6 +14,7 @@
 #include "cnnsvo/mapping/vo_run.hpp"
 #include "cnnsvo/pipeline/system.hpp"
 #include "cnnsvo/statistics.hpp"
+#include "output_folder.hpp"
 
 namespace cnnsvo::apps {
 
@@ -85,5 +86,20 @@ std::optional<eval::Evaluation> evaluateKeyframes(const RunRecord& record, const
                                                   eval::AlignmentKind alignment = eval::AlignmentKind::Sim3);
 
 double mean(const std::vector<double>& values);
+
+// Trajectory `t` as `name` of the set, in `format`.
+inline void writeTrajectory(OutputSet& out, const std::string& name, const io::Trajectory& t,
+                            io::TrajectoryFormat format) {
+  out.write(name, [&](const std::filesystem::path& path) { io::writeTrajectory(path.string(), t, format); });
+}
+
+// Whether `folder` is the images of the folder-format dataset at `dataset`, which reads every
+// image in it: a PNG written there would be a frame to the next run.
+inline bool isImagesFolder(const std::filesystem::path& folder, const std::string& dataset,
+                           const io::DatasetOptions& options) {
+  std::error_code ec;
+  return io::datasetFormat(dataset, options) == io::DatasetFormat::Folder &&
+         std::filesystem::equivalent(folder, dataset, ec);
+}
 
 }  // namespace cnnsvo::apps

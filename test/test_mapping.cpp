@@ -357,7 +357,6 @@ FilterRun runFilter(const Scene& scene, mapping::PriorKind prior, int ref, int u
   std::vector<mapping::ConvergedSeed> converged;
   for (int i = 1; i <= updates; ++i) {
     const auto stats = filter.updateSeeds(*scene.frame(ref + i), map);
-    EXPECT_EQ(stats.promoted.size(), size_t(stats.converged));
     converged.insert(converged.end(), stats.promoted.begin(), stats.promoted.end());
   }
   std::set<int> smooth_ids;
@@ -1053,7 +1052,7 @@ TEST_F(RenderedSeeds, SeedsLiveForMaxNKfsKeyframesAndDieWithTheirKeyframe) {
   EXPECT_EQ(seedsOf(12), 0);
   EXPECT_EQ(seedsOf(13), of13);
   EXPECT_GE(stats.dropped, int(of12));
-  EXPECT_EQ(stats.converged, 0);
+  EXPECT_EQ(stats.converged(), 0);
 }
 
 TEST_F(RenderedSeeds, AnOlderKeyframeSeededAfterANewerOneGetsTheSameSeeds) {
@@ -1250,7 +1249,7 @@ TEST_F(RenderedSeeds, AFailedSearchCountsAsAnOutlierAndASeedOutOfViewIsLeftAsItW
   // The keyframe itself (the mapper may see its depth map, its seeds, before the keyframe's own
   // update pass): it would match every seed at its own pixel, with no baseline; none is measured.
   const auto own = filter.updateSeeds(*kf, map);
-  EXPECT_EQ(own.updated + own.failed_matches + own.skipped + own.converged + own.dropped, 0);
+  EXPECT_EQ(own.updated + own.failed_matches + own.skipped + own.converged() + own.dropped, 0);
   expectOnly(0);
   // The next frame's pose with its image turned around: every point behind the camera.
   auto behind = greyFrame(*scene_, 11);

@@ -120,7 +120,7 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference, std::
   std::vector<ConvergedSeed> converged;
   const auto update = [&](const map::Frame& frame, bool newest_only) {
     auto promoted = live.updateSeeds(frame, live_map, newest_only).promoted;
-    converged.insert(converged.end(), promoted.begin(), promoted.end());
+    converged.insert(converged.end(), std::make_move_iterator(promoted.begin()), std::make_move_iterator(promoted.end()));
     curve.updateSeeds(frame, curve_map, newest_only);
     record();
   };

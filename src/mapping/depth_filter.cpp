@@ -160,7 +160,6 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
       // The tracker may have dropped the keyframe during the searches.
       if (map.contains(keyframeOf(s).get())) {
         stats.promoted.push_back({s, promote(s, map)});
-        ++stats.converged;
       } else {
         ++stats.dropped;
       }

@@ -79,7 +79,7 @@ void Mapper::keyframeAdded(const std::shared_ptr<map::Frame>& keyframe) {
     }
   }
   // The keyframe measures the older seeds first (SVO updateSeeds before initializeSeeds).
-  const int converged = filter_.updateSeeds(*keyframe, map_).converged;
+  const int converged = filter_.updateSeeds(*keyframe, map_).converged();
   std::lock_guard<std::mutex> lock(stats_mutex_);
   ++stats_.keyframes;
   if (ba) {
@@ -113,10 +113,10 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
   const auto refed = std::min(end - recent_keyframes_.begin(), long(std::max(options_.core_n_kfs_df, 0)));
   for (auto k = end - refed; k != end; ++k) {
     const auto s = filter_.updateSeeds(**k, map_, /*newest_only=*/true);
-    converged += s.converged;
+    converged += s.converged();
     refeed_updates += s.updated;
   }
-  for (const auto& f : frames_since) converged += filter_.updateSeeds(*f, map_, /*newest_only=*/true).converged;
+  for (const auto& f : frames_since) converged += filter_.updateSeeds(*f, map_, /*newest_only=*/true).converged();
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.depth_before_keyframe += before_keyframe;
   stats_.depth_out_of_order += out_of_order;
@@ -130,7 +130,7 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
 
 void Mapper::addFrame(const std::shared_ptr<map::Frame>& frame) {
   const auto start = std::chrono::steady_clock::now();
-  const int converged = filter_.updateSeeds(*frame, map_).converged;
+  const int converged = filter_.updateSeeds(*frame, map_).converged();
   std::lock_guard<std::mutex> lock(stats_mutex_);
   ++stats_.frames;
   stats_.seeds_converged += converged;

@@ -52,11 +52,12 @@ struct ConvergedSeed {
 };
 
 struct SeedUpdateStats {
-  int updated = 0, failed_matches = 0, converged = 0, dropped = 0, skipped = 0;
-  // The `converged` seeds of this call with their candidate points. The filter keeps no record
+  int updated = 0, failed_matches = 0, dropped = 0, skipped = 0;
+  // The seeds this call made candidate points, with their points. The filter keeps no record
   // of them: a caller that wants one (the convergence experiment) collects it; the mapper does
   // not, as a record of every seed ever grew by 19 KB per frame on a long drive.
   std::vector<ConvergedSeed> promoted;
+  int converged() const { return int(promoted.size()); }
 };
 
 class DepthFilter {
