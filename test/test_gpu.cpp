@@ -541,8 +541,9 @@ struct SpatialCase {
 
 enum class SpatialOp { MaxPool, Upsample };
 
-void runSpatialCase(GpuTest& t, gpu::BufferAllocator& alloc, gpu::Operations& ops,
-                    gpu::Context& ctx, SpatialOp op, const SpatialCase& c) {
+// Returns the chunks the dispatch was split into (0: its grid fitted the device's counts).
+std::size_t runSpatialCase(GpuTest& t, gpu::BufferAllocator& alloc, gpu::Operations& ops,
+                           gpu::Context& ctx, SpatialOp op, const SpatialCase& c) {
   const std::string what = std::string(op == SpatialOp::MaxPool ? "maxpool " : "upsample ") +
                            std::to_string(c.channels) + " " + std::to_string(c.width) + "x" +
                            std::to_string(c.height) + " out+" + std::to_string(c.out_extra_before) +
@@ -590,6 +591,7 @@ void runSpatialCase(GpuTest& t, gpu::BufferAllocator& alloc, gpu::Operations& op
     if (ch < c.out_extra_before || ch >= c.out_extra_before + c.channels) changed += !isPoison(got[i]);
   }
   EXPECT_EQ(changed, 0u) << "bytes outside the written channel range changed";
+  return seq.splitChunkCount();
 }
 
 const SpatialCase kSpatialCases[] = {
@@ -602,6 +604,24 @@ TEST_F(GpuTest, MaxPoolMatchesCpuTwin) {
 
 TEST_F(GpuTest, UpsampleMatchesCpuTwin) {
   for (const auto& c : kSpatialCases) runSpatialCase(*this, *alloc_, *ops_, *ctx_, SpatialOp::Upsample, c);
+}
+
+// A grid beyond the device's workgroup counts (65535 per axis on lavapipe) is recorded in
+// chunks, and every element of the last chunk is written: on x, the pixel groups of one plane
+// of 4096 x N pixels; on y, the channels (one per workgroup row) of a 1x1 tensor.
+TEST_F(GpuTest, GridsBeyondTheDevicesWorkgroupCountsAreSplitAndFullyWritten) {
+  const auto& lim = ctx_->limits().maxComputeWorkGroupCount;
+  const std::uint64_t local = ops_->localSize();
+  const std::uint64_t rows = (std::uint64_t(lim[0]) + 1) * local / 4096 + 1;
+  const std::uint64_t out_bytes = 4 * 4096 * rows * 4;  // the upsampled plane, floats
+  if (rows > 4096 || out_bytes > ctx_->limits().maxStorageBufferRange)
+    GTEST_SKIP() << "a grid over " << lim[0] << " workgroups needs a larger buffer than this device binds";
+  const SpatialCase wide{1, 4096, static_cast<int>(rows)};
+  EXPECT_GE(runSpatialCase(*this, *alloc_, *ops_, *ctx_, SpatialOp::Upsample, wide), 2u);
+  if (lim[1] < (1u << 20)) {
+    const SpatialCase deep{static_cast<int>(lim[1]) + 3, 1, 1};
+    EXPECT_GE(runSpatialCase(*this, *alloc_, *ops_, *ctx_, SpatialOp::MaxPool, deep), 2u);
+  }
 }
 
 // ---------------------------------------------------------------- input preparation

@@ -1,5 +1,6 @@
 #include "cnnsvo/gpu/command.hpp"
 
+#include <algorithm>
 #include <array>
 #include <stdexcept>
 
@@ -126,6 +127,7 @@ void CommandSequence::begin() {
   timings_.clear();
   barriers_ = 0;
   buffer_barriers_ = 0;
+  split_dispatches_ = 0;
   check(vkResetCommandBuffer(cmd_, 0), "vkResetCommandBuffer");
   VkCommandBufferBeginInfo bi{};
   bi.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
@@ -152,11 +154,13 @@ void CommandSequence::dispatch(const ComputePipeline& pipeline, std::span<const 
     throw std::length_error("CommandSequence: more than " + std::to_string(max_dispatches_) +
                             " dispatches (raise max_dispatches)");
   const auto& lim = ctx_.limits().maxComputeWorkGroupCount;
-  if (groups_x == 0 || groups_y == 0 || groups_z == 0 || groups_x > lim[0] || groups_y > lim[1] ||
-      groups_z > lim[2])
+  const bool over_limits = groups_x > lim[0] || groups_y > lim[1] || groups_z > lim[2];
+  if (groups_x == 0 || groups_y == 0 || groups_z == 0 || (over_limits && !ctx_.dispatchBaseSupported()))
     throw std::invalid_argument(name + ": workgroup count " + std::to_string(groups_x) + "x" +
                                 std::to_string(groups_y) + "x" + std::to_string(groups_z) +
-                                " outside the device's limits");
+                                " outside the device's limits " + std::to_string(lim[0]) + "x" +
+                                std::to_string(lim[1]) + "x" + std::to_string(lim[2]) +
+                                (groups_x && groups_y && groups_z ? " (a Vulkan 1.0 device cannot split it)" : ""));
 
   // Hazards against the dispatches since the last barrier.
   bool need_memory = false, need_execution = false;
@@ -238,10 +242,34 @@ void CommandSequence::dispatch(const ComputePipeline& pipeline, std::span<const 
                           nullptr);
   if (push_bytes)
     vkCmdPushConstants(cmd_, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push);
-  vkCmdDispatch(cmd_, groups_x, groups_y, groups_z);
+  recordGrid(groups_x, groups_y, groups_z);
   if (query_pool_)
     vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, query_pool_, q + 1);
   names_.push_back(std::move(name));
+}
+
+// The grid as chunks of at most the device's workgroup counts, each with its base: the shaders
+// see the whole grid's gl_WorkGroupID and gl_GlobalInvocationID (none reads gl_NumWorkGroups).
+// The chunks of one dispatch write what the whole grid writes, so no barrier goes between them.
+void CommandSequence::recordGrid(std::uint32_t groups_x, std::uint32_t groups_y,
+                                 std::uint32_t groups_z) {
+  const auto& lim = ctx_.limits().maxComputeWorkGroupCount;
+  if (groups_x <= lim[0] && groups_y <= lim[1] && groups_z <= lim[2]) {
+    vkCmdDispatch(cmd_, groups_x, groups_y, groups_z);
+    return;
+  }
+  // 64-bit steps: a limit near 2^31 would wrap a 32-bit base.
+  const auto chunk = [](std::uint64_t base, std::uint32_t total, std::uint32_t limit) {
+    return static_cast<std::uint32_t>(std::min<std::uint64_t>(limit, total - base));
+  };
+  for (std::uint64_t z = 0; z < groups_z; z += lim[2])
+    for (std::uint64_t y = 0; y < groups_y; y += lim[1])
+      for (std::uint64_t x = 0; x < groups_x; x += lim[0]) {
+        vkCmdDispatchBase(cmd_, static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y),
+                          static_cast<std::uint32_t>(z), chunk(x, groups_x, lim[0]),
+                          chunk(y, groups_y, lim[1]), chunk(z, groups_z, lim[2]));
+        ++split_dispatches_;
+      }
 }
 
 void CommandSequence::end() {

@@ -70,6 +70,8 @@ ComputePipeline::ComputePipeline(const Context& context, PipelineDesc desc)
     pci.stage.pName = "main";
     pci.stage.pSpecializationInfo = entries.empty() ? nullptr : &spec;
     pci.layout = layout_;
+    // CommandSequence splits a grid beyond the device's workgroup counts (vkCmdDispatchBase).
+    if (context.dispatchBaseSupported()) pci.flags |= VK_PIPELINE_CREATE_DISPATCH_BASE_BIT;
     check(vkCreateComputePipelines(dev, VK_NULL_HANDLE, 1, &pci, nullptr, &pipeline_),
           ("vkCreateComputePipelines (" + desc_.shader + ")").c_str());
   } catch (...) {

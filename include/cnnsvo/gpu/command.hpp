@@ -64,6 +64,9 @@ class CommandSequence {
   std::size_t barrierCount() const { return barriers_; }
   // Buffer memory barriers in those (one per earlier write a barrier made visible).
   std::size_t bufferBarrierCount() const { return buffer_barriers_; }
+  // Dispatches over the device's workgroup counts are recorded in chunks: the chunks recorded
+  // (0 when every grid fitted).
+  std::size_t splitChunkCount() const { return split_dispatches_; }
   bool timestampsSupported() const { return query_pool_ != VK_NULL_HANDLE; }
   // Per dispatch of the last submit(), in recording order; empty when timestamps are unsupported.
   const std::vector<DispatchTiming>& timings() const { return timings_; }
@@ -80,6 +83,7 @@ class CommandSequence {
   VkDescriptorSet allocateSet(VkDescriptorSetLayout layout, std::uint32_t bindings);
   void checkTexelBinding(const Binding& binding, const std::string& name) const;
   VkBufferView createView(const Binding& binding);  // kept until the next begin()
+  void recordGrid(std::uint32_t groups_x, std::uint32_t groups_y, std::uint32_t groups_z);
 
   const Context& ctx_;
   VkCommandBuffer cmd_ = VK_NULL_HANDLE;
@@ -92,7 +96,7 @@ class CommandSequence {
   std::vector<Range> pending_writes_, pending_reads_;
   std::vector<std::string> names_;
   std::vector<DispatchTiming> timings_;
-  std::size_t barriers_ = 0, buffer_barriers_ = 0;
+  std::size_t barriers_ = 0, buffer_barriers_ = 0, split_dispatches_ = 0;
   bool recording_ = false, recorded_ = false;
   bool in_flight_ = false;  // submitted and not yet seen complete (a timed-out wait)
 };

@@ -60,6 +60,9 @@ class Context {
   const VkPhysicalDeviceLimits& limits() const { return properties_.limits; }
   const VkPhysicalDeviceMemoryProperties& memoryProperties() const { return memory_; }
   std::uint64_t fenceTimeoutNs() const { return options_.fence_timeout_ns; }
+  // vkCmdDispatchBase (core in Vulkan 1.1): a grid larger than maxComputeWorkGroupCount is
+  // recorded as several dispatches, each starting where the last ended.
+  bool dispatchBaseSupported() const { return info_.api_version >= VK_API_VERSION_1_1; }
 
   // Timestamps on the compute queue: supported when timestampValidBits > 0.
   bool timestampsSupported() const { return timestamp_valid_bits_ > 0; }
