@@ -48,19 +48,21 @@ void expectRel(double got, double want, double tol, const char* what) {
 TEST(Seed, UpdateMatchesTheIndependentReference) {
   struct Case {
     double a, b, mu, sigma2, z_range, x, tau2;
-    double a_new, b_new, mu_new, sigma2_new;  // tools/reference/seed_reference.py
+    double a_new, b_new, mu_new, sigma2_new, c1;  // tools/reference/seed_reference.py
   };
   const Case cases[] = {
       {10, 10, 0.1, 0.0002777777777777778, 0.5, 1 / 10.5, 1e-5, 10.758071355713906,
-       9.9329391618089957, 0.095777132017453637, 3.3021328589703455e-05},
+       9.9329391618089957, 0.095777132017453637, 3.3021328589703455e-05, 0.91872715828278528},
       {10, 10, 0.1, 0.0002777777777777778, 0.5, 1 / 3.0, 1e-5, 9.9999999999999876,
-       10.999999999999988, 0.10000000000000001, 0.00027777777777777783},
+       10.999999999999988, 0.10000000000000001, 0.00027777777777777783, 9.7373547516964421e-41},
       {12.3, 8.1, 0.25, 0.004, 0.8, 0.21, 2e-4, 12.842411785310359, 8.0399592474869692,
-       0.21720961933643532, 0.00089491022819405269},
+       0.21720961933643532, 0.00089491022819405269, 0.86074749241857196},
   };
   for (const Case& c : cases) {
     mapping::Seed s = seedWith(c.a, c.b, c.mu, c.sigma2, c.z_range);
-    ASSERT_TRUE(mapping::updateSeed(s, c.x, c.tau2));
+    const mapping::SeedUpdate update = mapping::updateSeed(s, c.x, c.tau2);
+    ASSERT_TRUE(update.applied);
+    expectRel(update.inlier_probability, c.c1, 1e-9, "inlier probability");
     expectRel(s.a, c.a_new, 1e-12, "a");
     expectRel(s.b, c.b_new, 1e-12, "b");
     expectRel(s.mu, c.mu_new, 1e-12, "mu");
@@ -95,7 +97,7 @@ TEST(Seed, AnInlierShrinksSigmaAndAnOutlierLowersTheInlierRatio) {
   // A measurement as certain as a seed whose variance is all but spent: the update's variance
   // (a difference of two terms near mu^2) must stay positive or the update is refused.
   mapping::Seed spent = seedWith(10, 10, 10.0, 1e-18, 0.5);
-  const bool fused = mapping::updateSeed(spent, 10.0, 1e-18);
+  const bool fused = mapping::updateSeed(spent, 10.0, 1e-18).applied;
   EXPECT_GT(spent.sigma2, 0.0) << (fused ? "fused" : "refused");
   EXPECT_TRUE(std::isfinite(spent.mu));
 }
@@ -272,7 +274,7 @@ TEST(EpipolarMatcher, OnRepetitiveTextureTheWideSvoPriorMatchesWrongBricksAndThe
       s.mu = p.mu;
       s.sigma2 = p.sigma2;
       const auto m = mapping::findEpipolarMatchDirect(*ref, *cur, c.px, f, c.level, 1 / p.mu,
-                                                      s.searchMinDepth(), s.searchMaxDepth());
+                                                      s.searchMinDepth(), s.searchMaxDepth()).match;
       if (!m) return;
       steps += m->steps;
       ((m->px_cur - px_true).norm() < std::max(1.0, double(1 << m->search_level)) ? good : bad)++;
@@ -445,14 +447,19 @@ TEST_F(RenderedSeeds, CnnPriorFindsTheTrueMatchAndAShorterSearchThanSvo) {
         s.mu = p.mu;
         s.sigma2 = p.sigma2;
         const auto m = mapping::findEpipolarMatchDirect(*kf, *cur, c.px, f, c.level, 1 / p.mu,
-                                                        s.searchMinDepth(), s.searchMaxDepth());
+                                                        s.searchMinDepth(), s.searchMaxDepth()).match;
         if (m) {
           // The segment in search-level pixels: the level-0 segment between the interval's
           // ends, over 2^level; scanned in steps of 0.7 of them.
+          // Where an end lies off the image the segment is clipped to it.
           const SE3 T_cur_kf = cur->T_cam_world() * kf->T_world_cam();
-          const double level0 = (cur->camera().project(T_cur_kf * (f * s.searchMinDepth())) -
-                                 cur->camera().project(T_cur_kf * (f * s.searchMaxDepth()))).norm();
-          EXPECT_NEAR(m->epi_length_px, level0 / double(1 << m->search_level), 1e-6);
+          const Vec2 near_end = cur->camera().project(T_cur_kf * (f * s.searchMinDepth()));
+          const Vec2 far_end = cur->camera().project(T_cur_kf * (f * s.searchMaxDepth()));
+          const double level0 = (near_end - far_end).norm();
+          if (cur->camera().isInFrame(near_end) && cur->camera().isInFrame(far_end))
+            EXPECT_NEAR(m->epi_length_px, level0 / double(1 << m->search_level), 1e-6);
+          else
+            EXPECT_LT(m->epi_length_px, level0 / double(1 << m->search_level));
           EXPECT_LE(m->steps, int(m->epi_length_px / 0.7) + 1);
           coarse_matches += m->search_level > 0;
         }
@@ -612,9 +619,12 @@ TEST_F(RenderedSeeds, SeedsWithoutAValidDepthPriorPixelTakeTheSvoPriorAndAreCoun
       ++left;
       left_zero += s.px.y() >= depth.rows / 2 + 1;
       EXPECT_DOUBLE_EQ(s.mu, 1.0 / 15.0);
-    } else if (std::isfinite(depth.at<float>(int(s.px.y()), int(s.px.x())))) {
+    } else {
+      // The nearest pixel (centres at integers); corners of coarser levels lie between pixels.
+      const float z = depth.at<float>(int(std::lround(s.px.y())), int(std::lround(s.px.x())));
+      if (!std::isfinite(z)) continue;
       ++right_cnn;
-      EXPECT_NEAR(s.mu, s.bearing.z() / depth.at<float>(int(s.px.y()), int(s.px.x())), 1e-9);
+      EXPECT_NEAR(s.mu, s.bearing.z() / z, 1e-9);
     }
   }
   ASSERT_GT(left, 10);
@@ -1150,15 +1160,17 @@ TEST_F(RenderedSeeds, TheMatcherRefusesAScoreAboveItsThresholdAndASegmentPastIts
       return mapping::findEpipolarMatchDirect(*kf, *cur, c.px, f, c.level, 1 / s.mu, s.searchMinDepth(),
                                               s.searchMaxDepth(), o);
     };
-    const auto found = search({});
+    const auto found = search({}).match;
     if (!found || found->steps <= 5) continue;  // scanned more positions than the cap below
     ++scanned;
+    // A score over the threshold is a search that found nothing (an outlier for the filter);
+    // a segment over the cap is no search at all (no measurement).
     mapping::EpipolarMatcherOptions strict;
     strict.max_zmssd = 0;
-    refused_by_score += !search(strict);
+    refused_by_score += search(strict).failure == mapping::EpipolarFailure::NoMatch;
     mapping::EpipolarMatcherOptions capped;
     capped.max_epi_search_steps = 5;
-    refused_by_cap += !search(capped);
+    refused_by_cap += search(capped).failure == mapping::EpipolarFailure::NotSearched;
   }
   ASSERT_GT(scanned, 50);
   EXPECT_EQ(refused_by_score, scanned);
@@ -1186,7 +1198,7 @@ TEST_F(RenderedSeeds, AnIntervalReachingBehindTheCameraIsSearchedInFrontOfIt) {
     ASSERT_LT((T_cur_kf * f).z(), 0.0) << "the interval's near end (1 m) lies behind the current camera";
     ++tried;
     const auto m = mapping::findEpipolarMatchDirect(*kf, *cur, c.px, f, c.level, 1.02 * *truth, 1.0,
-                                                    1.5 * *truth);
+                                                    1.5 * *truth).match;
     if (!m) continue;
     EXPECT_LE(m->epi_length_px, diagonal / double(1 << m->search_level)) << "clipped to the image";
     ((m->px_cur - px_true).norm() < double(1 << m->search_level) ? found_true : found_wrong)++;

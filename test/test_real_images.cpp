@@ -187,7 +187,7 @@ TEST_F(RealKitti, TheEpipolarMatcherFindsTheStereoDepthWithTheCnnPriorAndSearche
       s.mu = p.mu;
       s.sigma2 = p.sigma2;
       return mapping::findEpipolarMatchDirect(kf, cur, c.px, f, c.level, 1 / p.mu, s.searchMinDepth(),
-                                              s.searchMaxDepth());
+                                              s.searchMaxDepth()).match;
     };
     // A match is true when it lands within two pixels of the ground truth's projection (the
     // poses' and the stereo depth's errors are about a pixel here) or within its search level's pixel.

@@ -63,8 +63,10 @@ int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double
     SeedPrior prior = svo;
     if (options_.prior == PriorKind::Cnn && !depth.empty()) {
       // The depth map holds z-depth; the seed lives on the bearing: d = z / f_z.
-      const int u = std::clamp(int(c.px.x()), 0, depth.cols - 1);
-      const int v = std::clamp(int(c.px.y()), 0, depth.rows - 1);
+      // The nearest pixel (centres at integers, as the pyramid's): truncating, as CNN-SVO does,
+      // takes the neighbour for fractions over a half, at a depth edge the other surface.
+      const int u = std::clamp(int(std::lround(c.px.x())), 0, depth.cols - 1);
+      const int v = std::clamp(int(std::lround(c.px.y())), 0, depth.rows - 1);
       const float z = depth.at<float>(v, u);
       if (std::isfinite(z) && z > 0) prior = cnnPrior(double(z) / s.bearing.z(), scene_depth_min);
       else ++seeds_without_depth_prior_;
@@ -126,28 +128,38 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
       kept.push_back(s);
       continue;
     }
-    const auto match = findEpipolarMatchDirect(*kf, frame, s.px, s.bearing, s.level, 1.0 / s.mu,
-                                               s.searchMinDepth(), s.searchMaxDepth(),
-                                               options_.matcher);
-    if (!match) {
-      s.b += 1;  // SVO: a failed search counts as an outlier
+    const auto search = findEpipolarMatchDirect(*kf, frame, s.px, s.bearing, s.level, 1.0 / s.mu,
+                                                s.searchMinDepth(), s.searchMaxDepth(),
+                                                options_.matcher);
+    if (search.failure == EpipolarFailure::NotSearched) {
+      // No measurement (SVO counts these as outliers too): a segment the geometry allowed no
+      // search of, or a match whose rays were too nearly parallel for a depth.
+      ++stats.skipped;
+      kept.push_back(s);
+      continue;
+    }
+    if (search.failure == EpipolarFailure::NoMatch) {
+      s.b += 1;  // searched and nothing like the patch: an outlier (SVO)
       ++stats.failed_matches;
       kept.push_back(s);
       continue;
     }
+    const auto& match = search.match;
     if (frame.isKeyframe() && !newest_only) matched_in_keyframe_[frame.id()].push_back(match->px_cur);
     const double z = match->depth;
     const double tau_inv = inverseDepthTau(T_ref_cur, s.bearing, z, px_error_angle);
-    const bool updated = updateSeed(s, 1.0 / z, tau_inv * tau_inv);
-    if (updated) ++stats.updated;
+    const SeedUpdate update = updateSeed(s, 1.0 / z, tau_inv * tau_inv);
+    if (update.applied) ++stats.updated;
     if (!std::isfinite(s.searchMinDepth())) {
       ++stats.dropped;
       continue;
     }
-    // Only a fused measurement can make a seed converge. SVO tests after a refused update too
-    // (its NaN check), and a far CNN seed passes the absolute test at its prior: it would become
-    // a point that no measurement ever confirmed (with 0 updates).
-    if (updated && converged(s, options_.convergence_threshold, options_.relative_convergence)) {
+    // Only a measurement that agreed with the seed can make it converge. SVO tests after any
+    // update, a refused one too (its NaN check); a far CNN seed passes the absolute test at its
+    // prior, and an outlier measurement leaves sigma where it was, so the seed would become a
+    // point that no measurement confirmed.
+    if (update.applied && update.inlier_probability > 0.5 &&
+        converged(s, options_.convergence_threshold, options_.relative_convergence)) {
       converged_now.push_back(s);
       continue;
     }

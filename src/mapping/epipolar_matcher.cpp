@@ -81,12 +81,12 @@ std::pair<Vec2, Vec2> unitPlaneImageBox(const geometry::PinholeCamera& cam) {
 }
 
 // The unit-plane ends of the epipolar segment: the reference ray's points at depth_min (first)
-// and depth_max (second) seen from the current camera. An end behind the camera (it has driven
-// past a wide prior's near end), or just in front of it, is cut where the ray crosses a plane
-// at a thousandth of the estimate's z (`z_estimate`, in the current camera), and the cut
-// segment clipped to the image, whose border it crosses: projected as it is, an end behind
-// would land on the far side of the epipole (SVO projects it so), one just in front far off
-// the image, making the segment longer than the step cap.
+// and depth_max (second) seen from the current camera, clipped to the image. An end behind the
+// camera (it has driven past a wide prior's near end), or just in front of it, is first cut
+// where the ray crosses a plane at a thousandth of the estimate's z (`z_estimate`, in the
+// current camera): projected as it is, an end behind would land on the far side of the epipole
+// (SVO projects it so). The part off the image cannot match; left in, it would count towards
+// the step cap (an end just in front lies far off the image).
 std::optional<std::pair<Vec2, Vec2>> epipolarSegment(const geometry::PinholeCamera& cam,
                                                      const geometry::SE3& T_cur_ref, const Vec3& bearing_ref,
                                                      double depth_min, double depth_max, double z_estimate) {
@@ -94,27 +94,27 @@ std::optional<std::pair<Vec2, Vec2>> epipolarSegment(const geometry::PinholeCame
   const Vec3 p_a = origin + depth_min * dir, p_b = origin + depth_max * dir;
   const double z_near = 1e-3 * z_estimate;
   const auto unitPlane = [](const Vec3& p) { return Vec2(p.head<2>() / p.z()); };
-  if (p_a.z() >= z_near && p_b.z() >= z_near) return std::pair<Vec2, Vec2>(unitPlane(p_a), unitPlane(p_b));
   if (p_a.z() < z_near && p_b.z() < z_near) return std::nullopt;  // z is linear in depth: all too near
-  const Vec3 p_cut = origin + ((z_near - origin.z()) / dir.z()) * dir;
+  const auto cut = [&] { return Vec3(origin + ((z_near - origin.z()) / dir.z()) * dir); };
   const auto [lo, hi] = unitPlaneImageBox(cam);
-  return clipToBox(unitPlane(p_a.z() >= z_near ? p_a : p_cut), unitPlane(p_b.z() >= z_near ? p_b : p_cut), lo, hi);
+  return clipToBox(unitPlane(p_a.z() >= z_near ? p_a : cut()), unitPlane(p_b.z() >= z_near ? p_b : cut()), lo, hi);
 }
 
 }  // namespace
 
-std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& cur,
-                                                     const Vec2& px_ref, const Vec3& bearing_ref,
-                                                     int level_ref, double depth_estimate,
-                                                     double depth_min, double depth_max,
-                                                     const EpipolarMatcherOptions& options) {
+EpipolarSearch findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& cur, const Vec2& px_ref,
+                                       const Vec3& bearing_ref, int level_ref, double depth_estimate,
+                                       double depth_min, double depth_max,
+                                       const EpipolarMatcherOptions& options) {
+  const EpipolarSearch not_searched{std::nullopt, EpipolarFailure::NotSearched};
+  const EpipolarSearch no_match{std::nullopt, EpipolarFailure::NoMatch};
   const geometry::SE3 T_cur_ref = cur.T_cam_world() * ref.T_world_cam();
   // The patch is warped to the estimate's place: none where that lies behind the camera.
   const double z_estimate = (T_cur_ref * (bearing_ref * depth_estimate)).z();
-  if (!(z_estimate > 0)) return std::nullopt;
+  if (!(z_estimate > 0)) return not_searched;
   const auto& cam = cur.camera();
   const auto segment = epipolarSegment(cam, T_cur_ref, bearing_ref, depth_min, depth_max, z_estimate);
-  if (!segment) return std::nullopt;
+  if (!segment) return not_searched;
   const auto [uv_a, uv_b] = *segment;  // unit plane
   const Vec2 px_a = cam.projectUnitPlane(uv_a), px_b = cam.projectUnitPlane(uv_b);
 
@@ -127,7 +127,7 @@ std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, cons
   match.epi_length_px = (px_a - px_b).norm() * scale;
 
   tracking::WarpedPatch patch;
-  if (!tracking::warpPatch(ref.image(level_ref), A, px_ref, level_ref, level, patch)) return std::nullopt;
+  if (!tracking::warpPatch(ref.image(level_ref), A, px_ref, level_ref, level, patch)) return not_searched;
 
   const cv::Mat& img = cur.image(level);
   Vec2 px_level = Vec2::Zero();
@@ -137,15 +137,17 @@ std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, cons
   } else {
     // Compared before the conversion: an end point just in front of the camera makes the
     // segment longer than an int can count.
-    if (!(match.epi_length_px / options.step_px <= options.max_epi_search_steps)) return std::nullopt;
+    if (!(match.epi_length_px / options.step_px <= options.max_epi_search_steps)) return not_searched;
     const int n_steps = int(match.epi_length_px / options.step_px);
     // The 8x8 reference patch as bytes for the integer ZMSSD.
     unsigned char ref_patch[64];
     for (int y = 0; y < 8; ++y)
       for (int x = 0; x < 8; ++x)
         ref_patch[y * 8 + x] = static_cast<unsigned char>(std::clamp(std::lround(patch.at(x, y)), 0L, 255L));
+    // n_steps + 1 positions from the far end to the near end, both scored (SVO starts a step
+    // before the far end and stops a step short of the near one).
     const Vec2 step = (uv_a - uv_b) / double(n_steps);
-    Vec2 uv = uv_b - step;
+    Vec2 uv = uv_b;
     Eigen::Vector2i last(-1, -1);
     int best = std::numeric_limits<int>::max();
     Vec2 best_px = Vec2::Zero();
@@ -168,15 +170,15 @@ std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, cons
         best_px = pl;  // align2D starts on the line, not at the scored pixel (as SVO)
       }
     }
-    if (best >= options.max_zmssd) return std::nullopt;
+    if (best >= options.max_zmssd) return no_match;
     px_level = best_px;
   }
-  if (!tracking::align2D(img, patch, px_level, options.alignment)) return std::nullopt;
+  if (!tracking::align2D(img, patch, px_level, options.alignment)) return no_match;
   match.px_cur = image::baseFromLevel(px_level, level);
   const auto depth = depthFromTriangulation(T_cur_ref, bearing_ref, cam.unproject(match.px_cur));
-  if (!depth) return std::nullopt;
+  if (!depth) return not_searched;  // rays too nearly parallel: no depth, not an outlier
   match.depth = *depth;
-  return match;
+  return {match, EpipolarFailure::None};
 }
 
 }  // namespace cnnsvo::mapping

@@ -63,9 +63,9 @@ double inverseDepthTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, 
   return std::abs(1.0 / z - inv_z_plus);
 }
 
-bool updateSeed(Seed& seed, double x, double tau2) {
+SeedUpdate updateSeed(Seed& seed, double x, double tau2) {
   const double norm_scale = std::sqrt(seed.sigma2 + tau2);
-  if (!std::isfinite(norm_scale)) return false;
+  if (!std::isfinite(norm_scale)) return {};
   const double s2 = 1.0 / (1.0 / seed.sigma2 + 1.0 / tau2);
   const double m = s2 * (seed.mu / seed.sigma2 + x / tau2);
   const double d = (x - seed.mu) / norm_scale;
@@ -84,13 +84,13 @@ bool updateSeed(Seed& seed, double x, double tau2) {
   const double b_new = a_new * (1 - f) / f;
   if (!std::isfinite(mu_new) || !std::isfinite(sigma2_new) || !(sigma2_new > 0) ||
       !std::isfinite(a_new) || !std::isfinite(b_new))
-    return false;
+    return {};
   seed.mu = mu_new;
   seed.sigma2 = sigma2_new;
   seed.a = a_new;
   seed.b = b_new;
   ++seed.updates;
-  return true;
+  return {true, c1};
 }
 
 bool converged(const Seed& seed, double threshold, bool relative) {

@@ -24,7 +24,7 @@ def update(a, b, mu, sigma2, z_range, x, tau2):
     sigma2_new = c1 * (s2 + m * m) + c2 * (sigma2 + mu * mu) - mu_new ** 2
     a_new = (e - f) / (f - e / f)
     b_new = a_new * (1 - f) / f
-    return a_new, b_new, mu_new, sigma2_new
+    return a_new, b_new, mu_new, sigma2_new, c1  # c1: the measurement's inlier weight
 
 
 def tau_geometric(t, f, z, angle):

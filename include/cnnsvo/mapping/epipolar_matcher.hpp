@@ -34,17 +34,30 @@ struct EpipolarMatch {
   double epi_length_px = 0;          // search-level pixels, of the part searched
 };
 
+// Why a search gave no match. The depth filter counts only a search that found nothing like
+// the patch as an outlier; where the geometry allowed no search (or no depth from the match),
+// the frame says nothing about the seed.
+enum class EpipolarFailure {
+  None,         // matched
+  NoMatch,      // searched: the best score is above the threshold, or the refinement failed
+  NotSearched,  // the estimate or the whole segment behind the camera or off the image, the
+                // segment longer than the step cap, the patch leaving the reference image,
+                // or rays too nearly parallel to triangulate
+};
+
+struct EpipolarSearch {
+  std::optional<EpipolarMatch> match;
+  EpipolarFailure failure = EpipolarFailure::NotSearched;
+};
+
 // The reference feature (px, bearing, level) of `ref`, the depth estimate and the interval
-// [d_min, d_max] to search. Where the interval reaches behind the current camera, only its part
-// in front, up to the image border, is searched. Empty when the estimate or the whole segment
-// lies behind the camera, the segment leaves the images, is too long, the best score is above
-// the threshold, or the refinement fails.
-std::optional<EpipolarMatch> findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& cur,
-                                                     const geometry::Vec2& px_ref,
-                                                     const geometry::Vec3& bearing_ref,
-                                                     int level_ref, double depth_estimate,
-                                                     double depth_min, double depth_max,
-                                                     const EpipolarMatcherOptions& options = {});
+// [d_min, d_max] to search. Only the part of the segment in front of the current camera and
+// inside its image is searched.
+EpipolarSearch findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& cur,
+                                       const geometry::Vec2& px_ref,
+                                       const geometry::Vec3& bearing_ref, int level_ref,
+                                       double depth_estimate, double depth_min, double depth_max,
+                                       const EpipolarMatcherOptions& options = {});
 
 // Zero-mean SSD of two 8x8 patches (rpg_vikit ZMSSD): sum (A - B)^2 - (sum A - sum B)^2 / 64.
 int zmssd8x8(const unsigned char* a, int a_stride, const unsigned char* b, int b_stride);

@@ -61,10 +61,15 @@ double computeTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, doubl
 double inverseDepthTau(const geometry::SE3& T_ref_cur, const geometry::Vec3& f, double z,
                        double px_error_angle);
 
+struct SeedUpdate {
+  bool applied = false;             // false: the update was not finite, the seed is unchanged
+  double inlier_probability = 0;    // the mixture's weight of the measurement as an inlier (C1)
+  explicit operator bool() const { return applied; }
+};
+
 // Fuses the inverse-depth measurement x with variance tau2 (the exact rpg_svo update, with the
-// uniform outlier density 1/z_range). Returns false (seed unchanged) when the update is not
-// finite.
-bool updateSeed(Seed& seed, double x, double tau2);
+// uniform outlier density 1/z_range).
+SeedUpdate updateSeed(Seed& seed, double x, double tau2);
 
 // Converged iff sqrt(sigma2) < z_range / threshold (CNN-SVO threshold 50, SVO 200). With
 // `relative`, iff sqrt(sigma2) < mu / threshold instead: sigma / mu is the relative depth
