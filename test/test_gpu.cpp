@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <random>
@@ -370,6 +371,18 @@ TEST(GpuContext, ATimedOutSubmissionLeavesWhatItMayStillUseAndTheProgramGoesOn) 
                       nullptr, 0, nullptr);
     }), gpu::TimeoutError);
     EXPECT_TRUE(ctx->hung());
+    // Later work is refused at once (it would queue behind the hung work and wait the whole
+    // timeout again, on every keyframe): a timeout that names the refusal.
+    for (const auto& submit : std::vector<std::function<void()>>{
+             [&] { seq.submit(); }, [&] { ctx->submitAndWait([](VkCommandBuffer) {}); }}) {
+      try {
+        submit();
+        ADD_FAILURE() << "a submission to a hung context was accepted";
+      } catch (const gpu::TimeoutError& e) {
+        EXPECT_NE(std::string(e.what()).find("refused, an earlier submission did not finish"), std::string::npos)
+            << e.what();
+      }
+    }
     vkSetEvent(ctx->device(), event);  // the work may finish now; nothing it uses was freed
   }
   ctx.reset();  // returns at once, whatever the queue still runs

@@ -288,6 +288,7 @@ void CommandSequence::end() {
 
 void CommandSequence::submit() {
   if (!recorded_) throw std::logic_error("CommandSequence::submit before end()");
+  ctx_.refuseIfHung("CommandSequence::submit");
   const VkDevice dev = ctx_.device();
   if (in_flight_) {
     ctx_.waitFence(fence_, "CommandSequence::submit (previous run)");

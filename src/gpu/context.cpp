@@ -391,7 +391,15 @@ void Context::waitFence(VkFence fence, const char* what) const {
   check(r, what);
 }
 
+void Context::refuseIfHung(const char* what) const {
+  if (hung_)
+    throw TimeoutError(std::string(what) + ": refused, an earlier submission did not finish within " +
+                       std::to_string(options_.fence_timeout_ns / 1'000'000'000ull) +
+                       " s and the device is taken as hung");
+}
+
 void Context::submitAndWait(const std::function<void(VkCommandBuffer)>& record) const {
+  refuseIfHung("one-shot submission");
   VkCommandBufferAllocateInfo ai{};
   ai.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
   ai.commandPool = command_pool_;

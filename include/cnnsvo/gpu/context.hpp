@@ -89,6 +89,9 @@ class Context {
   // use is freed from then on (buffers, command buffers, the device are left to the driver at
   // exit) and nothing waits on the device without a bound.
   bool hung() const { return hung_; }
+  // Throws TimeoutError once the context is hung: a later submission would only queue behind
+  // the work that did not finish and wait the whole timeout again.
+  void refuseIfHung(const char* what) const;
 
  private:
   void destroy();
