@@ -65,17 +65,33 @@ int list(const tf::ModelFiles& files) {
   return 0;
 }
 
+// Every file the conversion reads: the input, the graph, and the checkpoint's index and data
+// shards (PREFIX.data-00000-of-00001 ...), none of which the output may replace.
+std::vector<apps::NamedInput> modelInputs(const tf::ModelFiles& files) {
+  std::vector<apps::NamedInput> inputs{{"INPUT", files.input}, {"INPUT", files.graph_path}};
+  if (files.bundle_prefix.empty()) return inputs;
+  inputs.push_back({"INPUT", files.bundle_prefix + ".index"});
+  namespace fs = std::filesystem;
+  const fs::path prefix(files.bundle_prefix);
+  const std::string shard_start = prefix.filename().string() + ".data-";
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(prefix.parent_path().empty() ? fs::path(".") : prefix.parent_path(), ec))
+    if (entry.path().filename().string().rfind(shard_start, 0) == 0)
+      inputs.push_back({"INPUT (a data shard)", entry.path()});
+  return inputs;
+}
+
 int convert(const tf::ModelFiles& files, std::string out) {
   if (out.empty()) {  // model_city2kitti_resnet(.index) -> model_city2kitti_resnet.safetensors
-    std::filesystem::path name = std::filesystem::path(files.input).lexically_normal();
+    // Absolute first: "." and ".." name the folder they stand for.
+    std::filesystem::path name = std::filesystem::absolute(files.input).lexically_normal();
     if (name.filename().empty()) name = name.parent_path();  // a folder given with a slash
     const std::string ext = name.extension().string();
     if (ext == ".index" || ext == ".pb") name.replace_extension();
     out = name.filename().string() + ".safetensors";
   }
-  apps::requireNotAnInput(out, "--output", {{"INPUT", files.input},
-                                            {"INPUT", files.graph_path},
-                                            {"INPUT", files.bundle_prefix.empty() ? "" : files.bundle_prefix + ".index"}});
+  apps::requireNotAnInput(out, "--output", modelInputs(files));
+  apps::requireWritableFile(out, "--output");  // before the model is read (seconds, 700 MB)
   const depth::NetworkWeights weights = tf::monodepthWeights(files);
   std::int64_t parameters = 0;
   for (const auto& [name, t] : weights) parameters += std::int64_t(t.values.size());

@@ -91,13 +91,15 @@ std::unique_ptr<depth::DisparityNetwork> makeNetwork(const Options& o,
 }
 
 int run(const Options& o) {
-  // The outputs' folder must exist before the network runs (seconds on the CPU), not after.
+  // The outputs' folder must exist and take files before the network runs (seconds on the
+  // CPU), not after.
   const std::filesystem::path folder = std::filesystem::path(o.stem).parent_path();
   std::error_code ec;
   if (std::filesystem::path(o.stem).filename().empty() || std::filesystem::is_directory(o.stem, ec))
     throw InputError("--out", o.stem, "a file stem (STEM.npy, STEM_depth16.png, ...), not a folder");
   if (!folder.empty() && !std::filesystem::is_directory(folder, ec))
     throw InputError("--out", o.stem, "a stem in an existing folder (" + folder.string() + " is not one)");
+  apps::requireWritableFolder(folder.empty() ? std::filesystem::path(".") : folder, "--out", o.stem);
   const std::string name = std::filesystem::path(o.stem).filename().string();
   const std::vector<std::string> outputs{name + ".npy", name + "_depth16.png", name + "_color.png", name + "_disp.npy"};
   apps::requireNoOutputIsAnInput(folder.empty() ? std::filesystem::path(".") : folder, outputs, "--out",

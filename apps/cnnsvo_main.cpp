@@ -338,15 +338,28 @@ int reportEnd(const apps::RunRecord& record, mapping::PriorKind prior, const app
               << " seeds found no positive finite depth at their pixel in the depth prior and took the SVO "
                  "prior: check the depth maps"
               << std::endl;
+  // Said however the run ends (an interrupt, an error), after what ended it: the keyframes
+  // whose prediction failed went on with the SVO prior. Not twice where that failure, the
+  // tracker's wait for a re-seeding, is what stopped the run.
+  const bool only_the_stop = record.stopped_by_error && stats.depth_failures == 1 &&
+                             record.stopped_early.find(stats.first_depth_failure) != std::string::npos;
+  const auto reportDepthFailures = [&] {
+    if (stats.depth_failures == 0 || only_the_stop) return;
+    std::cerr << "cnnsvo: error: " << stats.depth_failures
+              << " depth predictions failed (those keyframes took the SVO prior); the first: "
+              << stats.first_depth_failure << std::endl;
+  };
   if (!record.stopped_early.empty()) {
     const std::string kept = "the outputs hold its first " + std::to_string(record.reports.size()) + " of " +
                              std::to_string(record.frames_in_dataset) + " frames";
     if (record.stopped_by_error) {
       std::cerr << "cnnsvo: error: " << record.stopped_early << " (the run stopped there; " << kept << ")"
                 << std::endl;
+      reportDepthFailures();
       return 2;
     }
     std::cerr << "cnnsvo: " << record.stopped_early << "; " << kept << std::endl;
+    reportDepthFailures();
     return interrupt.exitStatus();
   }
   // After the last frame (while the depth worker finished its keyframes or the outputs were
@@ -354,15 +367,11 @@ int reportEnd(const apps::RunRecord& record, mapping::PriorKind prior, const app
   if (interrupt.requested()) {
     std::cerr << "cnnsvo: " << interrupt.signalName() << " after the last frame; the outputs are complete"
               << std::endl;
+    reportDepthFailures();
     return interrupt.exitStatus();
   }
-  if (stats.depth_failures > 0) {  // the run went on with the SVO prior; the user must know
-    std::cerr << "cnnsvo: error: " << stats.depth_failures
-              << " depth predictions failed (those keyframes took the SVO prior); the first: "
-              << stats.first_depth_failure << std::endl;
-    return 2;
-  }
-  return 0;
+  reportDepthFailures();
+  return stats.depth_failures > 0 ? 2 : 0;
 }
 
 pipeline::SystemOptions systemOptions(const RunOptions& o) {
@@ -448,7 +457,11 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
                             {"keyframes", record.keyframes.size()},
                             {"frames", record.reports.size()},
                             {"frames_in_dataset", record.frames_in_dataset},
-                            {"stopped_early", stoppedEarly(record)}};
+                            {"stopped_early", stoppedEarly(record)},
+                            // Where the CNN prior came from (the other keyframes took the SVO prior).
+                            {"keyframes_with_depth_map", record.stats.depth_maps},
+                            {"depth_requests_skipped", record.stats.depth_requests_dropped},
+                            {"depth_failures", record.stats.depth_failures}};
   const EvaluationOutcome evaluation = evaluateAndPlot(record, gt, out, summary);
   out.write("summary.json", [&](const fs::path& path) { apps::writeTextFile(path, summary.dump(2) + '\n'); });
   out.commit();

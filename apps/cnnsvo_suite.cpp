@@ -295,10 +295,17 @@ io::DatasetOptions datasetOptions(const SequenceSpec& s) {
   return options;
 }
 
+// A render of a sequence's drive that Ctrl-C stopped (its reason).
+struct RenderInterrupted : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 // The sequence's dataset folder and options; empty when a file it needs is missing (`why`).
+// `stop_reason` (may be empty) is asked between rendered frames; RenderInterrupted once it answers.
 std::optional<std::pair<std::string, io::DatasetOptions>> prepareSequence(const SequenceSpec& s,
                                                                          const SuiteSpec& suite,
-                                                                         const Options& o, std::string& why) {
+                                                                         const Options& o, std::string& why,
+                                                                         const std::function<std::string()>& stop_reason) {
   if (const auto missing = missingFile(s, o)) {
     why = *missing;
     return std::nullopt;
@@ -318,7 +325,13 @@ std::optional<std::pair<std::string, io::DatasetOptions>> prepareSequence(const 
     spec.path = synth::parsePathKind(s.path);
   }
   apps::ProgressBar bar("rendering " + s.name + " (first use)", size_t(spec.frames));
-  const std::string dir = synth::ensureBuiltinDrive(spec, o.cache_dir.string(), [&](size_t d, size_t) { bar.update(d); });
+  const std::string dir = synth::ensureBuiltinDrive(spec, o.cache_dir.string(), [&](size_t d, size_t) {
+    bar.update(d);
+    // Ctrl-C stops the render between frames (seconds, not the whole drive).
+    if (stop_reason) {
+      if (std::string why = stop_reason(); !why.empty()) throw RenderInterrupted(why);
+    }
+  });
   return std::pair{dir, io::DatasetOptions{}};
 }
 
@@ -332,6 +345,11 @@ struct RunResult {
   std::optional<double> ate, scale;
   std::optional<double> ate_se3;  // without scale correction: how metric the network made the map
   double track_ms = 0, inference_ms = 0, seeding_ms = 0, update_ms = 0, ba_ms = 0, wall_s = 0;
+  // Where the CNN prior came from: the keyframes the mapper seeded, those seeded from a depth
+  // map, those the worker skipped (the network behind) and the predictions that failed; the
+  // rest of a CNN run's keyframes took the SVO prior.
+  int keyframes_seeded = 0, depth_maps = 0, depth_skipped = 0, depth_failures = 0;
+  std::string first_depth_failure;
   apps::RunRecord record;
 };
 
@@ -361,8 +379,22 @@ RunResult judge(apps::RunRecord record, const io::Trajectory* gt) {
   r.update_ms = cnnsvo::median(st.mapper.update_ms);
   r.ba_ms = cnnsvo::median(st.mapper.ba_ms);
   r.wall_s = record.wall_s;
+  r.keyframes_seeded = st.keyframes_seeded;
+  r.depth_maps = st.depth_maps;
+  r.depth_skipped = st.depth_requests_dropped;
+  r.depth_failures = st.depth_failures;
+  r.first_depth_failure = st.first_depth_failure;
   r.record = std::move(record);
   return r;
+}
+
+// A CNN run's keyframes seeded from the network, and why the others were not.
+std::string depthPriorText(const RunResult& r) {
+  std::string text = "depth map for " + std::to_string(r.depth_maps) + " of " + std::to_string(r.keyframes_seeded) +
+                     " keyframes";
+  if (r.depth_skipped) text += ", " + std::to_string(r.depth_skipped) + " skipped (network behind)";
+  if (r.depth_failures) text += ", " + std::to_string(r.depth_failures) + " failed";
+  return text;
 }
 
 std::string fixed(double v, int digits) {
@@ -540,7 +572,14 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
                  const Options& o, SuiteState& state) {
   removeEarlierOutputs(seq, o);
   std::string why;
-  const auto prepared = prepareSequence(seq, suite, o, why);
+  std::optional<std::pair<std::string, io::DatasetOptions>> prepared;
+  try {
+    prepared = prepareSequence(seq, suite, o, why, state.stop_reason);
+  } catch (const RenderInterrupted& e) {
+    apps::closeProgressLine();
+    state.interrupted = std::string(e.what()) + " while rendering " + seq.name + " (none of its runs made)";
+    return;
+  }
   if (!prepared) {
     state.skipped[seq.name] = why;
     if (state.first_skipped.empty()) state.first_skipped = seq.name;
@@ -586,8 +625,8 @@ void runSequence(const SequenceSpec& seq, const SuiteSpec& suite, const config::
       writeRunTrajectories(r, o.out / "runs" / (seq.name + "-" + prior + "-" + std::to_string(k)));
       std::cerr << "[" << ++state.done << "/" << state.total << "] " << seq.name << " " << prior << " run " << k << ": "
                 << (r.ate ? "ATE " + fixed(*r.ate, 3) + " m, scale " + fixed(*r.scale, 3) : std::string("no ATE"))
-                << ", " << r.losses << " frames lost" << (r.failed ? " -> X (" + r.why + ")" : "") << ", "
-                << fixed(r.wall_s, 1) << " s\n";
+                << ", " << r.losses << " frames lost" << (r.failed ? " -> X (" + r.why + ")" : "")
+                << (prior == "cnn" ? ", " + depthPriorText(r) : std::string()) << ", " << fixed(r.wall_s, 1) << " s\n";
       state.results.push_back(std::move(r));
     }
   }
@@ -664,6 +703,19 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
   }
   if (!state.interrupted.empty())
     md << "\n**Interrupted** (" << state.interrupted << "): the tables hold the runs finished before.\n";
+  // The CNN column measures the network's prior only as far as the keyframes got it.
+  int seeded = 0, from_depth = 0, skipped_depth = 0, failed_depth = 0;
+  for (const auto& r : results)
+    if (r.prior == "cnn") {
+      seeded += r.keyframes_seeded;
+      from_depth += r.depth_maps;
+      skipped_depth += r.depth_skipped;
+      failed_depth += r.depth_failures;
+    }
+  if (seeded > 0)
+    md << "\nCNN prior runs: " << from_depth << " of " << seeded << " keyframes seeded from a depth map ("
+       << skipped_depth << " skipped while the network was behind, " << failed_depth
+       << " failed predictions; those took the SVO prior).\n";
   md << "\nDepth prior per sequence: ";
   for (const auto& [name, d] : depth_names) md << name << ": " << d << "; ";
   md << "\n";
@@ -675,7 +727,9 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
                             {"scale", r.scale ? json(*r.scale) : json(nullptr)},
                             {"tracking_ms_median", r.track_ms}, {"inference_ms_median", r.inference_ms},
                             {"seeding_ms_median", r.seeding_ms}, {"seed_update_ms_median", r.update_ms},
-                            {"local_ba_ms_median", r.ba_ms}, {"wall_s", r.wall_s}});
+                            {"local_ba_ms_median", r.ba_ms}, {"wall_s", r.wall_s},
+                            {"keyframes_seeded", r.keyframes_seeded}, {"keyframes_with_depth_map", r.depth_maps},
+                            {"depth_requests_skipped", r.depth_skipped}, {"depth_failures", r.depth_failures}});
   try {  // both tables or neither, so that suite.md and suite.json always agree
     apps::OutputSet tables(o.out, {"suite.md", "suite.json"});
     tables.write("suite.md", [&](const fs::path& path) { apps::writeTextFile(path, md.str()); });
@@ -719,7 +773,17 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
     return 0;
   }
   const apps::InterruptRequest interrupt;
-  state.stop_reason = [&] { return interrupt.requested() ? "interrupted by " + interrupt.signalName() : std::string(); };
+  bool acknowledged = false;  // asked on this thread only (between frames and rendered frames)
+  state.stop_reason = [&] {
+    if (!interrupt.requested()) return std::string();
+    if (!acknowledged) {
+      acknowledged = true;
+      apps::closeProgressLine();
+      std::cerr << "cnnsvo-suite: " << interrupt.signalName()
+                << ": stopping and writing the tables of the finished runs (again to quit at once)" << std::endl;
+    }
+    return "interrupted by " + interrupt.signalName();
+  };
   for (const auto& seq : suite.sequences) {
     if (!state.interrupted.empty()) break;
     // A sequence whose files break mid-run (a corrupt image) is reported and the suite goes on,
@@ -745,6 +809,19 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   writeTables(suite, runs, state, o, true);
   std::cerr << "cnnsvo-suite: wrote " << (o.out / "suite.md").string()
             << ", suite.json, runs/, and the plots of each sequence with ground truth\n";
+  // As cnnsvo: runs whose predictions failed went on with the SVO prior, so their CNN cells do
+  // not measure the network's; the tables are written, and this is said however the suite ends.
+  const auto failed_depth = std::find_if(state.results.begin(), state.results.end(),
+                                         [](const RunResult& r) { return r.depth_failures > 0; });
+  const bool depth_failed = failed_depth != state.results.end();
+  if (depth_failed) {
+    int runs_with_failures = 0;
+    for (const auto& r : state.results) runs_with_failures += r.depth_failures > 0;
+    std::cerr << "cnnsvo-suite: error: depth predictions failed in " << runs_with_failures
+              << " run(s) (those keyframes took the SVO prior), the first: " << failed_depth->sequence << " "
+              << failed_depth->prior << " run " << failed_depth->run << ": " << failed_depth->first_depth_failure
+              << std::endl;
+  }
   if (!state.interrupted.empty()) {
     std::cerr << "cnnsvo-suite: " << state.interrupted << "; the tables hold the runs finished before" << std::endl;
     return interrupt.exitStatus();
@@ -765,7 +842,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
               << state.skipped.at(state.first_skipped) << std::endl;
     if (all) return 2;
   }
-  return 0;
+  return depth_failed ? 2 : 0;
 }
 }  // namespace
 

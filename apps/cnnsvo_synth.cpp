@@ -10,6 +10,7 @@
 
 #include "command_line.hpp"
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/statistics.hpp"
 #include "cnnsvo/synth/parametric_path.hpp"
 #include "cnnsvo/synth/sequence_writer.hpp"
 #include "interrupt.hpp"
@@ -36,7 +37,7 @@ void bench(const synth::SyntheticDrive& drive, int frames, bool json) {
   }
   std::vector<double> sorted = ms;
   std::sort(sorted.begin(), sorted.end());
-  const double median = sorted[sorted.size() / 2];
+  const double median = cnnsvo::median(ms);  // the one definition (two middle values for an even count)
   const auto& o = drive.options();
   const std::string size =
       std::to_string(o.camera.width()) + "x" + std::to_string(o.camera.height());

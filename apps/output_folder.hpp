@@ -1,6 +1,8 @@
 #pragma once
 // The output folder is made (or checked) before a program starts its work, so that a path that
 // cannot hold results fails at once with a one-line error, not after a whole run.
+#include <unistd.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +15,19 @@
 
 namespace cnnsvo::apps {
 
+// An existing folder that takes new files, asked by making one (a permission test would pass
+// root on a read-only mount, and miss ACLs): `shown` is the path the user gave.
+inline void requireWritableFolder(const std::filesystem::path& folder, const std::string& option,
+                                  const std::string& shown) {
+  namespace fs = std::filesystem;
+  const fs::path probe = folder / (".cnnsvo-write-test-" + std::to_string(::getpid()));
+  std::ofstream(probe).put('x');
+  std::error_code ec;
+  const bool made = fs::exists(probe, ec);
+  fs::remove(probe, ec);
+  if (!made) throw InputError(option, shown, "a folder that takes new files (" + folder.string() + " does not)");
+}
+
 inline void prepareOutputFolder(const std::filesystem::path& folder, const std::string& option) {
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -21,6 +36,20 @@ inline void prepareOutputFolder(const std::filesystem::path& folder, const std::
   fs::create_directories(folder, ec);
   if (ec || !fs::is_directory(folder))
     throw InputError(option, folder.string(), "a folder that can be created (" + ec.message() + ")");
+  requireWritableFolder(folder, option, folder.string());
+}
+
+// A file `option` will write, checked before the work that makes it: not a folder, in an
+// existing folder that takes new files.
+inline void requireWritableFile(const std::filesystem::path& file, const std::string& option) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (file.filename().empty() || fs::is_directory(file, ec))
+    throw InputError(option, file.string(), "a file path (it is a folder)");
+  const fs::path folder = file.parent_path().empty() ? fs::path(".") : file.parent_path();
+  if (!fs::is_directory(folder, ec))
+    throw InputError(option, file.string(), "a path in an existing folder (" + folder.string() + " is not one)");
+  requireWritableFolder(folder, option, file.string());
 }
 
 // An input of the run, named by the option (or argument) that gave it.

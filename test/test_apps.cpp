@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <optional>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -183,6 +184,30 @@ TEST_F(Apps, EvalBadInputsFailCleanly) {
   const auto missing = eval((dir_ / "nope.txt").string() + " " + good.string());
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.err.find("nope.txt"), std::string::npos) << missing.err;
+}
+
+TEST_F(Apps, EvalWarnsWhenTheEstimateStopsBeforeTheReference) {
+  // Plain KITTI files pair line by line: the first 300 poses of sequence 00 against all 4541
+  // once scored ATE 0 without a word, a run that stopped early passing for a perfect one.
+  const std::string gt = (kData / "kitti_gt" / "00.txt").string();
+  std::ifstream in(gt);
+  std::string line, head;
+  for (int i = 0; i < 300 && std::getline(in, line); ++i) head += line + "\n";
+  const fs::path first = write("first300.txt", head);
+  const auto r = eval(first.string() + " " + gt + " --align se3");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: " + first.string() + " ends at frame 299, " + gt +
+                       " at frame 4540: the frames after 299 are not scored"), std::string::npos) << r.err;
+  const auto whole = eval(gt + " " + gt + " --align se3");
+  EXPECT_EQ(whole.err.find("warning"), std::string::npos) << whole.err;
+  // A times file for a trajectory with its own times is refused, not applied.
+  const fs::path tum = write("own.tum", "5.0 0 0 0 0 0 0 1\n5.1 1 0 0 0 0 0 1\n5.2 2 1 0 0 0 0 1\n");
+  const fs::path times = write("times.txt", "0.0\n0.1\n0.2\n");
+  const auto stamped = eval(tum.string() + " " + tum.string() + " --ref-times " + times.string());
+  EXPECT_EQ(stamped.exit_code, 2) << stamped.err;
+  EXPECT_EQ(countLines(stamped.err), 1) << stamped.err;
+  EXPECT_NE(stamped.err.find(times.string() + ": times file: expected none for " + tum.string()), std::string::npos)
+      << stamped.err;
 }
 
 TEST_F(Apps, EvalNoOverlappingTimestampsIsAnError) {
@@ -1514,6 +1539,55 @@ TEST_F(Apps, AnOutputThatWouldReplaceAnInputIsRefusedAndTheInputKept) {
   EXPECT_FALSE(fs::exists(folder / "suite.md"));
 }
 
+// A folder that takes no new files: read-only by its mode, or (as root, whom the mode does not
+// stop) immutable. Empty when this file system has neither (the test then skips).
+std::optional<fs::path> unwritableFolder(const fs::path& where) {
+  const fs::path folder = where / "readonly";
+  fs::create_directories(folder);
+  fs::permissions(folder, fs::perms::owner_read | fs::perms::owner_exec);
+  const auto takesFiles = [&] {
+    const fs::path probe = folder / "probe";
+    std::ofstream(probe).put('x');
+    const bool made = fs::exists(probe);
+    fs::remove(probe);
+    return made;
+  };
+  if (takesFiles() && std::system(("chattr +i " + folder.string() + " 2>/dev/null").c_str()) != 0) return std::nullopt;
+  if (takesFiles()) return std::nullopt;
+  return folder;
+}
+
+void releaseFolder(const fs::path& folder) {
+  (void)std::system(("chattr -i " + folder.string() + " 2>/dev/null").c_str());
+  fs::permissions(folder, fs::perms::owner_all);
+}
+
+TEST_F(Apps, AnOutputFolderThatTakesNoFilesIsRefusedBeforeTheWork) {
+  // cnnsvo-depth once ran the network and cnnsvo-convert read the whole model (seconds, 700 MB)
+  // before finding that their output could not be written.
+  const fs::path seq = synthDrive("--frames 1 --size 256x128");
+  ASSERT_FALSE(HasFailure());
+  const auto folder = unwritableFolder(dir_);
+  if (!folder) GTEST_SKIP() << "this file system has neither a mode root obeys nor chattr +i";
+  const auto refusedAtOnce = [&](const std::string& cmd, const std::string& message) {
+    const auto r = runCommand((kBin / cmd).string(), dir_);
+    EXPECT_EQ(r.exit_code, 2) << cmd << ": " << r.err;
+    EXPECT_EQ(countLines(r.err), 1) << cmd << ": " << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << cmd << ": " << r.err;
+  };
+  const std::string expected = ": expected a folder that takes new files (" + folder->string() + " does not)";
+  refusedAtOnce("cnnsvo-depth " + (seq / "image_0" / "000000.png").string() + " --cpu --random-weights 1 --net-size 128x64 -o " +
+                    (*folder / "d").string(),
+                "--out: " + (*folder / "d").string() + expected);
+  const fs::path graph = dir_ / "model.pb";
+  std::ofstream(graph) << "not read: the output is checked first";
+  refusedAtOnce("cnnsvo-convert " + graph.string() + " -o " + (*folder / "w.safetensors").string(),
+                "--output: " + (*folder / "w.safetensors").string() + expected);
+  refusedAtOnce("cnnsvo " + seq.string() + " --depth gt --sync --out " + folder->string(),
+                "--out: " + folder->string() + expected);
+  releaseFolder(*folder);
+}
+
 TEST_F(Apps, SvoWithoutANetworkRunsOnADatasetWithoutDepthMaps) {
   // --prior svo --init klt asks no depth prior: a folder of images without depth/ or depth_gt/
   // runs as it is (it once demanded depth maps for the default --depth files).
@@ -1700,6 +1774,24 @@ TEST_F(Apps, SuiteInterruptedWritesTheTablesOfTheFinishedRuns) {
   EXPECT_NE(md.find("**Interrupted**"), std::string::npos) << md;
 }
 
+TEST_F(Apps, SuiteInterruptedWhileRenderingStopsAtOnceAndLeavesNoPartialDrive) {
+  // Ctrl-C once a 300-frame drive's render is a tenth done: the render stopped between frames
+  // (it once ran to the end, unacknowledged), nothing of the sequence ran, and the cache holds
+  // no half-rendered folder.
+  const fs::path cache = dir_ / "cache";
+  const auto suite = write("render.yaml", "runs: 1\npriors: [svo]\nsize: 640x192\nsequences:\n"
+                                          "  - {name: c, path: curves, frames: 300}\n");
+  const auto r = interruptOnceStderrShows((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --json --cache-dir " +
+                                              cache.string() + " --out " + (dir_ / "out").string(),
+                                          "rendering c (first use)");
+  EXPECT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_NE(r.err.find("cnnsvo-suite: SIGINT: stopping"), std::string::npos) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["results"].empty());
+  EXPECT_NE(j["interrupted"].get<std::string>().find("interrupted by SIGINT while rendering c"), std::string::npos) << r.out;
+  for (const auto& e : fs::directory_iterator(cache)) ADD_FAILURE() << "left in the cache: " << e.path();
+}
+
 TEST_F(Apps, SuiteCellsOfASequenceWithoutGroundTruthAreNotApplicableNotFailed) {
   const fs::path seq = synthDrive("--frames 12");
   ASSERT_FALSE(HasFailure());
@@ -1785,6 +1877,36 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
     EXPECT_NE(r.err.find(key), std::string::npos) << text << " -> " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
+}
+
+TEST_F(Apps, SuiteSaysWhereTheCnnPriorCameFromAndFailsOnFailedPredictions) {
+  // Three depth maps missing mid-drive: their keyframes took the SVO prior. The suite once
+  // exited 0 and its tables said nothing, the CNN column partly measuring the SVO prior.
+  const fs::path seq = synthDrive("--frames 30");
+  ASSERT_FALSE(HasFailure());
+  for (const char* name : {"depth_15.npy", "depth_20.npy", "depth_25.npy"}) ASSERT_TRUE(fs::remove(seq / "depth_gt" / name)) << name;
+  const auto suite = write("depth.yaml", "runs: 1\npriors: [cnn]\nsync: true\nsequences:\n"
+                                         "  - {name: holes, dataset: " + seq.string() + ", depth: gt}\n");
+  const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --json --out " +
+                                (dir_ / "out").string(), dir_);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("cnnsvo-suite: error: depth predictions failed in 1 run(s) (those keyframes took the SVO "
+                       "prior), the first: holes cnn run 1: "), std::string::npos) << r.err;
+  const json j = json::parse(r.out);
+  ASSERT_EQ(j["results"].size(), 1u);
+  const json& run = j["results"][0];
+  const int seeded = run["keyframes_seeded"], with_depth = run["keyframes_with_depth_map"], failed = run["depth_failures"];
+  EXPECT_GE(failed, 1);
+  EXPECT_LE(failed, 3);
+  EXPECT_EQ(run["depth_requests_skipped"], 0) << "synchronous: nothing is skipped";
+  EXPECT_EQ(with_depth + failed, seeded);
+  EXPECT_NE(r.err.find("depth map for " + std::to_string(with_depth) + " of " + std::to_string(seeded) + " keyframes, " +
+                       std::to_string(failed) + " failed"), std::string::npos) << r.err;
+  std::ifstream in(dir_ / "out" / "suite.md");
+  const std::string md((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(md.find("CNN prior runs: " + std::to_string(with_depth) + " of " + std::to_string(seeded) +
+                    " keyframes seeded from a depth map (0 skipped while the network was behind, " +
+                    std::to_string(failed) + " failed predictions"), std::string::npos) << md;
 }
 
 TEST_F(Apps, SuiteChecksADatasetsDepthBeforeItRemovesAnEarlierSuitesOutputs) {

@@ -486,10 +486,11 @@ TEST_F(RenderedSeeds, CnnPriorFindsTheTrueMatchAndAShorterSearchThanSvo) {
             << in_frame - cnn.tried << " whose patch leaves an image: CNN prior " << cnn_true_in_frame
             << " of " << in_frame << " true\n";
   ASSERT_GT(cnn.tried, 400);
-  // Measured 553 of 580 (95.3 %; 548 with rpg_svo's undamped align2D), 18 wrong; the SVO prior
-  // 558 and 17. Of the misses about a quarter have the truth outside the prior's +-1 sigma
-  // interval, most wrong matches lie on level-2/3 patches (40-80 px of the image) across a
-  // depth edge (docs/BENCHMARKS.md, seventh session). All 601 in-frame seeds: 556 true.
+  // Measured 556 of 580 (95.9 %; 553 before the segment was clipped to the image and scanned
+  // end to end, 548 with rpg_svo's undamped align2D), 16 wrong; the SVO prior 558 and 18. Of
+  // the misses about a quarter have the truth outside the prior's +-1 sigma interval, most
+  // wrong matches lie on level-2/3 patches (40-80 px of the image) across a depth edge
+  // (docs/BENCHMARKS.md, seventh session). All 601 in-frame seeds: 560 true.
   EXPECT_GE(cnn.found_true, 0.95 * cnn.tried);
   EXPECT_LE(cnn.found_wrong, 0.05 * cnn.tried);
   // Measured 4.7 against 45 positions scored per search.

@@ -4,6 +4,7 @@
 // reads back through the project's readers, and bad input is refused with InputError.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -466,8 +467,15 @@ TEST(BuiltinDrive, RenderedOnceAtomicallyAndReused) {
   spec.width = 160;
   spec.height = 48;
   spec.frames = 6;
-  // A stale temporary folder of a crashed process must not matter.
+  // Temporary folders of other renders: a live process's (pid 1) must not matter and stays; a
+  // dead one's (killed mid-render, hundreds of MB under a name nobody reuses) is removed.
   fs::create_directories(root / (".tmp-" + synth::builtinDriveName(spec) + "-1-0"));
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  ASSERT_GT(child, 0);
+  waitpid(child, nullptr, 0);
+  const fs::path abandoned = root / (".tmp-" + synth::builtinDriveName(spec) + "-" + std::to_string(child) + "-3");
+  fs::create_directories(abandoned / "image_0");
   std::string a, b;
   std::thread t1([&] { a = synth::ensureBuiltinDrive(spec, root.string()); });
   std::thread t2([&] { b = synth::ensureBuiltinDrive(spec, root.string()); });
@@ -482,7 +490,8 @@ TEST(BuiltinDrive, RenderedOnceAtomicallyAndReused) {
   ASSERT_EQ(ds->size(), 6u);
   EXPECT_FALSE(ds->frame(5).depth_gt.empty());
   EXPECT_TRUE(ds->groundTruth().has_value());
-  // Only the finished drive and the stale folder remain: no half-written copies.
+  // Only the finished drive and the live process's folder remain: no half-written copies.
+  EXPECT_FALSE(fs::exists(abandoned));
   int entries = 0;
   for (const auto& e : fs::directory_iterator(root)) {
     (void)e;
@@ -492,5 +501,14 @@ TEST(BuiltinDrive, RenderedOnceAtomicallyAndReused) {
   const auto stamp = fs::last_write_time(fs::path(a) / "poses.txt");
   EXPECT_EQ(synth::ensureBuiltinDrive(spec, root.string()), a);
   EXPECT_EQ(fs::last_write_time(fs::path(a) / "poses.txt"), stamp);
+  // A render its progress callback stops (Ctrl-C in cnnsvo-suite) leaves no folder behind.
+  spec.frames = 8;
+  struct Stop {};
+  EXPECT_THROW(synth::ensureBuiltinDrive(spec, root.string(), [](size_t done, size_t) { if (done >= 2) throw Stop{}; }),
+               Stop);
+  EXPECT_FALSE(fs::exists(root / synth::builtinDriveName(spec)));
+  entries = 0;
+  for (const auto& e : fs::directory_iterator(root)) entries += e.path().filename().string().rfind(".tmp-", 0) == 0;
+  EXPECT_EQ(entries, 1) << "only the live process's temporary folder";
   fs::remove_all(root);
 }

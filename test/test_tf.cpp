@@ -60,6 +60,7 @@ class TempDir {
   }
   ~TempDir() { fs::remove_all(path_); }
   fs::path operator/(const std::string& s) const { return path_ / s; }
+  const fs::path& path() const { return path_; }
 
  private:
   fs::path path_;
@@ -611,6 +612,30 @@ TEST(MonodepthConversion, CheckpointWithOptimizerSlotsOverThreeShards) {
   EXPECT_NE(std::system((convert + " --list -o " + other + " > " + log + " 2>&1").c_str()), 0);
   EXPECT_HAS(readFile(log), "-o: " + other + " with --list: expected no output");
   EXPECT_FALSE(std::filesystem::exists(other));
+  // An output onto one of the checkpoint's data shards (an input as much as the .index), a
+  // folder, or a path in a folder that does not exist: refused before the model is read, the
+  // files left as they were.
+  const std::string shard = prefix + ".data-00001-of-00003";
+  const std::string shard_bytes = readFile(shard);
+  EXPECT_EQ(std::system((convert + " -o " + shard + " > " + log + " 2>&1").c_str()) >> 8, 2);
+  EXPECT_HAS(readFile(log), "--output: " + shard + ": expected a file other than INPUT (a data shard)'s");
+  EXPECT_EQ(readFile(shard), shard_bytes);
+  EXPECT_EQ(std::system((convert + " -o " + dir.path().string() + " > " + log + " 2>&1").c_str()) >> 8, 2);
+  EXPECT_HAS(readFile(log), "--output: " + dir.path().string() + ": expected a file path (it is a folder)");
+  const std::string nowhere = (dir / "missing" / "w.safetensors").string();
+  EXPECT_EQ(std::system((convert + " -o " + nowhere + " > " + log + " 2>&1").c_str()) >> 8, 2);
+  EXPECT_HAS(readFile(log), "--output: " + nowhere + ": expected a path in an existing folder");
+  // A SavedModel named "." from inside its folder (its graph a real one, the weights its
+  // variables): the default output takes the folder's name, not "..safetensors".
+  const fs::path saved = dir / "monodepth_saved";
+  fs::create_directories(saved / "variables");
+  fs::copy_file(kTf / "saved_model_half_plus_three" / "saved_model.pb", saved / "saved_model.pb");
+  writeBundle((saved / "variables" / "variables").string(), all, 1, false);
+  const std::string in_folder = "cd " + saved.string() + " && " + std::string(CNNSVO_BIN_DIR) +
+                                "/cnnsvo-convert . > " + log + " 2>&1";
+  ASSERT_EQ(std::system(in_folder.c_str()), 0) << readFile(log);
+  EXPECT_TRUE(fs::exists(saved / "monodepth_saved.safetensors"));
+  expectBitForBit(depth::readSafetensors((saved / "monodepth_saved.safetensors").string()));
 }
 
 TEST(MonodepthConversion, FrozenGraphWithConstNodes) {

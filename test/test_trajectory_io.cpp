@@ -269,6 +269,15 @@ TEST_F(TrajectoryIoTest, AttachTimesByLineOrFrameIndex) {
   const std::string far = tmp.write("far.txt", "1 " + kIdentity12 + "\n9 " + kIdentity12 + "\n");
   Trajectory beyond = cnnsvo::io::readTrajectory(far);
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::attachTimes(beyond, times); }), times);
+
+  // A file with its own times (TUM) keeps them: a times file for it is refused, not applied
+  // (it once replaced them and re-paired the trajectory without a word).
+  const std::string tum = tmp.write("own.tum", "5.0 0 0 0 0 0 0 1\n5.1 1 0 0 0 0 0 1\n");
+  Trajectory stamped = cnnsvo::io::readTrajectory(tum);
+  const std::string msg = inputErrorOf([&] { cnnsvo::io::attachTimes(stamped, times); });
+  EXPECT_CONTAINS(msg, times);
+  EXPECT_CONTAINS(msg, "which has its own times");
+  EXPECT_EQ(stamped.times, (std::vector<double>{5.0, 5.1}));
 }
 
 // ---------------------------------------------------------------------------------------------

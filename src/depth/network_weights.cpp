@@ -1,6 +1,7 @@
 #include "cnnsvo/depth/network_weights.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -153,7 +154,7 @@ void writeSafetensors(const std::string& path, const NetworkWeights& weights,
   const std::string partial = path + ".partial";
   {
     std::ofstream out(partial, std::ios::binary);
-    if (!out) throw InputError(partial, "", "a writable file");
+    if (!out) throw InputError(path, "", "a writable file (cannot create " + partial + " beside it)");
     const std::uint64_t n = text.size();
     for (int i = 0; i < 8; ++i) out.put(char((n >> (8 * i)) & 0xff));
     out.write(text.data(), std::streamsize(text.size()));
@@ -166,8 +167,9 @@ void writeSafetensors(const std::string& path, const NetworkWeights& weights,
     }
   }
   if (std::rename(partial.c_str(), path.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
     std::remove(partial.c_str());
-    throw InputError(path, "", "a writable path (rename failed)");
+    throw InputError(path, "", "a path the written file can be renamed to (" + why + ")");
   }
 }
 

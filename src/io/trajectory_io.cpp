@@ -207,6 +207,10 @@ Trajectory readTrajectory(const std::string& path, std::optional<TrajectoryForma
 }
 
 void attachTimes(Trajectory& trajectory, const std::string& times_path) {
+  // Replacing a file's own times would silently re-pair it (a TUM file given a KITTI times file).
+  if (trajectory.hasTimes())
+    throw InputError(times_path, "times file",
+                     "none for " + trajectory.source + ", which has its own times (a times file is for KITTI poses)");
   std::vector<double> times = readTimes(times_path);
   if (times.size() < trajectory.size())
     throw InputError(times_path, "line count",

@@ -1,8 +1,10 @@
 #include "cnnsvo/synth/builtin_drive.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -85,10 +87,31 @@ std::string builtinDriveName(const BuiltinDriveSpec& s) {
   return name;
 }
 
+namespace {
+// Temporary folders of renders whose process is gone (killed by a signal mid-render: hundreds
+// of MB each, under names no later run would reuse). ".tmp-NAME-PID-N"; a live process's stay.
+void removeAbandonedRenders(const fs::path& root) {
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(root, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(".tmp-", 0) != 0) continue;
+    const auto last = name.rfind('-');
+    const auto before = last == std::string::npos || last == 0 ? std::string::npos : name.rfind('-', last - 1);
+    if (before == std::string::npos) continue;
+    const std::string pid_text = name.substr(before + 1, last - before - 1);
+    if (pid_text.empty() || pid_text.find_first_not_of("0123456789") != std::string::npos) continue;
+    const long pid = std::stol(pid_text);
+    if (pid <= 0 || pid == long(::getpid())) continue;
+    if (::kill(pid_t(pid), 0) == -1 && errno == ESRCH) fs::remove_all(entry.path(), ec);
+  }
+}
+}  // namespace
+
 std::string ensureBuiltinDrive(const BuiltinDriveSpec& spec, const std::string& cache_root,
                                const std::function<void(size_t, size_t)>& progress) {
   const fs::path root(cache_root);
   const fs::path final_dir = root / builtinDriveName(spec);
+  removeAbandonedRenders(root);  // on every use: a killed render's folder holds hundreds of MB
   if (isComplete(final_dir)) return final_dir.string();
 
   std::error_code ec;

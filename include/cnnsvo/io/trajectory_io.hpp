@@ -48,7 +48,8 @@ void writeTrajectory(const std::string& path, const Trajectory& trajectory,
 // pose i takes line i (so a file of the first frames of a sequence, a run that stopped early,
 // takes the first times), kitti-index pose k the line of its frame index. InputError when a
 // pose has no line. A plain KITTI file of some frames only (keyframes) cannot be stamped this
-// way: it says nothing of which frames; such files carry their times (kitti-time, TUM).
+// way: it says nothing of which frames; such files carry their times (kitti-time, TUM). A
+// trajectory that has times already is refused (InputError naming the times file).
 void attachTimes(Trajectory& trajectory, const std::string& times_path);
 
 }  // namespace cnnsvo::io

@@ -36,8 +36,9 @@ std::string defaultCacheRoot();
 std::string builtinDriveName(const BuiltinDriveSpec& spec);
 
 // The KITTI-layout folder of the drive (with depth_gt/), rendered first if the cache lacks a
-// complete one. `progress(done, total)` is called while rendering. Throws InputError if the
-// cache folder cannot be written.
+// complete one. `progress(done, total)` is called while rendering; an exception it throws stops
+// the render, whose temporary folder is removed. Throws InputError if the cache folder cannot
+// be written. Temporary folders of renders whose process died (a signal) are removed first.
 std::string ensureBuiltinDrive(const BuiltinDriveSpec& spec, const std::string& cache_root,
                                const std::function<void(size_t, size_t)>& progress = {});
 
