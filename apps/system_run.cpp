@@ -161,7 +161,7 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
   // record holds the frames before it only.
   for (const auto& kf : mapping::keyframePoses(system.map()))
     if (size_t(kf.frame) < r.times.size()) r.keyframes.push_back(kf);
-  for (const auto& p : system.map().points()) r.points_world.push_back(p->position_world);
+  r.points_world = mapping::mapPointPositions(system.map());
   r.wall_s = msSince(start) / 1000.0;
   return r;
 }

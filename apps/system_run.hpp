@@ -24,7 +24,7 @@ struct RunRecord {
   std::vector<double> times, track_ms;
   pipeline::SystemStats stats;
   std::vector<mapping::KeyframePose> keyframes;  // every keyframe of the run, by frame
-  std::vector<geometry::Vec3> points_world;
+  std::vector<geometry::Vec3> points_world;  // every map point of the run (mapPointPositions)
   double wall_s = 0;
   size_t frames_in_dataset = 0;
   // Why the run ended before the dataset did (empty: it did not): the error of the frame that

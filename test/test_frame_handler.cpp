@@ -109,10 +109,32 @@ TEST(Map, RemovingAKeyframeDeletesPointsLeftWithOneObservation) {
   m.addKeyframe(c);
   m.removeKeyframe(b.get());
   EXPECT_EQ(p->type, map::PointType::Unknown) << "two observations remain";
+  EXPECT_TRUE(m.retiredPoints().empty());
   m.removeFarthestKeyframe(Vec3(0, 0, 0));  // c is farther from the origin than a
   EXPECT_EQ(m.size(), 1u);
   EXPECT_EQ(m.keyframes().front().get(), a.get());
   EXPECT_EQ(p->type, map::PointType::Deleted);
+  // The point that left is kept where it was, for map.ply; a candidate (one view, unconfirmed)
+  // and a point culled before are not.
+  ASSERT_EQ(m.retiredPoints().size(), 1u);
+  EXPECT_EQ(m.retiredPoints()[0], p->position_world);
+  auto culled = std::make_shared<map::MapPoint>();
+  culled->position_world = Vec3(-0.1, 0, 9);
+  auto d = observingFrame(3, SE3(SO3(), Vec3(3, 0, 0)), culled, cam);
+  auto e = observingFrame(4, SE3(SO3(), Vec3(4, 0, 0)), culled, cam);
+  m.addKeyframe(d);
+  m.addKeyframe(e);
+  culled->type = map::PointType::Deleted;
+  // A candidate as the depth filter makes one: a feature of the keyframe whose seed it was.
+  auto candidate = std::make_shared<map::MapPoint>();
+  candidate->position_world = Vec3(0.1, 0, 9);
+  candidate->type = map::PointType::Candidate;
+  d->addFeature(cam->project(d->T_cam_world() * candidate->position_world), 0, 0.0).point = candidate;
+  candidate->observations.push_back({d.get(), int(d->features().size()) - 1});
+  m.removeKeyframe(d.get());
+  m.removeKeyframe(e.get());
+  EXPECT_EQ(candidate->type, map::PointType::Deleted);
+  EXPECT_EQ(m.retiredPoints().size(), 1u);
 }
 
 TEST(Map, ARemovedKeyframeKeepsItsPoseInTheTrajectory) {

@@ -399,6 +399,12 @@ TEST(System, AThreadedRunWithASmallMapRemovesKeyframesWhileTheMapperWorks) {
   const auto poses = mapping::keyframePoses(system.map());
   EXPECT_EQ(int(poses.size()), stats.keyframes);
   for (size_t i = 1; i < poses.size(); ++i) EXPECT_LT(poses[i - 1].frame, poses[i].frame) << "each keyframe once";
+  // map.ply's points: those that left with the removed keyframes as well as the map's own (the
+  // map's alone were once all it held: the last 4 keyframes' points).
+  const auto points = mapping::mapPointPositions(system.map());
+  EXPECT_EQ(points.size(), system.map().retiredPoints().size() + system.map().points().size());
+  EXPECT_GT(system.map().retiredPoints().size(), system.map().points().size());
+  for (const auto& p : points) EXPECT_TRUE(p.allFinite());
 }
 
 TEST(System, TheFirstMapIsCompleteWhenItsSecondKeyframesFrameReturns) {

@@ -28,10 +28,13 @@ void Map::removeKeyframe(const Frame* keyframe) {
   for (const Feature& f : (*it)->features()) {
     if (!f.point) continue;
     f.point->removeObservation(keyframe);
+    if (f.point->type == PointType::Deleted) continue;  // culled before: not a point of the map
     // A candidate has one observation, in the keyframe whose seed it was: it goes with it
     // (rpg_svo removeFrameCandidates); a map point goes with fewer than two.
-    const size_t needed = f.point->type == PointType::Candidate ? 1 : 2;
-    if (f.point->observations.size() < needed) f.point->type = PointType::Deleted;
+    const bool candidate = f.point->type == PointType::Candidate;
+    if (f.point->observations.size() >= (candidate ? 1u : 2u)) continue;
+    if (!candidate) retired_points_.push_back(f.point->position_world);
+    f.point->type = PointType::Deleted;
   }
   retired_.push_back({(*it)->id(), (*it)->T_world_cam()});
   keyframes_.erase(it);

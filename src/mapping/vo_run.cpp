@@ -12,6 +12,12 @@ std::vector<KeyframePose> keyframePoses(const map::Map& map) {
   return poses;
 }
 
+std::vector<geometry::Vec3> mapPointPositions(const map::Map& map) {
+  std::vector<geometry::Vec3> positions = map.retiredPoints();
+  for (const auto& p : map.points()) positions.push_back(p->position_world);
+  return positions;
+}
+
 VoRun runMonocularVo(std::shared_ptr<const geometry::PinholeCamera> camera,
                      const config::VoParameters& parameters, PriorKind prior,
                      const tracking::SequenceAccess& sequence,

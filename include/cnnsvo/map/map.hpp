@@ -24,7 +24,8 @@ class Map {
   void addKeyframe(std::shared_ptr<Frame> keyframe);
   // Removes a keyframe and its observations; points left with fewer than two observations
   // are deleted (SVO removePtFrameRef), and so are the candidates it anchored. Its pose is
-  // kept among the retired keyframes.
+  // kept among the retired keyframes, the positions of the map points it deleted among the
+  // retired points.
   void removeKeyframe(const Frame* keyframe);
   // Drops every keyframe and candidate (a restarted initialisation); point ids go on counting,
   // so that an id names one point over the whole run (BA orders its points by id).
@@ -37,6 +38,10 @@ class Map {
   // start given up): with keyframes(), the run's keyframe trajectory. 64 bytes each, the
   // keyframe's images and features gone with it.
   const std::vector<RetiredKeyframe>& retiredKeyframes() const { return retired_; }
+  // Where the map points that left with their keyframes were as they left (24 bytes each; not
+  // the candidates, which no second view confirmed, nor points culled as outliers): with
+  // points(), every point of the run.
+  const std::vector<geometry::Vec3>& retiredPoints() const { return retired_points_; }
   std::size_t size() const { return keyframes_.size(); }
   bool empty() const { return keyframes_.empty(); }
   bool contains(const Frame* keyframe) const;
@@ -60,6 +65,7 @@ class Map {
   std::vector<std::shared_ptr<Frame>> keyframes_;
   std::vector<std::shared_ptr<MapPoint>> candidates_;
   std::vector<RetiredKeyframe> retired_;
+  std::vector<geometry::Vec3> retired_points_;
   int next_point_id_ = 0;
 };
 

@@ -18,6 +18,10 @@ struct KeyframePose {
 // bounded map's trajectory its last max_n_kfs keyframes: a second of driving.)
 std::vector<KeyframePose> keyframePoses(const map::Map& map);
 
+// Every map point of a run: those that left with their keyframes (where they were then), then
+// the map's own (map.ply; the map's alone are a bounded map's last 100 keyframes' points).
+std::vector<geometry::Vec3> mapPointPositions(const map::Map& map);
+
 struct VoRun {
   tracking::TrackingRun tracking;
   MapperStats mapping;
