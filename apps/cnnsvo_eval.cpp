@@ -102,9 +102,14 @@ int main(int argc, char** argv) {
     if (2 * pairs < poses)
       std::cerr << "cnnsvo-eval: warning: only " << pairs << " of " << est.size() << " estimated poses paired with the "
                 << ref.size() << " of the reference (check --est-format / --ref-format, the times files, --max-diff)\n";
-    // By frame: an estimate that stops before the reference does (a run that ended early, a
-    // truncated file) scores only its frames, and would pass for a complete run.
-    if (e.pair.association.method == "frame index" && est.frame_indices.back() < ref.frame_indices.back())
+    // By frame: an estimate of every frame that stops before the reference does (a run that
+    // ended early, a truncated file) scores only its frames, and would pass for a complete run.
+    // (A keyframe file, one pose in several frames, ends where its last keyframe was.)
+    const auto everyFrame = [](const io::Trajectory& t) {
+      return 2 * t.size() > size_t(t.frame_indices.back() - t.frame_indices.front() + 1);
+    };
+    if (e.pair.association.method == "frame index" && everyFrame(est) &&
+        est.frame_indices.back() < ref.frame_indices.back())
       std::cerr << "cnnsvo-eval: warning: " << est.source << " ends at frame " << est.frame_indices.back() << ", "
                 << ref.source << " at frame " << ref.frame_indices.back() << ": the frames after "
                 << est.frame_indices.back() << " are not scored\n";

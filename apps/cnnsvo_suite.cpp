@@ -392,7 +392,7 @@ RunResult judge(apps::RunRecord record, const io::Trajectory* gt) {
 std::string depthPriorText(const RunResult& r) {
   std::string text = "depth map for " + std::to_string(r.depth_maps) + " of " + std::to_string(r.keyframes_seeded) +
                      " keyframes";
-  if (r.depth_skipped) text += ", " + std::to_string(r.depth_skipped) + " skipped (network behind)";
+  if (r.depth_skipped) text += ", " + std::to_string(r.depth_skipped) + " skipped (depth worker behind)";
   if (r.depth_failures) text += ", " + std::to_string(r.depth_failures) + " failed";
   return text;
 }
@@ -436,6 +436,16 @@ void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Opt
     const depth::DepthBackend backend = depth::parseDepthBackend(depthOf(s, suite));
     if (backend != depth::DepthBackend::None)
       apps::requireDepthFor(backend, "depth", "depth_dir", *dataset, dataset->frame(0));
+    // A dry run reads every frame (image and depth maps) as a run would: a truncated image at
+    // frame 10 of 40 is found now, not by the sequence's first run.
+    if (o.dry_run) {
+      apps::ProgressBar bar("checking " + s.name + "'s frames", dataset->size());
+      for (size_t i = 1; i < dataset->size(); ++i) {
+        (void)dataset->frame(i);
+        bar.update(i + 1);
+      }
+      apps::closeProgressLine();
+    }
   } else if (!s.trajectory.empty()) {
     synth::trajectorySlice(resolve(s.trajectory, o.data_dir).string(), s.first, s.frames);
   }
@@ -714,7 +724,7 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
     }
   if (seeded > 0)
     md << "\nCNN prior runs: " << from_depth << " of " << seeded << " keyframes seeded from a depth map ("
-       << skipped_depth << " skipped while the network was behind, " << failed_depth
+       << skipped_depth << " skipped while the depth worker was behind, " << failed_depth
        << " failed predictions; those took the SVO prior).\n";
   md << "\nDepth prior per sequence: ";
   for (const auto& [name, d] : depth_names) md << name << ": " << d << "; ";

@@ -1,6 +1,7 @@
 #pragma once
 // The output folder is made (or checked) before a program starts its work, so that a path that
 // cannot hold results fails at once with a one-line error, not after a whole run.
+#include <stdlib.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -19,13 +20,13 @@ namespace cnnsvo::apps {
 // root on a read-only mount, and miss ACLs): `shown` is the path the user gave.
 inline void requireWritableFolder(const std::filesystem::path& folder, const std::string& option,
                                   const std::string& shown) {
-  namespace fs = std::filesystem;
-  const fs::path probe = folder / (".cnnsvo-write-test-" + std::to_string(::getpid()));
-  std::ofstream(probe).put('x');
-  std::error_code ec;
-  const bool made = fs::exists(probe, ec);
-  fs::remove(probe, ec);
-  if (!made) throw InputError(option, shown, "a folder that takes new files (" + folder.string() + " does not)");
+  // A new name of its own (mkstemp: O_EXCL), so an existing file cannot pass for the probe and a
+  // run beside this one (another container's same pid) cannot race it.
+  std::string probe = (folder / ".cnnsvo-write-test-XXXXXX").string();
+  const int fd = ::mkstemp(probe.data());
+  if (fd < 0) throw InputError(option, shown, "a folder that takes new files (" + folder.string() + " does not)");
+  ::close(fd);
+  ::unlink(probe.c_str());
 }
 
 inline void prepareOutputFolder(const std::filesystem::path& folder, const std::string& option) {

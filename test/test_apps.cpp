@@ -200,6 +200,15 @@ TEST_F(Apps, EvalWarnsWhenTheEstimateStopsBeforeTheReference) {
                        " at frame 4540: the frames after 299 are not scored"), std::string::npos) << r.err;
   const auto whole = eval(gt + " " + gt + " --align se3");
   EXPECT_EQ(whole.err.find("warning"), std::string::npos) << whole.err;
+  // A complete keyframe file (kitti-index, one pose in five frames, the last keyframe before the
+  // last frame) is no early stop.
+  std::ifstream again(gt);
+  std::string keyframes;
+  for (int i = 0; std::getline(again, line); ++i)
+    if (i % 5 == 0 && i < 4538) keyframes += std::to_string(i) + " " + line + "\n";
+  const auto kf = eval(write("keyframes.txt", keyframes).string() + " " + gt + " --align se3");
+  EXPECT_EQ(kf.exit_code, 0) << kf.err;
+  EXPECT_EQ(kf.err.find("warning"), std::string::npos) << kf.err;
   // A times file for a trajectory with its own times is refused, not applied.
   const fs::path tum = write("own.tum", "5.0 0 0 0 0 0 0 1\n5.1 1 0 0 0 0 0 1\n5.2 2 1 0 0 0 0 1\n");
   const fs::path times = write("times.txt", "0.0\n0.1\n0.2\n");
@@ -1693,6 +1702,12 @@ TEST_F(Apps, SuiteKeepsTheOtherSequencesTablesWhenOneBreaksMidRun) {
                            "runs: 1\npriors: [cnn]\nsync: true\nsize: 768x256\nsequences:\n"
                            "  - {name: broken, dataset: " + drive.string() + ", depth: gt}\n"
                            "  - {name: good, path: straight, frames: 12}\n");
+  // The dry run reads every frame of a dataset and names the broken one (it read the first).
+  const auto dry = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --dry-run --out " +
+                                  (dir_ / "out").string(), dir_);
+  EXPECT_EQ(dry.exit_code, 2) << dry.err;
+  EXPECT_NE(dry.err.find("cnnsvo-suite: error: " + png.string()), std::string::npos) << dry.err;
+  EXPECT_FALSE(fs::exists(dir_ / "out"));
   const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --json --cache-dir " +
                                 (dir_ / "cache").string() + " --out " + (dir_ / "out").string(),
                             dir_);
@@ -1905,7 +1920,7 @@ TEST_F(Apps, SuiteSaysWhereTheCnnPriorCameFromAndFailsOnFailedPredictions) {
   std::ifstream in(dir_ / "out" / "suite.md");
   const std::string md((std::istreambuf_iterator<char>(in)), {});
   EXPECT_NE(md.find("CNN prior runs: " + std::to_string(with_depth) + " of " + std::to_string(seeded) +
-                    " keyframes seeded from a depth map (0 skipped while the network was behind, " +
+                    " keyframes seeded from a depth map (0 skipped while the depth worker was behind, " +
                     std::to_string(failed) + " failed predictions"), std::string::npos) << md;
 }
 

@@ -384,6 +384,10 @@ TEST(GpuContext, ATimedOutSubmissionLeavesWhatItMayStillUseAndTheProgramGoesOn) 
       }
     }
     vkSetEvent(ctx->device(), event);  // the work may finish now; nothing it uses was freed
+    // Once it has finished after all, the context takes work again.
+    ASSERT_EQ(vkDeviceWaitIdle(ctx->device()), VK_SUCCESS);
+    EXPECT_NO_THROW(ctx->refuseIfHung("after the late finish"));
+    EXPECT_FALSE(ctx->hung());
   }
   ctx.reset();  // returns at once, whatever the queue still runs
 }

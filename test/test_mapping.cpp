@@ -102,6 +102,33 @@ TEST(Seed, AnInlierShrinksSigmaAndAnOutlierLowersTheInlierRatio) {
   EXPECT_TRUE(std::isfinite(spent.mu));
 }
 
+TEST(Seed, AnAppliedUpdateConvergesASeedBySigmaAloneAsCnnSvo) {
+  // A CNN seed at 30 m with the scene's nearest point at 5 m (z_range 1 / 2.5): its prior sigma
+  // 1 / 180 is under CNN-SVO's z_range / 50 already. A match at 10 m is an outlier to it (C1
+  // about 0): sigma and the mean stay, and the seed converges at its 30 m all the same (the
+  // spec's test; an inlier gate cost tracking on poor depth, see convergesWith).
+  const mapping::SeedPrior prior = mapping::cnnPrior(30.0, 2.5);
+  mapping::Seed far = seedWith(10, 10, prior.mu, prior.sigma2, prior.z_range);
+  ASSERT_TRUE(mapping::converged(far, 50)) << "passes at its prior";
+  const double tau2 = 1e-6;
+  mapping::Seed outlier = far;
+  const mapping::SeedUpdate o = mapping::updateSeed(outlier, 1 / 10.0, tau2);
+  ASSERT_TRUE(o.applied);
+  EXPECT_LT(o.inlier_probability, 1e-6);
+  EXPECT_NEAR(1 / outlier.mu, 30.0, 1e-6);
+  EXPECT_LT(outlier.a / (outlier.a + outlier.b), 0.5) << "the outlier lowers the inlier ratio";
+  EXPECT_TRUE(mapping::convergesWith(outlier, o, 50));
+  // Under SVO's 200 the outlier, which left sigma at the prior's, does not converge it.
+  EXPECT_FALSE(mapping::convergesWith(outlier, o, 200));
+  // A match at 30.3 m agrees (C1 near 1) and converges.
+  mapping::Seed inlier = far;
+  const mapping::SeedUpdate i = mapping::updateSeed(inlier, 1 / 30.3, tau2);
+  EXPECT_GT(i.inlier_probability, 0.5);
+  EXPECT_TRUE(mapping::convergesWith(inlier, i, 50));
+  // A refused update never converges a seed, whatever its sigma.
+  EXPECT_FALSE(mapping::convergesWith(far, mapping::SeedUpdate{}, 50));
+}
+
 TEST(Seed, TauMatchesAGeometricConstruction) {
   const double angle = mapping::pixelErrorAngle(718.856);
   EXPECT_NEAR(angle, 2 * std::atan(1 / (2 * 718.856)), 1e-15);
@@ -1287,6 +1314,24 @@ TEST_F(RenderedSeeds, AFailedSearchCountsAsAnOutlierAndASeedOutOfViewIsLeftAsItW
     outliers += now.b == was.b + 1;
   }
   EXPECT_EQ(outliers, failed.failed_matches);
+  // A search the geometry does not allow (here every segment over a step cap of 1) is no
+  // measurement: counted as skipped, b unchanged (SVO adds one, as for a failed search).
+  mapping::DepthFilterOptions capped;
+  capped.matcher.max_epi_search_steps = 1;
+  mapping::DepthFilter capped_filter(capped);
+  ASSERT_EQ(capped_filter.addKeyframe(kf, 15.0, 2.0, cv::Mat()), int(before.size()));
+  const auto unsearched = capped_filter.updateSeeds(*scene_->frame(11), map);
+  EXPECT_GT(unsearched.skipped, int(before.size()) * 9 / 10);
+  ASSERT_EQ(capped_filter.seeds().size(), before.size());
+  int not_fused = 0, b_unchanged = 0;  // of the seeds no measurement was fused into
+  for (size_t i = 0; i < before.size(); ++i) {
+    const mapping::Seed& now = capped_filter.seeds()[i];
+    if (now.updates != before[i].updates) continue;
+    ++not_fused;
+    b_unchanged += now.b == before[i].b;
+  }
+  EXPECT_EQ(b_unchanged, not_fused - unsearched.failed_matches);
+  EXPECT_GE(b_unchanged, unsearched.skipped);
 }
 
 TEST_F(RenderedSeeds, ReFeedingUpdatesOnlyTheNewestKeyframesSeeds) {

@@ -3,6 +3,8 @@
 // exposure faults land where configured, texture gives FAST corners, the written KITTI folder
 // reads back through the project's readers, and bad input is refused with InputError.
 #include <gtest/gtest.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -467,15 +469,21 @@ TEST(BuiltinDrive, RenderedOnceAtomicallyAndReused) {
   spec.width = 160;
   spec.height = 48;
   spec.frames = 6;
-  // Temporary folders of other renders: a live process's (pid 1) must not matter and stays; a
-  // dead one's (killed mid-render, hundreds of MB under a name nobody reuses) is removed.
-  fs::create_directories(root / (".tmp-" + synth::builtinDriveName(spec) + "-1-0"));
-  const pid_t child = fork();
-  if (child == 0) _exit(0);
-  ASSERT_GT(child, 0);
-  waitpid(child, nullptr, 0);
-  const fs::path abandoned = root / (".tmp-" + synth::builtinDriveName(spec) + "-" + std::to_string(child) + "-3");
+  // Temporary folders: a render in progress (its lock held, here by this test) must not matter
+  // and stays; an abandoned one (killed mid-render: hundreds of MB under a name nobody reuses,
+  // its lock released with the process) is removed; what no render made stays.
+  const fs::path running = root / (".tmp-" + synth::builtinDriveName(spec) + "-1-0");
+  fs::create_directories(running);
+  const int held = ::open((running / ".rendering").c_str(), O_CREAT | O_RDWR, 0644);
+  ASSERT_GE(held, 0);
+  ASSERT_EQ(::flock(held, LOCK_EX), 0);
+  const fs::path abandoned = root / (".tmp-" + synth::builtinDriveName(spec) + "-999-3");
   fs::create_directories(abandoned / "image_0");
+  std::ofstream(abandoned / ".rendering").put('\n');
+  const fs::path not_a_render = root / ".tmp-my-backup-4000000-old";
+  fs::create_directories(not_a_render);
+  std::ofstream(not_a_render / ".rendering").put('\n');
+  fs::create_directories(root / ".tmp-builtin-drive-v2-x-99999999999999999999-0");  // no lock: kept
   std::string a, b;
   std::thread t1([&] { a = synth::ensureBuiltinDrive(spec, root.string()); });
   std::thread t2([&] { b = synth::ensureBuiltinDrive(spec, root.string()); });
@@ -490,14 +498,17 @@ TEST(BuiltinDrive, RenderedOnceAtomicallyAndReused) {
   ASSERT_EQ(ds->size(), 6u);
   EXPECT_FALSE(ds->frame(5).depth_gt.empty());
   EXPECT_TRUE(ds->groundTruth().has_value());
-  // Only the finished drive and the live process's folder remain: no half-written copies.
+  // Only the finished drive and the three others remain: no half-written copies.
   EXPECT_FALSE(fs::exists(abandoned));
+  EXPECT_TRUE(fs::exists(running));
+  EXPECT_TRUE(fs::exists(not_a_render));
+  EXPECT_FALSE(fs::exists(fs::path(a) / ".rendering"));
   int entries = 0;
   for (const auto& e : fs::directory_iterator(root)) {
     (void)e;
     ++entries;
   }
-  EXPECT_EQ(entries, 2);
+  EXPECT_EQ(entries, 4);
   const auto stamp = fs::last_write_time(fs::path(a) / "poses.txt");
   EXPECT_EQ(synth::ensureBuiltinDrive(spec, root.string()), a);
   EXPECT_EQ(fs::last_write_time(fs::path(a) / "poses.txt"), stamp);
@@ -509,6 +520,7 @@ TEST(BuiltinDrive, RenderedOnceAtomicallyAndReused) {
   EXPECT_FALSE(fs::exists(root / synth::builtinDriveName(spec)));
   entries = 0;
   for (const auto& e : fs::directory_iterator(root)) entries += e.path().filename().string().rfind(".tmp-", 0) == 0;
-  EXPECT_EQ(entries, 1) << "only the live process's temporary folder";
+  EXPECT_EQ(entries, 3) << "the render in progress's, the backup and the lockless one";
+  ::close(held);
   fs::remove_all(root);
 }

@@ -384,6 +384,7 @@ std::optional<std::uint32_t> Context::findMemoryType(std::uint32_t type_bits,
 void Context::waitFence(VkFence fence, const char* what) const {
   const VkResult r = vkWaitForFences(device_, 1, &fence, VK_TRUE, options_.fence_timeout_ns);
   if (r == VK_TIMEOUT) {
+    hung_fence_ = fence;
     hung_ = true;
     throw TimeoutError(std::string(what) + ": the GPU did not finish within " +
                        std::to_string(options_.fence_timeout_ns / 1'000'000'000ull) + " s");
@@ -392,6 +393,11 @@ void Context::waitFence(VkFence fence, const char* what) const {
 }
 
 void Context::refuseIfHung(const char* what) const {
+  // The queue runs its submissions in order: the timed-out one done, all before it are too.
+  if (hung_ && hung_fence_ && vkGetFenceStatus(device_, hung_fence_) == VK_SUCCESS) {
+    hung_fence_ = VK_NULL_HANDLE;
+    hung_ = false;
+  }
   if (hung_)
     throw TimeoutError(std::string(what) + ": refused, an earlier submission did not finish within " +
                        std::to_string(options_.fence_timeout_ns / 1'000'000'000ull) +

@@ -210,7 +210,8 @@ void attachTimes(Trajectory& trajectory, const std::string& times_path) {
   // Replacing a file's own times would silently re-pair it (a TUM file given a KITTI times file).
   if (trajectory.hasTimes())
     throw InputError(times_path, "times file",
-                     "none for " + trajectory.source + ", which has its own times (a times file is for KITTI poses)");
+                     "none for " + trajectory.source + ", which has its own times (a times file is for poses without "
+                     "times: kitti, kitti-index)");
   std::vector<double> times = readTimes(times_path);
   if (times.size() < trajectory.size())
     throw InputError(times_path, "line count",

@@ -154,12 +154,7 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
       ++stats.dropped;
       continue;
     }
-    // Only a measurement that agreed with the seed can make it converge. SVO tests after any
-    // update, a refused one too (its NaN check); a far CNN seed passes the absolute test at its
-    // prior, and an outlier measurement leaves sigma where it was, so the seed would become a
-    // point that no measurement confirmed.
-    if (update.applied && update.inlier_probability > 0.5 &&
-        converged(s, options_.convergence_threshold, options_.relative_convergence)) {
+    if (convergesWith(s, update, options_.convergence_threshold, options_.relative_convergence)) {
       converged_now.push_back(s);
       continue;
     }

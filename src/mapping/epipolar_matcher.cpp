@@ -130,10 +130,18 @@ EpipolarSearch findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& 
   if (!tracking::warpPatch(ref.image(level_ref), A, px_ref, level_ref, level, patch)) return not_searched;
 
   const cv::Mat& img = cur.image(level);
+  // Where an 8x8 patch (and align2D's border) fits at the search level: elsewhere nothing is
+  // compared, so the frame says nothing about the seed.
+  const auto patchFits = [&](const Vec2& pl) {
+    const Eigen::Vector2i pi(int(std::lround(pl.x())), int(std::lround(pl.y())));
+    return pi.x() >= tracking::kAlignPatchHalf + 1 && pi.y() >= tracking::kAlignPatchHalf + 1 &&
+           pi.x() < img.cols - tracking::kAlignPatchHalf - 1 && pi.y() < img.rows - tracking::kAlignPatchHalf - 1;
+  };
   Vec2 px_level = Vec2::Zero();
   if (match.epi_length_px < options.max_epi_length_optim) {
     // Short segment: align directly from its midpoint.
     px_level = image::levelFromBase(Vec2(0.5 * (px_a + px_b)), level);
+    if (!patchFits(px_level)) return not_searched;
   } else {
     // Compared before the conversion: an end point just in front of the camera makes the
     // segment longer than an int can count.
@@ -157,10 +165,7 @@ EpipolarSearch findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& 
       const Eigen::Vector2i pi(int(std::lround(pl.x())), int(std::lround(pl.y())));
       if (pi == last) continue;
       last = pi;
-      if (pi.x() < tracking::kAlignPatchHalf + 1 || pi.y() < tracking::kAlignPatchHalf + 1 ||
-          pi.x() >= img.cols - tracking::kAlignPatchHalf - 1 ||
-          pi.y() >= img.rows - tracking::kAlignPatchHalf - 1)
-        continue;
+      if (!patchFits(pl)) continue;
       ++match.steps;
       const unsigned char* cur_patch = img.ptr<unsigned char>(pi.y() - tracking::kAlignPatchHalf) +
                                        (pi.x() - tracking::kAlignPatchHalf);
@@ -170,6 +175,7 @@ EpipolarSearch findEpipolarMatchDirect(const map::Frame& ref, const map::Frame& 
         best_px = pl;  // align2D starts on the line, not at the scored pixel (as SVO)
       }
     }
+    if (match.steps == 0) return not_searched;  // the whole segment in the border band
     if (best >= options.max_zmssd) return no_match;
     px_level = best_px;
   }

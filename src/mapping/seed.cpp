@@ -97,4 +97,8 @@ bool converged(const Seed& seed, double threshold, bool relative) {
   return std::sqrt(seed.sigma2) < (relative ? seed.mu : seed.z_range) / threshold;
 }
 
+bool convergesWith(const Seed& seed, const SeedUpdate& update, double threshold, bool relative) {
+  return update.applied && converged(seed, threshold, relative);
+}
+
 }  // namespace cnnsvo::mapping

@@ -1,10 +1,10 @@
 #include "cnnsvo/synth/builtin_drive.hpp"
 
-#include <signal.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <atomic>
-#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -88,21 +88,46 @@ std::string builtinDriveName(const BuiltinDriveSpec& s) {
 }
 
 namespace {
+// A render's temporary folder holds this file, locked (flock) while the render runs: the lock
+// goes with the process however it ends, on any host or PID namespace sharing the cache.
+constexpr const char* kRenderLock = ".rendering";
+constexpr const char* kRenderPrefix = ".tmp-builtin-drive-v";
+
+// The lock of a render in progress (an exclusive flock on dir/.rendering), released when the
+// object goes: -1 when it could not be taken.
+class RenderLock {
+ public:
+  RenderLock(const fs::path& dir, bool wait) {
+    fd_ = ::open((dir / kRenderLock).c_str(), wait ? O_CREAT | O_RDWR | O_CLOEXEC : O_RDWR | O_CLOEXEC, 0644);
+    if (fd_ >= 0 && ::flock(fd_, wait ? LOCK_EX : LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      fd_ = -1;
+    }
+  }
+  ~RenderLock() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  RenderLock(const RenderLock&) = delete;
+  RenderLock& operator=(const RenderLock&) = delete;
+  bool held() const { return fd_ >= 0; }
+
+ private:
+  int fd_ = -1;
+};
+
 // Temporary folders of renders whose process is gone (killed by a signal mid-render: hundreds
-// of MB each, under names no later run would reuse). ".tmp-NAME-PID-N"; a live process's stay.
+// of MB each, under names no later run reuses): those named as a render's whose lock can be
+// taken. Best effort: whatever else the cache holds, and any error, is left alone.
 void removeAbandonedRenders(const fs::path& root) {
   std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(root, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind(".tmp-", 0) != 0) continue;
-    const auto last = name.rfind('-');
-    const auto before = last == std::string::npos || last == 0 ? std::string::npos : name.rfind('-', last - 1);
-    if (before == std::string::npos) continue;
-    const std::string pid_text = name.substr(before + 1, last - before - 1);
-    if (pid_text.empty() || pid_text.find_first_not_of("0123456789") != std::string::npos) continue;
-    const long pid = std::stol(pid_text);
-    if (pid <= 0 || pid == long(::getpid())) continue;
-    if (::kill(pid_t(pid), 0) == -1 && errno == ESRCH) fs::remove_all(entry.path(), ec);
+  fs::directory_iterator it(root, ec), end;
+  for (; !ec && it != end; it.increment(ec)) {
+    const fs::path dir = it->path();
+    if (dir.filename().string().rfind(kRenderPrefix, 0) != 0 || !fs::is_directory(dir, ec)) continue;
+    std::error_code lock_ec;
+    if (!fs::exists(dir / kRenderLock, lock_ec)) continue;  // not made by a render (or not yet locked)
+    if (!RenderLock(dir, /*wait=*/false).held()) continue;  // a render in progress
+    fs::remove_all(dir, lock_ec);
   }
 }
 }  // namespace
@@ -122,8 +147,12 @@ std::string ensureBuiltinDrive(const BuiltinDriveSpec& spec, const std::string& 
   const fs::path tmp = root / (".tmp-" + builtinDriveName(spec) + "-" +
                                std::to_string(::getpid()) + "-" + std::to_string(counter++));
   fs::remove_all(tmp, ec);
+  fs::create_directories(tmp, ec);
   try {
+    const RenderLock lock(tmp, /*wait=*/true);
+    if (!lock.held()) throw InputError(tmp.string(), "cache folder", "a folder a render can lock");
     render(spec, tmp, progress);
+    fs::remove(tmp / kRenderLock, ec);  // the drive's files only (the lock goes with the object)
   } catch (...) {
     fs::remove_all(tmp, ec);
     throw;

@@ -89,8 +89,9 @@ class Context {
   // use is freed from then on (buffers, command buffers, the device are left to the driver at
   // exit) and nothing waits on the device without a bound.
   bool hung() const { return hung_; }
-  // Throws TimeoutError once the context is hung: a later submission would only queue behind
-  // the work that did not finish and wait the whole timeout again.
+  // Throws TimeoutError while the context is hung: a later submission would only queue behind
+  // the work that did not finish and wait the whole timeout again. Once that work has finished
+  // after all (its fence signalled), the context is no longer hung and this returns.
   void refuseIfHung(const char* what) const;
 
  private:
@@ -116,6 +117,9 @@ class Context {
   mutable std::mutex messages_mutex_;
   std::vector<std::string> messages_;
   mutable std::atomic<bool> hung_{false};
+  // The fence of the submission that timed out (never destroyed while hung: its owner leaves it
+  // to the driver), asked by refuseIfHung whether the work finished after all.
+  mutable VkFence hung_fence_ = VK_NULL_HANDLE;
 };
 
 }  // namespace cnnsvo::gpu

@@ -40,9 +40,9 @@ struct EpipolarMatch {
 enum class EpipolarFailure {
   None,         // matched
   NoMatch,      // searched: the best score is above the threshold, or the refinement failed
-  NotSearched,  // the estimate or the whole segment behind the camera or off the image, the
-                // segment longer than the step cap, the patch leaving the reference image,
-                // or rays too nearly parallel to triangulate
+  NotSearched,  // the estimate or the whole segment behind the camera, off the image or in
+                // its border band (no patch fits), the segment longer than the step cap, the
+                // patch leaving the reference image, or rays too nearly parallel to triangulate
 };
 
 struct EpipolarSearch {

@@ -77,4 +77,12 @@ SeedUpdate updateSeed(Seed& seed, double x, double tau2);
 // absolute test lets a far CNN seed pass at its first match, docs/BENCHMARKS.md).
 bool converged(const Seed& seed, double threshold, bool relative = false);
 
+// Whether `update` (just applied to `seed`) makes it converge: the test after an applied update
+// (SVO tests after a refused one too). By sigma alone, as CNN-SVO: a far CNN seed that passes
+// the absolute test at its prior converges at its first applied update, an outlier one too
+// (which leaves sigma where it was). Requiring an inlier (C1 > 0.5) as well lost tracking in 5
+// of 9 threaded runs on random-weight depth, against 0 of 9 (docs/BENCHMARKS.md, twenty-eighth
+// session), and changed nothing on the simulated network.
+bool convergesWith(const Seed& seed, const SeedUpdate& update, double threshold, bool relative = false);
+
 }  // namespace cnnsvo::mapping
