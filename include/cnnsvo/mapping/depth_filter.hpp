@@ -52,6 +52,9 @@ struct ConvergedSeed {
 };
 
 struct SeedUpdateStats {
+  // updated: a measurement fused; failed_matches: searched and nothing like the patch (b + 1);
+  // skipped: no measurement (out of view, or a search the geometry did not allow);
+  // dropped: too old, its keyframe gone, or its interval no longer finite.
   int updated = 0, failed_matches = 0, dropped = 0, skipped = 0;
   // The seeds this call made candidate points, with their points. The filter keeps no record
   // of them: a caller that wants one (the convergence experiment) collects it; the mapper does
