@@ -151,6 +151,8 @@ RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,
     if (control.progress) control.progress(i + 1);
   }
   try {
+    // A run cut short has no use for the predictions still queued (seconds each on lavapipe).
+    if (!r.stopped_early.empty()) system.skipQueuedDepth();
     system.finish();
   } catch (const std::exception& e) {  // the mapper's error (its threads are stopped)
     stopByError(e.what());

@@ -490,6 +490,39 @@ TEST(System, ALateDepthMapReplaysEveryFrameTrackedAfterItsKeyframe) {
   EXPECT_EQ(s.replay_frames_missed, missed);
 }
 
+TEST(System, AStopSeedsTheQueuedKeyframesWithoutRunningTheirPredictions) {
+  // Ctrl-C once the worker is held in one prediction and more keyframes wait behind it: those
+  // are seeded with the SVO prior at once (they were run one by one before the program could
+  // end, seconds each on lavapipe); the one in hand finishes. Every keyframe is seeded.
+  const Drive& d = drive(20);
+  std::promise<void> gate;
+  GatedPredictor::predicted.clear();
+  GatedPredictor::timeouts = 0;
+  pipeline::SystemOptions o;
+  o.synchronous = false;
+  o.depth_queue_capacity = 64;  // every keyframe's request waits: none dropped for room
+  pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
+                          std::make_unique<GatedPredictor>(gate.get_future().share()));
+  int lost = -1;
+  for (int i = 0; i < 8 && lost < 0; ++i)
+    if (system.addImage(d.frames[size_t(i)].image, 0.1 * i, depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}, {}})
+            .result == tracking::FrameResult::Failure)
+      lost = i;
+  const pipeline::SystemStats before = system.stats();
+  system.skipQueuedDepth();
+  gate.set_value();
+  system.finish();
+  ASSERT_EQ(lost, -1) << "frame " << lost << " lost (a blocking request would wait at the gate)";
+  ASSERT_EQ(GatedPredictor::timeouts, 0);
+  const pipeline::SystemStats s = system.stats();
+  EXPECT_EQ(before.depth_requests_dropped, 0);
+  EXPECT_LE(GatedPredictor::predicted.size(), 1u) << "only the prediction in hand ran after the first map";
+  EXPECT_GE(s.depth_requests_dropped, 2) << "keyframes waited behind it";
+  EXPECT_EQ(s.depth_maps, 2 + int(GatedPredictor::predicted.size()));
+  EXPECT_EQ(s.keyframes_seeded, s.keyframes);
+  EXPECT_EQ(s.depth_maps + s.depth_requests_dropped, s.keyframes);
+}
+
 TEST(System, AnInstantDepthMapDoesNotOvertakeItsKeyframe) {
   // The ground truth as the depth prior comes back at once: the worker's depth event for a
   // keyframe was once queued while the tracker was still finishing the frame, before the

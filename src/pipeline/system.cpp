@@ -287,6 +287,13 @@ void System::seedKeyframe(const DepthEvent& d) {
   if (d.applied) d.applied->set_value();
 }
 
+void System::skipQueuedDepth() {
+  if (options_.synchronous || finished_) return;
+  flushOutbox();  // the keyframes' own events first, as ever
+  for (auto& request : depth_queue_.takeAll())
+    if (request.frame) mapper_queue_.push(DepthEvent{request.frame, cv::Mat(), nullptr});
+}
+
 void System::finish() {
   stop(/*drain=*/true);
   rethrowMapperError();

@@ -58,6 +58,18 @@ class BoundedQueue {
     return takeLocked(lock);
   }
 
+  // Everything waiting, oldest first, counted as dropped (a consumer that will not get to it).
+  std::deque<T> takeAll() {
+    std::deque<T> taken;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      taken.swap(items_);
+      dropped_ += taken.size();
+    }
+    not_full_.notify_all();
+    return taken;
+  }
+
   void close() {
     {
       std::lock_guard<std::mutex> lock(mutex_);

@@ -67,7 +67,7 @@ struct SystemStats {
   int frames = 0, keyframes = 0;
   int keyframes_seeded = 0;         // keyframes the mapper seeded (from a depth map or the SVO prior)
   int depth_maps = 0;               // of them, the ones seeded from a depth map
-  int depth_requests_dropped = 0;   // keyframes skipped because the network was behind
+  int depth_requests_dropped = 0;   // keyframes skipped: the network behind, or a stop request
   int late_depth_maps = 0;          // applied after frames tracked since their keyframe
   int replayed_frames = 0;          // frames re-fed to late seeds
   int replay_frames_missed = 0;     // frames after a late keyframe older than the replay_frames kept
@@ -96,6 +96,10 @@ class System {
   // Drains the depth worker and the mapper, joins the threads. Idempotent. Rethrows the
   // mapper thread's error, if it had one (as addImage does).
   void finish();
+  // A stop request (Ctrl-C): the keyframes whose depth requests still wait are seeded with the
+  // SVO prior now instead of after their predictions (each seconds on a CPU device); the one in
+  // hand finishes. Counted in depth_requests_dropped. Call before finish(); the tracker's thread.
+  void skipQueuedDepth();
 
   // After finish(): the map and the figures (the map is not locked: no thread runs any more).
   const map::Map& map() const { return handler_.map(); }
