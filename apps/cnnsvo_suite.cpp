@@ -821,12 +821,11 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
             << ", suite.json, runs/, and the plots of each sequence with ground truth\n";
   // As cnnsvo: runs whose predictions failed went on with the SVO prior, so their CNN cells do
   // not measure the network's; the tables are written, and this is said however the suite ends.
-  const auto failed_depth = std::find_if(state.results.begin(), state.results.end(),
-                                         [](const RunResult& r) { return r.depth_failures > 0; });
+  const auto hadFailures = [](const RunResult& r) { return r.depth_failures > 0; };
+  const auto failed_depth = std::find_if(state.results.begin(), state.results.end(), hadFailures);
   const bool depth_failed = failed_depth != state.results.end();
   if (depth_failed) {
-    int runs_with_failures = 0;
-    for (const auto& r : state.results) runs_with_failures += r.depth_failures > 0;
+    const auto runs_with_failures = std::count_if(state.results.begin(), state.results.end(), hadFailures);
     std::cerr << "cnnsvo-suite: error: depth predictions failed in " << runs_with_failures
               << " run(s) (those keyframes took the SVO prior), the first: " << failed_depth->sequence << " "
               << failed_depth->prior << " run " << failed_depth->run << ": " << failed_depth->first_depth_failure

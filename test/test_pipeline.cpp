@@ -449,37 +449,65 @@ class GatedPredictor : public depth::SimulatedDepthPredictor {
   std::atomic<int> calls_{0};
 };
 
+// A threaded system over `d` whose network (GatedPredictor) is held back until open(), with a
+// depth queue of 64: every keyframe's request waits, none is dropped for room. The gate opens
+// when the object goes, whatever failed before, so that the worker does not wait out its 120 s.
+class GatedSystem {
+ public:
+  GatedSystem(const Drive& d, std::size_t replay_frames) : d_(d) {
+    GatedPredictor::predicted.clear();
+    GatedPredictor::timeouts = 0;
+    pipeline::SystemOptions o;
+    o.synchronous = false;
+    o.depth_queue_capacity = 64;
+    o.replay_frames = replay_frames;
+    system_ = std::make_unique<pipeline::System>(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
+                                                 std::make_unique<GatedPredictor>(gate_.get_future().share()));
+  }
+  ~GatedSystem() {
+    open();
+    system_.reset();
+  }
+  pipeline::System& system() { return *system_; }
+  void open() {
+    if (!opened_) gate_.set_value();
+    opened_ = true;
+  }
+  // Tracks frames 0 .. n-1: the first one not tracked (or not numbered by its index), -1 for none.
+  int track(int n) {
+    for (int i = 0; i < n; ++i) {
+      const auto report = system_->addImage(d_.frames[size_t(i)].image, 0.1 * i,
+                                            depth::FrameContext{i, d_.frames[size_t(i)].depth, {}, "drive", {}, {}});
+      if (report.frame_id != i || report.result == tracking::FrameResult::Failure) return i;
+    }
+    return -1;
+  }
+
+ private:
+  const Drive& d_;
+  std::promise<void> gate_;
+  bool opened_ = false;
+  std::unique_ptr<pipeline::System> system_;
+};
+
 TEST(System, ALateDepthMapReplaysEveryFrameTrackedAfterItsKeyframe) {
   // The network is held back for 10 frames (the first map alone carries tracking that far),
   // then every depth map comes at once: each one's seeds are updated by the frames tracked
   // after its keyframe, the last replay_frames of them, not by its keyframe itself or by
   // frames before it; the older ones are counted as missed.
-  const Drive& d = drive(20);
-  std::promise<void> gate;
-  GatedPredictor::predicted.clear();
-  GatedPredictor::timeouts = 0;
-  pipeline::SystemOptions o;
-  o.synchronous = false;
-  o.depth_queue_capacity = 64;  // none dropped: every keyframe's depth map comes late
-  o.replay_frames = 5;          // the last 5 of them
-  pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
-                          std::make_unique<GatedPredictor>(gate.get_future().share()));
+  const std::size_t replay_frames = 5;  // the last 5 of them
+  GatedSystem gated(drive(20), replay_frames);
   const int n = 10;
-  int lost = -1;  // the gate must open whatever happens, or the worker waits out its 120 s
-  for (int i = 0; i < n && lost < 0; ++i) {
-    const auto report = system.addImage(d.frames[size_t(i)].image, 0.1 * i,
-                                        depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}, {}});
-    if (report.frame_id != i || report.result == tracking::FrameResult::Failure) lost = i;
-  }
-  gate.set_value();
-  system.finish();
+  const int lost = gated.track(n);
+  gated.open();
+  gated.system().finish();
   ASSERT_EQ(lost, -1) << "frame " << lost << " not tracked (or not numbered by its index)";
   ASSERT_EQ(GatedPredictor::timeouts, 0) << "the gate opened by itself: depth maps came before the frames";
-  const pipeline::SystemStats s = system.stats();
+  const pipeline::SystemStats s = gated.system().stats();
   int expected = 0, missed = 0, late = 0;
   for (const int k : GatedPredictor::predicted) {
-    expected += std::min(n - 1 - k, int(o.replay_frames));
-    missed += std::max(n - 1 - k - int(o.replay_frames), 0);  // older than the last 5: counted
+    expected += std::min(n - 1 - k, int(replay_frames));
+    missed += std::max(n - 1 - k - int(replay_frames), 0);  // older than the last 5: counted
     late += k < n - 1;
   }
   ASSERT_GE(late, 2) << "keyframes beyond the first map whose depth came late";
@@ -494,23 +522,12 @@ TEST(System, AStopSeedsTheQueuedKeyframesWithoutRunningTheirPredictions) {
   // Ctrl-C once the worker is held in one prediction and more keyframes wait behind it: those
   // are seeded with the SVO prior at once (they were run one by one before the program could
   // end, seconds each on lavapipe); the one in hand finishes. Every keyframe is seeded.
-  const Drive& d = drive(20);
-  std::promise<void> gate;
-  GatedPredictor::predicted.clear();
-  GatedPredictor::timeouts = 0;
-  pipeline::SystemOptions o;
-  o.synchronous = false;
-  o.depth_queue_capacity = 64;  // every keyframe's request waits: none dropped for room
-  pipeline::System system(std::make_shared<geometry::PinholeCamera>(d.options.camera), o,
-                          std::make_unique<GatedPredictor>(gate.get_future().share()));
-  int lost = -1;
-  for (int i = 0; i < 8 && lost < 0; ++i)
-    if (system.addImage(d.frames[size_t(i)].image, 0.1 * i, depth::FrameContext{i, d.frames[size_t(i)].depth, {}, "drive", {}, {}})
-            .result == tracking::FrameResult::Failure)
-      lost = i;
+  GatedSystem gated(drive(20), pipeline::SystemOptions{}.replay_frames);
+  pipeline::System& system = gated.system();
+  const int lost = gated.track(8);
   const pipeline::SystemStats before = system.stats();
   system.skipQueuedDepth();
-  gate.set_value();
+  gated.open();
   system.finish();
   ASSERT_EQ(lost, -1) << "frame " << lost << " lost (a blocking request would wait at the gate)";
   ASSERT_EQ(GatedPredictor::timeouts, 0);
