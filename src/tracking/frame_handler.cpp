@@ -454,7 +454,9 @@ FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const 
   const bool thin = trackingQuality(remaining, last_matches_, q) == TrackingQuality::Insufficient;
   const int matches_before = last_matches_;
   last_matches_ = remaining;  // the next drop test compares with this frame, tracked or not (SVO)
-  if (thin && !keyframe_when_thin)
+  // A frame thinned out by a drop may still become a keyframe (the second frame, above); one
+  // with fewer matches than a tracked frame needs is lost however it got there.
+  if (thin && (!keyframe_when_thin || remaining < p.quality_min_fts))
     return failure(report, "tracking quality: " + std::to_string(remaining) + " matches after " +
                                std::to_string(matches_before));
   use_sparse_alignment_ = true;

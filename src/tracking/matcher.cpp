@@ -43,14 +43,7 @@ std::optional<MatchResult> findMatchDirect(const map::MapPoint& point, const map
     return std::nullopt;
 
   geometry::Vec2 px = image::levelFromBase(px_predicted, level);
-  bool ok = false;
-  if (ref_ftr.type == map::FeatureType::Edgelet) {
-    const geometry::Vec2 dir = (A * ref_ftr.gradient).normalized();
-    ok = align1D(cur.image(level), patch, dir, px, options.alignment);
-  } else {
-    ok = align2D(cur.image(level), patch, px, options.alignment);
-  }
-  if (!ok) return std::nullopt;
+  if (!align2D(cur.image(level), patch, px, options.alignment)) return std::nullopt;
   return MatchResult{image::baseFromLevel(px, level), level};
 }
 

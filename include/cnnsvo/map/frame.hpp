@@ -13,16 +13,12 @@
 
 namespace cnnsvo::map {
 
-
-enum class FeatureType { Corner, Edgelet };
-
+// A FAST corner (CNN-SVO detects no edgelets) and what it observes.
 struct Feature {
-  FeatureType type = FeatureType::Corner;
   geometry::Vec2 px = geometry::Vec2::Zero();  // level-0 pixel
   geometry::Vec3 bearing = geometry::Vec3::UnitZ();  // unit vector through px
   int level = 0;                                // pyramid level it was detected on
   double score = 0;
-  geometry::Vec2 gradient = geometry::Vec2::Zero();  // edgelets: unit gradient direction
   std::shared_ptr<MapPoint> point;              // null until triangulated / seeded
 
   // In a keyframe: whether the feature observes a point of the map, alive and not a candidate.

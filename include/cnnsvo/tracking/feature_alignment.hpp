@@ -31,7 +31,9 @@ struct AlignmentOptions {
 bool align2D(const cv::Mat& image, const WarpedPatch& patch, geometry::Vec2& px,
              const AlignmentOptions& options = {});
 
-// Same along the unit `direction` only (edgelets: the gradient direction).
+// Same along the unit `direction` only (SVO's edgelets, along their gradient; a gradient maps
+// into the current view by A^-T, not by the warp A itself). The detector finds corners only,
+// so the matcher does not call it.
 bool align1D(const cv::Mat& image, const WarpedPatch& patch, const geometry::Vec2& direction,
              geometry::Vec2& px, const AlignmentOptions& options = {});
 

@@ -2,8 +2,8 @@
 // Direct matching of a map point in a new frame (rpg_svo Matcher::findMatchDirect, reference
 // section 2.7): take the keyframe observation with the closest viewing direction, warp its
 // patch into the new view (affine warp at the point's depth), pick the pyramid level where the
-// warped patch has its reference size, and refine the projected position with align2D
-// (corners) or align1D along the warped gradient (edgelets).
+// warped patch has its reference size, and refine the projected position with align2D (the
+// features are corners; SVO aligns edgelets with align1D).
 #include "cnnsvo/map/frame.hpp"
 #include "cnnsvo/tracking/feature_alignment.hpp"
 
