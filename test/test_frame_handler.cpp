@@ -509,6 +509,22 @@ TEST(MapPoint, AFrameTrackedTwiceCountsItsLastAttemptOnly) {
   p.recordReprojection(8, true);
   EXPECT_EQ(p.n_failed_reproj, 1);
   EXPECT_EQ(p.n_succeeded_reproj, 1);
+  // A promotion by the replaced attempt goes with its count: the eleventh match makes the point
+  // good, and the frame's accepted attempt, a failure, leaves it unknown with ten.
+  map::MapPoint q;
+  for (int frame = 0; frame < 10; ++frame) q.recordReprojection(frame, true);
+  q.recordReprojection(10, true);
+  ASSERT_EQ(q.type, map::PointType::Good);
+  q.recordReprojection(10, false);
+  EXPECT_EQ(q.type, map::PointType::Unknown);
+  EXPECT_EQ(q.n_succeeded_reproj, 10);
+  EXPECT_EQ(q.n_failed_reproj, 1);
+  q.recordReprojection(10, true);
+  EXPECT_EQ(q.type, map::PointType::Good) << "the match again";
+  // A type changed by someone else between the attempts stays (here: a BA outlier).
+  q.type = map::PointType::Deleted;
+  q.recordReprojection(10, false);
+  EXPECT_EQ(q.type, map::PointType::Deleted);
 }
 
 // ---------------------------------------------------------------- structure, quality
@@ -572,6 +588,40 @@ TEST(StructureOptimization, NeverLeavesAPointWithAHigherErrorThanItHad) {
     EXPECT_LE(observationError(*p), before) << "trial " << trial;
   }
   EXPECT_GT(moved, 30);  // the test is about points that move
+}
+
+TEST(StructureOptimization, NeverMovesAPointBehindACameraThatObservesIt) {
+  // Two keyframes a metre apart whose rays diverge (the left one sees the point 0.1 to the left,
+  // the right one 0.1 to the right): their errors on the unit plane vanish at the mirror image
+  // behind both cameras, (0.5, 0, -5), where a projection through a negative depth lands on the
+  // observation too. From 200 random starts in front, Gauss-Newton once ended 26 behind the
+  // cameras. The point must stay in front of its cameras, and one already behind a camera is
+  // left where it is (its errors mean nothing there).
+  const auto cam = smallCamera();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> x(-3, 3), y(-1, 1), depth(0.02, 30);
+  int crossed = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    map::Map m;
+    auto p = std::make_shared<map::MapPoint>();
+    p->position_world = Vec3(-1.0, 0, 10);
+    m.addKeyframe(observingFrame(0, SE3(), p, cam));
+    p->position_world = Vec3(2.0, 0, 10);
+    m.addKeyframe(observingFrame(1, SE3(SO3(), Vec3(1, 0, 0)), p, cam));
+    p->position_world = Vec3(x(rng), y(rng), depth(rng));
+    tracking::optimizePoint(*p, 10);
+    crossed += p->position_world.z() <= 0;
+  }
+  EXPECT_EQ(crossed, 0);
+  map::Map m;
+  auto p = std::make_shared<map::MapPoint>();
+  p->position_world = Vec3(0.2, 0, 10);
+  m.addKeyframe(observingFrame(0, SE3(), p, cam));
+  m.addKeyframe(observingFrame(1, SE3(SO3(), Vec3(1, 0, 0)), p, cam));
+  m.addKeyframe(observingFrame(2, SE3(SO3(), Vec3(0, 0, 12)), p, cam));  // ahead of the point
+  p->position_world = Vec3(0.3, 0.1, 10);
+  EXPECT_EQ(tracking::optimizePoint(*p, 10), 0);
+  EXPECT_EQ(p->position_world, Vec3(0.3, 0.1, 10));
 }
 
 TEST(StructureOptimization, RefinesThePointsRefinedLongestAgoFirst) {
@@ -1417,6 +1467,42 @@ TEST(FrameHandlerInitialisation, TheSecondFrameCountsOnlyLivePointsOfTheFirstKey
   const auto second = handler.addImage(d.frames[1].image, 0.1);
   EXPECT_EQ(second.result, tracking::FrameResult::Keyframe) << second.failure;
   ASSERT_EQ(handler.map().size(), 1u);
+  EXPECT_EQ(handler.map().keyframes().front()->id(), 1) << "the first map restarted from frame 1";
+}
+
+TEST(FrameHandlerInitialisation, ASecondFrameWithFewerMatchesThanATrackedFrameNeedsIsNoKeyframe) {
+  // The second frame becomes keyframe 2 when its matches drop suddenly (the first map's points
+  // carry the depth prior's errors); with fewer than quality_min_fts left after the outliers it
+  // once did too, a keyframe that a frame of the default stage could not have tracked. The first
+  // run measures the second frame's matches and outliers (depth from the simulated network);
+  // the second asks for one match more than it keeps: the reprojection still passes, the
+  // outliers leave too few, and the frame starts the map again from itself.
+  const RenderedDrive& d = test::renderDrive(2);
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  const depth::SimulatedDepthPredictor simulated;
+  const auto depthOf = [&](const map::Frame& f) { return simulated.degrade(d.frames[size_t(f.id())].depth, f.id()); };
+  tracking::FrameHandlerOptions options;
+  options.parameters = config::cnnSvoParameters();
+  int kept = 0, outliers = 0;
+  {
+    tracking::FrameHandler handler(cam, options, depthOf);
+    ASSERT_EQ(handler.addImage(d.frames[0].image, 0.0).result, tracking::FrameResult::Keyframe);
+    const auto second = handler.addImage(d.frames[1].image, 0.1);
+    ASSERT_NE(second.result, tracking::FrameResult::Failure) << second.failure;
+    kept = second.reprojected_matches;
+    outliers = second.outliers;
+  }
+  ASSERT_GE(outliers, 1) << "the case this test is about";
+  options.parameters.quality_min_fts = kept + 1;
+  tracking::FrameHandler handler(cam, options, depthOf);
+  ASSERT_EQ(handler.addImage(d.frames[0].image, 0.0).result, tracking::FrameResult::Keyframe);
+  const auto second = handler.addImage(d.frames[1].image, 0.1);
+  EXPECT_EQ(second.result, tracking::FrameResult::Failure);
+  EXPECT_EQ(second.reprojected_matches, kept) << "the same tracking, judged differently";
+  EXPECT_NE(second.failure.find("tracking quality: " + std::to_string(kept) + " matches"), std::string::npos)
+      << second.failure;
+  EXPECT_TRUE(second.initialisation_restarted);
+  ASSERT_EQ(handler.map().size(), 1u) << "no keyframe 2";
   EXPECT_EQ(handler.map().keyframes().front()->id(), 1) << "the first map restarted from frame 1";
 }
 

@@ -29,14 +29,17 @@ void MapPoint::removeObservation(const Frame* keyframe) {
 }
 
 void MapPoint::recordReprojection(int frame_id, bool matched, int failures, const PointQualityOptions& o) {
-  if (last_counted_frame == frame_id) {  // the earlier attempt's counts go
+  if (last_counted_frame == frame_id) {  // the earlier attempt's counts go, and its promotion
     n_succeeded_reproj = std::max(0, n_succeeded_reproj - std::max(last_counted_outcome, 0));
     n_failed_reproj = std::max(0, n_failed_reproj + std::min(last_counted_outcome, 0));
+    if (type == type_after_last_count && type != PointType::Deleted) type = type_before_last_count;
   }
   last_counted_frame = frame_id;
   last_counted_outcome = matched ? 1 : -failures;
+  type_before_last_count = type;
   if (matched) recordMatch(o);
   for (int i = 0; i < -last_counted_outcome; ++i) recordFailure(o);
+  type_after_last_count = type;
 }
 
 void MapPoint::recordMatch(const PointQualityOptions& o) {

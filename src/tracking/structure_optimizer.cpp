@@ -2,17 +2,22 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <set>
 
 namespace cnnsvo::tracking {
 
 namespace {
-// Sum of squared unit-plane errors of `p` over the observations.
+// Sum of squared unit-plane errors of `p` over the observations; infinite when `p` is behind
+// one of the cameras, where a projection through the negative depth can land on the
+// observation too (the mirror image of two diverging rays has no error at all).
 double squaredError(const map::MapPoint& point, const geometry::Vec3& p) {
   double chi2 = 0;
   for (const map::Observation& o : point.observations) {
     const map::Feature& f = o.keyframe->features()[size_t(o.feature)];
     const geometry::Vec3 c = o.keyframe->T_cam_world() * p;
+    if (c.z() <= 0) return std::numeric_limits<double>::infinity();
     const geometry::Vec2 e = f.bearing.head<2>() / f.bearing.z() - c.head<2>() / c.z();
     chi2 += e.squaredNorm();
   }
@@ -24,6 +29,8 @@ int optimizePoint(map::MapPoint& point, int max_iterations, double eps) {
   if (point.observations.size() < 2) return 0;
   int kept = 0;
   double chi2 = squaredError(point, point.position_world);
+  // Behind a camera that observes it: the errors mean nothing there, so nothing to descend.
+  if (!std::isfinite(chi2)) return 0;
   for (int it = 0; it < max_iterations; ++it) {
     Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
     geometry::Vec3 b = geometry::Vec3::Zero();
@@ -43,7 +50,7 @@ int optimizePoint(map::MapPoint& point, int max_iterations, double eps) {
     if (!step.allFinite()) break;
     const geometry::Vec3 candidate = point.position_world + step;
     const double new_chi2 = squaredError(point, candidate);
-    if (!(new_chi2 <= chi2)) break;  // rolled back (also on NaN)
+    if (!(new_chi2 <= chi2)) break;  // rolled back (also on NaN, or behind a camera)
     point.position_world = candidate;
     chi2 = new_chi2;
     ++kept;

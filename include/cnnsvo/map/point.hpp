@@ -32,9 +32,10 @@ struct MapPoint {
   PointType type = PointType::Unknown;
   std::vector<Observation> observations;
   int n_succeeded_reproj = 0, n_failed_reproj = 0;
-  // The frame whose reprojection outcome the two numbers above hold last, and that outcome
-  // (1: a match; -n: n failures).
+  // The frame whose reprojection outcome the two numbers above hold last, that outcome (1: a
+  // match; -n: n failures), and the type before and after it was counted.
   int last_counted_frame = -1, last_counted_outcome = 0;
+  PointType type_before_last_count = PointType::Unknown, type_after_last_count = PointType::Unknown;
   int last_structure_optim_frame = -1;  // oldest first in structure optimisation
 
   // The observation whose viewing ray (keyframe centre -> point) is closest in angle to the
@@ -46,7 +47,8 @@ struct MapPoint {
   // Frame `frame_id`'s reprojection outcome: matched, or `failures` failures (a candidate out of
   // view: 3). A frame is one look at the point however often it is tracked: relocalisation
   // tracks a frame twice, and the later attempt (the one accepted, if any) replaces the earlier
-  // one's counts (a type the earlier one changed stays).
+  // one's counts and the type change they made (a deleted point stays deleted: the reprojector
+  // does not try it again; a type someone else changed meanwhile stays too).
   void recordReprojection(int frame_id, bool matched, int failures = 1, const PointQualityOptions& o = {});
   // Quality bookkeeping after a reprojection attempt.
   void recordMatch(const PointQualityOptions& o = {});

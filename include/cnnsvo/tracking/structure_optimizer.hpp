@@ -2,7 +2,8 @@
 // Structure optimisation (SVO section IV.C; rpg_svo optimizeStructure / Point::optimize): the
 // points of the current frame that were refined longest ago are moved to minimise their
 // unit-plane reprojection errors over all their keyframe observations, by Gauss-Newton with
-// the keyframe poses fixed. An iteration that raises the error is rolled back and stops.
+// the keyframe poses fixed. An iteration that raises the error, or moves the point behind one
+// of its cameras, is rolled back and stops; a point already behind one is left alone.
 #include "cnnsvo/map/frame.hpp"
 
 namespace cnnsvo::tracking {
