@@ -24,6 +24,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <zlib.h>
 
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/io/camera_files.hpp"
@@ -420,6 +421,27 @@ TEST(ImageFiles, ATruncatedPngIsAnErrorNamingTheFileAndLibpngStaysSilent) {
   writeText(png, bytes.substr(0, 33) + std::string(10, 'x'));
   EXPECT_INPUT_ERROR_MENTIONS(readImage(png, false), "a.png");
   EXPECT_INPUT_ERROR_MENTIONS(readImage(dir.str(), false), "an existing image file");
+}
+
+TEST(ImageFiles, AnImageLargerThanACameraImageIsRefusedAPngBeforeItIsDecoded) {
+  TempDir dir;
+  // 8192 pixels wide is read; 8193 is not.
+  writeImage(dir / "wide.png", cv::Mat(1, kMaxImageSide, CV_8UC1, cv::Scalar(7)));
+  EXPECT_EQ(readImage(dir / "wide.png", false).cols, kMaxImageSide);
+  writeImage(dir / "wider.png", cv::Mat(1, kMaxImageSide + 1, CV_8UC1, cv::Scalar(7)));
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "wider.png", false),
+                              "wider.png: image: expected an image of at most 8192x8192 pixels (a camera image), found 8193x1");
+  // A PNG whose header says 30000x30000 (its CRC right, its pixel data a 1x1 image's): refused
+  // from the header, so nothing of that size is allocated.
+  std::vector<unsigned char> png;
+  ASSERT_TRUE(cv::imencode(".png", cv::Mat(1, 1, CV_8UC1, cv::Scalar(7)), png));
+  for (int k = 0; k < 2; ++k)
+    for (int i = 0; i < 4; ++i) png[size_t(16 + 4 * k + i)] = static_cast<unsigned char>((30000u >> (24 - 8 * i)) & 0xff);
+  const uLong crc = crc32(crc32(0L, Z_NULL, 0), &png[12], 17);
+  for (int i = 0; i < 4; ++i) png[size_t(29 + i)] = static_cast<unsigned char>((crc >> (24 - 8 * i)) & 0xff);
+  writeText(dir / "huge.png", std::string(png.begin(), png.end()));
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "huge.png", true), "huge.png: image: expected an image of at most "
+                                                                  "8192x8192 pixels (a camera image), found 30000x30000");
 }
 
 TEST(KittiDataset, ImageOfWrongSizeIsAnErrorNamingTheFile) {

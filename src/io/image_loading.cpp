@@ -63,16 +63,34 @@ void checkPngChunks(const std::vector<unsigned char>& b, const std::string& path
   throw InputError(path, field,
                    "a complete PNG (the file ends at byte " + std::to_string(b.size()) + " before its IEND chunk)");
 }
+
+void requireCameraSize(int width, int height, const std::string& path, const std::string& field) {
+  if (width > kMaxImageSide || height > kMaxImageSide)
+    throw InputError(path, field, "an image of at most " + sizeText(kMaxImageSide, kMaxImageSide) +
+                                      " pixels (a camera image), found " + sizeText(width, height));
+}
+
+// A PNG's size, from its first chunk (IHDR: width, height), once the chunks are known sound.
+void requirePngCameraSize(const std::vector<unsigned char>& b, const std::string& path, const std::string& field) {
+  if (b.size() < 24 || std::string(b.begin() + 12, b.begin() + 16) != "IHDR") return;  // imdecode refuses it
+  const std::uint32_t width = bigEndian32(&b[16]), height = bigEndian32(&b[20]);
+  requireCameraSize(int(std::min<std::uint32_t>(width, 1u << 30)), int(std::min<std::uint32_t>(height, 1u << 30)),
+                    path, field);
+}
 }  // namespace
 
 cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& field) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path, field, "an existing image file");
   const std::vector<unsigned char> bytes = fileBytes(path, field);
-  if (isPng(bytes)) checkPngChunks(bytes, path, field);
+  if (isPng(bytes)) {
+    checkPngChunks(bytes, path, field);
+    requirePngCameraSize(bytes, path, field);
+  }
   cv::Mat image = bytes.empty() ? cv::Mat() : cv::imdecode(bytes, flags);
   if (image.empty())
     throw InputError(path, field, "an image OpenCV can decode (png, jpg, pgm), file is corrupt");
+  requireCameraSize(image.cols, image.rows, path, field);
   return image;
 }
 
