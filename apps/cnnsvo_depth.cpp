@@ -138,7 +138,7 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"Metric depth of one image with the monodepth ResNet50 (Vulkan or --cpu)"};
   Options o;
-  app.add_option("IMAGE", o.image, "input image (any size; grey or colour)")->required();
+  app.add_option("IMAGE", o.image, "input image (up to 8192 pixels a side; grey or colour)")->required();
   auto* weights = app.add_option("--weights", o.weights, "safetensors weights (TF names, HWIO)");
   auto* random = app.add_option("--random-weights", o.random_seed,
                                 "deterministic He-scaled random weights from SEED");

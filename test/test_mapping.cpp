@@ -1363,6 +1363,29 @@ TEST_F(RenderedSeeds, ReFeedingUpdatesOnlyTheNewestKeyframesSeeds) {
   EXPECT_GT(newest_failed, 20);
 }
 
+TEST_F(RenderedSeeds, AKeyframeOfAMapGivenUpDoesNotMeasureTheNewMapsSeeds) {
+  // A restarted initialisation empties the map (Map::reset) and starts it again from the failed
+  // frame; the mapper's list of recent keyframes once kept the old map's, and re-fed them to
+  // the new first keyframe's seeds. Kept, the earlier keyframe measures the later one's seeds.
+  for (const bool restarted : {false, true}) {
+    map::Map map;
+    mapping::Mapper mapper(map, mapping::MapperOptions{});
+    const auto first = scene_->frame(10), second = scene_->frame(12);
+    map.addKeyframe(first);
+    mapper.addKeyframe(first, cv::Mat());
+    if (restarted) map.reset();
+    map.addKeyframe(second);
+    mapper.addKeyframe(second, cv::Mat());
+    const auto stats = mapper.stats();
+    EXPECT_GT(stats.seeds_created, 100);
+    if (restarted) {
+      EXPECT_EQ(stats.refeed_updates, 0) << "the given-up keyframe measured the new seeds";
+    } else {
+      EXPECT_GT(stats.refeed_updates, 20) << "the case the test compares with";
+    }
+  }
+}
+
 TEST_F(RenderedSeeds, TheMapperSeedsFromHalfTheKeyframesNearestPointAndItsMedianDepth) {
   // SVO's frame handler passes d_min = 0.5 x the keyframe's minimum scene depth (and the
   // median) to the depth filter: with the SVO prior every seed has mu = 1 / median and

@@ -112,6 +112,14 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
                                     [](const auto& k, int id) { return k->id() < id; });
   const auto refed = std::min(end - recent_keyframes_.begin(), long(std::max(options_.core_n_kfs_df, 0)));
   for (auto k = end - refed; k != end; ++k) {
+    // Not a keyframe of a map the tracker gave up (a restarted initialisation): its pose is
+    // the one that failed, and the new map's seeds are not its business.
+    bool in_map = false;
+    {
+      const auto lock = map::lockIfShared(map_mutex_);
+      in_map = map_.contains(k->get());
+    }
+    if (!in_map) continue;
     const auto s = filter_.updateSeeds(**k, map_, /*newest_only=*/true);
     converged += s.converged();
     refeed_updates += s.updated;

@@ -41,8 +41,12 @@ std::vector<ReferencePatch> referencePatches(const map::Frame& ref, int level, b
   const double scale = 1.0 / double(1 << level);
   std::vector<ReferencePatch> patches;
   for (const map::Feature& f : ref.features()) {
-    // Not a deleted point (an outlier of BA or of the reprojection) nor a candidate's anchor
-    // (SVO adds that feature only when the candidate is promoted).
+    // Not a deleted point (an outlier of BA or of the reprojection) nor a candidate: a
+    // candidate's anchor (SVO adds that feature only when the candidate is promoted), or the
+    // last frame's match to one. SVO aligns to those matches too; their points are fresh seeds,
+    // with a CNN prior often at the network's depth error, and aligning to them tracked worse
+    // (13 scenes, Sim3 ATE mean CNN 23.1 -> 26.1 mm, SVO 28.7 -> 32.4 mm; docs/BENCHMARKS.md,
+    // twenty-ninth session).
     if (!f.observesMapPoint()) continue;
     const Vec2 centre = image::levelFromBase(f.px, level);
     const double x0 = centre.x() - kPatchHalf, y0 = centre.y() - kPatchHalf;
