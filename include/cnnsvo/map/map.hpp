@@ -47,7 +47,9 @@ class Map {
   bool contains(const Frame* keyframe) const;
 
   // Keyframes with a key point in front of `frame` and inside its image, closest (camera
-  // centre distance) first, at most `max_keyframes`.
+  // centre distance) first, at most `max_keyframes`. SVO sorts by the distance of the T_f_w
+  // translations (-R C), which far from the origin measures the rotation more than the
+  // position (5 degrees at 500 m: 43 m).
   std::vector<std::shared_ptr<Frame>> overlappingKeyframes(const Frame& frame,
                                                            int max_keyframes) const;
   // The closest overlapping keyframe other than `frame` itself; null when none overlaps.

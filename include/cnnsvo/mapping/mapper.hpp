@@ -4,7 +4,11 @@
 // candidate points the tracker can match, and a keyframe that observes a candidate promotes it
 // (Map::addKeyframe). The previous keyframes are fed to each new keyframe's seeds right away,
 // in order (CNN-SVO re-feeds them through a queue the thread may clear: a race it does not
-// have here).
+// have here). Where CNN-SVO differs otherwise, deliberately: its re-fed copies update every
+// seed (here only the new keyframe's: the older seeds were measured by those keyframes
+// already), it starts re-feeding after five keyframes (here from the second), and it may
+// promote a seed that converged meanwhile with one observation (here a candidate waits for
+// the next keyframe, as any other).
 #include <memory>
 #include <mutex>
 
