@@ -24,7 +24,12 @@ double tukeyWeight(double e, double scale) {
   return std::abs(u) >= 1.0 ? 0.0 : (1.0 - u * u) * (1.0 - u * u);
 }
 
-// 1.4826 * median |e| over the points in front of the camera.
+// 1.4826 * median |e| over the points in front of the camera, as SVO. For 2-D errors that is
+// 1.75 sigma (the norm's median is 1.18 sigma), so Tukey cuts at 8.2 sigma; 0.8493, which
+// gives sigma, changed the 13 benchmark scenes both ways (Sim3 ATE mean CNN 23.1 -> 23.5 mm,
+// SVO 28.7 -> 26.6 mm, 6 of 13 CNN scenes better) and is not taken. Nor is a rollback of a step
+// that raises the robust cost (SVO keeps every step): CNN 23.1 -> 23.5 mm, SVO unchanged
+// (docs/BENCHMARKS.md, twenty-ninth session).
 double madScale(const SE3& T, const std::vector<PoseObservation>& obs) {
   std::vector<double> e;
   e.reserve(obs.size());
