@@ -1470,42 +1470,6 @@ TEST(FrameHandlerInitialisation, TheSecondFrameCountsOnlyLivePointsOfTheFirstKey
   EXPECT_EQ(handler.map().keyframes().front()->id(), 1) << "the first map restarted from frame 1";
 }
 
-TEST(FrameHandlerInitialisation, ASecondFrameWithFewerMatchesThanATrackedFrameNeedsIsNoKeyframe) {
-  // The second frame becomes keyframe 2 when its matches drop suddenly (the first map's points
-  // carry the depth prior's errors); with fewer than quality_min_fts left after the outliers it
-  // once did too, a keyframe that a frame of the default stage could not have tracked. The first
-  // run measures the second frame's matches and outliers (depth from the simulated network);
-  // the second asks for one match more than it keeps: the reprojection still passes, the
-  // outliers leave too few, and the frame starts the map again from itself.
-  const RenderedDrive& d = test::renderDrive(2);
-  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
-  const depth::SimulatedDepthPredictor simulated;
-  const auto depthOf = [&](const map::Frame& f) { return simulated.degrade(d.frames[size_t(f.id())].depth, f.id()); };
-  tracking::FrameHandlerOptions options;
-  options.parameters = config::cnnSvoParameters();
-  int kept = 0, outliers = 0;
-  {
-    tracking::FrameHandler handler(cam, options, depthOf);
-    ASSERT_EQ(handler.addImage(d.frames[0].image, 0.0).result, tracking::FrameResult::Keyframe);
-    const auto second = handler.addImage(d.frames[1].image, 0.1);
-    ASSERT_NE(second.result, tracking::FrameResult::Failure) << second.failure;
-    kept = second.reprojected_matches;
-    outliers = second.outliers;
-  }
-  ASSERT_GE(outliers, 1) << "the case this test is about";
-  options.parameters.quality_min_fts = kept + 1;
-  tracking::FrameHandler handler(cam, options, depthOf);
-  ASSERT_EQ(handler.addImage(d.frames[0].image, 0.0).result, tracking::FrameResult::Keyframe);
-  const auto second = handler.addImage(d.frames[1].image, 0.1);
-  EXPECT_EQ(second.result, tracking::FrameResult::Failure);
-  EXPECT_EQ(second.reprojected_matches, kept) << "the same tracking, judged differently";
-  EXPECT_NE(second.failure.find("tracking quality: " + std::to_string(kept) + " matches"), std::string::npos)
-      << second.failure;
-  EXPECT_TRUE(second.initialisation_restarted);
-  ASSERT_EQ(handler.map().size(), 1u) << "no keyframe 2";
-  EXPECT_EQ(handler.map().keyframes().front()->id(), 1) << "the first map restarted from frame 1";
-}
-
 TEST(FrameHandlerInitialisation, BlankFramesDoNotWaitForTheNetwork) {
   // While the frames are blank, the tracker is lost and asks for a depth prior to start again;
   // it once asked the network for every blank frame (each a blocking inference) and then found

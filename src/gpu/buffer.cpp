@@ -264,13 +264,16 @@ void BufferAllocator::copyViaStaging(const Buffer& device_buffer, void* host, st
 void BufferAllocator::submitCopy(const Buffer& device_buffer, const Staging& staging, std::size_t bytes,
                                  bool to_device) const {
   ctx_.submitAndWait([&](VkCommandBuffer cmd) {
-    // Earlier compute work on the buffer (write-after-read / read-after-write) -> transfer.
+    // Earlier compute work or an earlier copy on the buffer (write-after-read / read-after-write)
+    // -> transfer. Two copies with no dispatch between them (an upload read back before any run)
+    // need the transfer stage in the first scope: a fence wait makes writes available, not
+    // visible to the next submission's transfer.
     VkMemoryBarrier before{};
     before.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
-    before.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+    before.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
     before.dstAccessMask = to_device ? VK_ACCESS_TRANSFER_WRITE_BIT : VK_ACCESS_TRANSFER_READ_BIT;
-    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                         0, 1, &before, 0, nullptr, 0, nullptr);
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &before, 0, nullptr, 0, nullptr);
     VkBufferCopy region{};
     region.size = bytes;
     if (to_device) {

@@ -454,9 +454,13 @@ FrameReport FrameHandler::track(const std::shared_ptr<map::Frame>& frame, const 
   const bool thin = trackingQuality(remaining, last_matches_, q) == TrackingQuality::Insufficient;
   const int matches_before = last_matches_;
   last_matches_ = remaining;  // the next drop test compares with this frame, tracked or not (SVO)
-  // A frame thinned out by a drop may still become a keyframe (the second frame, above); one
-  // with fewer matches than a tracked frame needs is lost however it got there.
-  if (thin && (!keyframe_when_thin || remaining < p.quality_min_fts))
+  // The second frame (above) becomes a keyframe instead, also with fewer than quality_min_fts
+  // matches (at least pose_min_observations were kept): the first map's points carry the depth
+  // prior's errors, and its matches can fall below 50 before the car has moved far (scene 8
+  // once kept 42; test MonocularVo.ThinningTracking...). A lost frame would restart the map,
+  // frame after frame with a poor prior (Apps.MainProgramRunsTheVulkanNetwork, random weights:
+  // 16 of 20 frames lost that way); keyframe 2's own seeds carry the tracking.
+  if (thin && !keyframe_when_thin)
     return failure(report, "tracking quality: " + std::to_string(remaining) + " matches after " +
                                std::to_string(matches_before));
   use_sparse_alignment_ = true;

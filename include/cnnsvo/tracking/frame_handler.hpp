@@ -151,8 +151,8 @@ class FrameHandler {
   // The common tracking steps after the pose prior: optional sparse alignment against `ref`,
   // reprojection, pose and structure optimisation, quality and the keyframe decision.
   // `keyframe`: force the decision (initialisation) instead of the keyframe selection;
-  // `keyframe_when_thin`: a sudden drop of the matches makes a keyframe instead of a failure
-  // (fewer than quality_min_fts fails all the same).
+  // `keyframe_when_thin`: insufficient tracking quality (a sudden drop, or fewer than
+  // quality_min_fts matches) makes a keyframe instead of a failure.
   FrameReport track(const std::shared_ptr<map::Frame>& frame, const geometry::SE3& T_prior,
                     const map::Frame* alignment_ref, std::optional<bool> keyframe = {},
                     bool keyframe_when_thin = false);
