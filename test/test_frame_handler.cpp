@@ -525,6 +525,13 @@ TEST(MapPoint, AFrameTrackedTwiceCountsItsLastAttemptOnly) {
   q.type = map::PointType::Deleted;
   q.recordReprojection(10, false);
   EXPECT_EQ(q.type, map::PointType::Deleted);
+  // A point the replaced attempt deleted stays deleted: the reprojector has let go of it.
+  map::MapPoint r;
+  r.recordReprojection(0, false, 16);
+  ASSERT_EQ(r.type, map::PointType::Deleted) << "more than 15 failures";
+  r.recordReprojection(0, true);
+  EXPECT_EQ(r.type, map::PointType::Deleted);
+  EXPECT_EQ(r.n_failed_reproj, 0);
 }
 
 // ---------------------------------------------------------------- structure, quality

@@ -431,6 +431,10 @@ TEST(ImageFiles, AnImageLargerThanACameraImageIsRefusedAPngBeforeItIsDecoded) {
   writeImage(dir / "wider.png", cv::Mat(1, kMaxImageSide + 1, CV_8UC1, cv::Scalar(7)));
   EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "wider.png", false),
                               "wider.png: image: expected an image of at most 8192x8192 pixels (a camera image), found 8193x1");
+  // Another format is measured once decoded.
+  writeImage(dir / "wider.pgm", cv::Mat(1, kMaxImageSide + 1, CV_8UC1, cv::Scalar(7)));
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "wider.pgm", false),
+                              "wider.pgm: image: expected an image of at most 8192x8192 pixels (a camera image), found 8193x1");
   // A PNG whose header says 30000x30000 (its CRC right, its pixel data a 1x1 image's): refused
   // from the header, so nothing of that size is allocated.
   std::vector<unsigned char> png;

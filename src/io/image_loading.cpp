@@ -64,18 +64,18 @@ void checkPngChunks(const std::vector<unsigned char>& b, const std::string& path
                    "a complete PNG (the file ends at byte " + std::to_string(b.size()) + " before its IEND chunk)");
 }
 
-void requireCameraSize(int width, int height, const std::string& path, const std::string& field) {
-  if (width > kMaxImageSide || height > kMaxImageSide)
+void requireCameraSize(std::uint32_t width, std::uint32_t height, const std::string& path, const std::string& field) {
+  if (width > std::uint32_t(kMaxImageSide) || height > std::uint32_t(kMaxImageSide))
     throw InputError(path, field, "an image of at most " + sizeText(kMaxImageSide, kMaxImageSide) +
-                                      " pixels (a camera image), found " + sizeText(width, height));
+                                      " pixels (a camera image), found " + std::to_string(width) + "x" +
+                                      std::to_string(height));
 }
 
 // A PNG's size, from its first chunk (IHDR: width, height), once the chunks are known sound.
 void requirePngCameraSize(const std::vector<unsigned char>& b, const std::string& path, const std::string& field) {
   if (b.size() < 24 || std::string(b.begin() + 12, b.begin() + 16) != "IHDR") return;  // imdecode refuses it
   const std::uint32_t width = bigEndian32(&b[16]), height = bigEndian32(&b[20]);
-  requireCameraSize(int(std::min<std::uint32_t>(width, 1u << 30)), int(std::min<std::uint32_t>(height, 1u << 30)),
-                    path, field);
+  requireCameraSize(width, height, path, field);
 }
 }  // namespace
 
@@ -90,7 +90,7 @@ cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& f
   cv::Mat image = bytes.empty() ? cv::Mat() : cv::imdecode(bytes, flags);
   if (image.empty())
     throw InputError(path, field, "an image OpenCV can decode (png, jpg, pgm), file is corrupt");
-  requireCameraSize(image.cols, image.rows, path, field);
+  requireCameraSize(std::uint32_t(image.cols), std::uint32_t(image.rows), path, field);
   return image;
 }
 

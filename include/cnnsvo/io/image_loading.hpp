@@ -11,7 +11,8 @@
 namespace cnnsvo::io {
 
 // The largest image side read: a camera image is far smaller (KITTI 1241x376, RobotCar
-// 1280x960); an image of 30000x30000 once took cnnsvo-depth 13.5 GB.
+// 1280x960); an image of 30000x30000 once took cnnsvo-depth 13.5 GB. A PNG is refused from its
+// header; another format only once decoded (a 30000x30000 JPEG still takes its 2.7 GB first).
 constexpr int kMaxImageSide = 8192;
 
 // Decodes an image file with OpenCV's imread `flags`. Throws InputError(path, field, ...) for a
