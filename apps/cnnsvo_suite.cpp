@@ -345,11 +345,9 @@ struct RunResult {
   std::optional<double> ate, scale;
   std::optional<double> ate_se3;  // without scale correction: how metric the network made the map
   double track_ms = 0, inference_ms = 0, seeding_ms = 0, update_ms = 0, ba_ms = 0, wall_s = 0;
-  // Where the CNN prior came from: the keyframes the mapper seeded, those seeded from a depth
-  // map, those the worker skipped (the network behind) and the predictions that failed; the
-  // rest of a CNN run's keyframes took the SVO prior.
-  int keyframes_seeded = 0, depth_maps = 0, depth_skipped = 0, depth_failures = 0;
-  std::string first_depth_failure;
+  // Where the CNN prior came from is in record.stats: the keyframes the mapper seeded, those
+  // seeded from a depth map, those the worker skipped (the network behind) and the predictions
+  // that failed; the rest of a CNN run's keyframes took the SVO prior.
   apps::RunRecord record;
 };
 
@@ -379,21 +377,17 @@ RunResult judge(apps::RunRecord record, const io::Trajectory* gt) {
   r.update_ms = cnnsvo::median(st.mapper.update_ms);
   r.ba_ms = cnnsvo::median(st.mapper.ba_ms);
   r.wall_s = record.wall_s;
-  r.keyframes_seeded = st.keyframes_seeded;
-  r.depth_maps = st.depth_maps;
-  r.depth_skipped = st.depth_requests_dropped;
-  r.depth_failures = st.depth_failures;
-  r.first_depth_failure = st.first_depth_failure;
   r.record = std::move(record);
   return r;
 }
 
 // A CNN run's keyframes seeded from the network, and why the others were not.
 std::string depthPriorText(const RunResult& r) {
-  std::string text = "depth map for " + std::to_string(r.depth_maps) + " of " + std::to_string(r.keyframes_seeded) +
+  const pipeline::SystemStats& st = r.record.stats;
+  std::string text = "depth map for " + std::to_string(st.depth_maps) + " of " + std::to_string(st.keyframes_seeded) +
                      " keyframes";
-  if (r.depth_skipped) text += ", " + std::to_string(r.depth_skipped) + " skipped (depth worker behind)";
-  if (r.depth_failures) text += ", " + std::to_string(r.depth_failures) + " failed";
+  if (st.depth_requests_dropped) text += ", " + std::to_string(st.depth_requests_dropped) + " skipped (depth worker behind)";
+  if (st.depth_failures) text += ", " + std::to_string(st.depth_failures) + " failed";
   return text;
 }
 
@@ -717,10 +711,10 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
   int seeded = 0, from_depth = 0, skipped_depth = 0, failed_depth = 0;
   for (const auto& r : results)
     if (r.prior == "cnn") {
-      seeded += r.keyframes_seeded;
-      from_depth += r.depth_maps;
-      skipped_depth += r.depth_skipped;
-      failed_depth += r.depth_failures;
+      seeded += r.record.stats.keyframes_seeded;
+      from_depth += r.record.stats.depth_maps;
+      skipped_depth += r.record.stats.depth_requests_dropped;
+      failed_depth += r.record.stats.depth_failures;
     }
   if (seeded > 0)
     md << "\nCNN prior runs: " << from_depth << " of " << seeded << " keyframes seeded from a depth map ("
@@ -738,8 +732,10 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
                             {"tracking_ms_median", r.track_ms}, {"inference_ms_median", r.inference_ms},
                             {"seeding_ms_median", r.seeding_ms}, {"seed_update_ms_median", r.update_ms},
                             {"local_ba_ms_median", r.ba_ms}, {"wall_s", r.wall_s},
-                            {"keyframes_seeded", r.keyframes_seeded}, {"keyframes_with_depth_map", r.depth_maps},
-                            {"depth_requests_skipped", r.depth_skipped}, {"depth_failures", r.depth_failures}});
+                            {"keyframes_seeded", r.record.stats.keyframes_seeded},
+                            {"keyframes_with_depth_map", r.record.stats.depth_maps},
+                            {"depth_requests_skipped", r.record.stats.depth_requests_dropped},
+                            {"depth_failures", r.record.stats.depth_failures}});
   try {  // both tables or neither, so that suite.md and suite.json always agree
     apps::OutputSet tables(o.out, {"suite.md", "suite.json"});
     tables.write("suite.md", [&](const fs::path& path) { apps::writeTextFile(path, md.str()); });
@@ -821,14 +817,15 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
             << ", suite.json, runs/, and the plots of each sequence with ground truth\n";
   // As cnnsvo: runs whose predictions failed went on with the SVO prior, so their CNN cells do
   // not measure the network's; the tables are written, and this is said however the suite ends.
-  const auto hadFailures = [](const RunResult& r) { return r.depth_failures > 0; };
+  const auto hadFailures = [](const RunResult& r) { return r.record.stats.depth_failures > 0; };
   const auto failed_depth = std::find_if(state.results.begin(), state.results.end(), hadFailures);
   const bool depth_failed = failed_depth != state.results.end();
   if (depth_failed) {
     const auto runs_with_failures = std::count_if(state.results.begin(), state.results.end(), hadFailures);
     std::cerr << "cnnsvo-suite: error: depth predictions failed in " << runs_with_failures
               << " run(s) (those keyframes took the SVO prior), the first: " << failed_depth->sequence << " "
-              << failed_depth->prior << " run " << failed_depth->run << ": " << failed_depth->first_depth_failure
+              << failed_depth->prior << " run " << failed_depth->run << ": "
+              << failed_depth->record.stats.first_depth_failure
               << std::endl;
   }
   if (!state.interrupted.empty()) {
