@@ -26,7 +26,7 @@ cnnsvo_module(tracking
   DEPS cnnsvo_map cnnsvo_config opencv_video opencv_calib3d)
 
 cnnsvo_module(io
-  SOURCES io/text_table.cpp io/camera_files.cpp io/trajectory_io.cpp io/image_loading.cpp
+  SOURCES io/text_table.cpp io/camera_files.cpp io/trajectory_io.cpp io/image_header.cpp io/image_loading.cpp
           io/depth_map_io.cpp io/dataset.cpp io/kitti_dataset.cpp io/robotcar_dataset.cpp
           io/tum_dataset.cpp io/euroc_dataset.cpp io/folder_dataset.cpp
   DEPS cnnsvo_geometry yaml-cpp ZLIB::ZLIB ${OpenCV_LIBS})

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <sstream>
 #include <limits>
 #include <string>
@@ -30,6 +31,7 @@
 #include "cnnsvo/io/camera_files.hpp"
 #include "cnnsvo/io/dataset.hpp"
 #include "cnnsvo/io/depth_map_io.hpp"
+#include "cnnsvo/io/image_header.hpp"
 #include "cnnsvo/io/image_loading.hpp"
 #include "input_error.hpp"
 
@@ -52,6 +54,11 @@ void writeText(const std::string& path, const std::string& text) {
   std::ofstream out(path);
   out << text;
   ASSERT_TRUE(out.good()) << path;
+}
+
+std::vector<unsigned char> fileBytesOf(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
 void writeImage(const std::string& path, const cv::Mat& image) {
@@ -423,7 +430,7 @@ TEST(ImageFiles, ATruncatedPngIsAnErrorNamingTheFileAndLibpngStaysSilent) {
   EXPECT_INPUT_ERROR_MENTIONS(readImage(dir.str(), false), "an existing image file");
 }
 
-TEST(ImageFiles, AnImageLargerThanACameraImageIsRefusedAPngBeforeItIsDecoded) {
+TEST(ImageFiles, AnImageLargerThanACameraImageIsRefusedFromItsHeaderBeforeItIsDecoded) {
   TempDir dir;
   // 8192 pixels wide is read; 8193 is not.
   writeImage(dir / "wide.png", cv::Mat(1, kMaxImageSide, CV_8UC1, cv::Scalar(7)));
@@ -431,10 +438,16 @@ TEST(ImageFiles, AnImageLargerThanACameraImageIsRefusedAPngBeforeItIsDecoded) {
   writeImage(dir / "wider.png", cv::Mat(1, kMaxImageSide + 1, CV_8UC1, cv::Scalar(7)));
   EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "wider.png", false),
                               "wider.png: image: expected an image of at most 8192x8192 pixels (a camera image), found 8193x1");
-  // Another format is measured once decoded.
   writeImage(dir / "wider.pgm", cv::Mat(1, kMaxImageSide + 1, CV_8UC1, cv::Scalar(7)));
   EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "wider.pgm", false),
                               "wider.pgm: image: expected an image of at most 8192x8192 pixels (a camera image), found 8193x1");
+  // A format whose header is not read (TIFF) is measured once decoded.
+  if (cv::haveImageWriter(".tiff")) {
+    writeImage(dir / "wider.tiff", cv::Mat(1, kMaxImageSide + 1, CV_8UC1, cv::Scalar(7)));
+    EXPECT_FALSE(imageHeaderSize(fileBytesOf(dir / "wider.tiff")));
+    EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "wider.tiff", false),
+                                "wider.tiff: image: expected an image of at most 8192x8192 pixels (a camera image), found 8193x1");
+  }
   // A PNG whose header says 30000x30000 (its CRC right, its pixel data a 1x1 image's): refused
   // from the header, so nothing of that size is allocated.
   std::vector<unsigned char> png;
@@ -446,6 +459,110 @@ TEST(ImageFiles, AnImageLargerThanACameraImageIsRefusedAPngBeforeItIsDecoded) {
   writeText(dir / "huge.png", std::string(png.begin(), png.end()));
   EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "huge.png", true), "huge.png: image: expected an image of at most "
                                                                   "8192x8192 pixels (a camera image), found 30000x30000");
+}
+
+std::vector<unsigned char> encoded(const std::string& ext, const cv::Mat& image, const std::vector<int>& params = {}) {
+  std::vector<unsigned char> bytes;
+  EXPECT_TRUE(cv::imencode(ext, image, bytes, params)) << ext;
+  return bytes;
+}
+
+TEST(ImageHeader, TheSizeEachFormatStatesIsTheImagesSize) {
+  // 37x23, an odd size whose width and height differ, as OpenCV writes each format.
+  const cv::Mat grey(23, 37, CV_8UC1, cv::Scalar(90)), colour(23, 37, CV_8UC3, cv::Scalar(10, 90, 200));
+  const std::vector<std::pair<std::string, std::vector<unsigned char>>> files = {
+      {"png", encoded(".png", grey)},
+      {"png colour", encoded(".png", colour)},
+      {"jpeg", encoded(".jpg", grey)},  // JFIF APP0, quantisation and Huffman tables before SOF0
+      {"progressive jpeg", encoded(".jpg", colour, {cv::IMWRITE_JPEG_PROGRESSIVE, 1})},  // SOF2
+      {"pgm", encoded(".pgm", grey)},
+      {"ascii pgm", encoded(".pgm", grey, {cv::IMWRITE_PXM_BINARY, 0})},
+      {"ppm", encoded(".ppm", colour)},
+      {"bmp", encoded(".bmp", colour)},
+  };
+  for (const auto& [name, bytes] : files) {
+    SCOPED_TRACE(name);
+    const auto size = imageHeaderSize(bytes);
+    ASSERT_TRUE(size);
+    EXPECT_EQ(size->width, 37u);
+    EXPECT_EQ(size->height, 23u);
+    const cv::Mat decoded = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+    EXPECT_EQ(decoded.cols, 37);
+    EXPECT_EQ(decoded.rows, 23);
+  }
+}
+
+TEST(ImageHeader, CommentsFillBytesAndTopDownRowsAreRead) {
+  // PNM: comments between the fields, which may also stand on one line.
+  const std::string pgm = "P2\n# a comment\n37 # width\n# another\n23\n255\n";
+  std::string body;
+  for (int i = 0; i < 37 * 23; ++i) body += "7 ";
+  const std::vector<unsigned char> ascii(pgm.begin(), pgm.end()), ascii_image = [&] {
+    const std::string t = pgm + body;
+    return std::vector<unsigned char>(t.begin(), t.end());
+  }();
+  ASSERT_TRUE(imageHeaderSize(ascii));
+  EXPECT_EQ(imageHeaderSize(ascii)->width, 37u);
+  EXPECT_EQ(imageHeaderSize(ascii)->height, 23u);
+  EXPECT_EQ(cv::imdecode(ascii_image, cv::IMREAD_GRAYSCALE).size(), cv::Size(37, 23)) << "OpenCV reads it the same";
+  // JPEG: fill bytes (0xFF) before a marker are allowed (T.81 B.1.1.2).
+  std::vector<unsigned char> jpeg = encoded(".jpg", cv::Mat(23, 37, CV_8UC1, cv::Scalar(90)));
+  jpeg.insert(jpeg.begin() + 2, {0xFF, 0xFF, 0xFF});
+  ASSERT_TRUE(imageHeaderSize(jpeg));
+  EXPECT_EQ(imageHeaderSize(jpeg)->width, 37u);
+  EXPECT_EQ(imageHeaderSize(jpeg)->height, 23u);
+  // BMP: a negative height is a top-down image of that many rows.
+  std::vector<unsigned char> bmp = encoded(".bmp", cv::Mat(23, 37, CV_8UC3, cv::Scalar(1, 2, 3)));
+  const std::int32_t top_down = -23;
+  std::memcpy(&bmp[22], &top_down, 4);  // little-endian, as the file is, on this machine
+  ASSERT_TRUE(imageHeaderSize(bmp));
+  EXPECT_EQ(imageHeaderSize(bmp)->height, 23u);
+}
+
+TEST(ImageHeader, AHeaderTooShortOrMalformedOrAnotherFormatSaysNothing) {
+  const std::vector<unsigned char> jpeg = encoded(".jpg", cv::Mat(23, 37, CV_8UC1, cv::Scalar(90)));
+  const std::vector<unsigned char> png = encoded(".png", cv::Mat(23, 37, CV_8UC1, cv::Scalar(90)));
+  auto prefix = [](const std::vector<unsigned char>& b, size_t n) { return std::vector<unsigned char>(b.begin(), b.begin() + long(n)); };
+  EXPECT_FALSE(imageHeaderSize({}));
+  EXPECT_FALSE(imageHeaderSize(prefix(png, 20)));
+  EXPECT_FALSE(imageHeaderSize(prefix(jpeg, 3)));
+  EXPECT_FALSE(imageHeaderSize(prefix(jpeg, 20))) << "ends inside the segments before SOF0";
+  const std::string no_height = "P5\n37\n", text = "P5 is a parking level\n", huge = "P5 99999999999 1\n255\n";
+  EXPECT_FALSE(imageHeaderSize(std::vector<unsigned char>(no_height.begin(), no_height.end())));
+  EXPECT_FALSE(imageHeaderSize(std::vector<unsigned char>(text.begin(), text.end())));
+  EXPECT_FALSE(imageHeaderSize(std::vector<unsigned char>(huge.begin(), huge.end()))) << "over 32 bits";
+  // A JPEG whose first segment after SOI is not a marker.
+  std::vector<unsigned char> broken = jpeg;
+  broken[2] = 0x00;
+  EXPECT_FALSE(imageHeaderSize(broken));
+}
+
+TEST(ImageFiles, AJpegPnmOrBmpClaimingAHugeImageIsRefusedFromItsHeader) {
+  // Each file states 30000x30000 and holds a 1x1 image's data (or none): refused from the
+  // header, before OpenCV would allocate 900 million pixels for it (without the header check,
+  // the decoder's error would say "corrupt", not the size).
+  TempDir dir;
+  auto put16 = [](std::vector<unsigned char>& b, size_t at, std::uint32_t v) {
+    b[at] = static_cast<unsigned char>(v >> 8);
+    b[at + 1] = static_cast<unsigned char>(v & 0xff);
+  };
+  std::vector<unsigned char> jpeg = encoded(".jpg", cv::Mat(1, 1, CV_8UC1, cv::Scalar(7)));
+  size_t sof = 2;
+  while (!(jpeg[sof] == 0xFF && jpeg[sof + 1] == 0xC0)) sof += 2 + (size_t(jpeg[sof + 2]) << 8 | jpeg[sof + 3]);
+  put16(jpeg, sof + 5, 30000);  // height
+  put16(jpeg, sof + 7, 30000);  // width
+  writeText(dir / "huge.jpg", std::string(jpeg.begin(), jpeg.end()));
+  writeText(dir / "huge.pgm", "P5\n30000 30000\n255\n" + std::string(1, '\7'));
+  std::vector<unsigned char> bmp = encoded(".bmp", cv::Mat(1, 1, CV_8UC3, cv::Scalar(1, 2, 3)));
+  const std::int32_t side = 30000;
+  std::memcpy(&bmp[18], &side, 4);
+  std::memcpy(&bmp[22], &side, 4);
+  writeText(dir / "huge.bmp", std::string(bmp.begin(), bmp.end()));
+  for (const std::string name : {"huge.jpg", "huge.pgm", "huge.bmp"}) {
+    SCOPED_TRACE(name);
+    EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / name, true), name + ": image: expected an image of at most 8192x8192 "
+                                                                   "pixels (a camera image), found 30000x30000");
+  }
 }
 
 TEST(KittiDataset, ImageOfWrongSizeIsAnErrorNamingTheFile) {

@@ -12,6 +12,7 @@
 #include <zlib.h>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/io/image_header.hpp"
 
 namespace cnnsvo::io {
 
@@ -71,22 +72,15 @@ void requireCameraSize(std::uint32_t width, std::uint32_t height, const std::str
                                       std::to_string(height));
 }
 
-// A PNG's size, from its first chunk (IHDR: width, height), once the chunks are known sound.
-void requirePngCameraSize(const std::vector<unsigned char>& b, const std::string& path, const std::string& field) {
-  if (b.size() < 24 || std::string(b.begin() + 12, b.begin() + 16) != "IHDR") return;  // imdecode refuses it
-  const std::uint32_t width = bigEndian32(&b[16]), height = bigEndian32(&b[20]);
-  requireCameraSize(width, height, path, field);
-}
 }  // namespace
 
 cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& field) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path, field, "an existing image file");
   const std::vector<unsigned char> bytes = fileBytes(path, field);
-  if (isPng(bytes)) {
-    checkPngChunks(bytes, path, field);
-    requirePngCameraSize(bytes, path, field);
-  }
+  if (isPng(bytes)) checkPngChunks(bytes, path, field);
+  // A header that states a huge image is refused before the decoder allocates it.
+  if (const auto size = imageHeaderSize(bytes)) requireCameraSize(size->width, size->height, path, field);
   cv::Mat image = bytes.empty() ? cv::Mat() : cv::imdecode(bytes, flags);
   if (image.empty())
     throw InputError(path, field, "an image OpenCV can decode (png, jpg, pgm), file is corrupt");

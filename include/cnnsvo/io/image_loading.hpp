@@ -11,14 +11,14 @@
 namespace cnnsvo::io {
 
 // The largest image side read: a camera image is far smaller (KITTI 1241x376, RobotCar
-// 1280x960); an image of 30000x30000 once took cnnsvo-depth 13.5 GB. A PNG is refused from its
-// header; another format only once decoded (a 30000x30000 JPEG still takes its 2.7 GB first).
+// 1280x960); an image of 30000x30000 once took cnnsvo-depth 13.5 GB. A PNG, JPEG, PNM or BMP is
+// refused from its header (image_header.hpp); another format (TIFF, WebP) only once decoded.
 constexpr int kMaxImageSide = 8192;
 
 // Decodes an image file with OpenCV's imread `flags`. Throws InputError(path, field, ...) for a
 // missing file, a truncated PNG (found by walking its chunks to IEND first, so that libpng does
-// not print its own error line), an image with a side over kMaxImageSide (a PNG's from its
-// header, before decoding) or anything OpenCV cannot decode.
+// not print its own error line), an image with a side over kMaxImageSide (from its header,
+// before decoding, where imageHeaderSize reads it) or anything OpenCV cannot decode.
 cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& field = "image");
 
 // Reads an image (cv::IMREAD_UNCHANGED semantics are not used: `color` selects BGR or grey).
