@@ -180,7 +180,12 @@ void System::onKeyframe(const std::shared_ptr<map::Frame>& keyframe) {
   // The map's own count, not this run's: a restarted initialisation starts a first map again.
   if (handler_.map().size() <= 2) {
     // The first map: its depth now (the first keyframe's was computed for the tracker), and
-    // the tracker waits after this frame until the mapper applied it.
+    // the tracker waits after this frame until the mapper applied it. Waiting for the second
+    // keyframe's depth too (DESIGN.md waits for the first only) is measured: asked for like a
+    // later keyframe's, with the tracker waiting only for the two-view BA, 4 of the 13
+    // benchmark scenes lost frame 7 or 8 in threaded unpaced runs, twice over (none with the
+    // wait): the first keyframe's points thin out before the second's seeds become points
+    // (docs/BENCHMARKS.md, thirtieth session). It costs one network latency per first map.
     cv::Mat depth;
     try {
       if (cnn) depth = have_depth ? last_blocking_depth_.second : depthNow(*keyframe);
