@@ -530,12 +530,16 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"cnnsvo", "svo"}))
       ->capture_default_str();
   app.add_option("--config", ro.config, "YAML file of parameters (vo_kitti.yaml names)");
+  // The built-in drive's options mean nothing with a DATASET: refused, not ignored.
   app.add_option("--cache-dir", cache_dir, "cache of the built-in drive (default: " +
-                                               synth::defaultCacheRoot() + ")");
+                                               synth::defaultCacheRoot() + ")")
+      ->excludes(dataset_option);
   app.add_option("--builtin-size", builtin_size, "image size of the built-in drive")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->excludes(dataset_option);
   app.add_option("--builtin-frames", builtin_frames, "frames of the built-in drive")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->excludes(dataset_option);
   if (const auto status = apps::parseCommandLine(app, argc, argv)) return *status;
   try {
     io::DatasetOptions options;

@@ -142,6 +142,17 @@ void checkWeights(const SuiteSpec& s) {
   depth::loadNetworkWeights(s.weights, depth::buildMonodepthResnet50(s.net_width, s.net_height));
 }
 
+fs::path resolve(const std::string& file, const fs::path& base) {
+  const fs::path p(file);
+  return p.is_absolute() || fs::exists(p) ? p : base / p;
+}
+
+// A path the suite file names: as given where it exists from the current folder (or is
+// absolute), else from the suite file's folder, as `config` is read; empty stays empty.
+std::string fromSuiteFolder(const std::string& file, const std::string& source) {
+  return file.empty() ? file : resolve(file, fs::path(source).parent_path()).string();
+}
+
 SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
   if (!n.IsMap()) throw InputError(where, "sequences", "a list of maps (name, trajectory | path | dataset, ...)");
   SequenceSpec s;
@@ -153,7 +164,7 @@ SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
                   "format", "camera", "ground_truth", "depth_dir", "depth"}, at);
   s.trajectory = get<std::string>(n, "trajectory", at, "");
   s.path = get<std::string>(n, "path", at, "");
-  s.dataset = get<std::string>(n, "dataset", at, "");
+  s.dataset = fromSuiteFolder(get<std::string>(n, "dataset", at, ""), where);
   if (int(!s.trajectory.empty()) + int(!s.path.empty()) + int(!s.dataset.empty()) != 1)
     throw InputError(at, "trajectory / path / dataset", "exactly one of them");
   // A key the sequence's kind does not read would be ignored without a word (a dataset runs all
@@ -174,9 +185,9 @@ SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
   s.size = get<std::string>(n, "size", at, "");
   s.seed = get<std::uint32_t>(n, "seed", at, 1);
   s.format = get<std::string>(n, "format", at, "");
-  s.camera = get<std::string>(n, "camera", at, "");
-  s.ground_truth = get<std::string>(n, "ground_truth", at, "");
-  s.depth_dir = get<std::string>(n, "depth_dir", at, "");
+  s.camera = fromSuiteFolder(get<std::string>(n, "camera", at, ""), where);
+  s.ground_truth = fromSuiteFolder(get<std::string>(n, "ground_truth", at, ""), where);
+  s.depth_dir = fromSuiteFolder(get<std::string>(n, "depth_dir", at, ""), where);
   s.depth = get<std::string>(n, "depth", at, "");
   // Checked now, not mid-suite, and named as the suite's fields.
   if (!s.path.empty()) {
@@ -230,7 +241,7 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   s.config = get<std::string>(root, "config", source, "");
   s.size = get<std::string>(root, "size", source, s.size);
   synth::parseImageSize(s.size, source + ": size");
-  s.weights = get<std::string>(root, "weights", source, "");
+  s.weights = fromSuiteFolder(get<std::string>(root, "weights", source, ""), source);
   if (root["random_weights"]) s.random_weights = get<std::uint32_t>(root, "random_weights", source, 0);
   s.net_size = get<std::string>(root, "net_size", source, s.net_size);
   std::tie(s.net_width, s.net_height) = apps::parseSize(s.net_size, source + ": net_size");
@@ -255,11 +266,6 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   }
   requireNetworkKeys(root, s);
   return s;
-}
-
-fs::path resolve(const std::string& file, const fs::path& base) {
-  const fs::path p(file);
-  return p.is_absolute() || fs::exists(p) ? p : base / p;
 }
 
 // ", frames at R x their timestamps' pace" when paced.

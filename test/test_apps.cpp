@@ -1079,12 +1079,27 @@ TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
   EXPECT_NE(size.exit_code, 0);
   EXPECT_NE(size.err.find("--builtin-size"), std::string::npos) << size.err;
   // An empty name (an unset variable, quoted) ran the built-in drive.
-  const auto empty = runCommand((kBin / "cnnsvo").string() + " '' --cache-dir " + (dir_ / "cache").string() +
-                                    " --out " + (dir_ / "out").string(), dir_);
+  const auto empty = runCommand("CNNSVO_CACHE_DIR=" + (dir_ / "cache").string() + " " + (kBin / "cnnsvo").string() +
+                                    " '' --out " + (dir_ / "out").string(), dir_);
   EXPECT_EQ(empty.exit_code, 2);
   EXPECT_EQ(countLines(empty.err), 1) << empty.err;
   EXPECT_NE(empty.err.find("DATASET: \"\": expected a dataset folder"), std::string::npos) << empty.err;
   EXPECT_FALSE(fs::exists(dir_ / "cache")) << "nothing rendered";
+}
+
+TEST_F(Apps, MainProgramRefusesTheBuiltInDrivesOptionsWithADataset) {
+  // They were accepted and ignored: a run of DATASET at its own size, whatever --builtin-size said.
+  fs::create_directories(dir_ / "seq");
+  for (const std::string& option : std::vector<std::string>{"--builtin-size 640x240", "--builtin-frames 20", "--cache-dir " + (dir_ / "cache").string()}) {
+    SCOPED_TRACE(option);
+    const auto r = runCommand((kBin / "cnnsvo").string() + " " + (dir_ / "seq").string() + " " + option + " --out " +
+                                  (dir_ / "out").string(), dir_);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_EQ(countLines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find(option.substr(0, option.find(' '))), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("DATASET"), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "cache"));
 }
 
 TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
@@ -1689,6 +1704,29 @@ TEST_F(Apps, AnOutputFolderThatIsAFileFailsBeforeTheRun) {
   }
   std::ifstream in(file);
   EXPECT_EQ(std::string((std::istreambuf_iterator<char>(in)), {}), "keep me\n");
+}
+
+TEST_F(Apps, ASuitesRelativeDatasetPathsAreReadFromItsFolder) {
+  // dir_/drive and dir_/suites/s.yaml naming it "../drive" (and its ground truth and depth
+  // maps likewise), run from dir_/elsewhere/deeper: the paths were read from the current folder only,
+  // so the suite worked from one folder and not from another; `config` was already read so.
+  const fs::path drive = synthDrive("--frames 12 --size 768x256");
+  fs::create_directories(dir_ / "suites");
+  fs::create_directories(dir_ / "elsewhere" / "deeper");  // where ../drive is not
+  const auto suite = write("suites/s.yaml",
+                           "runs: 1\npriors: [cnn]\nsync: true\nsequences:\n"
+                           "  - {name: d, dataset: ../drive, ground_truth: ../drive/poses.txt, depth_dir: ../drive/depth_gt, "
+                           "depth: files}\n");
+  ASSERT_TRUE(fs::exists(drive / "poses.txt") && fs::is_directory(drive / "depth_gt"));
+  const auto r = runCommand("cd " + (dir_ / "elsewhere" / "deeper").string() + " && " + (kBin / "cnnsvo-suite").string() + " " +
+                                suite.string() + " --dry-run", dir_);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("d: dataset " + (dir_ / "suites" / "../drive").string()), std::string::npos) << r.out;
+  // One that exists from the current folder is read from there, as before.
+  const auto here = runCommand("cd " + (dir_ / "suites").string() + " && " + (kBin / "cnnsvo-suite").string() + " " +
+                                   suite.string() + " --dry-run", dir_);
+  EXPECT_EQ(here.exit_code, 0) << here.err;
+  EXPECT_NE(here.out.find("d: dataset ../drive"), std::string::npos) << here.out;
 }
 
 TEST_F(Apps, SuiteKeepsTheOtherSequencesTablesWhenOneBreaksMidRun) {
