@@ -144,7 +144,8 @@ void checkWeights(const SuiteSpec& s) {
 
 fs::path resolve(const std::string& file, const fs::path& base) {
   const fs::path p(file);
-  return p.is_absolute() || fs::exists(p) ? p : base / p;
+  std::error_code ec;  // a name too long or a folder not readable: not here, and named later
+  return p.is_absolute() || fs::exists(p, ec) ? p : base / p;
 }
 
 // A path the suite file names: as given where it exists from the current folder (or is

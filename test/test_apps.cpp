@@ -1722,6 +1722,23 @@ TEST_F(Apps, ASuitesRelativeDatasetPathsAreReadFromItsFolder) {
                                 suite.string() + " --dry-run", dir_);
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("d: dataset " + (dir_ / "suites" / "../drive").string()), std::string::npos) << r.out;
+  // A camera file beside the suite, and weights: read from the suite's folder too (the garbage
+  // weights are read, and refused by name, rather than missed).
+  write("suites/cam.yaml", "cam_model: Pinhole\ncam_width: 768\ncam_height: 256\ncam_fx: 718.856\n"
+                           "cam_fy: 718.856\ncam_cx: 384\ncam_cy: 128\n");
+  write("suites/w.safetensors", "not a weights file");
+  const auto camera_suite = write("suites/c.yaml", "runs: 1\npriors: [cnn]\nsync: true\nsequences:\n"
+                                                   "  - {name: d, dataset: ../drive, camera: cam.yaml, depth: gt}\n");
+  const auto with_camera = runCommand("cd " + (dir_ / "elsewhere" / "deeper").string() + " && " +
+                                          (kBin / "cnnsvo-suite").string() + " " + camera_suite.string() + " --dry-run", dir_);
+  EXPECT_EQ(with_camera.exit_code, 0) << with_camera.err;
+  const auto weights_suite = write("suites/w.yaml", "depth: cpu\nweights: w.safetensors\nsequences:\n"
+                                                    "  - {name: a, path: curves}\n");
+  const auto with_weights = runCommand("cd " + (dir_ / "elsewhere" / "deeper").string() + " && " +
+                                           (kBin / "cnnsvo-suite").string() + " " + weights_suite.string() + " --dry-run", dir_);
+  EXPECT_EQ(with_weights.exit_code, 2);
+  EXPECT_NE(with_weights.err.find((dir_ / "suites" / "w.safetensors").string()), std::string::npos) << with_weights.err;
+  EXPECT_EQ(with_weights.err.find("a readable weights file"), std::string::npos) << with_weights.err;
   // One that exists from the current folder is read from there, as before.
   const auto here = runCommand("cd " + (dir_ / "suites").string() + " && " + (kBin / "cnnsvo-suite").string() + " " +
                                    suite.string() + " --dry-run", dir_);

@@ -531,16 +531,110 @@ TEST(ImageHeader, AHeaderTooShortOrMalformedOrAnotherFormatSaysNothing) {
   EXPECT_FALSE(imageHeaderSize(std::vector<unsigned char>(no_height.begin(), no_height.end())));
   EXPECT_FALSE(imageHeaderSize(std::vector<unsigned char>(text.begin(), text.end())));
   EXPECT_FALSE(imageHeaderSize(std::vector<unsigned char>(huge.begin(), huge.end()))) << "over 32 bits";
-  // A JPEG whose first segment after SOI is not a marker.
-  std::vector<unsigned char> broken = jpeg;
-  broken[2] = 0x00;
-  EXPECT_FALSE(imageHeaderSize(broken));
+}
+
+// The JPEG's segments (marker and contents, SOI and what follows the first SOS excluded), and
+// the bytes from SOS on.
+struct JpegSegments {
+  std::vector<std::vector<unsigned char>> segments;
+  std::vector<unsigned char> scan;
+};
+JpegSegments jpegSegments(const std::vector<unsigned char>& b) {
+  JpegSegments j;
+  size_t at = 2;
+  while (at + 4 <= b.size() && b[at + 1] != 0xDA) {
+    const size_t length = size_t(b[at + 2]) << 8 | b[at + 3];
+    j.segments.emplace_back(b.begin() + long(at), b.begin() + long(at + 2 + length));
+    at += 2 + length;
+  }
+  j.scan.assign(b.begin() + long(at), b.end());
+  return j;
+}
+std::vector<unsigned char> jpegOf(const std::vector<std::vector<unsigned char>>& segments,
+                                  const std::vector<unsigned char>& scan) {
+  std::vector<unsigned char> b = {0xFF, 0xD8};
+  for (const auto& s : segments) b.insert(b.end(), s.begin(), s.end());
+  b.insert(b.end(), scan.begin(), scan.end());
+  return b;
+}
+
+TEST(ImageHeader, AJpegsFrameIsFoundWhereLibjpegFindsIt) {
+  const std::vector<unsigned char> jpeg = encoded(".jpg", cv::Mat(23, 37, CV_8UC1, cv::Scalar(90)));
+  JpegSegments j = jpegSegments(jpeg);
+  const auto sof = std::find_if(j.segments.begin(), j.segments.end(), [](const auto& s) { return s[1] == 0xC0; });
+  ASSERT_NE(sof, j.segments.end());
+  const std::vector<unsigned char> frame = *sof;
+  j.segments.erase(sof);
+  // The frame header after the Huffman tables (DHT, 0xC4, is not a frame), after a TEM and an
+  // RST0 (standalone: no length), stray bytes and a stuffed 0xFF 0x00 (skipped, as libjpeg does).
+  auto segments = j.segments;
+  segments.push_back({0xFF, 0x01});
+  segments.push_back({0xFF, 0xD0});
+  segments.push_back({0x12, 0x34, 0xFF, 0x00});
+  segments.push_back(frame);
+  const std::vector<unsigned char> moved = jpegOf(segments, j.scan);
+  ASSERT_TRUE(std::any_of(j.segments.begin(), j.segments.end(), [](const auto& s) { return s[1] == 0xC4; }));
+  const cv::Mat decoded = cv::imdecode(moved, cv::IMREAD_GRAYSCALE);
+  EXPECT_EQ(decoded.size(), cv::Size(37, 23)) << "libjpeg reads it (with a warning)";
+  ASSERT_TRUE(imageHeaderSize(moved));
+  EXPECT_EQ(imageHeaderSize(moved)->width, 37u);
+  EXPECT_EQ(imageHeaderSize(moved)->height, 23u);
+  // Each start-of-frame type counts (progressive, lossless, arithmetic: C1-C3, C5-C7, C9-CB,
+  // CD-CF), and the tables between them do not (C4 DHT, C8 JPG, CC DAC).
+  for (int marker = 0xC0; marker <= 0xCF; ++marker) {
+    auto as = j.segments;
+    auto f = frame;
+    f[1] = static_cast<unsigned char>(marker);
+    as.push_back(f);
+    const bool is_frame = marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+    EXPECT_EQ(bool(imageHeaderSize(jpegOf(as, j.scan))), is_frame) << std::hex << marker;
+  }
+  // Nothing past the scan: a frame header after SOS or EOI is not looked for.
+  auto after = j.segments;
+  after.push_back({0xFF, 0xD9});
+  after.push_back(frame);
+  EXPECT_FALSE(imageHeaderSize(jpegOf(after, j.scan)));
+}
+
+TEST(ImageHeader, PnmCommentsEndedByACarriageReturnAndEveryBmpInfoHeader) {
+  const std::string cr = "P5\r# a comment ended by CR\r37\r23\r255\r";
+  const auto pnm = imageHeaderSize(std::vector<unsigned char>(cr.begin(), cr.end()));
+  ASSERT_TRUE(pnm);
+  EXPECT_EQ(pnm->width, 37u);
+  EXPECT_EQ(pnm->height, 23u);
+  // BMP: the 12-byte core header (16-bit sides at 18 and 20), and the 40-byte header and its
+  // successors (V4 108, V5 124: 32-bit sides at 18 and 22).
+  auto bmp = [](std::uint32_t info, std::uint32_t width, std::uint32_t height, bool core) {
+    std::vector<unsigned char> b(40, 0);
+    b[0] = 'B';
+    b[1] = 'M';
+    auto le = [&](size_t at, std::uint32_t v, int bytes) {
+      for (int i = 0; i < bytes; ++i) b[at + size_t(i)] = static_cast<unsigned char>(v >> (8 * i));
+    };
+    le(14, info, 4);
+    if (core) {
+      le(18, width, 2);
+      le(20, height, 2);
+    } else {
+      le(18, width, 4);
+      le(22, height, 4);
+    }
+    return b;
+  };
+  for (const auto& [info, core] : std::vector<std::pair<std::uint32_t, bool>>{{12, true}, {40, false}, {108, false}, {124, false}}) {
+    SCOPED_TRACE(info);
+    const auto size = imageHeaderSize(bmp(info, 37, 23, core));
+    ASSERT_TRUE(size);
+    EXPECT_EQ(size->width, 37u);
+    EXPECT_EQ(size->height, 23u);
+  }
+  EXPECT_FALSE(imageHeaderSize(bmp(20, 37, 23, false))) << "no such header";
 }
 
 TEST(ImageFiles, AJpegPnmOrBmpClaimingAHugeImageIsRefusedFromItsHeader) {
-  // Each file states 30000x30000 and holds a 1x1 image's data (or none): refused from the
-  // header, before OpenCV would allocate 900 million pixels for it (without the header check,
-  // the decoder's error would say "corrupt", not the size).
+  // Each file states 40000x40000 and holds a 1x1 image's data (or none): refused from the
+  // header with its size. (Without the header check OpenCV's own limit, 2^30 pixels, refuses
+  // it in other words; at 30000x30000, under that limit, libjpeg decoded the JPEG, 2.7 GB.)
   TempDir dir;
   auto put16 = [](std::vector<unsigned char>& b, size_t at, std::uint32_t v) {
     b[at] = static_cast<unsigned char>(v >> 8);
@@ -549,20 +643,27 @@ TEST(ImageFiles, AJpegPnmOrBmpClaimingAHugeImageIsRefusedFromItsHeader) {
   std::vector<unsigned char> jpeg = encoded(".jpg", cv::Mat(1, 1, CV_8UC1, cv::Scalar(7)));
   size_t sof = 2;
   while (!(jpeg[sof] == 0xFF && jpeg[sof + 1] == 0xC0)) sof += 2 + (size_t(jpeg[sof + 2]) << 8 | jpeg[sof + 3]);
-  put16(jpeg, sof + 5, 30000);  // height
-  put16(jpeg, sof + 7, 30000);  // width
+  put16(jpeg, sof + 5, 40000);  // height
+  put16(jpeg, sof + 7, 40000);  // width
   writeText(dir / "huge.jpg", std::string(jpeg.begin(), jpeg.end()));
-  writeText(dir / "huge.pgm", "P5\n30000 30000\n255\n" + std::string(1, '\7'));
+  writeText(dir / "huge.pgm", "P5\n40000 40000\n255\n" + std::string(1, '\7'));
   std::vector<unsigned char> bmp = encoded(".bmp", cv::Mat(1, 1, CV_8UC3, cv::Scalar(1, 2, 3)));
-  const std::int32_t side = 30000;
+  const std::int32_t side = 40000;
   std::memcpy(&bmp[18], &side, 4);
   std::memcpy(&bmp[22], &side, 4);
   writeText(dir / "huge.bmp", std::string(bmp.begin(), bmp.end()));
   for (const std::string name : {"huge.jpg", "huge.pgm", "huge.bmp"}) {
     SCOPED_TRACE(name);
     EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / name, true), name + ": image: expected an image of at most 8192x8192 "
-                                                                   "pixels (a camera image), found 30000x30000");
+                                                                   "pixels (a camera image), found 40000x40000");
   }
+  // A format whose header is not read (PAM) stating as much: OpenCV's own refusal, which threw
+  // its own two-line exception, is now the one-line error naming the file.
+  writeText(dir / "huge.pam", "P7\nWIDTH 40000\nHEIGHT 40000\nDEPTH 1\nMAXVAL 255\nTUPLTYPE GRAYSCALE\nENDHDR\n\7");
+  EXPECT_FALSE(imageHeaderSize(fileBytesOf(dir / "huge.pam")));
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(dir / "huge.pam", false),
+                              "huge.pam: image: expected an image OpenCV can decode of at most 8192x8192 pixels "
+                              "(OpenCV refused its header)");
 }
 
 TEST(KittiDataset, ImageOfWrongSizeIsAnErrorNamingTheFile) {

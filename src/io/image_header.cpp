@@ -27,14 +27,20 @@ std::optional<ImageHeaderSize> pngSize(const Bytes& b) {
 // JPEG (ITU T.81 B.1): segments after SOI, each a marker 0xFF xx (any number of 0xFF fill bytes
 // before xx) and, but for the standalone markers, a big-endian length that counts itself. A
 // start-of-frame segment (SOF0-SOF15 but DHT C4, JPG C8, DAC CC) holds precision, height, width.
+// Stray bytes between segments, and 0xFF 0x00, are skipped, as libjpeg's next_marker does (it
+// decodes such a file with a warning), so the size is read wherever libjpeg would read it.
 std::optional<ImageHeaderSize> jpegSize(const Bytes& b) {
   size_t at = 2;
   while (at + 1 < b.size()) {
-    if (b[at] != 0xFF) return std::nullopt;
+    if (b[at] != 0xFF) {
+      ++at;
+      continue;
+    }
     while (at + 1 < b.size() && b[at + 1] == 0xFF) ++at;  // fill bytes
     if (at + 1 >= b.size()) return std::nullopt;
     const unsigned char marker = b[at + 1];
     at += 2;
+    if (marker == 0x00) continue;  // a stuffed 0xFF: not a marker
     if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) continue;  // TEM, RSTn: no length
     if (marker == 0xD9 || marker == 0xDA || at + 2 > b.size()) return std::nullopt;  // EOI, SOS: no frame header before the scan
     const size_t length = bigEndian16(&b[at]);

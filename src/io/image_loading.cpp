@@ -81,7 +81,15 @@ cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& f
   if (isPng(bytes)) checkPngChunks(bytes, path, field);
   // A header that states a huge image is refused before the decoder allocates it.
   if (const auto size = imageHeaderSize(bytes)) requireCameraSize(size->width, size->height, path, field);
-  cv::Mat image = bytes.empty() ? cv::Mat() : cv::imdecode(bytes, flags);
+  cv::Mat image;
+  try {
+    if (!bytes.empty()) image = cv::imdecode(bytes, flags);
+  } catch (const cv::Exception&) {
+    // OpenCV's own limit (2^30 pixels) throws from a header imageHeaderSize does not read (PAM,
+    // TIFF, WebP); its what() names no file and spans lines.
+    throw InputError(path, field, "an image OpenCV can decode of at most " + sizeText(kMaxImageSide, kMaxImageSide) +
+                                      " pixels (OpenCV refused its header)");
+  }
   if (image.empty())
     throw InputError(path, field, "an image OpenCV can decode (png, jpg, pgm), file is corrupt");
   requireCameraSize(std::uint32_t(image.cols), std::uint32_t(image.rows), path, field);
