@@ -1739,6 +1739,15 @@ TEST_F(Apps, ASuitesRelativeDatasetPathsAreReadFromItsFolder) {
   EXPECT_EQ(with_weights.exit_code, 2);
   EXPECT_NE(with_weights.err.find((dir_ / "suites" / "w.safetensors").string()), std::string::npos) << with_weights.err;
   EXPECT_EQ(with_weights.err.find("a readable weights file"), std::string::npos) << with_weights.err;
+  // A name too long for the file system: named by the check that reads it (it was a raw
+  // "filesystem error" while the suite was parsed).
+  const auto long_suite = write("suites/l.yaml", "runs: 1\npriors: [cnn]\nsync: true\nsequences:\n"
+                                                 "  - {name: d, dataset: ../drive, camera: " + std::string(300, 'a') +
+                                                     "/cam.yaml, depth: gt}\n");
+  const auto too_long = runCommand((kBin / "cnnsvo-suite").string() + " " + long_suite.string() + " --dry-run", dir_);
+  EXPECT_EQ(too_long.exit_code, 2);
+  EXPECT_EQ(countLines(too_long.err), 1) << too_long.err;
+  EXPECT_NE(too_long.err.find("/cam.yaml: expected a readable camera YAML file"), std::string::npos) << too_long.err;
   // One that exists from the current folder is read from there, as before.
   const auto here = runCommand("cd " + (dir_ / "suites").string() + " && " + (kBin / "cnnsvo-suite").string() + " " +
                                    suite.string() + " --dry-run", dir_);
