@@ -88,7 +88,9 @@ depth::DepthBackend chooseBackend(const RunOptions& o, const io::Dataset& datase
     throw InputError("--device", "", "--depth vulkan (the depth prior of this run is " + name + ")");
   if (o.depth_dir_given && backend != depth::DepthBackend::Files)
     throw InputError("--depth-dir", "", "--depth files (the depth prior of this run is " + name + ")");
-  if (backend != depth::DepthBackend::None) apps::requireDepthFor(backend, "--depth", "--depth-dir", dataset, firstFrame());
+  if (backend != depth::DepthBackend::None) apps::requireDepthFor(
+      backend, "--depth", "--depth-dir", "--depth vulkan or cpu with --weights, or --prior svo --init klt", dataset,
+      firstFrame());
   return backend;
 }
 

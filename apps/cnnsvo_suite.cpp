@@ -436,7 +436,9 @@ void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Opt
     const auto dataset = io::openDataset(s.dataset, datasetOptions(s));
     const depth::DepthBackend backend = depth::parseDepthBackend(depthOf(s, suite));
     if (backend != depth::DepthBackend::None)
-      apps::requireDepthFor(backend, "depth", "depth_dir", *dataset, dataset->frame(0));
+      apps::requireDepthFor(backend, "depth", "depth_dir",
+                            "depth: vulkan or cpu with weights, or priors: [svo] with init: klt", *dataset,
+                            dataset->frame(0));
     // A dry run reads every frame (image and depth maps) as a run would: a truncated image at
     // frame 10 of 40 is found now, not by the sequence's first run.
     if (o.dry_run) {

@@ -83,7 +83,7 @@ void requirePlaybackRateOption(double rate) {
 }
 
 void requireDepthFor(depth::DepthBackend backend, const std::string& option, const std::string& folder_option,
-                     const io::Dataset& dataset, const io::DatasetFrame& first) {
+                     const std::string& no_depth_files, const io::Dataset& dataset, const io::DatasetFrame& first) {
   const std::string name = depth::backendName(backend);
   if ((backend == depth::DepthBackend::Simulated || backend == depth::DepthBackend::GroundTruth) &&
       first.depth_gt.empty())
@@ -93,7 +93,8 @@ void requireDepthFor(depth::DepthBackend backend, const std::string& option, con
     throw InputError(first.depth_path, "depth", "the first frame's depth map for " + option + " files");
   if (backend == depth::DepthBackend::Files && first.depth.empty())
     throw InputError(dataset.name(), "depth",
-                     "depth maps (SEQ/depth/ or " + folder_option + ") for " + option + " files");
+                     "depth maps (SEQ/depth/ or " + folder_option + ") for " + option + " files; without them " +
+                         no_depth_files);
 }
 
 RunRecord runSystem(const io::Dataset& dataset, pipeline::SystemOptions options,

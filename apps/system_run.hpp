@@ -50,9 +50,11 @@ void requirePlaybackRateOption(double rate);
 
 // Throws InputError naming the dataset unless its first frame has what `backend` reads:
 // ground-truth depth for simulated and gt, depth maps for files. `option` is how the user named
-// the backend ("--depth", "depth"), `folder_option` how a depth folder is given.
+// the backend ("--depth", "depth"), `folder_option` how a depth folder is given, and
+// `no_depth_files` how to run without depth maps (a dataset that has none: the network, or
+// SVO's own start), said when the depth maps are missing.
 void requireDepthFor(depth::DepthBackend backend, const std::string& option, const std::string& folder_option,
-                     const io::Dataset& dataset, const io::DatasetFrame& first);
+                     const std::string& no_depth_files, const io::Dataset& dataset, const io::DatasetFrame& first);
 
 struct RunControl {
   // Called with the number of frames done after each frame.

@@ -1635,7 +1635,11 @@ TEST_F(Apps, SvoWithoutANetworkRunsOnADatasetWithoutDepthMaps) {
   const auto needs = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --prior svo --sync --out " +
                                     (dir_ / "needs").string(), dir_);
   EXPECT_EQ(needs.exit_code, 2);
-  EXPECT_NE(needs.err.find("depth maps (SEQ/depth/ or --depth-dir)"), std::string::npos) << needs.err;
+  EXPECT_NE(needs.err.find("depth maps (SEQ/depth/ or --depth-dir) for --depth files; without them --depth vulkan "
+                           "or cpu with --weights, or --prior svo --init klt"),
+            std::string::npos)
+      << needs.err;
+  EXPECT_EQ(countLines(needs.err), 1) << needs.err;
   // In a folder of images (a KITTI folder reads frame 0 when it opens), an unreadable first
   // image is an error naming it, before any output (it was a run of no frames whose plot
   // failed for want of poses), and the earlier run's outputs stay.
@@ -1739,6 +1743,16 @@ TEST_F(Apps, ASuitesRelativeDatasetPathsAreReadFromItsFolder) {
   EXPECT_EQ(with_weights.exit_code, 2);
   EXPECT_NE(with_weights.err.find((dir_ / "suites" / "w.safetensors").string()), std::string::npos) << with_weights.err;
   EXPECT_EQ(with_weights.err.find("a readable weights file"), std::string::npos) << with_weights.err;
+  // A dataset without depth maps for `depth: files` says how to run without them.
+  const auto no_maps = write("suites/n.yaml", "runs: 1\npriors: [cnn]\nsync: true\nsequences:\n"
+                                              "  - {name: d, dataset: ../drive, depth: files}\n");
+  const auto without = runCommand((kBin / "cnnsvo-suite").string() + " " + no_maps.string() + " --dry-run", dir_);
+  EXPECT_EQ(without.exit_code, 2);
+  EXPECT_EQ(countLines(without.err), 1) << without.err;
+  EXPECT_NE(without.err.find("depth maps (SEQ/depth/ or depth_dir) for depth files; without them depth: vulkan or cpu "
+                             "with weights, or priors: [svo] with init: klt"),
+            std::string::npos)
+      << without.err;
   // A name too long for the file system: named by the check that reads it (it was a raw
   // "filesystem error" while the suite was parsed).
   const auto long_suite = write("suites/l.yaml", "runs: 1\npriors: [cnn]\nsync: true\nsequences:\n"
