@@ -288,6 +288,8 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
   EvaluationOutcome outcome;
   const io::Trajectory kf_traj = record.keyframeTrajectory();
   std::optional<eval::Evaluation> evaluation, metric;
+  // Every run without an evaluation says why (a script then reads this key, not a missing one).
+  if (!gt) summary["evaluation_skipped"] = "no ground truth (the dataset has none; --ground-truth names a file)";
   try {
     evaluation = apps::evaluateKeyframes(record, gt ? &*gt : nullptr);
     // The network gives the map its scale; SE3 alignment shows how metric that made it.

@@ -863,6 +863,8 @@ TEST_F(Apps, MainProgramWritesItsOutputsAsASet) {
   ASSERT_EQ(without_gt.exit_code, 0) << without_gt.err;
   EXPECT_FALSE(fs::exists(out / "errors.png")) << "an earlier run's plot beside this run's outputs";
   EXPECT_TRUE(json::parse(readText(out / "summary.json"))["keyframe_ate_rmse"].is_null());
+  EXPECT_EQ(json::parse(readText(out / "summary.json"))["evaluation_skipped"],
+            "no ground truth (the dataset has none; --ground-truth names a file)");
   const std::string log_before = readText(out / "log.json"), summary_before = readText(out / "summary.json");
   fs::rename(dir_ / "poses.txt", seq / "poses.txt");  // this run would evaluate and plot again
   fs::remove(out / "map.ply");
