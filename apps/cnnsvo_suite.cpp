@@ -149,7 +149,7 @@ fs::path resolve(const std::string& file, const fs::path& base) {
 }
 
 // A path the suite file names: as given where it exists from the current folder (or is
-// absolute), else from the suite file's folder, as `config` is read; empty stays empty.
+// absolute), else from the suite file's folder; empty stays empty.
 std::string fromSuiteFolder(const std::string& file, const std::string& source) {
   return file.empty() ? file : resolve(file, fs::path(source).parent_path()).string();
 }
@@ -239,7 +239,7 @@ SuiteSpec parseSuite(const std::string& text, const std::string& source) {
   renamed(source, "depth", s.depth, [&] { depth::parseDepthBackend(s.depth); });
   s.params = get<std::string>(root, "params", source, s.params);
   renamed(source, "params", s.params, [&] { config::namedParameters(s.params); });
-  s.config = get<std::string>(root, "config", source, "");
+  s.config = fromSuiteFolder(get<std::string>(root, "config", source, ""), source);
   s.size = get<std::string>(root, "size", source, s.size);
   synth::parseImageSize(s.size, source + ": size");
   s.weights = fromSuiteFolder(get<std::string>(root, "weights", source, ""), source);
@@ -459,7 +459,7 @@ void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Opt
 void requireOutputsAreNotInputs(const SuiteSpec& suite, const Options& o) {
   std::vector<apps::NamedInput> inputs{{"SUITE", suite.source}, {"weights", suite.weights}};
   if (!suite.config.empty())
-    inputs.push_back({"config", resolve(suite.config, fs::path(suite.source).parent_path())});
+    inputs.push_back({"config", suite.config});
   std::vector<std::string> outputs{"suite.md", "suite.json"};
   for (const auto& seq : suite.sequences) {
     const std::string at = "sequence " + seq.name + "'s ";
@@ -491,8 +491,7 @@ config::VoParameters suiteParameters(const SuiteSpec& suite) {
   config::VoParameters params = config::namedParameters(suite.params);
   if (suite.config.empty()) return params;
   std::vector<std::string> warnings;
-  params = config::loadVoParameters(resolve(suite.config, fs::path(suite.source).parent_path()).string(),
-                                    params, warnings);
+  params = config::loadVoParameters(suite.config, params, warnings);
   for (const auto& w : warnings) std::cerr << "cnnsvo-suite: warning: " << w << '\n';
   return params;
 }

@@ -1745,6 +1745,16 @@ TEST_F(Apps, ASuitesRelativeDatasetPathsAreReadFromItsFolder) {
   EXPECT_EQ(with_weights.exit_code, 2);
   EXPECT_NE(with_weights.err.find((dir_ / "suites" / "w.safetensors").string()), std::string::npos) << with_weights.err;
   EXPECT_EQ(with_weights.err.find("a readable weights file"), std::string::npos) << with_weights.err;
+  // And `config`, read so before: a parameter file beside the suite is read (its unknown key
+  // refused by the file's suite-folder path).
+  write("suites/p.yaml", "no_such_key: 1\n");
+  const auto config_suite = write("suites/p_suite.yaml", "config: p.yaml\nruns: 1\nsequences:\n  - {name: a, path: curves}\n");
+  const auto with_config = runCommand("cd " + (dir_ / "elsewhere" / "deeper").string() + " && " +
+                                          (kBin / "cnnsvo-suite").string() + " " + config_suite.string() + " --dry-run", dir_);
+  EXPECT_EQ(with_config.exit_code, 2);
+  EXPECT_NE(with_config.err.find((dir_ / "suites" / "p.yaml").string() + ": no_such_key: expected a known parameter"),
+            std::string::npos)
+      << with_config.err;
   // A dataset without depth maps for `depth: files` says how to run without them.
   const auto no_maps = write("suites/n.yaml", "runs: 1\npriors: [cnn]\nsync: true\nsequences:\n"
                                               "  - {name: d, dataset: ../drive, depth: files}\n");

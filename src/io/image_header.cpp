@@ -92,8 +92,10 @@ std::optional<ImageHeaderSize> bmpSize(const Bytes& b) {
 }
 }  // namespace
 
+bool isPng(const Bytes& b) { return startsWith(b, {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'}); }
+
 std::optional<ImageHeaderSize> imageHeaderSize(const Bytes& b) {
-  if (startsWith(b, {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'})) return pngSize(b);
+  if (isPng(b)) return pngSize(b);
   if (startsWith(b, {0xFF, 0xD8})) return jpegSize(b);
   if (b.size() >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6' && std::isspace(b[2])) return pnmSize(b);
   if (startsWith(b, {'B', 'M'})) return bmpSize(b);

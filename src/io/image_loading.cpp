@@ -36,10 +36,6 @@ std::vector<unsigned char> fileBytes(const std::string& path, const std::string&
 // up to IEND. Walking them, and checking each chunk's CRC, finds a truncated or damaged file
 // before libpng does: libpng prints its own "libpng error: ..." line on stderr first, which
 // would make the one-line error two.
-bool isPng(const std::vector<unsigned char>& b) {
-  static const unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  return b.size() >= 8 && std::equal(signature, signature + 8, b.begin());
-}
 std::uint32_t bigEndian32(const unsigned char* p) {
   return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | p[3];
 }

@@ -17,4 +17,7 @@ struct ImageHeaderSize {
 // short or malformed to say (the decoder then refuses the file, or it is measured once decoded).
 std::optional<ImageHeaderSize> imageHeaderSize(const std::vector<unsigned char>& bytes);
 
+// Whether the bytes start with the PNG signature.
+bool isPng(const std::vector<unsigned char>& bytes);
+
 }  // namespace cnnsvo::io
