@@ -277,19 +277,23 @@ std::string pacing(const SuiteSpec& s) {
   return o.str();
 }
 
+// A sequence's trajectory file as given where it exists from the current folder (or is
+// absolute), else from the data folder: resolved once, so every later use reads the same file.
+void readTrajectoriesFrom(const fs::path& data_dir, SuiteSpec& suite) {
+  for (SequenceSpec& seq : suite.sequences)
+    if (!seq.trajectory.empty()) seq.trajectory = resolve(seq.trajectory, data_dir).string();
+}
+
 struct Options {
-  fs::path out = "cnnsvo-suite-out", data_dir, cache_dir;
+  fs::path out = "cnnsvo-suite-out", cache_dir;
   std::optional<int> runs;
   bool json = false, dry_run = false;
 };
 
 // Why the sequence must be skipped (the dataset or trajectory it names is missing), if it must.
-std::optional<std::string> missingFile(const SequenceSpec& s, const Options& o) {
+std::optional<std::string> missingFile(const SequenceSpec& s) {
   if (!s.dataset.empty() && !fs::exists(s.dataset)) return s.dataset + " not found";
-  if (!s.trajectory.empty()) {
-    const fs::path trajectory = resolve(s.trajectory, o.data_dir);
-    if (!fs::exists(trajectory)) return trajectory.string() + " not found (set --data-dir)";
-  }
+  if (!s.trajectory.empty() && !fs::exists(s.trajectory)) return s.trajectory + " not found (set --data-dir)";
   return std::nullopt;
 }
 
@@ -313,7 +317,7 @@ std::optional<std::pair<std::string, io::DatasetOptions>> prepareSequence(const 
                                                                          const SuiteSpec& suite,
                                                                          const Options& o, std::string& why,
                                                                          const std::function<std::string()>& stop_reason) {
-  if (const auto missing = missingFile(s, o)) {
+  if (const auto missing = missingFile(s)) {
     why = *missing;
     return std::nullopt;
   }
@@ -326,7 +330,7 @@ std::optional<std::pair<std::string, io::DatasetOptions>> prepareSequence(const 
   spec.seed = s.seed;
   spec.faults = s.faults;
   if (!s.trajectory.empty()) {
-    spec.trajectory = fs::absolute(resolve(s.trajectory, o.data_dir)).lexically_normal().string();
+    spec.trajectory = fs::absolute(s.trajectory).lexically_normal().string();
     spec.first = s.first;
   } else {
     spec.path = synth::parsePathKind(s.path);
@@ -431,7 +435,7 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
 // the trajectory's poses and frame range), so that a broken file stops the suite before its
 // first run, and a dry run says so. A missing file is not an error: the sequence is skipped.
 void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Options& o) {
-  if (missingFile(s, o)) return;
+  if (missingFile(s)) return;
   if (!s.dataset.empty()) {
     const auto dataset = io::openDataset(s.dataset, datasetOptions(s));
     const depth::DepthBackend backend = depth::parseDepthBackend(depthOf(s, suite));
@@ -450,7 +454,7 @@ void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Opt
       apps::closeProgressLine();
     }
   } else if (!s.trajectory.empty()) {
-    synth::trajectorySlice(resolve(s.trajectory, o.data_dir).string(), s.first, s.frames);
+    synth::trajectorySlice(s.trajectory, s.first, s.frames);
   }
 }
 
@@ -463,11 +467,11 @@ void requireOutputsAreNotInputs(const SuiteSpec& suite, const Options& o) {
   std::vector<std::string> outputs{"suite.md", "suite.json"};
   for (const auto& seq : suite.sequences) {
     const std::string at = "sequence " + seq.name + "'s ";
-    if (!seq.trajectory.empty()) inputs.push_back({at + "trajectory", resolve(seq.trajectory, o.data_dir)});
+    if (!seq.trajectory.empty()) inputs.push_back({at + "trajectory", seq.trajectory});
     inputs.push_back({at + "camera", seq.camera});
     inputs.push_back({at + "ground_truth", seq.ground_truth});
     outputs.insert(outputs.end(), {seq.name + ".png", seq.name + "_errors.png"});
-    if (!seq.dataset.empty() && !missingFile(seq, o) && apps::isImagesFolder(o.out, seq.dataset, datasetOptions(seq)))
+    if (!seq.dataset.empty() && !missingFile(seq) && apps::isImagesFolder(o.out, seq.dataset, datasetOptions(seq)))
       throw InputError("--out", o.out.string(),
                        "a folder other than sequence " + seq.name + "'s images (its plots would be read as frames)");
   }
@@ -497,13 +501,13 @@ config::VoParameters suiteParameters(const SuiteSpec& suite) {
 }
 
 // The dry run's plan: every sequence with what it reads, and the number of runs.
-void printPlan(const SuiteSpec& suite, const Options& o, int total_runs) {
+void printPlan(const SuiteSpec& suite, int total_runs) {
   for (const auto& seq : suite.sequences) {
     const std::string what =
         !seq.dataset.empty() ? "dataset " + seq.dataset
-        : !seq.trajectory.empty() ? resolve(seq.trajectory, o.data_dir).string() + " from frame " + std::to_string(seq.first)
+        : !seq.trajectory.empty() ? seq.trajectory + " from frame " + std::to_string(seq.first)
                                   : "path " + seq.path;
-    const bool missing = missingFile(seq, o).has_value();
+    const bool missing = missingFile(seq).has_value();
     std::cout << seq.name << ": " << what << ", " << (seq.dataset.empty() ? std::to_string(seq.frames) : "all its") << " frames"
               << (seq.faults.empty() ? "" : ", faults " + seq.faults) << ", depth "
               << depthOf(seq, suite) << (missing ? "  [missing: would be skipped]" : "")
@@ -770,11 +774,11 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   // touches --out: an earlier suite's tables, plots and runs there stay as they were.
   const auto& sequences = suite.sequences;
   if (!sequences.empty() && std::all_of(sequences.begin(), sequences.end(), [&](const SequenceSpec& seq) {
-        return missingFile(seq, o).has_value();
+        return missingFile(seq).has_value();
       })) {
-    if (o.dry_run) printPlan(suite, o, state.total);
+    if (o.dry_run) printPlan(suite, state.total);
     std::cerr << "cnnsvo-suite: error: every sequence would be skipped for a missing file, the first: "
-              << sequences.front().name << ": " << *missingFile(sequences.front(), o) << " (nothing run, "
+              << sequences.front().name << ": " << *missingFile(sequences.front()) << " (nothing run, "
               << (o.dry_run ? "a dry run" : o.out.string() + " left as it was") << ")" << std::endl;
     return 2;
   }
@@ -783,7 +787,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
             << suite.priors.size() << " priors x " << runs << " runs, "
             << (suite.sync ? "synchronous" : "threaded") << pacing(suite) << ", parameters " << suite.params << "\n";
   if (o.dry_run) {  // the plan, with every file checked, and nothing run
-    printPlan(suite, o, state.total);
+    printPlan(suite, state.total);
     return 0;
   }
   const apps::InterruptRequest interrupt;
@@ -895,7 +899,7 @@ int main(int argc, char** argv) {
       suite.playback_rate = playback_rate;
     }
     o.out = out;
-    o.data_dir = data_dir;
+    readTrajectoriesFrom(data_dir, suite);
     o.cache_dir = cache_dir.empty() ? synth::defaultCacheRoot() : cache_dir;
     return apps::stdoutStatus("cnnsvo-suite", runSuite(suite, o));
   } catch (const std::exception& e) {
