@@ -11,6 +11,7 @@
 // the prior is the simulated network (the ground truth degraded as a CNN errs). Without
 // DATASET, a drive is rendered in memory.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <cstdio>
@@ -196,13 +197,21 @@ void printTable(FILE* out, const mapping::ConvergenceReport& r) {
 
 eval::ConvergencePlotSeries plotSeries(const std::string& label, const mapping::PriorConvergence& p,
                                        int b, int g, int r) {
-  eval::ConvergencePlotSeries s{label, {}, {}, {}, b, g, r};
+  eval::ConvergencePlotSeries s;
+  s.label = label;
+  s.b = b, s.g = g, s.r = r;
   for (int n : p.updates_histogram) s.converged_share.push_back(p.seeds > 0 ? double(n) / p.seeds : 0.0);
   for (const auto& c : p.curve) {
     const double none = std::numeric_limits<double>::quiet_NaN();  // no seed reached this step
     s.error.push_back(c.seeds > 0 ? c.mean_abs_error : none);
     s.sigma.push_back(c.seeds > 0 ? c.mean_sigma : none);
+    s.seeds_at.push_back(c.seeds);
   }
+  // The fractions are of the converged seeds; the plot's shares are of all seeds.
+  const double converged = p.seeds > 0 ? double(p.converged) / p.seeds : 0.0;
+  s.accurate_share = converged * p.accurate_fraction;
+  s.wrong_share = converged * p.wrong_fraction;
+  s.middle_share = std::max(0.0, converged - s.accurate_share - s.wrong_share);
   return s;
 }
 
@@ -262,10 +271,13 @@ int run(const Options& o) {
   if (!o.plot.empty()) {
     eval::plotConvergence(o.plot, {plotSeries("CNN prior", report.cnn, 40, 140, 230),
                                    plotSeries("SVO prior", report.svo, 200, 110, 30)},
-                          "Depth filter: " + std::to_string(report.reference_keyframes) +
+                          "Depth filter convergence: " + std::to_string(report.reference_keyframes) +
                               " reference keyframes" +
                               (o.refeed > 0 ? ", " + std::to_string(o.refeed) + " re-fed keyframes each" : "") +
-                              ", true poses");
+                              ", true poses",
+                          source.name + "; parameters " + o.params + ", converged when sigma < " +
+                              (options.filter.relative_convergence ? "mu" : "z_range") + " / " +
+                              number(options.filter.convergence_threshold));
     std::fprintf(out, "plot: %s\n", o.plot.c_str());
   }
   if (o.json)

@@ -4,6 +4,7 @@
 // tools/reference/eval_reference_values.txt).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -11,7 +12,9 @@
 #include <sstream>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/eval/convergence_plot.hpp"
 #include "cnnsvo/eval/error_plot.hpp"
+#include "cnnsvo/eval/plot_file.hpp"
 #include "cnnsvo/eval/report.hpp"
 #include "cnnsvo/statistics.hpp"
 #include "temp_dir.hpp"
@@ -496,35 +499,133 @@ TEST(ErrorPlot, DistanceAlongPathSumsTheStepsBetweenCameraCentres) {
 }
 
 TEST(ErrorPlot, ASpikeIsDrawnAtItsDistanceAndHeightAndTheLegendLeavesItVisible) {
-  // 0..100 m with zero error except 1 m at one distance: the curve's highest pixel near it lies
-  // where the axes put (distance, 1 m). At 95 m the spike stands in the top right corner, so the
-  // legend has to go elsewhere for the spike to show.
+  // 0..100 m with zero error except 1 m at some distances: the curve's highest pixel near each
+  // spike lies where the axes put (distance, 1 m). With spikes under both top corners (8 and
+  // 92 m) the legend must stand in one of them: the y axis leaves the legend's depth free above
+  // the highest error, so it hides neither spike (with the axis at 1.1 x the maximum it hid the
+  // tip of one, the bottom corners hiding more of the zero line).
   test::TempDir dir;
   const std::string png = (dir.path() / "errors.png").string();
-  for (const int spike_m : {10, 95}) {
-    SCOPED_TRACE("spike at " + std::to_string(spike_m) + " m");
+  for (const std::vector<int>& spikes : {std::vector<int>{10}, std::vector<int>{95}, std::vector<int>{8, 92}}) {
+    SCOPED_TRACE("spikes from " + std::to_string(spikes.front()) + " m");
     eval::ErrorCurve c{"estimate", {}, {}, 200, 90, 20};
     for (int i = 0; i <= 100; ++i) {
       c.distance_m.push_back(i);
-      c.error_m.push_back(i == spike_m ? 1.0 : 0.0);
+      c.error_m.push_back(std::find(spikes.begin(), spikes.end(), i) != spikes.end() ? 1.0 : 0.0);
     }
     eval::plotErrorAlongPath(png, {c}, "spike");
     const cv::Mat img = cv::imread(png);
     ASSERT_FALSE(img.empty());
-    // The frame: 90 px left, 30 right, 60 top, 70 bottom of 1000x480; y axis to 1.1 x the maximum.
-    const double x_expected = 90 + (1000 - 120) * spike_m / 100.0, y_expected = 60 + (480 - 130) * (1 - 1 / 1.1);
-    int top_y = img.rows, top_x = -1;
-    for (int y = 0; y < img.rows; ++y)
-      for (int x = int(x_expected) - 40; x < int(x_expected) + 40 && x < img.cols; ++x) {
-        const auto p = img.at<cv::Vec3b>(y, x);
-        if (int(p[0]) - int(p[2]) > 80 && y < top_y) {
-          top_y = y;
-          top_x = x;
+    // The frame: 90 px left, 30 right, 60 top, 70 bottom of 1000x480; the y axis leaves the
+    // legend's depth and 8 px free above the maximum.
+    const double box_h = 480 - 130, free_top = eval::legendDepth(1) + 8;
+    ASSERT_GT(free_top, 0.1 * box_h) << "the 10 % minimum would decide instead";
+    for (const int spike_m : spikes) {
+      const double x_expected = 90 + (1000 - 120) * spike_m / 100.0, y_expected = 60 + free_top;
+      int top_y = img.rows, top_x = -1;
+      for (int y = 0; y < img.rows; ++y)
+        for (int x = int(x_expected) - 40; x < int(x_expected) + 40 && x < img.cols; ++x) {
+          const auto p = img.at<cv::Vec3b>(y, x);
+          if (int(p[0]) - int(p[2]) > 80 && y < top_y) {
+            top_y = y;
+            top_x = x;
+          }
         }
-      }
-    EXPECT_NEAR(top_x, x_expected, 3);
-    EXPECT_NEAR(top_y, y_expected, 3);
+      EXPECT_NEAR(top_x, x_expected, 3) << "spike at " << spike_m << " m";
+      EXPECT_NEAR(top_y, y_expected, 3) << "spike at " << spike_m << " m";
+    }
   }
+}
+
+TEST(ErrorPlot, AGapInTheDataBreaksTheLineInsteadOfDrawingARamp) {
+  // Errors of 0.2 m along 0..40 m, none from 41 to 59 m (a reference without poses there), 0.8 m
+  // along 60..89 m: nothing is drawn between 40 and 60 m, where a joined line would cross 0.5 m
+  // at 50 m; the runs on either side are drawn. (The median, 0.2 m, is a dashed line below.)
+  test::TempDir dir;
+  const std::string png = (dir.path() / "gap.png").string();
+  eval::ErrorCurve c{"estimate", {}, {}, 200, 90, 20};
+  for (int i = 0; i <= 89; ++i)
+    if (i <= 40 || i >= 60) {
+      c.distance_m.push_back(i);
+      c.error_m.push_back(i <= 40 ? 0.2 : 0.8);
+    }
+  eval::plotErrorAlongPath(png, {c}, "gap");
+  const cv::Mat img = cv::imread(png);
+  ASSERT_FALSE(img.empty());
+  const double box_h = 480 - 130, free_top = eval::legendDepth(1) + 8;
+  const double y_max = 0.8 * box_h / (box_h - free_top);
+  const auto px = [&](double d_m) { return int(std::lround(90 + (1000 - 120) * d_m / 89.0)); };
+  const auto py = [&](double e_m) { return int(std::lround(60 + box_h * (1 - e_m / y_max))); };
+  const auto curveBetween = [&](int x, int y0, int y1) {
+    for (int y = y0; y <= y1; ++y) {
+      const auto p = img.at<cv::Vec3b>(y, x);
+      if (int(p[0]) - int(p[2]) > 80) return true;
+    }
+    return false;
+  };
+  EXPECT_FALSE(curveBetween(px(50), py(0.7), py(0.3))) << "a ramp drawn across the gap";
+  EXPECT_TRUE(curveBetween(px(20), py(0.2) - 2, py(0.2) + 2));
+  EXPECT_TRUE(curveBetween(px(75), py(0.8) - 2, py(0.8) + 2));
+}
+
+TEST(ConvergencePlot, TheOutcomePanelStacksEachPriorsSharesOfAllSeeds) {
+  // Two priors with known outcome shares: in each stacked bar (the tallest columns of outcome
+  // colours: the bar spans 0-100 % of the seeds) every colour takes its share of the height.
+  test::TempDir dir;
+  const std::string png = (dir.path() / "convergence.png").string();
+  eval::ConvergencePlotSeries a, b;
+  a.label = "A";
+  b.label = "B";
+  for (auto* s : {&a, &b}) {
+    s->converged_share = {0.5, 0.2, 0.1};
+    s->error = {0.1, 0.05, 0.02, 0.01};
+    s->sigma = {0.2, 0.1, 0.05, 0.02};
+    s->seeds_at = {10, 9, 8, 7};
+  }
+  a.accurate_share = 0.5, a.middle_share = 0.2, a.wrong_share = 0.1;  // 0.2 not converged
+  b.accurate_share = 0.25, b.middle_share = 0, b.wrong_share = 0.25;  // 0.5 not converged
+  eval::plotConvergence(png, {a, b}, "title", "subtitle");
+  const cv::Mat img = cv::imread(png);
+  ASSERT_FALSE(img.empty());
+  using C = eval::OutcomeColours;
+  const unsigned char* colours[] = {C::accurate, C::middle, C::wrong, C::unconverged};
+  const auto colourAt = [&](int y, int x) {
+    const auto p = img.at<cv::Vec3b>(y, x);
+    for (int i = 0; i < 4; ++i)
+      if (p[0] == colours[i][0] && p[1] == colours[i][1] && p[2] == colours[i][2]) return i;
+    return -1;
+  };
+  std::vector<int> column_total(size_t(img.cols), 0);
+  for (int x = 0; x < img.cols; ++x)
+    for (int y = 0; y < img.rows; ++y) column_total[size_t(x)] += colourAt(y, x) >= 0;
+  const int height = *std::max_element(column_total.begin(), column_total.end());
+  ASSERT_GT(height, 200);
+  std::vector<int> bar_columns;  // the middle column of each run of full-height columns
+  for (int x = 0; x < img.cols;) {
+    if (column_total[size_t(x)] < height - 1) {
+      ++x;
+      continue;
+    }
+    const int first = x;
+    while (x < img.cols && column_total[size_t(x)] >= height - 1) ++x;
+    bar_columns.push_back((first + x - 1) / 2);
+  }
+  ASSERT_EQ(bar_columns.size(), 2u) << "one stacked bar per prior";
+  const double expected[2][4] = {{0.5, 0.2, 0.1, 0.2}, {0.25, 0, 0.25, 0.5}};
+  for (int bar = 0; bar < 2; ++bar) {
+    int count[4] = {0, 0, 0, 0};
+    for (int y = 0; y < img.rows; ++y)
+      if (const int c = colourAt(y, bar_columns[size_t(bar)]); c >= 0) ++count[c];
+    for (int i = 0; i < 4; ++i)
+      EXPECT_NEAR(double(count[i]) / height, expected[bar][i], 2.0 / height) << "bar " << bar << ", colour " << i;
+  }
+  // Shares that cannot be are refused, naming the file.
+  eval::ConvergencePlotSeries over = a;
+  over.wrong_share = 0.4;  // 0.5 + 0.2 + 0.4 > 1
+  EXPECT_THROW(eval::plotConvergence(png, {over}, "t"), InputError);
+  eval::ConvergencePlotSeries nan = a;
+  nan.accurate_share = std::nan("");
+  EXPECT_THROW(eval::plotConvergence(png, {nan}, "t"), InputError);
 }
 
 TEST(ErrorPlot, BadCurvesAreInputErrorsNamingTheFile) {

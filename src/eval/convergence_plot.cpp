@@ -11,39 +11,80 @@
 namespace cnnsvo::eval {
 
 namespace {
-constexpr int kWidth = 1200, kHeight = 560;
-constexpr int kTop = 70, kBottom = 70, kPanelGap = 90, kLeft = 80, kRight = 30;
-const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225);
+constexpr int kWidth = 1560, kHeight = 640;
+constexpr int kTop = 100, kBottom = 105, kPanelGap = 95, kLeft = 80, kRight = 40;
+const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225), kFaintGrid(242, 242, 242);
 
-void text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.5) {
-  cv::putText(img, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, kInk, 1, cv::LINE_AA);
+cv::Scalar colourOf(const unsigned char (&bgr)[3]) { return cv::Scalar(bgr[0], bgr[1], bgr[2]); }
+
+void text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.5, const cv::Scalar& ink = kInk) {
+  cv::putText(img, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, ink, 1, cv::LINE_AA);
 }
 
-// A panel's frame: pixel rectangle and the value range of its y axis, with percent ticks.
+std::string percent(double share) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, share >= 0.1 || share == 0 ? "%.0f %%" : "%.1f %%", 100 * share);
+  return buf;
+}
+
+// A panel's frame: pixel rectangle, its columns (x positions 0..columns-1, centred in equal
+// slots) and its y axis, linear from 0 or logarithmic from y_min.
 struct Panel {
   cv::Rect box;
   double y_max;
-  int columns;  // x positions 0..columns-1, centred in equal slots
+  int columns;
+  bool log = false;
+  double y_min = 0;
   double slot() const { return double(box.width) / columns; }
   double x(double column) const { return box.x + (column + 0.5) * slot(); }
-  double y(double value) const { return box.y + box.height * (1.0 - std::min(value, y_max) / y_max); }
+  double fraction(double value) const {  // 0 at the bottom, 1 at the top
+    if (!log) return std::clamp(value, 0.0, y_max) / y_max;
+    const double v = std::clamp(value, y_min, y_max);
+    return (std::log10(v) - std::log10(y_min)) / (std::log10(y_max) - std::log10(y_min));
+  }
+  double y(double value) const { return box.y + box.height * (1.0 - fraction(value)); }
 };
 
-void drawAxes(cv::Mat& img, const Panel& p, const std::string& title, const std::string& x_label,
-              int first_column_value) {
-  const double step = niceTickStep(p.y_max, 5);
-  for (double v = 0; v <= p.y_max * 1.0001; v += step) {
-    const int y = int(std::lround(p.y(v)));
-    cv::line(img, {p.box.x, y}, {p.box.x + p.box.width, y}, kGrid, 1);
-    char buf[32];
-    std::snprintf(buf, sizeof buf, step >= 0.01 ? "%.0f %%" : "%.1f %%", 100 * v);
-    text(img, buf, {p.box.x - 70, y + 5});
+void drawYTick(cv::Mat& img, const Panel& p, double v, const cv::Scalar& grid, bool label) {
+  const int y = int(std::lround(p.y(v)));
+  cv::line(img, {p.box.x, y}, {p.box.x + p.box.width, y}, grid, 1);
+  if (label) text(img, percent(v), {p.box.x - 70, y + 5});
+}
+
+void drawYAxis(cv::Mat& img, const Panel& p) {
+  if (!p.log) {
+    const double step = niceTickStep(p.y_max, 5);
+    for (double v = 0; v <= p.y_max * 1.0001; v += step) drawYTick(img, p, v, kGrid, true);
+    return;
   }
-  for (int c = 0; c < p.columns; ++c)
-    text(img, std::to_string(first_column_value + c), {int(p.x(c)) - 5, p.box.y + p.box.height + 22});
+  for (double decade = p.y_min; decade <= p.y_max * 1.0001; decade *= 10) {
+    drawYTick(img, p, decade, kGrid, true);
+    for (double m : {2.0, 5.0})
+      if (m * decade < p.y_max) drawYTick(img, p, m * decade, kFaintGrid, false);
+  }
+}
+
+void drawFrame(cv::Mat& img, const Panel& p, const std::string& title, const std::vector<std::string>& columns) {
+  drawYAxis(img, p);
+  for (int c = 0; c < p.columns && c < int(columns.size()); ++c) {
+    int baseline = 0;
+    const int w = cv::getTextSize(columns[size_t(c)], cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline).width;
+    text(img, columns[size_t(c)], {int(p.x(c)) - w / 2, p.box.y + p.box.height + 22});
+  }
   cv::rectangle(img, p.box, kInk, 1);
-  text(img, x_label, {p.box.x + p.box.width / 2 - 60, p.box.y + p.box.height + 50}, 0.6);
-  text(img, title, {p.box.x, p.box.y - 12}, 0.6);
+  text(img, title, {p.box.x, p.box.y - 12}, 0.55);
+}
+
+void xLabel(cv::Mat& img, const Panel& p, const std::string& label, int below) {
+  int baseline = 0;
+  const int w = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.55, 1, &baseline).width;
+  text(img, label, {p.box.x + p.box.width / 2 - w / 2, p.box.y + p.box.height + below}, 0.55);
+}
+
+std::vector<std::string> numbered(int first, int count) {
+  std::vector<std::string> labels;
+  for (int c = 0; c < count; ++c) labels.push_back(std::to_string(first + c));
+  return labels;
 }
 
 void dashedLine(cv::Mat& img, cv::Point2d a, cv::Point2d b, const cv::Scalar& colour) {
@@ -54,53 +95,149 @@ void dashedLine(cv::Mat& img, cv::Point2d a, cv::Point2d b, const cv::Scalar& co
     cv::line(img, a + (b - a) * t0, a + (b - a) * t1, colour, 2, cv::LINE_AA);
   }
 }
-}  // namespace
 
-void plotConvergence(const std::string& path, const std::vector<ConvergencePlotSeries>& series,
-                     const std::string& title) {
-  if (series.empty() || series.front().converged_share.empty() || series.front().error.empty())
-    throw InputError(path, "plot", "at least one prior with convergence figures");
-  const int updates = int(series.front().converged_share.size());
-  double share_max = 0.05, value_max = 0.01;
-  for (const auto& s : series) {
-    for (double v : s.converged_share) share_max = std::max(share_max, v);
-    for (double v : s.error) value_max = std::max(value_max, v);
-    for (double v : s.sigma) value_max = std::max(value_max, v);
-  }
-  const int panel_w = (kWidth - kLeft - kRight - kPanelGap) / 2, panel_h = kHeight - kTop - kBottom;
-  const Panel bars{{kLeft, kTop, panel_w, panel_h}, share_max * 1.1, updates};
-  const Panel curves{{kLeft + panel_w + kPanelGap, kTop, panel_w, panel_h}, value_max * 1.1,
-                     int(series.front().error.size())};
+void checkShares(const std::string& path, const ConvergencePlotSeries& s) {
+  const auto share = [&](double v, const char* what) {
+    if (!(v >= 0 && v <= 1)) throw InputError(path, "plot", std::string("a ") + what + " share in [0, 1]");
+  };
+  for (double v : s.converged_share) share(v, "converged");
+  share(s.accurate_share, "within-2 %");
+  share(s.middle_share, "2-5 %");
+  share(s.wrong_share, "wrong");
+  if (s.accurate_share + s.middle_share + s.wrong_share > 1 + 1e-9)
+    throw InputError(path, "plot", "outcome shares of " + s.label + " summing to at most 1");
+}
 
-  cv::Mat img(kHeight, kWidth, CV_8UC3, cv::Scalar(255, 255, 255));
-  text(img, title, {kLeft, 30}, 0.7);
-  drawAxes(img, bars, "seeds converged after k updates", "updates k", 1);
-  drawAxes(img, curves, "error (solid) and sigma (dashed) after k updates", "updates k", 0);
-
-  const double bar_w = bars.slot() * 0.8 / double(series.size());
-  int legend_y = kTop + 25;
+// Speed: the share of all seeds converged after exactly k updates, grouped by k.
+void drawSpeed(cv::Mat& img, const Panel& p, const std::vector<ConvergencePlotSeries>& series) {
+  drawFrame(img, p, "seeds converged after k updates (of all seeds)", numbered(1, p.columns));
+  xLabel(img, p, "updates k", 50);
+  const double bar_w = p.slot() * 0.8 / double(series.size());
+  std::vector<LegendEntry> legend;
   for (size_t n = 0; n < series.size(); ++n) {
     const auto& s = series[n];
     const cv::Scalar colour(s.b, s.g, s.r);
-    for (size_t k = 0; k < s.converged_share.size() && int(k) < updates; ++k) {
-      const double x0 = bars.x(double(k)) - 0.4 * bars.slot() + double(n) * bar_w;
-      cv::rectangle(img, cv::Point(int(x0), int(bars.y(s.converged_share[k]))),
-                    cv::Point(int(x0 + bar_w) - 1, bars.box.y + bars.box.height), colour, cv::FILLED);
+    for (size_t k = 0; k < s.converged_share.size() && int(k) < p.columns; ++k) {
+      const double x0 = p.x(double(k)) - 0.4 * p.slot() + double(n) * bar_w;
+      cv::rectangle(img, cv::Point(int(x0), int(p.y(s.converged_share[k]))),
+                    cv::Point(int(x0 + bar_w) - 1, p.box.y + p.box.height), colour, cv::FILLED);
     }
+    legend.push_back({s.label, colour});
+  }
+  drawLegend(img, legend, p.box);
+}
+
+// Outcome: each prior's seeds as one stacked bar, bottom up: within 2 %, 2-5 %, wrong, not
+// converged; each segment's share written beside it.
+void drawOutcome(cv::Mat& img, const Panel& p, const std::vector<ConvergencePlotSeries>& series) {
+  std::vector<std::string> labels;
+  for (const auto& s : series) labels.push_back(s.label);
+  drawFrame(img, p, "outcome of every seed (depth error at convergence)", labels);
+  for (size_t n = 0; n < series.size(); ++n) {
+    const auto& s = series[n];
+    const double unconverged = std::max(0.0, 1.0 - s.accurate_share - s.middle_share - s.wrong_share);
+    const std::pair<double, cv::Scalar> segments[] = {{s.accurate_share, colourOf(OutcomeColours::accurate)},
+                                                      {s.middle_share, colourOf(OutcomeColours::middle)},
+                                                      {s.wrong_share, colourOf(OutcomeColours::wrong)},
+                                                      {unconverged, colourOf(OutcomeColours::unconverged)}};
+    const int x0 = int(p.x(double(n)) - 0.22 * p.slot()), x1 = int(p.x(double(n)) + 0.22 * p.slot());
+    double below = 0;
+    for (const auto& [share, colour] : segments) {
+      const int top = int(std::lround(p.y(below + share))), bottom = int(std::lround(p.y(below)));
+      if (bottom > top) cv::rectangle(img, cv::Point(x0, top), cv::Point(x1, bottom - 1), colour, cv::FILLED);
+      if (share >= 0.03) text(img, percent(share), {x1 + 6, (top + bottom) / 2 + 5}, 0.45);
+      below += share;
+    }
+  }
+  // The key, under the column labels, in two rows.
+  const std::pair<const char*, const unsigned char*> keys[] = {{"within 2 %", OutcomeColours::accurate},
+                                                               {"2-5 %", OutcomeColours::middle},
+                                                               {"wrong (over 5 %)", OutcomeColours::wrong},
+                                                               {"not converged", OutcomeColours::unconverged}};
+  for (int i = 0; i < 4; ++i) {
+    const int x = p.box.x + (i % 2) * (p.box.width / 2), y = p.box.y + p.box.height + 50 + (i / 2) * 24;
+    const unsigned char* c = keys[i].second;
+    cv::rectangle(img, {x, y - 12}, {x + 22, y}, cv::Scalar(c[0], c[1], c[2]), cv::FILLED);
+    text(img, keys[i].first, {x + 30, y});
+  }
+}
+
+// The log axis' range, from a whole decade below every finite positive error and sigma.
+std::pair<double, double> logRange(const std::vector<ConvergencePlotSeries>& series) {
+  double lo = 1e300, hi = 0;
+  for (const auto& s : series)
+    for (const auto* values : {&s.error, &s.sigma})
+      for (double v : *values)
+        if (std::isfinite(v) && v > 0) {
+          lo = std::min(lo, v);
+          hi = std::max(hi, v);
+        }
+  if (hi <= 0) return {0.001, 1.0};
+  lo = std::pow(10.0, std::floor(std::log10(std::max(lo, 1e-5))));
+  // The top: the first 1, 2 or 5 times a power of ten above the largest value (a sigma of 159 %
+  // gets 200 %, not 1000 %).
+  const double power = std::pow(10.0, std::floor(std::log10(hi * 1.05)));
+  double top = 10 * power;
+  for (double m : {1.0, 2.0, 5.0})
+    if (m * power >= hi * 1.05) {
+      top = m * power;
+      break;
+    }
+  return {lo, std::max(top, lo * 10)};
+}
+
+// Error and sigma after k updates; under each k the seeds behind it, per prior.
+void drawCurves(cv::Mat& img, const Panel& p, const std::vector<ConvergencePlotSeries>& series) {
+  drawFrame(img, p, "mean |error| (solid), sigma (dashed), relative", numbered(0, p.columns));
+  std::vector<LegendEntry> legend;
+  for (size_t n = 0; n < series.size(); ++n) {
+    const auto& s = series[n];
+    const cv::Scalar colour(s.b, s.g, s.r);
     for (size_t k = 1; k < s.error.size() && k < s.sigma.size(); ++k) {
       // A step no seed reached (NaN) has no point: the curve ends before it (int(NaN) pixel
       // coordinates are undefined behaviour).
       if (!std::isfinite(s.error[k - 1] + s.error[k] + s.sigma[k - 1] + s.sigma[k])) continue;
-      const double x0 = curves.x(double(k - 1)), x1 = curves.x(double(k));
-      cv::line(img, {int(x0), int(curves.y(s.error[k - 1]))}, {int(x1), int(curves.y(s.error[k]))},
-               colour, 2, cv::LINE_AA);
-      dashedLine(img, {x0, curves.y(s.sigma[k - 1])}, {x1, curves.y(s.sigma[k])}, colour);
+      const double x0 = p.x(double(k - 1)), x1 = p.x(double(k));
+      cv::line(img, {int(x0), int(p.y(s.error[k - 1]))}, {int(x1), int(p.y(s.error[k]))}, colour, 2, cv::LINE_AA);
+      dashedLine(img, {x0, p.y(s.sigma[k - 1])}, {x1, p.y(s.sigma[k])}, colour);
     }
-    const int lx = bars.box.x + bars.box.width - 190;
-    cv::rectangle(img, {lx, legend_y - 12}, {lx + 24, legend_y}, colour, cv::FILLED);
-    text(img, s.label, {lx + 32, legend_y});
-    legend_y += 24;
+    for (size_t k = 0; k < s.seeds_at.size() && int(k) < p.columns; ++k) {
+      const std::string count = std::to_string(s.seeds_at[k]);
+      int baseline = 0;
+      const int w = cv::getTextSize(count, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &baseline).width;
+      text(img, count, {int(p.x(double(k))) - w / 2, p.box.y + p.box.height + 40 + int(n) * 15}, 0.4, colour);
+    }
+    legend.push_back({s.label, colour});
   }
+  xLabel(img, p, "updates k (seeds behind each step)", 40 + int(series.size()) * 15 + 18);
+  legend.push_back({"solid: mean |error|", kInk});
+  legend.push_back({"dashed: mean sigma", kInk});
+  drawLegend(img, legend, p.box);
+}
+}  // namespace
+
+void plotConvergence(const std::string& path, const std::vector<ConvergencePlotSeries>& series,
+                     const std::string& title, const std::string& subtitle) {
+  if (series.empty() || series.front().converged_share.empty() || series.front().error.empty())
+    throw InputError(path, "plot", "at least one prior with convergence figures");
+  for (const auto& s : series) checkShares(path, s);
+  const int updates = int(series.front().converged_share.size());
+  double share_max = 0.05;
+  for (const auto& s : series)
+    for (double v : s.converged_share) share_max = std::max(share_max, v);
+  const int panel_w = (kWidth - kLeft - kRight - 2 * kPanelGap) / 3, panel_h = kHeight - kTop - kBottom;
+  const auto panelBox = [&](int i) { return cv::Rect(kLeft + i * (panel_w + kPanelGap), kTop, panel_w, panel_h); };
+  const auto [lo, hi] = logRange(series);
+  const Panel speed{panelBox(0), share_max * 1.1, updates};
+  const Panel outcome{panelBox(1), 1.0, int(series.size())};
+  const Panel curves{panelBox(2), hi, int(series.front().error.size()), true, lo};
+
+  cv::Mat img(kHeight, kWidth, CV_8UC3, cv::Scalar(255, 255, 255));
+  text(img, title, {kLeft, 32}, 0.7);
+  if (!subtitle.empty()) text(img, subtitle, {kLeft, 58}, 0.5);
+  drawSpeed(img, speed, series);
+  drawOutcome(img, outcome, series);
+  drawCurves(img, curves, series);
   writePlot(path, img);
 }
 

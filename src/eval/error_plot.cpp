@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 #include "cnnsvo/error.hpp"
@@ -17,6 +18,32 @@ const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225);
 
 void text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.5) {
   cv::putText(img, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, kInk, 1, cv::LINE_AA);
+}
+
+// Three significant digits: 0.0053 m is not 0.005 m.
+std::string metres(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g m", v);
+  return buf;
+}
+
+// The index ranges [first, last] to draw as one line each: a step along the path over 10
+// times the median step and over 2 % of the path is a gap in the data (a reference without
+// poses there, lost tracking), not a measured straight ramp, so the line breaks there.
+std::vector<std::pair<size_t, size_t>> unbrokenRuns(const std::vector<double>& distance) {
+  std::vector<double> steps;
+  for (size_t i = 1; i < distance.size(); ++i) steps.push_back(std::abs(distance[i] - distance[i - 1]));
+  const double path = distance.empty() ? 0 : *std::max_element(distance.begin(), distance.end());
+  const double gap = steps.empty() ? 0 : std::max(10 * median(steps), 0.02 * path);
+  std::vector<std::pair<size_t, size_t>> runs;
+  size_t first = 0;
+  for (size_t i = 1; i < distance.size(); ++i)
+    if (steps[i - 1] > gap && gap > 0) {
+      runs.push_back({first, i - 1});
+      first = i;
+    }
+  if (!distance.empty()) runs.push_back({first, distance.size() - 1});
+  return runs;
 }
 
 void validate(const std::string& path, const std::vector<ErrorCurve>& curves) {
@@ -54,8 +81,11 @@ void plotErrorAlongPath(const std::string& path, const std::vector<ErrorCurve>& 
     x_max = std::max(x_max, *std::max_element(c.distance_m.begin(), c.distance_m.end()));
     y_max = std::max(y_max, *std::max_element(c.error_m.begin(), c.error_m.end()));
   }
-  y_max *= 1.1;  // the highest error below the frame, not on it
   const cv::Rect box(kLeft, kTop, kWidth - kLeft - kRight, kHeight - kTop - kBottom);
+  // The highest error below the frame (10 % at least) and below the legend, which goes in a top
+  // corner: wherever a spike stands, the legend hides none of it.
+  const int free_top = legendDepth(curves.size()) + 8;
+  y_max *= std::max(1.1, double(box.height) / double(box.height - free_top));
   const auto toPixel = [&](double x, double y) {
     return cv::Point2d(box.x + box.width * x / x_max, box.y + box.height * (1.0 - y / y_max));
   };
@@ -82,18 +112,20 @@ void plotErrorAlongPath(const std::string& path, const std::vector<ErrorCurve>& 
   std::vector<LegendEntry> legend;
   for (const auto& c : curves) {
     const cv::Scalar colour(c.b, c.g, c.r);
-    std::vector<cv::Point> poly;
-    poly.reserve(c.error_m.size());
-    for (size_t i = 0; i < c.error_m.size(); ++i) {
-      const auto p = toPixel(c.distance_m[i], c.error_m[i]);
-      poly.emplace_back(int(std::lround(p.x)), int(std::lround(p.y)));
+    for (const auto& [first, last] : unbrokenRuns(c.distance_m)) {
+      std::vector<cv::Point> poly;
+      for (size_t i = first; i <= last; ++i) {
+        const auto p = toPixel(c.distance_m[i], c.error_m[i]);
+        poly.emplace_back(int(std::lround(p.x)), int(std::lround(p.y)));
+      }
+      if (poly.size() == 1) cv::circle(img, poly.front(), 2, colour, cv::FILLED, cv::LINE_AA);
+      cv::polylines(img, poly, false, colour, 2, cv::LINE_AA);
     }
-    cv::polylines(img, poly, false, colour, 2, cv::LINE_AA);
     // The median as a dashed line across the plot.
     const double m = median(c.error_m);
     const int y = int(std::lround(toPixel(0, m).y));
     for (int x = box.x; x < box.x + box.width; x += 16) cv::line(img, {x, y}, {std::min(x + 8, box.x + box.width), y}, colour, 1);
-    legend.push_back({c.label + ": median " + formatTick(m, 0.001) + " m", colour});
+    legend.push_back({c.label + ": median " + metres(m), colour});
   }
   drawLegend(img, legend, box);
   writePlot(path, img);

@@ -41,15 +41,22 @@ int inkedPixels(const cv::Mat& img, const cv::Rect& area) {
 }
 }  // namespace
 
+namespace {
+constexpr int kLegendLine = 24, kLegendPad = 8, kLegendMargin = 8;
+int legendHeight(size_t entries) { return 2 * kLegendPad + kLegendLine * int(entries) - 8; }
+}  // namespace
+
+int legendDepth(size_t entries) { return kLegendMargin + legendHeight(entries); }
+
 void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv::Rect& plot_box) {
   constexpr double kFontScale = 0.55;
-  constexpr int kLine = 24, kSwatch = 30, kGap = 10, kPad = 8, kMargin = 8;
+  constexpr int kLine = kLegendLine, kSwatch = 30, kGap = 10, kPad = kLegendPad, kMargin = kLegendMargin;
   int widest = 0;
   for (const auto& e : entries) {
     int baseline = 0;
     widest = std::max(widest, cv::getTextSize(e.label, cv::FONT_HERSHEY_SIMPLEX, kFontScale, 1, &baseline).width);
   }
-  const int w = widest + kSwatch + kGap + 2 * kPad, h = 2 * kPad + kLine * int(entries.size()) - 8;
+  const int w = widest + kSwatch + kGap + 2 * kPad, h = legendHeight(entries.size());
   // The corner of the plot where the box hides the least of what is drawn (top right on a tie).
   const int left = plot_box.x + kMargin, right = plot_box.x + plot_box.width - kMargin - w;
   const int top = plot_box.y + kMargin, bottom = plot_box.y + plot_box.height - kMargin - h;

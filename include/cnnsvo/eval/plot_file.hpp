@@ -21,6 +21,9 @@ struct LegendEntry {
 // A line swatch and the label of each entry in a white box as wide as the longest label, in the
 // corner of `plot_box` where it hides the least of what is already drawn (call it last).
 void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv::Rect& plot_box);
+// Pixels from a plot box's top edge to the bottom of a legend of `entries` placed in a top
+// corner: a plot that keeps its data below this leaves the legend nothing to hide.
+int legendDepth(size_t entries);
 
 // Throws InputError(path, "plot", ...) when the image cannot be written there.
 void writePlot(const std::string& path, const cv::Mat& image);
