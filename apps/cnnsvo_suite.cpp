@@ -671,12 +671,12 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
     return v;
   };
   std::ostringstream md;
-  md << "# cnnsvo-suite: " << suite.source << "\n\n" << runs << " runs per cell, "
+  md << "# cnnsvo-suite: " << suite.source << "\n\n" << runs << (runs == 1 ? " run" : " runs") << " per cell, "
      << (suite.sync ? "synchronous" : "threaded") << pacing(suite) << ", parameters " << suite.params << ". " << kFailureRule
      << ".\n\n";
   for (const bool scale : {false, true}) {
-    md << (scale ? "## Table IV form: scale of the keyframe trajectory (Sim3 factor, median; 1 = true scale)\n\n"
-                 : "## Table II form: keyframe ATE [m] after Sim3 alignment (median over runs)\n\n");
+    md << (scale ? "## Table IV form: scale of the keyframe trajectory (Sim3 factor applied to the estimate, median; 1 = true scale, under 1: the map is too large)\n\n"
+                 : "## Table II form: keyframe ATE rmse [m] after Sim3 alignment (median over runs)\n\n");
     md << "| sequence |";
     for (const auto& p : suite.priors) md << " " << (p == "cnn" ? "CNN prior" : "SVO prior") << " |";
     md << "\n|---|";
@@ -784,7 +784,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   }
   if (!o.dry_run) apps::prepareOutputFolder(o.out, "--out");
   std::cerr << "cnnsvo-suite: " << suite.source << ": " << suite.sequences.size() << " sequences x "
-            << suite.priors.size() << " priors x " << runs << " runs, "
+            << suite.priors.size() << " priors x " << runs << (runs == 1 ? " run, " : " runs, ")
             << (suite.sync ? "synchronous" : "threaded") << pacing(suite) << ", parameters " << suite.params << "\n";
   if (o.dry_run) {  // the plan, with every file checked, and nothing run
     printPlan(suite, state.total);

@@ -16,6 +16,7 @@
 #include "cnnsvo/eval/error_plot.hpp"
 #include "cnnsvo/eval/plot_file.hpp"
 #include "cnnsvo/eval/report.hpp"
+#include "cnnsvo/eval/trajectory_plot.hpp"
 #include "cnnsvo/statistics.hpp"
 #include "temp_dir.hpp"
 
@@ -566,6 +567,35 @@ TEST(ErrorPlot, AGapInTheDataBreaksTheLineInsteadOfDrawingARamp) {
   EXPECT_FALSE(curveBetween(px(50), py(0.7), py(0.3))) << "a ramp drawn across the gap";
   EXPECT_TRUE(curveBetween(px(20), py(0.2) - 2, py(0.2) + 2));
   EXPECT_TRUE(curveBetween(px(75), py(0.8) - 2, py(0.8) + 2));
+}
+
+TEST(TopView, AnEstimateOnTheSamePathAsAnotherStaysVisible) {
+  // Two estimates along the very same path (as two priors' runs that agree to the pixel): the
+  // one drawn later is narrower, so the earlier one's colour still shows at its edges, and the
+  // reference's at the edges of both.
+  test::TempDir dir;
+  const std::string png = (dir.path() / "top.png").string();
+  eval::PlotSeries ref{"reference", {}, 0, 0, 0}, first{"cnn prior", {}, 0, 0, 255}, second{"svo prior", {}, 255, 0, 0};
+  for (int i = 0; i <= 100; ++i) {
+    const Vec3 p(i, 0, 0.002 * i * i);
+    ref.positions.push_back(p);
+    first.positions.push_back(p);
+    second.positions.push_back(p);
+  }
+  eval::plotTopView(png, {ref, first, second}, "same path");
+  const cv::Mat img = cv::imread(png);
+  ASSERT_FALSE(img.empty());
+  int reds = 0, blues = 0, blacks = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const auto p = img.at<cv::Vec3b>(y, x);
+      reds += p[2] > 200 && p[0] < 60 && p[1] < 60;
+      blues += p[0] > 200 && p[2] < 60 && p[1] < 60;
+      blacks += p[0] < 30 && p[1] < 30 && p[2] < 30;
+    }
+  EXPECT_GT(reds, 200) << "the first estimate hidden under the second";
+  EXPECT_GT(blues, 200);
+  EXPECT_GT(blacks, 200);
 }
 
 TEST(ConvergencePlot, TheOutcomePanelStacksEachPriorsSharesOfAllSeeds) {

@@ -83,7 +83,9 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
               0.7, ink, 1, cv::LINE_AA);
   cv::putText(img, title, {kLeft, 30}, cv::FONT_HERSHEY_SIMPLEX, 0.7, ink, 1, cv::LINE_AA);
 
-  int thickness = 4;  // the first series (the reference) is drawn widest, so overlaps show
+  // Each series is drawn narrower than the one before (the reference widest), so a later one
+  // that follows an earlier one closely leaves its edges visible instead of covering it.
+  int thickness = 5;
   for (const auto& s : series) {
     const cv::Scalar colour(s.b, s.g, s.r);
     std::vector<cv::Point> poly;
@@ -93,7 +95,7 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
       poly.emplace_back(int(std::lround(q.x)), int(std::lround(q.y)));
     }
     cv::polylines(img, poly, false, colour, thickness, cv::LINE_AA);
-    thickness = 2;
+    thickness = std::max(1, thickness - 2);
     if (!poly.empty()) cv::circle(img, poly.front(), 5, colour, cv::FILLED, cv::LINE_AA);
   }
   std::vector<LegendEntry> legend;
