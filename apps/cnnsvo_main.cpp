@@ -264,6 +264,7 @@ nlohmann::json logJson(const apps::RunRecord& record, const RunOptions& o, depth
             {"failures", stats.depth_failures},
             {"first_failure", stats.first_depth_failure}}},
           {"seeds_created", stats.mapper.seeds_created},
+          {"seeds_with_depth_prior", stats.mapper.seeds_with_depth_prior},
           {"seeds_without_depth_prior", stats.mapper.seeds_without_depth_prior},
           {"seeds_converged", stats.mapper.seeds_converged},
           {"tracking_losses", events.losses},

@@ -660,6 +660,15 @@ TEST_F(RenderedSeeds, SeedsWithoutAValidDepthPriorPixelTakeTheSvoPriorAndAreCoun
   ASSERT_GT(right_cnn, 10);
   EXPECT_GE(filter.seedsWithoutDepthPrior(), left);
   EXPECT_LE(filter.seedsWithoutDepthPrior(), added - right_cnn);
+  // Every seed of a keyframe with a depth map is counted once, with or without its prior.
+  EXPECT_EQ(filter.seedsWithDepthPrior() + filter.seedsWithoutDepthPrior(), added);
+  EXPECT_GE(filter.seedsWithDepthPrior(), right_cnn);
+  // A keyframe without a depth map (the worker skipped it) takes the SVO prior for all its
+  // seeds, counted in neither: log.json's seeds_created minus the two.
+  const int with = filter.seedsWithDepthPrior(), without = filter.seedsWithoutDepthPrior();
+  ASSERT_GT(filter.addKeyframe(scene_->frame(24), 15.0, 2.0, cv::Mat()), 10);
+  EXPECT_EQ(filter.seedsWithDepthPrior(), with);
+  EXPECT_EQ(filter.seedsWithoutDepthPrior(), without);
 }
 
 // ---------------------------------------------------------------- convergence experiment

@@ -68,8 +68,12 @@ int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double
       const int u = std::clamp(int(std::lround(c.px.x())), 0, depth.cols - 1);
       const int v = std::clamp(int(std::lround(c.px.y())), 0, depth.rows - 1);
       const float z = depth.at<float>(v, u);
-      if (std::isfinite(z) && z > 0) prior = cnnPrior(double(z) / s.bearing.z(), scene_depth_min);
-      else ++seeds_without_depth_prior_;
+      if (std::isfinite(z) && z > 0) {
+        prior = cnnPrior(double(z) / s.bearing.z(), scene_depth_min);
+        ++seeds_with_depth_prior_;
+      } else {
+        ++seeds_without_depth_prior_;
+      }
     }
     s.mu = prior.mu;
     s.sigma2 = prior.sigma2;

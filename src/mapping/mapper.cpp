@@ -131,6 +131,7 @@ void Mapper::keyframeDepth(const std::shared_ptr<map::Frame>& keyframe, const cv
   stats_.depth_before_keyframe += before_keyframe;
   stats_.depth_out_of_order += out_of_order;
   stats_.seeds_created += created;
+  stats_.seeds_with_depth_prior = filter_.seedsWithDepthPrior();
   stats_.seeds_without_depth_prior = filter_.seedsWithoutDepthPrior();
   stats_.seeds_converged += converged;
   stats_.refeed_updates += refeed_updates;

@@ -86,6 +86,8 @@ class DepthFilter {
   // Seeds of the CNN prior whose pixel in a given depth map held no positive finite depth (so
   // they took the SVO prior), since construction: many of them mean a broken depth source.
   int seedsWithoutDepthPrior() const { return seeds_without_depth_prior_; }
+  // Seeds that took the CNN prior from a depth map, since construction.
+  int seedsWithDepthPrior() const { return seeds_with_depth_prior_; }
   const DepthFilterOptions& options() const { return options_; }
 
  private:
@@ -102,6 +104,7 @@ class DepthFilter {
   int batch_counter_ = 0;
   int next_seed_id_ = 0;
   int seeds_without_depth_prior_ = 0;
+  int seeds_with_depth_prior_ = 0;
   std::mutex* map_mutex_ = nullptr;
 };
 

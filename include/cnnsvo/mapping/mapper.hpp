@@ -34,7 +34,11 @@ struct MapperOptions {
 
 struct MapperStats {
   int keyframes = 0, frames = 0, seeds_created = 0, seeds_converged = 0, refeed_updates = 0;
-  int seeds_without_depth_prior = 0;  // CNN prior: no valid depth at the seed's pixel (SVO prior)
+  // CNN prior: seeds that took the network's depth, and seeds of a keyframe with a depth map
+  // whose pixel held no valid depth (they took the SVO prior, as do all the seeds of a keyframe
+  // that got no depth map: seeds_created minus the two).
+  int seeds_with_depth_prior = 0;
+  int seeds_without_depth_prior = 0;
   int ba_runs = 0, ba_outliers_removed = 0, replayed_frames = 0;
   // Depth maps that came before their keyframe's keyframeAdded: the order the threaded system
   // must keep was broken (the seeds then miss the keyframe's BA and its matches of older seeds).
