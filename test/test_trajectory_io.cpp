@@ -145,6 +145,30 @@ TEST_F(TrajectoryIoTest, KittiTimeWithWholeSecondTimesIsStillDetectedAsKittiTime
   EXPECT_EQ(back.times, t.times);
 }
 
+TEST_F(TrajectoryIoTest, TimesAreWrittenAsTheirShortestExactTextAndZeroWithoutASign) {
+  // 0.4 s reads 0.4 (not 0.40000000000000002, which is the same double), and a rotation entry of
+  // -0 (from a 180-degree turn's product) is written as 0; both still read back exactly.
+  Trajectory t;
+  t.poses.push_back(SE3(SO3(), Vec3(-0.0, 1, 2)));
+  t.poses.push_back(SE3(SO3::exp(Vec3(0, std::numbers::pi, 0)), Vec3(3, 0, 0)));
+  t.times = {0.4, 4.0 / 3.0};
+  for (const TrajectoryFormat f : {TrajectoryFormat::Tum, TrajectoryFormat::KittiTime}) {
+    SCOPED_TRACE(cnnsvo::io::formatName(f));
+    const std::string path = tmp.file("short_" + cnnsvo::io::formatName(f) + ".txt");
+    cnnsvo::io::writeTrajectory(path, t, f);
+    std::ifstream in(path);
+    std::string first, second;
+    std::getline(in, first);
+    std::getline(in, second);
+    EXPECT_EQ(first.rfind("0.4 ", 0), 0u) << first;
+    EXPECT_EQ(second.rfind("1.3333333333333333 ", 0), 0u) << second;
+    EXPECT_EQ((" " + first + " " + second + " ").find(" -0 "), std::string::npos) << first << "\n" << second;
+    const Trajectory back = cnnsvo::io::readTrajectory(path);
+    EXPECT_EQ(back.times, t.times);
+    expectPosesNear(back, t, 1e-8);
+  }
+}
+
 TEST_F(TrajectoryIoTest, DetectionByColumns) {
   // 13 columns: all-integer first column -> kitti-index; one real -> kitti-time.
   const std::string index =

@@ -1,9 +1,11 @@
 #include "cnnsvo/io/trajectory_io.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
+#include <string>
 
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/io/text_table.hpp"
@@ -117,6 +119,20 @@ std::string formatName(TrajectoryFormat f) {
 }
 
 namespace {
+// A time as the shortest text that reads back as the same double (0.4, not 0.40000000000000002);
+// with `point`, always with a decimal point or exponent (a KITTI-time file's 0 must read back
+// as a time, not a matrix entry).
+std::string exactTime(double t, bool point) {
+  char buf[64];
+  const auto end = std::to_chars(buf, buf + sizeof buf, t == 0 ? 0.0 : t).ptr;
+  std::string text(buf, end);
+  if (point && text.find_first_of(".eEn") == std::string::npos) text += ".0";
+  return text;
+}
+
+// -0 prints as "-0": a rotation entry of exactly zero is written as 0.
+double unsignedZero(double v) { return v == 0 ? 0.0 : v; }
+
 // A whole number of at least 1e12 is no time in seconds (31 700 years) but EuRoC's nanoseconds
 // (1.4e18 in its recordings): a headerless EuRoC file, whose quaternion is w first, must not
 // pass for TUM's x y z w.
@@ -249,9 +265,9 @@ void writeTrajectory(const std::string& path, const Trajectory& traj, Trajectory
     if (f == TrajectoryFormat::Tum || f == TrajectoryFormat::Euroc) {
       const Eigen::Quaterniond q = T.rotation().quaternion();
       if (f == TrajectoryFormat::Tum) {
-        out << std::setprecision(17) << traj.times[i] << std::setprecision(9) << ' ' << p.x()
-            << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' ' << q.y() << ' ' << q.z() << ' '
-            << q.w() << '\n';
+        out << exactTime(traj.times[i], false) << ' ' << unsignedZero(p.x()) << ' ' << unsignedZero(p.y())
+            << ' ' << unsignedZero(p.z()) << ' ' << unsignedZero(q.x()) << ' ' << unsignedZero(q.y()) << ' '
+            << unsignedZero(q.z()) << ' ' << unsignedZero(q.w()) << '\n';
       } else {
         out << static_cast<long long>(std::llround(traj.times[i] * 1e9)) << ',' << p.x() << ','
             << p.y() << ',' << p.z() << ',' << q.w() << ',' << q.x() << ',' << q.y() << ','
@@ -261,11 +277,10 @@ void writeTrajectory(const std::string& path, const Trajectory& traj, Trajectory
     }
     if (f == TrajectoryFormat::KittiIndex) out << traj.frame_indices[i] << ' ';
     if (f == TrajectoryFormat::KittiTime)
-      out << std::showpoint << std::setprecision(17) << traj.times[i] << std::noshowpoint
-          << std::setprecision(9) << ' ';  // showpoint: time 0 reads back as kitti-time
+      out << exactTime(traj.times[i], true) << ' ';
     const auto Rt = T.matrix3x4();
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c) out << Rt(r, c) << ((r == 2 && c == 3) ? '\n' : ' ');
+      for (int c = 0; c < 4; ++c) out << unsignedZero(Rt(r, c)) << ((r == 2 && c == 3) ? '\n' : ' ');
   }
   out.close();  // the last buffer is written here: a full disk fails now, not silently later
   if (!out) throw InputError(path, "", "a writable file (write failed; is the disk full?)");
