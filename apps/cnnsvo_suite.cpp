@@ -717,6 +717,8 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
     md << "| " << p << " | " << cellOf(t, 1) << " | " << cellOf(inf, 1) << " | " << cellOf(seed, 1) << " | "
        << cellOf(upd, 2) << " | " << cellOf(ba, 1) << " | " << cellOf(wall, 1) << " |\n";
   }
+  md << "\nDepth prior ms/keyframe: per depth map computed (an SVO-prior run computes only its first "
+        "map's).\n";
   if (!state.interrupted.empty())
     md << "\n**Interrupted** (" << state.interrupted << "): the tables hold the runs finished before.\n";
   // The CNN column measures the network's prior only as far as the keyframes got it.
@@ -732,9 +734,17 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
     md << "\nCNN prior runs: " << from_depth << " of " << seeded << " keyframes seeded from a depth map ("
        << skipped_depth << " skipped while the depth worker was behind, " << failed_depth
        << " failed predictions; those took the SVO prior).\n";
-  md << "\nDepth prior per sequence: ";
-  for (const auto& [name, d] : depth_names) md << name << ": " << d << "; ";
-  md << "\n";
+  // One line when every sequence has the same prior source, else one entry per sequence.
+  const bool one_source = std::all_of(depth_names.begin(), depth_names.end(),
+                                      [&](const auto& entry) { return entry.second == depth_names.begin()->second; });
+  if (one_source && !depth_names.empty()) {
+    md << "\nDepth prior of every sequence: " << depth_names.begin()->second << "\n";
+  } else {
+    md << "\nDepth prior per sequence: ";
+    for (auto it = depth_names.begin(); it != depth_names.end(); ++it)
+      md << (it == depth_names.begin() ? "" : "; ") << it->first << ": " << it->second;
+    md << "\n";
+  }
   for (const auto& r : results)
     j["results"].push_back({{"sequence", r.sequence}, {"prior", r.prior}, {"run", r.run}, {"frames", r.frames},
                             {"keyframes", r.keyframes}, {"tracking_losses", r.losses}, {"failed", r.failed},

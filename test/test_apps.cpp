@@ -1169,6 +1169,9 @@ TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
   EXPECT_NE(md.find("| goes-blank | X | X |"), std::string::npos) << md;
   EXPECT_NE(md.find("| not-there | skipped | skipped |"), std::string::npos) << md;
   EXPECT_NE(md.find("| cnn |"), std::string::npos) << "runtime row";
+  // Both drives have the same prior source: said once, not once per sequence.
+  EXPECT_NE(md.find("Depth prior of every sequence: "), std::string::npos) << md;
+  EXPECT_EQ(md.find("Depth prior per sequence"), std::string::npos) << md;
   EXPECT_TRUE(fs::exists(dir_ / "out" / "curves.png"));
   EXPECT_TRUE(fs::exists(dir_ / "out" / "curves_errors.png"));
   EXPECT_TRUE(fs::exists(dir_ / "out" / "runs" / "curves-svo-2" / "keyframes_tum.txt"));
