@@ -121,19 +121,23 @@ int main(int argc, char** argv) {
       j["version"] = apps::buildVersion();
       std::cout << j.dump(2) << std::endl;
     }
+    // The estimate's legend says how it was aligned; the titles name both files.
+    const std::string estimate_label = options.alignment == eval::AlignmentKind::None
+                                           ? "estimate (not aligned)"
+                                           : "estimate (" + eval::alignmentName(options.alignment) + " aligned)";
+    const std::string files =
+        fs::path(est_path).filename().string() + " against " + fs::path(ref_path).filename().string();
     if (!plot.empty()) {
       eval::plotTopView(plot,
                         {{"reference", positions(ref.poses), 60, 60, 60},
-                         {"estimate (" + eval::alignmentName(options.alignment) + " aligned)",
-                          positions(e.pair.est), 200, 90, 20}},
-                        "ATE rmse " + std::to_string(e.ate.rmse) + " m");
+                         {estimate_label, positions(e.pair.est), 200, 90, 20}},
+                        files + ": ATE rmse " + std::to_string(e.ate.rmse) + " m");
       (json ? std::cerr : std::cout) << "plot written to " << plot << '\n';
     }
     if (!error_plot.empty()) {
       eval::plotErrorAlongPath(error_plot,
-                               {eval::errorCurve(e.pair, "estimate (" + eval::alignmentName(options.alignment) + " aligned)",
-                                                 200, 90, 20)},
-                               "position error: ATE rmse " + std::to_string(e.ate.rmse) + " m");
+                               {eval::errorCurve(e.pair, estimate_label, 200, 90, 20)},
+                               files + ": ATE rmse " + std::to_string(e.ate.rmse) + " m");
       (json ? std::cerr : std::cout) << "error plot written to " << error_plot << '\n';
     }
   } catch (const std::exception& ex) {
