@@ -8,7 +8,9 @@
 // be a resized KITTI frame, and the depth map has the image's size.
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -57,6 +59,15 @@ cv::Mat depth16(const cv::Mat& depth) {
           std::isfinite(d) && d > 0 ? std::uint16_t(std::min(65535.0, std::round(d * 256.0))) : 0;
     }
   return out;
+}
+
+// The nearest positive finite depth: what the colour image's brightest colour stands for.
+double nearestDepth(const cv::Mat& depth) {
+  double nearest = std::numeric_limits<double>::infinity();
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x)
+      if (const float d = depth.at<float>(y, x); std::isfinite(d) && d > 0) nearest = std::min(nearest, double(d));
+  return nearest;
 }
 
 // Inverse depth (what the network sees best: near is bright) normalized by its maximum.
@@ -131,6 +142,10 @@ int run(const Options& o) {
   out.commit();
   std::cout << "cnnsvo-depth: " << o.image << " -> " << o.stem << ".npy " << depth.cols << "x"
             << depth.rows << " (camera fx " << camera.fx() << "), " << ms << " ms\n";
+  // The colour image is scaled to this image's own nearest depth: say which that is.
+  std::cout << "cnnsvo-depth: " << o.stem << "_color.png: inverse depth, brightest at the nearest "
+            << nearestDepth(depth) << " m, darker farther (1 / depth)"
+            << (o.weights.empty() ? "; random weights: the depth means nothing" : "") << "\n";
   return 0;
 }
 }  // namespace

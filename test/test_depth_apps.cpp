@@ -3,6 +3,7 @@
 // errors (unreadable image, no Vulkan driver) and the benchmark's JSON. The network runs at a
 // small input size (hidden --net-size) to keep the suite fast on lavapipe.
 #include <gtest/gtest.h>
+#include <sstream>
 
 #include <algorithm>
 #include <cmath>
@@ -100,6 +101,14 @@ TEST_F(DepthApps, CpuWritesDepthPngsAndDisparityOfTheRightSizes) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // No --camera: the KITTI camera scaled to the image, so the depth map has the image's size.
   expectOutputs(dir_ / "cpu", kImageW, kImageH);
+  // The colour image's scale is this depth map's nearest depth, and the output says which.
+  const cv::Mat depth = io::readNpy((dir_ / "cpu").string() + ".npy");
+  double nearest = 0;
+  cv::minMaxLoc(depth, &nearest);
+  std::ostringstream said;
+  said << "brightest at the nearest " << nearest << " m";
+  EXPECT_NE(r.out.find(said.str()), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("random weights: the depth means nothing"), std::string::npos) << r.out;
 }
 
 TEST_F(DepthApps, VulkanPathAgreesWithCpuAndNamesTheDevice) {
