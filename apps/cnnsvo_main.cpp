@@ -23,6 +23,7 @@
 #include "cnnsvo/error.hpp"
 #include "cnnsvo/eval/error_plot.hpp"
 #include "cnnsvo/eval/report.hpp"
+#include "cnnsvo/eval/alignment.hpp"
 #include "cnnsvo/eval/trajectory_plot.hpp"
 #include "cnnsvo/io/dataset.hpp"
 #include "cnnsvo/io/trajectory_io.hpp"
@@ -272,6 +273,17 @@ nlohmann::json logJson(const apps::RunRecord& record, const RunOptions& o, depth
           {"initialisation_restarts", events.restarts}};
 }
 
+// The frames where tracking was lost, as X marks where their poses (CNN-SVO's constant velocity)
+// put them, moved by the keyframes' alignment: the plot then shows where a run went blind.
+void addLostFrames(const apps::RunRecord& record, const eval::Similarity& alignment, std::vector<eval::PlotSeries>& plot) {
+  eval::PlotSeries lost{"", {}, 40, 40, 220, true};
+  for (const auto& report : record.reports)
+    if (report.result == tracking::FrameResult::Failure) lost.positions.push_back(alignment.apply(report.T_world_cam.translation()));
+  if (lost.positions.empty()) return;
+  lost.label = "tracking lost (" + std::to_string(lost.positions.size()) + " frames)";
+  plot.push_back(std::move(lost));
+}
+
 // What evaluateAndPlot did: whether errors.png was written, and why the keyframes could not be
 // evaluated against the ground truth (empty when they were, or there was none).
 struct EvaluationOutcome {
@@ -311,6 +323,7 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
     summary["keyframe_ate_rmse_se3"] = metric->ate.rmse;
     plot.push_back({"reference", positions(gt->poses), 60, 60, 60});
     plot.push_back({"keyframes (Sim3 aligned)", positions(e->pair.est), 200, 90, 20});
+    addLostFrames(record, e->pair.alignment, plot);
     title = "cnnsvo keyframes: ATE rmse " + std::to_string(e->ate.rmse) + " m (Sim3)";
     out.write("errors.png", [&](const fs::path& path) {
       eval::plotErrorAlongPath(path.string(), {eval::errorCurve(e->pair, "keyframes (Sim3 aligned)", 200, 90, 20)},
@@ -322,6 +335,7 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
       summary["evaluation_skipped"] = std::to_string(kf_traj.poses.size()) +
                                       " keyframe(s): the Sim3 alignment needs at least 3";
     plot.push_back({"keyframes", positions(kf_traj.poses), 200, 90, 20});
+    addLostFrames(record, eval::Similarity{}, plot);
   } else {
     if (gt && outcome.error.empty()) summary["evaluation_skipped"] = "no keyframe: the map never started";
     plot.push_back({"frames (no keyframe: not initialised)", positions(record.frameTrajectory().poses), 200, 90, 20});

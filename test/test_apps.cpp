@@ -97,6 +97,20 @@ const std::string kIdentityKitti = "1 0 0 0 0 1 0 0 0 0 1 0\n";
 
 }  // namespace
 
+namespace {
+// Pixels of the lost frames' crosses' red (BGR 40, 40, 220, with its anti-aliased edges) in a PNG.
+int redPixels(const fs::path& png) {
+  const cv::Mat img = cv::imread(png.string());
+  int n = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const auto p = img.at<cv::Vec3b>(y, x);
+      n += p[2] > 150 && p[1] < 110 && p[0] < 110;
+    }
+  return n;
+}
+}  // namespace
+
 TEST_F(Apps, EvalJsonOnStdoutTableOnStderr) {
   if (!fs::exists(kData / "trajectories")) GTEST_SKIP() << "reference data not found at " << kData;
   const auto r = eval((kData / "trajectories/kittiodomeval_example0_09.txt").string() + " " +
@@ -261,6 +275,7 @@ TEST_F(Apps, MainProgramRunsTheVoOnTheBuiltInDriveAndCachesIt) {
   EXPECT_NEAR(summary["scale"].get<double>(), 0.93, 0.04);
   EXPECT_LT(summary["keyframe_ate_rmse"].get<double>(), 0.1) << "under 0.25 % of the 39 m path";
   EXPECT_EQ(summary["tracking_losses"].get<int>(), 0);
+  EXPECT_EQ(redPixels(dir_ / "out" / "trajectory.png"), 0) << "no lost frame, no cross and no legend entry";
   std::ifstream log_in(dir_ / "out" / "log.json");
   const json log = json::parse(log_in);
   EXPECT_EQ(log["frames"].get<int>(), 40);
@@ -368,6 +383,8 @@ TEST_F(Apps, MainProgramLogsHowTrackingRecoveredAfterBlankFrames) {
   EXPECT_LE(first["frame"].get<int>(), 30);
   EXPECT_TRUE(first["by"] == "closest keyframe" || first["by"] == "depth prior") << first;
   EXPECT_NE(r.out.find("tracking recovered"), std::string::npos) << r.out;
+  // The top view marks the lost frames with red crosses (more red than the legend's swatch).
+  EXPECT_GT(redPixels(dir_ / "out" / "trajectory.png"), 200);
 }
 
 TEST_F(Apps, MainProgramRunsTheVulkanNetwork) {

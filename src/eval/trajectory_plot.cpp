@@ -82,12 +82,22 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
   cv::putText(img, std::string(1, names[ay]) + " [m]", {8, kTop - 12}, cv::FONT_HERSHEY_SIMPLEX,
               0.7, ink, 1, cv::LINE_AA);
   cv::putText(img, title, {kLeft, 30}, cv::FONT_HERSHEY_SIMPLEX, 0.7, ink, 1, cv::LINE_AA);
+  cv::putText(img, "dots: where each line starts", {kWidth - kRight - 250, kHeight - 20}, cv::FONT_HERSHEY_SIMPLEX,
+              0.5, ink, 1, cv::LINE_AA);
 
   // Each series is drawn narrower than the one before (the reference widest), so a later one
   // that follows an earlier one closely leaves its edges visible instead of covering it.
   int thickness = 5;
   for (const auto& s : series) {
     const cv::Scalar colour(s.b, s.g, s.r);
+    if (s.crosses) {
+      for (const auto& p : s.positions) {
+        const auto q = toPixel(p[ax], p[ay]);
+        cv::line(img, q + cv::Point2d(-6, -6), q + cv::Point2d(6, 6), colour, 2, cv::LINE_AA);
+        cv::line(img, q + cv::Point2d(-6, 6), q + cv::Point2d(6, -6), colour, 2, cv::LINE_AA);
+      }
+      continue;
+    }
     std::vector<cv::Point> poly;
     poly.reserve(s.positions.size());
     for (const auto& p : s.positions) {
