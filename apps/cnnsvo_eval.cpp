@@ -131,13 +131,13 @@ int main(int argc, char** argv) {
       eval::plotTopView(plot,
                         {{"reference", positions(ref.poses), 60, 60, 60},
                          {estimate_label, positions(e.pair.est), 200, 90, 20}},
-                        files + ": ATE rmse " + std::to_string(e.ate.rmse) + " m");
+                        "ATE rmse " + std::to_string(e.ate.rmse) + " m: " + files);
       (json ? std::cerr : std::cout) << "plot written to " << plot << '\n';
     }
     if (!error_plot.empty()) {
       eval::plotErrorAlongPath(error_plot,
                                {eval::errorCurve(e.pair, estimate_label, 200, 90, 20)},
-                               files + ": ATE rmse " + std::to_string(e.ate.rmse) + " m");
+                               "position error, ATE rmse " + std::to_string(e.ate.rmse) + " m: " + files);
       (json ? std::cerr : std::cout) << "error plot written to " << error_plot << '\n';
     }
   } catch (const std::exception& ex) {

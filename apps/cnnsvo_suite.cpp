@@ -717,8 +717,8 @@ void writeTables(const SuiteSpec& suite, int runs, const SuiteState& state, cons
     md << "| " << p << " | " << cellOf(t, 1) << " | " << cellOf(inf, 1) << " | " << cellOf(seed, 1) << " | "
        << cellOf(upd, 2) << " | " << cellOf(ba, 1) << " | " << cellOf(wall, 1) << " |\n";
   }
-  md << "\nDepth prior ms/keyframe: per depth map computed (an SVO-prior run computes only its first "
-        "map's).\n";
+  md << "\nDepth prior ms/keyframe: per depth map computed (an SVO-prior run computes only those of "
+        "its first map and of depth-prior recoveries).\n";
   if (!state.interrupted.empty())
     md << "\n**Interrupted** (" << state.interrupted << "): the tables hold the runs finished before.\n";
   // The CNN column measures the network's prior only as far as the keyframes got it.

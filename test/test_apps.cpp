@@ -280,6 +280,11 @@ TEST_F(Apps, MainProgramRunsTheVoOnTheBuiltInDriveAndCachesIt) {
   const json log = json::parse(log_in);
   EXPECT_EQ(log["frames"].get<int>(), 40);
   EXPECT_GT(log["map_points"].get<int>(), 500);
+  // Synchronous: every keyframe gets its depth map, so every seed but those on a pixel without
+  // depth takes the CNN prior, and the two counts make up the seeds created.
+  EXPECT_GT(log["seeds_with_depth_prior"].get<int>(), 0);
+  EXPECT_EQ(log["seeds_with_depth_prior"].get<int>() + log["seeds_without_depth_prior"].get<int>(),
+            log["seeds_created"].get<int>());
   // frames_kitti.txt has one line per input frame.
   std::ifstream frames(dir_ / "out" / "frames_kitti.txt");
   int lines = 0;

@@ -539,17 +539,24 @@ TEST(ErrorPlot, ASpikeIsDrawnAtItsDistanceAndHeightAndTheLegendLeavesItVisible) 
 }
 
 TEST(ErrorPlot, AGapInTheDataBreaksTheLineInsteadOfDrawingARamp) {
-  // Errors of 0.2 m along 0..40 m, none from 41 to 59 m (a reference without poses there), 0.8 m
-  // along 60..89 m: nothing is drawn between 40 and 60 m, where a joined line would cross 0.5 m
-  // at 50 m; the runs on either side are drawn. (The median, 0.2 m, is a dashed line below.)
+  // An estimate of every second along 0..89 m against a reference without poses from 41 to 59 s
+  // (a motion-capture gap): errors 0.2 m before the gap, 0.8 m after. Nothing is drawn between 40
+  // and 60 m, where a joined line would cross 0.5 m at 50 m; the runs on either side are drawn.
+  // (The median, 0.2 m, is a dashed line below.)
+  io::Trajectory est, ref;
+  for (int i = 0; i <= 89; ++i) {
+    est.poses.push_back(SE3(SO3(), Vec3(i, i <= 40 ? 0.2 : 0.8, 0)));
+    est.times.push_back(i);
+    if (i <= 40 || i >= 60) {
+      ref.poses.push_back(SE3(SO3(), Vec3(i, 0, 0)));
+      ref.times.push_back(i);
+    }
+  }
+  const eval::AlignedPair pair = eval::associateAndAlign(est, ref, 0.01, eval::AlignmentKind::None);
+  const eval::ErrorCurve c = eval::errorCurve(pair, "estimate", 200, 90, 20);
+  ASSERT_EQ(c.breaks, std::vector<size_t>{41}) << "one break, before the first pair after the gap";
   test::TempDir dir;
   const std::string png = (dir.path() / "gap.png").string();
-  eval::ErrorCurve c{"estimate", {}, {}, 200, 90, 20};
-  for (int i = 0; i <= 89; ++i)
-    if (i <= 40 || i >= 60) {
-      c.distance_m.push_back(i);
-      c.error_m.push_back(i <= 40 ? 0.2 : 0.8);
-    }
   eval::plotErrorAlongPath(png, {c}, "gap");
   const cv::Mat img = cv::imread(png);
   ASSERT_FALSE(img.empty());
@@ -567,6 +574,28 @@ TEST(ErrorPlot, AGapInTheDataBreaksTheLineInsteadOfDrawingARamp) {
   EXPECT_FALSE(curveBetween(px(50), py(0.7), py(0.3))) << "a ramp drawn across the gap";
   EXPECT_TRUE(curveBetween(px(20), py(0.2) - 2, py(0.2) + 2));
   EXPECT_TRUE(curveBetween(px(75), py(0.8) - 2, py(0.8) + 2));
+}
+
+TEST(ErrorPlot, UnevenlySpacedKeyframesAgainstADenseReferenceHaveNoGap) {
+  // Keyframes 1, 2, 4 and 30 frames apart (a stop, then a fast stretch) against a reference of
+  // every frame: every keyframe has its partner, so nothing is missing and the line is whole; a
+  // dense estimate against a sparse reference likewise. Where the sparse side skips three poses
+  // or more, they found no partner: a gap.
+  io::Trajectory keyframes, frames;
+  for (int i = 0; i <= 120; ++i) {
+    frames.poses.push_back(SE3(SO3(), Vec3(i < 60 ? 0.01 * i : i - 59.4, 0, 0)));
+    frames.times.push_back(0.1 * i);
+  }
+  for (const int i : {0, 1, 3, 7, 37, 67, 97, 120}) {
+    keyframes.poses.push_back(frames.poses[size_t(i)]);
+    keyframes.times.push_back(frames.times[size_t(i)]);
+  }
+  EXPECT_TRUE(eval::associationGaps(eval::associateAndAlign(keyframes, frames, 0.01, eval::AlignmentKind::None).association).empty());
+  EXPECT_TRUE(eval::associationGaps(eval::associateAndAlign(frames, keyframes, 0.01, eval::AlignmentKind::None).association).empty());
+  eval::Association a;
+  a.est = {0, 1, 2, 6, 7, 9};  // poses 3-5 of the sparse estimate found no partner; 8 alone did not
+  a.ref = {0, 4, 8, 12, 16, 20};
+  EXPECT_EQ(eval::associationGaps(a), std::vector<size_t>{3}) << "three missing break, one does not";
 }
 
 TEST(TopView, AnEstimateOnTheSamePathAsAnotherStaysVisible) {

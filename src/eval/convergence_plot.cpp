@@ -45,10 +45,17 @@ struct Panel {
   double y(double value) const { return box.y + box.height * (1.0 - fraction(value)); }
 };
 
+// A log axis' decade as a percentage with the digits it needs: 0.01 %, 0.1 %, 1 %, 10 %, 100 %.
+std::string decadePercent(double share) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f %%", std::max(0, -int(std::floor(std::log10(100 * share) + 1e-9))), 100 * share);
+  return buf;
+}
+
 void drawYTick(cv::Mat& img, const Panel& p, double v, const cv::Scalar& grid, bool label) {
   const int y = int(std::lround(p.y(v)));
   cv::line(img, {p.box.x, y}, {p.box.x + p.box.width, y}, grid, 1);
-  if (label) text(img, percent(v), {p.box.x - 70, y + 5});
+  if (label) text(img, p.log ? decadePercent(v) : percent(v), {p.box.x - 70, y + 5});
 }
 
 void drawYAxis(cv::Mat& img, const Panel& p) {
@@ -64,9 +71,19 @@ void drawYAxis(cv::Mat& img, const Panel& p) {
   }
 }
 
+// Every how many columns a label fits: with many updates (--updates 25) the slots are narrower
+// than their numbers.
+int labelStride(const Panel& p, int label_px) { return std::max(1, int(std::ceil((label_px + 6) / p.slot()))); }
+
 void drawFrame(cv::Mat& img, const Panel& p, const std::string& title, const std::vector<std::string>& columns) {
   drawYAxis(img, p);
-  for (int c = 0; c < p.columns && c < int(columns.size()); ++c) {
+  int widest = 0;
+  for (const auto& label : columns) {
+    int baseline = 0;
+    widest = std::max(widest, cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline).width);
+  }
+  const int stride = labelStride(p, widest);
+  for (int c = 0; c < p.columns && c < int(columns.size()); c += stride) {
     int baseline = 0;
     const int w = cv::getTextSize(columns[size_t(c)], cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline).width;
     text(img, columns[size_t(c)], {int(p.x(c)) - w / 2, p.box.y + p.box.height + 22});
@@ -201,7 +218,8 @@ void drawCurves(cv::Mat& img, const Panel& p, const std::vector<ConvergencePlotS
       cv::line(img, {int(x0), int(p.y(s.error[k - 1]))}, {int(x1), int(p.y(s.error[k]))}, colour, 2, cv::LINE_AA);
       dashedLine(img, {x0, p.y(s.sigma[k - 1])}, {x1, p.y(s.sigma[k])}, colour);
     }
-    for (size_t k = 0; k < s.seeds_at.size() && int(k) < p.columns; ++k) {
+    const int stride = labelStride(p, 8 * int(std::to_string(s.seeds_at.empty() ? 0 : s.seeds_at.front()).size()));
+    for (size_t k = 0; k < s.seeds_at.size() && int(k) < p.columns; k += size_t(stride)) {
       const std::string count = std::to_string(s.seeds_at[k]);
       int baseline = 0;
       const int w = cv::getTextSize(count, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &baseline).width;
@@ -227,7 +245,11 @@ void plotConvergence(const std::string& path, const std::vector<ConvergencePlotS
     for (double v : s.converged_share) share_max = std::max(share_max, v);
   const int panel_w = (kWidth - kLeft - kRight - 2 * kPanelGap) / 3, panel_h = kHeight - kTop - kBottom;
   const auto panelBox = [&](int i) { return cv::Rect(kLeft + i * (panel_w + kPanelGap), kTop, panel_w, panel_h); };
-  const auto [lo, hi] = logRange(series);
+  auto [lo, hi] = logRange(series);
+  // The curves' legend (the priors and the two line styles) goes in a top corner: the axis
+  // reaches past the highest value by the legend's depth, so it hides no curve.
+  const double free_top = double(legendDepth(series.size() + 2) + 8) / double(panel_h);
+  hi = std::pow(10.0, std::log10(lo) + (std::log10(hi) - std::log10(lo)) / (1.0 - free_top));
   const Panel speed{panelBox(0), share_max * 1.1, updates};
   const Panel outcome{panelBox(1), 1.0, int(series.size())};
   const Panel curves{panelBox(2), hi, int(series.front().error.size()), true, lo};

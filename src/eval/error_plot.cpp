@@ -27,22 +27,15 @@ std::string metres(double v) {
   return buf;
 }
 
-// The index ranges [first, last] to draw as one line each: a step along the path over 10
-// times the median step and over 2 % of the path is a gap in the data (a reference without
-// poses there, lost tracking), not a measured straight ramp, so the line breaks there.
-std::vector<std::pair<size_t, size_t>> unbrokenRuns(const std::vector<double>& distance) {
-  std::vector<double> steps;
-  for (size_t i = 1; i < distance.size(); ++i) steps.push_back(std::abs(distance[i] - distance[i - 1]));
-  const double path = distance.empty() ? 0 : *std::max_element(distance.begin(), distance.end());
-  const double gap = steps.empty() ? 0 : std::max(10 * median(steps), 0.02 * path);
+// The index ranges [first, last] to draw as one line each, split at the curve's breaks.
+std::vector<std::pair<size_t, size_t>> unbrokenRuns(const ErrorCurve& c) {
   std::vector<std::pair<size_t, size_t>> runs;
   size_t first = 0;
-  for (size_t i = 1; i < distance.size(); ++i)
-    if (steps[i - 1] > gap && gap > 0) {
-      runs.push_back({first, i - 1});
-      first = i;
-    }
-  if (!distance.empty()) runs.push_back({first, distance.size() - 1});
+  for (const size_t b : c.breaks) {
+    runs.push_back({first, b - 1});
+    first = b;
+  }
+  runs.push_back({first, c.error_m.size() - 1});
   return runs;
 }
 
@@ -54,6 +47,9 @@ void validate(const std::string& path, const std::vector<ErrorCurve>& curves) {
       throw InputError(path, "plot: " + c.label, "as many distances as errors (" +
                                                      std::to_string(c.distance_m.size()) + " and " +
                                                      std::to_string(c.error_m.size()) + ")");
+    for (size_t k = 0; k < c.breaks.size(); ++k)
+      if (c.breaks[k] == 0 || c.breaks[k] >= c.error_m.size() || (k > 0 && c.breaks[k] <= c.breaks[k - 1]))
+        throw InputError(path, "plot: " + c.label, "breaks ascending within 1.." + std::to_string(c.error_m.size() - 1));
     for (size_t i = 0; i < c.error_m.size(); ++i)
       if (!std::isfinite(c.error_m[i]) || !std::isfinite(c.distance_m[i]))
         throw InputError(path, "plot: " + c.label, "finite distances and errors (value " +
@@ -69,8 +65,26 @@ std::vector<double> distanceAlongPath(const std::vector<geometry::SE3>& poses) {
   return d;
 }
 
+std::vector<size_t> associationGaps(const Association& association) {
+  const auto unitSteps = [](const std::vector<size_t>& index) {
+    std::vector<double> steps;
+    for (size_t k = 1; k < index.size(); ++k) steps.push_back(double(index[k]) - double(index[k - 1]));
+    return steps.empty() || median(steps) <= 1.0;
+  };
+  const bool est_sparse = unitSteps(association.est), ref_sparse = unitSteps(association.ref);
+  std::vector<size_t> gaps;
+  for (size_t k = 1; k < association.size(); ++k) {
+    // Three or more poses without a partner: one or two missing (a motion-capture frame lost
+    // here and there) would chop the line into dots.
+    const bool est_skips = association.est[k] > association.est[k - 1] + 3;
+    const bool ref_skips = association.ref[k] > association.ref[k - 1] + 3;
+    if ((est_sparse && est_skips) || (ref_sparse && ref_skips)) gaps.push_back(k);
+  }
+  return gaps;
+}
+
 ErrorCurve errorCurve(const AlignedPair& pair, const std::string& label, int b, int g, int r) {
-  return {label, distanceAlongPath(pair.ref), absoluteErrors(pair), b, g, r};
+  return {label, distanceAlongPath(pair.ref), absoluteErrors(pair), b, g, r, associationGaps(pair.association)};
 }
 
 void plotErrorAlongPath(const std::string& path, const std::vector<ErrorCurve>& curves,
@@ -84,7 +98,7 @@ void plotErrorAlongPath(const std::string& path, const std::vector<ErrorCurve>& 
   const cv::Rect box(kLeft, kTop, kWidth - kLeft - kRight, kHeight - kTop - kBottom);
   // The highest error below the frame (10 % at least) and below the legend, which goes in a top
   // corner: wherever a spike stands, the legend hides none of it.
-  const int free_top = legendDepth(curves.size()) + 8;
+  const int free_top = std::min(legendDepth(curves.size()) + 8, box.height / 2);  // many curves: half
   y_max *= std::max(1.1, double(box.height) / double(box.height - free_top));
   const auto toPixel = [&](double x, double y) {
     return cv::Point2d(box.x + box.width * x / x_max, box.y + box.height * (1.0 - y / y_max));
@@ -106,13 +120,14 @@ void plotErrorAlongPath(const std::string& path, const std::vector<ErrorCurve>& 
   text(img, "distance along the reference [m]", {kWidth / 2 - 130, kHeight - 20}, 0.6);
   text(img, "position error [m]", {8, kTop - 12}, 0.6);
   int baseline = 0;
-  const int title_w = cv::getTextSize(title, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &baseline).width;
-  text(img, title, {std::max(8, kWidth / 2 - title_w / 2), 30}, 0.6);
+  const double title_scale = fittingScale(title, 0.6, kWidth - 16);
+  const int title_w = cv::getTextSize(title, cv::FONT_HERSHEY_SIMPLEX, title_scale, 1, &baseline).width;
+  text(img, title, {std::max(8, kWidth / 2 - title_w / 2), 26}, title_scale);
 
   std::vector<LegendEntry> legend;
   for (const auto& c : curves) {
     const cv::Scalar colour(c.b, c.g, c.r);
-    for (const auto& [first, last] : unbrokenRuns(c.distance_m)) {
+    for (const auto& [first, last] : unbrokenRuns(c)) {
       std::vector<cv::Point> poly;
       for (size_t i = first; i <= last; ++i) {
         const auto p = toPixel(c.distance_m[i], c.error_m[i]);

@@ -48,6 +48,12 @@ int legendHeight(size_t entries) { return 2 * kLegendPad + kLegendLine * int(ent
 
 int legendDepth(size_t entries) { return kLegendMargin + legendHeight(entries); }
 
+double fittingScale(const std::string& text, double scale, int width) {
+  int baseline = 0;
+  const int w = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline).width;
+  return w <= width ? scale : std::max(0.35, scale * double(width) / double(w));
+}
+
 void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv::Rect& plot_box) {
   constexpr double kFontScale = 0.55;
   constexpr int kLine = kLegendLine, kSwatch = 30, kGap = 10, kPad = kLegendPad, kMargin = kLegendMargin;

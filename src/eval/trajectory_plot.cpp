@@ -41,13 +41,17 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
   const char* names = "xyz";
 
   double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-  for (const auto& s : series)
+  // The lines decide the extent; crosses (lost frames' guessed poses, which can run away over a
+  // long loss) are drawn where they fall inside it.
+  for (const auto& s : series) {
+    if (s.crosses) continue;
     for (const auto& p : s.positions) {
       x0 = std::min(x0, p[ax]);
       x1 = std::max(x1, p[ax]);
       y0 = std::min(y0, p[ay]);
       y1 = std::max(y1, p[ay]);
     }
+  }
   // Equal scale on both axes so shapes are not distorted; pad by 5 %.
   const double plot_w = kWidth - kLeft - kRight, plot_h = kHeight - kTop - kBottom;
   // A single pose, or a few within a millimetre, spans a metre: over a nanometre the ticks all
@@ -81,7 +85,8 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
               cv::FONT_HERSHEY_SIMPLEX, 0.7, ink, 1, cv::LINE_AA);
   cv::putText(img, std::string(1, names[ay]) + " [m]", {8, kTop - 12}, cv::FONT_HERSHEY_SIMPLEX,
               0.7, ink, 1, cv::LINE_AA);
-  cv::putText(img, title, {kLeft, 30}, cv::FONT_HERSHEY_SIMPLEX, 0.7, ink, 1, cv::LINE_AA);
+  cv::putText(img, title, {kLeft, 30}, cv::FONT_HERSHEY_SIMPLEX, fittingScale(title, 0.7, kWidth - kLeft - 10), ink,
+              1, cv::LINE_AA);
   cv::putText(img, "dots: where each line starts", {kWidth - kRight - 250, kHeight - 20}, cv::FONT_HERSHEY_SIMPLEX,
               0.5, ink, 1, cv::LINE_AA);
 
@@ -93,6 +98,7 @@ void plotTopView(const std::string& path, const std::vector<PlotSeries>& series,
     if (s.crosses) {
       for (const auto& p : s.positions) {
         const auto q = toPixel(p[ax], p[ay]);
+        if (q.x < kLeft + 6 || q.x > kWidth - kRight - 6 || q.y < kTop + 6 || q.y > kHeight - kBottom - 6) continue;
         cv::line(img, q + cv::Point2d(-6, -6), q + cv::Point2d(6, 6), colour, 2, cv::LINE_AA);
         cv::line(img, q + cv::Point2d(-6, 6), q + cv::Point2d(6, -6), colour, 2, cv::LINE_AA);
       }

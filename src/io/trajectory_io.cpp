@@ -269,9 +269,9 @@ void writeTrajectory(const std::string& path, const Trajectory& traj, Trajectory
             << ' ' << unsignedZero(p.z()) << ' ' << unsignedZero(q.x()) << ' ' << unsignedZero(q.y()) << ' '
             << unsignedZero(q.z()) << ' ' << unsignedZero(q.w()) << '\n';
       } else {
-        out << static_cast<long long>(std::llround(traj.times[i] * 1e9)) << ',' << p.x() << ','
-            << p.y() << ',' << p.z() << ',' << q.w() << ',' << q.x() << ',' << q.y() << ','
-            << q.z() << '\n';
+        out << static_cast<long long>(std::llround(traj.times[i] * 1e9)) << ',' << unsignedZero(p.x()) << ','
+            << unsignedZero(p.y()) << ',' << unsignedZero(p.z()) << ',' << unsignedZero(q.w()) << ','
+            << unsignedZero(q.x()) << ',' << unsignedZero(q.y()) << ',' << unsignedZero(q.z()) << '\n';
       }
       continue;
     }

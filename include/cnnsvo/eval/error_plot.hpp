@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "cnnsvo/eval/association.hpp"
 #include "cnnsvo/eval/metrics.hpp"
 
 namespace cnnsvo::eval {
@@ -14,7 +15,16 @@ struct ErrorCurve {
   std::vector<double> distance_m;  // along the reference path, non-decreasing
   std::vector<double> error_m;     // position error at that distance (same length)
   int b = 0, g = 0, r = 0;         // line colour (OpenCV BGR)
+  // Indices i (ascending) where the line does not join point i - 1 to point i: a gap in the data.
+  std::vector<size_t> breaks = {};
 };
+
+// Where consecutive pairs of an association skip three or more poses of the sparser trajectory
+// (the one whose index advances by 1 from pair to pair, or either where both do): those poses
+// found no partner, so the other trajectory has no data there (a motion-capture gap, lost
+// tracking). A sparse estimate against a dense reference (keyframes) has no break however
+// unevenly it is spaced.
+std::vector<size_t> associationGaps(const Association& association);
 
 // Distance travelled along `poses` (camera centres) at each pose, starting at 0.
 std::vector<double> distanceAlongPath(const std::vector<geometry::SE3>& poses);

@@ -24,6 +24,9 @@ void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv:
 // Pixels from a plot box's top edge to the bottom of a legend of `entries` placed in a top
 // corner: a plot that keeps its data below this leaves the legend nothing to hide.
 int legendDepth(size_t entries);
+// The font scale, at most `scale`, at which `text` fits in `width` pixels (a title naming two
+// long file names); no smaller than 0.35, where it is cut instead.
+double fittingScale(const std::string& text, double scale, int width);
 
 // Throws InputError(path, "plot", ...) when the image cannot be written there.
 void writePlot(const std::string& path, const cv::Mat& image);
