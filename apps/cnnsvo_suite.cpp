@@ -36,6 +36,7 @@
 #include "cnnsvo/eval/trajectory_plot.hpp"
 #include "cnnsvo/io/trajectory_io.hpp"
 #include "cnnsvo/synth/builtin_drive.hpp"
+#include "cnnsvo/synth/image_formation.hpp"
 #include "cnnsvo/synth/synthetic_drive.hpp"
 #include "default_suite.hpp"
 #include "progress_bar.hpp"
@@ -516,8 +517,21 @@ void printPlan(const SuiteSpec& suite, int total_runs) {
   std::cout << total_runs << " runs\n";
 }
 
+// The true positions of a rendered drive's frames under an exposure fault (blank, over-exposed),
+// as amber crosses: the top view then shows where each run had to go on without its images.
+eval::PlotSeries faultedFrames(const SequenceSpec& seq, const io::Trajectory& gt) {
+  eval::PlotSeries faulted{"exposure faults (" + seq.faults + ")", {}, 0, 170, 255, true};
+  const auto faults = synth::parseFaultSpec(seq.faults);
+  for (size_t i = 0; i < gt.size(); ++i) {
+    const long frame = gt.frame_indices.size() == gt.size() ? gt.frame_indices[i] : long(i);
+    if (std::any_of(faults.begin(), faults.end(), [&](const auto& f) { return f.covers(int(frame)); }))
+      faulted.positions.push_back(gt.poses[i].translation());
+  }
+  return faulted;
+}
+
 // Per sequence, the first run of each prior, Sim3 aligned: a top view with the ground truth, and
-// the position errors along the path.
+// the position errors along the path; frames under an exposure fault are marked.
 void plotSequence(const SequenceSpec& seq, const SuiteSpec& suite, const std::vector<RunResult>& results,
                   const io::Trajectory& gt, const Options& o) {
   std::vector<eval::PlotSeries> plot{{"reference", positions(gt.poses), 60, 60, 60}};
@@ -535,6 +549,7 @@ void plotSequence(const SequenceSpec& seq, const SuiteSpec& suite, const std::ve
       }
     ++c;
   }
+  if (auto faulted = faultedFrames(seq, gt); !faulted.positions.empty()) plot.push_back(std::move(faulted));
   eval::plotTopView((o.out / (seq.name + ".png")).string(), plot, seq.name + ": keyframes against the truth");
   if (!errors.empty())
     eval::plotErrorAlongPath((o.out / (seq.name + "_errors.png")).string(), errors,

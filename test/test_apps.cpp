@@ -109,6 +109,18 @@ int redPixels(const fs::path& png) {
     }
   return n;
 }
+
+// Pixels of the faulted frames' crosses' amber (BGR 0, 170, 255, with anti-aliased edges).
+int amberPixels(const fs::path& png) {
+  const cv::Mat img = cv::imread(png.string());
+  int n = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const auto p = img.at<cv::Vec3b>(y, x);
+      n += p[2] > 230 && p[1] > 140 && p[1] < 200 && p[0] < 40;  // not the CNN run's orange (BGR 20, 90, 200)
+    }
+  return n;
+}
 }  // namespace
 
 TEST_F(Apps, EvalJsonOnStdoutTableOnStderr) {
@@ -1196,6 +1208,9 @@ TEST_F(Apps, SuiteTablesWithFailuresAndSkippedSequences) {
   EXPECT_EQ(md.find("Depth prior per sequence"), std::string::npos) << md;
   EXPECT_TRUE(fs::exists(dir_ / "out" / "curves.png"));
   EXPECT_TRUE(fs::exists(dir_ / "out" / "curves_errors.png"));
+  // The drive that goes blank has its faulted frames marked with amber crosses; the clean one not.
+  EXPECT_GT(amberPixels(dir_ / "out" / "goes-blank.png"), 100);
+  EXPECT_EQ(amberPixels(dir_ / "out" / "curves.png"), 0);
   EXPECT_TRUE(fs::exists(dir_ / "out" / "runs" / "curves-svo-2" / "keyframes_tum.txt"));
   // What the tables no longer hold is gone; what no sequence names stays.
   EXPECT_FALSE(fs::exists(dir_ / "out" / "runs" / "curves-svo-5"));
