@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 #include <nlohmann/json.hpp>
+#include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -98,28 +99,22 @@ const std::string kIdentityKitti = "1 0 0 0 0 1 0 0 0 0 1 0\n";
 }  // namespace
 
 namespace {
-// Pixels of the lost frames' crosses' red (BGR 40, 40, 220, with its anti-aliased edges) in a PNG.
-int redPixels(const fs::path& png) {
+// Pixels of a PNG whose BGR colour passes `is`: the crosses' colours in the plots.
+int pixelsWhere(const fs::path& png, const std::function<bool(const cv::Vec3b&)>& is) {
   const cv::Mat img = cv::imread(png.string());
   int n = 0;
   for (int y = 0; y < img.rows; ++y)
-    for (int x = 0; x < img.cols; ++x) {
-      const auto p = img.at<cv::Vec3b>(y, x);
-      n += p[2] > 150 && p[1] < 110 && p[0] < 110;
-    }
+    for (int x = 0; x < img.cols; ++x) n += is(img.at<cv::Vec3b>(y, x));
   return n;
 }
-
-// Pixels of the faulted frames' crosses' amber (BGR 0, 170, 255, with anti-aliased edges).
+// The lost frames' red (BGR 40, 40, 220; cnnsvo's plots have no other red) and the faulted
+// frames' amber (BGR 0, 170, 255; strict enough to leave out the suite's CNN orange, BGR 20, 90,
+// 200, and its anti-aliased edges).
+int redPixels(const fs::path& png) {
+  return pixelsWhere(png, [](const cv::Vec3b& p) { return p[2] > 150 && p[1] < 110 && p[0] < 110; });
+}
 int amberPixels(const fs::path& png) {
-  const cv::Mat img = cv::imread(png.string());
-  int n = 0;
-  for (int y = 0; y < img.rows; ++y)
-    for (int x = 0; x < img.cols; ++x) {
-      const auto p = img.at<cv::Vec3b>(y, x);
-      n += p[2] > 230 && p[1] > 140 && p[1] < 200 && p[0] < 40;  // not the CNN run's orange (BGR 20, 90, 200)
-    }
-  return n;
+  return pixelsWhere(png, [](const cv::Vec3b& p) { return p[2] > 230 && p[1] > 140 && p[1] < 200 && p[0] < 40; });
 }
 }  // namespace
 

@@ -78,24 +78,17 @@ int labelStride(const Panel& p, int label_px) { return std::max(1, int(std::ceil
 void drawFrame(cv::Mat& img, const Panel& p, const std::string& title, const std::vector<std::string>& columns) {
   drawYAxis(img, p);
   int widest = 0;
-  for (const auto& label : columns) {
-    int baseline = 0;
-    widest = std::max(widest, cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline).width);
-  }
+  for (const auto& label : columns) widest = std::max(widest, textWidth(label, 0.5));
   const int stride = labelStride(p, widest);
   for (int c = 0; c < p.columns && c < int(columns.size()); c += stride) {
-    int baseline = 0;
-    const int w = cv::getTextSize(columns[size_t(c)], cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline).width;
-    text(img, columns[size_t(c)], {int(p.x(c)) - w / 2, p.box.y + p.box.height + 22});
+    text(img, columns[size_t(c)], {int(p.x(c)) - textWidth(columns[size_t(c)], 0.5) / 2, p.box.y + p.box.height + 22});
   }
   cv::rectangle(img, p.box, kInk, 1);
   text(img, title, {p.box.x, p.box.y - 12}, 0.55);
 }
 
 void xLabel(cv::Mat& img, const Panel& p, const std::string& label, int below) {
-  int baseline = 0;
-  const int w = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.55, 1, &baseline).width;
-  text(img, label, {p.box.x + p.box.width / 2 - w / 2, p.box.y + p.box.height + below}, 0.55);
+  text(img, label, {p.box.x + p.box.width / 2 - textWidth(label, 0.55) / 2, p.box.y + p.box.height + below}, 0.55);
 }
 
 std::vector<std::string> numbered(int first, int count) {
@@ -221,9 +214,7 @@ void drawCurves(cv::Mat& img, const Panel& p, const std::vector<ConvergencePlotS
     const int stride = labelStride(p, 8 * int(std::to_string(s.seeds_at.empty() ? 0 : s.seeds_at.front()).size()));
     for (size_t k = 0; k < s.seeds_at.size() && int(k) < p.columns; k += size_t(stride)) {
       const std::string count = std::to_string(s.seeds_at[k]);
-      int baseline = 0;
-      const int w = cv::getTextSize(count, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &baseline).width;
-      text(img, count, {int(p.x(double(k))) - w / 2, p.box.y + p.box.height + 40 + int(n) * 15}, 0.4, colour);
+      text(img, count, {int(p.x(double(k))) - textWidth(count, 0.4) / 2, p.box.y + p.box.height + 40 + int(n) * 15}, 0.4, colour);
     }
     legend.push_back({s.label, colour});
   }

@@ -119,9 +119,8 @@ void plotErrorAlongPath(const std::string& path, const std::vector<ErrorCurve>& 
   cv::rectangle(img, box, kInk, 1);
   text(img, "distance along the reference [m]", {kWidth / 2 - 130, kHeight - 20}, 0.6);
   text(img, "position error [m]", {8, kTop - 12}, 0.6);
-  int baseline = 0;
   const double title_scale = fittingScale(title, 0.6, kWidth - 16);
-  const int title_w = cv::getTextSize(title, cv::FONT_HERSHEY_SIMPLEX, title_scale, 1, &baseline).width;
+  const int title_w = textWidth(title, title_scale);
   text(img, title, {std::max(8, kWidth / 2 - title_w / 2), 26}, title_scale);
 
   std::vector<LegendEntry> legend;

@@ -48,9 +48,13 @@ int legendHeight(size_t entries) { return 2 * kLegendPad + kLegendLine * int(ent
 
 int legendDepth(size_t entries) { return kLegendMargin + legendHeight(entries); }
 
-double fittingScale(const std::string& text, double scale, int width) {
+int textWidth(const std::string& text, double scale) {
   int baseline = 0;
-  const int w = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline).width;
+  return cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline).width;
+}
+
+double fittingScale(const std::string& text, double scale, int width) {
+  const int w = textWidth(text, scale);
   return w <= width ? scale : std::max(0.35, scale * double(width) / double(w));
 }
 
@@ -59,8 +63,7 @@ void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv:
   constexpr int kLine = kLegendLine, kSwatch = 30, kGap = 10, kPad = kLegendPad, kMargin = kLegendMargin;
   int widest = 0;
   for (const auto& e : entries) {
-    int baseline = 0;
-    widest = std::max(widest, cv::getTextSize(e.label, cv::FONT_HERSHEY_SIMPLEX, kFontScale, 1, &baseline).width);
+    widest = std::max(widest, textWidth(e.label, kFontScale));
   }
   const int w = widest + kSwatch + kGap + 2 * kPad, h = legendHeight(entries.size());
   // The corner of the plot where the box hides the least of what is drawn (top right on a tie).

@@ -24,6 +24,8 @@ void drawLegend(cv::Mat& img, const std::vector<LegendEntry>& entries, const cv:
 // Pixels from a plot box's top edge to the bottom of a legend of `entries` placed in a top
 // corner: a plot that keeps its data below this leaves the legend nothing to hide.
 int legendDepth(size_t entries);
+// Width in pixels of `text` in the plots' font (Hershey simplex, thickness 1) at `scale`.
+int textWidth(const std::string& text, double scale);
 // The font scale, at most `scale`, at which `text` fits in `width` pixels (a title naming two
 // long file names); no smaller than 0.35, where it is cut instead.
 double fittingScale(const std::string& text, double scale, int width);
