@@ -10,6 +10,7 @@
 #include <chrono>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <filesystem>
 #include <iostream>
@@ -70,7 +71,49 @@ double nearestDepth(const cv::Mat& depth) {
   return nearest;
 }
 
-// Inverse depth (what the network sees best: near is bright) normalized by its maximum.
+// The colour of inverse depth `u` of the image's largest (0 = no depth or infinitely far, 1 =
+// the nearest depth): one definition for the image and its colour bar.
+cv::Mat magma(const cv::Mat& u) {
+  cv::Mat gray, color;
+  u.convertTo(gray, CV_8UC1, 255.0);
+  cv::applyColorMap(gray, color, cv::COLORMAP_MAGMA);
+  return color;
+}
+
+// The colour bar under the image: inverse depth from 0 (left) to the nearest depth's (right),
+// ticks at the depths 1, 2, 4 and 10 times the nearest one (u = 1, 1/2, 1/4, 1/10) and "inf"
+// at u = 0, a label left out where it would run into the one to its right.
+constexpr int kBarHeight = 12, kTickHeight = 3, kLabelHeight = 14;
+constexpr double kLabelScale = 0.35;
+
+cv::Mat colourBar(int width, double nearest) {
+  cv::Mat u(1, width, CV_32FC1);
+  for (int x = 0; x < width; ++x) u.at<float>(0, x) = width > 1 ? float(x) / float(width - 1) : 1.0f;
+  cv::Mat bar(kBarHeight + kTickHeight + kLabelHeight, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::repeat(magma(u), kBarHeight, 1, bar(cv::Rect(0, 0, width, kBarHeight)));
+  int free_right = width + 4;  // labels are placed right to left, 4 px apart
+  for (const double times : {1.0, 2.0, 4.0, 10.0, 0.0}) {
+    if (times > 0 && !(nearest > 0)) continue;  // no depth anywhere: only "inf"
+    const double at = times > 0 ? 1.0 / times : 0.0;
+    const int x = int(std::lround(at * (width - 1)));
+    char label[32];
+    if (times > 0) std::snprintf(label, sizeof label, "%.3g m", nearest * times);
+    else std::snprintf(label, sizeof label, "inf");
+    int baseline = 0;
+    const int w = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, kLabelScale, 1, &baseline).width;
+    const int left = std::clamp(x - w / 2, 0, std::max(0, width - w));
+    if (left + w + 4 > free_right) continue;
+    cv::line(bar, {x, kBarHeight}, {x, kBarHeight + kTickHeight - 1}, cv::Scalar(0, 0, 0));
+    cv::putText(bar, label, {left, kBarHeight + kTickHeight + kLabelHeight - 3}, cv::FONT_HERSHEY_SIMPLEX,
+                kLabelScale, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    free_right = left;
+  }
+  return bar;
+}
+
+// Inverse depth (what the network sees best: near is bright) normalized by its maximum, with
+// the colour bar that says which depth each colour is below it: the image's rows are the depth
+// map's, pixel for pixel.
 cv::Mat colorMap(const cv::Mat& depth) {
   cv::Mat inv(depth.size(), CV_32FC1);
   double max_inv = 0;
@@ -80,12 +123,11 @@ cv::Mat colorMap(const cv::Mat& depth) {
       inv.at<float>(y, x) = std::isfinite(d) && d > 0 ? 1.0f / d : 0.0f;
       max_inv = std::max(max_inv, double(inv.at<float>(y, x)));
     }
-  cv::Mat gray, color;
-  inv.convertTo(gray, CV_8UC1, max_inv > 0 ? 255.0 / max_inv : 0.0);
-  cv::applyColorMap(gray, color, cv::COLORMAP_MAGMA);
-  return color;
+  if (max_inv > 0) inv /= max_inv;
+  cv::Mat image;
+  cv::vconcat(magma(inv), colourBar(depth.cols, max_inv > 0 ? 1.0 / max_inv : 0.0), image);
+  return image;
 }
-
 
 std::unique_ptr<depth::DisparityNetwork> makeNetwork(const Options& o,
                                                      std::unique_ptr<gpu::Context>& context) {
@@ -144,7 +186,7 @@ int run(const Options& o) {
             << depth.rows << " (camera fx " << camera.fx() << "), " << ms << " ms\n";
   // The colour image is scaled to this image's own nearest depth: say which that is.
   std::cout << "cnnsvo-depth: " << o.stem << "_color.png: inverse depth, brightest at the nearest "
-            << nearestDepth(depth) << " m, darker farther (1 / depth)"
+            << nearestDepth(depth) << " m, darker farther (1 / depth), a colour bar below"
             << (o.weights.empty() ? "; random weights: the depth means nothing" : "") << "\n";
   return 0;
 }

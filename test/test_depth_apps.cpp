@@ -85,7 +85,8 @@ void expectOutputs(const fs::path& stem, int w, int h) {
   EXPECT_NEAR(d16.at<std::uint16_t>(h / 2, w / 2), depth.at<float>(h / 2, w / 2) * 256.0f, 0.51f);
   const cv::Mat color = cv::imread(stem.string() + "_color.png", cv::IMREAD_UNCHANGED);
   ASSERT_EQ(color.type(), CV_8UC3);
-  ASSERT_EQ(color.size(), depth.size());
+  ASSERT_EQ(color.cols, depth.cols);
+  ASSERT_GT(color.rows, depth.rows) << "the image, then its colour bar";
   const cv::Mat disp = io::readNpy(stem.string() + "_disp.npy");
   ASSERT_EQ(disp.cols, 128);
   ASSERT_EQ(disp.rows, 64);
@@ -109,6 +110,34 @@ TEST_F(DepthApps, CpuWritesDepthPngsAndDisparityOfTheRightSizes) {
   said << "brightest at the nearest " << nearest << " m";
   EXPECT_NE(r.out.find(said.str()), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("random weights: the depth means nothing"), std::string::npos) << r.out;
+
+  // The colour bar under the image (its first row: inverse depth 0 at the left to the nearest
+  // depth's at the right) says which depth each colour is: the nearest pixel has the bar's
+  // right end's colour, the farthest the colour where the bar reaches its inverse depth.
+  const cv::Mat color = cv::imread((dir_ / "cpu").string() + "_color.png", cv::IMREAD_COLOR);
+  ASSERT_FALSE(color.empty());
+  double farthest = 0;
+  cv::Point near_px, far_px;
+  cv::minMaxLoc(depth, nullptr, &farthest, &near_px, &far_px);
+  ASSERT_GT(farthest, 1.5 * nearest) << "a depth range to read the bar over";
+  const auto bar = [&](double u) { return color.at<cv::Vec3b>(depth.rows, int(std::lround(u * (depth.cols - 1)))); };
+  const auto close = [](cv::Vec3b a, cv::Vec3b b) {
+    return std::abs(a[0] - b[0]) <= 8 && std::abs(a[1] - b[1]) <= 8 && std::abs(a[2] - b[2]) <= 8;
+  };
+  EXPECT_EQ(color.at<cv::Vec3b>(near_px), bar(1.0));
+  EXPECT_TRUE(close(color.at<cv::Vec3b>(far_px), bar(nearest / farthest)))
+      << color.at<cv::Vec3b>(far_px) << " against " << bar(nearest / farthest);
+  EXPECT_FALSE(close(bar(0.0), bar(1.0)));
+  // Its labels are dark text on white below the gradient, the nearest depth's at the right end.
+  int dark = 0, dark_at_right_end = 0;
+  for (int y = depth.rows + 15; y < color.rows; ++y)
+    for (int x = 0; x < color.cols; ++x) {
+      const bool is_dark = color.at<cv::Vec3b>(y, x)[1] < 128;
+      dark += is_dark;
+      dark_at_right_end += is_dark && x >= color.cols - 10;
+    }
+  EXPECT_GT(dark, 20);
+  EXPECT_GT(dark_at_right_end, 0);
 }
 
 TEST_F(DepthApps, VulkanPathAgreesWithCpuAndNamesTheDevice) {
