@@ -155,13 +155,15 @@ std::string percentCell(int count, double value, int width, int digits) {
 }
 
 void printTable(FILE* out, const mapping::ConvergenceReport& r) {
-  std::fprintf(out, "%-5s %6s %9s %11s %11s %11s %11s   converged after k = 1, 2, ... updates\n", "prior",
+  std::fprintf(out, "%-9s %6s %9s %11s %11s %11s %11s   converged after k = 1, 2, ... updates\n", "prior",
                "seeds", "converged", "median upd", "wrong >5 %", "within 2 %", "median err");
-  for (const auto& [name, p] : {std::pair{"cnn", &r.cnn}, {"svo", &r.svo}}) {
+  std::vector<std::pair<const char*, const mapping::PriorConvergence*>> rows{{"cnn", &r.cnn}, {"svo", &r.svo}};
+  if (r.svo_own_test) rows.emplace_back("svo (own)", &*r.svo_own_test);
+  for (const auto& [name, p] : rows) {
     char updates[32];
     if (p->converged > 0) std::snprintf(updates, sizeof updates, "%11.1f", p->median_updates);
     else std::snprintf(updates, sizeof updates, "%11s", "-");
-    std::fprintf(out, "%-5s %6d %9d %s %s %s %s  ", name, p->seeds, p->converged, updates,
+    std::fprintf(out, "%-9s %6d %9d %s %s %s %s  ", name, p->seeds, p->converged, updates,
                  percentCell(p->converged, p->wrong_fraction, 11, 1).c_str(),
                  percentCell(p->converged, p->accurate_fraction, 11, 1).c_str(),
                  percentCell(p->converged, p->median_converged_error, 11, 2).c_str());
@@ -253,15 +255,27 @@ int run(const Options& o) {
   const mapping::ConvergenceReport report = mapping::runConvergenceExperiment(
       source.camera, source.count, source.read, options, [&](int done, int) { progress.update(size_t(done)); });
 
+  // The convergence tests as the filter applies them: "sigma < mu / 25" or "sigma < z_range / 50".
+  const auto testText = [](const mapping::DepthFilterOptions& f, bool relative) {
+    return std::string("sigma < ") + (relative ? "mu / " + number(f.relative_threshold)
+                                               : "z_range / " + number(f.convergence_threshold));
+  };
+  const mapping::DepthFilterOptions common = mapping::commonTestOptions(options);
+  const bool cnn_relative = common.relative != mapping::RelativeConvergence::None;
+  const std::string tests =
+      "both priors converged when " + testText(common, cnn_relative) +
+      (report.svo_own_test ? " (svo (own): the mapper's test for SVO-prior seeds, " +
+                                 testText(options.filter, false) + ")"
+                           : "");
   FILE* out = o.json ? stderr : stdout;
   const std::string skipped =
       report.skipped_references > 0
           ? " (" + std::to_string(report.skipped_references) + " left out: no corner with ground-truth depth)"
           : "";
   std::fprintf(out, "cnnsvo-convergence: %s; %d reference keyframes%s, %d previous keyframes re-fed and "
-               "%d following frames each; parameters %s (convergence: sigma < %s / %g)\n",
+               "%d following frames each; parameters %s; %s\n",
                source.name.c_str(), report.reference_keyframes, skipped.c_str(), o.refeed, o.updates, o.params.c_str(),
-               options.filter.relative_convergence ? "mu" : "z_range", options.filter.convergence_threshold);
+               tests.c_str());
   std::fprintf(out, "seeds: those whose 8x8 patch at their level has one true depth (within 2 %%); "
                "the others have no single truth to judge\n");
   std::fprintf(out, "simulated network (where the source has no network depth): scale %g, smooth log-depth "
@@ -275,17 +289,23 @@ int run(const Options& o) {
                               " reference keyframes" +
                               (o.refeed > 0 ? ", " + std::to_string(o.refeed) + " re-fed keyframes each" : "") +
                               ", true poses",
-                          source.name + "; parameters " + o.params + ", converged when sigma < " +
-                              (options.filter.relative_convergence ? "mu" : "z_range") + " / " +
-                              number(options.filter.convergence_threshold));
+                          source.name + "; parameters " + o.params + ", both priors converged when " +
+                              testText(common, cnn_relative));
     std::fprintf(out, "plot: %s\n", o.plot.c_str());
   }
   if (o.json)
     std::cout << nlohmann::json{{"version", apps::buildVersion()},
                                 {"source", source.name},
                                 {"parameters", o.params},
-                                {"convergence_threshold", options.filter.convergence_threshold},
-                                {"convergence_relative", options.filter.relative_convergence},
+                                {"convergence_test",
+                                 {{"relative", cnn_relative},
+                                  {"threshold", cnn_relative ? common.relative_threshold : common.convergence_threshold}}},
+                                {"svo_own_test",
+                                 report.svo_own_test
+                                     ? nlohmann::json{{"relative", false},
+                                                      {"threshold", options.filter.convergence_threshold},
+                                                      {"result", priorJson(*report.svo_own_test)}}
+                                     : nlohmann::json(nullptr)},
                                 {"reference_keyframes", report.reference_keyframes},
                                 {"skipped_references", report.skipped_references},
                                 {"updates", o.updates},

@@ -494,9 +494,10 @@ TEST_F(Apps, TrackingBenchmarkJsonHasTheMedianThe95thPercentileAndTheBreakdown) 
 // cnnsvo-convergence's JSON as the issue names it, consistent with itself, and its PNG.
 // `updates`: the most updates a seed can take (re-fed keyframes + following frames).
 void expectConvergenceJson(const json& j, int updates) {
-  for (const char* prior : {"cnn", "svo"}) {
+  for (const char* prior : {"cnn", "svo", "svo_own_test"}) {
     SCOPED_TRACE(prior);
-    const json& p = j.at(prior);
+    if (std::string(prior) == "svo_own_test" && j.at(prior).is_null()) continue;
+    const json& p = std::string(prior) == "svo_own_test" ? j.at(prior).at("result") : j.at(prior);
     const int seeds = p.at("seeds").get<int>(), converged = p.at("converged").get<int>();
     EXPECT_GT(seeds, 0);
     EXPECT_LE(converged, seeds);
@@ -540,47 +541,65 @@ void expectConvergenceJson(const json& j, int updates) {
   EXPECT_NEAR(j.at("cnn").at("sigma_curve").at(0).get<double>(), 1.0 / 6.0, 1e-9);
 }
 
-TEST_F(Apps, UnderTheRelativeConvergenceTestTheDefaultDriveMeetsIssue6sConvergenceAcceptance) {
+// The share of a prior's converged seeds that converged within `updates` updates.
+double convergedWithin(const json& prior, int updates) {
+  int within = 0;
+  const json& histogram = prior.at("updates_histogram");
+  for (int k = 0; k < updates && k < int(histogram.size()); ++k) within += histogram.at(size_t(k)).get<int>();
+  return double(within) / prior.at("converged").get<double>();
+}
+
+TEST_F(Apps, UnderTheCnnSeedsRelativeTestTheDefaultDriveMeetsIssue6sConvergenceAcceptance) {
   // Issue 6: on the synthetic drive the CNN prior converges in <= 3 updates median, the SVO
   // prior clearly later, and >= 95 % of the converged CNN seeds lie within 2 % of the truth.
-  // With the relative test (sigma < mu / T) the default drive does all three (measured: T = 50:
-  // CNN 173 converged, median 3, 100 %, SVO median 5; T = 20, where the full VO keeps its
-  // accuracy: 245, median 2, 98.0 %, SVO 4). The issue's own test, z_range / 50, converges in
-  // 1 update and keeps the simulated network's error (37.5 % within 2 %, docs/BENCHMARKS.md).
-  for (const int threshold : {50, 20}) {
-    SCOPED_TRACE("threshold " + std::to_string(threshold));
-    const fs::path config = write("relative.yaml", "seed_convergence_relative: true\nseed_convergence_sigma2_thresh: " +
-                                                       std::to_string(threshold) + "\n");
-    const auto r = runCommand((kBin / "cnnsvo-convergence").string() + " --config " + config.string() + " --json", dir_);
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    const json j = json::parse(r.out);
-    EXPECT_TRUE(j.at("convergence_relative").get<bool>());
-    EXPECT_EQ(j.at("convergence_threshold").get<double>(), threshold);
-    const json& cnn = j.at("cnn");
-    const json& svo = j.at("svo");
-    std::cout << "threshold " << threshold << ": CNN prior: " << cnn.at("converged") << " converged, median "
-              << cnn.at("median_updates") << " updates, " << 100 * cnn.at("accurate_fraction").get<double>()
-              << " % within 2 %; SVO prior: median " << svo.at("median_updates") << " updates\n";
-    ASSERT_GT(cnn.at("converged").get<int>(), 100);
-    EXPECT_LE(cnn.at("median_updates").get<double>(), 3.0);
-    EXPECT_GE(svo.at("median_updates").get<double>(), cnn.at("median_updates").get<double>() + 2);
-    EXPECT_GE(cnn.at("accurate_fraction").get<double>(), 0.95);
-  }
+  // With the CNN seeds held to sigma < mu / 25 (seed_convergence_relative: cnn) and both priors
+  // to that test (measured on scenes 1-6: CNN median 2-3, 95.3-98.7 % within 2 %; SVO median
+  // 4-5, and no SVO seed converged in fewer than 4 updates, where 51-78 % of the CNN seeds had).
+  // Not the default: the tracker then has 28 % fewer matches (docs/BENCHMARKS.md).
+  const fs::path config = write("relative.yaml", "seed_convergence_relative: cnn\n");
+  const auto r = runCommand((kBin / "cnnsvo-convergence").string() + " --config " + config.string() + " --json", dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j.at("convergence_test"), (json{{"relative", true}, {"threshold", 25.0}}));
+  expectConvergenceJson(j, 5);  // the SVO prior's own-test result too
+  const json& cnn = j.at("cnn");
+  const json& svo = j.at("svo");
+  const int cnn_median = int(cnn.at("median_updates").get<double>());
+  std::cout << "CNN prior: " << cnn.at("converged") << " converged, median " << cnn_median << " updates, "
+            << 100 * cnn.at("accurate_fraction").get<double>() << " % within 2 %, "
+            << 100 * convergedWithin(cnn, cnn_median) << " % by its median; SVO prior: median "
+            << svo.at("median_updates") << " updates, " << 100 * convergedWithin(svo, cnn_median) << " % by then\n";
+  ASSERT_GT(cnn.at("converged").get<int>(), 100);
+  EXPECT_LE(cnn_median, 3);
+  EXPECT_GE(cnn.at("accurate_fraction").get<double>(), 0.95);
+  // Clearly more: a later median, and by the CNN prior's median (which half its seeds reach) a
+  // tenth of the SVO prior's at most.
+  EXPECT_GT(svo.at("median_updates").get<double>(), cnn_median);
+  EXPECT_LE(convergedWithin(svo, cnn_median), 0.1);
+  // The mapper's own test for SVO-prior seeds, z_range / 50, reported beside: there they pass
+  // sooner (measured: median 3, 93.2 % within 2 %).
+  const json& own = j.at("svo_own_test");
+  EXPECT_EQ(own.at("relative"), false);
+  EXPECT_EQ(own.at("threshold").get<double>(), 50.0);
+  EXPECT_EQ(own.at("result").at("seeds"), svo.at("seeds")) << "the same seeds";
+  EXPECT_GT(own.at("result").at("converged").get<int>(), svo.at("converged").get<int>());
+  EXPECT_NE(r.err.find("svo (own)"), std::string::npos) << r.err;
 }
 
 TEST_F(Apps, WithAnExactDepthPriorTheIssuesOwnTestMeetsIssue6sConvergenceAcceptance) {
-  // The same acceptance under CNN-SVO's test (sigma < z_range / 50) with a depth prior that has
-  // no error of its own: the >= 95 % within 2 % then says that the filter keeps a right prior
-  // right (wrong matches pull seeds away), not how much of a network's error a seed converged at
-  // its first match keeps (measured: CNN 317 converged, median 1, 95.9 % within 2 %, 2.8 % wrong;
-  // SVO median 3; 95.9-99.3 % over scenes 1-6, docs/BENCHMARKS.md).
+  // CNN-SVO's test for every seed (sigma < z_range / 50, the default) with a depth prior that
+  // has no error of its own: far seeds pass it at their first match, so the >= 95 % within 2 %
+  // then says that the filter keeps a right prior right (wrong matches pull seeds away), not how
+  // much of a network's error it removes (measured: CNN 317 converged, median 1, 95.9 % within
+  // 2 %, 2.8 % wrong; SVO median 3; 95.9-99.3 % over scenes 1-6; with the simulated network
+  // 37.0 %, docs/BENCHMARKS.md).
   const auto r = runCommand((kBin / "cnnsvo-convergence").string() +
                                 " --network-scale 1 --network-smooth 0 --network-noise 0 --json",
                             dir_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json j = json::parse(r.out);
-  EXPECT_FALSE(j.at("convergence_relative").get<bool>());
-  EXPECT_EQ(j.at("convergence_threshold").get<double>(), 50.0);
+  EXPECT_EQ(j.at("convergence_test"), (json{{"relative", false}, {"threshold", 50.0}}));
+  EXPECT_TRUE(j.at("svo_own_test").is_null()) << "one test for both priors";
   const json& cnn = j.at("cnn");
   const json& svo = j.at("svo");
   std::cout << "CNN prior: " << cnn.at("converged") << " converged, median " << cnn.at("median_updates")
@@ -602,7 +621,8 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json j = json::parse(r.out);  // stdout is exactly one JSON object
   EXPECT_EQ(j.at("reference_keyframes").get<int>(), 2);  // frames 0 and 6 (12 + 4 > 13)
-  EXPECT_EQ(j.at("convergence_threshold").get<double>(), 50.0);
+  EXPECT_EQ(j.at("convergence_test"), (json{{"relative", false}, {"threshold", 50.0}}));
+  EXPECT_TRUE(j.at("svo_own_test").is_null());
   expectConvergenceJson(j, 4);
   EXPECT_NE(r.err.find("median upd"), std::string::npos) << "the table goes to stderr";
   const cv::Mat plot = cv::imread(png.string());
@@ -647,7 +667,8 @@ TEST_F(Apps, ConvergenceExperimentOnARenderedDriveAndOnADatasetFolder) {
   ASSERT_EQ(d.exit_code, 0) << d.err;
   const json dj = json::parse(d.out);
   EXPECT_EQ(dj.at("reference_keyframes").get<int>(), 2);  // frames 0 and 4
-  EXPECT_EQ(dj.at("convergence_threshold").get<double>(), 200.0);
+  EXPECT_EQ(dj.at("convergence_test"), (json{{"relative", false}, {"threshold", 200.0}})) << "SVO's test for all";
+  EXPECT_TRUE(dj.at("svo_own_test").is_null());
   EXPECT_EQ(dj.at("skipped_references").get<int>(), 0);
   expectConvergenceJson(dj, 3);
   // --frames on a dataset takes its first frames: 7 leave room for the updates of frame 0 only.

@@ -709,7 +709,8 @@ TEST(VoParameters, EveryKeySetsItsOwnField) {
       "quality_max_drop_fts: 33\nmin_num_features_kf: 34\nkfselect_mindist: 0.035\nuse_motion_model: false\n"
       "max_n_kfs: 36\ncore_n_kfs: 37\ncore_n_kfs_df: 38\nloba_num_iter: 39\nloba_thresh: 4.1\n"
       "loba_robust_huber_width: 4.2\ninit_min_disparity: 43.5\ninit_min_tracked: 44\ninit_min_inliers: 45\n"
-      "map_scale: 4.6\nseed_convergence_sigma2_thresh: 47.5\nseed_convergence_relative: true\nseed_max_n_kfs: 48\n");
+      "map_scale: 4.6\nseed_convergence_sigma2_thresh: 47.5\nseed_convergence_relative: all\n"
+      "seed_convergence_relative_thresh: 26.5\nseed_max_n_kfs: 48\n");
   std::vector<std::string> warnings;
   const config::VoParameters p = config::loadVoParameters(file, config::cnnSvoParameters(), warnings);
   EXPECT_TRUE(warnings.empty());
@@ -745,7 +746,8 @@ TEST(VoParameters, EveryKeySetsItsOwnField) {
   EXPECT_EQ(p.init_min_inliers, 45);
   EXPECT_EQ(p.map_scale, 4.6);
   EXPECT_EQ(p.seed_convergence_sigma2_thresh, 47.5);
-  EXPECT_TRUE(p.seed_convergence_relative);
+  EXPECT_EQ(p.seed_convergence_relative, "all");
+  EXPECT_EQ(p.seed_convergence_relative_thresh, 26.5);
   EXPECT_EQ(p.seed_max_n_kfs, 48);
 }
 
@@ -769,6 +771,10 @@ TEST(VoParameters, SvosSetIsRpgSvosDefaultsWhereCnnSvoChangedThem) {
   EXPECT_EQ(s.init_min_disparity, 50);
   EXPECT_EQ(s.init_min_tracked, 50);
   EXPECT_EQ(s.seed_convergence_sigma2_thresh, 200);
+  // Both hold every seed to sigma < z_range / threshold; the relative test is an option.
+  EXPECT_EQ(s.seed_convergence_relative, "none");
+  EXPECT_EQ(c.seed_convergence_relative, "none");
+  EXPECT_EQ(c.seed_convergence_relative_thresh, 25);
   for (const auto& [a, b, key] : {std::tuple{s.grid_size, c.grid_size, "grid_size"},
                                   {s.fast_threshold, c.fast_threshold, "fast_threshold"},
                                   {s.klt_max_level, c.klt_max_level, "klt_max_level"},
@@ -862,8 +868,15 @@ TEST(VoParameters, UnknownKeysAreErrorsWithTheNearestNameAndBadValuesNameTheKey)
   EXPECT_NE(errorOf("max_ftsxyz: 1\n").find("max_ftsxyz: expected a known parameter"), std::string::npos);
   EXPECT_EQ(errorOf("max_ftsxyz: 1\n").find("did you mean"), std::string::npos) << errorOf("max_ftsxyz: 1\n");
   EXPECT_NE(errorOf("max_ftsxy: 1\n").find("(did you mean max_fts?)"), std::string::npos);
+  // Which seeds take the relative test is a word (the boolean of earlier builds names them).
+  EXPECT_NE(errorOf("seed_convergence_relative: true\n").find("seed_convergence_relative: expected none, cnn or all (found true)"),
+            std::string::npos)
+      << errorOf("seed_convergence_relative: true\n");
+  EXPECT_NE(errorOf("seed_convergence_relative_thresh: 0\n").find("seed_convergence_relative_thresh: expected positive"),
+            std::string::npos);
   for (const char* text : {"reproj_thresh: .nan\n", "reproj_thresh: -2.0\n", "triang_min_corner_score: .nan\n",
-                           "kfselect_mindist: .nan\n", "poseoptim_thresh: .inf\n"})
+                           "kfselect_mindist: .nan\n", "poseoptim_thresh: .inf\n",
+                           "seed_convergence_relative_thresh: .nan\n"})
     EXPECT_THROW(config::loadVoParameters(write(text), config::cnnSvoParameters(), warnings), InputError)
         << text;
   EXPECT_THROW(config::loadVoParameters((dir.path() / "missing.yaml").string(),

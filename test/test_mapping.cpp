@@ -192,6 +192,36 @@ TEST(Seed, PriorsAndTheSearchInterval) {
   s.sigma2 = std::pow(cnn.mu / 50 * 0.99, 2);
   EXPECT_TRUE(mapping::converged(s, 50, true));
   EXPECT_FALSE(mapping::converged(s, 60, true));
+
+  // The filter picks the test by the seed's prior: with seed_convergence_relative "cnn" a seed
+  // from the network's depth takes the relative one, a seed on SVO's prior (a keyframe pixel
+  // without depth) the absolute one. s: sigma 0.99 mu / 50 = 0.00248 (7.9 % of z_range / 50).
+  mapping::DepthFilterOptions f;
+  EXPECT_EQ(f.relative, mapping::RelativeConvergence::None) << "CNN-SVO's test by default";
+  f.relative = mapping::RelativeConvergence::CnnSeeds;
+  f.convergence_threshold = 50;
+  f.relative_threshold = 50;
+  const mapping::SeedUpdate applied{true, 1.0};
+  s.sigma2 = std::pow(0.5 / 50 * 1.5, 2);  // sigma 0.015: over both bounds (0.01 and 0.0025)
+  EXPECT_FALSE(f.converges(s, applied));
+  s.sigma2 = std::pow(0.5 / 50 * 0.5, 2);  // 0.005: under z_range / 50, over mu / 50
+  s.from_depth_prior = false;
+  EXPECT_TRUE(f.converges(s, applied));
+  EXPECT_FALSE(f.relativeTest(s));
+  s.from_depth_prior = true;
+  EXPECT_TRUE(f.relativeTest(s));
+  EXPECT_FALSE(f.converges(s, applied));
+  f.relative_threshold = 20;  // mu / 20 = 0.00625 > 0.005
+  EXPECT_TRUE(f.converges(s, applied));
+  EXPECT_FALSE(f.converges(s, mapping::SeedUpdate{})) << "only after an applied update";
+  f.relative = mapping::RelativeConvergence::None;
+  f.relative_threshold = 50;
+  EXPECT_TRUE(f.converges(s, applied)) << "CNN-SVO's test";
+  f.relative = mapping::RelativeConvergence::All;
+  s.from_depth_prior = false;
+  EXPECT_FALSE(f.converges(s, applied));
+  EXPECT_EQ(mapping::parseRelativeConvergence("cnn"), mapping::RelativeConvergence::CnnSeeds);
+  EXPECT_THROW(mapping::parseRelativeConvergence("true"), InputError);
 }
 
 // ---------------------------------------------------------------- matcher pieces
@@ -776,16 +806,19 @@ TEST_F(RenderedSeeds, TheExperimentsSvoPriorTakesHalfTheNearestSceneDepth) {
 }
 
 TEST_F(RenderedSeeds, ARelativeConvergenceTestHoldsFarSeedsToTheSameAccuracy) {
-  // seed_convergence_relative: sigma < mu / 50 instead of z_range / 50. Every converged seed then
-  // has sigma/mu under 2 % whatever its depth, and more of the CNN seeds end within 2 % of the
-  // truth than with the absolute test (the default drive: 100 % against 33.3 %, median 3
-  // updates against 1; here 16 seeds, 100 % against 34.8 %; docs/BENCHMARKS.md).
+  // The relative test sigma < mu / 50 instead of z_range / 50 (CNN-SVO's, for every seed). Every
+  // converged seed then has sigma/mu under 2 % whatever its depth, and more of the CNN seeds end
+  // within 2 % of the truth than with the absolute test (the default drive: 100 % against
+  // 33.3 %, median 3 updates against 1; here 16 seeds, 100 % against 34.8 %; docs/BENCHMARKS.md).
   mapping::ConvergenceOptions o;
   o.reference_every = 10;
   o.updates = 5;
+  o.filter.relative = mapping::RelativeConvergence::None;
   const auto read = [&](int i) { return convergenceFrame(*scene_, i); };
   const auto absolute = mapping::runConvergenceExperiment(*scene_->camera, int(scene_->frames.size()), read, o);
-  o.filter.relative_convergence = true;
+  EXPECT_FALSE(absolute.svo_own_test) << "one test for both priors";
+  o.filter.relative = mapping::RelativeConvergence::All;
+  o.filter.relative_threshold = 50;
   const auto relative = mapping::runConvergenceExperiment(*scene_->camera, int(scene_->frames.size()), read, o);
   std::cout << "CNN prior within 2 %: absolute " << 100 * absolute.cnn.accurate_fraction << " % of "
             << absolute.cnn.converged << " (median " << absolute.cnn.median_updates << " updates), relative "
@@ -855,7 +888,8 @@ TEST(ConvergenceExperiment, WrongAndAccurateAreTheIssuesFiveAndTwoPercent) {
 TEST(Mapper, EveryParameterReachesItsOption) {
   config::VoParameters p;
   p.seed_convergence_sigma2_thresh = 77;
-  p.seed_convergence_relative = true;
+  p.seed_convergence_relative = "all";
+  p.seed_convergence_relative_thresh = 31;
   p.seed_max_n_kfs = 4;
   p.grid_size = 26;
   p.n_pyr_levels = 3;
@@ -870,7 +904,10 @@ TEST(Mapper, EveryParameterReachesItsOption) {
   const mapping::MapperOptions o = mapping::mapperOptions(p, mapping::PriorKind::Svo);
   EXPECT_EQ(o.filter.prior, mapping::PriorKind::Svo);
   EXPECT_EQ(o.filter.convergence_threshold, 77);
-  EXPECT_TRUE(o.filter.relative_convergence);
+  EXPECT_EQ(o.filter.relative, mapping::RelativeConvergence::All);
+  EXPECT_EQ(o.filter.relative_threshold, 31);
+  EXPECT_EQ(mapping::mapperOptions(config::cnnSvoParameters(), mapping::PriorKind::Cnn).filter.relative,
+            mapping::RelativeConvergence::None);
   EXPECT_EQ(o.filter.max_n_kfs, 4);
   EXPECT_EQ(o.filter.cell_size, 26);
   EXPECT_EQ(o.filter.detector_levels, 3);
@@ -978,7 +1015,8 @@ VoFigures runVoOnDrive(const Scene& scene, mapping::PriorKind prior) {
 TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
   // 100 frames at 10 m/s (99 m of curves), depth prior from the simulated network (8 % scale
   // error by design): the map takes about the prior's scale, so Sim3 alignment finds about
-  // 1 / 1.08 (measured 0.944: the fused seeds pull it 2 % towards the truth).
+  // 1 / 1.08 (measured 0.912, 1.5 % short of it; 0.897, 3.1 % beyond it, under the CNN seeds'
+  // relative test, where far seeds converge later and less at the prior's depth).
   const Scene scene = renderScene(100);
   const VoFigures cnn = runVoOnDrive(scene, mapping::PriorKind::Cnn);
   const VoFigures svo = runVoOnDrive(scene, mapping::PriorKind::Svo);
@@ -1001,7 +1039,9 @@ TEST(MonocularVo, ThinningTrackingOfTheFirstKeyframeMakesTheSecondKeyframeEarly)
   // moved 20 px. That frame becomes the second keyframe instead of a lost frame and a restarted
   // map. Since the first map takes the corners the tracker can match (levels 0-1), no scene of
   // 1-60 thins below CNN-SVO's 50 any more (scene 8 keeps the fewest: 54 at frame 4, 45 before),
-  // so the test raises quality_min_fts to 60 on scene 8.
+  // so the test raises quality_min_fts to 60 on scene 8. (Under the CNN seeds' relative test,
+  // seed_convergence_relative: cnn, the second keyframe's points come later: at 60, 13 of
+  // scenes 1-60 lose a frame after it, none with CNN-SVO's; docs/BENCHMARKS.md.)
   config::VoParameters parameters = config::cnnSvoParameters();
   parameters.quality_min_fts = 60;
   for (const std::uint32_t seed : {8u}) {
@@ -1067,6 +1107,7 @@ TEST_F(RenderedSeeds, SeedsLiveForMaxNKfsKeyframesAndDieWithTheirKeyframe) {
   // map removes are dropped at the next update (no point may be anchored in a removed keyframe).
   mapping::DepthFilterOptions o;
   o.convergence_threshold = 1e9;  // nothing converges: the count is the life cycle's alone
+  o.relative_threshold = 1e9;
   mapping::DepthFilter filter(o);
   map::Map map;
   const auto seedsOf = [&](int keyframe_id) {

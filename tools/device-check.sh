@@ -22,6 +22,12 @@ device-bin/cnnsvo-bench-depth --runs 20 --verify --json >"$out/bench.json" 2>"$o
 rc=$?
 echo "exit status $rc" >>"$out/bench.txt"
 cat "$out/bench.txt"
+# Figures from a CPU Vulkan device (a Mesa driver found where the NVIDIA one failed to load) are
+# not the GPU's: stop here, saying so, rather than time llvmpipe twice.
+if grep -q '\[cpu,' "$out/bench.txt"; then
+  echo "device-check: the network ran on a CPU Vulkan device, not the GPU; no GPU figures" | tee -a "$out/bench.txt"
+  exit 3
+fi
 # The same network with direct 3x3 convolutions, for the Winograd / direct ratio on this GPU.
 device-bin/cnnsvo-bench-depth --runs 20 --conv3x3 direct --json >"$out/bench_direct.json" \
   2>"$out/bench_direct.txt"

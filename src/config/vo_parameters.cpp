@@ -58,6 +58,7 @@ const std::map<std::string, Setter>& setters() {
       {"map_scale", field(&VoParameters::map_scale)},
       {"seed_convergence_sigma2_thresh", field(&VoParameters::seed_convergence_sigma2_thresh)},
       {"seed_convergence_relative", field(&VoParameters::seed_convergence_relative)},
+      {"seed_convergence_relative_thresh", field(&VoParameters::seed_convergence_relative_thresh)},
       {"seed_max_n_kfs", field(&VoParameters::seed_max_n_kfs)},
   };
   return s;
@@ -178,7 +179,7 @@ VoParameters loadVoParameters(const std::string& path, const VoParameters& base,
 }
 
 void validate(const VoParameters& p, const std::string& source) {
-  const auto require = [&](bool ok, const char* key, const char* expected) {
+  const auto require = [&](bool ok, const char* key, const std::string& expected) {
     if (!ok) throw InputError(source, key, expected);
   };
   require(p.grid_size >= 4, "grid_size", "at least 4 px");
@@ -191,7 +192,8 @@ void validate(const VoParameters& p, const std::string& source) {
                                    {p.loba_robust_huber_width, "loba_robust_huber_width"},
                                    {p.init_min_disparity, "init_min_disparity"},
                                    {p.map_scale, "map_scale"},
-                                   {p.seed_convergence_sigma2_thresh, "seed_convergence_sigma2_thresh"}})
+                                   {p.seed_convergence_sigma2_thresh, "seed_convergence_sigma2_thresh"},
+                                   {p.seed_convergence_relative_thresh, "seed_convergence_relative_thresh"}})
     require(std::isfinite(value), key, "a finite number");
   require(p.fast_threshold > 0, "fast_threshold", "positive");
   require(p.triang_min_corner_score >= 0, "triang_min_corner_score", "0 or more");
@@ -233,6 +235,10 @@ void validate(const VoParameters& p, const std::string& source) {
   require(p.init_min_inliers > 0, "init_min_inliers", "positive");
   require(p.map_scale > 0, "map_scale", "positive");
   require(p.seed_convergence_sigma2_thresh > 0, "seed_convergence_sigma2_thresh", "positive");
+  require(p.seed_convergence_relative == "none" || p.seed_convergence_relative == "cnn" ||
+              p.seed_convergence_relative == "all",
+          "seed_convergence_relative", "none, cnn or all (found " + p.seed_convergence_relative + ")");
+  require(p.seed_convergence_relative_thresh > 0, "seed_convergence_relative_thresh", "positive");
   require(p.seed_max_n_kfs > 0, "seed_max_n_kfs", "positive");
 }
 

@@ -73,19 +73,20 @@ std::shared_ptr<map::Frame> makeFrame(int index, const std::shared_ptr<geometry:
 double relativeError(const Seed& s, double truth) { return std::abs(1.0 / s.mu - truth) / truth; }
 double relativeSigma(const Seed& s) { return std::sqrt(s.sigma2) / s.mu; }
 
-// One prior on one reference keyframe: the mapper's filter (convergence) and the same seeds
-// with the convergence test off (the error and sigma curves).
+// One prior on one reference keyframe: the mapper's filter with the convergence test of
+// `filter`, and (with `curves`) the same seeds with the convergence test off (the error and
+// sigma curves).
 void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference, std::pair<double, double> scene_depth,
               const std::vector<std::shared_ptr<map::Frame>>& previous,
               const std::vector<std::shared_ptr<map::Frame>>& following,
-              const std::shared_ptr<geometry::PinholeCamera>& camera, const ConvergenceOptions& options,
-              Tally& tally) {
+              const std::shared_ptr<geometry::PinholeCamera>& camera, const DepthFilterOptions& filter,
+              bool curves, Tally& tally) {
   const cv::Mat prior_depth = prior == PriorKind::Cnn ? reference.depth_prior : cv::Mat();
   const auto truthOf = [&](const Seed& s) {
     return singleTrueDepth(reference.depth_gt, *camera, s.px, s.level);
   };
 
-  DepthFilterOptions live_options = options.filter;
+  DepthFilterOptions live_options = filter;
   live_options.prior = prior;
   DepthFilter live(live_options);
   map::Map live_map;
@@ -97,6 +98,7 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference, std::
 
   DepthFilterOptions curve_options = live_options;
   curve_options.convergence_threshold = std::numeric_limits<double>::infinity();
+  curve_options.relative_threshold = std::numeric_limits<double>::infinity();
   DepthFilter curve(curve_options);
   map::Map curve_map;
   const auto curve_kf = makeFrame(ref, camera, reference);
@@ -104,6 +106,7 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference, std::
   curve.addKeyframe(curve_kf, depth_median, depth_min, prior_depth);
   std::map<int, int> recorded;  // seed id -> updates already recorded
   const auto record = [&]() {
+    if (!curves) return;
     for (const Seed& s : curve.seeds()) {
       const auto truth = truthOf(s);
       if (!truth) continue;
@@ -121,7 +124,7 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference, std::
   const auto update = [&](const map::Frame& frame, bool newest_only) {
     auto promoted = live.updateSeeds(frame, live_map, newest_only).promoted;
     converged.insert(converged.end(), std::make_move_iterator(promoted.begin()), std::make_move_iterator(promoted.end()));
-    curve.updateSeeds(frame, curve_map, newest_only);
+    if (curves) curve.updateSeeds(frame, curve_map, newest_only);
     record();
   };
   for (const auto& keyframe : previous) update(*keyframe, /*newest_only=*/true);  // re-fed, oldest first
@@ -217,6 +220,12 @@ std::optional<double> singleTrueDepth(const cv::Mat& depth_gt, const geometry::P
   return double(depth_gt.at<float>(v, u)) / camera.unproject(px).normalized().z();
 }
 
+DepthFilterOptions commonTestOptions(const ConvergenceOptions& options) {
+  DepthFilterOptions common = options.filter;
+  if (options.common_test && common.relative == RelativeConvergence::CnnSeeds) common.relative = RelativeConvergence::All;
+  return common;
+}
+
 std::vector<int> referenceKeyframes(int frame_count, const ConvergenceOptions& options) {
   std::vector<int> references;
   for (int r = std::max(options.refeed_keyframes, 0); r + options.updates < frame_count; r += options.reference_every)
@@ -245,7 +254,9 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
   const auto cam = std::make_shared<geometry::PinholeCamera>(camera);
   // A seed measures every re-fed keyframe and every following frame: that many updates at most.
   const int most_updates = options.refeed_keyframes + options.updates;
-  Tally cnn(most_updates), svo(most_updates);
+  Tally cnn(most_updates), svo(most_updates), svo_own(most_updates);
+  const DepthFilterOptions common = commonTestOptions(options);
+  const bool svo_test_differs = common.relative != options.filter.relative;
   ConvergenceReport report;
   for (size_t n = 0; n < references.size(); ++n) {
     const int ref = references[n];
@@ -268,8 +279,10 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
       checkFrame(f, camera, ref + i, false);
       following.push_back(makeFrame(ref + i, cam, f));
     }
-    runPrior(PriorKind::Cnn, ref, reference, *scene_depth, previous, following, cam, options, cnn);
-    runPrior(PriorKind::Svo, ref, reference, *scene_depth, previous, following, cam, options, svo);
+    runPrior(PriorKind::Cnn, ref, reference, *scene_depth, previous, following, cam, common, true, cnn);
+    runPrior(PriorKind::Svo, ref, reference, *scene_depth, previous, following, cam, common, true, svo);
+    if (svo_test_differs)
+      runPrior(PriorKind::Svo, ref, reference, *scene_depth, previous, following, cam, options.filter, false, svo_own);
     ++report.reference_keyframes;
     if (progress) progress(int(n) + 1, int(references.size()));
   }
@@ -279,6 +292,10 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
                          " had none: blank frames?)");
   report.cnn = summarise(cnn, options);
   report.svo = summarise(svo, options);
+  if (svo_test_differs) {
+    report.svo_own_test = summarise(svo_own, options);
+    report.svo_own_test->curve = report.svo.curve;  // the same seeds, untested
+  }
   return report;
 }
 

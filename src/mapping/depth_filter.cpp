@@ -24,6 +24,22 @@ PriorKind parsePriorKind(const std::string& name) {
   throw InputError("--prior", name, "cnn or svo");
 }
 
+RelativeConvergence parseRelativeConvergence(const std::string& name) {
+  if (name == "none") return RelativeConvergence::None;
+  if (name == "cnn") return RelativeConvergence::CnnSeeds;
+  if (name == "all") return RelativeConvergence::All;
+  throw InputError("seed_convergence_relative", name, "none, cnn or all");
+}
+
+bool DepthFilterOptions::relativeTest(const Seed& seed) const {
+  return relative == RelativeConvergence::All || (relative == RelativeConvergence::CnnSeeds && seed.from_depth_prior);
+}
+
+bool DepthFilterOptions::converges(const Seed& seed, const SeedUpdate& update) const {
+  const bool rel = relativeTest(seed);
+  return convergesWith(seed, update, rel ? relative_threshold : convergence_threshold, rel);
+}
+
 DepthFilter::DepthFilter(DepthFilterOptions options) : options_(options) {}
 
 std::shared_ptr<map::Frame> DepthFilter::keyframeOf(const Seed& s) const {
@@ -70,6 +86,7 @@ int DepthFilter::addKeyframe(const std::shared_ptr<map::Frame>& keyframe, double
       const float z = depth.at<float>(v, u);
       if (std::isfinite(z) && z > 0) {
         prior = cnnPrior(double(z) / s.bearing.z(), scene_depth_min);
+        s.from_depth_prior = true;
         ++seeds_with_depth_prior_;
       } else {
         ++seeds_without_depth_prior_;
@@ -158,7 +175,7 @@ SeedUpdateStats DepthFilter::updateSeeds(const map::Frame& frame, map::Map& map,
       ++stats.dropped;
       continue;
     }
-    if (convergesWith(s, update, options_.convergence_threshold, options_.relative_convergence)) {
+    if (options_.converges(s, update)) {
       converged_now.push_back(s);
       continue;
     }

@@ -16,7 +16,8 @@ MapperOptions mapperOptions(const config::VoParameters& p, PriorKind prior) {
   MapperOptions o;
   o.filter.prior = prior;
   o.filter.convergence_threshold = p.seed_convergence_sigma2_thresh;
-  o.filter.relative_convergence = p.seed_convergence_relative;
+  o.filter.relative = parseRelativeConvergence(p.seed_convergence_relative);
+  o.filter.relative_threshold = p.seed_convergence_relative_thresh;
   o.filter.max_n_kfs = p.seed_max_n_kfs;
   o.filter.cell_size = p.grid_size;
   o.filter.detector_levels = p.n_pyr_levels;

@@ -52,8 +52,16 @@ struct VoParameters {
   int init_min_inliers = 40;              // KLT + homography: triangulated inliers
   double map_scale = 1.0;                 // KLT + homography: median depth of the first map
   // Depth filter
-  double seed_convergence_sigma2_thresh = 50;  // SVO 1.0: 200
-  bool seed_convergence_relative = false;  // sigma < mu / thresh instead of z_range / thresh
+  double seed_convergence_sigma2_thresh = 50;  // sigma < z_range / thresh (SVO 1.0: 200)
+  // The seeds held to sigma < mu / seed_convergence_relative_thresh instead: "none" (CNN-SVO's
+  // and SVO's test for every seed), "cnn" (those that start from the network's depth) or "all".
+  // A CNN seed's sigma0 = mu / 6 is relative to its depth; under z_range / 50 a far one passes
+  // at its first match and keeps the network's error (reference section 1.8, analysis): 37 % of
+  // converged CNN seeds within 2 % of the truth, against 95-99 % under "cnn". But "cnn" leaves
+  // the tracker 28 % fewer matches (far seeds stay seeds), so it is not the default
+  // (docs/BENCHMARKS.md, thirty-second session).
+  std::string seed_convergence_relative = "none";
+  double seed_convergence_relative_thresh = 25;
   int seed_max_n_kfs = 3;                 // seeds are dropped after this many keyframes
 };
 

@@ -32,6 +32,11 @@ struct ConvergenceFrame {
 
 struct ConvergenceOptions {
   DepthFilterOptions filter;   // its prior is ignored: both priors are run
+  // Both priors held to the CNN seeds' convergence test, so that their update counts compare
+  // (the paper's comparison: how soon each prior's seeds reach the same certainty). Where the
+  // filter holds the SVO prior's seeds to another test (seed_convergence_relative: cnn), the SVO
+  // prior is also run under that one, as the mapper runs it (ConvergenceReport::svo_own_test).
+  bool common_test = true;
   int reference_every = 10;    // a reference keyframe every this many frames
   int updates = 5;             // frames fed after each reference keyframe
   // Keyframes before the reference re-fed to its new seeds first, oldest first, as the mapper
@@ -53,9 +58,9 @@ struct ConvergenceCurvePoint {
   double mean_sigma = 0;       // sigma / mu of the inverse depth (relative depth deviation)
 };
 
-// Converged seeds whose true depth lies in [min_m, max_m). The convergence test compares sigma
-// with z_range / threshold in inverse depth, the same bound for near and far seeds, so sigma/mu
-// at convergence (and the error) grows with the depth.
+// Converged seeds whose true depth lies in [min_m, max_m). Under the absolute test (sigma <
+// z_range / threshold, the same bound in inverse depth for near and far seeds) sigma/mu at
+// convergence, and the error, grow with the depth; under the relative one they do not.
 struct DepthBinConvergence {
   double min_m = 0, max_m = 0;  // max_m is +inf for the last bin
   int converged = 0;
@@ -84,7 +89,14 @@ struct ConvergenceReport {
   // seeds nothing, so there is nothing to measure).
   int skipped_references = 0;
   PriorConvergence cnn, svo;
+  // The SVO prior under the mapper's own test for its seeds, where that is not the common one
+  // (its error and sigma curves are the same seeds' as `svo`'s: the curves run untested).
+  std::optional<PriorConvergence> svo_own_test;
 };
+
+// The filter options the experiment holds the SVO prior's seeds to: the CNN seeds' test where
+// `common_test` (what the report's `svo` is measured with).
+DepthFilterOptions commonTestOptions(const ConvergenceOptions& options);
 
 // The reference keyframes of a drive of `frame_count` frames: r = refeed_keyframes, then every
 // reference_every frames while r + updates < frame_count.

@@ -3,7 +3,8 @@
 // sections 1.8 and 2.11): every keyframe gets seeds in its free grid cells, each initialised
 // from a depth prior (the CNN's depth at the feature, or SVO's scene-depth prior); every later
 // frame updates every seed by an epipolar search; a seed whose inverse-depth deviation falls
-// under z_range / threshold becomes a candidate map point; seeds die after max_n_kfs keyframes.
+// under z_range / threshold (or, where `relative` says so, mu / relative_threshold) becomes a
+// candidate map point; seeds die after max_n_kfs keyframes.
 // Deterministic and single-threaded: the mapping thread (issue 7) calls it in order. The map
 // may be shared with a tracker (shareMap): the filter then locks it only to read the keyframes'
 // features and membership and to promote converged seeds, not during the epipolar searches.
@@ -24,10 +25,19 @@ namespace cnnsvo::mapping {
 enum class PriorKind { Cnn, Svo };
 PriorKind parsePriorKind(const std::string& name);  // "cnn" or "svo"
 
+// The seeds held to the relative convergence test (seed_convergence_relative).
+enum class RelativeConvergence { None, CnnSeeds, All };
+RelativeConvergence parseRelativeConvergence(const std::string& name);  // "none", "cnn" or "all"
+
 struct DepthFilterOptions {
   PriorKind prior = PriorKind::Cnn;
-  double convergence_threshold = 50;  // seed_convergence_sigma2_thresh (SVO 1.0: 200)
-  bool relative_convergence = false;  // seed_convergence_relative: sigma < mu / threshold
+  // A seed converges when sigma < z_range / convergence_threshold (seed_convergence_sigma2_thresh,
+  // SVO 1.0: 200), or, if `relative` holds it, sigma < mu / relative_threshold.
+  double convergence_threshold = 50;
+  RelativeConvergence relative = RelativeConvergence::None;  // seed_convergence_relative
+  double relative_threshold = 25;                                // seed_convergence_relative_thresh
+  bool relativeTest(const Seed& seed) const;
+  bool converges(const Seed& seed, const SeedUpdate& update) const;
   int max_n_kfs = 3;                  // seeds older than this many keyframes are dropped
   // New seeds: FAST + Shi-Tomasi in the free cells (as the tracker's detector).
   int cell_size = 30;

@@ -21,6 +21,7 @@ struct Seed {
   double mu = 0;           // mean inverse depth along the bearing [1/m]
   double sigma2 = 0;       // variance of the inverse depth
   double z_range = 0;      // inverse-depth range of the outlier density
+  bool from_depth_prior = false;  // started from the network's depth (the CNN prior)
   int updates = 0;         // measurements fused (inliers and outliers)
 
   double sigma() const;
@@ -36,8 +37,9 @@ struct SeedPrior {
 // SVO: mu = 1/d_mean (the keyframe's median scene depth), z_range = 1/d_min, sigma2 =
 // z_range^2 / 36, with d_min the value the frame handler passes (half the minimum scene depth).
 SeedPrior svoPrior(double scene_depth_median, double scene_depth_min);
-// CNN-SVO: mu = 1/d_cnn, sigma2 = 1/(6 d_cnn)^2; z_range = 1/d_min as SVO (the outlier range and
-// the convergence test). d_cnn is the predicted depth along the bearing.
+// CNN-SVO: mu = 1/d_cnn, sigma2 = 1/(6 d_cnn)^2; z_range = 1/d_min as SVO (the outlier range,
+// and the convergence test where the filter holds CNN seeds to the absolute one). d_cnn is the
+// predicted depth along the bearing.
 SeedPrior cnnPrior(double depth_along_bearing, double scene_depth_min);
 
 // The one-pixel angle 2 atan(1 / (2 f)) the measurement noise is derived from.
