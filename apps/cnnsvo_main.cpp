@@ -345,9 +345,33 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
   return outcome;
 }
 
+// Where a run that an error stopped writes the frames it did: OUT/partial/, so that the files of
+// an earlier run in OUT stay whole (an interrupted run writes into OUT: the user asked for the
+// frames done).
+fs::path partialFolder(const fs::path& out) {
+  const fs::path folder = out / "partial";
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  if (!fs::is_directory(folder, ec))
+    throw InputError(folder.string(), "folder", "a folder for the outputs of the stopped run (" +
+                                                   (ec ? ec.message() : std::string("a file is in its place")) + ")");
+  return folder;
+}
+
+// A run that wrote into OUT leaves no stopped run's files in OUT/partial/ to be taken for its own.
+void removeStalePartial(const fs::path& out) {
+  const fs::path folder = out / "partial";
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) return;
+  for (const auto& name : kOutputs) fs::remove(folder / name, ec);
+  fs::remove(folder, ec);  // only if nothing else is in it
+}
+
 // Warnings and the exit status once every output is written: 2 for a frame that could not be
-// read or failed depth predictions, 128 + the signal for an interrupted run.
-int reportEnd(const apps::RunRecord& record, mapping::PriorKind prior, const apps::InterruptRequest& interrupt) {
+// read or failed depth predictions, 128 + the signal for an interrupted run. `written`: the
+// folder the outputs went to.
+int reportEnd(const apps::RunRecord& record, mapping::PriorKind prior, const apps::InterruptRequest& interrupt,
+              const fs::path& written) {
   // A depth prior that is mostly NaN or non-positive where the seeds are is a broken source (the
   // seeds fall back to the SVO prior one by one, so the run itself goes on).
   const auto& stats = record.stats;
@@ -369,11 +393,12 @@ int reportEnd(const apps::RunRecord& record, mapping::PriorKind prior, const app
               << stats.first_depth_failure << std::endl;
   };
   if (!record.stopped_early.empty()) {
-    const std::string kept = "the outputs hold its first " + std::to_string(record.reports.size()) + " of " +
-                             std::to_string(record.frames_in_dataset) + " frames";
+    const std::string frames = std::to_string(record.reports.size()) + " of " +
+                               std::to_string(record.frames_in_dataset) + " frames";
+    const std::string kept = "the outputs hold its first " + frames;
     if (record.stopped_by_error) {
-      std::cerr << "cnnsvo: error: " << record.stopped_early << " (the run stopped there; " << kept << ")"
-                << std::endl;
+      std::cerr << "cnnsvo: error: " << record.stopped_early << " (the run stopped there; the outputs of its first "
+                << frames << " are in " << written.string() << ")" << std::endl;
       reportDepthFailures();
       return 2;
     }
@@ -458,7 +483,8 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   apps::closeProgressLine();
 
   const TrackingEvents events = trackingEvents(record);
-  apps::OutputSet out(o.out, kOutputs);
+  const fs::path out_folder = record.stopped_by_error ? partialFolder(o.out) : o.out;
+  apps::OutputSet out(out_folder, kOutputs);
   writeTrajectoriesAndMap(record, out);
   printRunSummary(record, o, events);
   const std::string log = logJson(record, o, spec.backend, events).dump(2) + '\n';
@@ -484,12 +510,13 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   const EvaluationOutcome evaluation = evaluateAndPlot(record, gt, out, summary);
   out.write("summary.json", [&](const fs::path& path) { apps::writeTextFile(path, summary.dump(2) + '\n'); });
   out.commit();
-  std::cout << "wrote " << o.out.string()
+  if (!record.stopped_by_error) removeStalePartial(o.out);
+  std::cout << "wrote " << out_folder.string()
             << "/{keyframes_tum.txt, keyframes_kitti.txt, frames_tum.txt, frames_kitti.txt, map.ply, "
                "log.json, summary.json, trajectory.png"
             << (evaluation.errors_plotted ? ", errors.png" : "") << "}\n";
   warnWithoutAMap(record, events);
-  const int status = reportEnd(record, system_options.prior, interrupt);
+  const int status = reportEnd(record, system_options.prior, interrupt, out_folder);
   if (evaluation.error.empty()) return status;
   std::cerr << "cnnsvo: error: " << evaluation.error << " (the run's outputs are written)" << std::endl;
   return status == 0 ? 2 : status;

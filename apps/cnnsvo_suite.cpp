@@ -92,6 +92,7 @@ T get(const YAML::Node& node, const std::string& key, const std::string& where, 
 // A key the suite does not know is a typo (or a file for another program): an error, where
 // ignoring it would run the suite without what the user asked for.
 void rejectUnknown(const YAML::Node& node, const std::set<std::string>& known, const std::string& where) {
+  std::set<std::string> seen;
   for (const auto& kv : node) {
     std::string key;
     try {
@@ -99,6 +100,9 @@ void rejectUnknown(const YAML::Node& node, const std::set<std::string>& known, c
     } catch (const YAML::Exception&) {
       throw InputError(where, "key " + YAML::Dump(kv.first), "a name");
     }
+    // yaml-cpp keeps both of a repeated key and reads the first: the second, the user's last
+    // word, was silently lost.
+    if (!seen.insert(key).second) throw InputError(where, key, "one value (the key appears twice)");
     if (known.count(key)) continue;
     std::string names;
     for (const auto& k : known) names += (names.empty() ? "" : ", ") + k;
@@ -435,7 +439,7 @@ std::vector<geometry::Vec3> positions(const std::vector<geometry::SE3>& poses) {
 // Reads what a sequence's run would read first (the dataset's camera, images and ground truth;
 // the trajectory's poses and frame range), so that a broken file stops the suite before its
 // first run, and a dry run says so. A missing file is not an error: the sequence is skipped.
-void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Options& o) {
+void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite) {
   if (missingFile(s)) return;
   if (!s.dataset.empty()) {
     const auto dataset = io::openDataset(s.dataset, datasetOptions(s));
@@ -444,16 +448,17 @@ void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite, const Opt
       apps::requireDepthFor(backend, "depth", "depth_dir",
                             "depth: vulkan or cpu with weights, or priors: [svo] with init: klt", *dataset,
                             dataset->frame(0));
-    // A dry run reads every frame (image and depth maps) as a run would: a truncated image at
-    // frame 10 of 40 is found now, not by the sequence's first run.
-    if (o.dry_run) {
-      apps::ProgressBar bar("checking " + s.name + "'s frames", dataset->size());
-      for (size_t i = 1; i < dataset->size(); ++i) {
-        (void)dataset->frame(i);
-        bar.update(i + 1);
-      }
-      apps::closeProgressLine();
+    // Every frame (image and depth maps) is read as a run would, a dry run's or not: a
+    // truncated image at frame 10 of 40 is found now, before the first run, not by it after the
+    // suite's earlier tables were replaced.
+    // Progress where the reading takes a while (a hundred frames take about a second).
+    std::optional<apps::ProgressBar> bar;
+    if (dataset->size() >= 100) bar.emplace("checking " + s.name + "'s frames", dataset->size());
+    for (size_t i = 1; i < dataset->size(); ++i) {
+      (void)dataset->frame(i);
+      if (bar) bar->update(i + 1);
     }
+    apps::closeProgressLine();
   } else if (!s.trajectory.empty()) {
     synth::trajectorySlice(s.trajectory, s.first, s.frames);
   }
@@ -792,7 +797,7 @@ int runSuite(const SuiteSpec& suite, const Options& o) {
   const config::VoParameters params = suiteParameters(suite);
   SuiteState state;
   state.total = int(suite.sequences.size() * suite.priors.size()) * runs;
-  for (const auto& seq : suite.sequences) checkSequenceFiles(seq, suite, o);
+  for (const auto& seq : suite.sequences) checkSequenceFiles(seq, suite);
   checkWeights(suite);
   requireOutputsAreNotInputs(suite, o);
   // A suite that would run nothing at all (a wrong --data-dir, say) is an error before it

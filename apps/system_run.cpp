@@ -82,12 +82,30 @@ void requirePlaybackRateOption(double rate) {
   requirePlaybackRate(rate, "--playback-rate", text.str());
 }
 
+namespace {
+bool hasFinitePositiveDepth(const cv::Mat& depth) {
+  if (depth.type() != CV_32FC1) return true;  // the reader's own checks name other types
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* row = depth.ptr<float>(y);
+    for (int x = 0; x < depth.cols; ++x)
+      if (std::isfinite(row[x]) && row[x] > 0) return true;
+  }
+  return false;
+}
+}  // namespace
+
 void requireDepthFor(depth::DepthBackend backend, const std::string& option, const std::string& folder_option,
                      const std::string& no_depth_files, const io::Dataset& dataset, const io::DatasetFrame& first) {
   const std::string name = depth::backendName(backend);
-  if ((backend == depth::DepthBackend::Simulated || backend == depth::DepthBackend::GroundTruth) &&
-      first.depth_gt.empty())
+  const bool from_ground_truth =
+      backend == depth::DepthBackend::Simulated || backend == depth::DepthBackend::GroundTruth;
+  if (from_ground_truth && first.depth_gt.empty())
     throw InputError(dataset.name(), "depth_gt", "ground-truth depth maps (SEQ/depth_gt/) for " + option + " " + name);
+  // The first map's points come from frame 0's depth: a map of NaN, zeros or infinities would
+  // seed nothing, and the run would end with no pose and no word of why.
+  if (from_ground_truth && !hasFinitePositiveDepth(first.depth_gt))
+    throw InputError(dataset.name(), "ground-truth depth of frame 0 (SEQ/depth_gt/)",
+                     "at least one finite positive depth in metres for " + option + " " + name);
   // A folder of depth maps without the first frame's names the file it looked for.
   if (backend == depth::DepthBackend::Files && first.depth.empty() && !first.depth_path.empty())
     throw InputError(first.depth_path, "depth", "the first frame's depth map for " + option + " files");

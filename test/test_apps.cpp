@@ -58,8 +58,8 @@ class Apps : public ::testing::Test {
     return dir_ / name;
   }
   // A drive written by cnnsvo-synth into dir_/drive with the given options; its folder.
-  fs::path synthDrive(const std::string& args) {
-    const fs::path seq = dir_ / "drive";
+  fs::path synthDrive(const std::string& args, const std::string& name = "drive") {
+    const fs::path seq = dir_ / name;
     const auto synth = runCommand((kBin / "cnnsvo-synth").string() + " --out " + seq.string() + " " + args, dir_);
     EXPECT_EQ(synth.exit_code, 0) << synth.err;
     return seq;
@@ -879,7 +879,7 @@ TEST_F(Apps, MainProgramPacedAcrossALongGapStopsAtOnceWhenInterrupted) {
 
 TEST_F(Apps, MainProgramAFrameThatBreaksMidRunKeepsTheFramesBeforeIt) {
   // The 31st image is truncated: the run stops there with a one-line error naming the file,
-  // exit status 2, and the outputs of the 30 frames before it written.
+  // exit status 2, and the outputs of the 30 frames before it written into OUT/partial/.
   const fs::path seq = synthDrive("--frames 40 --size 768x256");
   ASSERT_FALSE(HasFailure());
   const fs::path png = seq / "image_0" / "000030.png";
@@ -890,9 +890,9 @@ TEST_F(Apps, MainProgramAFrameThatBreaksMidRunKeepsTheFramesBeforeIt) {
   const std::string last_line = r.err.substr(r.err.rfind("cnnsvo: error: "));
   EXPECT_EQ(countLines(last_line), 1) << r.err;
   EXPECT_NE(last_line.find(png.string()), std::string::npos) << r.err;
-  EXPECT_NE(last_line.find("first 30 of 40 frames"), std::string::npos) << r.err;
-  EXPECT_EQ(countLines(readText(out / "frames_kitti.txt")), 30);
-  std::ifstream log_in(out / "log.json");
+  EXPECT_NE(last_line.find("first 30 of 40 frames are in " + (out / "partial").string()), std::string::npos) << r.err;
+  EXPECT_EQ(countLines(readText(out / "partial" / "frames_kitti.txt")), 30);
+  std::ifstream log_in(out / "partial" / "log.json");
   const json log = json::parse(log_in);
   EXPECT_NE(log["stopped_early"].get<std::string>().find("000030.png"), std::string::npos);
 }
@@ -1020,7 +1020,8 @@ TEST_F(Apps, MainProgramAFailedDepthPriorAfterALossKeepsTheFramesBeforeIt) {
   // Frames 20-44 are black, so tracking is lost; at frame 45 the tracker re-seeds the map from
   // its depth prior and waits for it, but --depth files has maps for frames 0-19 only. The run
   // stops there with a one-line error naming the map, exit status 2, and the outputs of the
-  // frames before it written (they were all lost once).
+  // frames before it written (they were all lost once) into OUT/partial/: an earlier run's files
+  // in OUT stay as they were (a stopped run once replaced them).
   const fs::path seq = synthDrive("--frames 60 --size 768x256");
   ASSERT_FALSE(HasFailure());
   const fs::path maps = dir_ / "maps";
@@ -1033,6 +1034,8 @@ TEST_F(Apps, MainProgramAFailedDepthPriorAfterALossKeepsTheFramesBeforeIt) {
     cv::imwrite((seq / "image_0" / name).string(), cv::Mat(256, 768, CV_8UC1, cv::Scalar(0)));
   }
   const fs::path out = dir_ / "out";
+  fs::create_directories(out);
+  std::ofstream(out / "frames_kitti.txt") << "an earlier run\n";
   const auto r = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --depth files --depth-dir " +
                                 maps.string() + " --out " + out.string(),
                             dir_);
@@ -1043,14 +1046,24 @@ TEST_F(Apps, MainProgramAFailedDepthPriorAfterALossKeepsTheFramesBeforeIt) {
   EXPECT_NE(line.find("depth map of frame "), std::string::npos) << line;
   // Named by the file it was looked for in (it named the frame's image).
   EXPECT_NE(line.find("cnnsvo: error: " + (maps / "depth_").string()), std::string::npos) << line;
-  EXPECT_NE(line.find("(the run stopped there; the outputs hold its first "), std::string::npos) << line;
-  const int frames = countLines(readText(out / "frames_kitti.txt"));
+  EXPECT_NE(line.find("(the run stopped there; the outputs of its first "), std::string::npos) << line;
+  EXPECT_NE(line.find("are in " + (out / "partial").string() + ")"), std::string::npos) << line;
+  EXPECT_EQ(readText(out / "frames_kitti.txt"), "an earlier run\n");
+  EXPECT_FALSE(fs::exists(out / "log.json"));
+  const int frames = countLines(readText(out / "partial" / "frames_kitti.txt"));
   EXPECT_GE(frames, 45) << r.err;
   EXPECT_LT(frames, 60) << r.err;
-  std::ifstream log_in(out / "log.json");
+  std::ifstream log_in(out / "partial" / "log.json");
   const json log = json::parse(log_in);
   EXPECT_EQ(log["frames"].get<int>(), frames);
   EXPECT_NE(log["stopped_early"].get<std::string>().find("depth map of frame "), std::string::npos);
+  // A complete run into the same folder writes its own files there and removes the stopped
+  // run's, which could be taken for its own.
+  const auto again = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --depth gt --out " +
+                                    out.string(), dir_);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(countLines(readText(out / "frames_kitti.txt")), 60);
+  EXPECT_FALSE(fs::exists(out / "partial"));
 }
 
 TEST_F(Apps, MainProgramSkipsTheEvaluationOfTwoKeyframes) {
@@ -1837,36 +1850,54 @@ TEST_F(Apps, ASuitesRelativeDatasetPathsAreReadFromItsFolder) {
   EXPECT_NE(here.out.find("d: dataset ../drive"), std::string::npos) << here.out;
 }
 
-TEST_F(Apps, SuiteKeepsTheOtherSequencesTablesWhenOneBreaksMidRun) {
-  // A dataset whose sixth image is truncated passes the up-front checks (its camera and first
-  // image read) and breaks during its run: the suite reports it, runs the next sequence, writes
-  // the tables with "error" in its row, and exits 2.
+TEST_F(Apps, SuiteReadsEveryFrameBeforeItsFirstRunAndKeepsTheEarlierTables) {
+  // A dataset whose sixth image is truncated: the suite reads every frame before its first run,
+  // a dry run's or not, so it stops there naming the image (exit 2) and runs nothing. It used
+  // to find it during the sequence's run, after the earlier suite's tables had been replaced.
   const fs::path drive = synthDrive("--frames 12 --size 768x256");
   const fs::path png = drive / "image_0" / "000005.png";
   fs::resize_file(png, fs::file_size(png) / 2);
   const auto suite = write("suite.yaml",
                            "runs: 1\npriors: [cnn]\nsync: true\nsize: 768x256\nsequences:\n"
-                           "  - {name: broken, dataset: " + drive.string() + ", depth: gt}\n"
-                           "  - {name: good, path: straight, frames: 12}\n");
-  // The dry run reads every frame of a dataset and names the broken one (it read the first).
+                           "  - {name: good, path: straight, frames: 12}\n"
+                           "  - {name: broken, dataset: " + drive.string() + ", depth: gt}\n");
   const auto dry = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --dry-run --out " +
                                   (dir_ / "out").string(), dir_);
   EXPECT_EQ(dry.exit_code, 2) << dry.err;
   EXPECT_NE(dry.err.find("cnnsvo-suite: error: " + png.string()), std::string::npos) << dry.err;
   EXPECT_FALSE(fs::exists(dir_ / "out"));
-  const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --json --cache-dir " +
-                                (dir_ / "cache").string() + " --out " + (dir_ / "out").string(),
+  const fs::path out = dir_ / "out";
+  fs::create_directories(out);
+  write("out/suite.md", "an earlier suite");
+  const auto r = runCommand((kBin / "cnnsvo-suite").string() + " " + suite.string() + " --cache-dir " +
+                                (dir_ / "cache").string() + " --out " + out.string(),
                             dir_);
   EXPECT_EQ(r.exit_code, 2) << r.err;
-  EXPECT_NE(r.err.find("broken: " + png.string()), std::string::npos) << r.err;
-  const json j = json::parse(r.out);
-  ASSERT_EQ(j["results"].size(), 1u);
-  EXPECT_EQ(j["results"][0]["sequence"], "good");
-  EXPECT_TRUE(j["errors"].contains("broken"));
-  std::ifstream in(dir_ / "out" / "suite.md");
-  const std::string md((std::istreambuf_iterator<char>(in)), {});
-  EXPECT_NE(md.find("| broken | error |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| good |"), std::string::npos) << md;
+  EXPECT_NE(r.err.find("cnnsvo-suite: error: " + png.string()), std::string::npos) << r.err;
+  EXPECT_EQ(countLines(r.err), 1) << r.err;
+  EXPECT_EQ(readText(out / "suite.md"), "an earlier suite");
+  EXPECT_FALSE(fs::exists(out / "runs")) << "no run started";
+
+  // A first ground-truth depth map without one finite positive depth seeds no first map: named
+  // before any run too (the runs once ended with no pose and a plot error).
+  const fs::path nan_drive = synthDrive("--frames 6 --size 768x256", "nan-drive");
+  cv::Mat nan_depth = cnnsvo::io::readNpy((nan_drive / "depth_gt" / "depth_0.npy").string());
+  nan_depth.setTo(std::numeric_limits<float>::quiet_NaN());
+  cnnsvo::io::writeNpy((nan_drive / "depth_gt" / "depth_0.npy").string(), nan_depth);
+  const auto nan_suite = write("nan.yaml", "runs: 1\npriors: [cnn]\nsync: true\nsize: 768x256\nsequences:\n"
+                                           "  - {name: nan, dataset: " + nan_drive.string() + "}\n");
+  const auto n = runCommand((kBin / "cnnsvo-suite").string() + " " + nan_suite.string() + " --dry-run", dir_);
+  EXPECT_EQ(n.exit_code, 2) << n.err;
+  EXPECT_NE(n.err.find("ground-truth depth of frame 0"), std::string::npos) << n.err;
+  EXPECT_EQ(countLines(n.err), 1) << n.err;
+  const auto main = runCommand((kBin / "cnnsvo").string() + " " + nan_drive.string() + " --sync --out " +
+                                   (dir_ / "nan-out").string(), dir_);
+  EXPECT_EQ(main.exit_code, 2) << main.err;
+  EXPECT_NE(main.err.find(nan_drive.string() + ": ground-truth depth of frame 0 (SEQ/depth_gt/): expected at least "
+                          "one finite positive depth"),
+            std::string::npos)
+      << main.err;
+  EXPECT_FALSE(fs::exists(dir_ / "nan-out" / "log.json"));
 }
 
 TEST_F(Apps, SuiteStopsWhenItsOwnOutputsCannotBeWrittenAndKeepsTheEarlierTables) {
@@ -2012,6 +2043,9 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
            {"priors: [svo]\nsequences:\n  - {name: a, path: curves, depth: none}\n", "priors [svo] and init klt"},
            // Values checked as the suite's keys, not as the command-line options they become.
            {"runs: 0\nsequences:\n  - {name: a, path: curves}\n", "bad.yaml: runs: 0: expected at least 1"},
+           // A key twice (yaml-cpp read the first; the second, the last word, was lost).
+           {"runs: 1\nruns: 2\nsequences:\n  - {name: a, path: curves}\n", "bad.yaml: runs: expected one value (the key appears twice)"},
+           {"sequences:\n  - {name: a, path: curves, path: straight}\n", "path: expected one value (the key appears twice)"},
            {"init: bar\nsequences:\n  - {name: a, path: curves}\n", "bad.yaml: init: bar: expected"},
            {"params: foo\nsequences:\n  - {name: a, path: curves}\n", "bad.yaml: params: foo: expected"},
            {"sequences:\n  - {name: a, path: curves, depth: magic}\n", "sequence a: depth: magic: expected"},
