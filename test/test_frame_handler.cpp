@@ -848,8 +848,13 @@ TEST(VoParameters, UnknownKeysAreErrorsWithTheNearestNameAndBadValuesNameTheKey)
     config::loadVoParameters(write("grid_size: wide\n"), config::cnnSvoParameters(), warnings);
     ADD_FAILURE() << "a word for an integer was accepted";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("grid_size"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("grid_size: expected an integer, found 'wide'"), std::string::npos) << e.what();
   }
+  // The type the key takes, in words.
+  EXPECT_NE(errorOf("grid_size: 2.5\n").find("grid_size: expected an integer, found '2.5'"), std::string::npos);
+  EXPECT_NE(errorOf("reproj_thresh: far\n").find("reproj_thresh: expected a number, found 'far'"), std::string::npos);
+  EXPECT_NE(errorOf("use_motion_model: maybe\n").find("use_motion_model: expected true or false, found 'maybe'"),
+            std::string::npos);
   EXPECT_THROW(config::loadVoParameters(write("klt_min_level: 5\n"), config::cnnSvoParameters(), warnings),
                InputError);
   // The bounds themselves: klt_max_level 8 and max_n_kfs 3 are the last values accepted.

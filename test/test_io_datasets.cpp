@@ -430,6 +430,52 @@ TEST(ImageFiles, ATruncatedPngIsAnErrorNamingTheFileAndLibpngStaysSilent) {
   EXPECT_INPUT_ERROR_MENTIONS(readImage(dir.str(), false), "an existing image file");
 }
 
+TEST(ImageFiles, DamagedImageDataIsOneErrorLineWithWhatTheDecoderSaid) {
+  TempDir dir;
+  // A PNG whose compressed IDAT data is damaged under a valid CRC: libpng finds it while
+  // decoding and prints "libpng error: ..." itself, which made the error two lines.
+  const std::string png = dir / "a.png";
+  writeImage(png, greyPattern(70, 20, 1));
+  std::string bytes;
+  {
+    std::ifstream in(png, std::ios::binary);
+    bytes.assign((std::istreambuf_iterator<char>(in)), {});
+  }
+  const size_t idat = bytes.find("IDAT");
+  ASSERT_NE(idat, std::string::npos);
+  const size_t length = (size_t(std::uint8_t(bytes[idat - 4])) << 24) | (size_t(std::uint8_t(bytes[idat - 3])) << 16) |
+                        (size_t(std::uint8_t(bytes[idat - 2])) << 8) | size_t(std::uint8_t(bytes[idat - 1]));
+  ASSERT_GT(length, 8u);
+  for (size_t k = idat + 4 + length / 2; k < idat + 4 + length; ++k) bytes[k] = char(~bytes[k]);
+  const uLong crc = crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(&bytes[idat]), uInt(4 + length));
+  for (int k = 0; k < 4; ++k) bytes[idat + 4 + length + size_t(k)] = char((crc >> (24 - 8 * k)) & 0xFF);
+  writeText(png, bytes);
+  testing::internal::CaptureStderr();
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(png, false), "a.png: image: expected an undamaged image (its decoder says: libpng");
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
+
+  // A JPEG whose scan data stops short before its end marker: libjpeg fills the missing rows
+  // with grey and warns on stderr ("Corrupt JPEG data: premature end of data segment"); that
+  // image is damaged too.
+  const std::string jpg = dir / "a.jpg";
+  cv::Mat noise(96, 128, CV_8UC1);
+  cv::randu(noise, 0, 255);
+  std::vector<unsigned char> jpeg;
+  ASSERT_TRUE(cv::imencode(".jpg", noise, jpeg));
+  ASSERT_GT(jpeg.size(), 4000u);
+  std::string cut(jpeg.begin(), jpeg.begin() + long(jpeg.size() / 2));
+  cut += std::string("\xFF\xD9");
+  writeText(jpg, cut);
+  testing::internal::CaptureStderr();
+  EXPECT_INPUT_ERROR_MENTIONS(readImage(jpg, false), "a.jpg: image: expected an undamaged image (its decoder says: ");
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
+  // The whole JPEG reads, and says nothing.
+  writeText(jpg, std::string(jpeg.begin(), jpeg.end()));
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(readImage(jpg, false).size(), cv::Size(128, 96));
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
+}
+
 TEST(ImageFiles, AnImageLargerThanACameraImageIsRefusedFromItsHeaderBeforeItIsDecoded) {
   TempDir dir;
   // 8192 pixels wide is read; 8193 is not.
@@ -1077,6 +1123,10 @@ TEST(EurocDataset, BadSensorYamlNamesTheFileAndKey) {
   const std::string msg = inputErrorOf([&] { openDataset(dir.str()); });
   EXPECT_NE(msg.find("sensor.yaml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("intrinsics"), std::string::npos) << msg;
+  // A key twice: yaml-cpp read the first and the second was lost without a word.
+  writeText(cam0 + "/sensor.yaml", "%YAML:1.0\n---\nresolution: [40, 30]\ncamera_model: pinhole\n"
+                                   "intrinsics: [50, 50, 20, 15]\nintrinsics: [60, 60, 20, 15]\n");
+  EXPECT_INPUT_ERROR_MENTIONS(openDataset(dir.str()), "sensor.yaml: intrinsics: expected one value (the key appears twice)");
 }
 
 TEST(EurocDataset, ATimestampOutOfOrderNamesItsLine) {
@@ -1099,6 +1149,7 @@ TEST(FolderDataset, SortsImagesByNameWithDefaultTimes) {
   writeImage(dir / "img_001.pgm", greyPattern(40, 30, 1));
   writeImage(dir / "img_003.PNG", colourPattern(40, 30, 3));
   writeText(dir / "notes.txt", "not an image\n");
+  writeImage(dir / ".img_000.png", greyPattern(40, 30, 4));  // hidden: an editor's, not a frame
   writeText(dir / "cam.yaml", cameraYaml(40, 30, 100, 20, 15));
   DatasetOptions options;
   options.camera_yaml = dir / "cam.yaml";

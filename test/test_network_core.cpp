@@ -133,7 +133,7 @@ TEST(MonodepthGraph, ConcatOrderAndHeads) {
   }
 }
 
-TEST(MonodepthGraph, AnyMultipleOf64UpTo4096AndNothingElse) {
+TEST(MonodepthGraph, AnyMultipleOf64UpTo4096ASideAnd2048x1024PixelsAndNothingElse) {
   const NetworkGraph small = buildMonodepthResnet50(128, 64);
   EXPECT_EQ(small.tensors[size_t(small.disp1)], (TensorShape{2, 64, 128}));
   EXPECT_EQ(small.parameterCount(), 58452008);  // weights do not depend on the size
@@ -149,6 +149,18 @@ TEST(MonodepthGraph, AnyMultipleOf64UpTo4096AndNothingElse) {
     EXPECT_NE(std::string(e.what()).find("up to 4096"), std::string::npos) << e.what();
   }
   EXPECT_THROW(buildMonodepthResnet50(4160, 256), std::invalid_argument);
+  // Pixels in all: 2048x1024 and 4096x512 are the largest; 4096x4096 was accepted and killed
+  // for memory at 23 GB on a 24 GiB machine (the CPU twin).
+  EXPECT_TRUE(isNetworkInputSize(2048, 1024));
+  EXPECT_TRUE(isNetworkInputSize(4096, 512));
+  EXPECT_FALSE(isNetworkInputSize(4096, 576));
+  EXPECT_FALSE(isNetworkInputSize(2048, 1088));
+  try {
+    buildMonodepthResnet50(4096, 4096);
+    ADD_FAILURE() << "4096x4096 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("2048x1024 pixels in all"), std::string::npos) << e.what();
+  }
 }
 
 TEST(NetworkWeights, RandomWeightsAreDeterministicValidAndHeScaled) {

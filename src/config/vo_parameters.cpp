@@ -7,6 +7,7 @@
 #include <functional>
 #include <map>
 #include <set>
+#include <type_traits>
 #include <utility>
 
 #include "cnnsvo/error.hpp"
@@ -15,12 +16,24 @@ namespace cnnsvo::config {
 
 namespace {
 
-// One setter per YAML key, reading the node as the field's type.
-using Setter = std::function<void(VoParameters&, const YAML::Node&)>;
+// One setter per YAML key, reading the node as the field's type, and that type in words for
+// the error when the node is not one.
+struct Setter {
+  std::function<void(VoParameters&, const YAML::Node&)> set;
+  const char* type = "";
+};
+
+template <typename T>
+const char* typeInWords() {
+  if constexpr (std::is_same_v<T, bool>) return "true or false";
+  else if constexpr (std::is_integral_v<T>) return "an integer";
+  else if constexpr (std::is_floating_point_v<T>) return "a number";
+  else return "a word";
+}
 
 template <typename T>
 Setter field(T VoParameters::*member) {
-  return [member](VoParameters& p, const YAML::Node& n) { p.*member = n.as<T>(); };
+  return {[member](VoParameters& p, const YAML::Node& n) { p.*member = n.as<T>(); }, typeInWords<T>()};
 }
 
 const std::map<std::string, Setter>& setters() {
@@ -162,16 +175,15 @@ VoParameters loadVoParameters(const std::string& path, const VoParameters& base,
     // else is a typo or a file for another program, and silently ignoring it would run with
     // a default the user meant to change.
     if (ignoredKeys().count(key)) {
-      warnings.push_back(path + ": " + key + " is not used by cnnsvo (ignored)");
+      warnings.push_back(path + ": " + key + " is not used by this odometry (ignored)");
       continue;
     }
     const auto it = setters().find(key);
     if (it == setters().end()) throw InputError(path, key, unknownKeyExpectation(key));
     try {
-      it->second(p, kv.second);
+      it->second.set(p, kv.second);
     } catch (const YAML::Exception&) {
-      throw InputError(path, key, "a value of the parameter's type, found '" +
-                                      YAML::Dump(kv.second) + "'");
+      throw InputError(path, key, std::string(it->second.type) + ", found '" + YAML::Dump(kv.second) + "'");
     }
   }
   validate(p, path);

@@ -137,12 +137,16 @@ class GraphBuilder {
 };
 }  // namespace
 
-constexpr const char* kInputSizeRule = "positive multiples of 64 up to 4096 (e.g. 512x256)";
+constexpr const char* kInputSizeRule =
+    "positive multiples of 64 up to 4096 a side and 2048x1024 pixels in all (e.g. 512x256)";
 
 bool isNetworkInputSize(int width, int height) {
-  // Up to 4096 a side, far past any camera the network is for: beyond, a typo would end in an
-  // allocation failure instead of a message.
-  return width > 0 && height > 0 && width % 64 == 0 && height % 64 == 0 && width <= 4096 && height <= 4096;
+  // Up to 4096 a side and 16 times the 512x256 the network is for, far past any camera it is
+  // for: its memory grows with the pixels (0.7 GiB at 512x256 on the device, so about 11 GiB at
+  // 2048x1024), and 4096x4096 was killed for memory on a 24 GiB machine instead of a message.
+  constexpr long kMaxPixels = 2048L * 1024L;
+  return width > 0 && height > 0 && width % 64 == 0 && height % 64 == 0 && width <= 4096 && height <= 4096 &&
+         long(width) * long(height) <= kMaxPixels;
 }
 
 void requireNetworkInputSize(int width, int height, const std::string& source) {

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include <yaml-cpp/yaml.h>
@@ -45,6 +46,11 @@ geometry::PinholeCamera loadEurocSensorYaml(const std::string& path) {
                      "valid YAML (" + e.msg + ")");
   }
   if (!root.IsMap()) throw InputError(path, "", "a YAML map with resolution, intrinsics, ...");
+  // yaml-cpp keeps both of a repeated key and reads the first: the second was silently lost.
+  std::set<std::string> seen;
+  for (const auto& kv : root)
+    if (kv.first.IsScalar() && !seen.insert(kv.first.Scalar()).second)
+      throw InputError(path, kv.first.Scalar(), "one value (the key appears twice)");
   const auto model = requireYamlKey<std::string>(root, path, "camera_model", "pinhole");
   if (model != "pinhole") throw InputError(path, "camera_model", "pinhole, found '" + model + "'");
   const auto res = requireYamlKey<std::vector<int>>(root, path, "resolution", "[width, height]");

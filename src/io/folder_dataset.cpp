@@ -22,6 +22,8 @@ namespace fs = std::filesystem;
 constexpr double kDefaultFramePeriod = 0.1;  // seconds, when the folder has no times.txt
 
 bool isImageFile(const fs::path& p) {
+  // A hidden file (an editor's or a file manager's ".000031.png") is no frame of the drive.
+  if (p.filename().string().rfind('.', 0) == 0) return false;
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });

@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <mutex>
+#include <sstream>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -61,6 +65,88 @@ void checkPngChunks(const std::vector<unsigned char>& b, const std::string& path
                    "a complete PNG (the file ends at byte " + std::to_string(b.size()) + " before its IEND chunk)");
 }
 
+// What the image decoders print on stderr while `decode` runs: libpng ("libpng error: IDAT:
+// incorrect data check", a damaged zlib stream under a valid CRC) and libjpeg ("Corrupt JPEG
+// data: premature end of data segment") write their own lines, which would make a one-line error
+// two. Their lines are returned for the caller's message; libpng's warnings (an sRGB profile it
+// does not like) are dropped, and the programs' own lines (another thread's "cnnsvo: warning:
+// ...", printed in these milliseconds) are written back to stderr afterwards, so nothing is lost.
+// One capture at a time in the process (the tracker's images and the depth worker's PNG depth
+// maps are decoded on two threads): two would save and restore each other's redirection.
+class DecoderMessages {
+ public:
+  DecoderMessages() : lock_(mutex()) {
+    std::fflush(stderr);
+    sink_ = std::tmpfile();
+    saved_ = sink_ ? dup(STDERR_FILENO) : -1;
+    if (saved_ >= 0 && dup2(fileno(sink_), STDERR_FILENO) < 0) {
+      close(saved_);
+      saved_ = -1;
+    }
+  }
+  DecoderMessages(const DecoderMessages&) = delete;
+  DecoderMessages& operator=(const DecoderMessages&) = delete;
+  ~DecoderMessages() {
+    if (!reported_) errors();  // an exception left before: the programs' lines still go out
+  }
+
+  // Ends the capture; the decoders' error lines, joined by "; " (empty: none).
+  std::string errors() {
+    restore();
+    reported_ = true;
+    std::string errors;
+    for (const std::string& line : lines_) {
+      if (line.rfind("libpng warning", 0) == 0) continue;
+      if (isDecoderLine(line)) {
+        errors += (errors.empty() ? "" : "; ") + printable(line);
+      } else {
+        std::fprintf(stderr, "%s\n", line.c_str());
+      }
+    }
+    return errors;
+  }
+
+ private:
+  static bool isDecoderLine(const std::string& line) {
+    return line.rfind("cnnsvo", 0) != 0 && line.rfind("gpu:", 0) != 0;
+  }
+  // A message for one line: control and non-ASCII bytes as '?'.
+  static std::string printable(std::string text) {
+    for (char& c : text)
+      if (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) > 126) c = '?';
+    return text;
+  }
+  void restore() {
+    if (saved_ < 0) {
+      if (sink_) std::fclose(sink_);
+      sink_ = nullptr;
+      return;
+    }
+    std::fflush(stderr);
+    dup2(saved_, STDERR_FILENO);
+    close(saved_);
+    saved_ = -1;
+    std::rewind(sink_);
+    std::string text;
+    char buffer[4096];
+    for (size_t n; (n = std::fread(buffer, 1, sizeof buffer, sink_)) > 0;) text.append(buffer, n);
+    std::fclose(sink_);
+    sink_ = nullptr;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);)
+      if (!line.empty()) lines_.push_back(line);
+  }
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+  FILE* sink_ = nullptr;
+  int saved_ = -1;
+  bool reported_ = false;
+  std::vector<std::string> lines_;
+};
+
 void requireCameraSize(std::uint32_t width, std::uint32_t height, const std::string& path, const std::string& field) {
   if (width > std::uint32_t(kMaxImageSide) || height > std::uint32_t(kMaxImageSide))
     throw InputError(path, field, "an image of at most " + sizeText(kMaxImageSide, kMaxImageSide) +
@@ -78,6 +164,7 @@ cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& f
   // A header that states a huge image is refused before the decoder allocates it.
   if (const auto size = imageHeaderSize(bytes)) requireCameraSize(size->width, size->height, path, field);
   cv::Mat image;
+  DecoderMessages decoder;
   try {
     if (!bytes.empty()) image = cv::imdecode(bytes, flags);
   } catch (const cv::Exception&) {
@@ -86,6 +173,10 @@ cv::Mat decodeImageFile(const std::string& path, int flags, const std::string& f
     throw InputError(path, field, "an image OpenCV can decode of at most " + sizeText(kMaxImageSide, kMaxImageSide) +
                                       " pixels (OpenCV refused its header)");
   }
+  // A decoder that complained decoded damaged data, even where it returned an image (libjpeg
+  // fills a truncated JPEG's missing rows with grey).
+  if (const std::string said = decoder.errors(); !said.empty())
+    throw InputError(path, field, "an undamaged image (its decoder says: " + said + ")");
   if (image.empty())
     throw InputError(path, field, "an image OpenCV can decode (png, jpg, pgm), file is corrupt");
   requireCameraSize(std::uint32_t(image.cols), std::uint32_t(image.rows), path, field);

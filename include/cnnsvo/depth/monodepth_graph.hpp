@@ -55,7 +55,7 @@ struct NetworkGraph {
 };
 
 // Whether the network takes an input of width x height: positive multiples of 64 (its five
-// stride-2 stages and the decoder's skips must meet), up to 4096 a side.
+// stride-2 stages and the decoder's skips must meet), up to 4096 a side and 2048x1024 pixels.
 bool isNetworkInputSize(int width, int height);
 // InputError naming `source` (the option or key that gave the size) unless it is one.
 void requireNetworkInputSize(int width, int height, const std::string& source);
