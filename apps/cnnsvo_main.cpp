@@ -145,6 +145,14 @@ void requireOutFolderHoldsNoInput(const RunOptions& o, const std::string& path, 
   if (apps::isImagesFolder(o.out, path, d))
     throw InputError("--out", o.out.string(),
                      "a folder other than the images' (the run's PNG files would be read as frames)");
+  // Where a run that an error stops writes (partialFolder), checked before the run: found after
+  // it, the run's outputs and the reason it stopped would both be lost.
+  std::error_code ec;
+  const fs::path partial = o.out / "partial";
+  const fs::file_status status = fs::symlink_status(partial, ec);
+  if (fs::exists(status) && !fs::is_directory(status))
+    throw InputError(partial.string(), "folder",
+                     "a folder (not a file or a link) for the outputs of a run an error stops, or nothing");
 }
 
 // The trajectories (world = the first camera) and the map.
@@ -348,21 +356,24 @@ EvaluationOutcome evaluateAndPlot(const apps::RunRecord& record, const std::opti
 // Where a run that an error stopped writes the frames it did: OUT/partial/, so that the files of
 // an earlier run in OUT stay whole (an interrupted run writes into OUT: the user asked for the
 // frames done).
-fs::path partialFolder(const fs::path& out) {
+fs::path partialFolder(const fs::path& out, const std::string& stopped_because) {
   const fs::path folder = out / "partial";
-  std::error_code ec;
-  fs::create_directories(folder, ec);
-  if (!fs::is_directory(folder, ec))
-    throw InputError(folder.string(), "folder", "a folder for the outputs of the stopped run (" +
-                                                   (ec ? ec.message() : std::string("a file is in its place")) + ")");
+  std::error_code made, is;
+  fs::create_directories(folder, made);
+  if (!fs::is_directory(fs::symlink_status(folder, is)))
+    throw InputError(folder.string(), "folder",
+                     "a folder for the outputs of the stopped run (" +
+                         (made ? made.message() : std::string("something else is in its place")) +
+                         "; the run stopped because: " + stopped_because + ")");
   return folder;
 }
 
-// A run that wrote into OUT leaves no stopped run's files in OUT/partial/ to be taken for its own.
+// A run that wrote into OUT leaves no stopped run's files in OUT/partial/ to be taken for its own
+// (a link there is left alone: its files are not the run's to remove).
 void removeStalePartial(const fs::path& out) {
   const fs::path folder = out / "partial";
   std::error_code ec;
-  if (!fs::is_directory(folder, ec)) return;
+  if (!fs::is_directory(fs::symlink_status(folder, ec))) return;
   for (const auto& name : kOutputs) fs::remove(folder / name, ec);
   fs::remove(folder, ec);  // only if nothing else is in it
 }
@@ -483,7 +494,7 @@ int run(const std::string& path, const io::DatasetOptions& dataset_options, cons
   apps::closeProgressLine();
 
   const TrackingEvents events = trackingEvents(record);
-  const fs::path out_folder = record.stopped_by_error ? partialFolder(o.out) : o.out;
+  const fs::path out_folder = record.stopped_by_error ? partialFolder(o.out, record.stopped_early) : o.out;
   apps::OutputSet out(out_folder, kOutputs);
   writeTrajectoriesAndMap(record, out);
   printRunSummary(record, o, events);

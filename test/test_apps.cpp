@@ -895,6 +895,18 @@ TEST_F(Apps, MainProgramAFrameThatBreaksMidRunKeepsTheFramesBeforeIt) {
   std::ifstream log_in(out / "partial" / "log.json");
   const json log = json::parse(log_in);
   EXPECT_NE(log["stopped_early"].get<std::string>().find("000030.png"), std::string::npos);
+  // A file where OUT/partial would go is refused before the run: found after it, the run's
+  // outputs and the reason it stopped were both lost.
+  const fs::path other = dir_ / "other";
+  fs::create_directories(other);
+  std::ofstream(other / "partial") << "not a folder\n";
+  const auto refused = runCommand((kBin / "cnnsvo").string() + " " + seq.string() + " --sync --out " + other.string(), dir_);
+  EXPECT_EQ(refused.exit_code, 2) << refused.err;
+  EXPECT_NE(refused.err.find("cnnsvo: error: " + (other / "partial").string() + ": folder: expected a folder"),
+            std::string::npos)
+      << refused.err;
+  EXPECT_EQ(refused.err.find("cnnsvo ["), std::string::npos) << "no frame was run: " << refused.err;
+  EXPECT_FALSE(fs::exists(other / "log.json"));
 }
 
 TEST_F(Apps, MainProgramWritesItsOutputsAsASet) {

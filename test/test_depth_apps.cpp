@@ -128,6 +128,10 @@ TEST_F(DepthApps, CpuWritesDepthPngsAndDisparityOfTheRightSizes) {
   EXPECT_TRUE(close(color.at<cv::Vec3b>(far_px), bar(nearest / farthest)))
       << color.at<cv::Vec3b>(far_px) << " against " << bar(nearest / farthest);
   EXPECT_FALSE(close(bar(0.0), bar(1.0)));
+  // The tick of twice the nearest depth sits under the bar's middle (inverse depth 1/2).
+  const int tick_row = depth.rows + 13, middle = int(std::lround(0.5 * (depth.cols - 1)));
+  EXPECT_EQ(color.at<cv::Vec3b>(tick_row, middle), cv::Vec3b(0, 0, 0));
+  EXPECT_EQ(color.at<cv::Vec3b>(tick_row, middle + 3), cv::Vec3b(255, 255, 255)) << "one pixel wide";
   // Its labels are dark text on white below the gradient, the nearest depth's at the right end.
   int dark = 0, dark_at_right_end = 0;
   for (int y = depth.rows + 15; y < color.rows; ++y)

@@ -469,6 +469,14 @@ TEST(ImageFiles, DamagedImageDataIsOneErrorLineWithWhatTheDecoderSaid) {
   testing::internal::CaptureStderr();
   EXPECT_INPUT_ERROR_MENTIONS(readImage(jpg, false), "a.jpg: image: expected an undamaged image (its decoder says: ");
   EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
+  // Stray bytes before the end marker: libjpeg decodes the whole image and says so on stderr
+  // ("Corrupt JPEG data: 2 extraneous bytes before marker 0xd9"): read, its line passed on.
+  std::string stray(jpeg.begin(), jpeg.end() - 2);
+  stray += std::string("\x12\x34\xFF\xD9");
+  writeText(jpg, stray);
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(readImage(jpg, false).size(), cv::Size(128, 96));
+  EXPECT_NE(testing::internal::GetCapturedStderr().find("extraneous bytes"), std::string::npos);
   // The whole JPEG reads, and says nothing.
   writeText(jpg, std::string(jpeg.begin(), jpeg.end()));
   testing::internal::CaptureStderr();

@@ -1015,8 +1015,8 @@ VoFigures runVoOnDrive(const Scene& scene, mapping::PriorKind prior) {
 TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
   // 100 frames at 10 m/s (99 m of curves), depth prior from the simulated network (8 % scale
   // error by design): the map takes about the prior's scale, so Sim3 alignment finds about
-  // 1 / 1.08 (measured 0.912, 1.5 % short of it; 0.897, 3.1 % beyond it, under the CNN seeds'
-  // relative test, where far seeds converge later and less at the prior's depth).
+  // 1 / 1.08 = 0.926 (measured 0.912: 1.08 x 0.912 = 0.985; under the CNN seeds' relative test
+  // 0.897, 1.08 x 0.897 = 0.969, where far seeds converge later and less at the prior's depth).
   const Scene scene = renderScene(100);
   const VoFigures cnn = runVoOnDrive(scene, mapping::PriorKind::Cnn);
   const VoFigures svo = runVoOnDrive(scene, mapping::PriorKind::Svo);
@@ -1026,7 +1026,8 @@ TEST(MonocularVo, CnnPriorTracksTheDriveAtTheNetworksScaleAndBeatsTheSvoPrior) {
             << "SVO prior: ATE " << 100 * svo.ate_fraction << " %, scale " << svo.scale
             << ", failures " << svo.failures << "\n";
   EXPECT_EQ(cnn.failures, 0);
-  // Measured 0.007 % with local BA on every keyframe (0.22 % without): bound 0.1 % of the path.
+  // Measured 0.029 % with local BA on every keyframe (0.007 % in an earlier build; 0.22 % without
+  // BA): bound 0.1 % of the path.
   EXPECT_LT(cnn.ate_fraction, 0.001);
   EXPECT_NEAR(cnn.scale * 1.08, 1.0, 0.03);
   EXPECT_GT(cnn.run.mapping.seeds_converged, 1000) << "the map grows from converged seeds";

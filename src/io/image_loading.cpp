@@ -68,11 +68,11 @@ void checkPngChunks(const std::vector<unsigned char>& b, const std::string& path
 // What the image decoders print on stderr while `decode` runs: libpng ("libpng error: IDAT:
 // incorrect data check", a damaged zlib stream under a valid CRC) and libjpeg ("Corrupt JPEG
 // data: premature end of data segment") write their own lines, which would make a one-line error
-// two. Their lines are returned for the caller's message; libpng's warnings (an sRGB profile it
-// does not like) are dropped, and the programs' own lines (another thread's "cnnsvo: warning:
-// ...", printed in these milliseconds) are written back to stderr afterwards, so nothing is lost.
-// One capture at a time in the process (the tracker's images and the depth worker's PNG depth
-// maps are decoded on two threads): two would save and restore each other's redirection.
+// two. Their lines that say the data is damaged are returned for the caller's message; libpng's
+// warnings (an sRGB profile it does not like) are dropped; every other line (libjpeg's
+// "extraneous bytes" on an image it decoded whole, another thread's line printed in these
+// microseconds) is written back to stderr afterwards, so nothing is lost. One capture at a time
+// in the process: two at once would save and restore each other's redirection.
 class DecoderMessages {
  public:
   DecoderMessages() : lock_(mutex()) {
@@ -97,8 +97,8 @@ class DecoderMessages {
     std::string errors;
     for (const std::string& line : lines_) {
       if (line.rfind("libpng warning", 0) == 0) continue;
-      if (isDecoderLine(line)) {
-        errors += (errors.empty() ? "" : "; ") + printable(line);
+      if (saysDamaged(line)) {
+        if (errors.size() < kMaxErrorText) errors += (errors.empty() ? "" : "; ") + printable(line);
       } else {
         std::fprintf(stderr, "%s\n", line.c_str());
       }
@@ -107,9 +107,14 @@ class DecoderMessages {
   }
 
  private:
-  static bool isDecoderLine(const std::string& line) {
-    return line.rfind("cnnsvo", 0) != 0 && line.rfind("gpu:", 0) != 0;
+  // libpng's errors, and libjpeg's words for data that ends early or does not decode (its
+  // jerror.h: "Premature end of JPEG file", "Corrupt JPEG data: premature end of data segment",
+  // "Corrupt JPEG data: bad Huffman code", ...); not its "extraneous bytes before marker".
+  static bool saysDamaged(const std::string& line) {
+    if (line.rfind("libpng error", 0) == 0 || line.rfind("Premature end of JPEG file", 0) == 0) return true;
+    return line.rfind("Corrupt JPEG data: ", 0) == 0 && line.find("extraneous bytes") == std::string::npos;
   }
+  static constexpr size_t kMaxErrorText = 300;
   // A message for one line: control and non-ASCII bytes as '?'.
   static std::string printable(std::string text) {
     for (char& c : text)

@@ -101,9 +101,11 @@ void runPrior(PriorKind prior, int ref, const ConvergenceFrame& reference, std::
   curve_options.relative_threshold = std::numeric_limits<double>::infinity();
   DepthFilter curve(curve_options);
   map::Map curve_map;
-  const auto curve_kf = makeFrame(ref, camera, reference);
-  curve_map.addKeyframe(curve_kf);
-  curve.addKeyframe(curve_kf, depth_median, depth_min, prior_depth);
+  if (curves) {
+    const auto curve_kf = makeFrame(ref, camera, reference);
+    curve_map.addKeyframe(curve_kf);
+    curve.addKeyframe(curve_kf, depth_median, depth_min, prior_depth);
+  }
   std::map<int, int> recorded;  // seed id -> updates already recorded
   const auto record = [&]() {
     if (!curves) return;
@@ -222,7 +224,7 @@ std::optional<double> singleTrueDepth(const cv::Mat& depth_gt, const geometry::P
 
 DepthFilterOptions commonTestOptions(const ConvergenceOptions& options) {
   DepthFilterOptions common = options.filter;
-  if (options.common_test && common.relative == RelativeConvergence::CnnSeeds) common.relative = RelativeConvergence::All;
+  if (common.relative == RelativeConvergence::CnnSeeds) common.relative = RelativeConvergence::All;
   return common;
 }
 
@@ -279,7 +281,8 @@ ConvergenceReport runConvergenceExperiment(const geometry::PinholeCamera& camera
       checkFrame(f, camera, ref + i, false);
       following.push_back(makeFrame(ref + i, cam, f));
     }
-    runPrior(PriorKind::Cnn, ref, reference, *scene_depth, previous, following, cam, common, true, cnn);
+    // The CNN run as the mapper's filter (a seed without depth at its pixel keeps its SVO prior's test).
+    runPrior(PriorKind::Cnn, ref, reference, *scene_depth, previous, following, cam, options.filter, true, cnn);
     runPrior(PriorKind::Svo, ref, reference, *scene_depth, previous, following, cam, common, true, svo);
     if (svo_test_differs)
       runPrior(PriorKind::Svo, ref, reference, *scene_depth, previous, following, cam, options.filter, false, svo_own);

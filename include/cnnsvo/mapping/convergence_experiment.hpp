@@ -31,12 +31,13 @@ struct ConvergenceFrame {
 };
 
 struct ConvergenceOptions {
-  DepthFilterOptions filter;   // its prior is ignored: both priors are run
-  // Both priors held to the CNN seeds' convergence test, so that their update counts compare
-  // (the paper's comparison: how soon each prior's seeds reach the same certainty). Where the
-  // filter holds the SVO prior's seeds to another test (seed_convergence_relative: cnn), the SVO
-  // prior is also run under that one, as the mapper runs it (ConvergenceReport::svo_own_test).
-  bool common_test = true;
+  // Its prior is ignored: both priors are run. The CNN prior runs as the mapper would; the SVO
+  // prior is held to the CNN seeds' convergence test, so that the two priors' update counts
+  // compare (the paper's comparison: how soon each prior's seeds reach the same certainty).
+  // Where the filter holds the SVO prior's seeds to another test (seed_convergence_relative:
+  // cnn), the SVO prior is also run under that one, as the mapper runs it
+  // (ConvergenceReport::svo_own_test).
+  DepthFilterOptions filter;
   int reference_every = 10;    // a reference keyframe every this many frames
   int updates = 5;             // frames fed after each reference keyframe
   // Keyframes before the reference re-fed to its new seeds first, oldest first, as the mapper
@@ -94,8 +95,8 @@ struct ConvergenceReport {
   std::optional<PriorConvergence> svo_own_test;
 };
 
-// The filter options the experiment holds the SVO prior's seeds to: the CNN seeds' test where
-// `common_test` (what the report's `svo` is measured with).
+// The filter options the experiment holds the SVO prior's seeds to: the CNN seeds' test (what
+// the report's `svo` is measured with).
 DepthFilterOptions commonTestOptions(const ConvergenceOptions& options);
 
 // The reference keyframes of a drive of `frame_count` frames: r = refeed_keyframes, then every
