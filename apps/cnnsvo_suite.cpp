@@ -451,7 +451,7 @@ void checkSequenceFiles(const SequenceSpec& s, const SuiteSpec& suite) {
     // Every frame (image and depth maps) is read as a run would, a dry run's or not: a
     // truncated image at frame 10 of 40 is found now, before the first run, not by it after the
     // suite's earlier tables were replaced.
-    // Progress where the reading takes a while (a hundred frames take about a second).
+    // Progress where the reading takes a while (about 20 ms a frame at 1241x376: 2 s a hundred).
     std::optional<apps::ProgressBar> bar;
     if (dataset->size() >= 100) bar.emplace("checking " + s.name + "'s frames", dataset->size());
     for (size_t i = 1; i < dataset->size(); ++i) {
