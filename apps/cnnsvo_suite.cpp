@@ -204,7 +204,9 @@ SequenceSpec parseSequence(const YAML::Node& n, const std::string& where) {
     }
   }
   if (!s.size.empty()) synth::parseImageSize(s.size, at + ": size");
-  for (const synth::ExposureFault& f : synth::parseFaultSpec(s.faults))
+  std::vector<synth::ExposureFault> faults;
+  renamed(at, "faults", s.faults, [&] { faults = synth::parseFaultSpec(s.faults); });
+  for (const synth::ExposureFault& f : faults)
     if (f.last >= s.frames)
       throw InputError(at, "faults: " + s.faults,
                        "frame ranges within the sequence's " + std::to_string(s.frames) + " frames (0-" +

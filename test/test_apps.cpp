@@ -2051,6 +2051,8 @@ TEST_F(Apps, SuiteDefaultPlanAndBadSuites) {
            {"sequences:\n  - {name: a, path: curves, first: 5}\n", "first: expected a key of a trajectory drive"},
            {"priors: [cnn, cnn]\nsequences:\n  - {name: a, path: curves}\n", "priors: expected each prior once"},
            {"sequences:\n  - {name: a, path: curves, frames: 20, faults: \"blank:15-25\"}\n", "within the sequence's 20 frames"},
+           // Named as the suite's key of its sequence, not as cnnsvo-synth's --faults option.
+           {"sequences:\n  - {name: a, path: curves, faults: bogus}\n", "sequence a: faults: bogus: expected KIND:RANGE"},
            {"depth: none\nsequences:\n  - {name: a, path: curves}\n", "priors [svo] and init klt"},
            {"priors: [svo]\nsequences:\n  - {name: a, path: curves, depth: none}\n", "priors [svo] and init klt"},
            // Values checked as the suite's keys, not as the command-line options they become.
