@@ -609,8 +609,8 @@ int main(int argc, char** argv) {
     // Values refused before the built-in drive is rendered or a network is built.
     std::tie(ro.network.net_width, ro.network.net_height) = apps::parseSize(net_size, "--net-size");
     apps::requirePlaybackRateOption(ro.playback_rate);
-    // An empty name (an unset shell variable, quoted) is not "no dataset": it ran the built-in drive.
-    if (dataset_option->count() > 0 && dataset.empty()) throw InputError("DATASET", "\"\"", "a dataset folder");
+    // An empty DATASET (an unset shell variable, quoted) is refused by parseCommandLine: it is
+    // not "no dataset", which runs the built-in drive.
     const bool builtin = dataset.empty();
     const pipeline::SystemOptions system_options = systemOptions(ro);  // the parameters read once
     if (builtin) {

@@ -37,6 +37,17 @@ inline int stdoutStatus(const std::string& program, int status) {
   return status != 0 ? status : 2;
 }
 
+// The first option given an empty value (`--plot ''`), or null. An empty path or name would
+// silently mean "not given" (no plot, no config file), which the user did not ask for.
+inline const CLI::Option* optionWithAnEmptyValue(const CLI::App& app) {
+  for (const CLI::Option* option : app.get_options()) {
+    if (option->count() == 0 || option->get_type_size() == 0) continue;  // not given, or a flag
+    for (const std::string& value : option->results())
+      if (value.empty()) return option;
+  }
+  return nullptr;
+}
+
 // nullopt when the program should go on; otherwise its exit status (0 after --help).
 inline std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv) {
   std::string program = argc > 0 ? std::string(argv[0]) : app.get_name();
@@ -44,6 +55,10 @@ inline std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv)
   app.set_version_flag("--version", program + " " + buildVersion(), "print the build's version (git commit) and exit");
   try {
     app.parse(argc, argv);
+    if (const CLI::Option* empty = optionWithAnEmptyValue(app)) {
+      std::cerr << program << ": error: " << empty->get_name() << ": expected a value, found an empty one" << std::endl;
+      return 2;
+    }
     return std::nullopt;
   } catch (const CLI::Success& e) {  // --help, --version: on stdout
     return stdoutStatus(program, app.exit(e));

@@ -1160,7 +1160,7 @@ TEST_F(Apps, MainProgramBadDatasetIsAOneLineError) {
                                     " '' --out " + (dir_ / "out").string(), dir_);
   EXPECT_EQ(empty.exit_code, 2);
   EXPECT_EQ(countLines(empty.err), 1) << empty.err;
-  EXPECT_NE(empty.err.find("DATASET: \"\": expected a dataset folder"), std::string::npos) << empty.err;
+  EXPECT_NE(empty.err.find("DATASET: expected a value, found an empty one"), std::string::npos) << empty.err;
   EXPECT_FALSE(fs::exists(dir_ / "cache")) << "nothing rendered";
 }
 
@@ -1325,7 +1325,11 @@ TEST_F(Apps, CommandLineErrorsAreOneLineWithExitStatus2) {
         {"cnnsvo-bench-mapping --points abc", "--points"},
         {"cnnsvo --depth magic", "--depth"},
         {"cnnsvo-depth x.png --resize cubic -o y", "--resize"},
-        {"cnnsvo-suite --runs", "--runs"}}) {
+        {"cnnsvo-suite --runs", "--runs"},
+        // An empty value meant "not given": no plot, no config, and exit status 0.
+        {"cnnsvo-convergence --frames 3 --plot ''", "--plot"},
+        {"cnnsvo-bench-tracking --frames 3 --config ''", "--config"},
+        {"cnnsvo-eval '' b.txt", "ESTIMATE"}}) {
     const auto r = runCommand((kBin / cmd).string(), dir_);
     EXPECT_EQ(r.exit_code, 2) << cmd;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << cmd << ": " << r.err;
@@ -1365,6 +1369,14 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   refused("cnnsvo --builtin-size 64x64 --cache-dir " + (dir_ / "cache64").string() + " --out " + (dir_ / "tiny").string(),
           "grid_size");
   EXPECT_FALSE(fs::exists(dir_ / "cache64"));
+  // A --config grid too coarse for the drive's images: the error names the file that set it
+  // (it said "VO parameters", which the user never wrote).
+  const fs::path coarse = write("coarse.yaml", "grid_size: 200\n");
+  refused("cnnsvo " + seq.string() + " --sync --config " + coarse.string() + " --out " + (dir_ / "coarse").string(),
+          coarse.string() + ": grid_size / init_min_tracked: expected");
+  refused("cnnsvo " + seq.string() + " --sync --params svo --out " + (dir_ / "coarse").string() + " --config " +
+              coarse.string(),
+          coarse.string() + ": grid_size");
   // Network options where the depth prior is no network (here the simulated one) went unused.
   refused("cnnsvo " + seq.string() + " --sync --weights " + (dir_ / "w.safetensors").string() + " --out " +
               (dir_ / "unused").string(), "--weights");

@@ -11,7 +11,9 @@
 #include <fstream>
 #include <functional>
 #include <numbers>
+#include <optional>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -372,6 +374,36 @@ TEST_F(TrajectoryIoTest, EmptyAndCommentOnlyFiles) {
   EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTrajectory(missing); }), missing);
 }
 
+
+TEST_F(TrajectoryIoTest, AFileWithoutLineBreaksIsRefusedAtTheLineCapNotReadIntoMemory) {
+  // /dev/zero given as a trajectory was read into one string until memory ran out.
+  if (fs::exists("/dev/zero")) {
+    for (const std::optional<TrajectoryFormat> format :
+         {std::optional<TrajectoryFormat>(), std::optional(TrajectoryFormat::Kitti), std::optional(TrajectoryFormat::Euroc)}) {
+      const std::string e = inputErrorOf([&] { cnnsvo::io::readTrajectory("/dev/zero", format); });
+      EXPECT_CONTAINS(e, "/dev/zero: line length: expected a text file, lines of at most 1048576 characters");
+    }
+  }
+  // The cap's edge: a line of exactly max_chars reads, one more character is refused; lines
+  // read as std::getline reads them (a last line without '\n', a kept '\r').
+  std::istringstream ok("abc\nde\r\nfgh");
+  std::string line;
+  ASSERT_TRUE(cnnsvo::io::readTextLine(ok, line, "ok", 3));
+  EXPECT_EQ(line, "abc");
+  ASSERT_TRUE(cnnsvo::io::readTextLine(ok, line, "ok", 3));
+  EXPECT_EQ(line, "de\r");
+  ASSERT_TRUE(cnnsvo::io::readTextLine(ok, line, "ok", 3));
+  EXPECT_EQ(line, "fgh");
+  EXPECT_FALSE(cnnsvo::io::readTextLine(ok, line, "ok", 3));
+  EXPECT_TRUE(ok.eof());
+  std::istringstream long_line("abcd\n");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTextLine(long_line, line, "long.txt", 3); }),
+                  "long.txt: line length: expected a text file, lines of at most 3 characters");
+  // A binary file of a few MiB without a newline, as a times file and a KITTI calib.txt.
+  const std::string zeros = tmp.write("zeros.txt", std::string(3u << 20, '\0'));
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::readTimes(zeros); }), zeros + ": line length");
+  EXPECT_CONTAINS(inputErrorOf([&] { cnnsvo::io::loadKittiCalib(zeros, 0, 1241, 376); }), zeros + ": line length");
+}
 TEST_F(TrajectoryIoTest, NonRotationInKittiNamesFileAndLine) {
   const std::string p = tmp.write("scaled.txt", kIdentity12 + "\n2 0 0 0 0 2 0 0 0 0 2 0\n");
   const std::string msg = inputErrorOf([&] { cnnsvo::io::readTrajectory(p); });

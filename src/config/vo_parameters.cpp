@@ -136,6 +136,7 @@ VoParameters svoParameters() {
   p.init_min_disparity = 50;
   p.init_min_tracked = 50;
   p.seed_convergence_sigma2_thresh = 200;
+  p.source = "parameter set svo";
   return p;
 }
 
@@ -157,6 +158,7 @@ VoParameters loadVoParameters(const std::string& path, const VoParameters& base,
     throw InputError(path, "YAML", std::string("valid YAML (") + e.what() + ")");
   }
   VoParameters p = base;
+  p.source = path;
   if (root.IsNull()) {  // comments only: nothing overridden
     validate(p, path);
     return p;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/io/text_table.hpp"
 #include "yaml_fields.hpp"
 
 namespace cnnsvo::io {
@@ -97,7 +98,7 @@ geometry::PinholeCamera loadKittiCalib(const std::string& path, int camera_index
   std::string line;
   int line_no = 0, found_at = 0;
   std::optional<geometry::PinholeCamera> camera;
-  while (std::getline(in, line)) {
+  while (readTextLine(in, line, path)) {
     ++line_no;
     std::istringstream s(line);
     std::string name;

@@ -33,7 +33,7 @@ geometry::PinholeCamera loadEurocSensorYaml(const std::string& path) {
   std::stringstream text;
   std::string line;
   bool first = true;
-  while (std::getline(in, line)) {
+  while (readTextLine(in, line, path)) {
     if (first && line.rfind("%YAML", 0) == 0) line.clear();
     first = false;
     text << line << '\n';
@@ -86,7 +86,7 @@ std::vector<FrameEntry> readCameraCsv(const std::string& path, const std::string
   std::vector<FrameEntry> frames;
   std::string line;
   int line_no = 0;
-  while (std::getline(in, line)) {
+  while (readTextLine(in, line, path)) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;

@@ -12,6 +12,27 @@
 
 namespace cnnsvo::io {
 
+bool readTextLine(std::istream& in, std::string& line, const std::string& path, std::size_t max_chars) {
+  line.clear();
+  std::streambuf* buffer = in.rdbuf();
+  if (!in.good() || !buffer) {
+    in.setstate(std::ios::failbit);
+    return false;
+  }
+  for (;;) {
+    const int c = buffer->sbumpc();
+    if (c == std::char_traits<char>::eof()) {
+      in.setstate(line.empty() ? std::ios::eofbit | std::ios::failbit : std::ios::eofbit);
+      return !line.empty();
+    }
+    if (c == '\n') return true;
+    if (line.size() == max_chars)
+      throw InputError(path, "line length", "a text file, lines of at most " + std::to_string(max_chars) +
+                                                " characters (is it a binary file?)");
+    line.push_back(char(c));
+  }
+}
+
 namespace {
 std::vector<std::string> splitFields(const std::string& line) {
   std::vector<std::string> fields;
@@ -47,7 +68,7 @@ TextTable readTextTable(const std::string& path, bool csv_header) {
   table.path = path;
   std::string line;
   int line_no = 0;
-  while (std::getline(in, line)) {
+  while (readTextLine(in, line, path)) {
     ++line_no;
     const auto hash = line.find('#');
     if (hash != std::string::npos) line.erase(hash);

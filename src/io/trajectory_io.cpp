@@ -74,7 +74,7 @@ void addTime(Trajectory& traj, double time, const std::string& where) {
 bool hasEurocHeader(const std::string& path) {
   std::ifstream in(path);
   std::string first;
-  std::getline(in, first);
+  readTextLine(in, first, path);
   return first.rfind("#timestamp", 0) == 0 && first.find("p_RS_R_x") != std::string::npos;
 }
 
@@ -144,7 +144,7 @@ bool hasNanosecondStamp(const TextRow& row) {
 bool firstDataLineIsCsv(const std::string& path) {
   std::ifstream in(path);
   std::string line;
-  while (std::getline(in, line)) {
+  while (readTextLine(in, line, path)) {
     const size_t start = line.find_first_not_of(" \t\r");
     if (start == std::string::npos || line[start] == '#') continue;
     return line.find(',') != std::string::npos;

@@ -21,7 +21,7 @@ std::vector<FrameEntry> readRgbList(const std::string& dir, const std::string& p
   std::vector<FrameEntry> frames;
   std::string line;
   int line_no = 0;
-  while (std::getline(in, line)) {
+  while (readTextLine(in, line, path)) {
     ++line_no;
     const auto hash = line.find('#');
     if (hash != std::string::npos) line.erase(hash);

@@ -81,7 +81,7 @@ FrameHandler::FrameHandler(std::shared_ptr<const geometry::PinholeCamera> camera
       // Initialisation and relocalisation align across larger baselines: SVO's 30 iterations.
       relocalization_aligner_(alignmentOptions(options_.parameters, 30)),
       klt_init_(options_.parameters, options_.detector_max_features) {
-  config::validate(options_.parameters, "VO parameters");
+  config::validate(options_.parameters, options_.parameters.source);
   requireGridForTheFirstMap(camera_->width(), camera_->height(), options_);
 }
 
@@ -97,7 +97,7 @@ void requireGridForTheFirstMap(int width, int height, const FrameHandlerOptions&
   const image::FeatureGrid grid(width, height, options.parameters.grid_size);
   const int cells = grid.cols() * grid.rows(), needed = firstFrameMinFeatures(options);
   if (cells < needed)
-    throw InputError("VO parameters", "grid_size / init_min_tracked",
+    throw InputError(options.parameters.source, "grid_size / init_min_tracked",
                      "cells small enough for " + std::to_string(needed) + " features (one per cell; the first map " +
                          "needs init_min_tracked " + std::to_string(options.parameters.init_min_tracked) +
                          " and at least " + std::to_string(options.first_frame_min_features) + ") in a " +

@@ -1,6 +1,8 @@
 #pragma once
 // Whitespace/comma separated numeric text files (trajectories, times, calibration), read with
 // file:line error messages. '#' starts a comment; blank lines are skipped.
+#include <cstddef>
+#include <istream>
 #include <string>
 #include <vector>
 
@@ -17,6 +19,13 @@ struct TextTable {
   std::vector<TextRow> rows;
   std::vector<std::string> header;  // column names of a CSV header line, if present
 };
+
+// std::getline for the text files of a dataset, bounded: a line longer than `max_chars` throws
+// InputError(path, "line length", ...). A file with no newline (a binary file, /dev/zero) would
+// otherwise be read into one string until memory runs out. A trailing '\r' is kept.
+constexpr std::size_t kMaxTextLineChars = std::size_t(1) << 20;
+bool readTextLine(std::istream& in, std::string& line, const std::string& path,
+                  std::size_t max_chars = kMaxTextLineChars);
 
 // Reads every data row. Throws InputError("path:line", "column N", ...) on a field that is not
 // a finite number. With `csv_header` a first line that does not parse as numbers is taken as
