@@ -227,6 +227,13 @@ TEST(NetworkWeights, MalformedFilesAreRejectedWithTheirReason) {
                      data),
                  "non-overlapping");
   expectRejected(safetensorsBytes(R"({"a":{"dtype":"F32","shape":[2]}})", data), "data_offsets");
+  // The format's rule: the tensors index the whole buffer. Bytes after the last tensor (a file
+  // with something appended) and a hole between two tensors were read without a word.
+  expectRejected(safetensorsBytes(ok_header, data + "tail"), "found 4 bytes after it");
+  expectRejected(safetensorsBytes(
+                     R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},"b":{"dtype":"F32","shape":[1],"data_offsets":[8,12]}})",
+                     std::string(12, '\0')),
+                 "found bytes 4 to 8 of no tensor");
   TempFile missing("missing.safetensors");
   EXPECT_THROW(readSafetensors(missing.path()), InputError);
 }

@@ -128,10 +128,21 @@ NetworkWeights readSafetensors(const std::string& path) {
     }
     weights.emplace(name, std::move(t));
   }
+  // The format's rule: the tensors index the whole data buffer, with no holes. Trailing or
+  // unindexed bytes mean a damaged file or one written by something else (a concatenation).
   std::sort(ranges.begin(), ranges.end());
-  for (size_t i = 1; i < ranges.size(); ++i)
-    if (ranges[i].first < ranges[i - 1].second)
-      throw InputError(path, "data_offsets", "non-overlapping tensors");
+  std::uint64_t covered = 0;
+  for (const auto& [begin, end] : ranges) {
+    if (begin < covered) throw InputError(path, "data_offsets", "non-overlapping tensors");
+    if (begin > covered)
+      throw InputError(path, "data_offsets", "tensors that cover the data without holes, found bytes " +
+                                                 std::to_string(covered) + " to " + std::to_string(begin) +
+                                                 " of no tensor");
+    covered = end;
+  }
+  if (covered != data_size)
+    throw InputError(path, "data_offsets", "data that ends with the last tensor, found " +
+                                               std::to_string(data_size - covered) + " bytes after it");
   return weights;
 }
 
