@@ -12,6 +12,7 @@
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+#include <sys/mman.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -77,9 +78,10 @@ class DecoderMessages {
  public:
   DecoderMessages() : lock_(mutex()) {
     std::fflush(stderr);
-    sink_ = std::tmpfile();
-    saved_ = sink_ ? dup(STDERR_FILENO) : -1;
-    if (saved_ >= 0 && dup2(fileno(sink_), STDERR_FILENO) < 0) {
+    const int sink = sinkFd();
+    if (sink < 0 || ftruncate(sink, 0) != 0 || lseek(sink, 0, SEEK_SET) != 0) return;  // no capture
+    saved_ = dup(STDERR_FILENO);
+    if (saved_ >= 0 && dup2(sink, STDERR_FILENO) < 0) {
       close(saved_);
       saved_ = -1;
     }
@@ -122,31 +124,30 @@ class DecoderMessages {
     return text;
   }
   void restore() {
-    if (saved_ < 0) {
-      if (sink_) std::fclose(sink_);
-      sink_ = nullptr;
-      return;
-    }
+    if (saved_ < 0) return;
     std::fflush(stderr);
     dup2(saved_, STDERR_FILENO);
     close(saved_);
     saved_ = -1;
-    std::rewind(sink_);
     std::string text;
     char buffer[4096];
-    for (size_t n; (n = std::fread(buffer, 1, sizeof buffer, sink_)) > 0;) text.append(buffer, n);
-    std::fclose(sink_);
-    sink_ = nullptr;
+    off_t at = 0;
+    for (ssize_t n; (n = pread(sinkFd(), buffer, sizeof buffer, at)) > 0; at += n) text.append(buffer, size_t(n));
     std::istringstream in(text);
     for (std::string line; std::getline(in, line);)
       if (!line.empty()) lines_.push_back(line);
+  }
+  // One in-memory file for every capture of the process (emptied at each): no file system to
+  // fill or to be missing, and no file opened per decode on the per-frame path.
+  static int sinkFd() {
+    static const int fd = memfd_create("cnnsvo-decoder-stderr", MFD_CLOEXEC);
+    return fd;
   }
   static std::mutex& mutex() {
     static std::mutex m;
     return m;
   }
   std::lock_guard<std::mutex> lock_;
-  FILE* sink_ = nullptr;
   int saved_ = -1;
   bool reported_ = false;
   std::vector<std::string> lines_;
