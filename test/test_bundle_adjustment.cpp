@@ -482,6 +482,35 @@ TEST(BundleAdjustment, GrossOutliersAreRemovedAndTheRestStillConverges) {
   }
 }
 
+TEST(BundleAdjustment, TheHuberLossKeepsGrossOutliersFromPullingThePoses) {
+  // The same scene with 2 % of the core keyframes' observations moved 15 px, adjusted with the
+  // Huber loss at 2 px and with a width no residual reaches (a squared loss): the squared loss
+  // lets the outliers pull the poses, so its worst keyframe is clearly farther from the truth.
+  // (Both remove the outliers afterwards; the poses are solved before that.)
+  const auto worstTranslationError = [](double huber_px) {
+    Scene s = makeScene();
+    std::mt19937 rng(3);
+    for (int k = 2; k < 7; ++k)
+      for (auto& feature : s.keyframes[size_t(k)]->features())
+        if (rng() % 50 == 0) feature.bearing = s.camera->unproject(s.camera->project(feature.bearing) + Vec2(15, -5));
+    perturb(s, 2);
+    mapping::BundleAdjustmentOptions o;
+    o.max_iterations = 30;
+    o.huber_px = huber_px;
+    mapping::localBundleAdjustment(lastFive(s), s.map, o);
+    double worst = 0;
+    for (int k = 2; k < 7; ++k)
+      worst = std::max(worst, (s.keyframes[size_t(k)]->T_cam_world() * s.true_T_cam_world[size_t(k)].inverse())
+                                  .translation()
+                                  .norm());
+    return worst;
+  };
+  const double huber = worstTranslationError(2.0), squared = worstTranslationError(1e9);
+  std::cout << "worst keyframe translation error: Huber " << huber << " m, squared loss " << squared << " m\n";
+  EXPECT_LT(huber, 5e-3);
+  EXPECT_GT(squared, 2 * huber);
+}
+
 TEST(ReprojectionCost, AnalyticJacobiansEqualAutomaticDifferentiation) {
   // Random poses (rotations up to 2 rad, and near zero where the series is used) and points in
   // front of the camera: the analytic Jacobians against Ceres' automatic differentiation of the

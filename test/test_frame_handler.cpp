@@ -1474,6 +1474,49 @@ TEST(FrameHandlerInitialisation, AFirstKeyframeNeedsAsManyPointsAsTheSecondFrame
   }
 }
 
+TEST(FrameHandlerInitialisation, TheSecondKeyframeNeedsTheMedianDisplacementOfInitMinDisparity) {
+  // CNN-SVO accepts the second frame as keyframe 2 when the first keyframe's points in view
+  // (10 px margin) moved by init_min_disparity (20 px) at the median. The displacement is
+  // computed here independently, at the true pose (the first map has the true depth, so its
+  // scale is 1); thresholds 5 % either side of it must fall either side of the decision. The
+  // mean differs from the median by more than that here (asserted), so a mean would fail too.
+  const RenderedDrive& d = test::renderDrive(2);
+  const auto cam = std::make_shared<geometry::PinholeCamera>(d.options.camera);
+  const auto depthOf = [&](const map::Frame& f) { return d.frames[size_t(f.id())].depth; };
+  tracking::FrameHandlerOptions options;
+  options.parameters = config::cnnSvoParameters();
+  std::vector<double> moved;
+  {
+    tracking::FrameHandler handler(cam, options, depthOf);
+    ASSERT_EQ(handler.addImage(d.frames[0].image, 0.0).result, tracking::FrameResult::Keyframe);
+    const SE3 T_cam1_world = d.options.poses[1].inverse();
+    for (const map::Feature& f : handler.map().keyframes().front()->features()) {
+      if (!f.observesMapPoint()) continue;
+      const geometry::Vec3 c = T_cam1_world * f.point->position_world;
+      if (c.z() <= 0) continue;
+      const geometry::Vec2 px = cam->project(c);
+      if (cam->isInFrame(px, 10)) moved.push_back((px - f.px).norm());
+    }
+  }
+  ASSERT_GT(int(moved.size()), options.parameters.init_min_tracked);
+  std::sort(moved.begin(), moved.end());
+  const double median = moved[moved.size() / 2];
+  double mean = 0;
+  for (const double m : moved) mean += m / double(moved.size());
+  std::printf("measured: %zu points in view, median displacement %.2f px, mean %.2f px\n", moved.size(), median,
+              mean);
+  ASSERT_TRUE(mean > 1.05 * median || mean < 0.95 * median) << "the case this test tells apart";
+  for (const double factor : {0.95, 1.05}) {
+    options.parameters.init_min_disparity = factor * median;
+    tracking::FrameHandler handler(cam, options, depthOf);
+    ASSERT_EQ(handler.addImage(d.frames[0].image, 0.0).result, tracking::FrameResult::Keyframe);
+    const auto second = handler.addImage(d.frames[1].image, 0.1);
+    ASSERT_NE(second.result, tracking::FrameResult::Failure) << second.failure;
+    EXPECT_EQ(second.result == tracking::FrameResult::Keyframe, factor < 1) << "init_min_disparity " << factor << " x median";
+    EXPECT_EQ(handler.map().size(), factor < 1 ? 2u : 1u);
+  }
+}
+
 TEST(FrameHandlerInitialisation, TheSecondFrameCountsOnlyLivePointsOfTheFirstKeyframe) {
   // Points of the first keyframe deleted meanwhile (by the reprojector's failures, or BA) once
   // counted towards the 120 in view the first map needs, so the frame was tracked against the

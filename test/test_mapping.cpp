@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <map>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -1207,6 +1209,70 @@ TEST_F(RenderedSeeds, TheMapperReFeedsThePreviousKeyframesToNewSeeds) {
       EXPECT_GT(stats.refeed_updates, stats.seeds_created / 2) << "most new seeds measured by an older keyframe";
     } else {
       EXPECT_EQ(stats.refeed_updates, 0);
+    }
+  }
+}
+
+TEST_F(RenderedSeeds, TheMapperReFeedsExactlyTheCoreKeyframesBeforeTheNewOneOldestFirst) {
+  // The count and the order pinned: the newest keyframe's seeds, right after the mapper seeded
+  // them, equal bit for bit the seeds at their pixels in a lone filter fed the
+  // min(R, available) keyframes before it oldest first, and differ from one fed them newest
+  // first or one keyframe short (the filter's update does not commute). The mapper seeds only
+  // the cells its older seeds leave free, the lone filter every cell, so the two detect partly
+  // different corners: the seeds at the pixels both have are compared. Keyframes at frames
+  // 10-16 (7), the SVO prior, no BA; the frames carry no tracked points, so the prior is the
+  // mapper's 10 m / 1 m fallback.
+  const int newest = 16;
+  using SeedState = std::array<double, 4>;  // mu, sigma2, a, b
+  using Seeds = std::map<std::pair<double, double>, SeedState>;
+  const auto seedsOfNewest = [](const mapping::DepthFilter& filter) {
+    Seeds out;
+    for (const auto& s : filter.seeds())
+      if (s.keyframe_id == newest) out[{s.px.x(), s.px.y()}] = {s.mu, s.sigma2, s.a, s.b};
+    return out;
+  };
+  // A lone filter: keyframe `newest` seeded, then fed `previous` (frame ids) in the order given;
+  // its seeds at those pixels of `at` it has.
+  const auto lone = [&](const mapping::DepthFilterOptions& options, const std::vector<int>& previous, const Seeds& at) {
+    map::Map map;
+    mapping::DepthFilter filter(options);
+    const auto kf = scene_->frame(newest);
+    map.addKeyframe(kf);
+    filter.addKeyframe(kf, 10.0, 0.5 * 1.0, cv::Mat());
+    for (const int id : previous) filter.updateSeeds(*scene_->frame(id), map, /*newest_only=*/true);
+    const Seeds all = seedsOfNewest(filter);
+    Seeds out;
+    for (const auto& [px, state] : at)
+      if (const auto it = all.find(px); it != all.end()) out[px] = it->second;
+    return out;
+  };
+  for (const int refeed : {1, 3, 5, 8}) {
+    SCOPED_TRACE(refeed);
+    map::Map map;
+    mapping::MapperOptions o;
+    o.core_n_kfs_df = refeed;
+    o.ba.max_iterations = 0;
+    mapping::Mapper mapper(map, o);
+    for (int frame = 10; frame <= newest; ++frame) {
+      auto kf = scene_->frame(frame);
+      map.addKeyframe(kf);
+      mapper.addKeyframe(kf, cv::Mat());
+    }
+    const Seeds mapped = seedsOfNewest(mapper.depthFilter());
+    std::vector<int> oldest_first;  // the min(refeed, 6) keyframes before the newest
+    for (int id = std::max(10, newest - refeed); id < newest; ++id) oldest_first.push_back(id);
+    const Seeds want = lone(o.filter, oldest_first, mapped);
+    Seeds got;  // the mapper's seeds at the pixels the lone filter has too
+    for (const auto& [px, state] : want) got[px] = mapped.at(px);
+    std::printf("refeed %d: the mapper's newest keyframe has %zu seeds, %zu at pixels the lone filter has\n", refeed,
+                mapped.size(), got.size());
+    ASSERT_GE(got.size(), 5u);
+    ASSERT_GE(2 * got.size(), mapped.size());
+    EXPECT_EQ(got, want);
+    if (oldest_first.size() >= 2) {
+      const std::vector<int> newest_first(oldest_first.rbegin(), oldest_first.rend());
+      EXPECT_NE(got, lone(o.filter, newest_first, got));
+      EXPECT_NE(got, lone(o.filter, std::vector<int>(oldest_first.begin() + 1, oldest_first.end()), got));
     }
   }
 }
