@@ -441,6 +441,11 @@ TEST(SynthBadInput, MalformedFaultSpecsAndSizesThrowInputError) {
   for (const char* size : {"0x10", "abc", "10x", "x10", "10x0", "-5x5", "10x10x1", "99999x10"})
     EXPECT_THROW(synth::parseImageSize(size), InputError) << size;
   EXPECT_EQ(synth::parseImageSize("1241x376"), cv::Size(1241, 376));
+  // Up to the largest image the programs read back: a drive rendered at 8193 px was refused
+  // only when read.
+  EXPECT_EQ(synth::parseImageSize("8192x16"), cv::Size(8192, 16));
+  for (const char* size : {"8193x16", "16x8193", "16384x16"})
+    EXPECT_THROW(synth::parseImageSize(size), InputError) << size;
 }
 
 TEST(SynthProgram, BadSizeIsAOneLineErrorWithExitCode2) {

@@ -1,6 +1,7 @@
 #include "cnnsvo/synth/synthetic_drive.hpp"
 
 #include "cnnsvo/error.hpp"
+#include "cnnsvo/io/image_loading.hpp"
 #include "cnnsvo/io/trajectory_io.hpp"
 
 namespace cnnsvo::synth {
@@ -15,11 +16,13 @@ cv::Size parseImageSize(const std::string& text, const std::string& source) {
     if (s.empty() || s.size() > 5 || s.find_first_not_of("0123456789") != std::string::npos)
       return false;
     out = std::stoi(s);
-    return out >= 1 && out <= 16384;
+    return out >= 1 && out <= io::kMaxImageSide;
   };
   int w = 0, h = 0;
   if (x == std::string::npos || !number(text.substr(0, x), w) || !number(text.substr(x + 1), h))
-    throw InputError(source, text, "WIDTHxHEIGHT with both in 1..16384, e.g. 1241x376");
+    throw InputError(source, text,
+                     "WIDTHxHEIGHT with both in 1.." + std::to_string(io::kMaxImageSide) +
+                         " (an image the programs read back), e.g. 1241x376");
   return {w, h};
 }
 

@@ -17,7 +17,8 @@ namespace cnnsvo::synth {
 // centre (cx = W/2, cy = H/2), no distortion.
 geometry::PinholeCamera kittiLikeCamera(int width, int height);
 
-// "WxH" with positive sizes up to 16384; throws InputError(source, text, ...) otherwise.
+// "WxH" with positive sizes up to io::kMaxImageSide (8192: larger images are refused on reading,
+// so a drive rendered larger could not be read back); throws InputError(source, text, ...) otherwise.
 cv::Size parseImageSize(const std::string& text, const std::string& source = "--size");
 
 // Poses [first, first + frames) of a KITTI poses file, re-expressed so that the first taken
