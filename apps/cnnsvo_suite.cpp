@@ -918,12 +918,7 @@ int main(int argc, char** argv) {
     if (suite_file.empty()) {
       suite = parseSuite(apps::kDefaultSuiteYaml, "suites/default.yaml (built in)");
     } else {
-      refuseFolder(suite_file, "", "a readable suite YAML file");
-      std::ifstream in(suite_file);
-      if (!in) throw InputError(suite_file, "", "a readable suite YAML file");
-      std::stringstream text;
-      text << in.rdbuf();
-      suite = parseSuite(text.str(), suite_file);
+      suite = parseSuite(readInputFile(suite_file, "a readable suite YAML file", kMaxYamlBytes), suite_file);
     }
     if (*runs_opt) o.runs = runs;
     if (*rate_opt) {

@@ -1,6 +1,7 @@
 #include "cnnsvo/error.hpp"
 
 #include <filesystem>
+#include <fstream>
 #include <system_error>
 
 namespace cnnsvo {
@@ -42,6 +43,21 @@ InputError::InputError(std::string source, std::string field, std::string expect
 void refuseFolder(const std::string& path, const std::string& field, const std::string& expected) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw InputError(path, field, expected + ", found a folder");
+}
+
+std::string readInputFile(const std::string& path, const std::string& expected, std::size_t max_bytes) {
+  refuseFolder(path, "", expected);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", expected);
+  std::string text;
+  char buffer[1 << 16];
+  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
+    text.append(buffer, std::size_t(in.gcount()));
+    if (text.size() > max_bytes)
+      throw InputError(path, "size", expected + " of at most " + std::to_string(max_bytes >> 20) + " MiB");
+  }
+  if (in.bad()) throw InputError(path, "", expected + " (the read failed)");
+  return text;
 }
 
 }  // namespace cnnsvo

@@ -590,8 +590,8 @@ TEST_F(Apps, WithAnExactDepthPriorTheIssuesOwnTestMeetsIssue6sConvergenceAccepta
   // CNN-SVO's test for every seed (sigma < z_range / 50, the default) with a depth prior that
   // has no error of its own: far seeds pass it at their first match, so the >= 95 % within 2 %
   // then says that the filter keeps a right prior right (wrong matches pull seeds away), not how
-  // much of a network's error it removes (measured: CNN 317 converged, median 1, 95.9 % within
-  // 2 %, 2.8 % wrong; SVO median 3; 95.9-99.3 % over scenes 1-6; with the simulated network
+  // much of a network's error it removes (measured: CNN 316 converged, median 1, 96.2 % within
+  // 2 %, 2.5 % wrong; SVO median 3; 95.9-99.3 % over scenes 1-6 earlier; with the simulated network
   // 37.0 %, docs/BENCHMARKS.md).
   const auto r = runCommand((kBin / "cnnsvo-convergence").string() +
                                 " --network-scale 1 --network-smooth 0 --network-noise 0 --json",
@@ -1369,14 +1369,20 @@ TEST_F(Apps, OptionValuesThatCannotWorkAreRefusedBeforeAnythingIsWritten) {
   refused("cnnsvo --builtin-size 64x64 --cache-dir " + (dir_ / "cache64").string() + " --out " + (dir_ / "tiny").string(),
           "grid_size");
   EXPECT_FALSE(fs::exists(dir_ / "cache64"));
-  // A --config grid too coarse for the drive's images: the error names the file that set it
-  // (it said "VO parameters", which the user never wrote).
+  // A --config grid too coarse for the drive's images: the error names the file and the set
+  // under it (it said "VO parameters", which the user never wrote).
   const fs::path coarse = write("coarse.yaml", "grid_size: 200\n");
   refused("cnnsvo " + seq.string() + " --sync --config " + coarse.string() + " --out " + (dir_ / "coarse").string(),
-          coarse.string() + ": grid_size / init_min_tracked: expected");
+          coarse.string() + " (over parameter set cnnsvo): grid_size / init_min_tracked: expected");
   refused("cnnsvo " + seq.string() + " --sync --params svo --out " + (dir_ / "coarse").string() + " --config " +
               coarse.string(),
-          coarse.string() + ": grid_size");
+          coarse.string() + " (over parameter set svo): grid_size");
+  // A config, camera or suite file that never ends (/dev/zero) was read until memory ran out.
+  refused("cnnsvo " + seq.string() + " --sync --config /dev/zero --out " + (dir_ / "zero").string(),
+          "/dev/zero: size: expected a readable YAML file of at most 16 MiB");
+  refused("cnnsvo " + seq.string() + " --sync --camera /dev/zero --out " + (dir_ / "zero").string(),
+          "/dev/zero: size: expected a readable camera YAML file of at most 16 MiB");
+  refused("cnnsvo-suite /dev/zero --dry-run", "/dev/zero: size: expected a readable suite YAML file of at most 16 MiB");
   // Network options where the depth prior is no network (here the simulated one) went unused.
   refused("cnnsvo " + seq.string() + " --sync --weights " + (dir_ / "w.safetensors").string() + " --out " +
               (dir_ / "unused").string(), "--weights");

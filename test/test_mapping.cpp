@@ -1269,10 +1269,22 @@ TEST_F(RenderedSeeds, TheMapperReFeedsExactlyTheCoreKeyframesBeforeTheNewOneOlde
     ASSERT_GE(got.size(), 5u);
     ASSERT_GE(2 * got.size(), mapped.size());
     EXPECT_EQ(got, want);
+    // Another order or count changes the state of some seed both filters still hold.
+    const auto someStateDiffers = [&](const Seeds& other) {
+      int common = 0;
+      bool differs = false;
+      for (const auto& [px, state] : got)
+        if (const auto it = other.find(px); it != other.end()) {
+          ++common;
+          differs = differs || it->second != state;
+        }
+      return common > 0 && differs;
+    };
+    EXPECT_TRUE(someStateDiffers(lone(o.filter, std::vector<int>(oldest_first.begin() + 1, oldest_first.end()), got)))
+        << "one keyframe short";
     if (oldest_first.size() >= 2) {
       const std::vector<int> newest_first(oldest_first.rbegin(), oldest_first.rend());
-      EXPECT_NE(got, lone(o.filter, newest_first, got));
-      EXPECT_NE(got, lone(o.filter, std::vector<int>(oldest_first.begin() + 1, oldest_first.end()), got));
+      EXPECT_TRUE(someStateDiffers(lone(o.filter, newest_first, got))) << "newest first";
     }
   }
 }

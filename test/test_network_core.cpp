@@ -234,6 +234,17 @@ TEST(NetworkWeights, MalformedFilesAreRejectedWithTheirReason) {
                      R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},"b":{"dtype":"F32","shape":[1],"data_offsets":[8,12]}})",
                      std::string(12, '\0')),
                  "found bytes 4 to 8 of no tensor");
+  // A stream, not a file: /dev/zero was read until memory ran out.
+  if (std::filesystem::exists("/dev/zero")) {
+    try {
+      readSafetensors("/dev/zero");
+      ADD_FAILURE() << "/dev/zero accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("/dev/zero: expected a readable safetensors weight file, found no regular file"),
+                std::string::npos)
+          << e.what();
+    }
+  }
   TempFile missing("missing.safetensors");
   EXPECT_THROW(readSafetensors(missing.path()), InputError);
 }

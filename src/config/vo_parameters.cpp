@@ -149,16 +149,15 @@ VoParameters namedParameters(const std::string& name) {
 VoParameters loadVoParameters(const std::string& path, const VoParameters& base,
                               std::vector<std::string>& warnings) {
   YAML::Node root;
-  refuseFolder(path, "file", "a readable YAML file");
+  const std::string text = readInputFile(path, "a readable YAML file", kMaxYamlBytes);
   try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw InputError(path, "file", "a readable YAML file");
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw InputError(path, "YAML", std::string("valid YAML (") + e.what() + ")");
   }
   VoParameters p = base;
-  p.source = path;
+  // A later check names the file, and the set under it: the fault may be in either.
+  p.source = path + " (over " + base.source + ")";
   if (root.IsNull()) {  // comments only: nothing overridden
     validate(p, path);
     return p;

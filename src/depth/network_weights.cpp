@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <optional>
@@ -64,6 +65,10 @@ float halfToFloat(std::uint16_t h) {
 
 NetworkWeights readSafetensors(const std::string& path) {
   refuseFolder(path, "", "a readable safetensors weight file");
+  // A file, not a stream: the whole of it is read, and /dev/zero would never end.
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw InputError(path, "", "a readable safetensors weight file, found no regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "", "a readable safetensors weight file");
   const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), {});

@@ -58,11 +58,9 @@ geometry::PinholeCamera makeCamera(const std::string& path, int w, int h, double
 
 geometry::PinholeCamera loadCameraYaml(const std::string& path) {
   YAML::Node root;
-  refuseFolder(path, "", "a readable camera YAML file");
+  const std::string text = readInputFile(path, "a readable camera YAML file", kMaxYamlBytes);
   try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw InputError(path, "", "a readable camera YAML file");
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw InputError(path + ":" + std::to_string(e.mark.line + 1), "YAML syntax",
                      "valid YAML (" + e.msg + ")");

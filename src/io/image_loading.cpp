@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -132,15 +133,26 @@ class DecoderMessages {
     std::string text;
     char buffer[4096];
     off_t at = 0;
-    for (ssize_t n; (n = pread(sinkFd(), buffer, sizeof buffer, at)) > 0; at += n) text.append(buffer, size_t(n));
+    for (;;) {
+      const ssize_t n = pread(sinkFd(), buffer, sizeof buffer, at);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      text.append(buffer, size_t(n));
+      at += n;
+    }
     std::istringstream in(text);
     for (std::string line; std::getline(in, line);)
       if (!line.empty()) lines_.push_back(line);
   }
   // One in-memory file for every capture of the process (emptied at each): no file system to
-  // fill or to be missing, and no file opened per decode on the per-frame path.
+  // fill or to be missing, and no file opened per decode on the per-frame path. Where memfd is
+  // refused (a sandbox without it), a temporary file kept open instead; a failure is not kept,
+  // the next capture tries again (-1: this capture is off). Called under mutex().
   static int sinkFd() {
-    static const int fd = memfd_create("cnnsvo-decoder-stderr", MFD_CLOEXEC);
+    static int fd = -1;
+    if (fd < 0) fd = memfd_create("cnnsvo-decoder-stderr", MFD_CLOEXEC);
+    if (fd < 0)
+      if (FILE* file = std::tmpfile()) fd = fileno(file);  // open for the process's life
     return fd;
   }
   static std::mutex& mutex() {

@@ -64,8 +64,9 @@ struct VoParameters {
   double seed_convergence_relative_thresh = 25;
   int seed_max_n_kfs = 3;                 // seeds are dropped after this many keyframes
 
-  // Where these values came from (the --config file, or the named set), not a parameter: the
-  // checks that need the image size run later, and their errors name it.
+  // Where these values came from ("parameter set cnnsvo", or "FILE (over parameter set
+  // cnnsvo)" for a --config file), not a parameter: the checks that need the image size run
+  // later, and their errors name it.
   std::string source = "parameter set cnnsvo";
 };
 
