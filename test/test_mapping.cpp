@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <map>
+#include <memory>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -1186,23 +1187,34 @@ TEST_F(RenderedSeeds, AnOlderKeyframeSeededAfterANewerOneGetsTheSameSeeds) {
   EXPECT_EQ(out_of_order.second, in_order.second);
 }
 
+namespace {
+// A mapper re-feeding `refeed` previous keyframes (core_n_kfs_df) to each new one's seeds, fed
+// the keyframes at frames 10-16 of the drive with the SVO prior and no BA; the map beside it.
+struct ReFeedRun {
+  map::Map map;
+  mapping::MapperOptions options;
+  std::unique_ptr<mapping::Mapper> mapper;
+};
+std::unique_ptr<ReFeedRun> mapFrames10To16(const Scene& scene, int refeed) {
+  auto run = std::make_unique<ReFeedRun>();
+  run->options.core_n_kfs_df = refeed;
+  run->options.ba.max_iterations = 0;
+  run->mapper = std::make_unique<mapping::Mapper>(run->map, run->options);
+  for (int frame = 10; frame <= 16; ++frame) {
+    auto kf = scene.frame(frame);
+    run->map.addKeyframe(kf);
+    run->mapper->addKeyframe(kf, cv::Mat());
+  }
+  return run;
+}
+}  // namespace
+
 TEST_F(RenderedSeeds, TheMapperReFeedsThePreviousKeyframesToNewSeeds) {
   // Issue 6 item 4: a new keyframe's seeds are measured at once by the core_n_kfs_df (5)
-  // keyframes before it, oldest first; with 0 by the following frames only. Keyframes at
-  // frames 10-16, the SVO prior, no BA.
+  // keyframes before it, oldest first; with 0 by the following frames only.
   for (const int refeed : {5, 0}) {
     SCOPED_TRACE(refeed);
-    map::Map map;
-    mapping::MapperOptions o;
-    o.core_n_kfs_df = refeed;
-    o.ba.max_iterations = 0;
-    mapping::Mapper mapper(map, o);
-    for (int frame = 10; frame <= 16; ++frame) {
-      auto kf = scene_->frame(frame);
-      map.addKeyframe(kf);
-      mapper.addKeyframe(kf, cv::Mat());
-    }
-    const mapping::MapperStats stats = mapper.stats();
+    const mapping::MapperStats stats = mapFrames10To16(*scene_, refeed)->mapper->stats();
     EXPECT_EQ(stats.keyframes, 7);
     EXPECT_GT(stats.seeds_created, 7 * 50);
     if (refeed > 0) {
@@ -1219,10 +1231,9 @@ TEST_F(RenderedSeeds, TheMapperReFeedsExactlyTheCoreKeyframesBeforeTheNewOneOlde
   // min(R, available) keyframes before it oldest first, and differ from one fed them newest
   // first or one keyframe short (the filter's update does not commute). The mapper seeds only
   // the cells its older seeds leave free, the lone filter every cell, so the two detect partly
-  // different corners: the seeds at the pixels both have are compared. Keyframes at frames
-  // 10-16 (7), the SVO prior, no BA; the frames carry no tracked points, so the prior is the
-  // mapper's 10 m / 1 m fallback.
-  const int newest = 16;
+  // different corners: the seeds at the pixels both have are compared. The frames carry no
+  // tracked points, so the prior is the mapper's 10 m / 1 m fallback.
+  const int newest = 16;  // mapFrames10To16's last keyframe
   using SeedState = std::array<double, 4>;  // mu, sigma2, a, b
   using Seeds = std::map<std::pair<double, double>, SeedState>;
   const auto seedsOfNewest = [](const mapping::DepthFilter& filter) {
@@ -1248,17 +1259,9 @@ TEST_F(RenderedSeeds, TheMapperReFeedsExactlyTheCoreKeyframesBeforeTheNewOneOlde
   };
   for (const int refeed : {1, 3, 5, 8}) {
     SCOPED_TRACE(refeed);
-    map::Map map;
-    mapping::MapperOptions o;
-    o.core_n_kfs_df = refeed;
-    o.ba.max_iterations = 0;
-    mapping::Mapper mapper(map, o);
-    for (int frame = 10; frame <= newest; ++frame) {
-      auto kf = scene_->frame(frame);
-      map.addKeyframe(kf);
-      mapper.addKeyframe(kf, cv::Mat());
-    }
-    const Seeds mapped = seedsOfNewest(mapper.depthFilter());
+    const auto run = mapFrames10To16(*scene_, refeed);
+    const mapping::MapperOptions& o = run->options;
+    const Seeds mapped = seedsOfNewest(run->mapper->depthFilter());
     std::vector<int> oldest_first;  // the min(refeed, 6) keyframes before the newest
     for (int id = std::max(10, newest - refeed); id < newest; ++id) oldest_first.push_back(id);
     const Seeds want = lone(o.filter, oldest_first, mapped);
