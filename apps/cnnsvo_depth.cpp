@@ -111,21 +111,18 @@ cv::Mat colourBar(int width, double nearest) {
   return bar;
 }
 
-// Inverse depth (what the network sees best: near is bright) normalized by its maximum, with
-// the colour bar that says which depth each colour is below it: the image's rows are the depth
-// map's, pixel for pixel.
-cv::Mat colorMap(const cv::Mat& depth) {
-  cv::Mat inv(depth.size(), CV_32FC1);
-  double max_inv = 0;
+// Inverse depth (what the network sees best: near is bright) normalized by the nearest depth's
+// (nearestDepth; infinite where there is no depth), with the colour bar that says which depth
+// each colour is below it: the image's rows are the depth map's, pixel for pixel.
+cv::Mat colorMap(const cv::Mat& depth, double nearest) {
+  cv::Mat inv(depth.size(), CV_32FC1);  // (1 / d) / (1 / nearest)
   for (int y = 0; y < depth.rows; ++y)
     for (int x = 0; x < depth.cols; ++x) {
       const float d = depth.at<float>(y, x);
-      inv.at<float>(y, x) = std::isfinite(d) && d > 0 ? 1.0f / d : 0.0f;
-      max_inv = std::max(max_inv, double(inv.at<float>(y, x)));
+      inv.at<float>(y, x) = std::isfinite(d) && d > 0 ? float(nearest / d) : 0.0f;
     }
-  if (max_inv > 0) inv /= max_inv;
   cv::Mat image;
-  cv::vconcat(magma(inv), colourBar(depth.cols, max_inv > 0 ? 1.0 / max_inv : 0.0), image);
+  cv::vconcat(magma(inv), colourBar(depth.cols, std::isfinite(nearest) ? nearest : 0.0), image);
   return image;
 }
 
@@ -178,7 +175,9 @@ int run(const Options& o) {
   apps::OutputSet out(folder.empty() ? std::filesystem::path(".") : folder, outputs);
   out.write(name + ".npy", [&](const std::filesystem::path& p) { io::writeNpy(p.string(), depth); });
   out.write(name + "_depth16.png", [&](const std::filesystem::path& p) { io::writePng(p.string(), depth16(depth)); });
-  out.write(name + "_color.png", [&](const std::filesystem::path& p) { io::writePng(p.string(), colorMap(depth)); });
+  const double nearest = nearestDepth(depth);  // the colour image's brightest colour
+  out.write(name + "_color.png",
+            [&](const std::filesystem::path& p) { io::writePng(p.string(), colorMap(depth, nearest)); });
   out.write(name + "_disp.npy",
             [&](const std::filesystem::path& p) { io::writeNpy(p.string(), predictor.lastDisparity()); });
   out.commit();
@@ -186,7 +185,7 @@ int run(const Options& o) {
             << depth.rows << " (camera fx " << camera.fx() << "), " << ms << " ms\n";
   // The colour image is scaled to this image's own nearest depth: say which that is.
   std::cout << "cnnsvo-depth: " << o.stem << "_color.png: inverse depth, brightest at the nearest "
-            << nearestDepth(depth) << " m, darker farther (1 / depth), a colour bar below"
+            << nearest << " m, darker farther (1 / depth), a colour bar below"
             << (o.weights.empty() ? "; random weights: the depth means nothing" : "") << "\n";
   return 0;
 }
